@@ -1,0 +1,68 @@
+"""The one error hierarchy of fin-designer.
+
+Every error a user can cause is a :class:`FinDesignerError`; the CLI prints its message as one
+line and exits non-zero. Messages name the problem *and* the fix. Following pint, each error also
+inherits the matching builtin so library callers can catch ``ValueError`` and friends.
+"""
+
+from __future__ import annotations
+
+
+class FinDesignerError(Exception):
+    """Base of every error fin-designer raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(FinDesignerError, ValueError):
+    """A value or flag given by the user is invalid (out of range, wrong unit, unknown name)."""
+
+
+class DataFileError(InputError):
+    """A data file (CSV, TOML, JSON) is missing, unreadable or malformed.
+
+    Parameters
+    ----------
+    path : file the problem is in.
+    message : what is wrong and how to fix it.
+    row, column : optional location (1-based row as a text editor shows it).
+    """
+
+    def __init__(self, path, message: str, *, row: int | None = None, column: str | None = None):
+        where = str(path)
+        if row is not None:
+            where += f", row {row}"
+        if column is not None:
+            where += f", column '{column}'"
+        super().__init__(f"{where}: {message}")
+        self.path = path
+        self.row = row
+        self.column = column
+
+
+class NotFoundError(InputError, LookupError):
+    """A named thing (solution, calibration, study, profile) does not exist."""
+
+
+class CalibrationError(FinDesignerError, ValueError):
+    """The calibration data cannot be fitted, or a requested modulus is not printable."""
+
+
+class OutOfRangeError(CalibrationError):
+    """A requested modulus lies outside the printable range of the calibration."""
+
+
+class SimulationError(FinDesignerError, RuntimeError):
+    """The simulator was asked for something it cannot do (not: a design that blows up)."""
+
+
+class StudyError(FinDesignerError, RuntimeError):
+    """A design study cannot be started, resumed or read."""
+
+
+class GeometryError(FinDesignerError, RuntimeError):
+    """A fin's solid model failed validation (non-manifold, overlapping, off the tray)."""
+
+
+class ExportError(FinDesignerError, OSError):
+    """Print files could not be written (unwritable directory, failed re-read)."""

@@ -1,0 +1,56 @@
+"""Where fin-designer finds its data files (materials, profiles, calibrations, studies).
+
+The data directories live at the top of the repository, beside the package, so they stay
+readable and editable. The root is, in order: ``$FIN_DESIGNER_ROOT``; the directory above this
+package when it holds ``materials/`` (a clone or an editable install); the current directory.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def project_root() -> Path:
+    """The directory that holds ``materials/``, ``profiles/``, ``calibration/``, ``studies/``."""
+    env = os.environ.get("FIN_DESIGNER_ROOT")
+    if env:
+        return Path(env).expanduser().resolve()
+    here = Path(__file__).resolve().parent.parent
+    if (here / "materials").is_dir():
+        return here
+    return Path.cwd()
+
+
+def materials_dir() -> Path:
+    return project_root() / "materials"
+
+
+def profiles_dir() -> Path:
+    return project_root() / "profiles"
+
+
+def calibration_dir() -> Path:
+    return project_root() / "calibration"
+
+
+def default_calibration_path() -> Path:
+    """The calibration geometry and export use unless told otherwise."""
+    return calibration_dir() / "calibration.toml"
+
+
+def studies_dir() -> Path:
+    return project_root() / "studies"
+
+
+def default_solutions_path() -> Path:
+    """The named-solutions file `simulate --solution` and `export --solution` read by default."""
+    return studies_dir() / "paper" / "solutions.toml"
+
+
+def exports_dir() -> Path:
+    return project_root() / "exports"
+
+
+def default_robot_path() -> Path:
+    return profiles_dir() / "robot-14cm.toml"

@@ -1,0 +1,125 @@
+"""The robot profile: every physical constant of the fish that is not a gene (model.md section 5).
+
+A profile is a TOML file (``profiles/robot-14cm.toml`` is the shipped default) loaded into the
+frozen :class:`RobotProfile`. Users replace the robot by copying and editing that file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+from fin_designer import paths
+from fin_designer.errors import DataFileError, InputError
+from fin_designer.fileio import read_toml
+
+# (table, key in file) -> field name. Kept in one place so file and dataclass cannot drift.
+_FILE_LAYOUT: dict[str, tuple[str, str]] = {
+    "water_density_kg_m3": ("water", "density_kg_m3"),
+    "body_length_m": ("body", "length_m"),
+    "peduncle_offset_m": ("body", "peduncle_offset_m"),
+    "body_mass_kg": ("body", "mass_kg"),
+    "added_mass_surge_kg": ("body", "added_mass_surge_kg"),
+    "added_mass_sway_kg": ("body", "added_mass_sway_kg"),
+    "body_inertia_kg_m2": ("body", "inertia_kg_m2"),
+    "added_inertia_kg_m2": ("body", "added_inertia_kg_m2"),
+    "wetted_area_m2": ("body", "wetted_area_m2"),
+    "drag_coefficient": ("body", "drag_coefficient"),
+    "lift_coefficient": ("body", "lift_coefficient"),
+    "yaw_drag_coefficient_kg_m2": ("body", "yaw_drag_coefficient_kg_m2"),
+    "n_segments": ("fin", "segments"),
+    "fin_thickness_m": ("fin", "thickness_m"),
+    "fin_density_kg_m3": ("fin", "density_kg_m3"),
+    "virtual_mass_coefficient": ("fin", "virtual_mass_coefficient"),
+    "crossflow_drag_coefficient": ("fin", "crossflow_drag_coefficient"),
+    "max_power_W": ("limits", "max_power_W"),
+}
+
+# Fields that may be zero (water density 0 = vacuum for energy tests; C_f 0 = paper mode).
+_MAY_BE_ZERO = {
+    "water_density_kg_m3",
+    "added_mass_surge_kg",
+    "added_mass_sway_kg",
+    "added_inertia_kg_m2",
+    "drag_coefficient",
+    "lift_coefficient",
+    "yaw_drag_coefficient_kg_m2",
+    "crossflow_drag_coefficient",
+    "virtual_mass_coefficient",
+}
+
+
+@dataclass(frozen=True)
+class RobotProfile:
+    """Physical constants of the robot, SI. Defaults are the 14 cm robot of model.md section 5."""
+
+    water_density_kg_m3: float = 1000.0
+    body_length_m: float = 0.14
+    peduncle_offset_m: float = 0.07
+    body_mass_kg: float = 0.20
+    added_mass_surge_kg: float = 0.01
+    added_mass_sway_kg: float = 0.32
+    body_inertia_kg_m2: float = 2.0e-4
+    added_inertia_kg_m2: float = 5.0e-4
+    wetted_area_m2: float = 0.025
+    drag_coefficient: float = 0.3
+    lift_coefficient: float = 4.0
+    yaw_drag_coefficient_kg_m2: float = 7.0e-4
+    n_segments: int = 5
+    fin_thickness_m: float = 1.2e-3
+    fin_density_kg_m3: float = 1170.0
+    virtual_mass_coefficient: float = 1.0
+    crossflow_drag_coefficient: float = 0.3
+    max_power_W: float = 1.0e-3
+    name: str = "robot-14cm"
+
+    def __post_init__(self):
+        for f in fields(self):
+            if f.name == "name":
+                continue
+            value = getattr(self, f.name)
+            if f.name == "n_segments":
+                if isinstance(value, bool) or int(value) != value or value < 1:
+                    raise InputError(f"robot n_segments must be a positive integer, got {value!r}")
+                object.__setattr__(self, f.name, int(value))
+                continue
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise InputError(f"robot {f.name} must be a number, got {value!r}") from None
+            if not math.isfinite(value) or value < 0 or (value == 0 and f.name not in _MAY_BE_ZERO):
+                raise InputError(f"robot {f.name} must be a positive finite number, got {value}")
+            object.__setattr__(self, f.name, value)
+
+    def with_(self, **changes) -> RobotProfile:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def load_robot(path: str | Path | None = None) -> RobotProfile:
+    """Load a robot profile TOML file; ``None`` loads the shipped default (``profiles/robot-14cm.toml``)."""
+    path = Path(path) if path is not None else paths.default_robot_path()
+    data = read_toml(path, "robot profile")
+    kw = {}
+    for field_name, (table, key) in _FILE_LAYOUT.items():
+        section = data.get(table)
+        if not isinstance(section, dict) or key not in section:
+            raise DataFileError(path, f"missing [{table}] {key}; copy it from profiles/robot-14cm.toml")
+        kw[field_name] = section[key]
+    kw["name"] = str(data.get("name", path.stem))
+    try:
+        return RobotProfile(**kw)
+    except InputError as exc:
+        raise DataFileError(path, str(exc)) from None
+
+
+def robot_to_toml_dict(robot: RobotProfile) -> dict:
+    """The profile in the file layout of :func:`load_robot` (for writing a copy)."""
+    out: dict = {"schema": "fin-designer/robot@1", "name": robot.name}
+    for field_name, (table, key) in _FILE_LAYOUT.items():
+        out.setdefault(table, {})[key] = getattr(robot, field_name)
+    return out

@@ -1,0 +1,40 @@
+"""Shared fixtures. Tests mirror the package: tests/test_<module>.py per fin_designer/<module>."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Run the CLI in-process: returns (exit_code, stdout, stderr)."""
+    from fin_designer.cli import main
+
+    def _run(*argv: str):
+        code = main([str(a) for a in argv])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return _run
+
+
+@pytest.fixture
+def in_tmp_root(tmp_path, monkeypatch):
+    """A scratch project root with copies of the shipped data dirs (so tests never touch the repo)."""
+    import shutil
+
+    for name in ("materials", "profiles", "calibration", "data", "studies"):
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, tmp_path / name, ignore=shutil.ignore_patterns("*.sqlite*"))
+    monkeypatch.setenv("FIN_DESIGNER_ROOT", str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+os.environ.setdefault("MPLBACKEND", "Agg")
