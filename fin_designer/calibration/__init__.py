@@ -1,0 +1,32 @@
+"""Printer calibration: from cantilever load-cell data to the modulus curve E(t_inner) and back.
+
+Public API::
+
+    from fin_designer.calibration import Calibration, CoreChoice, load_calibration, calibrate_file
+    cal = load_calibration()              # calibration/calibration.toml
+    cal.modulus_at(t_inner_m) -> E_Pa     # over [cal.t_inner_min_m, cal.t_inner_max_m]
+    cal.thickness_for(E_Pa) -> t_inner_m  # exact inverse; OutOfRangeError outside the range
+    cal.snap(E_Pa) -> CoreChoice          # whole layers of cal.layer_pitch_m, modulus achieved
+
+Modules: loadcell (CSV reader), beam (Eq. 7, three-layer law), curves (curve kinds), fit (least
+squares and model comparison), model (Calibration and its file), plot (Fig. 6), run
+(calibrate_file: the whole command).
+"""
+
+from fin_designer.calibration.model import (
+    Calibration,
+    CoreChoice,
+    SpecimenSummary,
+    calibration_to_toml_dict,
+    load_calibration,
+    save_calibration,
+)
+
+__all__ = [
+    "Calibration",
+    "CoreChoice",
+    "SpecimenSummary",
+    "calibration_to_toml_dict",
+    "load_calibration",
+    "save_calibration",
+]

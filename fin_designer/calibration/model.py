@@ -1,0 +1,267 @@
+"""The printer calibration: modulus vs inner-layer thickness, its inverse, layer snapping, file format.
+
+A :class:`Calibration` maps the stiff core's thickness t_inner (m) of the 1.2 mm three-layer fin
+to its effective bending modulus E (Pa) over the calibrated range [t_inner_min_m, t_inner_max_m]
+(no extrapolation), and back. :meth:`Calibration.snap` picks the whole number of printer layers
+whose modulus is nearest the wanted one and reports the modulus actually achieved (printed flat,
+t_inner is quantized to the layer pitch: dE/E ~ 3 dt/t_inner, docs/fabrication.md).
+
+File (``calibration/calibration.toml``, written by ``fin-designer calibrate``), SI, unit in every
+key; see docs/calibration.md::
+
+    schema = "fin-designer/calibration@1"
+    kind = "three-layer"             # or "linear", "monotone"
+    total_thickness_m = 0.0012
+    layer_pitch_m = 3e-05
+    t_inner_min_m = 0.0003 ; t_inner_max_m = 0.00105
+    [params]  E_skin_Pa = ..., E_core_Pa = ...
+    [source]  path = "data/loadcell.csv", sha256 = "..."
+    [fit] ...  and  [[specimens]] ...
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer import paths
+from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve
+from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError
+from fin_designer.fileio import read_toml, write_toml
+
+SCHEMA = "fin-designer/calibration@1"
+_SLACK = 1e-9  # relative float slack on range checks, so values read back from files stay inside
+
+
+@dataclass(frozen=True)
+class SpecimenSummary:
+    """One specimen of the calibration set: replicate moduli reduced to mean and spread (SI)."""
+
+    specimen: str
+    t_inner_m: float
+    thickness_m: float
+    E_Pa: float
+    E_std_Pa: float
+    replicates: int
+    r2_min: float
+
+
+@dataclass(frozen=True)
+class CoreChoice:
+    """A printable core: t_inner snapped to ``layers`` whole layer pitches, and what it achieves.
+
+    t_inner_m : layers * layer_pitch_m, m.
+    modulus_target_Pa : the modulus asked for, Pa.
+    modulus_achieved_Pa : the calibration's modulus at t_inner_m, Pa.
+    relative_error : (achieved - target) / target.
+    skin_thickness_m : each skin, (total - t_inner) / 2, m.
+    """
+
+    t_inner_m: float
+    layers: int
+    modulus_target_Pa: float
+    modulus_achieved_Pa: float
+    relative_error: float
+    skin_thickness_m: float
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Effective modulus of the printed three-layer fin as a function of core thickness (SI).
+
+    kind : "three-layer" | "linear" | "monotone" (see :mod:`fin_designer.calibration.curves`).
+    params : the kind's parameters (:data:`~fin_designer.calibration.curves.PARAM_KEYS`), SI.
+    total_thickness_m : fin thickness t of the specimens (1.2e-3).
+    layer_pitch_m : printer layer pitch t_inner is snapped to (30e-6, Digital Material mode).
+    t_inner_min_m, t_inner_max_m : calibrated core range; nothing outside it is printable.
+    source_path, source_sha256 : the load-cell CSV the calibration was fitted from.
+    created : ISO date (YYYY-MM-DD).
+    printer : printer name the pitch came from (informational).
+    specimens : per-specimen table of the fit.
+    fit_quality : RMSE etc. of the chosen model and the candidates compared (informational).
+    """
+
+    kind: str
+    params: dict = field(hash=False)
+    total_thickness_m: float
+    layer_pitch_m: float
+    t_inner_min_m: float
+    t_inner_max_m: float
+    source_path: str = ""
+    source_sha256: str = ""
+    created: str = ""
+    printer: str = ""
+    specimens: tuple[SpecimenSummary, ...] = ()
+    fit_quality: dict = field(default_factory=dict, hash=False, compare=False)
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise CalibrationError(f"unknown calibration kind {self.kind!r}; use one of {', '.join(KINDS)}")
+        for name in ("total_thickness_m", "layer_pitch_m", "t_inner_min_m", "t_inner_max_m"):
+            value = getattr(self, name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise CalibrationError(f"calibration {name} must be a number, got {value!r}") from None
+            if not math.isfinite(value) or value <= 0:
+                raise CalibrationError(f"calibration {name} must be positive and finite, got {value}")
+            object.__setattr__(self, name, value)
+        if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
+            raise CalibrationError(
+                f"calibration needs t_inner_min < t_inner_max <= total thickness, got "
+                f"{self.t_inner_min_m * 1e3:.4g}, {self.t_inner_max_m * 1e3:.4g}, {self.total_thickness_m * 1e3:.4g} mm")
+        params = dict(self.params)
+        if set(params) != set(PARAM_KEYS[self.kind]):
+            raise CalibrationError(f"{self.kind} calibration params must be exactly {', '.join(PARAM_KEYS[self.kind])}, "
+                                   f"got {', '.join(sorted(params)) or 'none'}")
+        try:
+            if self.kind == "monotone":
+                params = {k: [float(v) for v in params[k]] for k in PARAM_KEYS[self.kind]}
+            else:
+                params = {k: float(params[k]) for k in PARAM_KEYS[self.kind]}
+        except (TypeError, ValueError):
+            raise CalibrationError(f"{self.kind} calibration params must be numbers, got {params!r}") from None
+        object.__setattr__(self, "params", params)
+        object.__setattr__(self, "specimens", tuple(self.specimens))
+        lo_layers, hi_layers = self._layer_bounds()
+        if lo_layers > hi_layers:
+            raise CalibrationError(
+                f"no whole number of {self.layer_pitch_m * 1e6:.3g} um layers fits the calibrated range "
+                f"{self.t_inner_min_m * 1e3:.4g}-{self.t_inner_max_m * 1e3:.4g} mm; use a finer --pitch or wider specimens")
+        grid = np.linspace(self.t_inner_min_m, self.t_inner_max_m, 257)
+        E = np.asarray(self._curve.modulus(grid))
+        if not np.all(np.isfinite(E)) or E[0] <= 0 or np.any(np.diff(E) <= 0):
+            raise CalibrationError(
+                f"the {self.kind} curve is not positive and strictly increasing over t_inner "
+                f"{self.t_inner_min_m * 1e3:.4g}-{self.t_inner_max_m * 1e3:.4g} mm; check the data or choose another --model")
+
+    @cached_property
+    def _curve(self):
+        return build_curve(self.kind, self.params, self.total_thickness_m)
+
+    def _layer_bounds(self) -> tuple[int, int]:
+        lo = math.ceil(self.t_inner_min_m / self.layer_pitch_m - 1e-6)
+        hi = math.floor(self.t_inner_max_m / self.layer_pitch_m + 1e-6)
+        return lo, hi
+
+    @property
+    def printable_range_Pa(self) -> tuple[float, float]:
+        """(E(t_inner_min), E(t_inner_max)), Pa: the moduli this calibration can deliver."""
+        return float(self._curve.modulus(self.t_inner_min_m)), float(self._curve.modulus(self.t_inner_max_m))
+
+    @property
+    def layer_range(self) -> tuple[int, int]:
+        """(fewest, most) whole core layers inside the calibrated range."""
+        return self._layer_bounds()
+
+    def modulus_at(self, t_inner_m):
+        """Effective modulus E(t_inner), Pa (float for a float, array for an array).
+
+        Raises :class:`OutOfRangeError` for t_inner outside the calibrated range.
+        """
+        t = np.asarray(t_inner_m, float)
+        lo, hi = self.t_inner_min_m * (1 - _SLACK), self.t_inner_max_m * (1 + _SLACK)
+        bad = ~((t >= lo) & (t <= hi))
+        if np.any(bad):
+            worst = float(np.ravel(t)[np.argmax(np.ravel(bad))])
+            raise OutOfRangeError(
+                f"t_inner {worst * 1e3:.4g} mm is outside the calibrated range {self.t_inner_min_m * 1e3:.4g}-"
+                f"{self.t_inner_max_m * 1e3:.4g} mm; choose a core inside it or recalibrate with specimens covering it")
+        return self._curve.modulus(t_inner_m)
+
+    def thickness_for(self, E_Pa):
+        """Exact inverse of :meth:`modulus_at`: core thickness t_inner (m) giving modulus E (Pa).
+
+        Raises :class:`OutOfRangeError` (naming E and the printable range in GPa) outside the range.
+        """
+        E = np.asarray(E_Pa, float)
+        lo, hi = self.printable_range_Pa
+        bad = ~((E >= lo * (1 - _SLACK)) & (E <= hi * (1 + _SLACK)))
+        if np.any(bad):
+            worst = float(np.ravel(E)[np.argmax(np.ravel(bad))])
+            raise OutOfRangeError(
+                f"modulus {worst / 1e9:.4g} GPa is outside the printable range {lo / 1e9:.4g}-{hi / 1e9:.4g} GPa of "
+                f"this calibration ({self.source_path or 'in memory'}); choose E inside it (e.g. bound the optimiser's "
+                f"modulus gene by it) or recalibrate with specimens covering it")
+        t = np.clip(self._curve.thickness(np.clip(E, lo, hi)), self.t_inner_min_m, self.t_inner_max_m)
+        return float(t) if np.ndim(t) == 0 else t
+
+    def snap(self, E_Pa: float) -> CoreChoice:
+        """The whole-layer core whose modulus is nearest ``E_Pa`` (Pa), within the calibrated range.
+
+        Of the two layer counts around the exact inverse, the one with the smaller |E error| wins.
+        """
+        E = float(E_Pa)
+        exact = self.thickness_for(E) / self.layer_pitch_m
+        lo, hi = self._layer_bounds()
+        candidates = sorted({min(max(n, lo), hi) for n in (math.floor(exact), math.ceil(exact))})
+        best = None
+        for n in candidates:
+            t = n * self.layer_pitch_m
+            achieved = float(self._curve.modulus(t))
+            if best is None or abs(achieved - E) < abs(best[2] - E):
+                best = (n, t, achieved)
+        n, t, achieved = best
+        return CoreChoice(t_inner_m=t, layers=int(n), modulus_target_Pa=E, modulus_achieved_Pa=achieved,
+                          relative_error=(achieved - E) / E,
+                          skin_thickness_m=(self.total_thickness_m - t) / 2.0)
+
+
+def calibration_to_toml_dict(cal: Calibration) -> dict:
+    """The file layout of a calibration (see the module docstring)."""
+    lo, hi = cal.printable_range_Pa
+    return {
+        "schema": SCHEMA,
+        "created": cal.created,
+        "kind": cal.kind,
+        "printer": cal.printer,
+        "total_thickness_m": cal.total_thickness_m,
+        "layer_pitch_m": cal.layer_pitch_m,
+        "t_inner_min_m": cal.t_inner_min_m,
+        "t_inner_max_m": cal.t_inner_max_m,
+        "extrapolation": False,
+        "printable_range_Pa": [lo, hi],
+        "source": {"path": cal.source_path, "sha256": cal.source_sha256},
+        "params": dict(cal.params),
+        "fit": dict(cal.fit_quality),
+        "specimens": [asdict(s) for s in cal.specimens],
+    }
+
+
+def save_calibration(path: str | Path, cal: Calibration, header: str = "") -> Path:
+    """Write ``cal`` as TOML atomically; returns the path."""
+    return write_toml(path, calibration_to_toml_dict(cal), header=header)
+
+
+def load_calibration(path: str | Path | None = None) -> Calibration:
+    """Read a calibration file; ``None`` reads :func:`fin_designer.paths.default_calibration_path`.
+
+    Missing file -> :class:`NotFoundError` telling how to make one; malformed -> :class:`DataFileError`.
+    """
+    path = Path(path) if path is not None else paths.default_calibration_path()
+    if not path.is_file():
+        raise NotFoundError(f"no calibration at {path}; run `fin-designer calibrate data/loadcell.csv` "
+                            f"(or pass --out/--calibration to choose another file)")
+    data = read_toml(path, "calibration")
+    if data.get("schema") != SCHEMA:
+        raise DataFileError(path, f"schema must be \"{SCHEMA}\", got {data.get('schema')!r}; "
+                                  f"re-run `fin-designer calibrate` to rewrite it")
+    try:
+        source = data.get("source", {})
+        specimens = tuple(SpecimenSummary(**s) for s in data.get("specimens", []))
+        return Calibration(
+            kind=data["kind"], params=data["params"], total_thickness_m=data["total_thickness_m"],
+            layer_pitch_m=data["layer_pitch_m"], t_inner_min_m=data["t_inner_min_m"],
+            t_inner_max_m=data["t_inner_max_m"], source_path=str(source.get("path", "")),
+            source_sha256=str(source.get("sha256", "")), created=str(data.get("created", "")),
+            printer=str(data.get("printer", "")), specimens=specimens, fit_quality=dict(data.get("fit", {})))
+    except KeyError as exc:
+        raise DataFileError(path, f"missing key {exc.args[0]!r}; re-run `fin-designer calibrate`") from None
+    except TypeError as exc:
+        raise DataFileError(path, f"malformed [[specimens]] table ({exc}); re-run `fin-designer calibrate`") from None
+    except CalibrationError as exc:
+        raise DataFileError(path, str(exc)) from None

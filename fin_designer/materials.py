@@ -1,0 +1,184 @@
+"""Print materials and the printer, read from the readable TOML files in ``materials/``.
+
+``materials/<name>.toml`` holds one material (VeroWhitePlus core, TangoBlackPlus skin) or one
+printer (connex350). SI units, the unit in every key, and a ``[sources]`` table that gives a source
+(or says "estimate"/"choice") for every number in the file: :func:`load_material` and
+:func:`load_printer` refuse a file with an unsourced number. See docs/fabrication.md for what is
+known and what is [unverified].
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from fin_designer import paths
+from fin_designer.errors import DataFileError, InputError, NotFoundError
+from fin_designer.fileio import read_toml
+
+MATERIAL_SCHEMA = "fin-designer/material@1"
+PRINTER_SCHEMA = "fin-designer/printer@1"
+ROLES = ("core", "skin")
+_COLOR = re.compile(r"^#[0-9A-Fa-f]{6}$")
+
+
+def _positive(owner: str, name: str, value) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{owner} {name} must be a number, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{owner} {name} must be a positive finite number, got {value}")
+    return value
+
+
+def _positive_tuple(owner: str, name: str, value, length: int | None = None) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise InputError(f"{owner} {name} must be a list of numbers, got {value!r}")
+    if length is not None and len(value) != length:
+        raise InputError(f"{owner} {name} must have {length} numbers, got {len(value)}")
+    return tuple(_positive(owner, name, v) for v in value)
+
+
+def _check_sources(owner: str, obj, sources: dict) -> dict[str, str]:
+    """Every numeric field that is set must have a non-empty source text (style rule 7)."""
+    clean = {str(k): str(v) for k, v in dict(sources).items()}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+        numeric = numeric or (isinstance(value, tuple) and value and isinstance(value[0], float))
+        if numeric and not clean.get(f.name, "").strip():
+            raise InputError(f"{owner} {f.name} has no source; add `{f.name} = \"...\"` to its [sources] table")
+    return clean
+
+
+@dataclass(frozen=True)
+class Material:
+    """One print material, SI.
+
+    name : the file stem, e.g. "VeroWhitePlus".
+    display_color : "#RRGGBB" used for 3MF base materials and plots.
+    density_kg_m3 : mass density, kg/m^3.
+    role : "core" (stiff middle layer) or "skin" (soft outer layers).
+    youngs_modulus_Pa : nominal tensile modulus, Pa; ``None`` when the data sheet gives none
+        (TangoBlackPlus). Design uses the calibration's fitted moduli, not this.
+    youngs_modulus_range_Pa : (low, high) data-sheet range, Pa, or ``None``.
+    shore_a_hardness : (low, high) Shore A range, or ``None``.
+    trade_name, description : free text.
+    sources : field name -> where the number comes from.
+    """
+
+    name: str
+    display_color: str
+    density_kg_m3: float
+    role: str
+    youngs_modulus_Pa: float | None = None
+    youngs_modulus_range_Pa: tuple[float, float] | None = None
+    shore_a_hardness: tuple[float, float] | None = None
+    trade_name: str = ""
+    description: str = ""
+    sources: dict[str, str] = field(default_factory=dict, hash=False)
+
+    def __post_init__(self):
+        owner = f"material {self.name!r}"
+        if not self.name:
+            raise InputError("material name must not be empty")
+        if not isinstance(self.display_color, str) or not _COLOR.match(self.display_color):
+            raise InputError(f"{owner} display_color must look like \"#RRGGBB\", got {self.display_color!r}")
+        if self.role not in ROLES:
+            raise InputError(f"{owner} role must be one of {', '.join(ROLES)}, got {self.role!r}")
+        object.__setattr__(self, "display_color", self.display_color.upper())
+        object.__setattr__(self, "density_kg_m3", _positive(owner, "density_kg_m3", self.density_kg_m3))
+        if self.youngs_modulus_Pa is not None:
+            object.__setattr__(self, "youngs_modulus_Pa", _positive(owner, "youngs_modulus_Pa", self.youngs_modulus_Pa))
+        for name in ("youngs_modulus_range_Pa", "shore_a_hardness"):
+            value = getattr(self, name)
+            if value is not None:
+                value = _positive_tuple(owner, name, value, 2)
+                if value[0] > value[1]:
+                    raise InputError(f"{owner} {name} must be [low, high], got {list(value)}")
+                object.__setattr__(self, name, value)
+        object.__setattr__(self, "sources", _check_sources(owner, self, self.sources))
+
+
+@dataclass(frozen=True)
+class Printer:
+    """A multi-material printer, SI.
+
+    layer_pitch_m : layer thickness in Digital Material (multi-material) mode, m (30e-6).
+    fine_layer_pitch_m : layer thickness in single-material high-quality mode, m (16e-6).
+    tray_size_m : (x, y, z) net build volume, m.
+    min_feature_m : smallest feature printed reliably, m (an estimate).
+    accuracy_m : worst-case dimensional accuracy for small parts, m.
+    accuracy_range_m : (best, worst) accuracy quoted, m, or ``None``.
+    materials : names of the materials loaded for the fin (files in ``materials/``).
+    sources : field name -> where the number comes from.
+    """
+
+    name: str
+    layer_pitch_m: float
+    fine_layer_pitch_m: float
+    tray_size_m: tuple[float, float, float]
+    min_feature_m: float
+    accuracy_m: float
+    accuracy_range_m: tuple[float, float] | None = None
+    materials: tuple[str, ...] = ()
+    description: str = ""
+    sources: dict[str, str] = field(default_factory=dict, hash=False)
+
+    def __post_init__(self):
+        owner = f"printer {self.name!r}"
+        if not self.name:
+            raise InputError("printer name must not be empty")
+        for name in ("layer_pitch_m", "fine_layer_pitch_m", "min_feature_m", "accuracy_m"):
+            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
+        object.__setattr__(self, "tray_size_m", _positive_tuple(owner, "tray_size_m", self.tray_size_m, 3))
+        if self.accuracy_range_m is not None:
+            object.__setattr__(self, "accuracy_range_m",
+                               _positive_tuple(owner, "accuracy_range_m", self.accuracy_range_m, 2))
+        object.__setattr__(self, "materials", tuple(str(m) for m in self.materials))
+        object.__setattr__(self, "sources", _check_sources(owner, self, self.sources))
+
+
+def _resolve(name_or_path: str | Path, what: str) -> Path:
+    """A bare name means ``materials/<name>.toml``; anything with a suffix or a slash is a path."""
+    text = str(name_or_path)
+    if text.endswith(".toml") or "/" in text or "\\" in text:
+        return Path(text)
+    path = paths.materials_dir() / f"{text}.toml"
+    if not path.is_file():
+        known = sorted(p.stem for p in paths.materials_dir().glob("*.toml"))
+        raise NotFoundError(f"no {what} named {text!r} in {paths.materials_dir()}; "
+                            f"known: {', '.join(known) or 'none'}")
+    return path
+
+
+def _load(path: Path, schema: str, cls, what: str):
+    data = read_toml(path, what)
+    if data.get("schema") != schema:
+        raise DataFileError(path, f"schema must be \"{schema}\", got {data.get('schema')!r}; "
+                                  f"is this a {what} file?")
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - names - {"schema"})
+    if unknown:
+        raise DataFileError(path, f"unknown key {unknown[0]!r}; {what} keys are {', '.join(sorted(names))}")
+    kw = {k: v for k, v in data.items() if k != "schema"}
+    kw.setdefault("name", path.stem)
+    try:
+        return cls(**kw)
+    except TypeError as exc:
+        raise DataFileError(path, f"incomplete {what} ({exc}); copy the layout of a shipped file") from None
+    except InputError as exc:
+        raise DataFileError(path, str(exc)) from None
+
+
+def load_material(name: str | Path) -> Material:
+    """Load ``materials/<name>.toml`` (or a path to a material TOML file)."""
+    return _load(_resolve(name, "material"), MATERIAL_SCHEMA, Material, "material")
+
+
+def load_printer(name: str | Path = "connex350") -> Printer:
+    """Load ``materials/<name>.toml`` (or a path to a printer TOML file)."""
+    return _load(_resolve(name, "printer"), PRINTER_SCHEMA, Printer, "printer")

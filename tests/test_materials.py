@@ -1,0 +1,65 @@
+import tomllib
+
+import pytest
+
+from fin_designer.errors import DataFileError, NotFoundError
+from fin_designer.materials import Material, Printer, load_material, load_printer
+
+
+def test_shipped_materials_match_the_fabrication_facts():
+    core, skin = load_material("VeroWhitePlus"), load_material("TangoBlackPlus")
+    assert core.role == "core" and skin.role == "skin"
+    assert 1170 <= core.density_kg_m3 <= 1180 and 1120 <= skin.density_kg_m3 <= 1130
+    assert 2.0e9 <= core.youngs_modulus_Pa <= 3.0e9
+    assert skin.youngs_modulus_Pa is None  # its data sheet gives none
+    assert core.display_color != skin.display_color
+    for m in (core, skin):
+        assert m.display_color.startswith("#") and len(m.display_color) == 7
+
+
+def test_shipped_printer():
+    p = load_printer("connex350")
+    assert p.layer_pitch_m == pytest.approx(30e-6) and p.fine_layer_pitch_m == pytest.approx(16e-6)
+    assert p.tray_size_m == pytest.approx((0.342, 0.342, 0.200))
+    assert 0.25e-3 <= p.min_feature_m <= 0.4e-3
+    assert set(p.materials) == {"VeroWhitePlus", "TangoBlackPlus"}
+
+
+def test_every_number_in_the_shipped_files_has_a_source(in_tmp_root):
+    for path in (in_tmp_root / "materials").glob("*.toml"):
+        data = tomllib.loads(path.read_text())
+        for key, value in data.items():
+            if isinstance(value, (int, float, list)) and not isinstance(value, bool) and key != "materials":
+                assert data["sources"].get(key), f"{path.name}: {key} has no source"
+
+
+def test_unsourced_number_is_refused(in_tmp_root):
+    path = in_tmp_root / "materials" / "VeroWhitePlus.toml"
+    path.write_text(path.read_text().replace('density_kg_m3 = "', 'old_density = "'))
+    with pytest.raises(DataFileError, match="density_kg_m3 has no source"):
+        load_material("VeroWhitePlus")
+
+
+def test_unknown_name_lists_the_known_ones(in_tmp_root):
+    with pytest.raises(NotFoundError, match="VeroWhitePlus"):
+        load_material("VeroWhite")
+
+
+def test_bad_values_are_refused(in_tmp_root):
+    src = {"density_kg_m3": "x", "display_color": "x"}
+    with pytest.raises(ValueError, match="display_color"):
+        Material(name="m", display_color="white", density_kg_m3=1000, role="core", sources=src)
+    with pytest.raises(ValueError, match="role"):
+        Material(name="m", display_color="#FFFFFF", density_kg_m3=1000, role="middle", sources=src)
+    with pytest.raises(ValueError, match="density_kg_m3"):
+        Material(name="m", display_color="#FFFFFF", density_kg_m3=-1, role="core", sources=src)
+    good = dict(name="p", layer_pitch_m=3e-5, fine_layer_pitch_m=1.6e-5, tray_size_m=(0.3, 0.3, 0.2),
+                min_feature_m=3e-4, accuracy_m=8.5e-5,
+                sources={k: "s" for k in ("layer_pitch_m", "fine_layer_pitch_m", "tray_size_m", "min_feature_m", "accuracy_m")})
+    assert Printer(**good).tray_size_m == (0.3, 0.3, 0.2)
+    with pytest.raises(ValueError, match="tray_size_m"):
+        Printer(**{**good, "tray_size_m": (0.3, 0.3)})
+    path = in_tmp_root / "materials" / "connex350.toml"
+    path.write_text(path.read_text().replace('schema = "fin-designer/printer@1"', 'schema = "x"'))
+    with pytest.raises(DataFileError, match="schema"):
+        load_printer("connex350")
