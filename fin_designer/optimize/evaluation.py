@@ -1,0 +1,136 @@
+"""What the optimiser asks of an evaluator, and how a batch of designs is evaluated anywhere.
+
+An *evaluator* is a function ``f(genes, robot) -> result`` with ``genes`` of shape (n, 6), SI, in
+:data:`fin_designer.design.GENE_NAMES` order. ``result`` is an object or a mapping with float
+arrays of shape (n,): ``speed_m_s``, ``efficiency``, ``power_W`` and ``violation`` (>= 0, 0 iff the
+design is valid), NaN where a design is invalid; optional :data:`EXTRA_FIELDS`. The real study
+uses ``fin_designer.simulate:swim_batch`` (signature ``(genes, robot=None, settings=None)``).
+
+Evaluators are named by a dotted path ``"package.module:function"`` so worker processes and Dask
+workers can import them: a path pickles where a closure would not, and it is recorded in the
+study so a resumed run evaluates with the same function.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from fin_designer.design import check_genes
+from fin_designer.errors import StudyError
+from fin_designer.robot import RobotProfile
+
+DEFAULT_EVALUATOR = "fin_designer.simulate:swim_batch"
+REQUIRED_FIELDS = ("speed_m_s", "efficiency", "power_W", "violation")
+EXTRA_FIELDS = ("effective_power_W", "thrust_N", "heading_drift_rad", "max_joint_angle_rad")
+FIELDS = REQUIRED_FIELDS + EXTRA_FIELDS
+
+
+def evaluator_path(evaluate: str | Callable | None) -> str:
+    """The dotted path ``module:qualname`` of an evaluator (a path is returned unchanged)."""
+    if evaluate is None:
+        return DEFAULT_EVALUATOR
+    if isinstance(evaluate, str):
+        if ":" not in evaluate:
+            raise StudyError(f"evaluator {evaluate!r} must look like 'package.module:function'")
+        return evaluate
+    module = getattr(evaluate, "__module__", None)
+    name = getattr(evaluate, "__qualname__", "")
+    if not module or "<" in name:
+        raise StudyError("the evaluator must be a module-level function (lambdas and closures cannot "
+                         "be sent to workers or recorded); define it in a module")
+    return f"{module}:{name}"
+
+
+def resolve(path: str) -> Callable:
+    """Import the evaluator named by ``path`` (``package.module:function``)."""
+    module_name, _, attr = path.partition(":")
+    try:
+        obj = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise StudyError(f"cannot import evaluator module {module_name!r} ({exc}); install it or fix the path") from None
+    for part in attr.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise StudyError(f"module {module_name!r} has no {attr!r}; fix the evaluator path")
+    return obj
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Per-design results of one batch: each field a float array of shape (n,); NaN = unknown."""
+
+    speed_m_s: np.ndarray
+    efficiency: np.ndarray
+    power_W: np.ndarray
+    violation: np.ndarray
+    effective_power_W: np.ndarray
+    thrust_N: np.ndarray
+    heading_drift_rad: np.ndarray
+    max_joint_angle_rad: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.speed_m_s)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Designs the evaluator accepted: zero violation and finite speed and efficiency."""
+        return (self.violation <= 0) & np.isfinite(self.speed_m_s) & np.isfinite(self.efficiency)
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {f: getattr(self, f) for f in FIELDS}
+
+    def take(self, index) -> Evaluation:
+        return Evaluation(**{f: v[index] for f, v in self.as_dict().items()})
+
+    @staticmethod
+    def concat(parts: list[Evaluation]) -> Evaluation:
+        return Evaluation(**{f: np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS})
+
+
+def to_evaluation(result, n: int) -> Evaluation:
+    """Check an evaluator's result (object or mapping) and copy it into an :class:`Evaluation`."""
+    def get(name):
+        if isinstance(result, dict):
+            return result.get(name)
+        return getattr(result, name, None)
+
+    values = {}
+    for name in FIELDS:
+        raw = get(name)
+        if raw is None:
+            if name in REQUIRED_FIELDS:
+                raise StudyError(f"the evaluator returned no {name!r}; it must return {', '.join(REQUIRED_FIELDS)}")
+            raw = np.full(n, np.nan)
+        arr = np.array(raw, dtype=float).reshape(-1)
+        if arr.shape != (n,):
+            raise StudyError(f"the evaluator returned {name} of shape {arr.shape} for {n} designs; fix the evaluator")
+        values[name] = arr
+    # Unknown violation on a non-finite row must still make the design infeasible.
+    bad = ~np.isfinite(values["violation"])
+    values["violation"][bad] = 1.0
+    if np.any(values["violation"] < 0):
+        raise StudyError("the evaluator returned a negative violation; violations must be >= 0")
+    return Evaluation(**values)
+
+
+def _limit_threads() -> None:
+    """One numba/BLAS thread per worker: several processes share the cores already."""
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        numba.set_num_threads(1)
+
+
+def evaluate_batch(path: str, robot: RobotProfile, genes: np.ndarray, single_thread: bool = False) -> Evaluation:
+    """Evaluate one batch of designs with the evaluator at ``path`` (runs in any process)."""
+    if single_thread:
+        _limit_threads()
+    genes = check_genes(genes)
+    return to_evaluation(resolve(path)(genes, robot), len(genes))

@@ -1,0 +1,41 @@
+"""NSGA-II configured as in the paper (section II-C; model.md section 4), not subclassed.
+
+SBX crossover, probability 0.9, distribution index eta = 10; polynomial mutation with eta = 10
+applied to every offspring (prob = 1.0) and to each variable with probability 0.33 (plain
+``PM(prob=...)`` mutates only ~1/n_var of the variables: far less than the paper). Duplicate
+elimination keeps the population from collapsing onto copies.
+"""
+
+from __future__ import annotations
+
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.termination import NoTermination
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+
+CROSSOVER_PROB = 0.9
+CROSSOVER_ETA = 10.0
+MUTATION_PROB_VAR = 0.33
+MUTATION_ETA = 10.0
+
+
+def make_algorithm(population: int) -> NSGA2:
+    """A fresh NSGA-II with the paper's operators; the caller drives it with ask/tell."""
+    return NSGA2(
+        pop_size=population,
+        sampling=FloatRandomSampling(),
+        crossover=SBX(prob=CROSSOVER_PROB, eta=CROSSOVER_ETA),
+        mutation=PM(prob=1.0, prob_var=MUTATION_PROB_VAR, eta=MUTATION_ETA),
+        eliminate_duplicates=True,
+        termination=NoTermination(),
+        output=None,
+    )
+
+
+def operator_settings() -> dict:
+    """The operator settings recorded in every study."""
+    return {"crossover": "SBX", "crossover_prob": CROSSOVER_PROB, "crossover_eta": CROSSOVER_ETA,
+            "mutation": "PM", "mutation_prob": 1.0, "mutation_prob_var": MUTATION_PROB_VAR,
+            "mutation_eta": MUTATION_ETA, "selection": "binary tournament (pymoo NSGA2 default)",
+            "survival": "rank and crowding", "eliminate_duplicates": True}

@@ -1,0 +1,198 @@
+"""Run a design study: replicates of NSGA-II advanced in lockstep, stored, resumable exactly.
+
+Each generation every replicate asks pymoo for offspring, all offspring are evaluated together
+(split into batches for the executor), each replicate is told its results, and the generation is
+committed to the store in one transaction. Generation 0 is the random initial population;
+generations 1..G are the evolved ones, so a study evaluates about population * (G + 1) designs
+per replicate.
+
+Exact resume: all randomness comes from a generator derived afresh from (seed, replicate,
+generation) (``numpy.random.default_rng([seed, replicate, generation])``), and the only other
+algorithm state, the survivors with their rank and crowding, is rebuilt bit for bit from the
+store. A resumed study therefore continues exactly as the uninterrupted one would have.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.errors import StudyError
+from fin_designer.optimize.evaluation import Evaluation, evaluator_path
+from fin_designer.optimize.executors import make_executor, split_batches
+from fin_designer.optimize.problem import ProblemSpec, objectives_and_constraints
+from fin_designer.optimize.state import (StudySettings, combined_stats, evaluation_of, open_or_create,
+                                         rebuild_population, replicate_stats, set_results)
+from fin_designer.robot import RobotProfile
+
+DEFAULTS = {"population": 200, "generations": 500, "replicates": 20}
+
+
+@dataclass(frozen=True)
+class StudyInfo:
+    """Summary of a study after :func:`run_study` (SI)."""
+
+    study_dir: Path
+    settings: StudySettings
+    generations_done: int
+    resumed_from: int
+    n_evaluated: int
+    best_speed_m_s: float
+    best_efficiency: float
+    hypervolume: float
+    executor: str
+    elapsed_s: float
+    per_replicate: list[dict] = field(default_factory=list)
+
+    @property
+    def complete(self) -> bool:
+        return self.generations_done >= self.settings.generations
+
+
+def generation_rng(seed: int, replicate: int, generation: int) -> np.random.Generator:
+    """The random generator of one (replicate, generation): independent of any earlier draw."""
+    return np.random.default_rng([seed, replicate, generation])
+
+
+def run_study(out_dir, *, population: int | None = None, generations: int | None = None,
+              replicates: int | None = None, seed: int | None = None, workers: int | None = None,
+              scheduler=None, resume: bool = False, robot: RobotProfile | None = None,
+              max_power_W: float | None = None, power_constraint: bool = True,
+              modulus_bounds_Pa: tuple[float, float] | None = None, evaluate=None,
+              objectives: tuple[str, ...] | None = None, progress: bool | None = True,
+              batches_per_worker: int = 4) -> StudyInfo:
+    """Run (or with ``resume=True`` continue) the study stored in ``out_dir``.
+
+    Settings left ``None`` take the stored value on resume, else the defaults (population 200,
+    generations 500, replicates 20, a fresh random seed that is recorded, the shipped robot, its
+    ``max_power_W``, Table I bounds, ``fin_designer.simulate:swim_batch``, objectives speed and
+    efficiency). On resume, ``generations`` may grow; any other differing setting is an error.
+    ``workers``/``scheduler`` choose where batches run and never change the results.
+    ``progress``: ``True`` shows a bar on a terminal, ``None``/``False`` never.
+    """
+    requested = {"population": population, "generations": generations, "replicates": replicates, "seed": seed,
+                 "evaluator": None if evaluate is None else evaluator_path(evaluate), "robot": robot,
+                 "max_power_W": max_power_W, "power_constraint": power_constraint,
+                 "modulus_bounds_Pa": modulus_bounds_Pa, "objectives": objectives}
+    store, settings, robot, start = open_or_create(Path(out_dir), requested, resume, DEFAULTS)
+    t0 = time.perf_counter()
+    executor = None
+    try:
+        executor = make_executor(workers, scheduler)
+        n_batches = max(1, getattr(executor, "workers", None) or _dask_slots(executor)) * batches_per_worker
+        if isinstance(executor.description, str) and executor.description == "serial":
+            n_batches = 1
+        algs = _algorithms(settings, store, start)
+        bar = _bar(settings, start, progress)
+        try:
+            for gen in range(start + 1, settings.generations + 1):
+                records = _advance(settings, robot, algs, gen, executor, n_batches)
+                store.commit_generation(gen, records)
+                for rec, alg in zip(records, algs):
+                    _remember_ids(alg, rec)
+                bar.update(settings.replicates)
+                bar.set_postfix_str(_postfix(settings, algs, gen))
+        finally:
+            bar.close()
+        return _info(store, settings, start, executor.description, time.perf_counter() - t0)
+    finally:
+        if executor is not None:
+            executor.close()
+        store.close()
+
+
+def _dask_slots(executor) -> int:
+    client = getattr(executor, "client", None)
+    return sum(client.nthreads().values()) if client is not None else 1
+
+
+def _algorithms(settings: StudySettings, store, start: int) -> list:
+    from fin_designer.optimize.operators import make_algorithm
+    from fin_designer.optimize.problem import FinProblem
+
+    problem = FinProblem(settings.problem, _no_direct_evaluation)
+    algs = []
+    for r in range(settings.replicates):
+        alg = make_algorithm(settings.population)
+        alg.setup(problem, seed=settings.seed)
+        if start >= 0:
+            alg.pop = rebuild_population(store.population(r))
+            alg.is_initialized = True
+            alg.n_iter = start + 2
+            alg._set_optimum()
+        algs.append(alg)
+    return algs
+
+
+def _no_direct_evaluation(genes):
+    raise StudyError("internal: the study runner evaluates offspring itself")
+
+
+def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches: int) -> list[dict]:
+    offspring = []
+    for r, alg in enumerate(algs):
+        alg.random_state = generation_rng(settings.seed, r, gen)
+        offspring.append(alg.ask())
+    genes = np.concatenate([off.get("X") for off in offspring]).astype(float)
+    ev = Evaluation.concat(executor.map(settings.evaluator, robot, split_batches(genes, n_batches)))
+    F, G = objectives_and_constraints(settings.problem, genes, ev)
+    records, lo = [], 0
+    for r, (alg, off) in enumerate(zip(algs, offspring)):
+        hi = lo + len(off)
+        set_results(off, F[lo:hi], G[lo:hi], ev.take(slice(lo, hi)))
+        for k, ind in enumerate(off):
+            ind.set("db_id", -1 - k)
+        alg.tell(infills=off)
+        records.append(_record(settings, r, off, alg.pop))
+        lo = hi
+    return records
+
+
+def _record(settings: StudySettings, r: int, off, pop) -> dict:
+    cv = off.get("CV")[:, 0]
+    return {"replicate": r, "genes": off.get("X").astype(float), "evaluation": evaluation_of(off),
+            "F": off.get("F"), "G": off.get("G"),
+        "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,
+        "pop_ids": [int(i) for i in pop.get("db_id")], "rank": list(pop.get("rank")),
+        "crowding": list(pop.get("crowding")), "stats": replicate_stats(settings.problem, pop)}
+
+
+def _remember_ids(alg, rec: dict) -> None:
+    """Give freshly stored survivors their database ids (so later generations can refer to them)."""
+    for ind in alg.pop:
+        i = ind.get("db_id")
+        if i < 0:
+            ind.set("db_id", rec["new_ids"][-1 - i])
+
+
+def _bar(settings: StudySettings, start: int, progress):
+    from fin_designer.progress import progress as make_bar
+
+    enabled = None if progress is True else False
+    total = settings.replicates * (settings.generations + 1)
+    bar = make_bar(total=total, desc="optimize", enabled=enabled, unit="rep-gen")
+    bar.update(settings.replicates * (start + 1))
+    return bar
+
+
+def _postfix(settings: StudySettings, algs, gen: int) -> str:
+    s = combined_stats(settings.problem, [alg.pop for alg in algs])
+    return (f"gen {gen}/{settings.generations} best speed {_fmt(s['best_speed_m_s'] * 100, '.2f')} cm/s "
+            f"best eff {_fmt(s['best_efficiency'], '.3f')} HV {_fmt(s['hypervolume'], '.4g')}")
+
+
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None or not math.isfinite(v) else format(v, spec)
+
+
+def _info(store, settings: StudySettings, start: int, executor: str, elapsed: float) -> StudyInfo:
+    pops = [rebuild_population(store.population(r)) for r in range(settings.replicates)]
+    s = combined_stats(settings.problem, pops)
+    n_eval = store.conn.execute("SELECT COUNT(*) FROM individuals").fetchone()[0]
+    per_rep = [replicate_stats(settings.problem, p) for p in pops]
+    return StudyInfo(store.path.parent, settings, store.last_generation(), start, int(n_eval),
+                     s["best_speed_m_s"], s["best_efficiency"], s["hypervolume"], executor, elapsed, per_rep)

@@ -1,0 +1,177 @@
+"""Study settings, and moving NSGA-II state between pymoo populations and the store."""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.errors import StudyError
+from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation
+from fin_designer.optimize.problem import OBJECTIVES, ProblemSpec
+from fin_designer.optimize.store import StudyStore, db_path, utc_now
+from fin_designer.robot import RobotProfile, load_robot
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """Everything that determines a study's results (not where it runs)."""
+
+    population: int
+    generations: int
+    replicates: int
+    seed: int
+    evaluator: str
+    problem: ProblemSpec
+
+    def __post_init__(self):
+        for name, low in (("population", 2), ("generations", 0), ("replicates", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < low:
+                raise StudyError(f"{name} must be a whole number >= {low}, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        if not 0 <= int(self.seed) < 2**63:
+            raise StudyError(f"seed must be a whole number in [0, 2^63), got {self.seed}")
+        object.__setattr__(self, "seed", int(self.seed))
+
+    def as_dict(self) -> dict:
+        return {"population": self.population, "generations": self.generations, "replicates": self.replicates,
+                "seed": self.seed, "evaluator": self.evaluator, "problem": self.problem.as_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> StudySettings:
+        p = d["problem"]
+        spec = ProblemSpec(tuple(p["lower"]), tuple(p["upper"]), p["max_power_W"], tuple(p["objectives"]))
+        return cls(d["population"], d["generations"], d["replicates"], d["seed"], d["evaluator"], spec)
+
+
+def _versions() -> dict:
+    import pymoo
+
+    from fin_designer import __version__
+
+    return {"fin_designer": __version__, "pymoo": pymoo.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettings:
+    limit = None
+    if req["power_constraint"]:
+        limit = req["max_power_W"] if req["max_power_W"] is not None else robot.max_power_W
+    spec = ProblemSpec.with_modulus_bounds(req["modulus_bounds_Pa"], max_power_W=limit,
+                                           objectives=req["objectives"] or ("speed", "efficiency"))
+    seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
+    return StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
+                                                                                    "replicates")),
+                         seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+
+
+def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
+    """Open the study in ``out_dir`` for resuming, or create it: -> (store, settings, robot, last gen)."""
+    if db_path(out_dir).exists():
+        if not resume:
+            raise StudyError(f"{out_dir} already holds a study; pass --resume to continue it, or choose another --out")
+        store = StudyStore.open(out_dir, writable=True)
+        try:
+            meta = store.meta()
+            settings = _check_resume(out_dir, StudySettings.from_dict(meta["settings"]), meta["robot"], req)
+            robot = RobotProfile(**meta["robot"])
+            store.set_meta("settings", settings.as_dict())
+            return store, settings, robot, store.last_generation()
+        except BaseException:
+            store.close()
+            raise
+    robot = req["robot"] if req["robot"] is not None else load_robot()
+    settings = _new_settings(req, defaults, robot)
+    store = StudyStore.create(out_dir, {"settings": settings.as_dict(), "robot": robot.as_dict(),
+                                        "versions": _versions(), "created_utc": utc_now()})
+    return store, settings, robot, -1
+
+
+def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict) -> StudySettings:
+    def differs(name, old, new):
+        raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
+                         "or start a new study with another --out")
+
+    for name in ("population", "replicates", "seed", "evaluator"):
+        if req[name] is not None and req[name] != getattr(stored, name):
+            differs(name, getattr(stored, name), req[name])
+    if req["generations"] is not None and req["generations"] < stored.generations:
+        differs("generations", stored.generations, f"{req['generations']} (a study can only be extended)")
+    if req["robot"] is not None and req["robot"].as_dict() != stored_robot:
+        differs("robot", stored_robot.get("name"), f"a different profile ({req['robot'].name})")
+    p = stored.problem
+    if not req["power_constraint"] and p.max_power_W is not None:
+        differs("max power", f"{p.max_power_W} W", "no power limit")
+    if req["max_power_W"] is not None and req["max_power_W"] != p.max_power_W:
+        differs("max power", f"{p.max_power_W} W", f"{req['max_power_W']} W")
+    if req["modulus_bounds_Pa"] is not None:
+        e = ProblemSpec.with_modulus_bounds(req["modulus_bounds_Pa"])
+        if (e.lower[4], e.upper[4]) != (p.lower[4], p.upper[4]):
+            differs("modulus bounds", f"{p.lower[4]:.4g}-{p.upper[4]:.4g} Pa", f"{e.lower[4]:.4g}-{e.upper[4]:.4g} Pa")
+    if req["objectives"] is not None and tuple(req["objectives"]) != p.objectives:
+        differs("objectives", p.objectives, tuple(req["objectives"]))
+    if req["generations"] is not None:
+        return StudySettings(stored.population, req["generations"], stored.replicates, stored.seed,
+                             stored.evaluator, p)
+    return stored
+
+
+def set_results(pop, F: np.ndarray, G: np.ndarray, ev: Evaluation) -> None:
+    """Put evaluated objectives, constraints and the evaluator's numbers on pymoo individuals."""
+    pop.set("F", F, "G", G, "H", np.zeros((len(pop), 0)))
+    for name in FIELDS:
+        pop.set(name, getattr(ev, name))
+    for ind in pop:
+        ind.evaluated.update({"F", "G", "H"})
+
+
+def evaluation_of(pop) -> Evaluation:
+    return Evaluation(**{f: np.asarray(pop.get(f), dtype=float).reshape(-1) for f in FIELDS})
+
+
+def rebuild_population(stored: dict):
+    """A pymoo Population equal, attribute for attribute, to the one that was stored."""
+    from pymoo.core.population import Population
+
+    pop = Population.new("X", stored["X"])
+    set_results(pop, stored["F"], stored["G"], stored["evaluation"])
+    for ind, i, rank, cd in zip(pop, stored["ids"], stored["rank"], stored["crowding"]):
+        ind.set("db_id", int(i))
+        ind.set("rank", rank)
+        ind.set("crowding", None if cd is None else np.float64(cd))
+    return pop
+
+
+def hypervolume(spec: ProblemSpec, F: np.ndarray) -> float:
+    """Hypervolume of feasible objective vectors ``F`` (pymoo's minimised form) against the
+    point of a fin that does not work (no speed, no efficiency, 1 W): units are the product of
+    the objectives' (for speed x efficiency: m/s)."""
+    from pymoo.indicators.hv import HV
+
+    ref = np.array([OBJECTIVES[o][0] * OBJECTIVES[o][1] for o in spec.objectives])
+    F = np.asarray(F, dtype=float)
+    F = F[np.all(F < ref, axis=1)] if len(F) else F
+    return float(HV(ref_point=ref).do(F)) if len(F) else 0.0
+
+
+def _stats(spec: ProblemSpec, F, cv, ev: Evaluation) -> dict:
+    feas = cv <= 0
+    if not feas.any():
+        return {"best_speed_m_s": None, "best_efficiency": None, "hypervolume": 0.0}
+    return {"best_speed_m_s": float(np.nanmax(ev.speed_m_s[feas])),
+            "best_efficiency": float(np.nanmax(ev.efficiency[feas])), "hypervolume": hypervolume(spec, F[feas])}
+
+
+def replicate_stats(spec: ProblemSpec, pop) -> dict:
+    """Best feasible speed (m/s) and efficiency and the hypervolume of one population."""
+    return _stats(spec, pop.get("F"), pop.get("CV")[:, 0], evaluation_of(pop))
+
+
+def combined_stats(spec: ProblemSpec, pops) -> dict:
+    """As :func:`replicate_stats` over the union of several populations."""
+    F = np.concatenate([p.get("F") for p in pops])
+    cv = np.concatenate([p.get("CV")[:, 0] for p in pops])
+    return _stats(spec, F, cv, Evaluation.concat([evaluation_of(p) for p in pops]))

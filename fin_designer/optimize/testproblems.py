@@ -1,0 +1,49 @@
+"""Cheap analytic evaluators with known Pareto fronts, for checking the study tooling.
+
+They stand in for the simulator when testing the optimiser wiring, the store, resume and the
+executors (which must be exercised with thousands of evaluations in seconds). They are NOT fish
+physics. They follow the evaluator contract of :mod:`fin_designer.optimize.evaluation`.
+
+:func:`zdt1` is ZDT1 (Zitzler, Deb & Thiele, Evolutionary Computation 8(2), 2000) on the genes
+scaled to [0, 1] within Table I: f1 = u_A, g = 1 + 9 mean(u_F, u_E, u_zeta), f2 = g (1 -
+sqrt(f1 / g)); reported as speed = 1.1 - f1, efficiency = 1.1 - f2, power = 2 mW * f1, so with a
+1 mW limit the power constraint cuts the front at f1 = 0.5. L and d do not enter the objectives,
+so the geometric constraint 3 d <= L removes no front point. Designs with u_E > 0.9 are
+"invalid" (NaN results, violation 10 (u_E - 0.9)), which exercises the invalid-design path
+without moving the front (it lies at u_E = 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fin_designer.design import GENE_LOWER, GENE_UPPER
+
+POWER_SCALE_W = 2.0e-3
+INVALID_ABOVE = 0.9
+
+
+def zdt1(genes, robot=None) -> dict[str, np.ndarray]:
+    """ZDT1 in the fin genome (see the module doc); genes (n, 6) SI -> dict of (n,) arrays."""
+    genes = np.asarray(genes, dtype=float)
+    u = (genes - GENE_LOWER) / (GENE_UPPER - GENE_LOWER)
+    f1 = u[:, 0]
+    g = 1.0 + 9.0 * np.mean(u[:, [1, 4, 5]], axis=1)
+    f2 = g * (1.0 - np.sqrt(f1 / g))
+    invalid = u[:, 4] > INVALID_ABOVE
+    nan = np.where(invalid, np.nan, 1.0)
+    return {
+        "speed_m_s": (1.1 - f1) * nan,
+        "efficiency": (1.1 - f2) * nan,
+        "power_W": POWER_SCALE_W * f1 * nan,
+        "violation": np.where(invalid, 10.0 * (u[:, 4] - INVALID_ABOVE), 0.0),
+    }
+
+
+def zdt1_hypervolume(f1_max: float = 0.5, ref: float = 1.1) -> float:
+    """Exact hypervolume of ZDT1's front f2 = 1 - sqrt(f1), 0 <= f1 <= f1_max, reference (ref, ref).
+
+    Integral of (ref - 1 + sqrt f1) over [0, f1_max] plus the rectangle right of the front's end.
+    """
+    strip = (ref - 1.0) * f1_max + (2.0 / 3.0) * f1_max ** 1.5
+    return strip + (ref - f1_max) * (ref - 1.0 + np.sqrt(f1_max))

@@ -1,0 +1,111 @@
+"""The pymoo problem: g <= 0 forms, invalid designs, vectorised == row by row, store round trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fin_designer.design import GENE_LOWER, GENE_UPPER
+from fin_designer.errors import InputError, StudyError
+from fin_designer.optimize.evaluation import evaluate_batch, to_evaluation
+from fin_designer.optimize.operators import make_algorithm
+from fin_designer.optimize.problem import FinProblem, ProblemSpec, objectives_and_constraints
+from fin_designer.optimize.testproblems import zdt1
+from fin_designer.robot import RobotProfile
+
+PATH = "fin_designer.optimize.testproblems:zdt1"
+
+
+def genes_from_unit(u):
+    return GENE_LOWER + np.asarray(u) * (GENE_UPPER - GENE_LOWER)
+
+
+def ev_of(speed, eff, power, violation):
+    n = len(speed)
+    return to_evaluation({"speed_m_s": speed, "efficiency": eff, "power_W": power, "violation": violation}, n)
+
+
+def test_constraints_are_g_le_0_with_the_paper_meaning():
+    spec = ProblemSpec(max_power_W=1e-3)
+    genes = genes_from_unit(np.full((3, 6), 0.5))
+    genes[:, 2] = [0.09, 0.06, 0.12]  # L
+    genes[:, 3] = [0.03, 0.03, 0.03]  # d: 3d = 9 cm -> boundary, violated, satisfied
+    ev = ev_of([0.05, 0.04, 0.03], [0.4, 0.3, 0.2], [1e-3, 0.5e-3, 2e-3], [0.0, 0.0, 0.0])
+    F, G = objectives_and_constraints(spec, genes, ev)
+    np.testing.assert_allclose(F, [[-0.05, -0.4], [-0.04, -0.3], [-0.03, -0.2]])
+    np.testing.assert_allclose(G[:, 0], [0.0, 0.5, -0.25], atol=1e-12)   # 3d/L - 1
+    np.testing.assert_allclose(G[:, 1], [0.0, -0.5, 1.0], atol=1e-12)    # P/MAX - 1
+    np.testing.assert_array_equal(G[:, 2], [0.0, 0.0, 0.0])
+
+
+def test_invalid_designs_get_fixed_finite_objectives_and_a_violation():
+    spec = ProblemSpec()
+    genes = genes_from_unit(np.full((2, 6), 0.1))
+    ev = ev_of([np.nan, 0.05], [np.nan, 0.3], [np.nan, 1e-4], [2.5, 0.0])
+    F, G = objectives_and_constraints(spec, genes, ev)
+    assert np.all(np.isfinite(F)) and np.all(np.isfinite(G))
+    np.testing.assert_array_equal(F[0], [0.0, 0.0])       # no speed, no efficiency
+    assert G[0, 2] == 2.5 and G[0, 1] == 0.0              # power unknown: left to the validity term
+    # Valid designs always beat the stand-in values of an invalid one.
+    assert np.all(F[1] < F[0])
+
+
+def test_evaluator_claiming_valid_but_returning_nan_is_made_infeasible():
+    F, G = objectives_and_constraints(ProblemSpec(), genes_from_unit(np.full((1, 6), 0.2)),
+                                      ev_of([np.nan], [0.2], [1e-4], [0.0]))
+    assert G[0, 2] >= 1.0
+
+
+def test_power_constraint_can_be_dropped_and_power_minimised():
+    spec = ProblemSpec(max_power_W=None, objectives=("speed", "power"))
+    assert spec.constraint_names == ("geometry", "validity")
+    F, G = objectives_and_constraints(spec, genes_from_unit(np.full((1, 6), 0.2)), ev_of([0.05], [0.3], [2e-3], [0.0]))
+    np.testing.assert_allclose(F, [[-0.05, 2e-3]])
+    assert G.shape == (1, 2)
+
+
+@pytest.mark.parametrize("bad", [dict(max_power_W=-1.0), dict(objectives=("speed",)), dict(objectives=("speed", "x"))])
+def test_bad_problem_settings_are_input_errors(bad):
+    with pytest.raises(InputError):
+        ProblemSpec(**bad)
+
+
+def test_modulus_bounds_replace_table_i_only_for_e():
+    spec = ProblemSpec.with_modulus_bounds((0.3e9, 2.2e9))
+    assert spec.lower[4] == 0.3e9 and spec.upper[4] == 2.2e9
+    assert spec.lower[:4] == tuple(GENE_LOWER[:4]) and spec.upper[5] == GENE_UPPER[5]
+    with pytest.raises(InputError, match="modulus bounds"):
+        ProblemSpec.with_modulus_bounds((2e9, 1e9))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.lists(st.floats(0, 1), min_size=6, max_size=6), min_size=1, max_size=12))
+def test_vectorised_evaluation_equals_row_by_row(units):
+    genes = genes_from_unit(units)
+    robot = RobotProfile()
+    problem = FinProblem(ProblemSpec(), lambda x: evaluate_batch(PATH, robot, x))
+    out = problem.evaluate(genes, return_as_dictionary=True)
+    for i, row in enumerate(genes):
+        one = problem.evaluate(row[None, :], return_as_dictionary=True)
+        np.testing.assert_array_equal(one["F"][0], out["F"][i])
+        np.testing.assert_array_equal(one["G"][0], out["G"][i])
+
+
+def test_operators_are_the_papers():
+    alg = make_algorithm(200)
+    mut, cx = alg.mating.mutation, alg.mating.crossover
+    assert (cx.prob.value, cx.eta.value) == (0.9, 10.0)
+    assert (mut.prob.value, mut.prob_var.value, mut.eta.value) == (1.0, 0.33, 10.0)
+    assert alg.pop_size == 200
+
+
+def test_evaluator_results_are_checked():
+    with pytest.raises(StudyError, match="violation"):
+        to_evaluation({"speed_m_s": [1.0], "efficiency": [1.0], "power_W": [1.0]}, 1)
+    with pytest.raises(StudyError, match="shape"):
+        to_evaluation({"speed_m_s": [1.0, 2.0], "efficiency": [1.0], "power_W": [1.0], "violation": [0.0]}, 1)
+    with pytest.raises(StudyError, match="cannot import"):
+        evaluate_batch("no_such_module_xyz:f", RobotProfile(), np.zeros((1, 6)))
+    assert zdt1(genes_from_unit(np.zeros((1, 6))))["violation"][0] == 0.0
