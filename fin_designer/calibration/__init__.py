@@ -21,9 +21,12 @@ from fin_designer.calibration.model import (
     load_calibration,
     save_calibration,
 )
+from fin_designer.calibration.run import CalibrationResult, calibrate_file
 
 __all__ = [
     "Calibration",
+    "CalibrationResult",
+    "calibrate_file",
     "CoreChoice",
     "SpecimenSummary",
     "calibration_to_toml_dict",

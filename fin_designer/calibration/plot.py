@@ -1,0 +1,48 @@
+"""Fig. 6 of the paper: specimen modulus vs inner-layer thickness, with the fitted curve(s).
+
+Rendered to bytes in memory (no pyplot state, no file) so the caller can write it atomically,
+and only after everything else has succeeded. Axes in mm and GPa (a user-facing figure).
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from fin_designer.calibration.curves import build_curve
+from fin_designer.errors import InputError
+
+FORMATS = (".png", ".pdf", ".svg")
+_STYLE = {"three-layer": "-", "linear": "--", "monotone": ":"}
+
+
+def render_fig6(cal, candidates: dict, suffix: str) -> bytes:
+    """Image bytes (format from ``suffix``): means +- std of each specimen, every fitted curve."""
+    suffix = suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError(f"--plot file must end in {', '.join(FORMATS)}, got {suffix or 'no extension'!r}")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.2), dpi=150)
+    ax = fig.add_subplot()
+    t = np.array([s.t_inner_m for s in cal.specimens]) * 1e3
+    E = np.array([s.E_Pa for s in cal.specimens]) / 1e9
+    sd = np.array([s.E_std_Pa for s in cal.specimens]) / 1e9
+    ax.errorbar(t, E, yerr=sd, fmt="o", color="k", capsize=3, label="specimen mean +- std")
+    grid = np.linspace(cal.t_inner_min_m, cal.t_inner_max_m, 200)
+    for kind, fit in candidates.items():
+        if fit.error:
+            continue
+        curve = build_curve(kind, fit.params, cal.total_thickness_m)
+        chosen = kind == cal.kind
+        ax.plot(grid * 1e3, np.asarray(curve.modulus(grid)) / 1e9, _STYLE.get(kind, "-"),
+                lw=2.0 if chosen else 1.0, label=f"{kind} (RMSE {fit.rmse_Pa / 1e6:.2f} MPa)" + (" [chosen]" if chosen else ""))
+    ax.set_xlabel("inner (VeroWhitePlus) layer thickness t_inner [mm]")
+    ax.set_ylabel("effective modulus E [GPa]")
+    ax.set_title(f"Printer calibration ({cal.total_thickness_m * 1e3:.3g} mm three-layer fin)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=suffix[1:], bbox_inches="tight", metadata={"Date": None} if suffix == ".pdf" else None)
+    return buf.getvalue()

@@ -1,0 +1,168 @@
+"""The calibrate command as one library call: CSV -> fits -> Calibration -> file (+ Fig. 6).
+
+Everything that can fail (reading, fitting, plotting to memory) happens before anything is
+written, and files are written atomically, so bad input never leaves a half-written output.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer import paths
+from fin_designer.calibration.curves import KINDS
+from fin_designer.calibration.fit import CurveFit, ReplicateFit, choose, fit_curve, fit_replicate, summarize
+from fin_designer.calibration.loadcell import read_loadcell
+from fin_designer.calibration.model import Calibration, save_calibration
+from fin_designer.errors import InputError
+from fin_designer.fileio import atomic_write_bytes, sha256_file
+from fin_designer.materials import load_printer
+
+MODELS = ("auto", *KINDS)
+DEFLECTION_LIMIT = 0.1  # w/L above this: the small-deflection Eq. 7 under-reads E
+CV_LIMIT = 0.25  # replicate coefficient of variation above this: suspect specimen
+R2_LIMIT = 0.98
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """What ``fin-designer calibrate`` computed and wrote."""
+
+    calibration: Calibration
+    replicates: tuple[ReplicateFit, ...]
+    candidates: dict
+    reason: str
+    warnings: tuple[str, ...]
+    written: Path | None
+    plot_written: Path | None
+
+    def as_json(self) -> dict:
+        """The --json output, SI (key names carry the units)."""
+        cal = self.calibration
+        chosen = self.candidates[cal.kind]
+        model = {"kind": cal.kind, "total_thickness_mm": cal.total_thickness_m * 1e3,
+                 "rmse_Pa": chosen.rmse_Pa, "relative_rmse": chosen.relative_rmse,
+                 "loo_relative_rmse": chosen.loo_relative_rmse, "params": dict(cal.params), "reason": self.reason}
+        if cal.kind == "three-layer":
+            model["E_skin_Pa"] = cal.params["E_skin_Pa"]
+            model["E_core_Pa"] = cal.params["E_core_Pa"]
+        return {
+            "specimens": [{"specimen": s.specimen, "t_inner_mm": s.t_inner_m * 1e3, "E_Pa": s.E_Pa,
+                           "E_std_Pa": s.E_std_Pa, "replicates": s.replicates, "r2_min": s.r2_min}
+                          for s in cal.specimens],
+            "replicates": [{"specimen": r.specimen, "replicate": r.replicate, "n_points": r.n_points,
+                            "stiffness_N_m": r.stiffness_N_m, "intercept_N": r.intercept_N, "r2": r.r2,
+                            "E_Pa": r.modulus_Pa, "deflection_ratio": r.deflection_ratio} for r in self.replicates],
+            "model": model,
+            "candidates": {k: f.as_dict() for k, f in self.candidates.items()},
+            "printable_range_Pa": list(cal.printable_range_Pa),
+            "t_inner_range_mm": [cal.t_inner_min_m * 1e3, cal.t_inner_max_m * 1e3],
+            "layer_pitch_um": cal.layer_pitch_m * 1e6,
+            "layer_range": list(cal.layer_range),
+            "source": {"path": cal.source_path, "sha256": cal.source_sha256},
+            "warnings": list(self.warnings),
+            "written": str(self.written) if self.written else None,
+            "plot": str(self.plot_written) if self.plot_written else None,
+        }
+
+
+def _display_path(path: Path) -> str:
+    """Relative to the project root when inside it (so shipped files do not embed a machine path)."""
+    try:
+        return path.resolve().relative_to(paths.project_root()).as_posix()
+    except ValueError:
+        return str(path.resolve())
+
+
+def _warnings(fits, specimens, printer, t_max, total) -> list[str]:
+    out = []
+    h = np.array([s.thickness_m for s in specimens])
+    if abs(h.mean() - total) > 0.05 * total:
+        out.append(f"specimens average {h.mean() * 1e3:.3f} mm thick but the calibration uses the whole-layer "
+                   f"{total * 1e3:.3f} mm; check the thickness column")
+    for f in fits:
+        where = f"specimen {f.specimen!r} replicate {f.replicate!r} (row {f.first_row})"
+        if f.deflection_ratio > DEFLECTION_LIMIT:
+            out.append(f"{where}: max deflection is {f.deflection_ratio:.2f} L (> {DEFLECTION_LIMIT} L); "
+                       f"Eq. 7 assumes small deflections, use smaller displacements")
+        if f.r2 < R2_LIMIT:
+            out.append(f"{where}: load/displacement fit R^2 = {f.r2:.3f}; check the ramp for slips")
+        if f.n_points < 3:
+            out.append(f"{where}: only {f.n_points} points; R^2 means nothing, record about 5")
+    for s in specimens:
+        cv = s.E_std_Pa / s.E_Pa if s.E_Pa > 0 else math.inf
+        if cv > CV_LIMIT:
+            out.append(f"specimen {s.specimen!r}: replicates disagree (E coefficient of variation {cv:.0%} > "
+                       f"{CV_LIMIT:.0%}); re-test it or check its clamp; fitted anyway")
+    if h.max() - h.min() > 0.05 * h.mean():
+        out.append(f"specimen thicknesses span {h.min() * 1e3:.3f}-{h.max() * 1e3:.3f} mm (> 5 %); the curve uses "
+                   f"one total thickness, {total * 1e3:.3f} mm")
+    skin = (total - t_max) / 2
+    if skin < printer.min_feature_m:
+        out.append(f"the thickest calibrated core ({t_max * 1e3:.3f} mm) leaves skins of {skin * 1e3:.3f} mm, "
+                   f"below the printer's ~{printer.min_feature_m * 1e3:.2g} mm reliable feature; such fins may print poorly")
+    return out
+
+
+def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | None = None,
+                   printer: str = "connex350", out: str | Path | None = None, plot: str | Path | None = None,
+                   write: bool = True, today: str | None = None) -> CalibrationResult:
+    """Fit a printer calibration to a load-cell CSV and (``write``) save it.
+
+    path : load-cell CSV (see :mod:`fin_designer.calibration.loadcell`).
+    model : "auto" (see :func:`fin_designer.calibration.fit.choose`) or a curve kind.
+    pitch_m : layer pitch to snap to, m; default the printer's ``layer_pitch_m`` (30e-6).
+        The calibration's total thickness is the specimens' mean measured thickness rounded to
+        whole layers of this pitch (the thickness the printer actually builds).
+    out : calibration file; default :func:`fin_designer.paths.default_calibration_path`.
+    plot : Fig. 6 image (.png, .pdf, .svg), drawn before anything is written.
+    today : ISO date to record (default: today).
+    """
+    if model not in MODELS:
+        raise InputError(f"unknown --model {model!r}; use one of {', '.join(MODELS)}")
+    if pitch_m is not None and not (math.isfinite(pitch_m) and pitch_m > 0):
+        raise InputError(f"layer pitch must be a positive number of um, got {pitch_m * 1e6:g}")
+    path = Path(path)
+    prn = load_printer(printer)
+    pitch = prn.layer_pitch_m if pitch_m is None else float(pitch_m)
+    reps = read_loadcell(path)
+    fits = tuple(fit_replicate(r) for r in reps)
+    specimens = summarize(reps, fits)
+    # The fin is printed at a whole number of layers; calipers read the specimens a little off it.
+    measured = float(np.mean([s.thickness_m for s in specimens]))
+    total = max(round(measured / pitch), 1) * pitch
+    candidates: dict[str, CurveFit] = {k: fit_curve(k, specimens, total) for k in KINDS}
+    kind, reason = choose(candidates, model)
+    t = [s.t_inner_m for s in specimens]
+    cal = Calibration(kind=kind, params=candidates[kind].params, total_thickness_m=total, layer_pitch_m=pitch,
+                      t_inner_min_m=min(t), t_inner_max_m=max(t), source_path=_display_path(path),
+                      source_sha256=sha256_file(path), created=today or datetime.date.today().isoformat(),
+                      printer=prn.name, specimens=specimens,
+                      fit_quality={"chosen": kind, "reason": reason, **candidates[kind].as_dict(),
+                                   "candidates": {k: f.as_dict() for k, f in candidates.items()}})
+    warnings = _warnings(fits, specimens, prn, max(t), total)
+    image = None
+    if plot is not None:
+        from fin_designer.calibration.plot import render_fig6
+
+        image = render_fig6(cal, candidates, Path(plot).suffix)
+    written = plot_written = None
+    if write:
+        target = Path(out) if out is not None else paths.default_calibration_path()
+        written = save_calibration(target, cal, header=_header(cal))
+    if image is not None:
+        plot_written = atomic_write_bytes(plot, image)
+    return CalibrationResult(cal, fits, candidates, reason, tuple(warnings), written, plot_written)
+
+
+def _header(cal: Calibration) -> str:
+    lo, hi = cal.printable_range_Pa
+    return (f"fin-designer printer calibration: written by `fin-designer calibrate {cal.source_path}`; do not edit,\n"
+            f"re-run the command instead. SI units; every key carries its unit.\n"
+            f"Model {cal.kind}; printable E {lo / 1e9:.4g}-{hi / 1e9:.4g} GPa for t_inner "
+            f"{cal.t_inner_min_m * 1e3:.4g}-{cal.t_inner_max_m * 1e3:.4g} mm (no extrapolation),\n"
+            f"snapped to {cal.layer_pitch_m * 1e6:.3g} um layers. See docs/calibration.md.")

@@ -1,0 +1,70 @@
+"""`fin-designer calibrate`: fit the printer calibration from cantilever load-cell data."""
+
+from __future__ import annotations
+
+import sys
+
+from fin_designer.cli._common import number, print_json, table
+
+NAME = "calibrate"
+ORDER = 60
+HELP = "fit modulus vs inner-layer thickness from load-cell CSV; write the printer calibration"
+DESCRIPTION = (
+    "Read cantilever bending tests (CSV: specimen, t_inner_mm, replicate, length_mm, width_mm, thickness_mm, "
+    "displacement_mm, load_N), fit each replicate's stiffness and modulus (paper Eq. 7), fit the effective "
+    "modulus vs inner-layer thickness curve (three-layer law, straight line or monotone), and write the "
+    "calibration TOML that geometry and export use. No extrapolation beyond the tested t_inner range."
+)
+
+
+def add_arguments(parser):
+    parser.add_argument("csv", metavar="CSV", help="load-cell CSV (units in the column names; mm and N)")
+    parser.add_argument("--model", choices=("auto", "three-layer", "linear", "monotone"), default="auto",
+                        help="curve of E vs t_inner; auto keeps the three-layer law unless another model predicts "
+                             "held-out specimens clearly better (default: auto)")
+    parser.add_argument("--pitch", type=number("positive"), metavar="UM",
+                        help="layer pitch to snap t_inner to, um (default: the printer's Digital Material pitch, 30 um)")
+    parser.add_argument("--printer", default="connex350", metavar="NAME",
+                        help="printer file materials/NAME.toml (default: connex350)")
+    parser.add_argument("--out", metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")
+    parser.add_argument("--plot", metavar="FILE", help="also draw Fig. 6 (specimen moduli, fitted curves) to FILE (.png/.pdf/.svg)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON in SI units (Pa, m) instead of a table")
+
+
+def run(args) -> int:
+    from fin_designer.calibration.run import calibrate_file
+
+    res = calibrate_file(args.csv, model=args.model, pitch_m=None if args.pitch is None else args.pitch * 1e-6,
+                         printer=args.printer, out=args.out, plot=args.plot)
+    for w in res.warnings:
+        print(f"fin-designer: warning: {w}", file=sys.stderr)
+    if args.json:
+        print_json(res.as_json())
+        return 0
+    cal = res.calibration
+    rows = [{"specimen": s.specimen, "t": s.t_inner_m * 1e3, "n": s.replicates, "E": s.E_Pa / 1e9,
+             "sd": s.E_std_Pa / 1e9, "fit": cal.modulus_at(s.t_inner_m) / 1e9, "r2": s.r2_min} for s in cal.specimens]
+    print(table(rows, [("specimen", "specimen", "s"), ("t", "t_inner_mm", ".3f"), ("n", "replicates", "d"),
+                       ("E", "E_GPa", ".4f"), ("sd", "E_std_GPa", ".4f"), ("fit", "fit_GPa", ".4f"), ("r2", "R2_min", ".4f")]))
+    print()
+    cand = [{"kind": k, "rmse": f.rmse_Pa / 1e6, "rel": f.relative_rmse * 100, "loo": f.loo_relative_rmse * 100,
+             "note": ("chosen" if k == cal.kind else "") if not f.error else f.error}
+            for k, f in res.candidates.items()]
+    print(table(cand, [("kind", "model", "s"), ("rmse", "RMSE_MPa", ".3f"), ("rel", "rel_RMSE_%", ".1f"),
+                       ("loo", "LOO_rel_RMSE_%", ".1f"), ("note", "", "s")]))
+    lo, hi = cal.printable_range_Pa
+    p = cal.params
+    if cal.kind == "three-layer":
+        print(f"\nmodel: three-layer, E_skin {p['E_skin_Pa'] / 1e6:.3f} MPa, E_core {p['E_core_Pa'] / 1e9:.4f} GPa, "
+              f"t {cal.total_thickness_m * 1e3:.3f} mm")
+    else:
+        print(f"\nmodel: {cal.kind}")
+    print(f"why: {res.reason}")
+    print(f"printable: E {lo / 1e9:.4f}-{hi / 1e9:.4f} GPa for t_inner {cal.t_inner_min_m * 1e3:.3f}-"
+          f"{cal.t_inner_max_m * 1e3:.3f} mm ({cal.layer_range[0]}-{cal.layer_range[1]} layers of "
+          f"{cal.layer_pitch_m * 1e6:.3g} um)")
+    if res.written:
+        print(f"wrote {res.written}")
+    if res.plot_written:
+        print(f"wrote {res.plot_written}")
+    return 0
