@@ -107,7 +107,8 @@ def _number(path, text: str, row: int, column: str, factor: float) -> float:
     if not math.isfinite(value):
         raise DataFileError(path, f"{text.strip()!r} is not a finite number; remove the point or measure it again",
                             row=row, column=column)
-    return value * factor
+    # 15 significant digits drop the binary noise of the unit factor (1.05 * 1e-3 -> 0.00105)
+    return float(f"{value * factor:.15g}")
 
 
 def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:

@@ -128,13 +128,13 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
         raise InputError(f"layer pitch must be a positive number of um, got {pitch_m * 1e6:g}")
     path = Path(path)
     prn = load_printer(printer)
-    pitch = prn.layer_pitch_m if pitch_m is None else float(pitch_m)
+    pitch = float(f"{prn.layer_pitch_m if pitch_m is None else pitch_m:.12g}")  # 30 * 1e-6 -> 3e-05
     reps = read_loadcell(path)
     fits = tuple(fit_replicate(r) for r in reps)
     specimens = summarize(reps, fits)
     # The fin is printed at a whole number of layers; calipers read the specimens a little off it.
     measured = float(np.mean([s.thickness_m for s in specimens]))
-    total = max(round(measured / pitch), 1) * pitch
+    total = float(f"{max(round(measured / pitch), 1) * pitch:.12g}")
     candidates: dict[str, CurveFit] = {k: fit_curve(k, specimens, total) for k in KINDS}
     kind, reason = choose(candidates, model)
     t = [s.t_inner_m for s in specimens]
