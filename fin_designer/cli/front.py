@@ -1,0 +1,51 @@
+"""`fin-designer front`: the combined Pareto front of a study, its figures and guideline numbers."""
+
+from __future__ import annotations
+
+from fin_designer.cli._common import print_json
+
+NAME = "front"
+ORDER = 31
+HELP = "combined Pareto front of a study: front.csv, guidelines.json, Figs. 7-10"
+DESCRIPTION = (
+    "Combine the replicates of a study: the non-dominated feasible designs of all final populations. Writes "
+    "STUDY/front.csv (SI columns) and STUDY/guidelines.json (length range, L/d ratio, where E, amplitude and "
+    "frequency converge, closeness to the power limit) and, with --figures, Figs. 7-10 of the paper as PNG."
+)
+
+
+def add_arguments(parser):
+    parser.add_argument("study", metavar="STUDY", help="study directory written by `fin-designer optimize`")
+    parser.add_argument("--figures", metavar="DIR", help="also write fig7_front.png .. fig10_parallel.png into DIR")
+    parser.add_argument("--json", action="store_true", help="print the guideline numbers as JSON")
+
+
+def run(args) -> int:
+    from fin_designer.optimize.front import write_front_outputs
+
+    front, stats, written = write_front_outputs(args.study, figures_dir=args.figures)
+    if args.json:
+        print_json({"guidelines": stats, "written": {k: str(v) for k, v in written.items()}})
+        return 0
+    if not front.complete:
+        print(f"note: the study stopped at generation {front.generations_done} of {front.settings.generations}")
+    print(f"front        {stats['n_front']} designs")
+    if stats["n_front"]:
+        L, r = stats["length_cm"], stats["length_to_height"]
+        print(f"speed        {stats['speed_cm_s']['min']:.3f}-{stats['speed_cm_s']['max']:.3f} cm/s, "
+              f"efficiency {stats['efficiency']['min']:.3f}-{stats['efficiency']['max']:.3f}")
+        print(f"length       {L['min']:.2f}-{L['max']:.2f} cm (median {L['median']:.2f}); "
+              f"L/d mean {r['mean']:.2f}, median {r['median']:.2f}")
+        for key, label in (("modulus_GPa", "E (GPa)"), ("amplitude_rad", "A (rad)"), ("frequency_Hz", "F (Hz)"),
+                           ("damping_ratio", "zeta")):
+            g = stats[key]
+            print(f"{label:<12} median {g['median']:.3g}, quartiles {g['q1']:.3g}-{g['q3']:.3g} "
+                  f"(bounds {g['bound_low']:.3g}-{g['bound_high']:.3g})")
+        if "power" in stats:
+            p = stats["power"]
+            share = [v for k, v in p.items() if k.startswith("share_above")][0]
+            print(f"power        median {p['fraction_of_limit_median']:.2f} of MAX_POWER {p['max_power_mW']:.4g} mW; "
+                  f"{share * 100:.0f} % of the front above 95 %")
+    for name, path in written.items():
+        print(f"wrote        {path}")
+    return 0

@@ -1,0 +1,83 @@
+"""`fin-designer optimize`: run or resume the NSGA-II design study."""
+
+from __future__ import annotations
+
+from fin_designer.cli._common import count, number, print_json
+
+NAME = "optimize"
+ORDER = 30
+HELP = "run (or --resume) the NSGA-II study of speed vs efficiency; results in a SQLite study store"
+DESCRIPTION = (
+    "Evolve fin designs (six genes, Table I bounds; the modulus bounded by the printable range of the "
+    "calibration when one exists) with NSGA-II (SBX 0.9/eta 10, PM prob_var 0.33/eta 10) to maximise speed "
+    "and efficiency subject to 3 d <= L, power <= MAX_POWER and model validity. Replicates run in lockstep; "
+    "every generation is committed to STUDY/study.sqlite, so an interrupted run continues exactly with --resume. "
+    "Flags left out on --resume keep the stored values."
+)
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", required=True, metavar="DIR", help="study directory, e.g. studies/paper")
+    parser.add_argument("--population", type=count, metavar="N", help="designs per generation (default 200)")
+    parser.add_argument("--generations", type=lambda t: count(t) if t != "0" else 0, metavar="N",
+                        help="evolved generations after the random initial one (default 500)")
+    parser.add_argument("--replicates", type=count, metavar="N", help="independent runs (default 20)")
+    parser.add_argument("--seed", type=int, metavar="S", help="master random seed (default: random, recorded in the study)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=count, metavar="N", help="local worker processes (default: CPU count; 1 = in-process)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="evaluate on this Dask distributed scheduler")
+    parser.add_argument("--resume", action="store_true", help="continue the study in --out (it may also be extended "
+                        "with a larger --generations)")
+    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    parser.add_argument("--max-power", type=number("positive"), metavar="MW",
+                        help="power limit MAX_POWER, mW (default: the robot profile's limits.max_power_W)")
+    cal = parser.add_mutually_exclusive_group()
+    cal.add_argument("--calibration", metavar="FILE", help="bound the modulus by this calibration's printable range "
+                     "(default: calibration/calibration.toml when present)")
+    cal.add_argument("--no-calibration", action="store_true", help="use Table I's modulus range, 0.1-3 GPa")
+    parser.add_argument("--evaluator", metavar="MODULE:FUNCTION",
+                        help="evaluate designs with this function instead of the simulator "
+                             "(e.g. fin_designer.optimize.testproblems:zdt1, to check the tooling)")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
+
+
+def run(args) -> int:
+    from fin_designer.design import GENE_LOWER, GENE_UPPER
+    from fin_designer.optimize.bounds import calibrated_modulus_bounds
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.optimize.store import db_path
+    from fin_designer.robot import load_robot
+
+    resuming = args.resume and db_path(args.out).exists()
+    if args.no_calibration:
+        bounds = (float(GENE_LOWER[4]), float(GENE_UPPER[4]))
+    elif args.calibration or not resuming:
+        bounds = calibrated_modulus_bounds(args.calibration)
+    else:
+        bounds = None
+    info = run_study(
+        args.out, population=args.population, generations=args.generations, replicates=args.replicates,
+        seed=args.seed, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+        robot=None if args.robot is None else load_robot(args.robot),
+        max_power_W=None if args.max_power is None else args.max_power * 1e-3,
+        modulus_bounds_Pa=bounds, evaluate=args.evaluator, progress=True)
+    s = info.settings
+    if args.json:
+        print_json({"study_dir": info.study_dir, "settings": s.as_dict(), "generations_done": info.generations_done,
+                    "resumed_from": info.resumed_from, "complete": info.complete, "n_evaluated": info.n_evaluated,
+                    "best_speed_m_s": info.best_speed_m_s, "best_efficiency": info.best_efficiency,
+                    "hypervolume_m_s": info.hypervolume, "executor": info.executor, "elapsed_s": info.elapsed_s})
+        return 0
+    speed = "-" if info.best_speed_m_s is None else f"{info.best_speed_m_s * 100:.3f} cm/s"
+    eff = "-" if info.best_efficiency is None else f"{info.best_efficiency:.4f}"
+    lo, hi = s.problem.lower[4], s.problem.upper[4]
+    limit = "none" if s.problem.max_power_W is None else f"{s.problem.max_power_W * 1e3:.4g} mW"
+    print(f"study        {info.study_dir}")
+    print(f"settings     population {s.population}, generations {s.generations}, replicates {s.replicates}, seed {s.seed}")
+    print(f"problem      E {lo * 1e-9:.4g}-{hi * 1e-9:.4g} GPa, MAX_POWER {limit}, evaluator {s.evaluator}")
+    print(f"progress     generation {info.generations_done}/{s.generations}"
+          + (f" (resumed after {info.resumed_from})" if info.resumed_from >= 0 else "")
+          + f", {info.n_evaluated} designs evaluated, {info.elapsed_s:.1f} s on {info.executor}")
+    print(f"best         speed {speed}, efficiency {eff}, hypervolume {info.hypervolume:.4g} m/s")
+    print(f"next         fin-designer front {info.study_dir} --figures {info.study_dir}/figures")
+    return 0

@@ -1,0 +1,152 @@
+"""The combined Pareto front of a study and the design-guideline statistics of the paper.
+
+Combined front (as the paper combines its replicates' fronts, section III-E): the non-dominated
+set of the feasible designs in the *final populations* of all replicates. NSGA-II is elitist, so a
+final population holds its replicate's front; designs that were dominated and dropped earlier
+are not candidates. "All feasible" (Fig. 8) means every feasible design ever evaluated.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.design import GENE_NAMES
+from fin_designer.errors import StudyError
+from fin_designer.fileio import atomic_write_text
+from fin_designer.optimize.evaluation import FIELDS
+from fin_designer.optimize.state import StudySettings
+from fin_designer.optimize.store import StudyStore
+
+FRONT_CSV = "front.csv"
+GUIDELINES_JSON = "guidelines.json"
+NEAR_LIMIT = 0.95  # a design "sits at the power limit" above this fraction of MAX_POWER
+
+
+@dataclass(frozen=True)
+class Front:
+    """The combined front, sorted by speed descending. Arrays have shape (n,) or (n, 6) for genes.
+
+    ``columns`` holds the stored individual columns (SI) of the front designs; ``feasible_all``
+    those of every feasible design of the study (for Fig. 8).
+    """
+
+    study_dir: Path
+    settings: StudySettings
+    generations_done: int
+    columns: dict[str, np.ndarray]
+    feasible_all: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.columns["id"])
+
+    @property
+    def genes(self) -> np.ndarray:
+        return np.column_stack([self.columns[g] for g in GENE_NAMES])
+
+    @property
+    def complete(self) -> bool:
+        return self.generations_done >= self.settings.generations
+
+
+def non_dominated(F: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``F`` (minimisation); exact duplicates kept once."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    if len(F) == 0:
+        return np.zeros(0, dtype=int)
+    front = NonDominatedSorting().do(F, only_non_dominated_front=True)
+    _, first = np.unique(F[front], axis=0, return_index=True)
+    return np.sort(front[first])
+
+
+def combined_front(study_dir) -> Front:
+    """Read a study and return its combined front (see the module doc)."""
+    study_dir = Path(study_dir)
+    store = StudyStore.open(study_dir)
+    try:
+        settings = StudySettings.from_dict(store.meta()["settings"])
+        done = store.last_generation()
+        if done < 0:
+            raise StudyError(f"{study_dir} has no finished generation yet; run `fin-designer optimize --out "
+                             f"{study_dir} --resume`")
+        final_ids = store.final_population_ids()
+        feas = store.individuals("WHERE feasible = 1")
+    finally:
+        store.close()
+    in_final = np.isin(feas["id"], final_ids)
+    final = {k: v[in_final] for k, v in feas.items()}
+    n_obj = len(settings.problem.objectives)
+    F = np.column_stack([final[f"f{j + 1}"] for j in range(n_obj)]) if len(final["id"]) else np.zeros((0, n_obj))
+    idx = non_dominated(F)
+    idx = idx[np.argsort(-final["speed_m_s"][idx], kind="stable")]
+    return Front(study_dir, settings, done, {k: v[idx] for k, v in final.items()}, feas)
+
+
+def guidelines(front: Front) -> dict:
+    """The paper's design-guideline numbers (section IV) from the front, in display units."""
+    c = front.columns
+    if len(front) == 0:
+        return {"n_front": 0}
+    L_cm, d_cm = c["length_m"] * 100, c["height_m"] * 100
+    ratio = c["length_m"] / c["height_m"]
+    p = front.settings.problem
+
+    def spread(values, lo, hi):
+        q1, med, q3 = np.percentile(values, [25, 50, 75])
+        return {"min": float(values.min()), "q1": float(q1), "median": float(med), "q3": float(q3),
+                "max": float(values.max()), "bound_low": lo, "bound_high": hi,
+                "median_position_in_bounds": float((med - lo) / (hi - lo))}
+
+    out = {
+        "n_front": len(front), "complete": front.complete, "generations_done": front.generations_done,
+        "front_source": "non-dominated feasible designs of all replicates' final populations",
+        "speed_cm_s": {"min": float(c["speed_m_s"].min() * 100), "max": float(c["speed_m_s"].max() * 100)},
+        "efficiency": {"min": float(np.nanmin(c["efficiency"])), "max": float(np.nanmax(c["efficiency"]))},
+        "length_cm": spread(L_cm, p.lower[2] * 100, p.upper[2] * 100),
+        "height_cm": spread(d_cm, p.lower[3] * 100, p.upper[3] * 100),
+        "length_to_height": {"mean": float(ratio.mean()), "median": float(np.median(ratio)),
+                             "min": float(ratio.min()), "max": float(ratio.max())},
+        "modulus_GPa": spread(c["modulus_Pa"] * 1e-9, p.lower[4] * 1e-9, p.upper[4] * 1e-9),
+        "amplitude_rad": spread(c["amplitude_rad"], p.lower[0], p.upper[0]),
+        "frequency_Hz": spread(c["frequency_Hz"], p.lower[1], p.upper[1]),
+        "damping_ratio": spread(c["damping_ratio"], p.lower[5], p.upper[5]),
+    }
+    if p.max_power_W is not None:
+        frac = c["power_W"] / p.max_power_W
+        out["power"] = {"max_power_mW": p.max_power_W * 1e3, "fraction_of_limit_median": float(np.median(frac)),
+                        "fraction_of_limit_min": float(frac.min()),
+                        f"share_above_{NEAR_LIMIT:g}_of_limit": float(np.mean(frac > NEAR_LIMIT))}
+    return out
+
+
+def front_csv_text(front: Front) -> str:
+    """front.csv: one row per front design, SI columns with units in their names."""
+    names = ("id", "replicate", "generation", *GENE_NAMES, *FIELDS)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    for i in range(len(front)):
+        w.writerow([int(front.columns[n][i]) if n in ("id", "replicate", "generation") else repr(float(front.columns[n][i]))
+                    for n in names])
+    return buf.getvalue()
+
+
+def write_front_outputs(study_dir, figures_dir=None) -> tuple[Front, dict, dict[str, Path]]:
+    """Write front.csv and guidelines.json into the study (atomically) and, with ``figures_dir``,
+    Figs. 7-10. Returns (front, guideline numbers, {name: path written})."""
+    front = combined_front(study_dir)
+    stats = guidelines(front)
+    written = {"front_csv": atomic_write_text(front.study_dir / FRONT_CSV, front_csv_text(front)),
+               "guidelines_json": atomic_write_text(front.study_dir / GUIDELINES_JSON,
+                                                    json.dumps(stats, indent=2, allow_nan=False) + "\n")}
+    if figures_dir is not None:
+        from fin_designer.optimize.figures import write_figures
+
+        written.update(write_figures(front, Path(figures_dir)))
+    return front, stats, written

@@ -1,0 +1,98 @@
+"""`fin-designer optimize / front / select` on a tiny study with the analytic evaluator."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sqlite3
+import tomllib
+
+import numpy as np
+import pytest
+
+from fin_designer.solutions import load_solutions
+
+EVAL = "fin_designer.optimize.testproblems:zdt1"
+TINY = ["--population", "24", "--generations", "12", "--replicates", "2", "--seed", "4", "--workers", "1",
+        "--evaluator", EVAL, "--no-calibration"]
+
+
+@pytest.fixture
+def study(in_tmp_root, run_cli):
+    code, out, err = run_cli("optimize", "--out", "studies/t", *TINY)
+    assert code == 0, err
+    assert "generation 12/12" in out
+    return in_tmp_root / "studies" / "t"
+
+
+def test_front_writes_csv_guidelines_and_figures(study, run_cli):
+    code, out, err = run_cli("front", study, "--figures", study / "figs", "--json")
+    assert code == 0, err
+    stats = json.loads(out)["guidelines"]
+    with open(study / "front.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == stats["n_front"] > 3
+    speed = np.array([float(r["speed_m_s"]) for r in rows])
+    eff = np.array([float(r["efficiency"]) for r in rows])
+    # Sorted fastest first, and a real front: efficiency rises as speed falls, nothing dominated.
+    assert np.all(np.diff(speed) <= 0) and np.all(np.diff(eff) >= 0)
+    # Front designs are feasible final-population members in the store.
+    conn = sqlite3.connect(study / "study.sqlite")
+    ids = [int(r["id"]) for r in rows]
+    feasible = conn.execute(f"SELECT COUNT(*) FROM individuals i JOIN population p ON p.individual_id = i.id "
+                            f"WHERE i.feasible = 1 AND i.id IN ({','.join(map(str, ids))})").fetchone()[0]
+    assert feasible == len(set(ids))
+    ratio = np.array([float(r["length_m"]) / float(r["height_m"]) for r in rows])
+    assert stats["length_to_height"]["median"] == pytest.approx(np.median(ratio))
+    assert json.loads((study / "guidelines.json").read_text())["n_front"] == len(rows)
+    for name in ("fig7_front", "fig8_all_feasible", "fig9_length", "fig10_parallel"):
+        assert (study / "figs" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_select_names_fins_along_the_front(study, run_cli):
+    code, out, err = run_cli("select", study, "--count", "4")
+    assert code == 0, err
+    sols = load_solutions(study / "solutions.toml")
+    assert sols.names() == ["Fin1", "Fin2", "Fin3", "Fin4"]
+    speeds = [s.predicted["speed_m_s"] for s in sols.solutions]
+    assert speeds == sorted(speeds, reverse=True)
+    raw = tomllib.loads((study / "solutions.toml").read_text())
+    assert set(raw["solutions"][0]["predicted"]) >= {"speed_m_s", "efficiency", "power_W"}
+    # Fin1 is the fastest and Fin4 the most efficient design of the front.
+    code, out, _ = run_cli("front", study, "--json")
+    g = json.loads(out)["guidelines"]
+    assert speeds[0] * 100 == pytest.approx(g["speed_cm_s"]["max"])
+    assert sols.solutions[-1].predicted["efficiency"] == pytest.approx(g["efficiency"]["max"])
+
+
+def test_existing_study_without_resume_is_refused(study, run_cli):
+    code, out, err = run_cli("optimize", "--out", study, *TINY)
+    assert code != 0 and "--resume" in err and "Traceback" not in err
+
+
+def test_resume_with_different_settings_is_refused(study, run_cli):
+    code, _, err = run_cli("optimize", "--out", study, "--resume", "--population", "30")
+    assert code != 0 and "was created with population = 24" in err
+
+
+def test_resume_of_a_complete_study_changes_nothing(study, run_cli):
+    before = (study / "study.sqlite").stat().st_size
+    code, out, err = run_cli("optimize", "--out", study, "--resume")
+    assert code == 0, err and "generation 12/12" in out
+    conn = sqlite3.connect(study / "study.sqlite")
+    assert conn.execute("SELECT MAX(generation) FROM individuals").fetchone()[0] == 12
+    assert before > 0
+
+
+@pytest.mark.parametrize("command", ["front", "select"])
+def test_missing_study_is_one_clear_line(in_tmp_root, run_cli, command):
+    code, out, err = run_cli(command, "studies/nope")
+    assert code != 0
+    assert err.strip().count("\n") == 0 and "no study directory" in err and "fin-designer optimize" in err
+
+
+def test_bad_evaluator_is_one_clear_line(in_tmp_root, run_cli):
+    code, _, err = run_cli("optimize", "--out", "studies/x", *TINY[:-3], "--evaluator", "nowhere_xyz:f",
+                           "--no-calibration")
+    assert code != 0 and "cannot import evaluator module" in err
+    assert not (in_tmp_root / "studies" / "x").exists()  # nothing half-made to trip over on the retry
