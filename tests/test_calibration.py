@@ -212,3 +212,17 @@ def test_linear_model_on_linear_data(tmp_path):
 def test_bad_plot_extension_writes_nothing(in_tmp_root, run_cli):
     code, _, err = run_cli("calibrate", "data/loadcell.csv", "--out", "x.toml", "--plot", "fig.bmp")
     assert code != 0 and "--plot file must end in" in err and not (in_tmp_root / "x.toml").exists()
+
+
+def test_auto_switches_model_only_when_clearly_better(tmp_path):
+    # E proportional to t_inner (not cubic): line and monotone curve predict held-out specimens far better
+    rows = [HEADER]
+    for s, t in enumerate((0.3, 0.45, 0.6, 0.75, 0.9)):
+        for r in range(3):
+            for i in range(1, 6):
+                rows.append(f"S{s + 1},{t},{r + 1},100,20,1.2,{i * 1.5},{20 * t * i * 1.5e-3 * (1 + 0.01 * r):.7f}")
+    res = calibrate_file(_write(tmp_path, "\n".join(rows) + "\n"), write=False)
+    kind = res.calibration.kind
+    assert kind in ("linear", "monotone") and "clearly better" in res.reason
+    loo = {k: f.loo_relative_rmse for k, f in res.candidates.items()}
+    assert loo[kind] == min(loo.values()) and loo[kind] < 0.7 * loo["three-layer"]
