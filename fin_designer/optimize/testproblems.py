@@ -47,3 +47,17 @@ def zdt1_hypervolume(f1_max: float = 0.5, ref: float = 1.1) -> float:
     """
     strip = (ref - 1.0) * f1_max + (2.0 / 3.0) * f1_max ** 1.5
     return strip + (ref - f1_max) * (ref - 1.0 + np.sqrt(f1_max))
+
+
+def power_law(genes, robot=None) -> dict[str, np.ndarray]:
+    """Speed bought with power, for checking the MAX_POWER fit: with u the genes scaled to [0, 1],
+    speed = 0.1 m/s * sqrt(u_A), power = 2 mW * u_A * (1 + u_F), efficiency = 1 - u_A / 2.
+    The least power for a speed v is at u_F = 0: P(v) = 2 mW (v / 0.1 m/s)^2."""
+    genes = np.asarray(genes, dtype=float)
+    u = (genes - GENE_LOWER) / (GENE_UPPER - GENE_LOWER)
+    return {
+        "speed_m_s": 0.1 * np.sqrt(u[:, 0]),
+        "efficiency": 1.0 - u[:, 0] / 2.0,
+        "power_W": POWER_SCALE_W * u[:, 0] * (1.0 + u[:, 1]),
+        "violation": np.zeros(len(genes)),
+    }

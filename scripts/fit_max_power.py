@@ -1,0 +1,102 @@
+#!/usr/bin/env python
+"""Fit MAX_POWER, the power limit the paper "determined experimentally" but did not publish.
+
+Method (model.md section 5): run a small NSGA-II study maximising speed and minimising total fin
+power, with only the geometric (3 d <= L) and validity constraints. Its combined front is the
+largest speed reachable with a given power, v_max(P) (made monotone by a running maximum). The
+fitted MAX_POWER is the least power at which v_max reaches the paper's top speed, 5.8 cm/s,
+linearly interpolated between neighbouring front designs. With that limit, the speed-efficiency
+study's front tops out near 5.8 cm/s.
+
+    .venv/bin/python scripts/fit_max_power.py                       # simulator, ~minutes
+    .venv/bin/python scripts/fit_max_power.py --population 100 --generations 80 --workers 2
+
+Prints the value (mW) and the front it came from; record it in profiles/<robot>.toml
+[limits] max_power_W (in W) and in docs/study.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.errors import FinDesignerError, StudyError
+
+
+def power_for_speed(power_W: np.ndarray, speed_m_s: np.ndarray, target_m_s: float) -> float:
+    """Least power at which the best speed reachable with at most that power reaches ``target``.
+
+    ``power_W``, ``speed_m_s``: front designs, shape (n,). Linear interpolation between the two
+    designs around the crossing of the running-maximum speed curve.
+    """
+    order = np.argsort(power_W, kind="stable")
+    p, v = np.asarray(power_W, float)[order], np.maximum.accumulate(np.asarray(speed_m_s, float)[order])
+    if v[-1] < target_m_s:
+        raise StudyError(f"the fastest design found reaches {v[-1] * 100:.3f} cm/s, below the target "
+                         f"{target_m_s * 100:.3f} cm/s; run more generations or check the robot profile")
+    k = int(np.argmax(v >= target_m_s))
+    if k == 0:
+        return float(p[0])
+    return float(np.interp(target_m_s, [v[k - 1], v[k]], [p[k - 1], p[k]]))
+
+
+def fit(out_dir, *, target_cm_s=5.8, population=60, generations=40, replicates=2, seed=1, workers=None,
+        evaluate=None, modulus_bounds_Pa=None, robot=None, progress=True) -> dict:
+    """Run the (speed, power) study in ``out_dir`` and return the fitted limit and its evidence."""
+    from fin_designer.optimize.front import combined_front
+    from fin_designer.optimize.runner import run_study
+
+    info = run_study(out_dir, population=population, generations=generations, replicates=replicates, seed=seed,
+                     workers=workers, evaluate=evaluate, objectives=("speed", "power"), power_constraint=False,
+                     modulus_bounds_Pa=modulus_bounds_Pa, robot=robot, progress=progress)
+    front = combined_front(out_dir)
+    power, speed = front.columns["power_W"], front.columns["speed_m_s"]
+    limit = power_for_speed(power, speed, target_cm_s / 100)
+    return {"max_power_W": limit, "target_speed_m_s": target_cm_s / 100, "n_front": len(front),
+            "n_evaluated": info.n_evaluated, "front_power_W": power, "front_speed_m_s": speed,
+            "study_dir": Path(out_dir), "evaluator": info.settings.evaluator}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--target-speed", type=float, default=5.8, metavar="CM_S", help="top speed to reach, cm/s (paper: 5.8)")
+    ap.add_argument("--population", type=int, default=60, metavar="N", help="designs per generation (default 60)")
+    ap.add_argument("--generations", type=int, default=40, metavar="N", help="generations (default 40)")
+    ap.add_argument("--replicates", type=int, default=2, metavar="N", help="replicates (default 2)")
+    ap.add_argument("--seed", type=int, default=1, metavar="S", help="random seed (default 1)")
+    ap.add_argument("--workers", type=int, metavar="N", help="worker processes (default: CPU count)")
+    ap.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    ap.add_argument("--no-calibration", action="store_true", help="search Table I's modulus range, not the calibration's")
+    ap.add_argument("--evaluator", metavar="MODULE:FUNCTION", help="evaluator (default fin_designer.simulate:swim_batch)")
+    ap.add_argument("--out", metavar="DIR", help="keep the (speed, power) study here (default: a temporary directory)")
+    args = ap.parse_args(argv)
+    try:
+        from fin_designer.optimize.bounds import calibrated_modulus_bounds
+        from fin_designer.robot import load_robot
+
+        bounds = None if args.no_calibration else calibrated_modulus_bounds()
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(args.out) if args.out else Path(tmp) / "max-power"
+            res = fit(out, target_cm_s=args.target_speed, population=args.population, generations=args.generations,
+                      replicates=args.replicates, seed=args.seed, workers=args.workers, evaluate=args.evaluator,
+                      modulus_bounds_Pa=bounds, robot=None if args.robot is None else load_robot(args.robot))
+    except FinDesignerError as exc:
+        print(f"fit_max_power: error: {exc}", file=sys.stderr)
+        return 1
+    order = np.argsort(res["front_power_W"])
+    print(f"(speed, power) front of {res['n_front']} designs from {res['n_evaluated']} evaluations "
+          f"({args.replicates} replicates x {args.population} x {args.generations + 1} generations, seed {args.seed}, "
+          f"evaluator {res['evaluator']}):")
+    for i in order[:: max(1, len(order) // 12)]:
+        print(f"  power {res['front_power_W'][i] * 1e3:8.4f} mW   speed {res['front_speed_m_s'][i] * 100:7.3f} cm/s")
+    print(f"MAX_POWER = {res['max_power_W'] * 1e3:.4f} mW ({res['max_power_W']:.4e} W): the least power at which the "
+          f"best reachable speed is {args.target_speed} cm/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
