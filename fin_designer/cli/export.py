@@ -1,0 +1,106 @@
+"""`fin-designer export`: print files (3MF, per-material STL, STEP, build sheet, preview) for a fin."""
+
+from __future__ import annotations
+
+import argparse
+
+from fin_designer.cli._common import number, print_json
+
+NAME = "export"
+ORDER = 60
+HELP = "write print-ready files (3MF, STL per material, STEP, build sheet, PNG) for a named solution"
+DESCRIPTION = (
+    "Turn a named solution (or explicit genes) into print files in exports/<name>/: a lib3mf 3MF "
+    "with two materials, one STL per material (mm, positive coordinates, for Objet Studio), a "
+    "coloured STEP, a build sheet (JSON + Markdown) and a PNG preview. The core thickness comes "
+    "from the calibration (snapped to print layers); every file is re-read and checked, and "
+    "nothing is written unless all of it succeeds."
+)
+
+_MOTION = (("amplitude", "amplitude_rad", 1.0), ("frequency", "frequency_Hz", 1.0), ("damping", "damping_ratio", 1.0))
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--solution", metavar="NAME", help="named solution to export (e.g. Fin3)")
+    which.add_argument("--all", action="store_true", help="export every named solution of the solutions file")
+    p.add_argument("--solutions", metavar="FILE", help="named-solutions TOML (default studies/paper/solutions.toml)")
+    g = p.add_argument_group("explicit genes (instead of --solution)")
+    g.add_argument("--length", type=number("positive"), metavar="CM", help="fin length L, cm")
+    g.add_argument("--height", type=number("positive"), metavar="CM", help="fin height d, cm")
+    g.add_argument("--modulus", type=number("positive"), metavar="GPA", help="effective Young's modulus E, GPa")
+    g.add_argument("--amplitude", type=number("positive"), metavar="RAD", help="servo amplitude A, rad (optional)")
+    g.add_argument("--frequency", type=number("positive"), metavar="HZ", help="servo frequency F, Hz (optional)")
+    g.add_argument("--damping", type=number("nonnegative"), metavar="RATIO",
+                   help="damping ratio zeta, dimensionless (optional)")
+    g.add_argument("--name", default="Custom", help="name of the explicit design (default Custom)")
+    p.add_argument("--calibration", metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
+    p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    m = p.add_mutually_exclusive_group()
+    m.add_argument("--mount", metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
+    m.add_argument("--no-mount", action="store_true", help="no root mount tab (just the L x d fin)")
+    p.add_argument("--corner-radius", type=number("nonnegative"), default=0.0, metavar="MM",
+                   help="round the trailing-edge corners, mm (default 0: the model's rectangle, same area)")
+    p.add_argument("--no-step", action="store_true", help="skip the STEP file (the slow part)")
+    p.add_argument("--out", metavar="DIR", help="write DIR/<name>/ (default exports/<name>/)")
+    p.add_argument("--json", action="store_true", help="print what was written as JSON")
+
+
+def _explicit(args):
+    """A NamedSolution from the gene flags, plus the motion genes not given (box midpoints)."""
+    from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, FinDesign
+    from fin_designer.errors import InputError
+    from fin_designer.solutions import NamedSolution
+
+    missing = [f"--{n}" for n in ("length", "height", "modulus") if getattr(args, n) is None]
+    if missing:
+        raise InputError(f"explicit genes need {', '.join(missing)}; or pass --solution NAME / --all")
+    genes = {"length_m": args.length / 100.0, "height_m": args.height / 100.0, "modulus_Pa": args.modulus * 1e9}
+    not_given = []
+    for flag, gene, factor in _MOTION:
+        value = getattr(args, flag)
+        if value is None:
+            i = GENE_NAMES.index(gene)
+            value = 0.5 * (GENE_LOWER[i] + GENE_UPPER[i])
+            not_given.append(gene)
+        genes[gene] = value * factor
+    return NamedSolution(args.name, FinDesign(**genes)), tuple(not_given)
+
+
+def run(args) -> int:
+    from fin_designer.errors import InputError
+    from fin_designer.export import DEFAULT_MOUNT, export_solutions
+    from fin_designer.solutions import load_solutions
+
+    explicit = any(getattr(args, n) is not None for n in ("length", "height", "modulus"))
+    if explicit and (args.solution or args.all):
+        raise InputError("give either --solution/--all or explicit genes (--length/--height/--modulus), not both")
+    if not (explicit or args.solution or args.all):
+        raise InputError("say what to export: --solution NAME, --all, or --length CM --height CM --modulus GPA")
+    not_given: tuple[str, ...] = ()
+    if explicit:
+        solution, not_given = _explicit(args)
+        chosen, source = [solution], "explicit genes (command line)"
+    else:
+        sols = load_solutions(args.solutions)
+        chosen = list(sols.solutions) if args.all else [sols.get(args.solution)]
+        source = str(sols.path)
+    mount = None if args.no_mount else (args.mount or DEFAULT_MOUNT)
+    reports = export_solutions(chosen, args.out, calibration=args.calibration, robot=args.robot, mount=mount,
+                               step=not args.no_step, corner_radius_m=args.corner_radius / 1000.0,
+                               predict=not not_given, solution_source=source, not_given=not_given)
+    if args.json:
+        print_json({"exports": [r.as_dict() for r in reports]})
+        return 0
+    for r in reports:
+        lay = r.layup
+        print(f"{r.name}: wrote {r.directory}/")
+        print(f"  E {lay.modulus_target_Pa / 1e9:.3f} GPa -> core {lay.t_inner_m * 1e3:.3f} mm ({lay.core_layers} "
+              f"layers) -> {lay.modulus_achieved_Pa / 1e9:.3f} GPa ({lay.relative_error * 100:+.1f} %); "
+              f"skins {lay.skin_m * 1e3:.3f} mm")
+        print("  mass " + ", ".join(f"{m} {kg * 1e3:.2f} g" for m, kg in r.mass_kg.items()))
+        for f in r.files.values():
+            print(f"  {f.name}")
+        for w in r.warnings:
+            print(f"  warning: {w}")
+    return 0

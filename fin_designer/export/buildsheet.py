@@ -1,0 +1,97 @@
+"""The build sheet: everything needed to print, check and trace one fin (JSON + Markdown).
+
+The JSON is the record (SI keys with the unit in every name, plus mm/GPa/g copies where a person
+reads them); the Markdown renders the same dictionary for the print-room. Both are written from
+one dictionary so they cannot disagree.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from fin_designer.fileio import atomic_write_text
+
+SCHEMA = "fin-designer/build-sheet@1"
+
+
+def write_json(path: str | Path, sheet: dict) -> Path:
+    return atomic_write_text(path, json.dumps(sheet, indent=2, sort_keys=False, allow_nan=False) + "\n")
+
+
+def _row(*cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def to_markdown(sheet: dict) -> str:
+    """A human-readable rendering of the build-sheet dictionary."""
+    g, lay, pred = sheet["genes"], sheet["layup"], sheet["predicted"]
+    geo, prn, cal = sheet["geometry"], sheet["printer"], sheet["calibration"]
+    out = [f"# Build sheet: {sheet['name']}", "",
+           f"Solution from `{sheet['solution_source'] or 'explicit genes'}`, exported {sheet['created_utc']} "
+           f"by fin-designer {sheet['software']['fin-designer']}.", ""]
+    if sheet["warnings"]:
+        out += ["## Warnings", ""] + [f"- {w}" for w in sheet["warnings"]] + [""]
+    out += ["## Design (genes)", "", _row("gene", "value", "unit"), _row("---", "---:", "---")]
+    for key, value in g["display"].items():
+        name, _, unit = key.rpartition("_")
+        out.append(_row(name, f"{value:.6g}", unit if name else ""))
+    if g.get("not_given"):
+        out += ["", f"Not given (box midpoints used, no prediction): {', '.join(g['not_given'])}."]
+    out += ["", "## Predicted swimming", ""]
+    if pred.get("speed_m_s") is not None:
+        out += [_row("speed", "efficiency", "power"), _row("---:", "---:", "---:"),
+                _row(f"{pred['speed_m_s'] * 100:.3f} cm/s", _fmt(pred.get("efficiency"), ".3f"),
+                     f"{_fmt(pred.get('power_W') and pred['power_W'] * 1e3, '.3f')} mW"),
+                "", f"Source: {pred.get('source', '')}."]
+    else:
+        out.append(f"No prediction: {pred.get('source', '')}.")
+    out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
+            _row("quantity", "value"), _row("---", "---:"),
+            _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
+            _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
+                                     f"({lay['relative_error'] * 100:+.2f} %)"),
+            _row("core (VeroWhitePlus) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} layers "
+                                                 f"of {lay['layer_pitch_m'] * 1e6:.0f} um"),
+            _row("each skin (TangoBlackPlus)", f"{lay['skin_m'] * 1e3:.3f} mm = {lay['skin_layers']:.1f} layers"),
+            _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm"),
+            _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
+            "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
+            _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
+    for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
+        out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
+    out += ["", "## Geometry", "",
+            f"- Planform {geo['length_mm']:.2f} x {geo['height_mm']:.2f} mm (L x d), trailing-edge corner "
+            f"radius {geo['corner_radius_mm']:.2f} mm; lying flat, thickness along z.",
+            f"- Mount: {geo['mount']['description'] if geo['mount'] else 'none (--no-mount)'}.",
+            f"- Bounding box {geo['bounds_mm'][1][0]:.2f} x {geo['bounds_mm'][1][1]:.2f} x "
+            f"{geo['bounds_mm'][1][2]:.3f} mm from the origin.", "",
+            _row("body", "material", "volume mm^3"), _row("---", "---", "---:")]
+    for body in geo["bodies"]:
+        out.append(_row(body["name"], body["material"], f"{body['volume_mm3']:.3f}"))
+    out += ["", _row("material", "volume mm^3", "density kg/m^3", "mass g"), _row("---", "---:", "---:", "---:")]
+    for m, v in sheet["materials"].items():
+        out.append(_row(m, f"{v['volume_mm3']:.3f}", f"{v['density_kg_m3']:.0f}", f"{v['mass_g']:.4f}"))
+    out += ["", "## Printer", "",
+            f"- {prn['name']}: Digital Material mode, {prn['layer_pitch_m'] * 1e6:.0f} um layers, tray "
+            f"{' x '.join(f'{s * 1e3:.0f}' for s in prn['tray_size_m'])} mm, minimum feature "
+            f"{prn['min_feature_m'] * 1e3:.2f} mm.",
+            "- Objet Studio: insert the per-material STL files together as an assembly, units mm, "
+            "and give each file its material. GrabCAD Print: open the 3MF.", "",
+            "## Calibration", "",
+            f"- File `{cal['path']}` (sha256 `{cal['sha256']}`), kind {cal['kind']}, "
+            f"printable {cal['printable_range_Pa'][0] / 1e9:.4g}-{cal['printable_range_Pa'][1] / 1e9:.4g} GPa.",
+            f"- Fitted from `{cal['source_path']}` (sha256 `{cal['source_sha256']}`).", "",
+            "## Files", "", _row("file", "sha256"), _row("---", "---")]
+    for fname, digest in sheet["files"].items():
+        out.append(_row(fname, f"`{digest}`"))
+    out += ["", "## Software", "", ", ".join(f"{k} {v}" for k, v in sheet["software"].items()), ""]
+    return "\n".join(out)
+
+
+def write_markdown(path: str | Path, sheet: dict) -> Path:
+    return atomic_write_text(path, to_markdown(sheet))

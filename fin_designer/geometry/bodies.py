@@ -1,0 +1,115 @@
+"""The fin's solid bodies (manifold3d), built from ONE outline so layer interfaces coincide.
+
+Every layer is the same :class:`~fin_designer.geometry.outline.FinOutline` fin polygon extruded
+between two of the layup's interface heights (0, skin, skin + core, total). The extrusion is done
+at unit height and its two vertex planes are then *set* to the interface heights, so the top face
+of one layer and the bottom face of the next have bit-identical coordinates: no sliver gaps, no
+overlaps. The optional mount tab is the full-thickness tab polygon minus its bolt holes.
+
+Solids are in millimetres, the unit of every print format; the conversion from the SI outline
+happens here, once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import manifold3d as m3
+import numpy as np
+
+from fin_designer.errors import GeometryError
+from fin_designer.geometry.composite import Layup
+from fin_designer.geometry.outline import FinOutline
+
+MM_PER_M = 1000.0
+SKIN_MATERIAL = "TangoBlackPlus"
+CORE_MATERIAL = "VeroWhitePlus"
+
+
+@dataclass(frozen=True, eq=False)
+class Body:
+    """One printable body: a closed manifold solid of one material, mm.
+
+    name : 'skin_bottom', 'core', 'skin_top' or 'mount_tab'.
+    expected_volume_mm3 : analytic volume (outline area x layer thickness), mm^3.
+    """
+
+    name: str
+    material: str
+    solid: m3.Manifold = field(repr=False)
+    expected_volume_mm3: float
+
+    @property
+    def volume_mm3(self) -> float:
+        return float(self.solid.volume())
+
+    def mesh_mm(self) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (n, 3) float64 mm, triangles (m, 3) int64), outward-oriented."""
+        mesh = self.solid.to_mesh64()
+        return np.asarray(mesh.vert_properties[:, :3], dtype=float), np.asarray(mesh.tri_verts, dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class FinSolid:
+    """All bodies of one fin in one frame (mm, every coordinate >= 0, thickness along z)."""
+
+    bodies: tuple[Body, ...]
+    thickness_mm: float
+    outline: FinOutline = field(repr=False)
+
+    def materials(self) -> list[str]:
+        """Material names in first-use order (skin first)."""
+        seen: list[str] = []
+        for b in self.bodies:
+            if b.material not in seen:
+                seen.append(b.material)
+        return seen
+
+    def by_material(self, material: str) -> list[Body]:
+        return [b for b in self.bodies if b.material == material]
+
+    def material_solid(self, material: str) -> m3.Manifold:
+        """Union of a material's bodies (touching core + tab merge into one solid)."""
+        return m3.Manifold.batch_boolean([b.solid for b in self.by_material(material)], m3.OpType.Add)
+
+    def volume_by_material_mm3(self) -> dict[str, float]:
+        return {m: sum(b.volume_mm3 for b in self.by_material(m)) for m in self.materials()}
+
+    def bounds_mm(self) -> np.ndarray:
+        """[[xmin, ymin, zmin], [xmax, ymax, zmax]] over all bodies, mm."""
+        boxes = np.array([b.solid.bounding_box() for b in self.bodies])
+        return np.array([boxes[:, :3].min(axis=0), boxes[:, 3:].max(axis=0)])
+
+
+def _slab(polygons_mm: list[np.ndarray], z_lo_mm: float, z_hi_mm: float) -> m3.Manifold:
+    """Extrude polygons (outer CCW, holes CW) between two exact heights."""
+    section = m3.CrossSection([np.ascontiguousarray(p, dtype=float) for p in polygons_mm], m3.FillRule.Positive)
+
+    def place(v):
+        v = np.array(v, dtype=float)
+        v[:, 2] = np.where(v[:, 2] < 0.5, z_lo_mm, z_hi_mm)
+        return v
+
+    solid = m3.Manifold.extrude(section, 1.0).warp_batch(place)
+    if solid.status() != m3.Error.NoError or solid.is_empty():
+        raise GeometryError(f"manifold3d could not build a slab ({solid.status()}); check the outline")
+    return solid
+
+
+def build_solid(outline: FinOutline, layup: Layup) -> FinSolid:
+    """The three layer bodies (skin, core, skin) and, with a mount, the tab, in mm."""
+    z = [v * MM_PER_M for v in layup.z_levels_m()]
+    fin_mm = outline.fin_polygon_m * MM_PER_M
+    # expected volumes come from the closed-form areas, not from the polygons, so validation
+    # compares manifold3d's volume against an independent number
+    area_mm2 = outline.planform.ideal_area_m2() * MM_PER_M**2
+    bodies = []
+    for name, material, lo, hi in (("skin_bottom", SKIN_MATERIAL, z[0], z[1]),
+                                   ("core", CORE_MATERIAL, z[1], z[2]),
+                                   ("skin_top", SKIN_MATERIAL, z[2], z[3])):
+        bodies.append(Body(name, material, _slab([fin_mm], lo, hi), area_mm2 * (hi - lo)))
+    if outline.mount is not None:
+        tab_polys = [outline.tab_polygon_m * MM_PER_M] + [h * MM_PER_M for h in outline.hole_polygons_m]
+        tab_area = outline.mount.ideal_area_m2() * MM_PER_M**2
+        bodies.append(Body("mount_tab", CORE_MATERIAL, _slab(tab_polys, z[0], z[3]), tab_area * (z[3] - z[0])))
+    return FinSolid(tuple(bodies), z[3], outline)

@@ -1,0 +1,93 @@
+"""The fin as a CadQuery B-rep assembly (for STEP), with true arcs for corners and bolt holes.
+
+All CadQuery/OpenCascade use is isolated here (cf. CadQuery's own ``occ_impl``); importing this
+module costs seconds, so callers import it lazily. Geometry is the same placed outline and the
+same layup interface heights as the mesh bodies, in millimetres.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cadquery as cq
+
+from fin_designer.geometry.bodies import CORE_MATERIAL, MM_PER_M, SKIN_MATERIAL
+from fin_designer.geometry.composite import Layup
+from fin_designer.geometry.outline import FinOutline
+
+
+def _fin_face_wire(outline: FinOutline, z_mm: float) -> cq.Workplane:
+    """The fin outline (true arcs at the trailing-edge corners) as a closed wire at height z."""
+    pl = outline.planform
+    x0 = outline.fin_root_x_m * MM_PER_M
+    y0 = float(outline.fin_polygon_m[:, 1].min()) * MM_PER_M
+    L, d, r = pl.length_m * MM_PER_M, pl.height_m * MM_PER_M, pl.corner_radius_m * MM_PER_M
+    wp = cq.Workplane("XY", origin=(0, 0, z_mm)).moveTo(x0, y0)
+    if r == 0:
+        return wp.lineTo(x0 + L, y0).lineTo(x0 + L, y0 + d).lineTo(x0, y0 + d).close()
+    c45 = math.cos(math.pi / 4)
+    wp = wp.lineTo(x0 + L - r, y0)
+    wp = wp.threePointArc((x0 + L - r + r * c45, y0 + r - r * c45), (x0 + L, y0 + r))
+    if d - 2 * r > 0:
+        wp = wp.lineTo(x0 + L, y0 + d - r)
+    wp = wp.threePointArc((x0 + L - r + r * c45, y0 + d - r + r * c45), (x0 + L - r, y0 + d))
+    return wp.lineTo(x0, y0 + d).close()
+
+
+def _slab(outline: FinOutline, z_lo_mm: float, z_hi_mm: float) -> cq.Shape:
+    return _fin_face_wire(outline, z_lo_mm).extrude(z_hi_mm - z_lo_mm).val()
+
+
+def _tab(outline: FinOutline, z_hi_mm: float) -> cq.Shape:
+    tab = outline.tab_polygon_m * MM_PER_M
+    solid = cq.Workplane("XY").polyline([tuple(p) for p in tab]).close().extrude(z_hi_mm).val()
+    mount = outline.mount
+    y_mid = float(tab[:, 1].mean()) / MM_PER_M
+    for cx, cy in mount.hole_centres_m(0.0, y_mid) * MM_PER_M:
+        cyl = cq.Solid.makeCylinder(mount.hole_diameter_m / 2 * MM_PER_M, z_hi_mm + 2.0,
+                                    cq.Vector(cx, cy, -1.0), cq.Vector(0, 0, 1))
+        solid = solid.cut(cyl)
+    return solid
+
+
+def _color(hex_rgb: str) -> cq.Color:
+    h = hex_rgb.lstrip("#")
+    return cq.Color(int(h[0:2], 16) / 255, int(h[2:4], 16) / 255, int(h[4:6], 16) / 255)
+
+
+def build_assembly(outline: FinOutline, layup: Layup, colors: dict[str, str], name: str = "fin") -> cq.Assembly:
+    """A coloured assembly: skin_bottom, core, skin_top (and mount_tab), in mm.
+
+    colors : material name -> "#RRGGBB" display colour.
+    """
+    z = [v * MM_PER_M for v in layup.z_levels_m()]
+    assy = cq.Assembly(name=name)
+    parts = [("skin_bottom", SKIN_MATERIAL, _slab(outline, z[0], z[1])),
+             ("core", CORE_MATERIAL, _slab(outline, z[1], z[2])),
+             ("skin_top", SKIN_MATERIAL, _slab(outline, z[2], z[3]))]
+    if outline.mount is not None:
+        parts.append(("mount_tab", CORE_MATERIAL, _tab(outline, z[3])))
+    for part, material, shape in parts:
+        assy.add(shape, name=part, color=_color(colors[material]))
+    return assy
+
+
+def expected_volumes_mm3(outline: FinOutline, layup: Layup) -> dict[str, float]:
+    """Closed-form volume of each B-rep part (true arcs), mm^3."""
+    z = [v * MM_PER_M for v in layup.z_levels_m()]
+    a = outline.planform.smooth_area_m2() * MM_PER_M**2
+    out = {"skin_bottom": a * (z[1] - z[0]), "core": a * (z[2] - z[1]), "skin_top": a * (z[3] - z[2])}
+    if outline.mount is not None:
+        out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * z[3]
+    return out
+
+
+def save_step(assy: cq.Assembly, path) -> None:
+    """Write the assembly as STEP (AP214 with colours and names), mm."""
+    assy.export(str(path), exportType="STEP")
+
+
+def read_step_volumes_mm3(path) -> list[float]:
+    """Re-read a STEP file with CadQuery's importer: the volume of every solid in it, mm^3."""
+    shape = cq.importers.importStep(str(path))
+    return [float(s.Volume()) for s in shape.solids().vals()]

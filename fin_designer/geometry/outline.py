@@ -1,0 +1,215 @@
+"""The fin's planform (the one outline all three layers share) and the root mount tab.
+
+Coordinates (SI here, millimetres only once the solids are built): x along the fin from the
+servo towards the trailing edge, y across the fin height, z through the thickness (the fin lies
+flat on the tray). Everything is placed so every coordinate is >= 0.
+
+Layout with a mount tab (docs/export.md)::
+
+    y
+    ^   +-----+---------------------------+
+    |   | tab |  fin L x d  (skin/core/skin)|   the fin's hydrodynamic length L starts at
+    |   | o o |                           |   x = tab length, where the tab ends: the tab is
+    |   +-----+---------------------------+   the servo clamp (joint 1), not part of L.
+    +--------------------------------------> x
+
+The tab is a separate rigid body (VeroWhitePlus, full thickness) abutting the layers' root face;
+bodies touch but never overlap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer import paths
+from fin_designer.errors import DataFileError, InputError
+from fin_designer.fileio import read_toml
+
+MOUNT_SCHEMA = "fin-designer/mount@1"
+
+
+def regular_polygon(centre_m, radius_m: float, n_sides: int) -> np.ndarray:
+    """Vertices (n, 2) of a regular n-gon inscribed in a circle, counter-clockwise."""
+    a = 2.0 * math.pi * np.arange(n_sides) / n_sides
+    return np.column_stack([centre_m[0] + radius_m * np.cos(a), centre_m[1] + radius_m * np.sin(a)])
+
+
+def polygon_area(poly) -> float:
+    """Signed shoelace area of a closed polygon (n, 2); positive when counter-clockwise."""
+    p = np.asarray(poly, dtype=float)
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+@dataclass(frozen=True)
+class Planform:
+    """The fin outline: an L x d rectangle, optionally with rounded trailing-edge corners.
+
+    length_m, height_m : L and d of the design, m.
+    corner_radius_m : radius of the two trailing-edge corners, m (0 = the model's rectangle;
+        any other value makes the printed area smaller than the simulated L d).
+    corner_segments : straight segments per rounded corner.
+    """
+
+    length_m: float
+    height_m: float
+    corner_radius_m: float = 0.0
+    corner_segments: int = 16
+
+    def __post_init__(self):
+        if not (self.length_m > 0 and self.height_m > 0):
+            raise InputError("fin length and height must be positive")
+        if not 0 <= self.corner_radius_m <= min(self.length_m, self.height_m / 2):
+            raise InputError(f"trailing-edge corner radius {self.corner_radius_m * 1e3:.2f} mm must be between 0 and "
+                             f"min(L, d/2) = {min(self.length_m, self.height_m / 2) * 1e3:.2f} mm")
+        if self.corner_segments < 1:
+            raise InputError("corner_segments must be >= 1")
+
+    def polygon_m(self, x0_m: float = 0.0, y0_m: float = 0.0) -> np.ndarray:
+        """Counter-clockwise outline (n, 2) with its root edge on x = x0 and its bottom on y = y0."""
+        L, d, r = self.length_m, self.height_m, self.corner_radius_m
+        pts = [(0.0, 0.0)]
+        if r == 0:
+            pts += [(L, 0.0), (L, d)]
+        else:
+            k = np.linspace(0.0, math.pi / 2, self.corner_segments + 1)
+            # bottom-right corner: centre (L - r, r), from -90 deg to 0
+            pts += [(L - r + r * math.sin(t), r - r * math.cos(t)) for t in k]
+            # top-right corner: centre (L - r, d - r), from 0 to 90 deg
+            pts += [(L - r + r * math.cos(t), d - r + r * math.sin(t)) for t in k]
+        pts.append((0.0, d))
+        out = np.array(pts, dtype=float)
+        # drop consecutive duplicates (r == d/2 makes the two arcs meet)
+        keep = np.r_[True, np.any(np.abs(np.diff(out, axis=0)) > 0, axis=1)]
+        out = out[keep]
+        return out + np.array([x0_m, y0_m])
+
+    def ideal_area_m2(self) -> float:
+        """Closed-form area of the printed outline, m^2.
+
+        Each rounded corner is a fan of k chords inscribed in a quarter circle of radius r, so it
+        removes r^2 - (k/2) r^2 sin(pi / (2k)) from the L d rectangle (-> (1 - pi/4) r^2 as k grows).
+        """
+        r, k = self.corner_radius_m, self.corner_segments
+        corner = r**2 - 0.5 * k * r**2 * math.sin(math.pi / (2 * k))
+        return self.length_m * self.height_m - 2.0 * corner
+
+    def smooth_area_m2(self) -> float:
+        """Area with true circular corners (the STEP B-rep), m^2: L d - (2 - pi/2) r^2."""
+        return self.length_m * self.height_m - (2.0 - math.pi / 2.0) * self.corner_radius_m**2
+
+
+@dataclass(frozen=True)
+class MountProfile:
+    """The root tab clamped to the servo horn, SI (profiles/mount-*.toml).
+
+    tab_length_m : along x, from the tab's free end to the fin's root face, m.
+    tab_width_m : along y (centred on the fin's mid-height), m.
+    hole_diameter_m, hole_count, hole_pitch_m : bolt holes through z on the tab's centre line,
+        centre-to-centre pitch along x, m.
+    hole_sides : polygon sides of each printed hole.
+    """
+
+    name: str
+    tab_length_m: float
+    tab_width_m: float
+    hole_diameter_m: float
+    hole_count: int
+    hole_pitch_m: float
+    hole_sides: int = 32
+    source: str = ""
+
+    def __post_init__(self):
+        for f in ("tab_length_m", "tab_width_m", "hole_diameter_m"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"mount {f} must be a positive number, got {v!r}")
+        if self.hole_count < 0 or self.hole_sides < 6:
+            raise InputError("mount hole count must be >= 0 and hole sides >= 6")
+        span = (self.hole_count - 1) * self.hole_pitch_m + self.hole_diameter_m if self.hole_count else 0.0
+        if self.hole_count and (span >= self.tab_length_m or self.hole_diameter_m >= self.tab_width_m):
+            raise InputError(f"mount holes ({self.hole_count} x {self.hole_diameter_m * 1e3:.2f} mm at "
+                             f"{self.hole_pitch_m * 1e3:.2f} mm pitch) do not fit a {self.tab_length_m * 1e3:.1f} x "
+                             f"{self.tab_width_m * 1e3:.1f} mm tab; enlarge the tab or use fewer/smaller holes")
+        if self.hole_count > 1 and self.hole_pitch_m <= self.hole_diameter_m:
+            raise InputError("mount hole pitch must exceed the hole diameter (holes would merge)")
+
+    def hole_centres_m(self, x0_m: float, y_mid_m: float) -> np.ndarray:
+        """Hole centres (n, 2) for a tab whose free end is at x0, centred on y_mid."""
+        xs = x0_m + self.tab_length_m / 2 + self.hole_pitch_m * (np.arange(self.hole_count) - (self.hole_count - 1) / 2)
+        return np.column_stack([xs, np.full(self.hole_count, y_mid_m)])
+
+    def ideal_area_m2(self) -> float:
+        """Tab area minus the printed (polygonal) holes, m^2: w l - n (k/2) r^2 sin(2 pi / k)."""
+        r = self.hole_diameter_m / 2
+        hole = 0.5 * self.hole_sides * r**2 * math.sin(2 * math.pi / self.hole_sides)
+        return self.tab_length_m * self.tab_width_m - self.hole_count * hole
+
+    def smooth_area_m2(self) -> float:
+        """Tab area minus true circular holes (the STEP B-rep), m^2: w l - n pi r^2."""
+        return self.tab_length_m * self.tab_width_m - self.hole_count * math.pi * (self.hole_diameter_m / 2) ** 2
+
+
+def default_mount_path() -> Path:
+    return paths.profiles_dir() / "mount-servo-horn.toml"
+
+
+def load_mount(path: str | Path | None = None) -> MountProfile:
+    """Read a mount profile; ``None`` reads ``profiles/mount-servo-horn.toml``."""
+    path = Path(path) if path is not None else default_mount_path()
+    data = read_toml(path, "mount profile")
+    if data.get("schema") != MOUNT_SCHEMA:
+        raise DataFileError(path, f"schema must be {MOUNT_SCHEMA!r}; copy profiles/mount-servo-horn.toml")
+    tab, holes = data.get("tab", {}), data.get("holes", {})
+    try:
+        return MountProfile(
+            name=str(data.get("name", path.stem)),
+            tab_length_m=float(tab["length_m"]),
+            tab_width_m=float(tab["width_m"]),
+            hole_diameter_m=float(holes["diameter_m"]),
+            hole_count=int(holes["count"]),
+            hole_pitch_m=float(holes.get("pitch_m", 0.0)),
+            hole_sides=int(holes.get("sides", 32)),
+            source=str(path),
+        )
+    except KeyError as exc:
+        raise DataFileError(path, f"missing key {exc.args[0]!r}; copy it from profiles/mount-servo-horn.toml") from None
+    except (TypeError, ValueError) as exc:
+        raise DataFileError(path, str(exc)) from None
+
+
+@dataclass(frozen=True)
+class FinOutline:
+    """The placed 2-D regions, m: the fin polygon (shared by all layers) and the optional tab.
+
+    fin_polygon_m : (n, 2) CCW; tab_polygon_m : (4, 2) CCW or None; hole_polygons_m : CW holes.
+    """
+
+    planform: Planform
+    fin_polygon_m: np.ndarray
+    mount: MountProfile | None
+    tab_polygon_m: np.ndarray | None
+    hole_polygons_m: tuple[np.ndarray, ...]
+
+    @property
+    def fin_root_x_m(self) -> float:
+        """Where the hydrodynamic length starts (the tab's end, or 0 without a mount), m."""
+        return float(self.fin_polygon_m[:, 0].min())
+
+
+def layout(planform: Planform, mount: MountProfile | None) -> FinOutline:
+    """Place the fin (and tab) with all coordinates >= 0 and the fin's root on the tab's end."""
+    if mount is None:
+        return FinOutline(planform, planform.polygon_m(), None, None, ())
+    d, w = planform.height_m, mount.tab_width_m
+    y_fin = max(0.0, (w - d) / 2)
+    y_tab = max(0.0, (d - w) / 2)
+    x_fin = mount.tab_length_m
+    tab = np.array([[0.0, y_tab], [x_fin, y_tab], [x_fin, y_tab + w], [0.0, y_tab + w]])
+    holes = tuple(regular_polygon(c, mount.hole_diameter_m / 2, mount.hole_sides)[::-1]
+                  for c in mount.hole_centres_m(0.0, y_tab + w / 2))
+    return FinOutline(planform, planform.polygon_m(x_fin, y_fin), mount, tab, holes)

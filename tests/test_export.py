@@ -1,0 +1,213 @@
+"""Export: every file re-read by an independent reader; atomicity; one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import zipfile
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import trimesh
+
+from fin_designer.calibration import Calibration, save_calibration
+from fin_designer.design import FinDesign
+from fin_designer.errors import ExportError, OutOfRangeError
+from fin_designer.export import export_solution, export_solutions
+from fin_designer.export.threemf import read_3mf_strict
+from fin_designer.solutions import NamedSolution, save_solutions
+
+CORE_NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
+CAL = Calibration(kind="three-layer", params={"E_skin_Pa": 1.0e6, "E_core_Pa": 2.5e9}, total_thickness_m=1.2e-3,
+                  layer_pitch_m=30e-6, t_inner_min_m=0.3e-3, t_inner_max_m=1.05e-3,
+                  source_path="data/loadcell.csv", source_sha256="0" * 64)
+
+
+@pytest.fixture
+def root(in_tmp_root):
+    """A scratch root whose calibration is a known three-layer law (E_core 2.5 GPa, E_skin 1 MPa)."""
+    save_calibration(in_tmp_root / "calibration" / "calibration.toml", CAL)
+    # known solutions with a stored prediction, so no test runs the simulator
+    save_solutions(in_tmp_root / "studies" / "paper" / "solutions.toml", [fin("Fin1", E=0.5e9), fin("Fin3")])
+    return in_tmp_root
+
+
+def fin(name="Fin3", L=0.13, d=0.042, E=1.22e9):
+    return NamedSolution(name, FinDesign(0.37, 1.28, L, d, E, 0.16), {"speed_m_s": 0.048, "efficiency": 0.5,
+                                                                     "power_W": 7e-4})
+
+
+def _read_3mf_xml(path):
+    """Independent 3MF reader: the zip and its XML, without lib3mf."""
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+        assert {"[Content_Types].xml", "_rels/.rels", "3D/3dmodel.model"} <= names
+        return ET.fromstring(z.read("3D/3dmodel.model"))
+
+
+def _xml_mesh_volume(obj):
+    verts = np.array([[float(v.get(k)) for k in "xyz"] for v in obj.iter(f"{CORE_NS}vertex")])
+    tris = np.array([[int(t.get(k)) for k in ("v1", "v2", "v3")] for t in obj.iter(f"{CORE_NS}triangle")])
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def test_cli_export_fin3_with_step_writes_checked_files(root, run_cli):
+    code, out, err = run_cli("export", "--solution", "Fin3", "--json")
+    assert code == 0, err
+    rep = json.loads(out)["exports"][0]
+    d = root / "exports" / "Fin3"
+    expected = {"Fin3.3mf", "Fin3-TangoBlackPlus.stl", "Fin3-VeroWhitePlus.stl", "Fin3.step", "Fin3-build.json",
+                "Fin3-build.md", "Fin3.png"}
+    assert set(os.listdir(d)) == expected
+    assert {os.path.basename(p) for p in rep["files"].values()} == expected
+    lay = rep["layup"]
+    t_in, skin = lay["t_inner_m"] * 1e3, lay["skin_m"] * 1e3
+
+    # 3MF through plain zip + XML
+    model = _read_3mf_xml(d / "Fin3.3mf")
+    assert model.get("unit") == "millimeter"
+    res = model.find(f"{CORE_NS}resources")
+    bases = res.find(f"{CORE_NS}basematerials")
+    names = [b.get("name") for b in bases]
+    assert names == ["TangoBlackPlus", "VeroWhitePlus"]
+    assert bases[0].get("displaycolor").upper().startswith("#1C1C1C")
+    objects = {o.get("name"): o for o in res.findall(f"{CORE_NS}object")}
+    meshes = {n: o for n, o in objects.items() if o.find(f"{CORE_NS}mesh") is not None}
+    assert set(meshes) == {"Fin3-skin_bottom", "Fin3-core", "Fin3-skin_top", "Fin3-mount_tab"}
+    for n, o in meshes.items():
+        assert o.get("pid") == bases.get("id")
+        assert names[int(o.get("pindex"))] == ("VeroWhitePlus" if n in ("Fin3-core", "Fin3-mount_tab")
+                                               else "TangoBlackPlus")
+    assert _xml_mesh_volume(meshes["Fin3-core"]) == pytest.approx(130 * 42 * t_in, rel=1e-5)
+    assert _xml_mesh_volume(meshes["Fin3-skin_top"]) == pytest.approx(130 * 42 * skin, rel=1e-5)
+    groups = [o for o in objects.values() if o.find(f"{CORE_NS}components") is not None]
+    assert len(groups) == 1 and groups[0].get("pid") is None
+    assert len(groups[0].find(f"{CORE_NS}components")) == 4
+    items = model.find(f"{CORE_NS}build").findall(f"{CORE_NS}item")
+    assert len(items) == 1 and items[0].get("objectid") == groups[0].get("id")
+    # and lib3mf's strict reader, with its own topology check
+    strict = read_3mf_strict(d / "Fin3.3mf")
+    assert strict.warnings == () and strict.metadata["Title"] == "Fin3"
+
+    # STL per material, re-read with trimesh, one frame, positive coordinates
+    skin_stl = trimesh.load(d / "Fin3-TangoBlackPlus.stl")
+    core_stl = trimesh.load(d / "Fin3-VeroWhitePlus.stl")
+    assert skin_stl.is_watertight and core_stl.is_watertight
+    assert np.allclose(skin_stl.bounds, [[12, 0, 0], [142, 42, 1.2]], atol=1e-5)
+    assert np.allclose(core_stl.bounds, [[0, 0, 0], [142, 42, 1.2]], atol=1e-5)  # the tab is full thickness
+    tab = 12 * 10 * 1.2 - 2 * 1.2 * 16 * 1.1**2 * math.sin(2 * math.pi / 32)  # two 32-gon holes
+    assert skin_stl.volume == pytest.approx(2 * 130 * 42 * skin, rel=1e-6)
+    assert core_stl.volume == pytest.approx(130 * 42 * t_in + tab, rel=1e-6)
+    assert len(core_stl.split(only_watertight=False)) == 1  # core and tab fused
+    assert len(skin_stl.split(only_watertight=False)) == 2
+
+    # STEP re-read by cadquery
+    import cadquery as cq
+
+    vols = sorted(s.Volume() for s in cq.importers.importStep(str(d / "Fin3.step")).solids().vals())
+    tab = 12 * 10 * 1.2 - 2 * math.pi * 1.1**2 * 1.2
+    assert vols == pytest.approx(sorted([130 * 42 * skin] * 2 + [130 * 42 * t_in, tab]), rel=1e-6)
+
+    # build sheet numbers against their closed forms
+    sheet = json.loads((d / "Fin3-build.json").read_text())
+    assert sheet["layup"]["t_inner_m"] == pytest.approx(sheet["layup"]["core_layers"] * 30e-6)
+    assert sheet["layup"]["modulus_achieved_Pa"] == pytest.approx(float(CAL.modulus_at(lay["t_inner_m"])))
+    ks = sheet["layup"]["stiffness_achieved_N_m_rad"]
+    assert ks == pytest.approx([lay["modulus_achieved_Pa"] * 0.042 * 1.2e-3**3 / (12 * 0.026)] * 5)
+    m = sheet["materials"]["VeroWhitePlus"]
+    assert m["mass_g"] == pytest.approx(m["volume_mm3"] * 1e-3 * m["density_kg_m3"] * 1e-3)
+    assert sheet["calibration"]["sha256"] == _sha(root / "calibration" / "calibration.toml")
+    assert sheet["predicted"]["speed_m_s"] == 0.048
+    assert sheet["solution_source"].endswith("solutions.toml")
+    assert sheet["files"]["Fin3.3mf"] == _sha(d / "Fin3.3mf")
+    assert "Fin3" in (d / "Fin3-build.md").read_text()
+    assert (d / "Fin3.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _sha(path):
+    from fin_designer.fileio import sha256_file
+
+    return sha256_file(path)
+
+
+def test_failing_writer_leaves_nothing_and_keeps_the_previous_export(root, monkeypatch):
+    out = root / "out"
+    first = export_solution(fin(), out, step=False, mount=None)
+    before = {p.name: p.read_bytes() for p in first.directory.iterdir()}
+
+    from fin_designer.export import preview
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(preview, "write_png", boom)
+    with pytest.raises(RuntimeError):
+        export_solution(fin(), out, step=False)
+    with pytest.raises(RuntimeError):
+        export_solution(fin("Fin5"), out, step=False)
+    assert sorted(os.listdir(out)) == ["Fin3"]  # no Fin5, no temporary leftovers
+    assert {p.name: p.read_bytes() for p in (out / "Fin3").iterdir()} == before
+
+
+def test_out_of_range_modulus_in_a_batch_writes_nothing(root):
+    with pytest.raises(OutOfRangeError, match="Fin9: modulus 2.9 GPa is outside the printable range"):
+        export_solutions([fin(), fin("Fin9", E=2.9e9)], root / "out", step=False)
+    assert not (root / "out").exists()
+
+
+def test_all_exports_every_solution_without_step(root, run_cli):
+    sols = root / "sols.toml"
+    save_solutions(sols, [fin("A", L=0.05, d=0.012, E=0.3e9), fin("B", L=0.15, d=0.05, E=1.5e9)])
+    code, out, err = run_cli("export", "--all", "--solutions", sols, "--no-step", "--out", root / "o")
+    assert code == 0, err
+    assert sorted(os.listdir(root / "o")) == ["A", "B"]
+    assert not (root / "o" / "B" / "B.step").exists()
+    assert "A: wrote" in out and "B: wrote" in out
+
+
+def test_explicit_genes_no_mount_rounded(root, run_cli):
+    code, out, err = run_cli("export", "--length", "8", "--height", "2.5", "--modulus", "0.6", "--name", "Mine",
+                             "--no-mount", "--no-step", "--corner-radius", "5", "--json")
+    assert code == 0, err
+    sheet = json.loads((root / "exports" / "Mine" / "Mine-build.json").read_text())
+    assert sheet["genes"]["si"]["length_m"] == pytest.approx(0.08)
+    assert sheet["genes"]["not_given"] == ["amplitude_rad", "frequency_Hz", "damping_ratio"]
+    assert "speed_m_s" not in sheet["predicted"]
+    assert sheet["geometry"]["mount"] is None
+    assert sheet["geometry"]["bounds_mm"][1][:2] == pytest.approx([80, 25])
+    assert [b["name"] for b in sheet["geometry"]["bodies"]] == ["skin_bottom", "core", "skin_top"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--solution", "Fin9"), "no solution named 'Fin9'"),
+    (("--solution", "Fin9"), "known: Fin1, Fin3"),
+    (("--length", "10", "--height", "3", "--modulus", "2.9"), "outside the printable range"),
+    (("--length", "10", "--height", "3"), "need --modulus"),
+    (("--solution", "Fin3", "--mount", "nope.toml"), "mount profile not found"),
+])
+def test_bad_input_is_one_line_and_writes_nothing(root, run_cli, argv, message):
+    code, out, err = run_cli("export", *argv, "--no-step")
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fin-designer: error:") and message in lines[0]
+    assert "Traceback" not in err
+    assert not (root / "exports").exists() or os.listdir(root / "exports") == []
+
+
+def test_missing_calibration_is_a_clear_error(root, run_cli):
+    (root / "calibration" / "calibration.toml").unlink()
+    code, _, err = run_cli("export", "--solution", "Fin3", "--no-step")
+    assert code != 0 and "no calibration at" in err and "fin-designer calibrate" in err
+    assert not (root / "exports").exists() or os.listdir(root / "exports") == []
+
+
+def test_unwritable_output_directory(root, run_cli):
+    blocker = root / "file"
+    blocker.write_text("not a directory")
+    code, _, err = run_cli("export", "--solution", "Fin3", "--no-step", "--out", blocker / "sub")
+    assert code != 0 and "cannot create directory" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(ExportError):
+        export_solution(fin(), blocker, step=False)
