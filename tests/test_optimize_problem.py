@@ -109,3 +109,19 @@ def test_evaluator_results_are_checked():
     with pytest.raises(StudyError, match="cannot import"):
         evaluate_batch("no_such_module_xyz:f", RobotProfile(), np.zeros((1, 6)))
     assert zdt1(genes_from_unit(np.zeros((1, 6))))["violation"][0] == 0.0
+
+
+def test_real_simulator_vectorised_equals_row_by_row():
+    """With the simulator (once fin_designer.simulate.swim_batch exists): batch == one at a time."""
+    simulate = pytest.importorskip("fin_designer.simulate")
+    if not hasattr(simulate, "swim_batch"):
+        pytest.skip("fin_designer.simulate.swim_batch has not landed yet")
+    robot = RobotProfile()
+    genes = genes_from_unit(np.random.default_rng(0).random((3, 6)))
+    problem = FinProblem(ProblemSpec(), lambda x: evaluate_batch("fin_designer.simulate:swim_batch", robot, x))
+    out = problem.evaluate(genes, return_as_dictionary=True)
+    assert np.all(np.isfinite(out["F"])) and np.all(np.isfinite(out["G"]))
+    for i, row in enumerate(genes):
+        one = problem.evaluate(row[None, :], return_as_dictionary=True)
+        np.testing.assert_array_equal(one["F"][0], out["F"][i])
+        np.testing.assert_array_equal(one["G"][0], out["G"][i])
