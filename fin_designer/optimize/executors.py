@@ -10,6 +10,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
@@ -43,6 +44,9 @@ class PoolExecutor:
         futures = [self._pool.submit(evaluate_batch, path, robot, b, True) for b in batches]
         try:
             return [f.result() for f in futures]
+        except BrokenProcessPool:
+            raise StudyError("a worker process died; when calling run_study from a script, put the call under "
+                             "`if __name__ == '__main__':` (workers are spawned), or use --workers 1") from None
         except BaseException:
             for f in futures:
                 f.cancel()
