@@ -11,6 +11,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fin_designer.calibration import Calibration, save_calibration
 from fin_designer.design import FinDesign
@@ -211,3 +213,29 @@ def test_unwritable_output_directory(root, run_cli):
     assert code != 0 and "cannot create directory" in err and len(err.strip().splitlines()) == 1
     with pytest.raises(ExportError):
         export_solution(fin(), blocker, step=False)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(L=st.floats(0.03, 0.15), d=st.floats(0.01, 0.05), E=st.floats(0.1e9, 1.6e9), mount=st.booleans())
+def test_random_genomes_round_trip_through_3mf_and_stl(tmp_path, L, d, E, mount):
+    from fin_designer.export import stl, threemf
+    from fin_designer.geometry import Planform, build_solid, layout, layup_from_calibration, load_mount
+    from fin_designer.robot import RobotProfile
+
+    sol = fin(L=L, d=d, E=E)
+    lay = layup_from_calibration(sol.design, RobotProfile(), CAL)
+    solid = build_solid(layout(Planform(L, d), load_mount() if mount else None), lay)
+    colors = {"TangoBlackPlus": "#1C1C1C", "VeroWhitePlus": "#F2F2EE"}
+    path = threemf.write_3mf(tmp_path / "f.3mf", solid, colors, "F", {"Title": "F"})
+    check = threemf.read_3mf_strict(path)
+    assert check.warnings == () and check.build_items == 1 and len(check.objects) == len(solid.bodies)
+    area = L * d * 1e6
+    assert check.objects["F-core"]["volume_mm3"] == pytest.approx(area * lay.t_inner_m * 1e3, rel=1e-4)
+    model = _read_3mf_xml(path)
+    assert all(o.get("pid") for o in model.iter(f"{CORE_NS}object") if o.find(f"{CORE_NS}mesh") is not None)
+    skin = trimesh.load(stl.write_stl(tmp_path / "s.stl", solid, "TangoBlackPlus"))
+    x0 = 12.0 if mount else 0.0
+    assert skin.is_watertight
+    assert skin.volume == pytest.approx(2 * area * lay.skin_m * 1e3, rel=1e-5)
+    assert skin.bounds[0][0] == pytest.approx(x0, abs=1e-4) and skin.bounds[1][0] == pytest.approx(x0 + L * 1e3, rel=1e-6)

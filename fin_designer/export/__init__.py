@@ -10,6 +10,7 @@ swaps the directory in only when all of that succeeded.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +33,7 @@ from fin_designer.geometry import (
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.solutions import NamedSolution
 
-__all__ = ["DEFAULT_MOUNT", "ExportReport", "export_solution", "export_solutions", "prepare"]
+__all__ = ["DEFAULT_MOUNT", "ExportPlan", "ExportReport", "export_solution", "export_solutions", "prepare"]
 
 #: Sentinel for ``mount=``: the shipped profiles/mount-servo-horn.toml.
 DEFAULT_MOUNT = "default"
@@ -42,8 +43,8 @@ _3MF_VOLUME_RTOL = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
-class _Plan:
-    """Everything resolved for one solution before any file is written."""
+class ExportPlan:
+    """Everything resolved, built and validated for one solution before any file is written."""
 
     solution: NamedSolution
     robot: RobotProfile
@@ -93,7 +94,7 @@ def _predict(solution: NamedSolution, robot: RobotProfile, predict: bool) -> dic
 
 
 def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFAULT_MOUNT,
-            corner_radius_m: float = 0.0, printer="connex350", predict: bool = True) -> _Plan:
+            corner_radius_m: float = 0.0, printer="connex350", predict: bool = True) -> ExportPlan:
     """Resolve inputs, compute the layup, build and validate the solid (writes nothing)."""
     from fin_designer.materials import load_material, load_printer
 
@@ -108,11 +109,11 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     outline = layout(Planform(solution.design.length_m, solution.design.height_m, corner_radius_m), _mount(mount))
     solid = build_solid(outline, layup)
     report = validate_solid(solid, tuple(s * 1e3 for s in printer.tray_size_m))
-    return _Plan(solution, robot, cal, cal_info, printer, materials, layup, outline, solid, report,
+    return ExportPlan(solution, robot, cal, cal_info, printer, materials, layup, outline, solid, report,
                  _predict(solution, robot, predict))
 
 
-def _check_3mf(path: Path, plan: _Plan) -> dict:
+def _check_3mf(path: Path, plan: ExportPlan) -> dict:
     from fin_designer.export.threemf import read_3mf_strict
 
     check = read_3mf_strict(path)
@@ -129,7 +130,7 @@ def _check_3mf(path: Path, plan: _Plan) -> dict:
     return {"strict_warnings": len(check.warnings), "objects": check.objects, "materials": check.materials}
 
 
-def _check_stl(path: Path, plan: _Plan, material: str) -> dict:
+def _check_stl(path: Path, plan: ExportPlan, material: str) -> dict:
     import numpy as np
 
     from fin_designer.export.stl import read_stl
@@ -144,7 +145,8 @@ def _check_stl(path: Path, plan: _Plan, material: str) -> dict:
     return {"bounds_mm": check.bounds_mm, "volume_mm3": check.volume_mm3, "shells": check.shells}
 
 
-def _write_all(tmp: Path, plan: _Plan, *, step: bool, solution_source: str, not_given) -> tuple[dict[str, Path], dict]:
+def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
+               not_given) -> tuple[dict[str, Path], dict]:
     from fin_designer.export import buildsheet, preview, stl, threemf
 
     name = plan.solution.name
@@ -153,7 +155,7 @@ def _write_all(tmp: Path, plan: _Plan, *, step: bool, solution_source: str, not_
     checks: dict = {"solid": plan.solid_report.as_dict()}
     meta = {"Title": name, "Application": "fin-designer",
             "Description": f"three-layer caudal fin {name}: TangoBlackPlus / VeroWhitePlus / TangoBlackPlus",
-            "genes_si": str(plan.solution.design.as_dict()), "t_inner_mm": f"{plan.layup.t_inner_m * 1e3:.3f}",
+            "genes_si": json.dumps(plan.solution.design.as_dict()), "t_inner_mm": f"{plan.layup.t_inner_m * 1e3:.3f}",
             "core_layers": str(plan.layup.core_layers),
             "modulus_achieved_GPa": f"{plan.layup.modulus_achieved_Pa / 1e9:.4f}",
             "calibration": plan.calibration_info["path"], "calibration_sha256": plan.calibration_info["sha256"]}
@@ -191,7 +193,7 @@ def _usual_permissions(directory: Path) -> None:
         os.chmod(f, 0o666 & ~mask)
 
 
-def _report(plan: _Plan, final: Path, files: dict[str, Path], checks: dict) -> ExportReport:
+def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict) -> ExportReport:
     volumes = plan.solid.volume_by_material_mm3()
     return ExportReport(
         name=plan.solution.name, directory=final, files={k: final / p.name for k, p in files.items()},
