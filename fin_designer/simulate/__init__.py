@@ -1,0 +1,118 @@
+"""The swimming simulator: Lighthill large-amplitude fin on a Wang-Tan rigid body (docs/model.md).
+
+Public API::
+
+    swim(design, robot=None, settings=None, *, series=False, method="fast") -> SwimResult
+    swim_batch(genes, robot=None, settings=None) -> BatchResult      # genes (n, 6) SI
+
+``method="fast"`` is the numba Rosenbrock-W path (:mod:`.fast`); ``"reference"`` the scipy Radau
+oracle (:mod:`.reference`). ``robot=None`` loads the shipped profile. Both paths share the
+equations (:mod:`.dynamics`) and the window metrics (:mod:`.evaluate`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fin_designer.design import GENE_NAMES, FinDesign, check_genes
+from fin_designer.errors import InputError
+from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.simulate import evaluate as ev
+from fin_designer.simulate.result import BatchResult, SwimResult, SwimSeries
+from fin_designer.simulate.settings import SwimSettings
+
+__all__ = ["swim", "swim_batch", "SwimSettings", "SwimResult", "BatchResult", "SwimSeries", "state_size"]
+
+METHODS = ("fast", "reference")
+
+
+def state_size(robot: RobotProfile) -> int:
+    """Length of the state vector X, Y, psi, q_1..q_N, u, v, w, dq_1..dq_N."""
+    return 6 + 2 * robot.n_segments
+
+
+def _check_batch_genes(genes) -> np.ndarray:
+    arr = np.ascontiguousarray(check_genes(genes), dtype=np.float64)
+    bad = ~np.isfinite(arr)
+    bad[:, 1:5] |= arr[:, 1:5] <= 0
+    bad[:, 5] |= arr[:, 5] < 0
+    if bad.any():
+        i, j = map(int, np.argwhere(bad)[0])
+        raise InputError(f"design {i}: {GENE_NAMES[j]} = {arr[i, j]} is not allowed; "
+                         "frequency, length, height and modulus must be > 0, damping >= 0, all finite")
+    return arr
+
+
+def swim_batch(genes, robot: RobotProfile | None = None, settings: SwimSettings | None = None) -> BatchResult:
+    """Evaluate many designs with the fast path, in parallel over designs (numba prange).
+
+    genes : (n, 6) SI genes in GENE_NAMES order. Each design is integrated independently from
+    rest, so results are bitwise identical whatever the batch size or chunking.
+    """
+    from fin_designer.simulate import fast, params
+
+    arr = _check_batch_genes(genes)
+    robot = load_robot() if robot is None else robot
+    settings = SwimSettings() if settings is None else settings
+    raw = fast.integrate_batch(arr, params.robot_vector(robot), settings.vector())
+    m = ev.metrics(raw, settings.window_s, settings.duration_s, settings.fold_limit_rad)
+    return BatchResult(
+        **{k: m[k] for k in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
+                             "heading_drift_rad", "max_joint_angle_rad", "valid", "violation")},
+        failure_code=m["status"], t_end_s=m["t_end_s"],
+    )
+
+
+def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSettings | None = None,
+         *, series: bool = False, method: str = "fast", initial_state=None) -> SwimResult:
+    """Evaluate one design (model.md section 3).
+
+    method : "fast" (numba, the one the optimiser uses) or "reference" (scipy Radau oracle).
+    series : also return the time series (t, X, Y, psi, q, power, thrust).
+    initial_state : optional state vector (length :func:`state_size`) to start from instead of
+        rest, SI: X, Y (m), psi, q_1..q_N (rad), u, v (m/s), w, dq_1..dq_N (rad/s).
+    """
+    from fin_designer.simulate import fast, params, reference
+
+    if not isinstance(design, FinDesign):
+        raise InputError(f"swim() needs a FinDesign, got {type(design).__name__}; use FinDesign.from_genes")
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    robot = load_robot() if robot is None else robot
+    settings = SwimSettings() if settings is None else settings
+    n_seg = robot.n_segments
+    y0 = np.zeros(state_size(robot))
+    if initial_state is not None:
+        given = np.asarray(initial_state, dtype=np.float64).reshape(-1)
+        if given.shape != y0.shape or not np.all(np.isfinite(given)):
+            raise InputError(f"initial_state must be {y0.size} finite numbers (X, Y, psi, q, u, v, w, dq)")
+        y0 = given.copy()
+    genes = np.ascontiguousarray(design.to_genes(), dtype=np.float64)
+    rv = params.robot_vector(robot)
+    if method == "fast":
+        sv = settings.vector()
+        n_rec = fast.n_steps(design.frequency_Hz, sv) + 1 if series else 0
+        rec = np.zeros((n_rec, fast.N_REC_FIXED + n_seg))
+        raw = fast.integrate_one(genes, rv, sv, y0, rec)
+        if series:
+            rec = rec[: int(raw[ev.RAW_NSTEPS]) + (1 if raw[ev.RAW_STATUS] == ev.STATUS_OK else 0)]
+    else:
+        raw, rec = reference.integrate_reference(genes, rv, settings, y0, series=series)
+    m = ev.metrics(raw[None, :], settings.window_s, settings.duration_s, settings.fold_limit_rad)
+    scalars = {k: (bool(m[k][0]) if k == "valid" else float(m[k][0]))
+               for k in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
+                         "heading_drift_rad", "max_joint_angle_rad", "valid", "violation")}
+    failure = ev.failure_text(int(raw[ev.RAW_STATUS]), float(raw[ev.RAW_T_END]), int(raw[ev.RAW_JOINT]),
+                              settings.fold_limit_rad)
+    return SwimResult(**scalars, failure=failure, design=design, robot=robot, settings=settings,
+                      method=method, n_steps=int(raw[ev.RAW_NSTEPS]),
+                      series=_series(rec, raw, n_seg) if series else None)
+
+
+def _series(rec: np.ndarray, raw: np.ndarray, n_seg: int) -> SwimSeries:
+    dx, dy = raw[ev.RAW_X1] - raw[ev.RAW_X0], raw[ev.RAW_Y1] - raw[ev.RAW_Y0]
+    dist = float(np.hypot(dx, dy))
+    ux, uy = (dx / dist, dy / dist) if dist > 0 else (np.cos(raw[ev.RAW_PSI1]), np.sin(raw[ev.RAW_PSI1]))
+    return SwimSeries(t_s=rec[:, 0].copy(), x_m=rec[:, 1].copy(), y_m=rec[:, 2].copy(), psi_rad=rec[:, 3].copy(),
+                      q_rad=rec[:, 7:7 + n_seg].copy(), power_W=rec[:, 4].copy(),
+                      thrust_N=rec[:, 5] * ux + rec[:, 6] * uy)

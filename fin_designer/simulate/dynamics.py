@@ -1,0 +1,373 @@
+"""Equations of motion of the fish: pure numba functions on SI float arrays (model.md sections 1-2).
+
+Nothing here knows about dataclasses; :mod:`fin_designer.simulate.params` packs a design and a
+robot into the flat parameter vector ``p`` these functions read.
+
+State ``y`` (length 6 + 2N): ``X, Y, psi, q_1..q_N, u, v, w, dq_1..dq_N`` (m, rad, m/s, rad/s).
+Generalized speeds ``z = y[3+N:]`` (length nz = 3 + N).
+
+The equations come from virtual power (Kane). The world velocity of a fin point on segment i at
+arclength sigma from its root is ``v = J(q, sigma) z + dtheta0 Q0`` and its acceleration
+``a = J zdot + b``; with ``jn = J_root^T n_i``, ``jt = J_root^T t_i`` and ``s`` the indicator of the
+speeds that rotate segment i (w, dq_1..dq_i), ``J^T n = jn + sigma s`` and ``J^T t = jt``. Every
+segment integral is then a polynomial in sigma, integrated in closed form (exact), except the
+resistive ``|v_perp| v_perp`` term, which is also integrated exactly by splitting the segment where
+``v_perp`` changes sign. The result is::
+
+    M(q) zdot = G(t, y)                 M symmetric positive definite
+    F_T  = F0 + AF zdot                 fin hydrodynamic force, world frame, N
+    P    = P0 + aP . zdot               fin power into the water, W
+
+Accelerations enter the reactive force through M, AF and aP only (never lagged).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Parameter vector layout (one design on one robot). Built by params.design_params.
+I_RHO = 0  # water density, kg/m^3
+I_A = 1  # peduncle offset a (C to fin root), m
+I_M1 = 2  # m_b + m_x, kg
+I_M2 = 3  # m_b + m_y, kg
+I_J3 = 4  # J_b + J_a, kg m^2
+I_S = 5  # wetted area, m^2
+I_CD = 6  # body drag coefficient
+I_CL = 7  # body lift coefficient
+I_CM = 8  # yaw drag coefficient, kg m^2
+I_KR = 9  # 1/2 rho C_f d, resistive coefficient per unit length, kg/m^2
+I_MU = 10  # fin structural mass per length rho_fin h d, kg/m
+I_MV = 11  # virtual mass per length (pi/4) rho d^2 beta, kg/m
+I_L = 12  # segment length l = L/N, m
+I_K = 13  # joint stiffness K_s, N m/rad
+I_C = 14  # joint damping c, N m s/rad
+I_AMP = 15  # servo amplitude A, rad
+I_OM = 16  # servo angular frequency 2 pi F, rad/s
+N_PARAMS = 17
+
+
+@njit(cache=True)
+def servo(t, p):
+    """Servo angle theta0 = A sin(Omega t) and its first two derivatives (rad, rad/s, rad/s^2)."""
+    amp = p[I_AMP]
+    om = p[I_OM]
+    s = math.sin(om * t)
+    return amp * s, amp * om * math.cos(om * t), -amp * om * om * s
+
+
+@njit(cache=True)
+def _signed_square_integrals(alpha, beta, lo, hi):
+    """Integrals over [lo, hi] of |g| g, sigma |g| g and |g|^3 for g = alpha + beta sigma, with g of
+    one sign on the interval (the sign is taken at the midpoint)."""
+    g_mid = alpha + beta * 0.5 * (lo + hi)
+    sg = 1.0 if g_mid >= 0.0 else -1.0
+    d1 = hi - lo
+    d2 = hi * hi - lo * lo
+    d3 = hi**3 - lo**3
+    d4 = hi**4 - lo**4
+    i0 = alpha * alpha * d1 + alpha * beta * d2 + beta * beta * d3 / 3.0
+    i1 = alpha * alpha * d2 / 2.0 + 2.0 * alpha * beta * d3 / 3.0 + beta * beta * d4 / 4.0
+    i3 = alpha**3 * d1 + 1.5 * alpha * alpha * beta * d2 + alpha * beta * beta * d3 + beta**3 * d4 / 4.0
+    return sg * i0, sg * i1, sg * i3
+
+
+@njit(cache=True)
+def resistive_integrals(alpha, beta, length):
+    """Exact integrals over [0, length] of |g| g, sigma |g| g and |g|^3, g = alpha + beta sigma.
+
+    Used for the cross-flow drag -1/2 rho C_f d |v_perp| v_perp (model.md section 2), whose
+    integrand is not a polynomial: the segment is split where v_perp changes sign.
+    """
+    if beta != 0.0:
+        root = -alpha / beta
+        if 0.0 < root < length:
+            a0, a1, a3 = _signed_square_integrals(alpha, beta, 0.0, root)
+            b0, b1, b3 = _signed_square_integrals(alpha, beta, root, length)
+            return a0 + b0, a1 + b1, a3 + b3
+    return _signed_square_integrals(alpha, beta, 0.0, length)
+
+
+@njit(cache=True)
+def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
+    """Fill the mass matrix and generalized forces at time ``t`` (s) and state ``y``.
+
+    M : (nz, nz) out, kg / kg m / kg m^2 blocks, symmetric positive definite.
+    G : (nz,) out, generalized forces (body-frame N, N m; joint N m), incl. springs and dampers.
+    AF : (2, nz) out and F0 : (2,) out, fin hydrodynamic force F_T = F0 + AF zdot (world, N).
+    aP : (nz,) out; returns P0 with fin power P = P0 + aP . zdot (W, into the water).
+    Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
+    """
+    nz = 3 + n_seg
+    psi = y[2]
+    u = y[3 + n_seg]
+    v = y[4 + n_seg]
+    w = y[5 + n_seg]
+    rho = p[I_RHO]
+    a = p[I_A]
+    m1 = p[I_M1]
+    m2 = p[I_M2]
+    mu = p[I_MU]
+    mv = p[I_MV]
+    kr = p[I_KR]
+    seg = p[I_L]
+    mt = mu + mv
+    l1 = seg
+    l2 = seg * seg / 2.0
+    l3 = seg**3 / 3.0
+    th, dth, ddth = servo(t, p)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    e1x, e1y, e2x, e2y = c, s, -s, c
+
+    M[:, :] = 0.0
+    G[:] = 0.0
+    AF[:, :] = 0.0
+    F0[:] = 0.0
+    aP[:] = 0.0
+
+    # Rigid body in its own frame (Wang-Tan): Kirchhoff terms, drag, lift, yaw drag.
+    M[0, 0] = m1
+    M[1, 1] = m2
+    M[2, 2] = p[I_J3]
+    speed = math.sqrt(u * u + v * v)
+    alpha = math.atan2(v, u) if speed > 0.0 else 0.0
+    half_rho_s = 0.5 * rho * p[I_S]
+    G[0] = m2 * v * w - half_rho_s * p[I_CD] * speed * u + half_rho_s * p[I_CL] * speed * alpha * v
+    G[1] = -m1 * u * w - half_rho_s * p[I_CD] * speed * v - half_rho_s * p[I_CL] * speed * alpha * u
+    G[2] = (m1 - m2) * u * v - p[I_CM] * w * abs(w)
+
+    # Root of segment 1 (the peduncle): partial velocities Jx/Jy (world x/y rows), velocity vr,
+    # velocity-only acceleration br. They are carried from root to root along the chain.
+    jx = np.zeros(nz)
+    jy = np.zeros(nz)
+    jn = np.zeros(nz)
+    jt = np.zeros(nz)
+    jx[0] = e1x
+    jy[0] = e1y
+    jx[1] = e2x
+    jy[1] = e2y
+    jx[2] = -a * e2x
+    jy[2] = -a * e2y
+    vrx = u * e1x + v * e2x - a * w * e2x
+    vry = u * e1y + v * e2y - a * w * e2y
+    brx = u * w * e2x - v * w * e1x + a * w * w * e1x
+    bry = u * w * e2y - v * w * e1y + a * w * w * e1y
+
+    phi = psi + th
+    om = w + dth
+    p0 = 0.0
+    for i in range(n_seg):
+        phi += y[3 + i]
+        om += y[6 + n_seg + i]
+        # Tangent root -> tip points backwards (the fin trails the body); n = k x t.
+        tx = -math.cos(phi)
+        ty = -math.sin(phi)
+        nx = -ty
+        ny = tx
+        na = 4 + i  # speeds u, v, w, dq_1..dq_{i+1} move this segment
+        for k in range(na):
+            jn[k] = jx[k] * nx + jy[k] * ny
+            jt[k] = jx[k] * tx + jy[k] * ty
+        vn = vrx * nx + vry * ny  # v_perp at the root; v_perp(sigma) = vn + om sigma
+        vt = vrx * tx + vry * ty  # v_par, constant along a rigid segment
+        nb = brx * nx + bry * ny  # (b.n)(sigma) = nb + ddth sigma
+        tb = brx * tx + bry * ty  # (b.t)(sigma) = tb - om^2 sigma
+
+        # Mass matrix: structural (mu) plus added (mv) inertia, J^T J = jn jn^T + jt jt^T + ...
+        for r in range(na):
+            sr = 1.0 if r >= 2 else 0.0
+            for q in range(na):
+                sq = 1.0 if q >= 2 else 0.0
+                M[r, q] += (mt * (l1 * jn[r] * jn[q] + l2 * (jn[r] * sq + sr * jn[q]) + l3 * sr * sq)
+                            + mu * l1 * jt[r] * jt[q])
+
+        i_nb = nb * l1 + ddth * l2
+        i_snb = nb * l2 + ddth * l3
+        i_tb = tb * l1 - om * om * l2
+        i_vn = vn * l1 + om * l2
+        i_svn = vn * l2 + om * l3
+        r0, r1, r3 = resistive_integrals(vn, om, seg)
+
+        # Generalized forces: -mu J^T b (structure) + reactive velocity terms + resistive drag.
+        cn = -mt * i_nb + mv * om * vt * l1 - kr * r0
+        cs = -mt * i_snb + mv * om * vt * l2 - kr * r1
+        ct = -mu * i_tb + mv * om * i_vn
+        for r in range(na):
+            sr = 1.0 if r >= 2 else 0.0
+            G[r] += cn * jn[r] + cs * sr + ct * jt[r]
+
+        # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
+        fn = -mv * i_nb + mv * om * vt * l1 - kr * r0
+        ft = mv * om * i_vn
+        F0[0] += fn * nx + ft * tx
+        F0[1] += fn * ny + ft * ty
+        for r in range(na):
+            sr = 1.0 if r >= 2 else 0.0
+            g = l1 * jn[r] + l2 * sr
+            AF[0, r] -= mv * nx * g
+            AF[1, r] -= mv * ny * g
+            aP[r] += mv * (jn[r] * i_vn + sr * i_svn)
+        # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
+        p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
+        p0 += -2.0 * mv * om * vt * i_vn + kr * r3
+
+        if i == n_seg - 1:
+            # Tip force at the trailing edge (paper Eq. 2).
+            vtip = vn + om * seg
+            fl_t = -0.5 * mv * vtip * vtip
+            fl_n = mv * vtip * vt
+            for r in range(na):
+                sr = 1.0 if r >= 2 else 0.0
+                G[r] += (jn[r] + seg * sr) * fl_n + jt[r] * fl_t
+            F0[0] += fl_n * nx + fl_t * tx
+            F0[1] += fl_n * ny + fl_t * ty
+            p0 += -0.5 * mv * vtip * vtip * vt
+
+        # Carry the root quantities to the next joint.
+        for k in range(2, na):
+            jx[k] += seg * nx
+            jy[k] += seg * ny
+        vrx += seg * om * nx
+        vry += seg * om * ny
+        brx += seg * (ddth * nx - om * om * tx)
+        bry += seg * (ddth * ny - om * om * ty)
+
+    kq = p[I_K]
+    cq = p[I_C]
+    for k in range(n_seg):
+        G[3 + k] += -kq * y[3 + k] - cq * y[6 + n_seg + k]
+    return p0
+
+
+@njit(cache=True)
+def cholesky(A, n):
+    """In-place Cholesky A = L L^T of the leading n x n block (lower triangle). False if not SPD."""
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            x = A[i, j]
+            for k in range(j):
+                x -= A[i, k] * A[j, k]
+            A[i, j] = x / d
+    return True
+
+
+@njit(cache=True)
+def cholesky_solve(L, n, b, x):
+    """Solve L L^T x = b with the factor from :func:`cholesky` (x may alias b)."""
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def body_world_velocity(y, n_seg):
+    """World velocity (m/s) of the centre of mass C from the body-frame speeds u, v."""
+    c = math.cos(y[2])
+    s = math.sin(y[2])
+    u = y[3 + n_seg]
+    v = y[4 + n_seg]
+    return u * c - v * s, u * s + v * c
+
+
+@njit(cache=True)
+def kinetic_energy(t, y, p, n_seg):
+    """1/2 z^T M z + 1/2 K_s sum q^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
+    nz = 3 + n_seg
+    M = np.zeros((nz, nz))
+    G = np.zeros(nz)
+    AF = np.zeros((2, nz))
+    F0 = np.zeros(2)
+    aP = np.zeros(nz)
+    assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+    z = y[3 + n_seg:]
+    e = 0.0
+    for i in range(nz):
+        for j in range(nz):
+            e += 0.5 * z[i] * M[i, j] * z[j]
+    for k in range(n_seg):
+        e += 0.5 * p[I_K] * y[3 + k] ** 2
+    return e
+
+
+# Layout of wake_quantities' output.
+WQ_EA = 0  # added-mass energy 1/2 int m v_perp^2 ds, J
+WQ_PIX = 1  # added-mass momentum int m v_perp n ds, world x, kg m/s
+WQ_PIY = 2
+WQ_PV = 3  # velocity-only part of the fin power, W
+WQ_FX = 4  # tip force + resistive force, world x, N
+WQ_FY = 5
+N_WQ = 6
+
+
+@njit(cache=True)
+def wake_quantities(t, y, p, n_seg, out):
+    """Velocity-only form of the fin power and force (used by the fast path's window integrals).
+
+    Since f = -m d/dt(v_perp n) and m (a.n) v_perp = d/dt(1/2 m v_perp^2) + m om v_par v_perp,
+
+        P   = dE_a/dt - int m om v_par v_perp ds + k_r int |v_perp|^3 ds - 1/2 m v_tip^2 v_par
+        F_T = -dPi/dt + f_L + int f_res ds
+
+    with E_a = 1/2 int m v_perp^2 ds and Pi = int m v_perp n ds. Their window integrals need no
+    accelerations, whose stiff part a step much longer than the fin's natural period cannot
+    resolve pointwise (it would amplify position errors by omega^2).
+    """
+    psi = y[2]
+    u = y[3 + n_seg]
+    v = y[4 + n_seg]
+    w = y[5 + n_seg]
+    a = p[I_A]
+    mv = p[I_MV]
+    kr = p[I_KR]
+    seg = p[I_L]
+    th, dth, ddth = servo(t, p)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    vrx = u * c - v * s + a * w * s
+    vry = u * s + v * c - a * w * c
+    phi = psi + th
+    om = w + dth
+    out[:] = 0.0
+    for i in range(n_seg):
+        phi += y[3 + i]
+        om += y[6 + n_seg + i]
+        tx = -math.cos(phi)
+        ty = -math.sin(phi)
+        nx = -ty
+        ny = tx
+        vn = vrx * nx + vry * ny
+        vt = vrx * tx + vry * ty
+        i_vn = vn * seg + om * seg * seg / 2.0
+        r0, r1, r3 = resistive_integrals(vn, om, seg)
+        out[WQ_EA] += 0.5 * mv * (vn * vn * seg + vn * om * seg * seg + om * om * seg**3 / 3.0)
+        out[WQ_PIX] += mv * i_vn * nx
+        out[WQ_PIY] += mv * i_vn * ny
+        out[WQ_PV] += -mv * om * vt * i_vn + kr * r3
+        out[WQ_FX] += -kr * r0 * nx
+        out[WQ_FY] += -kr * r0 * ny
+        if i == n_seg - 1:
+            vtip = vn + om * seg
+            fl_t = -0.5 * mv * vtip * vtip
+            fl_n = mv * vtip * vt
+            out[WQ_FX] += fl_n * nx + fl_t * tx
+            out[WQ_FY] += fl_n * ny + fl_t * ty
+            out[WQ_PV] += -0.5 * mv * vtip * vtip * vt
+        vrx += seg * om * nx
+        vry += seg * om * ny

@@ -1,0 +1,93 @@
+"""Window metrics of one evaluation (model.md section 3), shared by the fast and reference paths.
+
+Both integrators return, per design, a "raw" row of window quantities (layout RAW_*): the
+centre-of-mass position and heading at the window's start and end, and window integrals of the
+fin power P, of the tensor F_T (x) V_C and of F_T. The metrics follow from those alone:
+
+    speed      = |r_C(T) - r_C(T - W)| / W,   d_hat = (r_C(T) - r_C(T - W)) / |...|
+    power      = (1/W) int P dt                                       (signed, [choice])
+    eff. power = (1/W) int (F_T . d_hat)(V_C . d_hat) dt = d_hat^T [(1/W) int F_T V_C^T dt] d_hat
+    efficiency = eff. power / power                                    (Froude efficiency)
+    thrust     = (1/W) int F_T . d_hat dt
+The tensor form lets d_hat, known only at the end, be applied after the integration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STATUS_OK = 0
+STATUS_FOLDED = 1
+STATUS_NONFINITE = 2
+
+(RAW_STATUS, RAW_T_END, RAW_X0, RAW_Y0, RAW_PSI0, RAW_X1, RAW_Y1, RAW_PSI1, RAW_EP, RAW_TXX,
+ RAW_TXY, RAW_TYX, RAW_TYY, RAW_FX, RAW_FY, RAW_QMAX, RAW_NSTEPS, RAW_JOINT) = range(18)
+N_RAW = 18
+
+METRIC_NAMES: tuple[str, ...] = (
+    "speed_m_s",
+    "efficiency",
+    "power_W",
+    "effective_power_W",
+    "thrust_N",
+    "heading_drift_rad",
+    "max_joint_angle_rad",
+)
+
+
+def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad: float) -> dict[str, np.ndarray]:
+    """Metrics of every row of ``raw`` (shape (n, N_RAW)); returns arrays of shape (n,).
+
+    Invalid rows (folded or non-finite) get NaN objectives, ``valid`` False and a graded
+    ``violation``: folded 1 + (time left)/T + 0.01 min(max|q|/limit - 1, 1) in [1, 2.01],
+    non-finite 3 + (time left)/T in [3, 4]; earlier and worse failures weigh more. The fold
+    overshoot is only a tie-break because a fold is a snap-through: how far past the limit the
+    last step lands says little. Valid rows get exactly 0.
+    """
+    raw = np.atleast_2d(np.asarray(raw, dtype=float))
+    status = raw[:, RAW_STATUS]
+    valid = status == STATUS_OK
+    dx = raw[:, RAW_X1] - raw[:, RAW_X0]
+    dy = raw[:, RAW_Y1] - raw[:, RAW_Y0]
+    dist = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # At rest (A = 0) there is no displacement; the body axis stands in for d_hat.
+        moving = dist > 0
+        psi1 = raw[:, RAW_PSI1]
+        ux = np.where(moving, dx / np.where(moving, dist, 1.0), np.cos(psi1))
+        uy = np.where(moving, dy / np.where(moving, dist, 1.0), np.sin(psi1))
+        power = raw[:, RAW_EP] / window_s
+        eff_power = (ux * ux * raw[:, RAW_TXX] + ux * uy * (raw[:, RAW_TXY] + raw[:, RAW_TYX])
+                     + uy * uy * raw[:, RAW_TYY]) / window_s
+        # No power in, no work out (a still fin): efficiency 0 rather than 0/0.
+        efficiency = np.where(power > 0, eff_power / np.where(power > 0, power, 1.0), 0.0)
+        thrust = (ux * raw[:, RAW_FX] + uy * raw[:, RAW_FY]) / window_s
+    out = {
+        "speed_m_s": dist / window_s,
+        "efficiency": efficiency,
+        "power_W": power,
+        "effective_power_W": eff_power,
+        "thrust_N": thrust,
+        "heading_drift_rad": raw[:, RAW_PSI1] - raw[:, RAW_PSI0],
+        "max_joint_angle_rad": raw[:, RAW_QMAX].copy(),
+    }
+    for name in METRIC_NAMES:
+        if name != "max_joint_angle_rad":
+            out[name] = np.where(valid, out[name], np.nan)
+    left = np.clip((duration_s - raw[:, RAW_T_END]) / duration_s, 0.0, 1.0)
+    fold_excess = np.clip(np.nan_to_num(raw[:, RAW_QMAX] / fold_limit_rad - 1.0, nan=1.0), 0.0, 1.0)
+    violation = np.where(status == STATUS_FOLDED, 1.0 + left + 0.01 * fold_excess, 3.0 + left)
+    out["violation"] = np.where(valid, 0.0, violation)
+    out["valid"] = valid
+    out["t_end_s"] = raw[:, RAW_T_END].copy()
+    out["status"] = status.astype(np.int64)
+    return out
+
+
+def failure_text(status: int, t_end_s: float, joint: int, fold_limit_rad: float) -> str | None:
+    """The one-line reason a design is invalid (None when valid); ``joint`` is 1-based."""
+    if status == STATUS_OK:
+        return None
+    if status == STATUS_FOLDED:
+        return f"joint {joint} folded past {np.degrees(fold_limit_rad):.0f} deg at t={t_end_s:.3g} s"
+    return f"state non-finite at t={t_end_s:.3g} s"

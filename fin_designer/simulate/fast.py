@@ -1,0 +1,270 @@
+"""Fast path: a linearly implicit 2-stage Rosenbrock-W step (ROS2), batched over designs with numba.
+
+Scheme (Verwer, Spee, Blom & Hundsdorfer 1999, "ROS2"): with gamma = 1 + 1/sqrt(2),
+
+    (I - gamma dt J) k1 = f(t, y)
+    (I - gamma dt J) k2 = f(t + dt, y + dt k1) - 2 k1
+    y+ = y + dt (3/2 k1 + 1/2 k2)
+
+It is second order for ANY matrix J (a W-method) and L-stable when J is exact, so J only has to
+hold the stiff part: the joint springs and dampers and the kinematic q' = dq. For that J the
+linear system collapses onto the speeds as
+
+    (M + gamma dt C + gamma^2 dt^2 K) k_z = M r_z - gamma dt K r_q,   k_q = r_q + gamma dt k_z[q]
+
+which is the "M + dt C + dt^2 K" of implicit structural dynamics: stiff short fins (natural
+frequencies ~ 5,000 rad/s) stay stable at steps tied to the beat, dt = 1 / (F steps_per_period).
+Window integrals (power, F_T V_C^T, F_T) use the velocity-only form of
+:func:`dynamics.wake_quantities` on accepted steps: evaluating the power from pointwise
+accelerations would amplify the stiff modes' position error by omega^2 (measured: first-order
+convergence of the power on short stiff fins).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from fin_designer.simulate import dynamics as dy
+from fin_designer.simulate import evaluate as ev
+from fin_designer.simulate import params as pa
+from fin_designer.simulate import settings as st
+
+GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+N_REC_FIXED = 7  # record columns before the joint angles: t, X, Y, psi, P, Fx, Fy
+
+
+@njit(cache=True)
+def step_plan(freq, sv):
+    """(n_pre, dt_pre, n_win, dt_win): steps before and inside the window, tied to the beat."""
+    dt0 = min(1.0 / (freq * sv[st.S_SPP]), sv[st.S_MAX_STEP])
+    pre = sv[st.S_DURATION] - sv[st.S_WINDOW]
+    n_pre = int(math.ceil(pre / dt0 - 1e-9)) if pre > 0.0 else 0
+    n_win = max(1, int(math.ceil(sv[st.S_WINDOW] / dt0 - 1e-9)))
+    dt_pre = pre / n_pre if n_pre > 0 else 0.0
+    return n_pre, dt_pre, n_win, sv[st.S_WINDOW] / n_win
+
+
+@njit(cache=True)
+def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd):
+    """zdot = M^-1 G at (t, y); returns (ok, P, Fx, Fy). Leaves M, G intact."""
+    nz = 3 + n_seg
+    p0 = dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+    Mc[:, :] = M
+    if not dy.cholesky(Mc, nz):
+        return False, math.nan, math.nan, math.nan
+    dy.cholesky_solve(Mc, nz, G, zd)
+    power = p0
+    fx = F0[0]
+    fy = F0[1]
+    for r in range(nz):
+        power += aP[r] * zd[r]
+        fx += AF[0, r] * zd[r]
+        fy += AF[1, r] * zd[r]
+    return True, power, fx, fy
+
+
+@njit(cache=True)
+def _kinematics(y, n_seg, out):
+    """The coordinate rates X', Y', psi' (m/s, rad/s) into out[0:3]."""
+    vx, vy = dy.body_world_velocity(y, n_seg)
+    out[0] = vx
+    out[1] = vy
+    out[2] = y[5 + n_seg]
+
+
+@njit(cache=True)
+def integrate_one(genes, rv, sv, y0, rec):
+    """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
+
+    genes : (6,) SI genes; rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
+    rec : (n_rec, 7 + N) series buffer filled with t, X, Y, psi, P, Fx, Fy, q_1..q_N at every
+        step (n_rec = total steps + 1), or shape (0, 7 + N) for no series.
+    The window integrals use the velocity-only form of dynamics.wake_quantities between
+    accepted steps (trapezoid, plus exact differences of E_a and Pi).
+    """
+    n_seg = int(rv[pa.R_N])
+    nz = 3 + n_seg
+    ny = 6 + 2 * n_seg
+    p = pa.design_params(genes, rv)
+    n_pre, dt_pre, n_win, dt_win = step_plan(genes[1], sv)
+    t_win = sv[st.S_DURATION] - sv[st.S_WINDOW]
+    fold = sv[st.S_FOLD]
+    kq = p[dy.I_K]
+    cq = p[dy.I_C]
+
+    M = np.empty((nz, nz))
+    Ms = np.empty((nz, nz))
+    Mc = np.empty((nz, nz))
+    W = np.empty((nz, nz))
+    G = np.empty(nz)
+    Gs = np.empty(nz)
+    AF = np.empty((2, nz))
+    F0 = np.empty(2)
+    aP = np.empty(nz)
+    zd = np.empty(nz)
+    zds = np.empty(nz)
+    rhs = np.empty(nz)
+    k1 = np.empty(ny)
+    k2 = np.empty(ny)
+    kin = np.empty(3)
+    wq0 = np.empty(dy.N_WQ)
+    wq1 = np.empty(dy.N_WQ)
+    y = y0.copy()
+    ys = np.empty(ny)
+
+    raw = np.zeros(ev.N_RAW)
+    qmax = 0.0
+    for k in range(n_seg):
+        qmax = max(qmax, abs(y[3 + k]))
+    recording = rec.shape[0] > 0
+    t = 0.0
+    status = ev.STATUS_OK
+    joint = 0
+    n_total = n_pre + n_win
+    steps = 0
+    vx0 = 0.0
+    vy0 = 0.0
+    for n in range(n_total):
+        in_window = n >= n_pre
+        dt = dt_win if in_window else dt_pre
+        t = (n - n_pre) * dt_win + t_win if in_window else n * dt_pre
+        if n == n_pre:
+            raw[ev.RAW_X0] = y[0]
+            raw[ev.RAW_Y0] = y[1]
+            raw[ev.RAW_PSI0] = y[2]
+            dy.wake_quantities(t, y, p, n_seg, wq0)
+            vx0, vy0 = dy.body_world_velocity(y, n_seg)
+        if recording:
+            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd)
+            _record(rec, n, t, y, pw, fx, fy, n_seg)
+        # Stage 1 at (t, y): only M and G are needed, not the accelerations.
+        dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+        gdt = GAMMA * dt
+        W[:, :] = M
+        for k in range(n_seg):
+            W[3 + k, 3 + k] += gdt * cq + gdt * gdt * kq
+        if not dy.cholesky(W, nz):
+            status = ev.STATUS_NONFINITE
+            break
+        _kinematics(y, n_seg, kin)
+        for r in range(nz):
+            rhs[r] = G[r]
+        for k in range(n_seg):
+            rhs[3 + k] -= gdt * kq * y[3 + nz + k]
+        dy.cholesky_solve(W, nz, rhs, k1[3 + n_seg:])
+        for i in range(3):
+            k1[i] = kin[i]
+        for k in range(n_seg):
+            k1[3 + k] = y[3 + nz + k] + gdt * k1[3 + nz + k]
+        for i in range(ny):
+            ys[i] = y[i] + dt * k1[i]
+        # Stage 2 at (t + dt, y + dt k1).
+        ok, pw, fx, fy = _accelerations(t + dt, ys, p, n_seg, Ms, Mc, Gs, AF, F0, aP, zds)
+        if not ok:
+            status = ev.STATUS_NONFINITE
+            break
+        _kinematics(ys, n_seg, kin)
+        for i in range(3):
+            k2[i] = kin[i] - 2.0 * k1[i]
+        for k in range(n_seg):
+            k2[3 + k] = ys[3 + nz + k] - 2.0 * k1[3 + k]
+        for r in range(nz):
+            zds[r] -= 2.0 * k1[3 + n_seg + r]
+        for r in range(nz):
+            acc = 0.0
+            for c in range(nz):
+                acc += M[r, c] * zds[c]
+            rhs[r] = acc
+        for k in range(n_seg):
+            rhs[3 + k] -= gdt * kq * k2[3 + k]
+        dy.cholesky_solve(W, nz, rhs, k2[3 + n_seg:])
+        for k in range(n_seg):
+            k2[3 + k] += gdt * k2[3 + nz + k]
+        finite = True
+        for i in range(ny):
+            y[i] += dt * (1.5 * k1[i] + 0.5 * k2[i])
+            if not math.isfinite(y[i]):
+                finite = False
+        steps += 1
+        t += dt
+        if not finite:
+            status = ev.STATUS_NONFINITE
+            break
+        if in_window:
+            dy.wake_quantities(t, y, p, n_seg, wq1)
+            vx1, vy1 = dy.body_world_velocity(y, n_seg)
+            h = 0.5 * dt
+            dpx = wq1[dy.WQ_PIX] - wq0[dy.WQ_PIX]
+            dpy = wq1[dy.WQ_PIY] - wq0[dy.WQ_PIY]
+            mvx = 0.5 * (vx0 + vx1)
+            mvy = 0.5 * (vy0 + vy1)
+            raw[ev.RAW_EP] += wq1[dy.WQ_EA] - wq0[dy.WQ_EA] + h * (wq0[dy.WQ_PV] + wq1[dy.WQ_PV])
+            raw[ev.RAW_TXX] += -dpx * mvx + h * (wq0[dy.WQ_FX] * vx0 + wq1[dy.WQ_FX] * vx1)
+            raw[ev.RAW_TXY] += -dpx * mvy + h * (wq0[dy.WQ_FX] * vy0 + wq1[dy.WQ_FX] * vy1)
+            raw[ev.RAW_TYX] += -dpy * mvx + h * (wq0[dy.WQ_FY] * vx0 + wq1[dy.WQ_FY] * vx1)
+            raw[ev.RAW_TYY] += -dpy * mvy + h * (wq0[dy.WQ_FY] * vy0 + wq1[dy.WQ_FY] * vy1)
+            raw[ev.RAW_FX] += -dpx + h * (wq0[dy.WQ_FX] + wq1[dy.WQ_FX])
+            raw[ev.RAW_FY] += -dpy + h * (wq0[dy.WQ_FY] + wq1[dy.WQ_FY])
+            wq0[:] = wq1
+            vx0 = vx1
+            vy0 = vy1
+        for k in range(n_seg):
+            aq = abs(y[3 + k])
+            if aq > qmax:
+                qmax = aq
+            if aq > fold and status == ev.STATUS_OK:
+                status = ev.STATUS_FOLDED
+                joint = k + 1
+        if status != ev.STATUS_OK:
+            break
+    if status == ev.STATUS_OK:
+        t = sv[st.S_DURATION]
+        if recording:
+            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd)
+            _record(rec, n_total, t, y, pw, fx, fy, n_seg)
+    raw[ev.RAW_STATUS] = status
+    raw[ev.RAW_T_END] = t
+    raw[ev.RAW_X1] = y[0]
+    raw[ev.RAW_Y1] = y[1]
+    raw[ev.RAW_PSI1] = y[2]
+    raw[ev.RAW_QMAX] = qmax
+    raw[ev.RAW_NSTEPS] = steps
+    raw[ev.RAW_JOINT] = joint
+    return raw
+
+
+@njit(cache=True)
+def _record(rec, n, t, y, power, fx, fy, n_seg):
+    if n >= rec.shape[0]:
+        return
+    rec[n, 0] = t
+    rec[n, 1] = y[0]
+    rec[n, 2] = y[1]
+    rec[n, 3] = y[2]
+    rec[n, 4] = power
+    rec[n, 5] = fx
+    rec[n, 6] = fy
+    for k in range(n_seg):
+        rec[n, N_REC_FIXED + k] = y[3 + k]
+
+
+@njit(cache=True, parallel=True)
+def integrate_batch(genes, rv, sv):
+    """Raw rows (n, N_RAW) for genes (n, 6), each design integrated independently from rest."""
+    n = genes.shape[0]
+    n_seg = int(rv[pa.R_N])
+    out = np.empty((n, ev.N_RAW))
+    for i in prange(n):
+        y0 = np.zeros(6 + 2 * n_seg)
+        rec = np.zeros((0, N_REC_FIXED + n_seg))
+        out[i, :] = integrate_one(genes[i], rv, sv, y0, rec)
+    return out
+
+
+def n_steps(freq_Hz: float, sv: np.ndarray) -> int:
+    """Total fast-path steps for a beat frequency (for sizing series buffers)."""
+    n_pre, _, n_win, _ = step_plan(float(freq_Hz), sv)
+    return n_pre + n_win

@@ -1,0 +1,118 @@
+"""What a swim returns: :class:`SwimResult` for one design, :class:`BatchResult` for many."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from fin_designer.design import FinDesign
+from fin_designer.robot import RobotProfile
+from fin_designer.simulate.settings import SwimSettings
+
+#: Scalar fields shared by SwimResult and BatchResult (SI).
+SCALARS: tuple[str, ...] = (
+    "speed_m_s",
+    "efficiency",
+    "power_W",
+    "effective_power_W",
+    "thrust_N",
+    "heading_drift_rad",
+    "max_joint_angle_rad",
+    "valid",
+    "violation",
+)
+
+
+@dataclass(frozen=True)
+class SwimSeries:
+    """Time series of one swim, SI. Shapes (n_t,) except q_rad (n_t, N).
+
+    power_W is the fin power into the water, thrust_N the fin force along the window's swimming
+    direction d_hat (both from the instantaneous accelerations, for plotting).
+    """
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    psi_rad: np.ndarray
+    q_rad: np.ndarray
+    power_W: np.ndarray
+    thrust_N: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name).tolist() for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class SwimResult:
+    """One design's evaluation (model.md section 3), SI.
+
+    speed_m_s : net displacement over the final window / window length.
+    efficiency : effective power / total power (Froude), NaN when invalid.
+    power_W : window mean of the fin power into the water (signed).
+    effective_power_W : window mean of (F_T . d_hat)(V_C . d_hat).
+    thrust_N : window mean of F_T . d_hat.
+    heading_drift_rad : psi(end) - psi(window start).
+    max_joint_angle_rad : largest |q_i| reached.
+    valid : False when the state went non-finite or a joint folded past the limit.
+    violation : 0 when valid, else graded > 0 (evaluate.metrics).
+    failure : why it is invalid, e.g. "joint 3 folded past 90 deg at t=0.42 s"; None when valid.
+    """
+
+    speed_m_s: float
+    efficiency: float
+    power_W: float
+    effective_power_W: float
+    thrust_N: float
+    heading_drift_rad: float
+    max_joint_angle_rad: float
+    valid: bool
+    violation: float
+    failure: str | None
+    design: FinDesign
+    robot: RobotProfile
+    settings: SwimSettings
+    method: str = "fast"
+    n_steps: int = 0
+    series: SwimSeries | None = None
+
+    def to_dict(self, *, series: bool = True) -> dict:
+        """Everything needed to reproduce and read the run, SI, JSON-able (NaN stays float)."""
+        out = {name: (bool(v) if name == "valid" else float(v)) for name in SCALARS for v in [getattr(self, name)]}
+        out.update(failure=self.failure, method=self.method, n_steps=int(self.n_steps),
+                   design=self.design.as_dict(), robot=self.robot.as_dict(), settings=self.settings.as_dict())
+        if series and self.series is not None:
+            out["series"] = self.series.to_dict()
+        return out
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Evaluations of n designs: every field an array of shape (n,) (``valid`` bool, rest float).
+
+    Objective fields are NaN where ``valid`` is False; ``violation`` is 0 exactly where valid.
+    ``failure_code`` is 0 valid, 1 folded, 2 non-finite; ``t_end_s`` where integration stopped.
+    """
+
+    speed_m_s: np.ndarray
+    efficiency: np.ndarray
+    power_W: np.ndarray
+    effective_power_W: np.ndarray
+    thrust_N: np.ndarray
+    heading_drift_rad: np.ndarray
+    max_joint_angle_rad: np.ndarray
+    valid: np.ndarray
+    violation: np.ndarray
+    failure_code: np.ndarray
+    t_end_s: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.speed_m_s.shape[0])
+
+    def row(self, i: int) -> dict:
+        """The scalars of design i as plain Python values."""
+        return {f.name: getattr(self, f.name)[i].item() for f in fields(self)}
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

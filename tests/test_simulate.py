@@ -1,0 +1,133 @@
+"""Public API of fin_designer.simulate: shapes, validity, invariants that need no oracle."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fin_designer.design import GENE_LOWER, GENE_UPPER, FinDesign
+from fin_designer.errors import InputError
+from fin_designer.robot import RobotProfile
+from fin_designer.simulate import BatchResult, SwimResult, SwimSettings, swim, swim_batch
+
+SANITY = np.array([
+    [0.36, 1.68, 0.098, 0.031, 1.94e9, 0.29],
+    [0.37, 1.28, 0.130, 0.042, 1.22e9, 0.16],
+    [0.39, 2.92, 0.069, 0.022, 1.46e9, 0.11],
+])
+#: Folds within the first beat even with C_f = 0.3 (model.md section 2).
+FOLDING = np.array([0.5, 1.0, 0.15, 0.05, 0.1e9, 0.02])
+ROBOT = RobotProfile()
+SHORT = SwimSettings(duration_s=2.0, window_s=1.0)
+
+
+def test_batch_fields_have_shape_n_and_objectives_are_finite_where_valid():
+    b = swim_batch(np.vstack([SANITY, FOLDING]), ROBOT)
+    assert isinstance(b, BatchResult) and len(b) == 4
+    for name in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
+                 "heading_drift_rad", "max_joint_angle_rad", "valid", "violation"):
+        assert getattr(b, name).shape == (4,)
+    assert b.valid.tolist() == [True, True, True, False]
+    assert np.all(np.isfinite(b.speed_m_s[:3])) and np.all(b.violation[:3] == 0)
+    assert np.isnan(b.speed_m_s[3]) and np.isnan(b.efficiency[3]) and np.isnan(b.power_W[3])
+    assert b.violation[3] > 0 and b.t_end_s[3] < 2.0  # stopped early, in the first two beats
+
+
+def test_sanity_designs_land_near_the_independent_implementation():
+    # Sanity marks of model.md section 3 (not an oracle): speeds within 5 %, efficiency and
+    # power within 20 %, the spread of the two independent implementations' choices.
+    b = swim_batch(SANITY, ROBOT)
+    np.testing.assert_allclose(b.speed_m_s, [0.0505, 0.0482, 0.0670], rtol=0.05)
+    np.testing.assert_allclose(b.efficiency, [0.38, 0.52, 0.29], rtol=0.2)
+    np.testing.assert_allclose(b.power_W, [1.0e-3, 0.72e-3, 3.5e-3], rtol=0.2)
+
+
+def test_batch_equals_single_design_runs_bitwise_whatever_the_batch():
+    rng = np.random.default_rng(7)
+    genes = GENE_LOWER + rng.random((9, 6)) * (GENE_UPPER - GENE_LOWER)
+    whole = swim_batch(genes, ROBOT, SHORT)
+    parts = [swim_batch(genes[i:i + k], ROBOT, SHORT) for i, k in ((0, 1), (1, 3), (4, 5))]
+    for name in ("speed_m_s", "efficiency", "power_W", "violation"):
+        joined = np.concatenate([getattr(p, name) for p in parts])
+        np.testing.assert_array_equal(joined, getattr(whole, name))
+    for i in (0, 5):
+        one = swim(FinDesign.from_genes(genes[i]), ROBOT, SHORT)
+        assert one.speed_m_s == whole.speed_m_s[i] or (math.isnan(one.speed_m_s) and not whole.valid[i])
+        assert one.violation == whole.violation[i]
+
+
+def test_folding_design_is_invalid_quickly_with_a_reason_not_an_exception():
+    r = swim(FinDesign.from_genes(FOLDING), ROBOT)
+    assert not r.valid and r.violation > 0 and math.isnan(r.speed_m_s)
+    assert "folded past 90 deg" in r.failure and r.n_steps < 100
+
+
+def test_violation_is_graded_earlier_and_further_folds_weigh_more():
+    early = FOLDING.copy()
+    early[1] = 2.0  # faster beat: folds in the first beat, earlier
+    late = FOLDING.copy()
+    b = swim_batch(np.vstack([early, late]), ROBOT)
+    assert not b.valid.any()
+    assert b.t_end_s[0] < b.t_end_s[1] and b.violation[0] > b.violation[1]
+
+
+def test_zero_amplitude_stays_at_rest():
+    d = FinDesign(0.0, 1.0, 0.08, 0.03, 1e9, 0.2)
+    r = swim(d, ROBOT, SHORT)
+    assert r.valid and r.speed_m_s == 0.0 and r.power_W == 0.0 and r.max_joint_angle_rad == 0.0
+
+
+def test_mirror_symmetry_of_amplitude_sign():
+    g = SANITY[0].copy()
+    a = swim(FinDesign.from_genes(g), ROBOT, SHORT, series=True)
+    g[0] = -g[0]
+    b = swim(FinDesign.from_genes(g), ROBOT, SHORT, series=True)
+    assert b.speed_m_s == pytest.approx(a.speed_m_s, rel=1e-9)
+    assert b.efficiency == pytest.approx(a.efficiency, rel=1e-9)
+    np.testing.assert_allclose(b.series.y_m, -a.series.y_m, atol=1e-12)
+    np.testing.assert_allclose(b.series.x_m, a.series.x_m, atol=1e-12)
+    np.testing.assert_allclose(b.series.q_rad, -a.series.q_rad, atol=1e-12)
+
+
+def test_efficiency_between_zero_and_one_over_random_feasible_designs():
+    rng = np.random.default_rng(2014)
+    genes = GENE_LOWER + rng.random((60, 6)) * (GENE_UPPER - GENE_LOWER)
+    genes = genes[3 * genes[:, 3] <= genes[:, 2]]  # paper Eq. 3
+    b = swim_batch(genes, ROBOT)
+    ok = b.valid
+    assert ok.sum() >= 0.8 * len(genes)
+    assert np.all((b.efficiency[ok] > 0) & (b.efficiency[ok] < 1))
+    assert np.all(b.speed_m_s[ok] > 0) and np.all(b.power_W[ok] > 0)
+
+
+def test_series_and_to_dict_are_complete_and_json_able():
+    r = swim(FinDesign.from_genes(SANITY[1]), ROBOT, SHORT, series=True)
+    assert isinstance(r, SwimResult)
+    s = r.series
+    n = s.t_s.size
+    assert s.t_s[0] == 0 and s.t_s[-1] == pytest.approx(SHORT.duration_s)
+    assert s.q_rad.shape == (n, ROBOT.n_segments) and s.power_W.shape == (n,)
+    d = json.loads(json.dumps(r.to_dict()))
+    assert d["design"]["length_m"] == pytest.approx(0.13) and d["robot"]["n_segments"] == 5
+    assert d["settings"]["duration_s"] == 2.0 and len(d["series"]["t_s"]) == n
+
+
+def test_bad_inputs_raise_one_line_errors():
+    with pytest.raises(InputError, match="shape"):
+        swim_batch(np.zeros((2, 5)))
+    with pytest.raises(InputError, match="length_m"):
+        swim_batch([[0.3, 1.0, -0.1, 0.03, 1e9, 0.1]])
+    with pytest.raises(InputError, match="method"):
+        swim(FinDesign.from_genes(SANITY[0]), method="euler")
+    with pytest.raises(InputError, match="window_s"):
+        SwimSettings(duration_s=2.0, window_s=5.0)
+    with pytest.raises(InputError, match="initial_state"):
+        swim(FinDesign.from_genes(SANITY[0]), ROBOT, SHORT, initial_state=[0.0] * 3)
+
+
+def test_empty_batch():
+    b = swim_batch(np.zeros((0, 6)), ROBOT)
+    assert len(b) == 0
