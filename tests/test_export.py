@@ -110,8 +110,12 @@ def test_cli_export_fin3_with_step_writes_checked_files(root, run_cli):
     import cadquery as cq
 
     vols = sorted(s.Volume() for s in cq.importers.importStep(str(d / "Fin3.step")).solids().vals())
-    tab = 12 * 10 * 1.2 - 2 * math.pi * 1.1**2 * 1.2
-    assert vols == pytest.approx(sorted([130 * 42 * skin] * 2 + [130 * 42 * t_in, tab]), rel=1e-6)
+    tab_round = 12 * 10 * 1.2 - 2 * math.pi * 1.1**2 * 1.2  # true circular holes in the B-rep
+    assert vols == pytest.approx(sorted([130 * 42 * skin] * 2 + [130 * 42 * t_in, tab_round]), rel=1e-6)
+    text = (d / "Fin3.step").read_text()
+    for part in ("skin_bottom", "core", "skin_top", "mount_tab"):
+        assert f"PRODUCT('{part}'" in text
+    assert "COLOUR_RGB('',0.1098" in text and "COLOUR_RGB('',0.9490" in text  # #1C1C1C and #F2F2EE
 
     # build sheet numbers against their closed forms
     sheet = json.loads((d / "Fin3-build.json").read_text())
