@@ -1,0 +1,69 @@
+"""`fin-designer pipeline`: the main job, study to print files, on built-in defaults."""
+
+from __future__ import annotations
+
+from fin_designer.cli._common import count, print_json, table
+
+NAME = "pipeline"
+ORDER = 10
+HELP = "run everything: small study -> front -> Fin1..Fin4 -> calibration -> print files"
+DESCRIPTION = (
+    "The main job. With no arguments: fits the printer calibration to data/loadcell.csv, runs a "
+    "small NSGA-II study (population 100 x 60 generations x 2 replicates, a few minutes), writes "
+    "the front and the paper's figures, names Fin1..Fin4 along the front and exports each as 3MF, "
+    "per-material STL, STEP and a build sheet, all under runs/pipeline/. Rerunning continues the "
+    "study. --paper scales the study to the paper's 200 x 500 x 20."
+)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/pipeline)")
+    p.add_argument("--loadcell", metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
+    p.add_argument("--population", type=count, metavar="N", help="individuals per generation (default 100)")
+    p.add_argument("--generations", type=count, metavar="N", help="generations per replicate (default 60)")
+    p.add_argument("--replicates", type=count, metavar="N", help="independent NSGA-II runs (default 2)")
+    p.add_argument("--paper", action="store_true", help="the paper's scale: population 200, 500 generations, 20 replicates")
+    p.add_argument("--seed", type=int, default=1, help="random seed of the study (default 1)")
+    p.add_argument("--workers", type=count, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
+    p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
+    p.add_argument("--count", type=count, default=4, metavar="N", help="named fins to select and export (default 4)")
+    p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
+    p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
+
+
+def run(args) -> int:
+    from fin_designer.pipeline import run_pipeline
+    from fin_designer.robot import load_robot
+
+    scale = dict(population=args.population, generations=args.generations, replicates=args.replicates)
+    if args.paper:
+        scale = {k: v if v is not None else d for (k, v), d in zip(scale.items(), (200, 500, 20))}
+    report = run_pipeline(args.out, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
+                          scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
+                          count=args.count, step=not args.no_step, fresh=args.fresh, progress=not args.json)
+    if args.json:
+        print_json(report.as_dict())
+        return 0
+    rows = [{"name": f.name, "speed": f.speed_m_s * 100, "eff": f.efficiency * 100, "power": f.power_W * 1e3,
+             "E": f.modulus_target_Pa * 1e-9, "Ea": f.modulus_achieved_Pa * 1e-9, "t": f.t_inner_m * 1e3,
+             "layers": f.core_layers} for f in report.fins]
+    print(table(rows, [("name", "fin", "s"), ("speed", "speed cm/s", ".2f"), ("eff", "efficiency %", ".1f"),
+                       ("power", "power mW", ".3f"), ("E", "E target GPa", ".3f"), ("Ea", "E achieved GPa", ".3f"),
+                       ("t", "t_inner mm", ".3f"), ("layers", "layers", "d")]))
+    s = report.study
+    print(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
+          f"({s['n_evaluated']} swims, {s['elapsed_s']:.0f} s, {s['executor']}), front of {s.get('front_size')} designs")
+    for w in report.warnings:
+        print(f"warning: {w}")
+    print("\nwritten:")
+    print(f"  calibration   {report.calibration_path}")
+    print(f"  study         {report.study_dir}  (study.sqlite, front.csv, guidelines.json)")
+    print(f"  solutions     {report.solutions_path}")
+    for k, v in report.figures.items():
+        print(f"  {k:<13} {v}")
+    for f in report.fins:
+        print(f"  {f.name:<13} {f.directory}/")
+    print(f"  summary       {report.run_dir / 'summary.json'}")
+    return 0

@@ -1,0 +1,144 @@
+"""The main job: study -> front -> Fin1..Fin4 -> calibration -> print files, in one call.
+
+:func:`run_pipeline` chains the stages' own library entry points; it adds no physics of its own.
+Every output goes under one run directory (default ``runs/pipeline/``), so a run never touches the
+repository's shipped calibration, solutions or exports::
+
+    runs/pipeline/
+        calibration.toml        fitted from the load-cell CSV (default data/loadcell.csv)
+        calibration-fig6.png
+        study/                  study.sqlite, front.csv, guidelines.json, solutions.toml
+        figures/                Figs. 7-10
+        exports/Fin1 .. Fin4/   3MF, per-material STL, STEP, build sheet, preview
+        summary.json
+
+The calibration comes first so its printable modulus range bounds the study's E gene
+(model.md section 4). A rerun continues a finished or interrupted study (same settings) instead
+of starting over; ``fresh=True`` starts over.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fin_designer import paths
+from fin_designer.errors import StudyError
+from fin_designer.fileio import atomic_write_text
+
+#: The built-in defaults of `fin-designer pipeline`: a small study that finishes in minutes on a
+#: 2-core laptop. The paper's scale is population 200, generations 500, replicates 20.
+QUICK = {"population": 100, "generations": 60, "replicates": 2}
+
+
+@dataclass(frozen=True)
+class FinRow:
+    """One named fin of the final table (SI)."""
+
+    name: str
+    speed_m_s: float
+    efficiency: float
+    power_W: float
+    modulus_target_Pa: float
+    modulus_achieved_Pa: float
+    t_inner_m: float
+    core_layers: int
+    directory: Path
+
+
+@dataclass(frozen=True)
+class PipelineReport:
+    """What the pipeline did and where every file went."""
+
+    run_dir: Path
+    study_dir: Path
+    calibration_path: Path
+    solutions_path: Path
+    figures: dict[str, Path]
+    fins: tuple[FinRow, ...]
+    study: dict = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict:
+        return {
+            "run_dir": str(self.run_dir),
+            "study_dir": str(self.study_dir),
+            "calibration": str(self.calibration_path),
+            "solutions": str(self.solutions_path),
+            "figures": {k: str(v) for k, v in self.figures.items()},
+            "fins": [{**{k: v for k, v in vars(f).items() if k != "directory"}, "directory": str(f.directory)}
+                     for f in self.fins],
+            "study": self.study,
+            "warnings": list(self.warnings),
+        }
+
+
+def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, generations: int | None = None,
+                 replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
+                 robot=None, count: int = 4, step: bool = True, fresh: bool = False,
+                 progress: bool | None = True) -> PipelineReport:
+    """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
+
+    out_dir : run directory (default ``runs/pipeline`` under the project root).
+    loadcell : load-cell CSV for the calibration (default ``data/loadcell.csv``).
+    population, generations, replicates, seed, workers, scheduler : the study (see
+        :func:`fin_designer.optimize.runner.run_study`).
+    robot : a RobotProfile (default: the shipped profile).
+    count : how many named fins to select and export.
+    step : also write STEP files (the slowest writer).
+    fresh : delete an existing run directory's study and start over.
+    """
+    from fin_designer.calibration import calibrate_file
+    from fin_designer.export import export_solutions
+    from fin_designer.optimize.front import write_front_outputs
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.optimize.select import select_solutions
+    from fin_designer.robot import load_robot
+
+    run_dir = Path(out_dir) if out_dir is not None else paths.project_root() / "runs" / "pipeline"
+    loadcell = Path(loadcell) if loadcell is not None else paths.project_root() / "data" / "loadcell.csv"
+    robot = robot if robot is not None else load_robot()
+    study_dir = run_dir / "study"
+    if fresh and study_dir.exists():
+        shutil.rmtree(study_dir)
+
+    cal_path = run_dir / "calibration.toml"
+    cal = calibrate_file(loadcell, out=cal_path, plot=run_dir / "calibration-fig6.png")
+    warnings = list(cal.warnings)
+
+    scale = {k: v for k, v in (("population", population), ("generations", generations),
+                               ("replicates", replicates)) if v is not None}
+    scale = {**QUICK, **scale}
+    resume = (study_dir / "study.sqlite").exists()
+    try:
+        info = run_study(study_dir, **scale, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
+                         robot=robot, modulus_bounds_Pa=tuple(cal.calibration.printable_range_Pa),
+                         progress=progress)
+    except StudyError as exc:
+        if resume:
+            raise StudyError(f"{exc} (the run directory {run_dir} holds an earlier pipeline study; "
+                             "pass --fresh to start over or --out DIR for a new run)") from None
+        raise
+    _, stats, written = write_front_outputs(study_dir, figures_dir=run_dir / "figures")
+    solutions, solutions_path = select_solutions(study_dir, count=count)
+    reports = export_solutions(solutions.solutions, run_dir / "exports", calibration=cal.calibration, robot=robot,
+                               step=step, solution_source=str(solutions_path))
+    fins = []
+    for sol, rep in zip(solutions.solutions, reports):
+        lay = rep.layup
+        p = sol.predicted
+        fins.append(FinRow(sol.name, p.get("speed_m_s", float("nan")), p.get("efficiency", float("nan")),
+                           p.get("power_W", float("nan")), lay.modulus_target_Pa, lay.modulus_achieved_Pa,
+                           lay.t_inner_m, lay.core_layers, rep.directory))
+        warnings.extend(f"{sol.name}: {w}" for w in rep.warnings)
+    figures = {k: v for k, v in written.items() if k not in ("front_csv", "guidelines_json")}
+    study = {"generations_done": info.generations_done, "n_evaluated": info.n_evaluated,
+             "population": info.settings.population, "replicates": info.settings.replicates,
+             "seed": info.settings.seed, "elapsed_s": info.elapsed_s, "executor": info.executor,
+             "front_size": stats.get("n_front"), "guidelines": stats}
+    report = PipelineReport(run_dir, study_dir, cal_path, solutions_path, figures, tuple(fins), study,
+                            tuple(dict.fromkeys(warnings)))
+    atomic_write_text(run_dir / "summary.json", json.dumps(report.as_dict(), indent=2, default=str) + "\n")
+    return report

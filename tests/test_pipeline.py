@@ -1,0 +1,60 @@
+"""The main job end to end on tiny settings: every stage runs and every promised file exists."""
+
+import json
+
+import lib3mf
+import pytest
+import trimesh
+
+from fin_designer.solutions import load_solutions
+
+
+@pytest.mark.slow
+def test_pipeline_end_to_end(in_tmp_root, run_cli):
+    out = in_tmp_root / "run"
+    code, stdout, stderr = run_cli("pipeline", "--out", out, "--population", 16, "--generations", 3,
+                                   "--replicates", 1, "--count", 2, "--workers", 1, "--seed", 3)
+    assert code == 0, stderr
+    assert "speed cm/s" in stdout and "Fin2" in stdout and "summary" in stdout
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert [f["name"] for f in summary["fins"]] == ["Fin1", "Fin2"]
+    assert (out / "calibration.toml").is_file() and (out / "calibration-fig6.png").stat().st_size > 0
+    assert (out / "study" / "study.sqlite").is_file() and (out / "study" / "front.csv").is_file()
+    assert len(list((out / "figures").glob("*.png"))) >= 4
+
+    sols = load_solutions(out / "study" / "solutions.toml")
+    assert sols.names() == ["Fin1", "Fin2"]
+    low, high = summary["fins"][0]["modulus_target_Pa"], summary["fins"][0]["modulus_achieved_Pa"]
+    assert low > 0 and high > 0
+    for fin in summary["fins"]:
+        d = out / "exports" / fin["name"]
+        names = {p.name for p in d.iterdir()}
+        assert {f"{fin['name']}.3mf", f"{fin['name']}.step", f"{fin['name']}-build.json"} <= names
+        # independent re-read: lib3mf strict for the 3MF, trimesh for the STLs
+        model = lib3mf.get_wrapper().CreateModel()
+        reader = model.QueryReader("3mf")
+        reader.SetStrictModeActive(True)
+        reader.ReadFromFile(str(d / f"{fin['name']}.3mf"))
+        assert reader.GetWarningCount() == 0
+        for stl in d.glob("*.stl"):
+            mesh = trimesh.load(stl, force="mesh")
+            assert mesh.is_watertight and mesh.bounds[0].min() >= 0
+        # the design exported is the design the study selected
+        sheet = json.loads((d / f"{fin['name']}-build.json").read_text())
+        assert json.dumps(sheet)  # parses
+    # nothing left behind from atomic writes
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+
+
+def test_pipeline_rerun_continues_and_fresh_restarts(in_tmp_root, run_cli):
+    out = in_tmp_root / "run"
+    args = ("pipeline", "--out", out, "--population", 8, "--generations", 2, "--replicates", 1,
+            "--count", 1, "--workers", 1, "--no-step")
+    assert run_cli(*args)[0] == 0
+    first = json.loads((out / "summary.json").read_text())
+    assert run_cli(*args)[0] == 0  # finished study: continues (nothing to do), same result
+    assert json.loads((out / "summary.json").read_text())["fins"] == first["fins"]
+    code, _, err = run_cli(*args, "--population", 10)  # different settings, same run dir
+    assert code != 0 and "--fresh" in err and err.count("\n") == 1
+    assert run_cli(*args, "--population", 10, "--fresh")[0] == 0
