@@ -39,7 +39,9 @@ def to_markdown(sheet: dict) -> str:
     out += ["## Design (genes)", "", _row("gene", "value", "unit"), _row("---", "---:", "---")]
     for key, value in g["display"].items():
         name, _, unit = key.rpartition("_")
-        out.append(_row(name, f"{value:.6g}", unit if name else ""))
+        if key == "damping_ratio":  # dimensionless: the suffix is part of the name, not a unit
+            name, unit = key, "-"
+        out.append(_row(name, f"{value:.6g}", unit))
     if g.get("not_given"):
         out += ["", f"Not given (box midpoints used, no prediction): {', '.join(g['not_given'])}."]
     out += ["", "## Predicted swimming", ""]
