@@ -41,3 +41,18 @@ def test_toml_round_trip_and_errors(tmp_path):
         read_toml(bad)
     with pytest.raises(DataFileError, match="not found"):
         read_toml(tmp_path / "missing.toml")
+
+
+def test_atomic_outputs_get_ordinary_permissions(tmp_path):
+    import os
+
+    mask = os.umask(0o022)
+    try:
+        f = atomic_write_text(tmp_path / "f.txt", "x")
+        with atomic_directory(tmp_path / "d") as d:
+            atomic_write_text(d / "g.txt", "y")
+        assert oct(f.stat().st_mode & 0o777) == oct(0o644)
+        assert oct((tmp_path / "d").stat().st_mode & 0o777) == oct(0o755)
+        assert oct((tmp_path / "d" / "g.txt").stat().st_mode & 0o777) == oct(0o644)
+    finally:
+        os.umask(mask)

@@ -184,15 +184,6 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
     return files, checks
 
 
-def _usual_permissions(directory: Path) -> None:
-    """Give the export the permissions of a normally created directory (mkdtemp makes it 0700)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(directory, 0o777 & ~mask)
-    for f in directory.iterdir():
-        os.chmod(f, 0o666 & ~mask)
-
-
 def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict) -> ExportReport:
     volumes = plan.solid.volume_by_material_mm3()
     return ExportReport(
@@ -219,7 +210,6 @@ def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, m
         final = out_dir / plan.solution.name
         with atomic_directory(final) as tmp:
             files, checks = _write_all(tmp, plan, step=step, solution_source=solution_source, not_given=not_given)
-            _usual_permissions(tmp)
         reports.append(_report(plan, final, files, checks))
     return reports
 
