@@ -11,7 +11,6 @@ swaps the directory in only when all of that succeeded.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
