@@ -93,14 +93,18 @@ def test_mirror_symmetry_of_amplitude_sign():
 
 
 def test_efficiency_between_zero_and_one_over_random_feasible_designs():
+    # Designs whose power balance leaves (0, 1) are flagged invalid by construction (see
+    # test_simulate_reference); what is tested here is that this is rare, that the valid ones are
+    # physical (positive speed, power, efficiency) and that nothing else is flagged.
     rng = np.random.default_rng(2014)
-    genes = GENE_LOWER + rng.random((60, 6)) * (GENE_UPPER - GENE_LOWER)
+    genes = GENE_LOWER + rng.random((200, 6)) * (GENE_UPPER - GENE_LOWER)
     genes = genes[3 * genes[:, 3] <= genes[:, 2]]  # paper Eq. 3
     b = swim_batch(genes, ROBOT)
     ok = b.valid
-    assert ok.sum() >= 0.8 * len(genes)
+    assert ok.sum() >= 0.97 * len(genes)
     assert np.all((b.efficiency[ok] > 0) & (b.efficiency[ok] < 1))
     assert np.all(b.speed_m_s[ok] > 0) and np.all(b.power_W[ok] > 0)
+    assert np.all(np.isin(b.failure_code[~ok], [1, 3]))
 
 
 def test_series_and_to_dict_are_complete_and_json_able():

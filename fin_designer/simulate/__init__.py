@@ -102,8 +102,9 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     scalars = {k: (bool(m[k][0]) if k == "valid" else float(m[k][0]))
                for k in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
                          "heading_drift_rad", "max_joint_angle_rad", "valid", "violation")}
-    failure = ev.failure_text(int(raw[ev.RAW_STATUS]), float(raw[ev.RAW_T_END]), int(raw[ev.RAW_JOINT]),
-                              settings.fold_limit_rad)
+    failure = ev.failure_text(int(m["status"][0]), float(raw[ev.RAW_T_END]), int(raw[ev.RAW_JOINT]),
+                              settings.fold_limit_rad, float(m["unmasked_efficiency"][0]),
+                              float(m["unmasked_power_W"][0]))
     return SwimResult(**scalars, failure=failure, design=design, robot=robot, settings=settings,
                       method=method, n_steps=int(raw[ev.RAW_NSTEPS]),
                       series=_series(rec, raw, n_seg) if series else None)

@@ -48,8 +48,17 @@ I_AMP = 15  # servo amplitude A, rad
 I_OM = 16  # servo angular frequency 2 pi F, rad/s
 N_PARAMS = 17
 
+# Layout of wake_quantities' output.
+WQ_EA = 0  # added-mass energy 1/2 int m v_perp^2 ds, J
+WQ_PIX = 1  # added-mass momentum int m v_perp n ds, world x, kg m/s
+WQ_PIY = 2
+WQ_PV = 3  # velocity-only part of the fin power, W
+WQ_FX = 4  # tip force + resistive force, world x, N
+WQ_FY = 5
+N_WQ = 6
 
-@njit(cache=True)
+
+@njit(cache=True, error_model="numpy")
 def servo(t, p):
     """Servo angle theta0 = A sin(Omega t) and its first two derivatives (rad, rad/s, rad/s^2)."""
     amp = p[I_AMP]
@@ -58,47 +67,52 @@ def servo(t, p):
     return amp * s, amp * om * math.cos(om * t), -amp * om * om * s
 
 
-@njit(cache=True)
-def _signed_square_integrals(alpha, beta, lo, hi):
-    """Integrals over [lo, hi] of |g| g, sigma |g| g and |g|^3 for g = alpha + beta sigma, with g of
-    one sign on the interval (the sign is taken at the midpoint)."""
-    g_mid = alpha + beta * 0.5 * (lo + hi)
-    sg = 1.0 if g_mid >= 0.0 else -1.0
-    d1 = hi - lo
-    d2 = hi * hi - lo * lo
-    d3 = hi**3 - lo**3
-    d4 = hi**4 - lo**4
-    i0 = alpha * alpha * d1 + alpha * beta * d2 + beta * beta * d3 / 3.0
-    i1 = alpha * alpha * d2 / 2.0 + 2.0 * alpha * beta * d3 / 3.0 + beta * beta * d4 / 4.0
-    i3 = alpha**3 * d1 + 1.5 * alpha * alpha * beta * d2 + alpha * beta * beta * d3 + beta**3 * d4 / 4.0
-    return sg * i0, sg * i1, sg * i3
+@njit(cache=True, error_model="numpy")
+def _one_sign_integrals(g0, g1, lo, hi):
+    """Integrals over [lo, hi] of |g| g, sigma |g| g and |g|^3 for the linear g with end values
+    g0, g1 and one sign on the interval. Endpoint forms (exact for linear g, no 1/slope):
+    int g^2 = d (g0^2 + g0 g1 + g1^2) / 3, int g^3 = d (g0 + g1)(g0^2 + g1^2) / 4,
+    int sigma g^2 = lo int g^2 + d^2 (g0^2 + 2 g0 g1 + 3 g1^2) / 12, d = hi - lo."""
+    sg = 1.0 if g0 + g1 >= 0.0 else -1.0
+    d = hi - lo
+    sq = d * (g0 * g0 + g0 * g1 + g1 * g1) / 3.0
+    i1 = lo * sq + d * d * (g0 * g0 + 2.0 * g0 * g1 + 3.0 * g1 * g1) / 12.0
+    i3 = d * (g0 + g1) * (g0 * g0 + g1 * g1) / 4.0
+    return sg * sq, sg * i1, sg * i3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def resistive_integrals(alpha, beta, length):
     """Exact integrals over [0, length] of |g| g, sigma |g| g and |g|^3, g = alpha + beta sigma.
 
     Used for the cross-flow drag -1/2 rho C_f d |v_perp| v_perp (model.md section 2), whose
     integrand is not a polynomial: the segment is split where v_perp changes sign.
     """
-    if beta != 0.0:
+    g_end = alpha + beta * length
+    if (alpha > 0.0 and g_end < 0.0) or (alpha < 0.0 and g_end > 0.0):
         root = -alpha / beta
-        if 0.0 < root < length:
-            a0, a1, a3 = _signed_square_integrals(alpha, beta, 0.0, root)
-            b0, b1, b3 = _signed_square_integrals(alpha, beta, root, length)
-            return a0 + b0, a1 + b1, a3 + b3
-    return _signed_square_integrals(alpha, beta, 0.0, length)
+        a0, a1, a3 = _one_sign_integrals(alpha, 0.0, 0.0, root)
+        b0, b1, b3 = _one_sign_integrals(0.0, g_end, root, length)
+        return a0 + b0, a1 + b1, a3 + b3
+    return _one_sign_integrals(alpha, g_end, 0.0, length)
 
 
-@njit(cache=True)
-def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
+@njit(cache=True, error_model="numpy")
+def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     """Fill the mass matrix and generalized forces at time ``t`` (s) and state ``y``.
 
     M : (nz, nz) out, kg / kg m / kg m^2 blocks, symmetric positive definite.
     G : (nz,) out, generalized forces (body-frame N, N m; joint N m), incl. springs and dampers.
     AF : (2, nz) out and F0 : (2,) out, fin hydrodynamic force F_T = F0 + AF zdot (world, N).
     aP : (nz,) out; returns P0 with fin power P = P0 + aP . zdot (W, into the water).
+    outputs : when False, AF, F0, aP are left untouched and 0 is returned (the time stepper needs
+        only M and G).
+    wq : (N_WQ,) out, or shape (0,) to skip: the velocity-only quantities of
+        :func:`wake_quantities`, computed here from the same trigonometry when asked.
+    wk : (5, nz) scratch (passed in so the hot loop allocates nothing).
     Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
+    Per segment, M gains (m + mu) l g g^T + (m + mu) l^3/12 s s^T + mu l jt jt^T with
+    g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma.
     """
     nz = 3 + n_seg
     psi = y[2]
@@ -117,6 +131,9 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
     l1 = seg
     l2 = seg * seg / 2.0
     l3 = seg**3 / 3.0
+    c_gg = mt * l1
+    c_ss = mt * seg**3 / 12.0
+    c_tt = mu * l1
     th, dth, ddth = servo(t, p)
     c = math.cos(psi)
     s = math.sin(psi)
@@ -124,9 +141,10 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
 
     M[:, :] = 0.0
     G[:] = 0.0
-    AF[:, :] = 0.0
-    F0[:] = 0.0
-    aP[:] = 0.0
+    if outputs:
+        AF[:, :] = 0.0
+        F0[:] = 0.0
+        aP[:] = 0.0
 
     # Rigid body in its own frame (Wang-Tan): Kirchhoff terms, drag, lift, yaw drag.
     M[0, 0] = m1
@@ -139,12 +157,15 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
     G[1] = -m1 * u * w - half_rho_s * p[I_CD] * speed * v - half_rho_s * p[I_CL] * speed * alpha * u
     G[2] = (m1 - m2) * u * v - p[I_CM] * w * abs(w)
 
-    # Root of segment 1 (the peduncle): partial velocities Jx/Jy (world x/y rows), velocity vr,
+    # Root of segment 1 (the peduncle): partial velocities jx/jy (world x/y rows), velocity vr,
     # velocity-only acceleration br. They are carried from root to root along the chain.
-    jx = np.zeros(nz)
-    jy = np.zeros(nz)
-    jn = np.zeros(nz)
-    jt = np.zeros(nz)
+    jx = wk[0]
+    jy = wk[1]
+    jn = wk[2]
+    jt = wk[3]
+    gv = wk[4]
+    jx[:] = 0.0
+    jy[:] = 0.0
     jx[0] = e1x
     jy[0] = e1y
     jx[1] = e2x
@@ -159,6 +180,9 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
     phi = psi + th
     om = w + dth
     p0 = 0.0
+    wake = wq.shape[0] > 0
+    if wake:
+        wq[:] = 0.0
     for i in range(n_seg):
         phi += y[3 + i]
         om += y[6 + n_seg + i]
@@ -171,24 +195,26 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
         for k in range(na):
             jn[k] = jx[k] * nx + jy[k] * ny
             jt[k] = jx[k] * tx + jy[k] * ty
+            gv[k] = jn[k] + (0.5 * seg if k >= 2 else 0.0)
         vn = vrx * nx + vry * ny  # v_perp at the root; v_perp(sigma) = vn + om sigma
         vt = vrx * tx + vry * ty  # v_par, constant along a rigid segment
         nb = brx * nx + bry * ny  # (b.n)(sigma) = nb + ddth sigma
         tb = brx * tx + bry * ty  # (b.t)(sigma) = tb - om^2 sigma
 
-        # Mass matrix: structural (mu) plus added (mv) inertia, J^T J = jn jn^T + jt jt^T + ...
+        # Mass matrix (upper triangle; mirrored below).
         for r in range(na):
-            sr = 1.0 if r >= 2 else 0.0
-            for q in range(na):
-                sq = 1.0 if q >= 2 else 0.0
-                M[r, q] += (mt * (l1 * jn[r] * jn[q] + l2 * (jn[r] * sq + sr * jn[q]) + l3 * sr * sq)
-                            + mu * l1 * jt[r] * jt[q])
+            gr = c_gg * gv[r]
+            tr = c_tt * jt[r]
+            for q in range(r, na):
+                M[r, q] += gr * gv[q] + tr * jt[q]
+        for r in range(2, na):
+            for q in range(r, na):
+                M[r, q] += c_ss
 
         i_nb = nb * l1 + ddth * l2
         i_snb = nb * l2 + ddth * l3
         i_tb = tb * l1 - om * om * l2
         i_vn = vn * l1 + om * l2
-        i_svn = vn * l2 + om * l3
         r0, r1, r3 = resistive_integrals(vn, om, seg)
 
         # Generalized forces: -mu J^T b (structure) + reactive velocity terms + resistive drag.
@@ -196,35 +222,45 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
         cs = -mt * i_snb + mv * om * vt * l2 - kr * r1
         ct = -mu * i_tb + mv * om * i_vn
         for r in range(na):
-            sr = 1.0 if r >= 2 else 0.0
-            G[r] += cn * jn[r] + cs * sr + ct * jt[r]
+            G[r] += cn * jn[r] + ct * jt[r]
+        for r in range(2, na):
+            G[r] += cs
 
-        # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
-        fn = -mv * i_nb + mv * om * vt * l1 - kr * r0
-        ft = mv * om * i_vn
-        F0[0] += fn * nx + ft * tx
-        F0[1] += fn * ny + ft * ty
-        for r in range(na):
-            sr = 1.0 if r >= 2 else 0.0
-            g = l1 * jn[r] + l2 * sr
-            AF[0, r] -= mv * nx * g
-            AF[1, r] -= mv * ny * g
-            aP[r] += mv * (jn[r] * i_vn + sr * i_svn)
-        # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
-        p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
-        p0 += -2.0 * mv * om * vt * i_vn + kr * r3
+        if outputs:
+            # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
+            i_svn = vn * l2 + om * l3
+            fn = -mv * i_nb + mv * om * vt * l1 - kr * r0
+            ft = mv * om * i_vn
+            F0[0] += fn * nx + ft * tx
+            F0[1] += fn * ny + ft * ty
+            for r in range(na):
+                sr = 1.0 if r >= 2 else 0.0
+                g = l1 * jn[r] + l2 * sr
+                AF[0, r] -= mv * nx * g
+                AF[1, r] -= mv * ny * g
+                aP[r] += mv * (jn[r] * i_vn + sr * i_svn)
+            # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
+            p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
+            p0 += -2.0 * mv * om * vt * i_vn + kr * r3
+
+        if wake:
+            _wake_segment(wq, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
 
         if i == n_seg - 1:
             # Tip force at the trailing edge (paper Eq. 2).
             vtip = vn + om * seg
             fl_t = -0.5 * mv * vtip * vtip
             fl_n = mv * vtip * vt
+            if wake:
+                _wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
             for r in range(na):
-                sr = 1.0 if r >= 2 else 0.0
-                G[r] += (jn[r] + seg * sr) * fl_n + jt[r] * fl_t
-            F0[0] += fl_n * nx + fl_t * tx
-            F0[1] += fl_n * ny + fl_t * ty
-            p0 += -0.5 * mv * vtip * vtip * vt
+                G[r] += jn[r] * fl_n + jt[r] * fl_t
+            for r in range(2, na):
+                G[r] += seg * fl_n
+            if outputs:
+                F0[0] += fl_n * nx + fl_t * tx
+                F0[1] += fl_n * ny + fl_t * ty
+                p0 += -0.5 * mv * vtip * vtip * vt
 
         # Carry the root quantities to the next joint.
         for k in range(2, na):
@@ -235,6 +271,9 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
         brx += seg * (ddth * nx - om * om * tx)
         bry += seg * (ddth * ny - om * om * ty)
 
+    for r in range(nz):
+        for q in range(r + 1, nz):
+            M[q, r] = M[r, q]
     kq = p[I_K]
     cq = p[I_C]
     for k in range(n_seg):
@@ -242,7 +281,7 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP):
     return p0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cholesky(A, n):
     """In-place Cholesky A = L L^T of the leading n x n block (lower triangle). False if not SPD."""
     for j in range(n):
@@ -261,7 +300,7 @@ def cholesky(A, n):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cholesky_solve(L, n, b, x):
     """Solve L L^T x = b with the factor from :func:`cholesky` (x may alias b)."""
     for i in range(n):
@@ -276,7 +315,7 @@ def cholesky_solve(L, n, b, x):
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def body_world_velocity(y, n_seg):
     """World velocity (m/s) of the centre of mass C from the body-frame speeds u, v."""
     c = math.cos(y[2])
@@ -286,7 +325,7 @@ def body_world_velocity(y, n_seg):
     return u * c - v * s, u * s + v * c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kinetic_energy(t, y, p, n_seg):
     """1/2 z^T M z + 1/2 K_s sum q^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
     nz = 3 + n_seg
@@ -295,7 +334,7 @@ def kinetic_energy(t, y, p, n_seg):
     AF = np.zeros((2, nz))
     F0 = np.zeros(2)
     aP = np.zeros(nz)
-    assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+    assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, np.zeros(0), np.empty((5, nz)))
     z = y[3 + n_seg:]
     e = 0.0
     for i in range(nz):
@@ -306,17 +345,28 @@ def kinetic_energy(t, y, p, n_seg):
     return e
 
 
-# Layout of wake_quantities' output.
-WQ_EA = 0  # added-mass energy 1/2 int m v_perp^2 ds, J
-WQ_PIX = 1  # added-mass momentum int m v_perp n ds, world x, kg m/s
-WQ_PIY = 2
-WQ_PV = 3  # velocity-only part of the fin power, W
-WQ_FX = 4  # tip force + resistive force, world x, N
-WQ_FY = 5
-N_WQ = 6
+
+@njit(cache=True, error_model="numpy")
+def _wake_segment(out, mv, kr, seg, vn, vt, om, nx, ny, r0, r3):
+    i_vn = vn * seg + om * seg * seg / 2.0
+    out[WQ_EA] += 0.5 * mv * (vn * vn * seg + vn * om * seg * seg + om * om * seg**3 / 3.0)
+    out[WQ_PIX] += mv * i_vn * nx
+    out[WQ_PIY] += mv * i_vn * ny
+    out[WQ_PV] += -mv * om * vt * i_vn + kr * r3
+    out[WQ_FX] += -kr * r0 * nx
+    out[WQ_FY] += -kr * r0 * ny
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _wake_tip(out, mv, vtip, vt, nx, ny, tx, ty):
+    fl_t = -0.5 * mv * vtip * vtip
+    fl_n = mv * vtip * vt
+    out[WQ_FX] += fl_n * nx + fl_t * tx
+    out[WQ_FY] += fl_n * ny + fl_t * ty
+    out[WQ_PV] += -0.5 * mv * vtip * vtip * vt
+
+
+@njit(cache=True, error_model="numpy")
 def wake_quantities(t, y, p, n_seg, out):
     """Velocity-only form of the fin power and force (used by the fast path's window integrals).
 
@@ -325,9 +375,11 @@ def wake_quantities(t, y, p, n_seg, out):
         P   = dE_a/dt - int m om v_par v_perp ds + k_r int |v_perp|^3 ds - 1/2 m v_tip^2 v_par
         F_T = -dPi/dt + f_L + int f_res ds
 
-    with E_a = 1/2 int m v_perp^2 ds and Pi = int m v_perp n ds. Their window integrals need no
-    accelerations, whose stiff part a step much longer than the fin's natural period cannot
-    resolve pointwise (it would amplify position errors by omega^2).
+    with E_a = 1/2 int m v_perp^2 ds and Pi = int m v_perp n ds, written into ``out`` (layout
+    WQ_*). Their window integrals need no accelerations, whose stiff part a step much longer than
+    the fin's natural period cannot resolve pointwise (it would amplify position errors by
+    omega^2). :func:`assemble` computes the same quantities on request; this standalone version
+    is the readable one and is tested against it.
     """
     psi = y[2]
     u = y[3 + n_seg]
@@ -354,20 +406,9 @@ def wake_quantities(t, y, p, n_seg, out):
         ny = tx
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
-        i_vn = vn * seg + om * seg * seg / 2.0
         r0, r1, r3 = resistive_integrals(vn, om, seg)
-        out[WQ_EA] += 0.5 * mv * (vn * vn * seg + vn * om * seg * seg + om * om * seg**3 / 3.0)
-        out[WQ_PIX] += mv * i_vn * nx
-        out[WQ_PIY] += mv * i_vn * ny
-        out[WQ_PV] += -mv * om * vt * i_vn + kr * r3
-        out[WQ_FX] += -kr * r0 * nx
-        out[WQ_FY] += -kr * r0 * ny
+        _wake_segment(out, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
         if i == n_seg - 1:
-            vtip = vn + om * seg
-            fl_t = -0.5 * mv * vtip * vtip
-            fl_n = mv * vtip * vt
-            out[WQ_FX] += fl_n * nx + fl_t * tx
-            out[WQ_FY] += fl_n * ny + fl_t * ty
-            out[WQ_PV] += -0.5 * mv * vtip * vtip * vt
+            _wake_tip(out, mv, vn + om * seg, vt, nx, ny, tx, ty)
         vrx += seg * om * nx
         vry += seg * om * ny

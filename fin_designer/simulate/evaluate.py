@@ -19,6 +19,7 @@ import numpy as np
 STATUS_OK = 0
 STATUS_FOLDED = 1
 STATUS_NONFINITE = 2
+STATUS_POWER = 3  # set by metrics(), never by an integrator
 
 (RAW_STATUS, RAW_T_END, RAW_X0, RAW_Y0, RAW_PSI0, RAW_X1, RAW_Y1, RAW_PSI1, RAW_EP, RAW_TXX,
  RAW_TXY, RAW_TYX, RAW_TYY, RAW_FX, RAW_FY, RAW_QMAX, RAW_NSTEPS, RAW_JOINT) = range(18)
@@ -38,15 +39,19 @@ METRIC_NAMES: tuple[str, ...] = (
 def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad: float) -> dict[str, np.ndarray]:
     """Metrics of every row of ``raw`` (shape (n, N_RAW)); returns arrays of shape (n,).
 
-    Invalid rows (folded or non-finite) get NaN objectives, ``valid`` False and a graded
-    ``violation``: folded 1 + (time left)/T + 0.01 min(max|q|/limit - 1, 1) in [1, 2.01],
-    non-finite 3 + (time left)/T in [3, 4]; earlier and worse failures weigh more. The fold
-    overshoot is only a tie-break because a fold is a snap-through: how far past the limit the
-    last step lands says little. Valid rows get exactly 0.
+    Invalid rows get NaN objectives, ``valid`` False and a graded ``violation`` (0 exactly when
+    valid; earlier and worse failures weigh more):
+
+    - power balance outside the model [choice]: efficiency >= 1 or total power <= 0 while the
+      fin moves, 0.5 + 0.5 min(efficiency - 1, 1) in [0.5, 1] (1 when power <= 0);
+    - folded: 1 + (time left)/T + 0.01 min(max|q|/limit - 1, 1) in [1, 2.01] (the overshoot is
+      only a tie-break: a fold is a snap-through, how far past the limit the last step lands
+      says little);
+    - non-finite: 3 + (time left)/T in [3, 4].
+    A fin at rest (no power, no effective power) is valid with efficiency 0.
     """
     raw = np.atleast_2d(np.asarray(raw, dtype=float))
-    status = raw[:, RAW_STATUS]
-    valid = status == STATUS_OK
+    status = raw[:, RAW_STATUS].astype(np.int64)
     dx = raw[:, RAW_X1] - raw[:, RAW_X0]
     dy = raw[:, RAW_Y1] - raw[:, RAW_Y0]
     dist = np.hypot(dx, dy)
@@ -59,9 +64,13 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         power = raw[:, RAW_EP] / window_s
         eff_power = (ux * ux * raw[:, RAW_TXX] + ux * uy * (raw[:, RAW_TXY] + raw[:, RAW_TYX])
                      + uy * uy * raw[:, RAW_TYY]) / window_s
-        # No power in, no work out (a still fin): efficiency 0 rather than 0/0.
-        efficiency = np.where(power > 0, eff_power / np.where(power > 0, power, 1.0), 0.0)
+        at_rest = (power == 0) & (eff_power == 0)
+        efficiency = np.where(power > 0, eff_power / np.where(power > 0, power, 1.0),
+                              np.where(at_rest, 0.0, np.inf))
         thrust = (ux * raw[:, RAW_FX] + uy * raw[:, RAW_FY]) / window_s
+    unphysical = (status == STATUS_OK) & ~at_rest & ~(efficiency < 1.0)
+    status = np.where(unphysical, STATUS_POWER, status)
+    valid = status == STATUS_OK
     out = {
         "speed_m_s": dist / window_s,
         "efficiency": efficiency,
@@ -71,23 +80,35 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         "heading_drift_rad": raw[:, RAW_PSI1] - raw[:, RAW_PSI0],
         "max_joint_angle_rad": raw[:, RAW_QMAX].copy(),
     }
+    out["unmasked_efficiency"] = efficiency
+    out["unmasked_power_W"] = power
     for name in METRIC_NAMES:
         if name != "max_joint_angle_rad":
             out[name] = np.where(valid, out[name], np.nan)
     left = np.clip((duration_s - raw[:, RAW_T_END]) / duration_s, 0.0, 1.0)
     fold_excess = np.clip(np.nan_to_num(raw[:, RAW_QMAX] / fold_limit_rad - 1.0, nan=1.0), 0.0, 1.0)
-    violation = np.where(status == STATUS_FOLDED, 1.0 + left + 0.01 * fold_excess, 3.0 + left)
+    with np.errstate(invalid="ignore"):
+        power_excess = 0.5 + 0.5 * np.clip(np.nan_to_num(efficiency - 1.0, nan=1.0, posinf=1.0), 0.0, 1.0)
+    violation = np.select([status == STATUS_POWER, status == STATUS_FOLDED],
+                          [power_excess, 1.0 + left + 0.01 * fold_excess], 3.0 + left)
     out["violation"] = np.where(valid, 0.0, violation)
     out["valid"] = valid
     out["t_end_s"] = raw[:, RAW_T_END].copy()
-    out["status"] = status.astype(np.int64)
+    out["status"] = status
     return out
 
 
-def failure_text(status: int, t_end_s: float, joint: int, fold_limit_rad: float) -> str | None:
+def failure_text(status: int, t_end_s: float, joint: int, fold_limit_rad: float,
+                 efficiency: float = float("nan"), power_W: float = float("nan")) -> str | None:
     """The one-line reason a design is invalid (None when valid); ``joint`` is 1-based."""
     if status == STATUS_OK:
         return None
     if status == STATUS_FOLDED:
         return f"joint {joint} folded past {np.degrees(fold_limit_rad):.0f} deg at t={t_end_s:.3g} s"
+    if status == STATUS_POWER:
+        if power_W <= 0:
+            return (f"fin power {power_W * 1e3:.3g} mW <= 0: the water drives the fin, outside the "
+                    "model's validity (typically a small, stiff, slow beat)")
+        return (f"efficiency {efficiency:.3g} >= 1: outside the model's validity (typically a small, "
+                "stiff, slow beat)")
     return f"state non-finite at t={t_end_s:.3g} s"

@@ -1,13 +1,15 @@
 """Fast path: a linearly implicit 2-stage Rosenbrock-W step (ROS2), batched over designs with numba.
 
-Scheme (Verwer, Spee, Blom & Hundsdorfer 1999, "ROS2"): with gamma = 1 + 1/sqrt(2),
+Scheme (Verwer, Spee, Blom & Hundsdorfer 1999, "ROS2"): with gamma = 1 - 1/sqrt(2),
 
     (I - gamma dt J) k1 = f(t, y)
     (I - gamma dt J) k2 = f(t + dt, y + dt k1) - 2 k1
     y+ = y + dt (3/2 k1 + 1/2 k2)
 
-It is second order for ANY matrix J (a W-method) and L-stable when J is exact, so J only has to
-hold the stiff part: the joint springs and dampers and the kinematic q' = dq. For that J the
+It is second order for ANY matrix J (a W-method) and L-stable when J is exact (both roots
+gamma = 1 -+ 1/sqrt(2) of gamma^2 - 2 gamma + 1/2 = 0 are; the smaller has the smaller error
+constant: measured 10x smaller speed error at 60 steps per beat), so J only has to hold the
+stiff part: the joint springs and dampers and the kinematic q' = dq. For that J the
 linear system collapses onto the speeds as
 
     (M + gamma dt C + gamma^2 dt^2 K) k_z = M r_z - gamma dt K r_q,   k_q = r_q + gamma dt k_z[q]
@@ -36,7 +38,7 @@ GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 N_REC_FIXED = 7  # record columns before the joint angles: t, X, Y, psi, P, Fx, Fy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_plan(freq, sv):
     """(n_pre, dt_pre, n_win, dt_win): steps before and inside the window, tied to the beat."""
     dt0 = min(1.0 / (freq * sv[st.S_SPP]), sv[st.S_MAX_STEP])
@@ -47,15 +49,17 @@ def step_plan(freq, sv):
     return n_pre, dt_pre, n_win, sv[st.S_WINDOW] / n_win
 
 
-@njit(cache=True)
-def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd):
-    """zdot = M^-1 G at (t, y); returns (ok, P, Fx, Fy). Leaves M, G intact."""
+@njit(cache=True, error_model="numpy")
+def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd, outputs, wk, no_wake):
+    """zdot = M^-1 G at (t, y); returns (ok, P, Fx, Fy) (NaN unless ``outputs``). Leaves M, G."""
     nz = 3 + n_seg
-    p0 = dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+    p0 = dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, no_wake, wk)
     Mc[:, :] = M
     if not dy.cholesky(Mc, nz):
         return False, math.nan, math.nan, math.nan
     dy.cholesky_solve(Mc, nz, G, zd)
+    if not outputs:
+        return True, math.nan, math.nan, math.nan
     power = p0
     fx = F0[0]
     fy = F0[1]
@@ -66,7 +70,7 @@ def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd):
     return True, power, fx, fy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kinematics(y, n_seg, out):
     """The coordinate rates X', Y', psi' (m/s, rad/s) into out[0:3]."""
     vx, vy = dy.body_world_velocity(y, n_seg)
@@ -75,7 +79,7 @@ def _kinematics(y, n_seg, out):
     out[2] = y[5 + n_seg]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_one(genes, rv, sv, y0, rec):
     """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
 
@@ -112,6 +116,8 @@ def integrate_one(genes, rv, sv, y0, rec):
     kin = np.empty(3)
     wq0 = np.empty(dy.N_WQ)
     wq1 = np.empty(dy.N_WQ)
+    wk = np.empty((5, nz))
+    no_wake = np.zeros(0)
     y = y0.copy()
     ys = np.empty(ny)
 
@@ -135,13 +141,21 @@ def integrate_one(genes, rv, sv, y0, rec):
             raw[ev.RAW_X0] = y[0]
             raw[ev.RAW_Y0] = y[1]
             raw[ev.RAW_PSI0] = y[2]
-            dy.wake_quantities(t, y, p, n_seg, wq0)
-            vx0, vy0 = dy.body_world_velocity(y, n_seg)
         if recording:
-            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd)
+            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd, True, wk, no_wake)
             _record(rec, n, t, y, pw, fx, fy, n_seg)
-        # Stage 1 at (t, y): only M and G are needed, not the accelerations.
-        dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP)
+        # Stage 1 at (t, y): only M and G are needed (and, in the window, the wake quantities
+        # at this accepted state, from the same trigonometry).
+        if in_window:
+            dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, wq1, wk)
+            vx1, vy1 = dy.body_world_velocity(y, n_seg)
+            if n > n_pre:
+                _window_increment(raw, dt_win, wq0, wq1, vx0, vy0, vx1, vy1)
+            wq0[:] = wq1
+            vx0 = vx1
+            vy0 = vy1
+        else:
+            dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, no_wake, wk)
         gdt = GAMMA * dt
         W[:, :] = M
         for k in range(n_seg):
@@ -162,7 +176,7 @@ def integrate_one(genes, rv, sv, y0, rec):
         for i in range(ny):
             ys[i] = y[i] + dt * k1[i]
         # Stage 2 at (t + dt, y + dt k1).
-        ok, pw, fx, fy = _accelerations(t + dt, ys, p, n_seg, Ms, Mc, Gs, AF, F0, aP, zds)
+        ok, pw, fx, fy = _accelerations(t + dt, ys, p, n_seg, Ms, Mc, Gs, AF, F0, aP, zds, False, wk, no_wake)
         if not ok:
             status = ev.STATUS_NONFINITE
             break
@@ -193,24 +207,6 @@ def integrate_one(genes, rv, sv, y0, rec):
         if not finite:
             status = ev.STATUS_NONFINITE
             break
-        if in_window:
-            dy.wake_quantities(t, y, p, n_seg, wq1)
-            vx1, vy1 = dy.body_world_velocity(y, n_seg)
-            h = 0.5 * dt
-            dpx = wq1[dy.WQ_PIX] - wq0[dy.WQ_PIX]
-            dpy = wq1[dy.WQ_PIY] - wq0[dy.WQ_PIY]
-            mvx = 0.5 * (vx0 + vx1)
-            mvy = 0.5 * (vy0 + vy1)
-            raw[ev.RAW_EP] += wq1[dy.WQ_EA] - wq0[dy.WQ_EA] + h * (wq0[dy.WQ_PV] + wq1[dy.WQ_PV])
-            raw[ev.RAW_TXX] += -dpx * mvx + h * (wq0[dy.WQ_FX] * vx0 + wq1[dy.WQ_FX] * vx1)
-            raw[ev.RAW_TXY] += -dpx * mvy + h * (wq0[dy.WQ_FX] * vy0 + wq1[dy.WQ_FX] * vy1)
-            raw[ev.RAW_TYX] += -dpy * mvx + h * (wq0[dy.WQ_FY] * vx0 + wq1[dy.WQ_FY] * vx1)
-            raw[ev.RAW_TYY] += -dpy * mvy + h * (wq0[dy.WQ_FY] * vy0 + wq1[dy.WQ_FY] * vy1)
-            raw[ev.RAW_FX] += -dpx + h * (wq0[dy.WQ_FX] + wq1[dy.WQ_FX])
-            raw[ev.RAW_FY] += -dpy + h * (wq0[dy.WQ_FY] + wq1[dy.WQ_FY])
-            wq0[:] = wq1
-            vx0 = vx1
-            vy0 = vy1
         for k in range(n_seg):
             aq = abs(y[3 + k])
             if aq > qmax:
@@ -222,8 +218,11 @@ def integrate_one(genes, rv, sv, y0, rec):
             break
     if status == ev.STATUS_OK:
         t = sv[st.S_DURATION]
+        dy.wake_quantities(t, y, p, n_seg, wq1)
+        vx1, vy1 = dy.body_world_velocity(y, n_seg)
+        _window_increment(raw, dt_win, wq0, wq1, vx0, vy0, vx1, vy1)
         if recording:
-            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd)
+            ok, pw, fx, fy = _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd, True, wk, no_wake)
             _record(rec, n_total, t, y, pw, fx, fy, n_seg)
     raw[ev.RAW_STATUS] = status
     raw[ev.RAW_T_END] = t
@@ -236,7 +235,24 @@ def integrate_one(genes, rv, sv, y0, rec):
     return raw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _window_increment(raw, dt, wq0, wq1, vx0, vy0, vx1, vy1):
+    """Add one step's share of the window integrals (velocity-only form, second order)."""
+    h = 0.5 * dt
+    dpx = wq1[dy.WQ_PIX] - wq0[dy.WQ_PIX]
+    dpy = wq1[dy.WQ_PIY] - wq0[dy.WQ_PIY]
+    mvx = 0.5 * (vx0 + vx1)
+    mvy = 0.5 * (vy0 + vy1)
+    raw[ev.RAW_EP] += wq1[dy.WQ_EA] - wq0[dy.WQ_EA] + h * (wq0[dy.WQ_PV] + wq1[dy.WQ_PV])
+    raw[ev.RAW_TXX] += -dpx * mvx + h * (wq0[dy.WQ_FX] * vx0 + wq1[dy.WQ_FX] * vx1)
+    raw[ev.RAW_TXY] += -dpx * mvy + h * (wq0[dy.WQ_FX] * vy0 + wq1[dy.WQ_FX] * vy1)
+    raw[ev.RAW_TYX] += -dpy * mvx + h * (wq0[dy.WQ_FY] * vx0 + wq1[dy.WQ_FY] * vx1)
+    raw[ev.RAW_TYY] += -dpy * mvy + h * (wq0[dy.WQ_FY] * vy0 + wq1[dy.WQ_FY] * vy1)
+    raw[ev.RAW_FX] += -dpx + h * (wq0[dy.WQ_FX] + wq1[dy.WQ_FX])
+    raw[ev.RAW_FY] += -dpy + h * (wq0[dy.WQ_FY] + wq1[dy.WQ_FY])
+
+
+@njit(cache=True, error_model="numpy")
 def _record(rec, n, t, y, power, fx, fy, n_seg):
     if n >= rec.shape[0]:
         return
@@ -251,7 +267,7 @@ def _record(rec, n, t, y, power, fx, fy, n_seg):
         rec[n, N_REC_FIXED + k] = y[3 + k]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def integrate_batch(genes, rv, sv):
     """Raw rows (n, N_RAW) for genes (n, 6), each design integrated independently from rest."""
     n = genes.shape[0]

@@ -49,7 +49,7 @@ def robot_vector(robot: RobotProfile) -> np.ndarray:
     return np.array([float(getattr(robot, f)) for f in ROBOT_FIELDS], dtype=np.float64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def design_params(genes, rv):
     """Parameter vector of one design (genes in GENE_NAMES order, SI) on robot vector ``rv``."""
     amp, freq, length, height, modulus, zeta = genes[0], genes[1], genes[2], genes[3], genes[4], genes[5]

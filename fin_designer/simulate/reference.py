@@ -35,12 +35,14 @@ class _System:
         self.AF = np.zeros((2, nz))
         self.F0 = np.zeros(2)
         self.aP = np.zeros(nz)
+        self.no_wake = np.zeros(0)
+        self.work = np.empty((5, nz))
 
     def outputs(self, t, y):
         """(zdot, power_W, F_T (2,), V_C (2,)) at time t (s) and state y."""
         n = self.n_seg
         p0 = dy.assemble(float(t), np.ascontiguousarray(y, dtype=np.float64), self.p, n,
-                         self.M, self.G, self.AF, self.F0, self.aP)
+                         self.M, self.G, self.AF, self.F0, self.aP, True, self.no_wake, self.work)
         zd = np.linalg.solve(self.M, self.G)
         power = p0 + self.aP @ zd
         force = self.F0 + self.AF @ zd
@@ -125,3 +127,20 @@ def integrate_reference(genes, rv, settings, y0=None, series: bool = False):
             rec[j, 4], rec[j, 5:7] = power, force
             rec[j, N_REC_FIXED:] = y[3:3 + n]
     return raw, rec
+
+
+def trajectory(genes, rv, y0, t_end_s: float, *, rtol: float = 1e-10, atol: float = 1e-12, n_out: int = 50):
+    """The full state (n_out, 6 + 2N) at n_out times in [0, t_end_s] from ``y0`` (Radau).
+
+    For invariant tests (energy) that need every state component, not just the metrics.
+    """
+    sysm = _System(genes, rv)
+    ny = sysm.ny
+
+    def rhs(t, y):
+        return sysm.rhs(t, np.concatenate([y, np.zeros(N_ACC)]))[:ny]
+
+    t_eval = np.linspace(0.0, t_end_s, n_out)
+    sol = solve_ivp(rhs, (0.0, t_end_s), np.asarray(y0, dtype=np.float64), method="Radau", rtol=rtol,
+                    atol=atol, t_eval=t_eval)
+    return sol.t, sol.y.T

@@ -92,7 +92,8 @@ class BatchResult:
     """Evaluations of n designs: every field an array of shape (n,) (``valid`` bool, rest float).
 
     Objective fields are NaN where ``valid`` is False; ``violation`` is 0 exactly where valid.
-    ``failure_code`` is 0 valid, 1 folded, 2 non-finite; ``t_end_s`` where integration stopped.
+    ``failure_code`` is 0 valid, 1 folded, 2 non-finite, 3 power balance outside the model
+    (efficiency >= 1 or power <= 0); ``t_end_s`` where integration stopped.
     """
 
     speed_m_s: np.ndarray

@@ -1,0 +1,81 @@
+"""The fast path against the scipy Radau reference on the corners of the genome box (model.md 6).
+
+The reference runs at rtol 1e-6 here to keep the suite fast; measured: its speeds and
+efficiencies agree with rtol 1e-8 runs to better than 1e-8 relative on these designs, so it is
+still an oracle three orders of magnitude tighter than the 0.5 % tested.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fin_designer.design import FinDesign
+from fin_designer.robot import RobotProfile
+from fin_designer.simulate import SwimSettings, swim, swim_batch
+
+ROBOT = RobotProfile()
+REF = SwimSettings(reference_rtol=1e-6, reference_atol=1e-9)
+CORNERS = {
+    # name: A rad, F Hz, L m, d m, E Pa, zeta
+    "shortest-stiffest-fast": [0.5, 3.0, 0.03, 0.01, 3.0e9, 0.02],
+    "shortest-stiffest-slow": [0.08, 0.5, 0.03, 0.01, 3.0e9, 0.5],
+    "longest-softest-slow": [0.5, 0.5, 0.15, 0.05, 0.1e9, 0.5],
+    "longest-softest-fast": [0.15, 3.0, 0.15, 0.05, 0.1e9, 0.5],  # A = 0.2 folds (both paths)
+    "sanity-1": [0.36, 1.68, 0.098, 0.031, 1.94e9, 0.29],
+    "sanity-2": [0.37, 1.28, 0.130, 0.042, 1.22e9, 0.16],
+    "sanity-3": [0.39, 2.92, 0.069, 0.022, 1.46e9, 0.11],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(CORNERS))
+def test_fast_path_matches_reference(name):
+    design = FinDesign.from_genes(CORNERS[name])
+    fast = swim(design, ROBOT)
+    ref = swim(design, ROBOT, REF, method="reference")
+    assert fast.valid and ref.valid, (fast.failure, ref.failure)
+    assert fast.speed_m_s == pytest.approx(ref.speed_m_s, rel=5e-3)
+    assert fast.efficiency == pytest.approx(ref.efficiency, abs=5e-3)
+    assert fast.power_W == pytest.approx(ref.power_W, rel=2e-2)
+    assert fast.heading_drift_rad == pytest.approx(ref.heading_drift_rad, abs=5e-3)
+
+
+def test_halving_the_step_changes_speed_by_less_than_half_a_percent():
+    genes = np.array(list(CORNERS.values()))
+    base = swim_batch(genes, ROBOT)
+    half = swim_batch(genes, ROBOT, SwimSettings(steps_per_period=2 * SwimSettings().steps_per_period))
+    assert base.valid.all() and half.valid.all()
+    np.testing.assert_allclose(base.speed_m_s, half.speed_m_s, rtol=5e-3)
+    np.testing.assert_allclose(base.efficiency, half.efficiency, atol=5e-3)
+
+
+def test_stiff_corner_is_stable_at_beat_tied_steps():
+    # K_s ~ 3.6 N m, J_seg ~ 1.4e-7 kg m^2: omega ~ 5,000 rad/s against dt ~ 1/180 s.
+    g = [0.3, 1.0, 0.03, 0.05, 3.0e9, 0.02]
+    r = swim(FinDesign.from_genes(g), ROBOT)
+    assert r.valid and r.n_steps <= 10 * 1.0 * SwimSettings().steps_per_period + 2
+    assert r.max_joint_angle_rad < 1e-2
+
+
+@pytest.mark.slow
+def test_folding_is_seen_by_both_paths():
+    design = FinDesign.from_genes([0.5, 1.0, 0.15, 0.05, 0.1e9, 0.02])
+    fast = swim(design, ROBOT)
+    ref = swim(design, ROBOT, REF, method="reference")
+    assert not fast.valid and not ref.valid
+    assert "folded" in fast.failure and "folded" in ref.failure
+    assert fast.violation > 0 and ref.violation > 0
+
+
+@pytest.mark.slow
+def test_efficiency_above_one_is_the_model_not_the_integrator():
+    # A small, stiff, slow beat where the model's power balance leaves (0, 1) (measured: 0.4 %
+    # of random feasible designs with C_f = 0.3). The reference agrees, so this is the model's
+    # property; both report it as invalid, never as a silent number.
+    design = FinDesign.from_genes([0.1185, 1.025, 0.149, 0.0391, 2.617e9, 0.0438])
+    fast = swim(design, ROBOT)
+    ref = swim(design, ROBOT, REF, method="reference")
+    assert not fast.valid and not ref.valid
+    assert "efficiency" in fast.failure and "efficiency" in ref.failure
+    assert 0.5 <= fast.violation <= 1.0
