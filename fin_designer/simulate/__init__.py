@@ -68,7 +68,9 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     """Evaluate one design (model.md section 3).
 
     method : "fast" (numba, the one the optimiser uses) or "reference" (scipy Radau oracle).
-    series : also return the time series (t, X, Y, psi, q, power, thrust).
+    series : also return the time series (t, X, Y, psi, q, power, thrust). Without series or
+        initial_state the fast path runs the batch kernel, bitwise equal to :func:`swim_batch`;
+        with them, the single-design kernel (equal to the last bits of rounding).
     initial_state : optional state vector (length :func:`state_size`) to start from instead of
         rest, SI: X, Y (m), psi, q_1..q_N (rad), u, v (m/s), w, dq_1..dq_N (rad/s).
     """
@@ -89,7 +91,12 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         y0 = given.copy()
     genes = np.ascontiguousarray(design.to_genes(), dtype=np.float64)
     rv = params.robot_vector(robot)
-    if method == "fast":
+    if method == "fast" and not series and initial_state is None:
+        # The batch kernel itself, so swim() and swim_batch() agree bitwise (the standalone
+        # kernel may round differently in the last bit when compiled outside the parallel loop).
+        raw = fast.integrate_batch(genes[None, :], rv, settings.vector())[0]
+        rec = None
+    elif method == "fast":
         sv = settings.vector()
         n_rec = fast.n_steps(design.frequency_Hz, sv) + 1 if series else 0
         rec = np.zeros((n_rec, fast.N_REC_FIXED + n_seg))

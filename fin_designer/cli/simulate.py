@@ -1,0 +1,137 @@
+"""`fin-designer simulate`: swim one design (flags or a named solution) or a CSV table of designs."""
+
+from __future__ import annotations
+
+import math
+
+from fin_designer.cli._common import number, print_json
+from fin_designer.errors import InputError
+
+NAME = "simulate"
+ORDER = 20
+HELP = "swim a fin design (Lighthill/Wang model) and report speed, efficiency and power"
+DESCRIPTION = (
+    "Simulate the robotic fish from rest for 10 s with the given caudal fin and report the speed, "
+    "Froude efficiency and fin power over the final 5 s (docs/model.md). Give the six genes as flags, "
+    "or --solution NAME from a solutions file, or a CSV table with --designs IN.csv --out OUT.csv "
+    "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio)."
+)
+
+_GENE_FLAGS = (
+    # flag, dest, metavar, help, factor to SI
+    ("--amplitude", "amplitude", "RAD", "servo amplitude A, rad (genome 0.08-0.5)", 1.0),
+    ("--frequency", "frequency", "HZ", "servo frequency F, Hz (genome 0.5-3)", 1.0),
+    ("--length", "length", "CM", "fin length L, cm (genome 3-15)", 1e-2),
+    ("--height", "height", "CM", "fin height d, cm (genome 1-5)", 1e-2),
+    ("--modulus", "modulus", "GPA", "fin Young's modulus E, GPa (genome 0.1-3)", 1e9),
+    ("--damping", "damping", "RATIO", "joint damping ratio zeta, fraction of critical (genome 0.02-0.5)", 1.0),
+)
+
+
+def add_arguments(parser):
+    genes = parser.add_argument_group("one design by its genes")
+    for flag, dest, metavar, text, _ in _GENE_FLAGS:
+        kind = "any" if dest == "amplitude" else "nonnegative" if dest == "damping" else "positive"
+        genes.add_argument(flag, dest=dest, type=number(kind), metavar=metavar, help=text)
+    named = parser.add_argument_group("or a named solution")
+    named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
+    named.add_argument("--solutions", metavar="FILE",
+                       help="solutions file (default studies/paper/solutions.toml)")
+    tab = parser.add_argument_group("or a table of designs")
+    tab.add_argument("--designs", metavar="IN.csv", help="CSV of designs in user units, one a row")
+    tab.add_argument("--out", metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
+                     "(default: print to stdout)")
+    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    parser.add_argument("--duration", type=number("positive"), default=10.0, metavar="S",
+                        help="simulated time from rest, s (default 10)")
+    parser.add_argument("--window", type=number("positive"), default=5.0, metavar="S",
+                        help="final window the metrics average over, s (default 5)")
+    parser.add_argument("--reference", action="store_true",
+                        help="use the slow scipy Radau reference integrator instead of the fast path")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw trajectory, heading, joint angles and power vs time")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (SI units, full parameter set)")
+
+
+def _design(args):
+    from fin_designer.design import FinDesign
+
+    given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
+    if args.solution:
+        if given:
+            raise InputError(f"--solution and {', '.join(given)} were both given; use one or the other")
+        from fin_designer.solutions import load_solutions
+
+        return load_solutions(args.solutions).get(args.solution).design
+    if len(given) != len(_GENE_FLAGS):
+        missing = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is None]
+        raise InputError(f"missing {', '.join(missing)}; give all six genes, or --solution NAME, "
+                         "or --designs IN.csv")
+    return FinDesign(*(getattr(args, dest) * factor for _, dest, _, _, factor in _GENE_FLAGS))
+
+
+def run(args) -> int:
+    from fin_designer.robot import load_robot
+    from fin_designer.simulate import SwimSettings
+
+    if args.plot and not args.plot.lower().endswith(".png"):
+        raise InputError(f"--plot {args.plot}: the plot file must end in .png")
+    robot = load_robot(args.robot)
+    settings = SwimSettings(duration_s=args.duration, window_s=args.window)
+    if args.designs:
+        return _run_table(args, robot, settings)
+    if args.out:
+        raise InputError("--out is for --designs tables; use --json or --plot for one design")
+    from fin_designer.simulate import swim
+
+    design = _design(args)
+    result = swim(design, robot, settings, series=bool(args.plot),
+                  method="reference" if args.reference else "fast")
+    if args.plot:
+        from fin_designer.simulate.plot import plot_swim
+
+        plot_swim(result, args.plot)
+    if args.json:
+        print_json(result.to_dict(series=False) | ({"plot": args.plot} if args.plot else {}))
+        return 0
+    print(_summary(result))
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _run_table(args, robot, settings) -> int:
+    given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
+    if given or args.solution or args.reference or args.plot:
+        raise InputError("--designs runs a table with the fast path; drop the gene flags, --solution, "
+                         "--reference and --plot")
+    from fin_designer.simulate.table import simulate_table
+
+    text, n, n_valid = simulate_table(args.designs, args.out, robot=robot, settings=settings)
+    if args.json:
+        print_json({"designs": n, "valid": n_valid, "out": args.out, "robot": robot.as_dict(),
+                    "settings": settings.as_dict()})
+    elif args.out:
+        print(f"simulated {n} designs ({n_valid} valid); wrote {args.out}")
+    else:
+        print(text, end="")
+    return 0
+
+
+def _summary(r) -> str:
+    d = r.design
+    head = (f"A {d.amplitude_rad:.3g} rad, F {d.frequency_Hz:.3g} Hz, L {d.length_m * 100:.3g} cm, "
+            f"d {d.height_m * 100:.3g} cm, E {d.modulus_Pa * 1e-9:.3g} GPa, zeta {d.damping_ratio:.3g} "
+            f"on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of {r.settings.duration_s:g} s)")
+    if not r.valid:
+        return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
+    lines = [
+        head,
+        f"  speed            {r.speed_m_s * 100:.3f} cm/s",
+        f"  efficiency       {r.efficiency * 100:.1f} %",
+        f"  fin power        {r.power_W * 1e3:.3f} mW (effective {r.effective_power_W * 1e3:.3f} mW; "
+        f"limit {r.robot.max_power_W * 1e3:.3g} mW)",
+        f"  thrust           {r.thrust_N * 1e3:.3f} mN",
+        f"  heading drift    {math.degrees(r.heading_drift_rad):.2f} deg",
+        f"  max joint angle  {math.degrees(r.max_joint_angle_rad):.2f} deg",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,61 @@
+"""Plots of one swim (matplotlib, imported only when a plot is asked for)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.errors import ExportError, InputError
+from fin_designer.fileio import atomic_write_bytes
+from fin_designer.simulate.result import SwimResult
+
+
+def plot_swim(result: SwimResult, path: str | Path) -> Path:
+    """Draw trajectory, heading, joint angles and fin power vs time into a PNG, atomically.
+
+    ``result`` must carry a series (``swim(..., series=True)``). Axes in cm, deg, mW, s.
+    """
+    if result.series is None:
+        raise InputError("this swim has no time series; run swim(..., series=True) before plotting")
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise InputError(f"plot file {path} must end in .png")
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.series
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
+    ax[0, 0].plot(s.x_m * 100, s.y_m * 100)
+    ax[0, 0].set(xlabel="x (cm)", ylabel="y (cm)", title="centre-of-mass trajectory", aspect="equal")
+    ax[0, 1].plot(s.t_s, np.degrees(s.psi_rad))
+    ax[0, 1].set(xlabel="t (s)", ylabel="heading psi (deg)", title="heading")
+    for k in range(s.q_rad.shape[1]):
+        ax[1, 0].plot(s.t_s, np.degrees(s.q_rad[:, k]), label=f"q{k + 1}")
+    ax[1, 0].set(xlabel="t (s)", ylabel="joint angle (deg)", title="joint bending angles")
+    ax[1, 0].legend(fontsize="small", ncol=s.q_rad.shape[1])
+    ax[1, 1].plot(s.t_s, s.power_W * 1e3)
+    ax[1, 1].axvspan(result.settings.duration_s - result.settings.window_s, result.settings.duration_s,
+                     alpha=0.1, label="evaluation window")
+    ax[1, 1].set(xlabel="t (s)", ylabel="fin power (mW)", title="fin power into the water")
+    ax[1, 1].legend(fontsize="small")
+    d = result.design
+    state = "valid" if result.valid else f"INVALID: {result.failure}"
+    fig.suptitle(f"A {d.amplitude_rad:.3g} rad, F {d.frequency_Hz:.3g} Hz, L {d.length_m * 100:.3g} cm, "
+                 f"d {d.height_m * 100:.3g} cm, E {d.modulus_Pa * 1e-9:.3g} GPa, zeta {d.damping_ratio:.3g}: "
+                 f"{result.speed_m_s * 100:.3g} cm/s, efficiency {result.efficiency:.3g} ({state})")
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=110)
+    finally:
+        plt.close(fig)
+    try:
+        return atomic_write_bytes(path, buf.getvalue())
+    except ExportError:
+        raise
+    except OSError as exc:
+        raise ExportError(f"cannot write plot {path}: {exc.strerror}; choose a writable location") from None
