@@ -25,7 +25,7 @@ def _assemble(t, y, p, n_seg=N, wake=False):
     nz = 3 + n_seg
     M, G, AF, F0, aP = np.zeros((nz, nz)), np.zeros(nz), np.zeros((2, nz)), np.zeros(2), np.zeros(nz)
     wq = np.zeros(dy.N_WQ if wake else 0)
-    p0 = dy.assemble(t, np.asarray(y, float), p, n_seg, M, G, AF, F0, aP, True, wq, np.empty((5, nz)))
+    p0 = dy.assemble(t, np.asarray(y, float), p, n_seg, M, G, AF, F0, aP, True, wq, dy.workspace(n_seg))
     return M, G, AF, F0, aP, p0, wq
 
 

@@ -98,6 +98,12 @@ def resistive_integrals(alpha, beta, length):
 
 
 @njit(cache=True, error_model="numpy")
+def workspace(n_seg):
+    """Scratch array for :func:`assemble`."""
+    return np.zeros((5, 3 + n_seg))
+
+
+@njit(cache=True, error_model="numpy")
 def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     """Fill the mass matrix and generalized forces at time ``t`` (s) and state ``y``.
 
@@ -109,7 +115,7 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
         only M and G).
     wq : (N_WQ,) out, or shape (0,) to skip: the velocity-only quantities of
         :func:`wake_quantities`, computed here from the same trigonometry when asked.
-    wk : (5, nz) scratch (passed in so the hot loop allocates nothing).
+    wk : (5, nz) scratch from :func:`workspace` (passed in so the hot loop allocates nothing).
     Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
     Per segment, M gains (m + mu) l g g^T + (m + mu) l^3/12 s s^T + mu l jt jt^T with
     g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma.
@@ -283,36 +289,45 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
 
 @njit(cache=True, error_model="numpy")
 def cholesky(A, n):
-    """In-place Cholesky A = L L^T of the leading n x n block (lower triangle). False if not SPD."""
+    """In-place LDL^T factorisation of the leading n x n block of an SPD matrix (lower triangle).
+
+    L (unit diagonal) is stored below the diagonal and 1/D on it, so the solve multiplies
+    instead of dividing and no square root is taken. Returns False if A is not positive
+    definite (a pivot <= 0 or NaN).
+    """
     for j in range(n):
         d = A[j, j]
         for k in range(j):
-            d -= A[j, k] * A[j, k]
+            d -= A[j, k] * A[j, k] * A[k, k]
         if not d > 0.0:
             return False
-        d = math.sqrt(d)
-        A[j, j] = d
+        inv = 1.0 / d
         for i in range(j + 1, n):
             x = A[i, j]
             for k in range(j):
-                x -= A[i, k] * A[j, k]
-            A[i, j] = x / d
+                x -= A[i, k] * A[j, k] * A[k, k]
+            A[i, j] = x * inv
+        A[j, j] = d
+    for j in range(n):
+        A[j, j] = 1.0 / A[j, j]
     return True
 
 
 @njit(cache=True, error_model="numpy")
 def cholesky_solve(L, n, b, x):
-    """Solve L L^T x = b with the factor from :func:`cholesky` (x may alias b)."""
+    """Solve A x = b with the factor from :func:`cholesky` (x may alias b)."""
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s
+    for i in range(n):
+        x[i] *= L[i, i]
     for i in range(n - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, n):
             s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s
 
 
 @njit(cache=True, error_model="numpy")
@@ -334,7 +349,7 @@ def kinetic_energy(t, y, p, n_seg):
     AF = np.zeros((2, nz))
     F0 = np.zeros(2)
     aP = np.zeros(nz)
-    assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, np.zeros(0), np.empty((5, nz)))
+    assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, np.zeros(0), workspace(n_seg))
     z = y[3 + n_seg:]
     e = 0.0
     for i in range(nz):

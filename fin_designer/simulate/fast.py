@@ -116,7 +116,7 @@ def integrate_one(genes, rv, sv, y0, rec):
     kin = np.empty(3)
     wq0 = np.empty(dy.N_WQ)
     wq1 = np.empty(dy.N_WQ)
-    wk = np.empty((5, nz))
+    wk = dy.workspace(n_seg)
     no_wake = np.zeros(0)
     y = y0.copy()
     ys = np.empty(ny)

@@ -36,7 +36,7 @@ class _System:
         self.F0 = np.zeros(2)
         self.aP = np.zeros(nz)
         self.no_wake = np.zeros(0)
-        self.work = np.empty((5, nz))
+        self.work = dy.workspace(self.n_seg)
 
     def outputs(self, t, y):
         """(zdot, power_W, F_T (2,), V_C (2,)) at time t (s) and state y."""
