@@ -55,9 +55,11 @@ class SwimResult:
     thrust_N : window mean of F_T . d_hat.
     heading_drift_rad : psi(end) - psi(window start).
     max_joint_angle_rad : largest |q_i| reached.
-    valid : False when the state went non-finite or a joint folded past the limit.
+    valid : False when the state went non-finite, a joint folded past the limit, or the power
+        balance left the model (efficiency >= 1 or power <= 0; docs/model.md section 3).
     violation : 0 when valid, else graded > 0 (evaluate.metrics).
     failure : why it is invalid, e.g. "joint 3 folded past 90 deg at t=0.42 s"; None when valid.
+    method, n_steps : which integrator ran and how many steps it took.
     """
 
     speed_m_s: float
