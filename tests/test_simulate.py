@@ -37,12 +37,17 @@ def test_batch_fields_have_shape_n_and_objectives_are_finite_where_valid():
 
 
 def test_sanity_designs_land_near_the_independent_implementation():
-    # Sanity marks of model.md section 3 (not an oracle): speeds within 5 %, efficiency and
-    # power within 20 %, the spread of the two independent implementations' choices.
+    # Sanity marks of model.md section 3 (not an oracle): speeds within 5 %, and within 20 % the
+    # contract's power and "efficiency", which divide by the absolute-velocity fin power
+    # (-sum f . v = the wake power here; docs/model.md section 3 says why power_W differs).
     b = swim_batch(SANITY, ROBOT)
     np.testing.assert_allclose(b.speed_m_s, [0.0505, 0.0482, 0.0670], rtol=0.05)
-    np.testing.assert_allclose(b.efficiency, [0.38, 0.52, 0.29], rtol=0.2)
-    np.testing.assert_allclose(b.power_W, [1.0e-3, 0.72e-3, 3.5e-3], rtol=0.2)
+    np.testing.assert_allclose(b.effective_power_W / b.wake_power_W, [0.38, 0.52, 0.29], rtol=0.2)
+    np.testing.assert_allclose(b.wake_power_W, [1.0e-3, 0.72e-3, 3.5e-3], rtol=0.2)
+    # rate of working = wake + what the fin gives the body: more than either, so the Froude
+    # efficiency sits below the contract's ratio eta / (1 - eta)-like figure
+    assert np.all(b.power_W > b.wake_power_W) and np.all(b.power_W > b.effective_power_W)
+    assert np.all(b.efficiency < b.effective_power_W / b.wake_power_W)
 
 
 def test_batch_equals_single_design_runs_bitwise_whatever_the_batch():
@@ -93,9 +98,9 @@ def test_mirror_symmetry_of_amplitude_sign():
 
 
 def test_efficiency_between_zero_and_one_over_random_feasible_designs():
-    # Designs whose power balance leaves (0, 1) are flagged invalid by construction (see
-    # test_simulate_reference); what is tested here is that this is rare, that the valid ones are
-    # physical (positive speed, power, efficiency) and that nothing else is flagged.
+    # With the rate of working in the denominator (docs/model.md section 3) the Froude
+    # efficiency stays inside (0, 1) on its own: no design of the sample needs the power-balance
+    # safety flag (failure code 3); the only invalid ones are folds.
     rng = np.random.default_rng(2014)
     genes = GENE_LOWER + rng.random((200, 6)) * (GENE_UPPER - GENE_LOWER)
     genes = genes[3 * genes[:, 3] <= genes[:, 2]]  # paper Eq. 3
@@ -104,7 +109,7 @@ def test_efficiency_between_zero_and_one_over_random_feasible_designs():
     assert ok.sum() >= 0.97 * len(genes)
     assert np.all((b.efficiency[ok] > 0) & (b.efficiency[ok] < 1))
     assert np.all(b.speed_m_s[ok] > 0) and np.all(b.power_W[ok] > 0)
-    assert np.all(np.isin(b.failure_code[~ok], [1, 3]))
+    assert np.all(b.failure_code[~ok] == 1)
 
 
 def test_series_and_to_dict_are_complete_and_json_able():

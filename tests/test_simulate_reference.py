@@ -69,13 +69,17 @@ def test_folding_is_seen_by_both_paths():
 
 
 @pytest.mark.slow
-def test_efficiency_above_one_is_the_model_not_the_integrator():
-    # A small, stiff, slow beat where the model's power balance leaves (0, 1) (measured: 0.4 %
-    # of random feasible designs with C_f = 0.3). The reference agrees, so this is the model's
-    # property; both report it as invalid, never as a silent number.
+def test_small_slow_beat_has_a_froude_efficiency_below_one_on_both_paths():
+    # A small, stiff, slow beat whose absolute-velocity fin power (the wake power) is smaller
+    # than the useful power: dividing by it gives 1.35, outside any efficiency. The rate of
+    # working (wake + useful) keeps the Froude efficiency inside (0, 1), and the reference agrees.
     design = FinDesign.from_genes([0.1185, 1.025, 0.149, 0.0391, 2.617e9, 0.0438])
     fast = swim(design, ROBOT)
     ref = swim(design, ROBOT, REF, method="reference")
-    assert not fast.valid and not ref.valid
-    assert "efficiency" in fast.failure and "efficiency" in ref.failure
-    assert 0.5 <= fast.violation <= 1.0
+    assert fast.valid and ref.valid
+    assert fast.effective_power_W / fast.wake_power_W > 1.2
+    assert 0 < fast.efficiency < 1 and 0 < ref.efficiency < 1
+    # 9 uW of power: the default step's absolute error (~0.1 uW) is a few % here, and it
+    # vanishes with the step (240 steps per beat: 0.0004 in efficiency).
+    assert fast.efficiency == pytest.approx(ref.efficiency, abs=0.01)
+    assert fast.power_W == pytest.approx(ref.power_W, rel=0.03)

@@ -128,8 +128,8 @@ def _summary(r) -> str:
         head,
         f"  speed            {r.speed_m_s * 100:.3f} cm/s",
         f"  efficiency       {r.efficiency * 100:.1f} %",
-        f"  fin power        {r.power_W * 1e3:.3f} mW (effective {r.effective_power_W * 1e3:.3f} mW; "
-        f"limit {r.robot.max_power_W * 1e3:.3g} mW)",
+        f"  fin power        {r.power_W * 1e3:.3f} mW (useful {r.effective_power_W * 1e3:.3f} mW, "
+        f"wake {r.wake_power_W * 1e3:.3f} mW; limit {r.robot.max_power_W * 1e3:.3g} mW)",
         f"  thrust           {r.thrust_N * 1e3:.3f} mN",
         f"  heading drift    {math.degrees(r.heading_drift_rad):.2f} deg",
         f"  max joint angle  {math.degrees(r.max_joint_angle_rad):.2f} deg",

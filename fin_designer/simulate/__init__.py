@@ -18,7 +18,7 @@ from fin_designer.design import GENE_NAMES, FinDesign, check_genes
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.simulate import evaluate as ev
-from fin_designer.simulate.result import BatchResult, SwimResult, SwimSeries
+from fin_designer.simulate.result import SCALARS, BatchResult, SwimResult, SwimSeries
 from fin_designer.simulate.settings import SwimSettings
 
 __all__ = ["swim", "swim_batch", "SwimSettings", "SwimResult", "BatchResult", "SwimSeries", "state_size"]
@@ -57,8 +57,7 @@ def swim_batch(genes, robot: RobotProfile | None = None, settings: SwimSettings 
     raw = fast.integrate_batch(arr, params.robot_vector(robot), settings.vector())
     m = ev.metrics(raw, settings.window_s, settings.duration_s, settings.fold_limit_rad)
     return BatchResult(
-        **{k: m[k] for k in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
-                             "heading_drift_rad", "max_joint_angle_rad", "valid", "violation")},
+        **{k: m[k] for k in SCALARS},
         failure_code=m["status"], t_end_s=m["t_end_s"],
     )
 
@@ -106,9 +105,7 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     else:
         raw, rec = reference.integrate_reference(genes, rv, settings, y0, series=series)
     m = ev.metrics(raw[None, :], settings.window_s, settings.duration_s, settings.fold_limit_rad)
-    scalars = {k: (bool(m[k][0]) if k == "valid" else float(m[k][0]))
-               for k in ("speed_m_s", "efficiency", "power_W", "effective_power_W", "thrust_N",
-                         "heading_drift_rad", "max_joint_angle_rad", "valid", "violation")}
+    scalars = {k: (bool(m[k][0]) if k == "valid" else float(m[k][0])) for k in SCALARS}
     failure = ev.failure_text(int(m["status"][0]), float(raw[ev.RAW_T_END]), int(raw[ev.RAW_JOINT]),
                               settings.fold_limit_rad, float(m["unmasked_efficiency"][0]),
                               float(m["unmasked_power_W"][0]))

@@ -2,14 +2,24 @@
 
 Both integrators return, per design, a "raw" row of window quantities (layout RAW_*): the
 centre-of-mass position and heading at the window's start and end, and window integrals of the
-fin power P, of the tensor F_T (x) V_C and of F_T. The metrics follow from those alone:
+fin power P_abs = -sum f . v (absolute velocities), of the tensor F_T (x) V_C and of F_T. The
+metrics follow from those alone:
 
     speed      = |r_C(T) - r_C(T - W)| / W,   d_hat = (r_C(T) - r_C(T - W)) / |...|
-    power      = (1/W) int P dt                                       (signed, [choice])
+    wake power = (1/W) int P_abs dt
+    power      = (1/W) int (P_abs + F_T . V_C) dt = (1/W) int -sum f . (v - V_C) dt   (signed)
     eff. power = (1/W) int (F_T . d_hat)(V_C . d_hat) dt = d_hat^T [(1/W) int F_T V_C^T dt] d_hat
     efficiency = eff. power / power                                    (Froude efficiency)
     thrust     = (1/W) int F_T . d_hat dt
-The tensor form lets d_hat, known only at the end, be applied after the integration.
+The tensor form lets d_hat, known only at the end, be applied after the integration; the trace
+of the same tensor is int F_T . V_C dt.
+
+Why power is not the mean of P_abs [choice, docs/model.md section 3]: with absolute velocities,
+-sum f . v is the power the fin leaves in the wake only. The fish's forward motion against the
+thrust takes -F_T . V_C out of it: in Lighthill's terms P_abs = P - T U, with P = T U + E the
+rate of working and E the wake's energy flux. A Froude efficiency needs the rate of working P,
+which is the fin's power measured in the frame translating with the centre of mass. With P_abs
+in the denominator the "efficiency" is T U / E = eta / (1 - eta), unbounded above.
 """
 
 from __future__ import annotations
@@ -30,6 +40,7 @@ METRIC_NAMES: tuple[str, ...] = (
     "efficiency",
     "power_W",
     "effective_power_W",
+    "wake_power_W",
     "thrust_N",
     "heading_drift_rad",
     "max_joint_angle_rad",
@@ -61,7 +72,8 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         psi1 = raw[:, RAW_PSI1]
         ux = np.where(moving, dx / np.where(moving, dist, 1.0), np.cos(psi1))
         uy = np.where(moving, dy / np.where(moving, dist, 1.0), np.sin(psi1))
-        power = raw[:, RAW_EP] / window_s
+        wake_power = raw[:, RAW_EP] / window_s
+        power = wake_power + (raw[:, RAW_TXX] + raw[:, RAW_TYY]) / window_s
         eff_power = (ux * ux * raw[:, RAW_TXX] + ux * uy * (raw[:, RAW_TXY] + raw[:, RAW_TYX])
                      + uy * uy * raw[:, RAW_TYY]) / window_s
         at_rest = (power == 0) & (eff_power == 0)
@@ -76,6 +88,7 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         "efficiency": efficiency,
         "power_W": power,
         "effective_power_W": eff_power,
+        "wake_power_W": wake_power,
         "thrust_N": thrust,
         "heading_drift_rad": raw[:, RAW_PSI1] - raw[:, RAW_PSI0],
         "max_joint_angle_rad": raw[:, RAW_QMAX].copy(),

@@ -260,7 +260,12 @@ def _record(rec, n, t, y, power, fx, fy, n_seg):
     rec[n, 1] = y[0]
     rec[n, 2] = y[1]
     rec[n, 3] = y[2]
-    rec[n, 4] = power
+    # rate of working in the frame translating with C: P_abs + F_T . V_C (evaluate.py docstring)
+    u = y[3 + n_seg]
+    v = y[4 + n_seg]
+    c = math.cos(y[2])
+    s = math.sin(y[2])
+    rec[n, 4] = power + fx * (u * c - v * s) + fy * (u * s + v * c)
     rec[n, 5] = fx
     rec[n, 6] = fy
     for k in range(n_seg):

@@ -122,9 +122,9 @@ def integrate_reference(genes, rv, settings, y0=None, series: bool = False):
         y_all = np.concatenate([y if i == 0 else y[:, 1:] for i, (_, y) in enumerate(pieces)], axis=1)
         rec = np.empty((t_all.size, N_REC_FIXED + n))
         for j, (t, y) in enumerate(zip(t_all, y_all.T)):
-            _, power, force, _ = sysm.outputs(t, y[:ny])
+            _, power, force, vel = sysm.outputs(t, y[:ny])
             rec[j, :4] = t, y[0], y[1], y[2]
-            rec[j, 4], rec[j, 5:7] = power, force
+            rec[j, 4], rec[j, 5:7] = power + force @ vel, force  # rate of working, frame of C
             rec[j, N_REC_FIXED:] = y[3:3 + n]
     return raw, rec
 

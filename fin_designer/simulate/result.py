@@ -16,6 +16,7 @@ SCALARS: tuple[str, ...] = (
     "efficiency",
     "power_W",
     "effective_power_W",
+    "wake_power_W",
     "thrust_N",
     "heading_drift_rad",
     "max_joint_angle_rad",
@@ -28,8 +29,9 @@ SCALARS: tuple[str, ...] = (
 class SwimSeries:
     """Time series of one swim, SI. Shapes (n_t,) except q_rad (n_t, N).
 
-    power_W is the fin power into the water, thrust_N the fin force along the window's swimming
-    direction d_hat (both from the instantaneous accelerations, for plotting).
+    power_W is the fin's rate of working on the water in the frame translating with the centre of
+    mass, -sum f . (v - V_C); thrust_N the fin force along the window's swimming direction d_hat
+    (both from the instantaneous accelerations, for plotting).
     """
 
     t_s: np.ndarray
@@ -50,8 +52,11 @@ class SwimResult:
 
     speed_m_s : net displacement over the final window / window length.
     efficiency : effective power / total power (Froude), NaN when invalid.
-    power_W : window mean of the fin power into the water (signed).
-    effective_power_W : window mean of (F_T . d_hat)(V_C . d_hat).
+    power_W : window mean of the fin's rate of working on the water, -sum f . (v - V_C), velocities
+        relative to the centre of mass's translation (signed; wake + useful power).
+    effective_power_W : window mean of (F_T . d_hat)(V_C . d_hat) (useful power).
+    wake_power_W : window mean of -sum f . v with absolute velocities: the power left in the wake
+        (= power_W - mean F_T . V_C).
     thrust_N : window mean of F_T . d_hat.
     heading_drift_rad : psi(end) - psi(window start).
     max_joint_angle_rad : largest |q_i| reached.
@@ -66,6 +71,7 @@ class SwimResult:
     efficiency: float
     power_W: float
     effective_power_W: float
+    wake_power_W: float
     thrust_N: float
     heading_drift_rad: float
     max_joint_angle_rad: float
@@ -102,6 +108,7 @@ class BatchResult:
     efficiency: np.ndarray
     power_W: np.ndarray
     effective_power_W: np.ndarray
+    wake_power_W: np.ndarray
     thrust_N: np.ndarray
     heading_drift_rad: np.ndarray
     max_joint_angle_rad: np.ndarray

@@ -33,6 +33,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "power_W",
     "valid",
     "effective_power_W",
+    "wake_power_W",
     "thrust_N",
     "heading_drift_rad",
     "max_joint_angle_rad",
