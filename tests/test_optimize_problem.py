@@ -125,3 +125,15 @@ def test_real_simulator_vectorised_equals_row_by_row():
         one = problem.evaluate(row[None, :], return_as_dictionary=True)
         np.testing.assert_array_equal(one["F"][0], out["F"][i])
         np.testing.assert_array_equal(one["G"][0], out["G"][i])
+
+
+def test_calibrated_bounds_intersect_table_i():
+    from fin_designer.errors import CalibrationError
+    from fin_designer.optimize.bounds import calibrated_modulus_bounds, printable_modulus_bounds
+
+    assert printable_modulus_bounds((0.038e9, 1.577e9)) == (0.1e9, 1.577e9)
+    assert printable_modulus_bounds((0.5e9, 5e9)) == (0.5e9, 3e9)
+    with pytest.raises(CalibrationError, match="outside Table I"):
+        printable_modulus_bounds((0.01e9, 0.05e9))
+    low, high = calibrated_modulus_bounds()  # the shipped calibration
+    assert 0.1e9 <= low < high <= 3e9

@@ -1,16 +1,35 @@
-"""The modulus range a study may search: the printable range of a printer calibration."""
+"""The modulus range a study may search: Table I's range, narrowed to what the printer can print."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from fin_designer import paths
+from fin_designer.design import GENE_LOWER, GENE_UPPER, GENE_NAMES
+from fin_designer.errors import CalibrationError
+
+_E = GENE_NAMES.index("modulus_Pa")
+
+
+def printable_modulus_bounds(printable_range_Pa) -> tuple[float, float]:
+    """Table I's E range [0.1, 3] GPa intersected with a calibration's printable (low, high), Pa.
+
+    Intersected, not replaced: below 0.1 GPa lies outside the paper's genome (and the softest
+    fins fold), above the printable range no fin can be made (model.md section 4)."""
+    low = max(float(printable_range_Pa[0]), float(GENE_LOWER[_E]))
+    high = min(float(printable_range_Pa[1]), float(GENE_UPPER[_E]))
+    if not low < high:
+        raise CalibrationError(
+            f"the calibration prints {printable_range_Pa[0] * 1e-9:.3g}-{printable_range_Pa[1] * 1e-9:.3g} GPa, "
+            f"outside Table I's {GENE_LOWER[_E] * 1e-9:g}-{GENE_UPPER[_E] * 1e-9:g} GPa; recalibrate or use --no-calibration")
+    return low, high
 
 
 def calibrated_modulus_bounds(path=None) -> tuple[float, float] | None:
-    """(low, high) Pa printable by the calibration at ``path``; ``None`` when no path is given and
-    the default calibration (``calibration/calibration.toml``) or the calibration stage is absent.
-    An explicitly given path that cannot be read raises the calibration's own one-line error."""
+    """The study's E bounds (Pa) from the calibration at ``path`` (see
+    :func:`printable_modulus_bounds`); ``None`` when no path is given and the default calibration
+    (``calibration/calibration.toml``) or the calibration stage is absent. An explicitly given
+    path that cannot be read raises the calibration's own one-line error."""
     if path is None:
         path = paths.default_calibration_path()
         if not Path(path).is_file():
@@ -21,5 +40,4 @@ def calibrated_modulus_bounds(path=None) -> tuple[float, float] | None:
             return None
     else:
         from fin_designer.calibration import load_calibration
-    low, high = load_calibration(path).printable_range_Pa
-    return float(low), float(high)
+    return printable_modulus_bounds(load_calibration(path).printable_range_Pa)
