@@ -71,7 +71,7 @@ class RobotProfile:
     fin_density_kg_m3: float = 1170.0
     virtual_mass_coefficient: float = 1.0
     crossflow_drag_coefficient: float = 0.3
-    max_power_W: float = 1.0e-3
+    max_power_W: float = 2.24e-3  # fitted, see profiles/robot-14cm.toml
     name: str = "robot-14cm"
 
     def __post_init__(self):
