@@ -46,8 +46,9 @@ def assert_same_study(a, b):
 
 
 def test_recovers_the_constrained_zdt1_front(in_tmp_root):
+    # the analytic answer assumes a 1 mW limit, so pin it rather than follow the shipped profile
     info = run_study(in_tmp_root / "zdt", population=40, generations=60, replicates=1, seed=3, workers=1,
-                     evaluate=zdt1, progress=False)
+                     evaluate=zdt1, progress=False, max_power_W=1e-3)
     exact = zdt1_hypervolume(f1_max=0.5)
     assert info.complete and info.generations_done == 60
     assert info.hypervolume == pytest.approx(exact, rel=0.02)

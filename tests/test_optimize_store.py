@@ -8,6 +8,8 @@ import sqlite3
 import numpy as np
 import pytest
 
+from fin_designer.robot import RobotProfile
+
 from fin_designer.errors import StudyError
 from fin_designer.optimize.runner import run_study
 from fin_designer.optimize.store import StudyStore
@@ -22,7 +24,7 @@ def test_every_evaluation_is_stored_and_reads_back_exactly(in_tmp_root):
     meta = {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM meta")}
     assert meta["settings"]["population"] == 12 and meta["settings"]["seed"] == 5
     assert meta["settings"]["evaluator"] == "fin_designer.optimize.testproblems:zdt1"
-    assert meta["robot"]["max_power_W"] == pytest.approx(1e-3)
+    assert meta["robot"]["max_power_W"] == pytest.approx(RobotProfile().max_power_W)
     assert set(meta["versions"]) >= {"pymoo", "numpy", "fin_designer"}
     rows = conn.execute("SELECT amplitude_rad, frequency_Hz, length_m, height_m, modulus_Pa, damping_ratio, "
                         "speed_m_s, efficiency, feasible, generation FROM individuals ORDER BY id").fetchall()

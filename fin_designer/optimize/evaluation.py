@@ -120,11 +120,18 @@ def to_evaluation(result, n: int) -> Evaluation:
 
 
 def _limit_threads() -> None:
-    """One numba/BLAS thread per worker: several processes share the cores already."""
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    """One numba/BLAS thread per worker: several processes share the cores already.
+
+    Before numba is imported (a fresh worker process) the environment says so; once numba is
+    loaded its environment variable must never change again (numba re-reads it at every compile
+    and refuses a value different from its running pool's), so only the calling thread's thread
+    count is lowered (``numba.set_num_threads`` is per thread: right for Dask's thread workers).
+    """
     numba = sys.modules.get("numba")
-    if numba is not None:
+    if numba is None:
+        os.environ["NUMBA_NUM_THREADS"] = "1"
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+    else:
         numba.set_num_threads(1)
 
 
