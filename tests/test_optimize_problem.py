@@ -137,3 +137,22 @@ def test_calibrated_bounds_intersect_table_i():
         printable_modulus_bounds((0.01e9, 0.05e9))
     low, high = calibrated_modulus_bounds()  # the shipped calibration
     assert 0.1e9 <= low < high <= 3e9
+
+
+def test_limiting_threads_never_touches_numba_env_once_numba_is_loaded(monkeypatch):
+    # numba re-reads NUMBA_NUM_THREADS at every compile and refuses a change after its pool has
+    # started: that broke a cold-cache CI run. Once loaded, only set_num_threads may be used.
+    import os
+
+    import numba
+
+    from fin_designer.optimize import evaluation
+
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    before = numba.get_num_threads()
+    try:
+        evaluation._limit_threads()
+        assert "NUMBA_NUM_THREADS" not in os.environ
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(before)
