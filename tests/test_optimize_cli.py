@@ -65,6 +65,20 @@ def test_select_names_fins_along_the_front(study, run_cli):
     assert sols.solutions[-1].predicted["efficiency"] == pytest.approx(g["efficiency"]["max"])
 
 
+def test_select_min_speed_keeps_to_the_fast_part_of_the_front(study, run_cli):
+    code, out, _ = run_cli("front", study, "--json")
+    g = json.loads(out)["guidelines"]["speed_cm_s"]
+    floor = g["min"] + 0.6 * (g["max"] - g["min"])  # cm/s: cuts the slow part away
+    code, out, err = run_cli("select", study, "--count", "2", "--min-speed", f"{floor:.6f}", "--out", study / "fast.toml")
+    assert code == 0, err
+    sols = load_solutions(study / "fast.toml")
+    assert all(s.predicted["speed_m_s"] * 100 >= floor - 1e-9 for s in sols.solutions)
+    assert sols.solutions[0].predicted["speed_m_s"] * 100 == pytest.approx(g["max"])
+    code, _, err = run_cli("select", study, "--count", "2", "--min-speed", f"{g['max'] + 1:.6f}",
+                           "--out", study / "none.toml")
+    assert code != 0 and "--min-speed" in err and not (study / "none.toml").exists()
+
+
 def test_existing_study_without_resume_is_refused(study, run_cli):
     code, out, err = run_cli("optimize", "--out", study, *TINY)
     assert code != 0 and "--resume" in err and "Traceback" not in err

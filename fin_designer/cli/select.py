@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import count, print_json, table
+from fin_designer.cli._common import count, number, print_json, table
 
 NAME = "select"
 ORDER = 32
@@ -17,6 +17,8 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("study", metavar="STUDY", help="study directory written by `fin-designer optimize`")
     parser.add_argument("--count", type=count, default=4, metavar="N", help="how many designs to name (default 4)")
+    parser.add_argument("--min-speed", type=number("nonnegative"), metavar="CM_S",
+                        help="only the part of the front at least this fast, cm/s (default: the whole front)")
     parser.add_argument("--out", metavar="FILE", help="solutions file to write (default STUDY/solutions.toml)")
     parser.add_argument("--json", action="store_true", help="print the solutions as JSON (SI units)")
 
@@ -24,7 +26,8 @@ def add_arguments(parser):
 def run(args) -> int:
     from fin_designer.optimize.select import select_solutions
 
-    sols, path = select_solutions(args.study, count=args.count, out=args.out)
+    min_speed = None if args.min_speed is None else args.min_speed / 100
+    sols, path = select_solutions(args.study, count=args.count, out=args.out, min_speed_m_s=min_speed)
     if args.json:
         print_json({"path": str(path), "solutions": [{"name": s.name, **s.design.as_dict(), "predicted": s.predicted}
                                                      for s in sols.solutions]})

@@ -37,17 +37,25 @@ def spread_indices(points: np.ndarray, count: int) -> np.ndarray:
     return np.array(sorted(chosen))
 
 
-def select_solutions(study_dir, count: int = 4, out=None) -> tuple[SolutionSet, Path]:
+def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float | None = None) -> tuple[SolutionSet, Path]:
     """Pick ``count`` designs from the study's combined front, write them (default
-    ``<study>/solutions.toml``) and return (the solutions, the path written)."""
+    ``<study>/solutions.toml``) and return (the solutions, the path written).
+
+    min_speed_m_s : only the part of the front at least this fast, m/s (e.g. to leave out the slow
+        end, where docs/study.md explains the model is least trustworthy); None keeps it all.
+    """
     if count < 1:
         raise InputError(f"count must be >= 1, got {count}")
     front = combined_front(study_dir)
-    if len(front) < count:
-        raise StudyError(f"the front of {study_dir} has only {len(front)} designs, fewer than --count {count}; "
-                         "ask for fewer or run more generations")
     c = front.columns
-    idx = spread_indices(np.column_stack([c["speed_m_s"], c["efficiency"]]), count)
+    keep = np.arange(len(front))
+    if min_speed_m_s is not None:
+        keep = keep[c["speed_m_s"] >= min_speed_m_s]
+    if len(keep) < count:
+        part = "" if min_speed_m_s is None else f" at >= {min_speed_m_s * 100:g} cm/s"
+        raise StudyError(f"the front of {study_dir} has only {len(keep)} designs{part}, fewer than --count {count}; "
+                         "ask for fewer, lower --min-speed or run more generations")
+    idx = keep[spread_indices(np.column_stack([c["speed_m_s"][keep], c["efficiency"][keep]]), count)]
     sols = []
     for k, i in enumerate(idx, 1):
         predicted = {p: float(c[p][i]) for p in PREDICTED if np.isfinite(c[p][i])}
@@ -57,5 +65,6 @@ def select_solutions(study_dir, count: int = 4, out=None) -> tuple[SolutionSet, 
     result = SolutionSet(tuple(sols), source, out)
     save_solutions(out, result, source=source, header=(
         f"fin-designer named solutions (SI units), picked by `fin-designer select` from {source}:\n"
-        "evenly spread in arc length along the normalised combined front; Fin1 fastest."))
+        "evenly spread in arc length along the normalised combined front"
+        + ("" if min_speed_m_s is None else f" at speeds >= {min_speed_m_s * 100:g} cm/s") + "; Fin1 fastest."))
     return result, out
