@@ -72,6 +72,8 @@ def table(rows: list[dict[str, Any]], columns: list[tuple[str, str, str]]) -> st
     for r in rows:
         cells.append([("-" if r.get(k) is None else format(r[k], f)) for k, _, f in columns])
     widths = [max(len(c[i]) for c in cells) for i in range(len(columns))]
-    lines = ["  ".join(c[i].rjust(widths[i]) for i in range(len(columns))) for c in cells]
+    # numbers right-aligned, text (format "s") left-aligned, as people read tables
+    just = [str.ljust if f == "s" else str.rjust for _, _, f in columns]
+    lines = ["  ".join(just[i](c[i], widths[i]) for i in range(len(columns))).rstrip() for c in cells]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
