@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from fin_designer.simulate.trig import sincos
+
 # Parameter vector layout (one design on one robot). Built by params.design_params.
 I_RHO = 0  # water density, kg/m^3
 I_A = 1  # peduncle offset a (C to fin root), m
@@ -63,8 +65,8 @@ def servo(t, p):
     """Servo angle theta0 = A sin(Omega t) and its first two derivatives (rad, rad/s, rad/s^2)."""
     amp = p[I_AMP]
     om = p[I_OM]
-    s = math.sin(om * t)
-    return amp * s, amp * om * math.cos(om * t), -amp * om * om * s
+    s, c = sincos(om * t)
+    return amp * s, amp * om * c, -amp * om * om * s
 
 
 @njit(cache=True, error_model="numpy")
@@ -117,11 +119,49 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
         :func:`wake_quantities`, computed here from the same trigonometry when asked.
     wk : (5, nz) scratch from :func:`workspace` (passed in so the hot loop allocates nothing).
     Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
+    This is :func:`assemble_body` at the servo state of ``t``, its vectors turned to the world.
+    """
+    th, dth, ddth = servo(t, p)
+    p0 = assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
+    if outputs or wq.shape[0] > 0:
+        s, c = sincos(y[2])
+        to_world(c, s, AF, F0, wq, outputs)
+    return p0
+
+
+@njit(cache=True, error_model="numpy")
+def to_world(c, s, AF, F0, wq, outputs):
+    """Rotate assemble_body's body-frame fin vectors (F0, AF rows, wake Pi and F) by the heading
+    psi (c = cos psi, s = sin psi) into the world frame, in place."""
+    if outputs:
+        x, yy = F0[0], F0[1]
+        F0[0] = c * x - s * yy
+        F0[1] = s * x + c * yy
+        for r in range(AF.shape[1]):
+            x, yy = AF[0, r], AF[1, r]
+            AF[0, r] = c * x - s * yy
+            AF[1, r] = s * x + c * yy
+    if wq.shape[0] > 0:
+        x, yy = wq[WQ_PIX], wq[WQ_PIY]
+        wq[WQ_PIX] = c * x - s * yy
+        wq[WQ_PIY] = s * x + c * yy
+        x, yy = wq[WQ_FX], wq[WQ_FY]
+        wq[WQ_FX] = c * x - s * yy
+        wq[WQ_FY] = s * x + c * yy
+
+
+@njit(cache=True, error_model="numpy")
+def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
+    """:func:`assemble` at servo angle th, rate dth, acceleration ddth (rad, rad/s, rad/s^2),
+    with F0, AF and the wake vectors left in the BODY frame (turn them with :func:`to_world`).
+
+    M, G and the powers are scalars of the generalized speeds, which are body-frame, so they do
+    not depend on the heading: computing in the body frame (e1 = (1, 0), e2 = (0, 1)) needs no
+    trigonometry of psi, and segment i's angle to the body axis is th + q_1 + ... + q_i.
     Per segment, M gains (m + mu) l g g^T + (m + mu) l^3/12 s s^T + mu l jt jt^T with
     g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma.
     """
     nz = 3 + n_seg
-    psi = y[2]
     u = y[3 + n_seg]
     v = y[4 + n_seg]
     w = y[5 + n_seg]
@@ -140,10 +180,7 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     c_gg = mt * l1
     c_ss = mt * seg**3 / 12.0
     c_tt = mu * l1
-    th, dth, ddth = servo(t, p)
-    c = math.cos(psi)
-    s = math.sin(psi)
-    e1x, e1y, e2x, e2y = c, s, -s, c
+    half_seg = 0.5 * seg
 
     M[:, :] = 0.0
     G[:] = 0.0
@@ -163,8 +200,8 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     G[1] = -m1 * u * w - half_rho_s * p[I_CD] * speed * v - half_rho_s * p[I_CL] * speed * alpha * u
     G[2] = (m1 - m2) * u * v - p[I_CM] * w * abs(w)
 
-    # Root of segment 1 (the peduncle): partial velocities jx/jy (world x/y rows), velocity vr,
-    # velocity-only acceleration br. They are carried from root to root along the chain.
+    # Root of segment 1 (the peduncle, at -a e1): partial velocities jx/jy (body x/y rows),
+    # velocity vr, velocity-only acceleration br. They are carried from root to root.
     jx = wk[0]
     jy = wk[1]
     jn = wk[2]
@@ -172,20 +209,20 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     gv = wk[4]
     jx[:] = 0.0
     jy[:] = 0.0
-    jx[0] = e1x
-    jy[0] = e1y
-    jx[1] = e2x
-    jy[1] = e2y
-    jx[2] = -a * e2x
-    jy[2] = -a * e2y
-    vrx = u * e1x + v * e2x - a * w * e2x
-    vry = u * e1y + v * e2y - a * w * e2y
-    brx = u * w * e2x - v * w * e1x + a * w * w * e1x
-    bry = u * w * e2y - v * w * e1y + a * w * w * e1y
+    jx[0] = 1.0
+    jy[1] = 1.0
+    jy[2] = -a
+    vrx = u
+    vry = v - a * w
+    brx = -v * w + a * w * w
+    bry = u * w
 
-    phi = psi + th
+    phi = th
     om = w + dth
     p0 = 0.0
+    vtip = 0.0
+    fl_t = 0.0
+    fl_n = 0.0
     wake = wq.shape[0] > 0
     if wake:
         wq[:] = 0.0
@@ -193,15 +230,16 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
         phi += y[3 + i]
         om += y[6 + n_seg + i]
         # Tangent root -> tip points backwards (the fin trails the body); n = k x t.
-        tx = -math.cos(phi)
-        ty = -math.sin(phi)
-        nx = -ty
-        ny = tx
+        sphi, cphi = sincos(phi)
+        tx = -cphi
+        ty = -sphi
+        nx = sphi
+        ny = -cphi
         na = 4 + i  # speeds u, v, w, dq_1..dq_{i+1} move this segment
         for k in range(na):
             jn[k] = jx[k] * nx + jy[k] * ny
             jt[k] = jx[k] * tx + jy[k] * ty
-            gv[k] = jn[k] + (0.5 * seg if k >= 2 else 0.0)
+            gv[k] = jn[k] + (half_seg if k >= 2 else 0.0)
         vn = vrx * nx + vry * ny  # v_perp at the root; v_perp(sigma) = vn + om sigma
         vt = vrx * tx + vry * ty  # v_par, constant along a rigid segment
         nb = brx * nx + bry * ny  # (b.n)(sigma) = nb + ddth sigma
@@ -211,11 +249,9 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
         for r in range(na):
             gr = c_gg * gv[r]
             tr = c_tt * jt[r]
+            extra = c_ss if r >= 2 else 0.0
             for q in range(r, na):
-                M[r, q] += gr * gv[q] + tr * jt[q]
-        for r in range(2, na):
-            for q in range(r, na):
-                M[r, q] += c_ss
+                M[r, q] += gr * gv[q] + tr * jt[q] + extra
 
         i_nb = nb * l1 + ddth * l2
         i_snb = nb * l2 + ddth * l3
@@ -227,10 +263,18 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
         cn = -mt * i_nb + mv * om * vt * l1 - kr * r0
         cs = -mt * i_snb + mv * om * vt * l2 - kr * r1
         ct = -mu * i_tb + mv * om * i_vn
-        for r in range(na):
+        if i == n_seg - 1:
+            # Tip force at the trailing edge (paper Eq. 2), in the same pass.
+            vtip = vn + om * seg
+            fl_t = -0.5 * mv * vtip * vtip
+            fl_n = mv * vtip * vt
+            cn += fl_n
+            ct += fl_t
+            cs += seg * fl_n
+        for r in range(2):
             G[r] += cn * jn[r] + ct * jt[r]
         for r in range(2, na):
-            G[r] += cs
+            G[r] += cn * jn[r] + ct * jt[r] + cs
 
         if outputs:
             # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
@@ -248,25 +292,15 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
             # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
             p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
             p0 += -2.0 * mv * om * vt * i_vn + kr * r3
-
-        if wake:
-            _wake_segment(wq, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
-
-        if i == n_seg - 1:
-            # Tip force at the trailing edge (paper Eq. 2).
-            vtip = vn + om * seg
-            fl_t = -0.5 * mv * vtip * vtip
-            fl_n = mv * vtip * vt
-            if wake:
-                _wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
-            for r in range(na):
-                G[r] += jn[r] * fl_n + jt[r] * fl_t
-            for r in range(2, na):
-                G[r] += seg * fl_n
-            if outputs:
+            if i == n_seg - 1:
                 F0[0] += fl_n * nx + fl_t * tx
                 F0[1] += fl_n * ny + fl_t * ty
                 p0 += -0.5 * mv * vtip * vtip * vt
+
+        if wake:
+            _wake_segment(wq, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
+            if i == n_seg - 1:
+                _wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
 
         # Carry the root quantities to the next joint.
         for k in range(2, na):
@@ -333,8 +367,7 @@ def cholesky_solve(L, n, b, x):
 @njit(cache=True, error_model="numpy")
 def body_world_velocity(y, n_seg):
     """World velocity (m/s) of the centre of mass C from the body-frame speeds u, v."""
-    c = math.cos(y[2])
-    s = math.sin(y[2])
+    s, c = sincos(y[2])
     u = y[3 + n_seg]
     v = y[4 + n_seg]
     return u * c - v * s, u * s + v * c

@@ -33,6 +33,7 @@ from fin_designer.simulate import dynamics as dy
 from fin_designer.simulate import evaluate as ev
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import settings as st
+from fin_designer.simulate.trig import sincos
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 N_REC_FIXED = 7  # record columns before the joint angles: t, X, Y, psi, P, Fx, Fy
@@ -71,15 +72,6 @@ def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd, outputs, wk, no_wak
 
 
 @njit(cache=True, error_model="numpy")
-def _kinematics(y, n_seg, out):
-    """The coordinate rates X', Y', psi' (m/s, rad/s) into out[0:3]."""
-    vx, vy = dy.body_world_velocity(y, n_seg)
-    out[0] = vx
-    out[1] = vy
-    out[2] = y[5 + n_seg]
-
-
-@njit(cache=True, error_model="numpy")
 def integrate_one(genes, rv, sv, y0, rec):
     """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
 
@@ -113,7 +105,6 @@ def integrate_one(genes, rv, sv, y0, rec):
     rhs = np.empty(nz)
     k1 = np.empty(ny)
     k2 = np.empty(ny)
-    kin = np.empty(3)
     wq0 = np.empty(dy.N_WQ)
     wq1 = np.empty(dy.N_WQ)
     wk = dy.workspace(n_seg)
@@ -133,10 +124,14 @@ def integrate_one(genes, rv, sv, y0, rec):
     steps = 0
     vx0 = 0.0
     vy0 = 0.0
+    # The servo state at the step's start: stage 2 of step n is evaluated at the start of step
+    # n + 1 (the same grid time), so each step computes the servo once.
+    th0, dth0, ddth0 = dy.servo(0.0, p)
     for n in range(n_total):
         in_window = n >= n_pre
         dt = dt_win if in_window else dt_pre
         t = (n - n_pre) * dt_win + t_win if in_window else n * dt_pre
+        t_next = (n + 1 - n_pre) * dt_win + t_win if n + 1 >= n_pre else (n + 1) * dt_pre
         if n == n_pre:
             raw[ev.RAW_X0] = y[0]
             raw[ev.RAW_Y0] = y[1]
@@ -146,16 +141,19 @@ def integrate_one(genes, rv, sv, y0, rec):
             _record(rec, n, t, y, pw, fx, fy, n_seg)
         # Stage 1 at (t, y): only M and G are needed (and, in the window, the wake quantities
         # at this accepted state, from the same trigonometry).
+        sp, cp = sincos(y[2])
+        vx1 = y[3 + n_seg] * cp - y[4 + n_seg] * sp
+        vy1 = y[3 + n_seg] * sp + y[4 + n_seg] * cp
         if in_window:
-            dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, wq1, wk)
-            vx1, vy1 = dy.body_world_velocity(y, n_seg)
+            dy.assemble_body(th0, dth0, ddth0, y, p, n_seg, M, G, AF, F0, aP, False, wq1, wk)
+            dy.to_world(cp, sp, AF, F0, wq1, False)
             if n > n_pre:
                 _window_increment(raw, dt_win, wq0, wq1, vx0, vy0, vx1, vy1)
             wq0[:] = wq1
             vx0 = vx1
             vy0 = vy1
         else:
-            dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, no_wake, wk)
+            dy.assemble_body(th0, dth0, ddth0, y, p, n_seg, M, G, AF, F0, aP, False, no_wake, wk)
         gdt = GAMMA * dt
         W[:, :] = M
         for k in range(n_seg):
@@ -163,26 +161,29 @@ def integrate_one(genes, rv, sv, y0, rec):
         if not dy.cholesky(W, nz):
             status = ev.STATUS_NONFINITE
             break
-        _kinematics(y, n_seg, kin)
         for r in range(nz):
             rhs[r] = G[r]
         for k in range(n_seg):
             rhs[3 + k] -= gdt * kq * y[3 + nz + k]
         dy.cholesky_solve(W, nz, rhs, k1[3 + n_seg:])
-        for i in range(3):
-            k1[i] = kin[i]
+        k1[0] = vx1
+        k1[1] = vy1
+        k1[2] = y[5 + n_seg]
         for k in range(n_seg):
             k1[3 + k] = y[3 + nz + k] + gdt * k1[3 + nz + k]
         for i in range(ny):
             ys[i] = y[i] + dt * k1[i]
-        # Stage 2 at (t + dt, y + dt k1).
-        ok, pw, fx, fy = _accelerations(t + dt, ys, p, n_seg, Ms, Mc, Gs, AF, F0, aP, zds, False, wk, no_wake)
-        if not ok:
+        # Stage 2 at (t + dt, y + dt k1): zdot = Ms^-1 Gs (Ms factorised in place, not kept).
+        th0, dth0, ddth0 = dy.servo(t_next, p)
+        dy.assemble_body(th0, dth0, ddth0, ys, p, n_seg, Ms, Gs, AF, F0, aP, False, no_wake, wk)
+        if not dy.cholesky(Ms, nz):
             status = ev.STATUS_NONFINITE
             break
-        _kinematics(ys, n_seg, kin)
-        for i in range(3):
-            k2[i] = kin[i] - 2.0 * k1[i]
+        dy.cholesky_solve(Ms, nz, Gs, zds)
+        sp, cp = sincos(ys[2])
+        k2[0] = ys[3 + n_seg] * cp - ys[4 + n_seg] * sp - 2.0 * k1[0]
+        k2[1] = ys[3 + n_seg] * sp + ys[4 + n_seg] * cp - 2.0 * k1[1]
+        k2[2] = ys[5 + n_seg] - 2.0 * k1[2]
         for k in range(n_seg):
             k2[3 + k] = ys[3 + nz + k] - 2.0 * k1[3 + k]
         for r in range(nz):
@@ -203,7 +204,7 @@ def integrate_one(genes, rv, sv, y0, rec):
             if not math.isfinite(y[i]):
                 finite = False
         steps += 1
-        t += dt
+        t = t_next
         if not finite:
             status = ev.STATUS_NONFINITE
             break
