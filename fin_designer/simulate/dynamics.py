@@ -182,12 +182,19 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
     c_tt = mu * l1
     half_seg = 0.5 * seg
 
-    M[:, :] = 0.0
-    G[:] = 0.0
+    # Explicit loops, no slices: a slice is a view whose reference counting costs more than
+    # these few stores (measured ~10 % of this function).
+    for r in range(nz):
+        G[r] = 0.0
+        for q in range(nz):
+            M[r, q] = 0.0
     if outputs:
-        AF[:, :] = 0.0
-        F0[:] = 0.0
-        aP[:] = 0.0
+        for r in range(nz):
+            AF[0, r] = 0.0
+            AF[1, r] = 0.0
+            aP[r] = 0.0
+        F0[0] = 0.0
+        F0[1] = 0.0
 
     # Rigid body in its own frame (Wang-Tan): Kirchhoff terms, drag, lift, yaw drag.
     M[0, 0] = m1
@@ -200,18 +207,15 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
     G[1] = -m1 * u * w - half_rho_s * p[I_CD] * speed * v - half_rho_s * p[I_CL] * speed * alpha * u
     G[2] = (m1 - m2) * u * v - p[I_CM] * w * abs(w)
 
-    # Root of segment 1 (the peduncle, at -a e1): partial velocities jx/jy (body x/y rows),
-    # velocity vr, velocity-only acceleration br. They are carried from root to root.
-    jx = wk[0]
-    jy = wk[1]
-    jn = wk[2]
-    jt = wk[3]
-    gv = wk[4]
-    jx[:] = 0.0
-    jy[:] = 0.0
-    jx[0] = 1.0
-    jy[1] = 1.0
-    jy[2] = -a
+    # Root of segment 1 (the peduncle, at -a e1): partial velocities jx/jy = wk[0], wk[1] (body
+    # x/y rows), velocity vr, velocity-only acceleration br, carried from root to root; per
+    # segment jn = wk[2], jt = wk[3], g = wk[4] (model.md section 1).
+    for k in range(nz):
+        wk[0, k] = 0.0
+        wk[1, k] = 0.0
+    wk[0, 0] = 1.0
+    wk[1, 1] = 1.0
+    wk[1, 2] = -a
     vrx = u
     vry = v - a * w
     brx = -v * w + a * w * w
@@ -224,8 +228,8 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
     fl_t = 0.0
     fl_n = 0.0
     wake = wq.shape[0] > 0
-    if wake:
-        wq[:] = 0.0
+    for k in range(wq.shape[0]):
+        wq[k] = 0.0
     for i in range(n_seg):
         phi += y[3 + i]
         om += y[6 + n_seg + i]
@@ -237,9 +241,9 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
         ny = -cphi
         na = 4 + i  # speeds u, v, w, dq_1..dq_{i+1} move this segment
         for k in range(na):
-            jn[k] = jx[k] * nx + jy[k] * ny
-            jt[k] = jx[k] * tx + jy[k] * ty
-            gv[k] = jn[k] + (half_seg if k >= 2 else 0.0)
+            wk[2, k] = wk[0, k] * nx + wk[1, k] * ny
+            wk[3, k] = wk[0, k] * tx + wk[1, k] * ty
+            wk[4, k] = wk[2, k] + (half_seg if k >= 2 else 0.0)
         vn = vrx * nx + vry * ny  # v_perp at the root; v_perp(sigma) = vn + om sigma
         vt = vrx * tx + vry * ty  # v_par, constant along a rigid segment
         nb = brx * nx + bry * ny  # (b.n)(sigma) = nb + ddth sigma
@@ -247,11 +251,11 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
 
         # Mass matrix (upper triangle; mirrored below).
         for r in range(na):
-            gr = c_gg * gv[r]
-            tr = c_tt * jt[r]
+            gr = c_gg * wk[4, r]
+            tr = c_tt * wk[3, r]
             extra = c_ss if r >= 2 else 0.0
             for q in range(r, na):
-                M[r, q] += gr * gv[q] + tr * jt[q] + extra
+                M[r, q] += gr * wk[4, q] + tr * wk[3, q] + extra
 
         i_nb = nb * l1 + ddth * l2
         i_snb = nb * l2 + ddth * l3
@@ -272,9 +276,9 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
             ct += fl_t
             cs += seg * fl_n
         for r in range(2):
-            G[r] += cn * jn[r] + ct * jt[r]
+            G[r] += cn * wk[2, r] + ct * wk[3, r]
         for r in range(2, na):
-            G[r] += cn * jn[r] + ct * jt[r] + cs
+            G[r] += cn * wk[2, r] + ct * wk[3, r] + cs
 
         if outputs:
             # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
@@ -285,10 +289,10 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
             F0[1] += fn * ny + ft * ty
             for r in range(na):
                 sr = 1.0 if r >= 2 else 0.0
-                g = l1 * jn[r] + l2 * sr
+                g = l1 * wk[2, r] + l2 * sr
                 AF[0, r] -= mv * nx * g
                 AF[1, r] -= mv * ny * g
-                aP[r] += mv * (jn[r] * i_vn + sr * i_svn)
+                aP[r] += mv * (wk[2, r] * i_vn + sr * i_svn)
             # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
             p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
             p0 += -2.0 * mv * om * vt * i_vn + kr * r3
@@ -304,8 +308,8 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
 
         # Carry the root quantities to the next joint.
         for k in range(2, na):
-            jx[k] += seg * nx
-            jy[k] += seg * ny
+            wk[0, k] += seg * nx
+            wk[1, k] += seg * ny
         vrx += seg * om * nx
         vry += seg * om * ny
         brx += seg * (ddth * nx - om * om * tx)
@@ -350,18 +354,25 @@ def cholesky(A, n):
 @njit(cache=True, error_model="numpy")
 def cholesky_solve(L, n, b, x):
     """Solve A x = b with the factor from :func:`cholesky` (x may alias b)."""
+    cholesky_solve_at(L, n, b, x, 0)
+
+
+@njit(cache=True, error_model="numpy")
+def cholesky_solve_at(L, n, b, x, off):
+    """:func:`cholesky_solve` into x[off:off + n] (an offset instead of a view: a view's
+    reference counting costs more than an 8 x 8 solve's bookkeeping in the hot loop)."""
     for i in range(n):
         s = b[i]
         for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s
+            s -= L[i, k] * x[off + k]
+        x[off + i] = s
     for i in range(n):
-        x[i] *= L[i, i]
+        x[off + i] *= L[i, i]
     for i in range(n - 1, -1, -1):
-        s = x[i]
+        s = x[off + i]
         for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s
+            s -= L[k, i] * x[off + k]
+        x[off + i] = s
 
 
 @njit(cache=True, error_model="numpy")

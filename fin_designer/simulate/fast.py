@@ -149,13 +149,16 @@ def integrate_one(genes, rv, sv, y0, rec):
             dy.to_world(cp, sp, AF, F0, wq1, False)
             if n > n_pre:
                 _window_increment(raw, dt_win, wq0, wq1, vx0, vy0, vx1, vy1)
-            wq0[:] = wq1
+            for k in range(dy.N_WQ):
+                wq0[k] = wq1[k]
             vx0 = vx1
             vy0 = vy1
         else:
             dy.assemble_body(th0, dth0, ddth0, y, p, n_seg, M, G, AF, F0, aP, False, no_wake, wk)
         gdt = GAMMA * dt
-        W[:, :] = M
+        for r in range(nz):
+            for c in range(nz):
+                W[r, c] = M[r, c]
         for k in range(n_seg):
             W[3 + k, 3 + k] += gdt * cq + gdt * gdt * kq
         if not dy.cholesky(W, nz):
@@ -165,7 +168,7 @@ def integrate_one(genes, rv, sv, y0, rec):
             rhs[r] = G[r]
         for k in range(n_seg):
             rhs[3 + k] -= gdt * kq * y[3 + nz + k]
-        dy.cholesky_solve(W, nz, rhs, k1[3 + n_seg:])
+        dy.cholesky_solve_at(W, nz, rhs, k1, 3 + n_seg)
         k1[0] = vx1
         k1[1] = vy1
         k1[2] = y[5 + n_seg]
@@ -195,7 +198,7 @@ def integrate_one(genes, rv, sv, y0, rec):
             rhs[r] = acc
         for k in range(n_seg):
             rhs[3 + k] -= gdt * kq * k2[3 + k]
-        dy.cholesky_solve(W, nz, rhs, k2[3 + n_seg:])
+        dy.cholesky_solve_at(W, nz, rhs, k2, 3 + n_seg)
         for k in range(n_seg):
             k2[3 + k] += gdt * k2[3 + nz + k]
         finite = True
