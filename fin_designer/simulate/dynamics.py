@@ -330,20 +330,22 @@ def cholesky(A, n):
     """In-place LDL^T factorisation of the leading n x n block of an SPD matrix (lower triangle).
 
     L (unit diagonal) is stored below the diagonal and 1/D on it, so the solve multiplies
-    instead of dividing and no square root is taken. Returns False if A is not positive
-    definite (a pivot <= 0 or NaN).
+    instead of dividing and no square root is taken; the upper triangle is overwritten with
+    L D (row j of L times D, kept so each inner product costs one multiplication, not two).
+    Returns False if A is not positive definite (a pivot <= 0 or NaN).
     """
     for j in range(n):
         d = A[j, j]
         for k in range(j):
-            d -= A[j, k] * A[j, k] * A[k, k]
+            d -= A[j, k] * A[k, j]
         if not d > 0.0:
             return False
         inv = 1.0 / d
         for i in range(j + 1, n):
             x = A[i, j]
             for k in range(j):
-                x -= A[i, k] * A[j, k] * A[k, k]
+                x -= A[i, k] * A[k, j]
+            A[j, i] = x  # (L D)[i, j], read by later columns
             A[i, j] = x * inv
         A[j, j] = d
     for j in range(n):
