@@ -30,7 +30,7 @@ from fin_designer.fileio import atomic_write_text
 
 #: The built-in defaults of `fin-designer pipeline`: a small study that finishes in minutes on a
 #: 2-core laptop. The paper's scale is population 200, generations 500, replicates 20.
-QUICK = {"population": 100, "generations": 60, "replicates": 2}
+QUICK = {"population": 100, "generations": 100, "replicates": 4}
 
 
 @dataclass(frozen=True)

@@ -190,3 +190,18 @@ def test_any_valid_genome_gives_a_valid_solid(L, d, E, mount, rounded):
     assert rep.union_volume_mm3 == pytest.approx(want, rel=1e-6)
     assert rep.thickness_mm == pytest.approx(1.2, abs=1e-12)
     assert min(rep.bounds_mm[0]) >= 0.0
+
+
+def test_exactly_three_skin_layers_is_not_flagged():
+    # 1.2 mm with a 34-layer core leaves exactly 3 layers of 30 um per skin (floating point puts
+    # (1.2e-3 - 34 * 30e-6) / 2 a hair below 3 * 30e-6); 35 layers leaves 2.5 and is flagged
+    from fin_designer.design import FinDesign
+    from fin_designer.geometry.composite import make_layup
+    from fin_designer.robot import RobotProfile
+
+    design = FinDesign(0.3, 1.2, 0.15, 0.05, 1.5e9, 0.02)
+    kw = dict(modulus_achieved_Pa=1.5e9, layer_pitch_m=30e-6, total_thickness_m=1.2e-3, min_feature_m=0.0)
+    three = make_layup(design, RobotProfile(), t_inner_m=34 * 30e-6, core_layers=34, **kw)
+    assert not any("print layers" in w for w in three.warnings)
+    thin = make_layup(design, RobotProfile(), t_inner_m=35 * 30e-6, core_layers=35, **kw)
+    assert any("2.5 print layers" in w for w in thin.warnings)

@@ -9,7 +9,7 @@ ORDER = 10
 HELP = "run everything: small study -> front -> Fin1..Fin4 -> calibration -> print files"
 DESCRIPTION = (
     "The main job. With no arguments: fits the printer calibration to data/loadcell.csv, runs a "
-    "small NSGA-II study (population 100 x 60 generations x 2 replicates, a few minutes), writes "
+    "small NSGA-II study (population 100 x 100 generations x 4 replicates, about a minute or two), writes "
     "the front and the paper's figures, names Fin1..Fin4 along the front and exports each as 3MF, "
     "per-material STL, STEP and a build sheet, all under runs/pipeline/. Rerunning continues the "
     "study. --paper scales the study to the paper's 200 x 500 x 20."
@@ -20,8 +20,8 @@ def add_arguments(p) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/pipeline)")
     p.add_argument("--loadcell", metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
     p.add_argument("--population", type=count, metavar="N", help="individuals per generation (default 100)")
-    p.add_argument("--generations", type=count, metavar="N", help="generations per replicate (default 60)")
-    p.add_argument("--replicates", type=count, metavar="N", help="independent NSGA-II runs (default 2)")
+    p.add_argument("--generations", type=count, metavar="N", help="generations per replicate (default 100)")
+    p.add_argument("--replicates", type=count, metavar="N", help="independent NSGA-II runs (default 4)")
     p.add_argument("--paper", action="store_true", help="the paper's scale: population 200, 500 generations, 20 replicates")
     p.add_argument("--seed", type=int, default=1, help="random seed of the study (default 1)")
     p.add_argument("--workers", type=count, metavar="N", help="local worker processes (default: all cores)")

@@ -114,7 +114,9 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
     e_target = design.modulus_Pa
     warnings = []
     min_feature = DEFAULT_MIN_FEATURE_M if min_feature_m is None else min_feature_m
-    if skin_m < MIN_SKIN_LAYERS * layer_pitch_m:
+    # compared in layers, rounded: 1.2 mm - 34 layers leaves exactly 3 layers per skin, which
+    # floating point puts a hair below 3 * pitch
+    if round(skin_m / layer_pitch_m, 6) < MIN_SKIN_LAYERS:
         warnings.append(f"each skin is {skin_m * 1e3:.3f} mm = {skin_m / layer_pitch_m:.1f} print layers "
                         f"(< {MIN_SKIN_LAYERS}); it may print patchy: consider a lower modulus")
     if skin_m < min_feature:
