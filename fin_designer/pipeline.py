@@ -32,6 +32,9 @@ from fin_designer.fileio import atomic_write_text
 #: 2-core laptop. The paper's scale is population 200, generations 500, replicates 20.
 QUICK = {"population": 100, "generations": 100, "replicates": 4}
 
+#: Named fins come from the front at or above this speed (m/s), like the shipped study's.
+MIN_SPEED_M_S = 0.02
+
 
 @dataclass(frozen=True)
 class FinRow:
@@ -77,8 +80,8 @@ class PipelineReport:
 
 def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, generations: int | None = None,
                  replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
-                 robot=None, count: int = 4, step: bool = True, fresh: bool = False,
-                 progress: bool | None = True) -> PipelineReport:
+                 robot=None, count: int = 4, min_speed_m_s: float | None = MIN_SPEED_M_S, step: bool = True,
+                 fresh: bool = False, progress: bool | None = True) -> PipelineReport:
     """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
 
     out_dir : run directory (default ``runs/pipeline`` under the project root).
@@ -87,6 +90,8 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         :func:`fin_designer.optimize.runner.run_study`).
     robot : a RobotProfile (default: the shipped profile).
     count : how many named fins to select and export.
+    min_speed_m_s : name fins only on the front at least this fast (default 2 cm/s, as the shipped
+        study: below it efficiency climbs to the model's validity edge; studies/paper/README.md).
     step : also write STEP files (the slowest writer).
     fresh : delete an existing run directory's study and start over.
     """
@@ -123,7 +128,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                              "pass --fresh to start over or --out DIR for a new run)") from None
         raise
     _, stats, written = write_front_outputs(study_dir, figures_dir=run_dir / "figures")
-    solutions, solutions_path = select_solutions(study_dir, count=count)
+    solutions, solutions_path = select_solutions(study_dir, count=count, min_speed_m_s=min_speed_m_s)
     reports = export_solutions(solutions.solutions, run_dir / "exports", calibration=cal.calibration, robot=robot,
                                step=step, solution_source=str(solutions_path))
     fins = []

@@ -13,12 +13,13 @@ from fin_designer.solutions import load_solutions
 def test_pipeline_end_to_end(in_tmp_root, run_cli):
     out = in_tmp_root / "run"
     code, stdout, stderr = run_cli("pipeline", "--out", out, "--population", 16, "--generations", 3,
-                                   "--replicates", 1, "--count", 2, "--workers", 1, "--seed", 3)
+                                   "--replicates", 1, "--count", 2, "--workers", 1, "--seed", 3, "--min-speed", 0.5)
     assert code == 0, stderr
     assert "speed cm/s" in stdout and "Fin2" in stdout and "summary" in stdout
 
     summary = json.loads((out / "summary.json").read_text())
     assert [f["name"] for f in summary["fins"]] == ["Fin1", "Fin2"]
+    assert all(f["speed_m_s"] >= 0.005 for f in summary["fins"])  # --min-speed 0.5 cm/s
     assert (out / "calibration.toml").is_file() and (out / "calibration-fig6.png").stat().st_size > 0
     assert (out / "study" / "study.sqlite").is_file() and (out / "study" / "front.csv").is_file()
     assert len(list((out / "figures").glob("*.png"))) >= 4
@@ -50,7 +51,7 @@ def test_pipeline_end_to_end(in_tmp_root, run_cli):
 def test_pipeline_rerun_continues_and_fresh_restarts(in_tmp_root, run_cli):
     out = in_tmp_root / "run"
     args = ("pipeline", "--out", out, "--population", 8, "--generations", 2, "--replicates", 1,
-            "--count", 1, "--workers", 1, "--no-step")
+            "--count", 1, "--workers", 1, "--min-speed", 0, "--no-step")
     assert run_cli(*args)[0] == 0
     first = json.loads((out / "summary.json").read_text())
     assert run_cli(*args)[0] == 0  # finished study: continues (nothing to do), same result

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import count, print_json, table
+from fin_designer.cli._common import count, number, print_json, table
 
 NAME = "pipeline"
 ORDER = 10
@@ -28,6 +28,8 @@ def add_arguments(p) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
     p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
     p.add_argument("--count", type=count, default=4, metavar="N", help="named fins to select and export (default 4)")
+    p.add_argument("--min-speed", type=number("nonnegative"), default=2.0, metavar="CM_S",
+                   help="name fins only where the front is at least this fast, cm/s (default 2; 0 = whole front)")
     p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
     p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory")
     p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
@@ -42,7 +44,8 @@ def run(args) -> int:
         scale = {k: v if v is not None else d for (k, v), d in zip(scale.items(), (200, 500, 20))}
     report = run_pipeline(args.out, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
-                          count=args.count, step=not args.no_step, fresh=args.fresh, progress=not args.json)
+                          count=args.count, min_speed_m_s=args.min_speed / 100 or None, step=not args.no_step,
+                          fresh=args.fresh, progress=not args.json)
     if args.json:
         print_json(report.as_dict())
         return 0
