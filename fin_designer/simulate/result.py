@@ -8,21 +8,11 @@ import numpy as np
 
 from fin_designer.design import FinDesign
 from fin_designer.robot import RobotProfile
+from fin_designer.simulate.evaluate import METRIC_NAMES
 from fin_designer.simulate.settings import SwimSettings
 
-#: Scalar fields shared by SwimResult and BatchResult (SI).
-SCALARS: tuple[str, ...] = (
-    "speed_m_s",
-    "efficiency",
-    "power_W",
-    "effective_power_W",
-    "wake_power_W",
-    "thrust_N",
-    "heading_drift_rad",
-    "max_joint_angle_rad",
-    "valid",
-    "violation",
-)
+#: Scalar fields shared by SwimResult and BatchResult (SI): the window metrics, then validity.
+SCALARS: tuple[str, ...] = (*METRIC_NAMES, "valid", "violation")
 
 
 @dataclass(frozen=True)
