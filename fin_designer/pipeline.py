@@ -1,4 +1,4 @@
-"""The main job: study -> front -> Fin1..Fin4 -> calibration -> print files, in one call.
+"""The main job: calibration -> study -> front -> Fin1..Fin4 -> print files, in one call.
 
 :func:`run_pipeline` chains the stages' own library entry points; it adds no physics of its own.
 Every output goes under one run directory (default ``runs/pipeline/``), so a run never touches the

@@ -1,4 +1,4 @@
-"""`fin-designer pipeline`: the main job, study to print files, on built-in defaults."""
+"""`fin-designer pipeline`: the main job, calibration and study to print files, on built-in defaults."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from fin_designer.cli._common import count, number, print_json, table
 
 NAME = "pipeline"
 ORDER = 10
-HELP = "run everything: small study -> front -> Fin1..Fin4 -> calibration -> print files"
+HELP = "run everything: calibration -> small study -> front -> Fin1..Fin4 -> print files"
 DESCRIPTION = (
     "The main job. With no arguments: fits the printer calibration to data/loadcell.csv, runs a "
     "small NSGA-II study (population 100 x 100 generations x 4 replicates, about a minute or two), writes "
