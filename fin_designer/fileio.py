@@ -95,6 +95,18 @@ def atomic_directory(final: str | os.PathLike) -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def read_text(path: str | os.PathLike, what: str, save_as: str = "UTF-8 text") -> str:
+    """Read a UTF-8 text file (a BOM is dropped), turning every failure into one
+    :class:`DataFileError` that names ``what`` the file is and how to fix it."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise DataFileError(path, f"{what} not found; check the path") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(path, f"cannot read the {what} ({exc}); save it as {save_as}") from None
+
+
 def read_toml(path: str | os.PathLike, what: str = "file") -> dict[str, Any]:
     """Read a TOML file, turning every failure into one clear :class:`DataFileError`."""
     path = Path(path)

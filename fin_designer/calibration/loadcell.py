@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import DataFileError
+from fin_designer.fileio import read_text
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
 FORCE_UNITS = {"N": 1.0, "mN": 1e-3, "kN": 1e3, "lbf": 4.4482216152605}
@@ -114,12 +115,7 @@ def _number(path, text: str, row: int, column: str, factor: float) -> float:
 def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
     """Read and validate a load-cell CSV; replicates in order of first appearance."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DataFileError(path, "load-cell CSV not found; check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(path, f"cannot read the load-cell CSV ({exc}); save it as UTF-8 text") from None
+    text = read_text(path, "load-cell CSV")
     lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
              if line.strip() and not line.lstrip().startswith("#")]
     if not lines:

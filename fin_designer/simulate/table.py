@@ -19,7 +19,7 @@ import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError
-from fin_designer.fileio import atomic_write_text
+from fin_designer.fileio import atomic_write_text, read_text
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate.settings import SwimSettings
 
@@ -51,12 +51,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     the header being row 1) and the column.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DataFileError(path, "design table not found; check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(path, f"cannot read the design table ({exc}); save it as UTF-8 CSV") from None
+    text = read_text(path, "design table", "UTF-8 CSV")
     reader = csv.DictReader(io.StringIO(text))
     header = [h.strip() for h in (reader.fieldnames or [])]
     reader.fieldnames = header
