@@ -45,6 +45,10 @@ def add_arguments(parser):
                      "is at one allowed core's calibrated E and damping (default: calibration/calibration.toml when present)")
     cal.add_argument("--no-calibration", action="store_true", help="search E continuously over Table I's 0.1-3 GPa "
                      "(the paper's setting)")
+    parser.add_argument("--stiffness", choices=("uniform", "graded"), default=None,
+                        help="uniform: one core for the whole fin (the paper's; the default of a new study); "
+                             "graded: root and tip cores, each segment's core on the straight line between them "
+                             "(docs/study.md \"Graded fins\"; needs a calibration); fixed for a study")
     parser.add_argument("--evaluator", metavar="MODULE:FUNCTION",
                         help="evaluate designs with this function instead of the simulator "
                              "(e.g. fin_designer.optimize.testproblems:zdt1, to check the tooling)")
@@ -145,7 +149,7 @@ def run(args) -> int:
         robot=robot,
         max_power_W=None if args.max_power is None else metric_si("power_W", args.max_power),
         evaluate=args.evaluator, objectives=args.objectives, progress=True,
-        joint_margin_rad=margin, **robust, **stiffness)
+        joint_margin_rad=margin, stiffness=args.stiffness, **robust, **stiffness)
     s = info.settings
     objectives = objectives_of(s.problem.objectives)
     hv_unit = hypervolume_unit(s.problem.objectives)
@@ -158,7 +162,8 @@ def run(args) -> int:
                     "best": {o.field: best.get(o.field) for o in objectives},
                     "hypervolume": info.hypervolume, "hypervolume_unit": hv_unit,
                     "executor": info.executor, "elapsed_s": info.elapsed_s,
-                    "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus"})
+                    "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
+                    "stiffness": "graded" if s.problem.graded else "uniform"})
         return 0
     E, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("damping_ratio")
     lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]

@@ -154,7 +154,7 @@ def evaluate_batch(path: str, robot: RobotProfile, genes: np.ndarray, single_thr
     """Evaluate one batch of designs with the evaluator at ``path`` (runs in any process)."""
     if single_thread:
         _limit_threads()
-    genes = check_genes(genes)
+    genes = check_genes(genes, (robot if robot is not None else load_robot()).n_segments)
     result = resolve(path)(genes, robot)
     ev = to_evaluation(result, len(genes))
     if not _returned(result, "cost_of_transport"):

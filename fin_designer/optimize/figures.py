@@ -106,13 +106,21 @@ def fig10_parallel(front, path: Path) -> Path:
     plt, fig, (ax,) = _figure()
     p = front.settings.problem
     lo, hi = np.array(p.lower), np.array(p.upper)
-    u = (front.genes - lo) / (hi - lo)
+    genes, labels = front.genes[:, :len(GENE_NAMES)], list(GENE_LABELS)
+    if p.graded:  # the root's E in the modulus axis, the tip's beside it
+        E = GENE_NAMES.index("modulus_Pa")
+        tip = front.genes[:, len(GENE_NAMES) + p.graded_segments - 2]
+        genes = np.column_stack([genes, tip])
+        lo, hi = np.append(lo, lo[E]), np.append(hi, hi[E])
+        labels[E] = "E root (GPa)"
+        labels.append("E tip (GPa)")
+    u = (genes - lo) / (hi - lo)
     first = front.objectives[0]
     speed = front.columns[first.field]
     span = np.ptp(speed) if len(speed) else 0.0
     shade = (speed - speed.min()) / span if span > 0 else np.zeros_like(speed)
     cmap = plt.get_cmap("viridis")
-    x = np.arange(len(GENE_NAMES))
+    x = np.arange(u.shape[1])
     for row, s in zip(u, shade):
         ax.plot(x, row, color=cmap(s), lw=0.8, alpha=0.8)
     from matplotlib.cm import ScalarMappable
@@ -122,24 +130,66 @@ def fig10_parallel(front, path: Path) -> Path:
     norm = Normalize(float(v_cm.min()), float(v_cm.max()) if span > 0 else float(v_cm.min()) + 1e-9) \
         if len(v_cm) else Normalize(0, 1)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=first.label)
-    ax.set_xticks(x, GENE_LABELS)
+    ax.set_xticks(x, labels, fontsize=8 if p.graded else None)
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel("scaled gene (0 = lower bound, 1 = upper)")
     ax.set_title("Front genes within their bounds")
     return _save(plt, fig, path)
 
 
-#: The file of each figure :func:`write_figures` writes.
+def fig_gradient(front, path: Path) -> Path:
+    """A graded study's cores over its front: each fin's core layers from root to tip (left), and
+    its root against its tip core coloured by the first objective (right; on the diagonal, uniform)."""
+    plt, fig, (left, right) = _figure(2)
+    p = front.settings.problem
+    n = p.graded_segments
+    c = front.columns
+    layers = np.column_stack([c["core_layers"]] + [c[f"core_layers_{i}"] for i in range(2, n + 1)])
+    first = front.objectives[0]
+    v = c[first.field] * first.scale
+    span = np.ptp(v) if len(v) else 0.0
+    shade = (v - v.min()) / span if span > 0 else np.zeros_like(v)
+    cmap = plt.get_cmap("viridis")
+    seg = np.arange(1, n + 1)
+    for row, s in zip(layers, shade):
+        left.plot(seg, row, color=cmap(s), lw=0.8, alpha=0.6)
+    left.set_xticks(seg)
+    left.set_xlabel("segment (1 = root)")
+    left.set_ylabel("core layers")
+    left.grid(alpha=0.3)
+    sc = right.scatter(layers[:, 0], layers[:, -1], c=v, cmap=cmap, s=12)
+    lim = [min(layers.min(), layers.min()) - 1, layers.max() + 1] if len(layers) else [0, 1]
+    right.plot(lim, lim, color="0.5", ls="--", lw=0.8, label="uniform")
+    right.set_xlabel("root core layers")
+    right.set_ylabel("tip core layers")
+    right.legend(loc="best", fontsize=8)
+    right.grid(alpha=0.3)
+    fig.colorbar(sc, ax=right, label=first.label)
+    stiff_root = float(np.mean(layers[:, 0] > layers[:, -1])) if len(layers) else 0.0
+    fig.suptitle(f"Graded cores over the front ({len(front)} designs; {100 * stiff_root:.0f} % stiffer at the root)")
+    return _save(plt, fig, path)
+
+
+#: The file of each figure :func:`write_figures` writes (a graded study adds :data:`GRADED_FIGURE`).
 FIGURE_FILES = {"fig7": "fig7_front.png", "fig8": "fig8_all_feasible.png", "fig9": "fig9_length.png",
                 "fig10": "fig10_parallel.png"}
+GRADED_FIGURE = {"gradient": "gradient.png"}
+
+
+def figure_files(front) -> dict[str, str]:
+    """The figures :func:`write_figures` writes for ``front``'s study."""
+    return {**FIGURE_FILES, **(GRADED_FIGURE if front.settings.problem.graded else {})}
 
 
 def write_figures(front, figures_dir: Path, solutions=None, min_speed_m_s: float | None = None) -> dict[str, Path]:
     """Write Figs. 7-10 into ``figures_dir`` (Fig. 7 marks ``solutions`` and the minimum-speed cut
-    when given); returns {name: path}."""
+    when given), and a graded study's cores (:func:`fig_gradient`); returns {name: path}."""
     figures_dir = Path(figures_dir)
-    f = {k: figures_dir / v for k, v in FIGURE_FILES.items()}
-    return {"fig7": fig7_front(front, f["fig7"], solutions, min_speed_m_s),
-            "fig8": fig8_all_feasible(front, f["fig8"]),
-            "fig9": fig9_length(front, f["fig9"]),
-            "fig10": fig10_parallel(front, f["fig10"])}
+    f = {k: figures_dir / v for k, v in figure_files(front).items()}
+    out = {"fig7": fig7_front(front, f["fig7"], solutions, min_speed_m_s),
+           "fig8": fig8_all_feasible(front, f["fig8"]),
+           "fig9": fig9_length(front, f["fig9"]),
+           "fig10": fig10_parallel(front, f["fig10"])}
+    if "gradient" in f:
+        out["gradient"] = fig_gradient(front, f["gradient"])
+    return out

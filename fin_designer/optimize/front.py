@@ -48,8 +48,16 @@ class Front:
         return len(self.columns["id"])
 
     @property
+    def gene_names(self) -> tuple[str, ...]:
+        """The study's genes: the six, and a graded study's per-segment genes."""
+        from fin_designer.optimize.store import gene_columns
+
+        return gene_columns(self.settings.problem.graded_segments)
+
+    @property
     def genes(self) -> np.ndarray:
-        return np.column_stack([self.columns[g] for g in GENE_NAMES])
+        """(n, 6) genes, or (n, 6 + 2 (N - 1)) for a graded study."""
+        return np.column_stack([self.columns[g] for g in self.gene_names])
 
     @property
     def complete(self) -> bool:
@@ -130,12 +138,44 @@ def guidelines(front: Front) -> dict:
     if p.printable:
         layers, counts = np.unique(c["core_layers"].astype(int), return_counts=True)
         out["stiffness"]["front_core_layers"] = {str(int(n)): int(k) for n, k in zip(layers, counts)}
+    if p.graded:
+        out["stiffness"]["gradient"] = gradient_summary(front)
     if p.max_power_W is not None:
         frac = c["power_W"] / p.max_power_W
         out["power"] = {"max_power_mW": p.max_power_W * 1e3, "fraction_of_limit_median": float(np.median(frac)),
                         "fraction_of_limit_min": float(frac.min()),
                         f"share_above_{NEAR_LIMIT:g}_of_limit": float(np.mean(frac > NEAR_LIMIT))}
     return out
+
+
+def gradient_summary(front: Front) -> dict:
+    """How a graded study's front grades its cores: root and tip layer counts, the share of fins
+    stiffer at the root than at the tip (and the reverse, and uniform), and the median root-to-tip
+    ratio of the bending stiffness K_1 / K_N (the modulus ratio: d, h and l are shared)."""
+    from fin_designer.design import segment_values
+
+    p = front.settings.problem
+    c = front.columns
+    n = p.graded_segments
+    root = c["core_layers"].astype(int)
+    tip = c[f"core_layers_{n}"].astype(int)
+    E, _ = segment_values(front.genes, n)
+    ratio = E[:, 0] / E[:, -1]
+    diff = root - tip
+
+    def share(mask):
+        return float(np.mean(mask)) if len(mask) else 0.0
+
+    def stats(values):
+        q1, med, q3 = np.percentile(values, [25, 50, 75])
+        return {"min": float(np.min(values)), "q1": float(q1), "median": float(med), "q3": float(q3),
+                "max": float(np.max(values))}
+
+    return {"segments": n, "root_core_layers": stats(root), "tip_core_layers": stats(tip),
+            "root_minus_tip_layers": stats(diff),
+            "share_stiffer_root": share(diff > 0), "share_uniform": share(diff == 0),
+            "share_stiffer_tip": share(diff < 0),
+            "stiffness_ratio_root_to_tip": stats(ratio)}
 
 
 def guidelines_si(front: Front) -> dict:
@@ -166,15 +206,19 @@ def guidelines_si(front: Front) -> dict:
 
 def front_csv_text(front: Front) -> str:
     """front.csv: one row per front design, SI columns with units in their names; a printable-cores
-    study adds ``core_layers`` (the printed core's layer count) after the genes."""
-    cores = ("core_layers",) if front.settings.problem.printable else ()
-    names = ("id", "replicate", "generation", *GENE_NAMES, *cores, *FIELDS)
+    study adds ``core_layers`` (the printed core's layer count) after the genes; a graded study
+    also its per-segment genes (``modulus_2_Pa`` ..) and ``core_layers_2`` .. ``core_layers_N``."""
+    from fin_designer.optimize.store import layer_columns
+
+    p = front.settings.problem
+    cores = layer_columns(p.graded_segments) if p.printable else ()
+    names = ("id", "replicate", "generation", *front.gene_names, *cores, *FIELDS)
+    whole = {"id", "replicate", "generation", *cores}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(names)
     for i in range(len(front)):
-        w.writerow([int(front.columns[n][i]) if n in ("id", "replicate", "generation", "core_layers") else repr(float(front.columns[n][i]))
-                    for n in names])
+        w.writerow([int(front.columns[n][i]) if n in whole else repr(float(front.columns[n][i])) for n in names])
     return buf.getvalue()
 
 
@@ -203,7 +247,7 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
               "guidelines_json": (outputs.file(front.study_dir / GUIDELINES_JSON, GUIDELINES, "STUDY"),
                                   (json.dumps(stats, indent=2, allow_nan=False) + "\n").encode("utf-8"))}
     if figures_dir is not None:
-        from fin_designer.optimize.figures import FIGURE_FILES, write_figures
+        from fin_designer.optimize.figures import figure_files, write_figures
 
         figures_dir = Path(figures_dir)
         for p in (figures_dir, *figures_dir.parents):
@@ -211,7 +255,7 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
                 from fin_designer.errors import ExportError
 
                 raise ExportError(f"--figures {figures_dir}: {p} is a file, not a directory; choose another --figures")
-        for name in FIGURE_FILES.values():
+        for name in figure_files(front).values():
             outputs.file(figures_dir / name, STUDY_FIGURE, "--figures")
         if solutions is None and (front.study_dir / "solutions.toml").is_file():
             from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S, load_solutions

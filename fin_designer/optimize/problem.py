@@ -35,6 +35,16 @@ calibration has ring-down data); the genes are what is evaluated and stored, wit
 layer count. :meth:`ProblemSpec.to_variables` is the exact inverse (a resume rebuilds pymoo's
 population from the stored genes).
 
+Graded fins (``graded_segments`` N >= 2, ``optimize --stiffness graded``, docs/study.md "Graded
+fins"): the fin's core changes along its length. pymoo searches a seventh variable, the *tip*
+core's index, beside the root core's in the modulus column; segment i of N (root first) takes the
+core of index ``round(k_root + (k_tip - k_root) (i - 1) / (N - 1))`` (round half up), a straight
+line in core index (in layers when the allowed cores are evenly spaced), and that core's
+calibrated E and zeta. :meth:`ProblemSpec.to_genes` gives the graded genes rows of
+:func:`fin_designer.design.graded_width` (segment 1 in the classic columns); root = tip is the
+uniform fin, so the graded space holds every uniform design. A graded study needs printable
+cores: its steps are cores the printer makes.
+
 Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
 for every core the printer may make, its achieved modulus and its measured damping ratio; each
 design's damping is that of the core its modulus snaps to (the nearest achieved modulus, the
@@ -59,13 +69,16 @@ import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
-from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index
+from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index, graded_width
 from fin_designer.errors import InputError
 from fin_designer.optimize.evaluation import Evaluation
 from fin_designer.optimize.objectives import (DEFAULT_OBJECTIVES, OBJECTIVES, Objective, _check_objectives,  # noqa: F401
                                               hypervolume_unit, objectives_of, parse_objectives)
 from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES
 from fin_designer.schema import Section, count, load, quantity
+
+#: The most segments a graded study may have (the robot's ``[fin] segments`` bound).
+MAX_GRADED_SEGMENTS = 50
 
 _L, _D, _E, _Z = (gene_index(n) for n in ("length_m", "height_m", "modulus_Pa", "damping_ratio"))
 
@@ -88,6 +101,7 @@ class ProblemSpec:
     robust_samples: int = 0
     robust_tolerances: dict | None = field(default=None, hash=False)
     cores: tuple[tuple[int, float, float | None], ...] | None = None
+    graded_segments: int = 0
 
     def __post_init__(self):
         lo, hi = np.asarray(self.lower, float), np.asarray(self.upper, float)
@@ -108,6 +122,14 @@ class ProblemSpec:
             object.__setattr__(self, "damping_table", tuple(map(tuple, table.tolist())))
         if self.cores is not None:
             object.__setattr__(self, "cores", _check_cores(self.cores))
+        graded = self.graded_segments
+        if isinstance(graded, bool) or not isinstance(graded, (int, np.integer)) or graded < 0 or graded == 1 \
+                or graded > MAX_GRADED_SEGMENTS:
+            raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, got {graded!r}")
+        object.__setattr__(self, "graded_segments", int(graded))
+        if self.graded and self.cores is None:
+            raise InputError("a graded fin's steps are printable cores: --stiffness graded needs a calibration "
+                             "(drop --no-calibration, or use --stiffness uniform)")
         if self.max_speed_change is not None and not (np.isfinite(self.max_speed_change) and self.max_speed_change > 0):
             raise InputError(f"max_speed_change must be a positive fraction, got {self.max_speed_change}")
         if self.max_joint_angle_rad is not None and not (np.isfinite(self.max_joint_angle_rad)
@@ -179,6 +201,21 @@ class ProblemSpec:
         return self.damping_table is not None or (self.cores is not None and self.cores[0][2] is not None)
 
     @property
+    def graded(self) -> bool:
+        """True when the core changes along the fin (root and tip cores, see the module doc)."""
+        return self.graded_segments >= 2
+
+    @property
+    def n_var(self) -> int:
+        """pymoo's number of variables: the six genes, and the tip core's index when graded."""
+        return N_GENES + (1 if self.graded else 0)
+
+    @property
+    def gene_width(self) -> int:
+        """Width of the genes rows this problem evaluates and stores."""
+        return graded_width(self.graded_segments) if self.graded else N_GENES
+
+    @property
     def printable(self) -> bool:
         """True when the stiffness variable is a printable core (see the module doc)."""
         return self.cores is not None
@@ -189,7 +226,8 @@ class ProblemSpec:
         if self.cores is None:
             return "continuous E (Table I, the paper's setting; no calibration)"
         lay = [c[0] for c in self.cores]
-        return (f"printable cores ({len(lay)} cores of {lay[0]}-{lay[-1]} layers, E "
+        graded = f"graded ({self.graded_segments} segments, root and tip cores), " if self.graded else ""
+        return (f"{graded}printable cores ({len(lay)} cores of {lay[0]}-{lay[-1]} layers, E "
                 f"{self.cores[0][1] / 1e9:.4g}-{self.cores[-1][1] / 1e9:.4g} GPa)")
 
     def variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -198,40 +236,75 @@ class ProblemSpec:
         xl, xu = np.array(self.lower), np.array(self.upper)
         if self.cores is not None:
             xl[_E], xu[_E] = -0.5, len(self.cores) - 0.5
+        if self.graded:
+            xl, xu = np.append(xl, -0.5), np.append(xu, len(self.cores) - 0.5)
         return xl, xu
 
     def core_index(self, x) -> np.ndarray:
         """Whole core indices of pymoo's modulus-column values ``x`` (round half up, clipped)."""
         return np.clip(np.floor(np.asarray(x, float) + 0.5), 0, len(self.cores) - 1).astype(int)
 
+    def segment_core_index(self, k_root, k_tip) -> np.ndarray:
+        """(n, N) core index of each segment of graded fins with root and tip core indices
+        (the straight line of the module doc, rounded half up)."""
+        n = self.graded_segments
+        frac = np.arange(n) / (n - 1)
+        k0 = np.asarray(k_root, float)[:, None]
+        k1 = np.asarray(k_tip, float)[:, None]
+        return np.floor(k0 + (k1 - k0) * frac[None, :] + 0.5).astype(int)
+
     def to_genes(self, X: np.ndarray) -> np.ndarray:
-        """The six SI genes (n, 6) of pymoo's variables ``X``: with cores, E and (when calibrated)
-        zeta of the core; with a damping table, zeta of the core E snaps to; else a copy."""
+        """The SI genes of pymoo's variables ``X``: with cores, E and (when calibrated) zeta of
+        the core (each segment's core when graded, rows of :attr:`gene_width`); with a damping
+        table, zeta of the core E snaps to; else a copy."""
         genes = np.array(X, dtype=float, copy=True)
         if self.cores is None:
             return derive_damping(self, genes)
         k = self.core_index(genes[:, _E])
-        genes[:, _E] = np.array([c[1] for c in self.cores])[k]
-        if self.cores[0][2] is not None:
-            genes[:, _Z] = np.array([c[2] for c in self.cores])[k]
-        return genes
+        E_cores = np.array([c[1] for c in self.cores])
+        Z_cores = None if self.cores[0][2] is None else np.array([c[2] for c in self.cores])
+        genes[:, _E] = E_cores[k]
+        if Z_cores is not None:
+            genes[:, _Z] = Z_cores[k]
+        if not self.graded:
+            return genes
+        seg = self.segment_core_index(k, self.core_index(genes[:, N_GENES]))
+        zeta = Z_cores[seg[:, 1:]] if Z_cores is not None else np.repeat(genes[:, _Z:_Z + 1], seg.shape[1] - 1, axis=1)
+        return np.column_stack([genes[:, :N_GENES], E_cores[seg[:, 1:]], zeta])
 
     def to_variables(self, genes: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_genes` for stored genes: the modulus column back to the index of
-        the core with that modulus (nearest, so a value read back from a file maps exactly)."""
-        X = np.array(genes, dtype=float, copy=True)
+        the core with that modulus (nearest, so a value read back from a file maps exactly); when
+        graded, the last segment's modulus back to the tip core's index."""
+        genes = np.asarray(genes, dtype=float)
+        X = np.array(genes[:, :N_GENES], dtype=float, copy=True)
         if self.cores is not None:
-            E = np.array([c[1] for c in self.cores])
-            X[:, _E] = np.argmin(np.abs(X[:, _E, None] - E[None, :]), axis=1).astype(float)
+            X[:, _E] = self._nearest_core(X[:, _E])
+        if self.graded:
+            tip = self._nearest_core(genes[:, N_GENES + self.graded_segments - 2])
+            X = np.column_stack([X, tip])
         return X
 
+    def _nearest_core(self, E) -> np.ndarray:
+        cores_E = np.array([c[1] for c in self.cores])
+        return np.argmin(np.abs(np.asarray(E, float)[:, None] - cores_E[None, :]), axis=1).astype(float)
+
     def core_layers(self, genes: np.ndarray) -> np.ndarray:
-        """Layer count of each stored design's core (float array; NaN without cores)."""
+        """Layer count of each stored design's (root) core (float array; NaN without cores)."""
         genes = np.asarray(genes, float)
         if self.cores is None:
             return np.full(len(genes), np.nan)
-        k = self.to_variables(genes)[:, _E].astype(int)
+        k = self._nearest_core(genes[:, _E]).astype(int)
         return np.array([float(c[0]) for c in self.cores])[k]
+
+    def segment_core_layers(self, genes: np.ndarray) -> np.ndarray:
+        """(n, N) layer count of each segment's core of a graded study's stored genes."""
+        from fin_designer.design import segment_values
+
+        genes = np.asarray(genes, float)
+        E, _ = segment_values(genes, self.graded_segments)
+        k = self._nearest_core(E.reshape(-1)).astype(int)
+        return np.array([float(c[0]) for c in self.cores])[k].reshape(E.shape)
 
     def as_dict(self) -> dict:
         return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
@@ -242,7 +315,8 @@ class ProblemSpec:
                 **({"robust_samples": self.robust_samples, "robust_tolerances": self.robust_tolerances}
                    if self.robust_samples else {}),
                 **({} if self.cores is None else {"cores": [{"layers": n, "modulus_Pa": e, "damping_ratio": z}
-                                                            for n, e, z in self.cores]})}
+                                                            for n, e, z in self.cores]}),
+                **({"graded_segments": self.graded_segments} if self.graded else {})}
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "the study settings") -> ProblemSpec:
@@ -253,7 +327,7 @@ class ProblemSpec:
         return cls(tuple(r.lower), tuple(r.upper), r.max_power_W, tuple(r.objectives),
                    None if r.damping_table is None else tuple(map(tuple, r.damping_table)), r.servo_envelope,
                    r.max_speed_change, r.max_joint_angle_rad, r.robust_samples, r.robust_tolerances,
-                   None if r.cores is None else tuple(_core_row(c) for c in r.cores))
+                   None if r.cores is None else tuple(_core_row(c) for c in r.cores), r.graded_segments)
 
 
 class StoredCore(Section):
@@ -282,6 +356,7 @@ class ProblemRecord(Section, kw_only=True):
     robust_samples: count(ge=0, le=MAX_ROBUST_SAMPLES) = 0
     robust_tolerances: dict[str, Any] | None = None
     cores: list[StoredCore | list[float | None]] | None = None
+    graded_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
 
 
 class _ProblemInSettings(Section):
@@ -378,6 +453,8 @@ class CoreRounding(Repair):
         X = np.array(X, dtype=float, copy=True)
         k = spec.core_index(X[:, _E])
         X[:, _E] = k
+        if spec.graded:
+            X[:, N_GENES] = spec.core_index(X[:, N_GENES])
         if spec.cores[0][2] is not None:  # the calibrated damping is the core's: pymoo's copy says so too
             X[:, _Z] = np.array([c[2] for c in spec.cores])[k]
         return X
@@ -388,7 +465,7 @@ class FinProblem(Problem):
 
     def __init__(self, spec: ProblemSpec, evaluate: Callable[[np.ndarray], Evaluation]):
         xl, xu = spec.variable_bounds()
-        super().__init__(n_var=N_GENES, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
+        super().__init__(n_var=spec.n_var, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
                          xl=xl, xu=xu)
         self.spec = spec
         self._evaluate_genes = evaluate

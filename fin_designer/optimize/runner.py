@@ -78,7 +78,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
               modulus_bounds_Pa: tuple[float, float] | None = None, damping_table=None, cores=None,
               damping_bounds: tuple[float, float] | None = None, max_speed_change: float | None = None,
               joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD, robust_samples: int = 0,
-              robust_tolerances=None, evaluate=None,
+              robust_tolerances=None, stiffness: str | None = None, evaluate=None,
               objectives: tuple[str, ...] | None = None, progress: bool | None = True,
               batches_per_worker: int = 4) -> StudyInfo:
     """Run (or with ``resume=True`` continue) the study stored in ``out_dir``.
@@ -101,6 +101,9 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     ``robust_samples`` K > 0: optimise robust statistics over K samples of ``robust_tolerances`` (a
     :class:`fin_designer.robustness.Tolerances`, default those of the robot, its printer and no
     calibration) (:mod:`fin_designer.optimize.robust`); a new study only.
+    ``stiffness``: ``"uniform"`` (the paper's one core, the default of a new study) or ``"graded"``
+    (root and tip cores, one core per segment between them; needs ``cores``); ``None`` keeps a
+    resumed study's.
     ``workers``/``scheduler`` choose where batches run and never change the results.
     ``progress``: ``True`` shows a bar on a terminal, ``None``/``False`` never.
     """
@@ -110,7 +113,8 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
                  "modulus_bounds_Pa": modulus_bounds_Pa, "objectives": objectives, "damping_table": damping_table,
                  "cores": None if cores is None else tuple(map(tuple, cores)), "damping_bounds": damping_bounds, "max_speed_change": max_speed_change,
                  "max_joint_angle_rad": joint_margin_rad, "robust_samples": robust_samples,
-                 "robust_tolerances": _tolerances(robust_samples, robust_tolerances, robot)}
+                 "robust_tolerances": _tolerances(robust_samples, robust_tolerances, robot),
+                 "stiffness": _stiffness(stiffness)}
     from fin_designer.optimize.store import StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
@@ -269,6 +273,12 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
     return algs
 
 
+def _stiffness(stiffness):
+    if stiffness not in (None, "uniform", "graded"):
+        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
+    return stiffness
+
+
 def _no_direct_evaluation(genes):
     raise StudyError("internal: the study runner evaluates offspring itself")
 
@@ -289,7 +299,7 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
         raise
     except Exception as exc:
         raise StudyError(f"the evaluator {settings.evaluator} failed ({type(exc).__name__}: {exc}); it must take "
-                         "(genes (n, 6), robot) and return the simulator's result fields; fix --evaluator") from None
+                         "(genes (n, 6), or (n, 6 + 2 (N - 1)) for a graded study, robot) and return the simulator's result fields; fix --evaluator") from None
     F, G = objectives_and_constraints(settings.problem, genes, ev)
     if settings.problem.robust_samples:
         from fin_designer.optimize.robust import apply_robust, robust_columns
@@ -315,6 +325,7 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
 def _record(settings: StudySettings, r: int, off, pop, genes) -> dict:
     cv = off.get("CV")[:, 0]
     return {"replicate": r, "genes": genes, "core_layers": settings.problem.core_layers(genes),
+            **({"segment_core_layers": settings.problem.segment_core_layers(genes)} if settings.problem.graded else {}),
             "evaluation": evaluation_of(off),
             "F": off.get("F"), "G": off.get("G"),
         "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,

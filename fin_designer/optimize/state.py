@@ -122,7 +122,8 @@ def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettin
                                  max_speed_change=req.get("max_speed_change"), cores=req.get("cores"),
                                  max_joint_angle_rad=req.get("max_joint_angle_rad"),
                                  robust_samples=req.get("robust_samples") or 0,
-                                 robust_tolerances=req.get("robust_tolerances"))
+                                 robust_tolerances=req.get("robust_tolerances"),
+                                 graded_segments=robot.n_segments if req.get("stiffness") == "graded" else 0)
     seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
     return StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
                                                                                     "replicates")),
@@ -186,6 +187,8 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
         if e.cores != p.cores:
             differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
                     "this calibration's")
+    if req.get("stiffness") is not None and (req["stiffness"] == "graded") != p.graded:
+        differs("stiffness", "graded" if p.graded else "uniform", req["stiffness"])
     if req.get("robust_samples") and req["robust_samples"] != p.robust_samples:
         differs("robust samples", p.robust_samples or "none (a nominal study)", req["robust_samples"])
     if req["objectives"] is not None and tuple(req["objectives"]) != p.objectives:

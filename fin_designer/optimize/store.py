@@ -6,7 +6,10 @@ the generation in flight. Schema ``fin-designer/study@4`` (@1 predates the servo
 @2 kept three objective columns f1..f3 and no cost of transport: it is still read and continued,
 its cost of transport derived on read from power, speed and the stored robot's body mass; @3
 has no ``core_layers`` column: it is read and continued as the continuous-E study it was, its
-core layers NULL):
+core layers NULL; @5 is a graded study's, ``settings.problem.graded_segments`` N >= 2: its
+individuals also hold the genes of :func:`fin_designer.design.graded_gene_names` after the six and
+``core_layers_2`` .. ``core_layers_N`` after ``core_layers``, segment 1's; a uniform study is
+still written as @4):
 
 * ``meta(key, value)``: JSON values: ``schema``, ``settings`` (population, generations,
   replicates, seed, evaluator path, problem bounds/limit/objectives), ``robot``, ``operators``
@@ -53,13 +56,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.design import GENE_NAMES
+from fin_designer.design import GENE_NAMES, graded_gene_names
 from fin_designer.errors import StudyError
 from fin_designer.optimize.evaluation import FIELDS, Evaluation
 
 SCHEMA = "fin-designer/study@4"  # @4: core_layers (printable cores); @3: one column per objective
+GRADED_SCHEMA = "fin-designer/study@5"  # a graded study: per-segment genes and core layers
 #: Older schemas this version still reads and continues (missing columns are derived on read).
-READABLE_SCHEMAS = (SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
+READABLE_SCHEMAS = (GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
 DB_NAME = "study.sqlite"
 # g_margin (the fold-cliff margin) and g_robust (optimize --robust) were appended later: a file made
 # before them lacks the columns, and its studies have neither constraint (inserts keep the file's columns).
@@ -71,14 +75,31 @@ def objective_columns(n_objectives: int) -> tuple[str, ...]:
     return tuple(f"f{j + 1}" for j in range(n_objectives))
 
 
-def individual_columns(n_objectives: int) -> tuple[str, ...]:
+def gene_columns(graded_segments: int = 0) -> tuple[str, ...]:
+    """The stored genes: the six, and a graded study's per-segment genes."""
+    return GENE_NAMES + (graded_gene_names(graded_segments) if graded_segments >= 2 else ())
+
+
+def layer_columns(graded_segments: int = 0) -> tuple[str, ...]:
+    """``core_layers`` (segment 1's core), and a graded study's ``core_layers_2`` .. ``_N``."""
+    return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, graded_segments + 1))
+
+
+def individual_columns(n_objectives: int, graded_segments: int = 0) -> tuple[str, ...]:
     """The individuals table's columns (besides ``id``) of a study with ``n_objectives``."""
-    return ("replicate", "generation", *GENE_NAMES, "core_layers", *FIELDS, *objective_columns(n_objectives),
-            *CONSTRAINT_COLUMNS, "cv", "feasible")
+    return ("replicate", "generation", *gene_columns(graded_segments), *layer_columns(graded_segments), *FIELDS,
+            *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv", "feasible")
 
 
-def _ddl(n_objectives: int) -> str:
-    real = (*GENE_NAMES, "core_layers", *FIELDS, *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv")
+def _graded_segments(meta: dict) -> int:
+    problem = (meta.get("settings") or {}).get("problem") or {}
+    n = problem.get("graded_segments", 0)
+    return n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 0
+
+
+def _ddl(n_objectives: int, graded_segments: int = 0) -> str:
+    real = (*gene_columns(graded_segments), *layer_columns(graded_segments), *FIELDS,
+            *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv")
     return f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS individuals (
@@ -243,6 +264,14 @@ class StudyStore:
     def n_objectives(self) -> int:
         return _n_objectives(self.meta())
 
+    def graded_segments(self) -> int:
+        """N of a graded study (its segments), 0 for a uniform one."""
+        return _graded_segments(self.meta())
+
+    def gene_names(self) -> tuple[str, ...]:
+        """The stored genes of this study (the graded ones included)."""
+        return gene_columns(self.graded_segments())
+
     def _stored(self, names) -> list[str]:
         """SQL select expressions for ``names``: the column, or NULL where this file has none."""
         have = set(self.table_columns())
@@ -274,11 +303,13 @@ class StudyStore:
             raise StudyError(f"{study_dir} is a file, not a directory; choose another --out")
         try:
             n_obj = _n_objectives(meta)
+            graded = _graded_segments(meta)
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(n_obj))
+                store.conn.executescript(_ddl(n_obj, graded))
+                schema = GRADED_SCHEMA if graded else SCHEMA
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
-                                       [(k, json.dumps(v)) for k, v in {"schema": SCHEMA, **meta}.items()])
+                                       [(k, json.dumps(v)) for k, v in {"schema": schema, **meta}.items()])
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
@@ -355,8 +386,9 @@ class StudyStore:
         lo, hi = np.asarray(problem["lower"], float), np.asarray(problem["upper"], float)
         for j, name in enumerate(names):
             col = a[:, j]
-            if name in GENE_NAMES:
-                g = GENE_NAMES.index(name)
+            if name in GENE_NAMES or name.startswith(("modulus_", "damping_ratio_")):
+                g = GENE_NAMES.index(name) if name in GENE_NAMES else GENE_NAMES.index(
+                    "modulus_Pa" if name.startswith("modulus_") else "damping_ratio")
                 slack = 1e-9 * (hi[g] - lo[g])
                 if not np.all(np.isfinite(col) & (col >= lo[g] - slack) & (col <= hi[g] + slack)):
                     raise self._damaged(f"a stored {name} lies outside the study's bounds or is not a number")
@@ -364,7 +396,7 @@ class StudyStore:
                 raise self._damaged("a stored replicate number is out of range")
             elif name == "generation" and not np.all((col >= 0) & (col <= settings["generations"])):
                 raise self._damaged("a stored generation number is out of range")
-            elif name == "core_layers" and not np.all(np.isnan(col) | ((col >= 1) & (col <= 1e4) & (col == np.round(col)))):
+            elif name.startswith("core_layers") and not np.all(np.isnan(col) | ((col >= 1) & (col <= 1e4) & (col == np.round(col)))):
                 raise self._damaged("a stored core layer count is not a whole number of layers")
             elif name == "feasible" and not np.all((col == 0) | (col == 1)):
                 raise self._damaged("a stored feasibility flag is neither 0 nor 1")
@@ -408,7 +440,7 @@ class StudyStore:
         ``crowding``; and ``stats`` for the generations row. Fills ``record["new_ids"]``.
         """
         now = utc_now()
-        names = individual_columns(self.n_objectives())
+        names = individual_columns(self.n_objectives(), self.graded_segments())
         have = set(self.table_columns())
         keep = [j for j, n in enumerate(names) if n in have]  # a @2 file: no cost_of_transport column
         sql = (f"INSERT INTO individuals ({', '.join(names[j] for j in keep)}) "
@@ -441,7 +473,8 @@ class StudyStore:
         n_obj = len(problem["objectives"])
         f_cols = objective_columns(n_obj)
         g_cols = [f"g_{c}" for c in ProblemSpec.from_dict(problem).constraint_names]
-        stored = self._stored(["id", *GENE_NAMES, *f_cols, *g_cols, *FIELDS])
+        genes = self.gene_names()
+        stored = self._stored(["id", *genes, *f_cols, *g_cols, *FIELDS])
         cols = ", ".join([*(c if c == "NULL" else f"i.{c}" for c in stored), "p.rank", "p.crowding"])
         rows = self.conn.execute(f"SELECT {cols} FROM population p JOIN individuals i ON i.id = p.individual_id "
                                  "WHERE p.replicate = ? ORDER BY p.slot", (replicate,)).fetchall()
@@ -451,9 +484,9 @@ class StudyStore:
             a = np.array([[np.nan if v is None else v for v in row] for row in rows], dtype=float)
         except (TypeError, ValueError):
             raise self._damaged(f"replicate {replicate}'s population holds values that are not numbers") from None
-        names = ["id", *GENE_NAMES, *f_cols, *g_cols, *FIELDS]
+        names = ["id", *genes, *f_cols, *g_cols, *FIELDS]
         self._check_values(names, a[:, :len(names)])
-        k = 1 + len(GENE_NAMES)
+        k = 1 + len(genes)
         m = k + n_obj + len(g_cols)
         fields = {f: a[:, m + j] for j, f in enumerate(FIELDS)}
         self._derive_missing(fields)
@@ -466,7 +499,7 @@ class StudyStore:
     def individuals(self, where: str = "", params: tuple = ()) -> dict[str, np.ndarray]:
         """Columns of the individuals table (float arrays; ``id``, ``replicate``, ``generation``,
         ``feasible`` as int), optionally filtered by an SQL ``where`` clause."""
-        names = ("id", *individual_columns(self.n_objectives()))
+        names = ("id", *individual_columns(self.n_objectives(), self.graded_segments()))
         rows = self.conn.execute(f"SELECT {', '.join(self._stored(names))} FROM individuals {where} ORDER BY id",
                                  params).fetchall()
         try:
@@ -537,6 +570,9 @@ def _individual_rows(rec: dict, generation: int, n_columns: int) -> list[tuple]:
     cols = [np.full(n, rec["replicate"]), np.full(n, generation)]
     cols += [genes[:, j] for j in range(genes.shape[1])]
     cols.append(np.asarray(rec.get("core_layers", np.full(n, np.nan)), float))
+    segment_layers = rec.get("segment_core_layers")
+    if segment_layers is not None:
+        cols += [np.asarray(segment_layers, float)[:, j] for j in range(1, np.shape(segment_layers)[1])]
     cols += [getattr(ev, f) for f in FIELDS]
     cols += [F[:, j] for j in range(F.shape[1])]
     cols += [G[:, g_names.index(c[2:])] if c[2:] in g_names else np.full(n, np.nan) for c in CONSTRAINT_COLUMNS]

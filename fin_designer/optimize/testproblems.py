@@ -25,8 +25,9 @@ _A, _F, _E, _Z = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "modu
 
 
 def zdt1(genes, robot=None) -> dict[str, np.ndarray]:
-    """ZDT1 in the fin genome (see the module doc); genes (n, 6) SI -> dict of (n,) arrays."""
-    genes = np.asarray(genes, dtype=float)
+    """ZDT1 in the fin genome (see the module doc); genes (n, 6) SI -> dict of (n,) arrays. A
+    graded study's rows (n, 6 + 2 (N - 1)) are read by their first six genes (segment 1's core)."""
+    genes = np.asarray(genes, dtype=float)[:, :len(GENE_LOWER)]
     u = (genes - GENE_LOWER) / (GENE_UPPER - GENE_LOWER)
     f1 = u[:, _A]
     g = 1.0 + 9.0 * np.mean(u[:, [_F, _E, _Z]], axis=1)
@@ -54,7 +55,7 @@ def power_law(genes, robot=None) -> dict[str, np.ndarray]:
     """Speed bought with power, for checking the MAX_POWER fit: with u the genes scaled to [0, 1],
     speed = 0.1 m/s * sqrt(u_A), power = 2 mW * u_A * (1 + u_F), efficiency = 1 - u_A / 2.
     The least power for a speed v is at u_F = 0: P(v) = 2 mW (v / 0.1 m/s)^2."""
-    genes = np.asarray(genes, dtype=float)
+    genes = np.asarray(genes, dtype=float)[:, :len(GENE_LOWER)]
     u = (genes - GENE_LOWER) / (GENE_UPPER - GENE_LOWER)
     return {
         "speed_m_s": 0.1 * np.sqrt(u[:, _A]),
