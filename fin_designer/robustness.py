@@ -194,11 +194,21 @@ def draw(n: int, seed: int | tuple = DEFAULT_SEED, n_fit: int = 0) -> Draws:
 
 
 def perturbed(genes, robot, tol: Tolerances, draws: Draws):
-    """Yield (genes_k (m, 6), robot_k) for every sample k: the designs and the robot as printed and driven."""
-    g = check_genes(genes)
+    """Yield (genes_k (m, 6), robot_k) for every sample k: the designs and the robot as printed and driven.
+
+    A graded fin's segments (genes (m, 6 + 2 (N - 1))) each get their own core's sd, from one
+    common draw: the calibration's error is systematic (one material batch, one curve), so every
+    step of one print errs the same way; the draw layout stays that of a uniform fin."""
+    g = check_genes(genes, robot.n_segments)
     E, zeta = g[:, _E], g[:, _Z]
     sd_E = tol.modulus_relative_sd(E) * E
     sd_z = tol.damping_sd(E, zeta)
+    graded = g.shape[1] > N_GENES
+    if graded:
+        n1 = robot.n_segments - 1
+        Es, zs = g[:, N_GENES:N_GENES + n1], g[:, N_GENES + n1:]
+        sd_Es = tol.modulus_relative_sd(Es.reshape(-1)).reshape(Es.shape) * Es
+        sd_zs = tol.damping_sd(Es.reshape(-1), zs.reshape(-1)).reshape(zs.shape)
     chol = None
     if tol.fit_fields:
         cov = np.asarray(tol.fit_covariance, float)
@@ -216,6 +226,9 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
                 out[:, col] *= 1 + FALLBACK_RELATIVE_SD * _quantile(uu)
         out[:, _E] = np.maximum(E + sd_E * z[0], 1e-3 * E)
         out[:, _Z] = np.maximum(zeta + sd_z * z[1], 0.0)
+        if graded:
+            out[:, N_GENES:N_GENES + n1] = np.maximum(Es + sd_Es * z[0], 1e-3 * Es)
+            out[:, N_GENES + n1:] = np.maximum(zs + sd_zs * z[1], 0.0)
         lo, hi = tol.water_density_range_kg_m3
         h_sd = tol.thickness_sd_m if tol.thickness_sd_m is not None else FALLBACK_RELATIVE_SD * robot.fin_thickness_m
         changes = {"water_density_kg_m3": lo + u[4] * (hi - lo),

@@ -94,7 +94,7 @@ def run(args) -> int:
         columns += [("invalid_pct", "invalid %", ".0f"), ("speed_p10_cm_s", "p10 cm/s", ".3f")]
     rows = []
     for s in sols.solutions:
-        row = {"name": s.name, **s.design.display(), "core": str(s.part.get("core_layers", "-")), "front_pct": s.predicted.get("front_distance", float("nan")) * 100}
+        row = {"name": s.name, **s.design.display(), "core": _core_text(s.part), "front_pct": s.predicted.get("front_distance", float("nan")) * 100}
         row.update({m: s.predicted.get(m, float("nan")) * METRIC_DISPLAY[m][1] for m in shown})
         row.update(robustness_columns(s))
         rows.append(row)
@@ -117,3 +117,11 @@ def run(args) -> int:
           f"  fin-designer simulate --solution {first} --solutions {_shown(path)}\n"
           f"  fin-designer export --solution {first} --solutions {_shown(path)}")
     return 0
+
+
+def _core_text(part: dict) -> str:
+    """The printed core: its layers, or a graded fin's root-to-tip layers (e.g. ``17>33``)."""
+    seg = part.get("segment_core_layers")
+    if seg:
+        return f"{seg[0]}>{seg[-1]}"
+    return str(part.get("core_layers", "-"))

@@ -3,7 +3,7 @@
 A lab prints the named fins to test the model across designs, so four copies of one part driven
 at four amplitudes test nothing. Fins are chosen so that any two differ as parts by at least the
 separation in length, height or modulus (part distance: the largest of |dL|/L, |dd|/d, |dE|/E,
-each relative to the pair's mean), the modulus taken as printed: the achieved modulus of the core
+each relative to the pair's mean; a graded fin's E is its root's, and its tip's E counts too), the modulus taken as printed: the achieved modulus of the core
 it snaps to, when the study knows the printable cores (:func:`printed_modulus`), so two designs on
 one core are one part. Candidates are the combined front's designs at or above the
 minimum speed and, when the front itself holds fewer distinct parts (it often converges on one
@@ -212,10 +212,13 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     # candidates: front first (fastest first, distance 0), then the near-front designs
     cand = {k: np.concatenate([c[k][fast], near[k]]) for k in c}
     cand_dist = np.concatenate([np.zeros(int(fast.sum())), dist])
-    genes = np.column_stack([cand[g] for g in GENE_NAMES])
+    genes = np.column_stack([cand[g] for g in front.gene_names])
     printed = _printed(front, genes, cand, calibration)
     pg = printed["genes"]
     parts = np.column_stack([pg[:, GENE_NAMES.index(p)] for p in _PART])
+    spec = front.settings.problem
+    if spec.graded:  # a graded part is also told apart by its tip's core
+        parts = np.column_stack([parts, pg[:, len(GENE_NAMES) + spec.graded_segments - 2]])
     if printed["mode"] == "none":
         parts[:, 2] = printed_modulus(parts[:, 2], front.settings.problem)
     pred = printed["values"]
@@ -235,6 +238,8 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         part = {}
         if np.isfinite(printed["layers"][i]):
             part["core_layers"] = int(printed["layers"][i])
+        if spec.graded:
+            part["segment_core_layers"] = [int(v) for v in spec.segment_core_layers(pg[i:i + 1])[0]]
         for g in ("modulus_Pa", "damping_ratio"):
             j = GENE_NAMES.index(g)
             if genes[i, j] != pg[i, j]:

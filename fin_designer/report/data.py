@@ -167,10 +167,32 @@ def _spread(unit: str):
         ("median_position_in_bounds", _n(""))], bases=(Section,))
 
 
+class _Stats(Section):
+    min: _n("")
+    q1: _n("")
+    median: _n("")
+    q3: _n("")
+    max: _n("")
+
+
+class _Gradient(Section):
+    """A graded study's cores over its front (:func:`fin_designer.optimize.front.gradient_summary`)."""
+
+    segments: count(ge=2, le=50)
+    root_core_layers: _Stats
+    tip_core_layers: _Stats
+    root_minus_tip_layers: _Stats
+    share_stiffer_root: quantity("", ge=0.0, le=1.0)
+    share_uniform: quantity("", ge=0.0, le=1.0)
+    share_stiffer_tip: quantity("", ge=0.0, le=1.0)
+    stiffness_ratio_root_to_tip: _Stats
+
+
 class _Stiffness(Section):
     mode: str
     description: str
     front_core_layers: dict[str, count(ge=0, le=10**9)] | None = None
+    gradient: _Gradient | None = None
 
 
 class _Power(Section):
