@@ -118,7 +118,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                  replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
                  robot=None, count: int = 4, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S, step: bool = True,
                  fresh: bool = False, progress: bool | None = True, printer: str = "connex350",
-                 force: bool = False) -> PipelineReport:
+                 force: bool = False, stiffness: str = "uniform") -> PipelineReport:
     """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
 
     out_dir : run directory (default ``runs/pipeline`` under the project root).
@@ -134,6 +134,8 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     fresh : delete an existing run directory's study and start over (only a study store
         fin-designer recognises; any other file in the study directory is kept).
     force : replace outputs fin-designer did not write (docs/robustness.md); never an input.
+    stiffness : ``"uniform"`` (the paper's one core) or ``"graded"`` (root and tip cores, a stepped
+        core; docs/study.md "Graded fins").
 
     All or nothing: the printer, the robot, the load-cell fit and every output path are checked
     before anything is written; the outputs are then written in one
@@ -142,7 +144,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     """
     from fin_designer.calibration import calibrate_file
     from fin_designer.materials import load_printer
-    from fin_designer.optimize.figures import FIGURE_FILES
+    from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
     from fin_designer.optimize.executors import check_scheduler_address
     from fin_designer.optimize.state import check_scale
     from fin_designer.ownership import check_name_length
@@ -174,17 +176,21 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     for path, kind in ((study_dir / "solutions.toml", SOLUTIONS), (study_dir / "front.csv", FRONT_CSV),
                        (study_dir / "guidelines.json", GUIDELINES), (run_dir / "report.html", REPORT),
                        (run_dir / "summary.json", PIPELINE_SUMMARY),
-                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in FIGURE_FILES.values())):
+                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in FIGURE_FILES.values()),
+                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in GRADED_FIGURE.values())):
         outputs.file(path, kind, "--out")
     for k in range(1, count + 1):
         outputs.directory(run_dir / "exports" / f"Fin{k}", EXPORT, "--out", legacy=legacy_export(f"Fin{k}"))
+    if stiffness not in ("uniform", "graded"):
+        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
     with transaction():
         return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
-                    fresh, population, generations, replicates, seed, workers, scheduler, progress, force)
+                    fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness)
 
 
 def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step, fresh,
-         population, generations, replicates, seed, workers, scheduler, progress, force) -> PipelineReport:
+         population, generations, replicates, seed, workers, scheduler, progress, force,
+         stiffness="uniform") -> PipelineReport:
     from fin_designer.calibration import calibrate_file
     from fin_designer.export import export_solutions
     from fin_designer.optimize.damping import study_stiffness
@@ -205,7 +211,8 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
     resume = (study_dir / "study.sqlite").exists()
     try:
         info = run_study(study_dir, **scale, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
-                         robot=robot, **study_stiffness(cal.calibration), progress=progress)
+                         robot=robot, **study_stiffness(cal.calibration), progress=progress,
+                         stiffness=stiffness)
     except StudyError as exc:
         if resume:
             raise StudyError(f"{exc} (the run directory {run_dir} holds an earlier pipeline study; "

@@ -45,6 +45,9 @@ def add_arguments(p) -> None:
     p.add_argument("--min-speed", type=number("nonnegative"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
                    metavar="CM_S", help=f"name fins only where the front is at least this fast, cm/s (default "
                                         f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
+    p.add_argument("--stiffness", choices=("uniform", "graded"), default="uniform",
+                   help="uniform: one core (the paper's); graded: root and tip cores, a stepped core "
+                        "(docs/study.md \"Graded fins\")")
     p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
     p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory "
                    "(only a study store fin-designer recognises; other files are kept)")
@@ -69,7 +72,7 @@ def run(args) -> int:
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
                           count=args.count, min_speed_m_s=metric_si("speed_m_s", args.min_speed) or None, step=not args.no_step,
                           fresh=args.fresh, progress=not args.json, printer=args.printer,
-                          force=args.force)
+                          force=args.force, stiffness=args.stiffness)
     if continued:  # said after the run, so an error stays the only line when it fails
         print(f"fin-designer: note: continued the study already in {run_dir / 'study'} "
               "(pass --fresh to start over, or --out DIR for a new run)", file=sys.stderr)
