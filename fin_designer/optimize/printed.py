@@ -13,23 +13,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import gene_index
+from fin_designer.design import N_GENES, gene_index
 
 _E, _Z = gene_index("modulus_Pa"), gene_index("damping_ratio")
 
 
 def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndarray, np.ndarray]:
-    """(the printed parts' genes (n, 6), their core layer counts (n,)) for design ``genes`` (n, 6), SI:
-    E the nearest allowed core's calibrated modulus, zeta that core's calibrated damping (the
-    design's own without ring-down data)."""
-    genes = np.array(genes, dtype=float, copy=True).reshape(-1, 6)
+    """(the printed parts' genes, their (root) core layer counts (n,)) for design ``genes`` (n, 6),
+    SI: E the nearest allowed core's calibrated modulus, zeta that core's calibrated damping (the
+    design's own without ring-down data). Graded rows (n, 6 + 2 (N - 1)) have every segment
+    snapped so: each step of the core is one allowed core."""
+    genes = np.array(genes, dtype=float, copy=True)
+    genes = genes.reshape(-1, genes.shape[-1] if genes.ndim > 1 else genes.size)
     cores = calibration.allowed_cores(printer)
     E = np.array([c.modulus_achieved_Pa for c in cores])
-    k = np.argmin(np.abs(genes[:, _E, None] - E[None, :]), axis=1)
-    genes[:, _E] = E[k]
-    if getattr(calibration, "has_damping", False):
-        genes[:, _Z] = np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])[k]
-    return genes, np.array([c.layers for c in cores])[k]
+    Z = (np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])
+         if getattr(calibration, "has_damping", False) else None)
+    n1 = (genes.shape[1] - N_GENES) // 2  # graded: segments 2..N
+    pairs = [(_E, _Z)] + [(N_GENES + j, N_GENES + n1 + j) for j in range(n1)]
+    root = None
+    for e_col, z_col in pairs:
+        k = np.argmin(np.abs(genes[:, e_col, None] - E[None, :]), axis=1)
+        root = k if root is None else root
+        genes[:, e_col] = E[k]
+        if Z is not None:
+            genes[:, z_col] = Z[k]
+    return genes, np.array([c.layers for c in cores])[root]
 
 
 def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None):
@@ -50,7 +59,7 @@ def printed_design(solution, calibration=None, printer=None):
     the genes unchanged when there is none)."""
     from fin_designer.design import FinDesign
 
-    if solution.part.get("core_layers") is not None:
+    if solution.part.get("core_layers") is not None or solution.part.get("segment_core_layers") is not None:
         return solution.design
     if calibration is None:
         from fin_designer.optimize.damping import default_or_given_calibration
