@@ -36,6 +36,9 @@ def add_arguments(p) -> None:
                    help="the naming cut drawn on Fig. 7, cm/s (default 2, as `select --min-speed`; 0 = none)")
     p.add_argument("--screenshot", metavar="FILE.png",
                    help="also save a PNG of the page's top 1500 x 2000 px, rendered by headless Chromium")
+    p.add_argument("--compare", metavar="OTHER",
+                   help="another study directory (e.g. studies/graded): a section with both fronts and their "
+                        "hypervolume, top speed and best efficiency at >= 5 cm/s")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
     add_force(p)
 
@@ -48,7 +51,7 @@ def run(args) -> int:
     result = build_report(args.study, args.out, calibration=calibration, solutions=args.solutions or DEFAULT,
                           exports=args.exports or DEFAULT, robot=args.robot, mount=mount,
                           min_speed_m_s=args.min_speed / 100 or None, force=args.force,
-                          screenshot=args.screenshot)
+                          screenshot=args.screenshot, compare=args.compare)
     shot = result.screenshot
     if args.json:
         print_json({**result.as_dict(), "screenshot": None if shot is None else str(shot)})

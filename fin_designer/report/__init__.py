@@ -249,7 +249,7 @@ def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limi
 
 def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT, exports=DEFAULT, robot=None,
                  mount=DEFAULT, printer=DEFAULT, min_speed_m_s: float | None = 0.02,
-                 force: bool = False, screenshot=None) -> ReportResult:
+                 force: bool = False, screenshot=None, compare=None) -> ReportResult:
     """Write the design report of ``study_dir`` to ``out`` (default ``STUDY/report.html``).
 
     calibration : calibration TOML path; default ``STUDY/../calibration.toml`` (a pipeline run),
@@ -263,6 +263,8 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
         calibration's own printer (connex350 without one).
     force : replace an ``out`` fin-designer did not write (never an input; docs/robustness.md).
     screenshot : also save a PNG of the page there (headless Chromium), checked with ``out``.
+    compare : another study directory: a section draws both fronts and sets their hypervolume,
+        top speed and best efficiency at >= 5 cm/s side by side (:mod:`fin_designer.optimize.compare`).
     """
     from fin_designer.geometry.outline import load_mount
     from fin_designer.materials import load_printer
@@ -379,6 +381,9 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
                                 f"{_html.escape(shown(study_dir))}/guidelines.json and front.csv.</p>")
     if notes:
         page_notes["provenance"] = "".join(f"<p class='note'>{_html.escape(n)}</p>" for n in notes)
+    compare_table = None
+    if compare is not None:
+        compare_table = _comparison(study, Path(compare), figs, page_notes, shown)
     charts = {k: page.chart(f, k, first=(j == 0)) for j, (k, f) in enumerate(figs.items())}
 
     named_html = "<ul id='named-list'>" + "".join(
@@ -395,7 +400,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
         provenance_table=page.table(("item", "value", "from"),
                                     _provenance(study, robot, robot_path, cal, cal_path, limit, limit_src, shown,
                                                 sols)),
-        data=data)
+        data=data, compare_table=compare_table)
     atomic_write_text(out, html)
     shot = None
     if screenshot is not None:
@@ -405,6 +410,36 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     return ReportResult(out, n_front, tuple(named), linked, None if study.cloud is None else study.cloud.n_total,
                         None if study.cloud is None else len(study.cloud.columns["speed_m_s"]), cal_path,
                         tuple(notes), None if sols is None else sols.path, shot)
+
+
+def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
+    """The comparison section's table; adds its chart to ``figs`` and its note to ``notes``."""
+    from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, summarise
+
+    other = read_study(other_dir)
+    a, b = summarise(study), summarise(other)
+    label_a = f"{a['stiffness']} ({shown(study.study_dir)})"
+    label_b = f"{b['stiffness']} ({shown(other.study_dir)})"
+    figs["fig-compare"] = figures.fig_compare((study.front, other.front), (label_a, label_b))
+
+    def pct(v):
+        return "-" if v is None else f"{v * 100:.2f} %"
+
+    rows = [("front designs", a["n_front"], b["n_front"]),
+            ("hypervolume (speed x efficiency), mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}",
+             f"{b['hypervolume_m_s'] * 1e3:.4f}"),
+            ("top speed at the power limit, cm/s", f"{a['top_speed_m_s'] * 100:.3f}", f"{b['top_speed_m_s'] * 100:.3f}"),
+            (f"best efficiency at >= {DEFAULT_COMPARE_SPEED_M_S * 100:g} cm/s",
+             pct(a["best_efficiency_above_min_speed"]), pct(b["best_efficiency_above_min_speed"]))]
+    for s_ in (a, b):
+        g = s_.get("gradient")
+        if g:
+            rows.append((f"gradient of the {s_['stiffness']} front",
+                         f"{g['share_stiffer_root'] * 100:.0f} % stiffer root, {g['share_uniform'] * 100:.0f} % "
+                         f"uniform, {g['share_stiffer_tip'] * 100:.0f} % stiffer tip", ""))
+    notes["compare"] = ("<p class='note'>Both fronts from their front.csv; the numbers are those of "
+                        "<code>fin-designer compare</code> (docs/study.md \"Does grading pay?\").</p>")
+    return page.table(("quantity", label_a, label_b), rows)
 
 
 __all__ = ["ReportResult", "build_report"]

@@ -235,3 +235,18 @@ def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]]):
                       margin=dict(l=60, r=20, t=50, b=50), xaxis_title="core (VeroWhitePlus) thickness t_inner (mm)",
                       yaxis_title="effective modulus E (GPa)", legend=dict(orientation="h", y=-0.2))
     return fig
+
+
+def fig_compare(fronts, labels):
+    """Two (or more) studies' fronts, speed against efficiency, one trace each (the comparison of
+    :mod:`fin_designer.optimize.compare`)."""
+    go = _go()
+    fig = go.Figure()
+    for k, (front, label) in enumerate(zip(fronts, labels)):
+        order = np.argsort(front["speed_m_s"])
+        fig.add_trace(go.Scatter(x=front["speed_m_s"][order] * 100, y=front["efficiency"][order] * 100,
+                                 mode="lines+markers", name=label, marker=dict(size=4),
+                                 hovertemplate="speed %{x:.3f} cm/s<br>efficiency %{y:.2f} %<extra></extra>"))
+    fig.update_layout(title="Combined fronts: uniform and graded cores", xaxis_title="speed (cm/s)",
+                      yaxis_title="efficiency (%)", legend=dict(orientation="h", y=-0.2), margin=dict(t=50))
+    return fig

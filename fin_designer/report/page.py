@@ -181,9 +181,13 @@ def table(headers, rows, numeric=()) -> str:
 
 
 def page(*, title: str, subtitle: str, charts: dict[str, str], named_html: str, notes: dict[str, str],
-         guideline_table: str, provenance_table: str, data: dict) -> str:
+         guideline_table: str, provenance_table: str, data: dict, compare_table: str | None = None) -> str:
     """The whole document. ``charts``: div id -> fragment from :func:`chart`; ``notes``: section
-    -> an HTML paragraph saying what was sampled or is missing."""
+    -> an HTML paragraph saying what was sampled or is missing; ``compare_table`` (with the chart
+    ``fig-compare``): the section comparing this study's front with another's."""
+    compare_html = "" if compare_table is None else (
+        f'<h2>Uniform and graded cores</h2>\n{charts.get("fig-compare", "")}{compare_table}'
+        f'{notes.get("compare", "")}\n')
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
@@ -208,7 +212,7 @@ def page(*, title: str, subtitle: str, charts: dict[str, str], named_html: str, 
 <h2>Design guidelines (Figs. 9 and 10) against the paper</h2>
 <div class="row"><div class="col">{charts["fig-9"]}</div><div class="col">{charts["fig-10"]}</div></div>
 {guideline_table}{notes.get("guidelines", "")}
-<h2>Printer calibration (Fig. 6)</h2>
+{compare_html}<h2>Printer calibration (Fig. 6)</h2>
 {charts.get("fig-6", "")}{notes.get("calibration", "")}
 <h2>Provenance</h2>
 <div id="provenance">{provenance_table}{notes.get("provenance", "")}</div>
