@@ -48,9 +48,10 @@ def test_mean_shaft_power_is_wake_plus_dissipation_plus_stored_energy_change(gen
 
 
 def test_shaft_power_drives_the_fin_forward_of_a_lagging_fin():
-    # tau = -K_s q_1 - c dq_1: a fin lagging the servo (q_1 < 0) is pushed forward (tau > 0)
-    p = np.zeros(dy.N_PARAMS)
-    p[dy.I_K], p[dy.I_C] = 2.0, 0.5
+    # tau = -K_1 q_1 - c_1 dq_1: a fin lagging the servo (q_1 < 0) is pushed forward (tau > 0);
+    # only joint 1's spring and damper reach the shaft (the other joints' values are decoys)
+    p = np.full(dy.params_size(5), 99.0)
+    p[dy.I_KJ], p[dy.I_KJ + 5] = 2.0, 0.5
     y = np.zeros(6 + 2 * 5)
     y[3] = -0.1
     assert dy.shaft_torque(y, p, 5) == pytest.approx(0.2)

@@ -3,7 +3,8 @@
 Public API::
 
     swim(design, robot=None, settings=None, *, series=False, method="fast") -> SwimResult
-    swim_batch(genes, robot=None, settings=None) -> BatchResult      # genes (n, 6) SI
+    swim_batch(genes, robot=None, settings=None) -> BatchResult      # genes (n, 6) SI, or graded
+                                                                      # (n, design.graded_width(N))
 
 ``method="fast"`` is the numba Rosenbrock-W path (:mod:`.fast`, batches in SIMD lanes by
 :mod:`.lanes`); ``"reference"`` the scipy Radau oracle (:mod:`.reference`). ``robot=None`` loads the shipped profile. Both paths share the
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import GENE_NAMES, FinDesign, check_genes
+from fin_designer.design import GENE_NAMES, FinDesign, check_genes, graded_gene_names
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.simulate import evaluate as ev
@@ -31,28 +32,39 @@ def state_size(robot: RobotProfile) -> int:
     return 6 + 2 * robot.n_segments
 
 
-def _check_batch_genes(genes) -> np.ndarray:
-    arr = np.ascontiguousarray(check_genes(genes), dtype=np.float64)
+def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
+    """Genes as a C-contiguous float array, (n, 6) or, given the robot's ``n_segments``, also graded
+    rows (n, 6 + 2 (N - 1)); one InputError line naming the first bad design and column."""
+    arr = np.ascontiguousarray(check_genes(genes, n_segments), dtype=np.float64)
+    names = GENE_NAMES if arr.shape[1] == len(GENE_NAMES) else GENE_NAMES + graded_gene_names(n_segments)
     bad = ~np.isfinite(arr)
     bad[:, 1:5] |= arr[:, 1:5] <= 0
     bad[:, 5] |= arr[:, 5] < 0
+    if arr.shape[1] > len(GENE_NAMES):
+        n_e = (arr.shape[1] - len(GENE_NAMES)) // 2  # segment moduli 2..N, then damping ratios 2..N
+        bad[:, 6:6 + n_e] |= arr[:, 6:6 + n_e] <= 0
+        bad[:, 6 + n_e:] |= arr[:, 6 + n_e:] < 0
     if bad.any():
         i, j = map(int, np.argwhere(bad)[0])
-        raise InputError(f"design {i}: {GENE_NAMES[j]} = {arr[i, j]} is not allowed; "
-                         "frequency, length, height and modulus must be > 0, damping >= 0, all finite")
+        raise InputError(f"design {i}: {names[j]} = {arr[i, j]} is not allowed; "
+                         "frequency, length, height and (every segment's) modulus must be > 0, damping >= 0, "
+                         "all finite")
     return arr
 
 
 def swim_batch(genes, robot: RobotProfile | None = None, settings: SwimSettings | None = None) -> BatchResult:
     """Evaluate many designs with the fast path, in parallel over designs (numba prange).
 
-    genes : (n, 6) SI genes in GENE_NAMES order. Each design is integrated independently from
-    rest, so results are bitwise identical whatever the batch size or chunking.
+    genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, design.graded_width(N)) with
+        N = robot.n_segments (GENE_NAMES then design.graded_gene_names(N); docs/model.md "Graded
+        fins"). A graded row whose segments are all equal gives bitwise the uniform row's results.
+        Each design is integrated independently from rest, so results are bitwise identical
+        whatever the batch size or chunking.
     """
     from fin_designer.simulate import params
 
-    arr = _check_batch_genes(genes)
     robot = load_robot() if robot is None else robot
+    arr = _check_batch_genes(genes, robot.n_segments)
     settings = SwimSettings() if settings is None else settings
     raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector())
     m = _metrics(raw, robot, settings)
@@ -82,6 +94,7 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     robot = load_robot() if robot is None else robot
     settings = SwimSettings() if settings is None else settings
     n_seg = robot.n_segments
+    design.segments(n_seg)  # a graded fin must have the robot's number of segments (InputError)
     y0 = np.zeros(state_size(robot))
     if initial_state is not None:
         given = np.asarray(initial_state, dtype=np.float64).reshape(-1)

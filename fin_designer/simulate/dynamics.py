@@ -44,11 +44,21 @@ I_KR = 9  # 1/2 rho C_f d, resistive coefficient per unit length, kg/m^2
 I_MU = 10  # fin structural mass per length rho_fin h d, kg/m
 I_MV = 11  # virtual mass per length (pi/4) rho d^2 beta, kg/m
 I_L = 12  # segment length l = L/N, m
-I_K = 13  # joint stiffness K_s, N m/rad
-I_C = 14  # joint damping c, N m s/rad
+I_K = 13  # joint 1's stiffness K_1, N m/rad (= p[I_KJ]; kept for code that reads one joint)
+I_C = 14  # joint 1's damping c_1, N m s/rad (= p[I_KJ + N])
 I_AMP = 15  # servo amplitude A, rad
 I_OM = 16  # servo angular frequency 2 pi F, rad/s
-N_PARAMS = 17
+N_PARAMS = 17  # the fixed part; p has N_PARAMS + 2 N entries (params_size)
+# Per-joint springs and dampers (docs/model.md "Graded fins"): joint i (1-based, at the root of
+# segment i) has stiffness p[I_KJ + i - 1] and damping p[I_KJ + N + i - 1], N = n_segments. For a
+# uniform fin every K_i is the same float (and every c_i), equal to p[I_K] (p[I_C]).
+I_KJ = N_PARAMS  # K_1..K_N, N m/rad, then c_1..c_N, N m s/rad
+
+
+@njit(cache=True, error_model="numpy")
+def params_size(n_seg):
+    """Length of the parameter vector of a robot with ``n_seg`` segments: N_PARAMS + 2 N."""
+    return N_PARAMS + 2 * n_seg
 
 # Layout of wake_quantities' output.
 WQ_EA = 0  # added-mass energy 1/2 int m v_perp^2 ds, J
@@ -318,10 +328,8 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
     for r in range(nz):
         for q in range(r + 1, nz):
             M[q, r] = M[r, q]
-    kq = p[I_K]
-    cq = p[I_C]
     for k in range(n_seg):
-        G[3 + k] += -kq * y[3 + k] - cq * y[6 + n_seg + k]
+        G[3 + k] += -p[I_KJ + k] * y[3 + k] - p[I_KJ + n_seg + k] * y[6 + n_seg + k]
     return p0
 
 
@@ -382,10 +390,10 @@ def shaft_torque(y, p, n_seg):
     """Torque the servo shaft applies to the fin root, N m (model.md section 3, servo power).
 
     The servo turns a massless horn to theta0(t); joint 1's spring and damper connect the horn to
-    segment 1 and apply tau_1 = -K_s q_1 - c dq_1 to the segment and -tau_1 to the horn, so the
+    segment 1 and apply tau_1 = -K_1 q_1 - c_1 dq_1 to the segment and -tau_1 to the horn, so the
     shaft must supply tau = tau_1. Its shaft power is tau * dtheta0/dt (relative to the hull, on
     which the servo's housing reacts)."""
-    return -p[I_K] * y[3] - p[I_C] * y[6 + n_seg]
+    return -p[I_KJ] * y[3] - p[I_KJ + n_seg] * y[6 + n_seg]
 
 
 @njit(cache=True, error_model="numpy")
@@ -393,10 +401,10 @@ def stored_energy(t, y, p, n_seg):
     """Mechanical energy of body and fin without the fin's added-mass energy (J): the hull's
     kinetic energy with its added masses, 1/2 (m1 u^2 + m2 v^2 + J3 w^2), the fin's structural
     kinetic energy 1/2 int mu |v|^2 ds with absolute velocities (servo motion included), and the
-    springs' 1/2 K_s sum q^2. With P_abs the fin's power into the water (which contains the rate
+    springs' 1/2 sum K_i q_i^2. With P_abs the fin's power into the water (which contains the rate
     of change of the added-mass energy), the energy balance of the equations of motion is
 
-        dE/dt = tau dtheta0/dt - P_abs - D_hull - c sum dq^2,
+        dE/dt = tau dtheta0/dt - P_abs - D_hull - sum c_i dq_i^2,
         D_hull = 1/2 rho S C_D V^3 + C_M |w|^3   (lift is normal to the velocity: no work).
     """
     u = y[3 + n_seg]
@@ -420,7 +428,7 @@ def stored_energy(t, y, p, n_seg):
         vrx += seg * om * nx
         vry += seg * om * ny
     for k in range(n_seg):
-        e += 0.5 * p[I_K] * y[3 + k] ** 2
+        e += 0.5 * p[I_KJ + k] * y[3 + k] ** 2
     return e
 
 
@@ -434,7 +442,7 @@ def dissipation(y, p, n_seg):
     d_hull = 0.5 * p[I_RHO] * p[I_S] * p[I_CD] * speed**3 + p[I_CM] * abs(w) ** 3
     d_damp = 0.0
     for k in range(n_seg):
-        d_damp += p[I_C] * y[6 + n_seg + k] ** 2
+        d_damp += p[I_KJ + n_seg + k] * y[6 + n_seg + k] ** 2
     return d_hull, d_damp
 
 
@@ -449,7 +457,7 @@ def body_world_velocity(y, n_seg):
 
 @njit(cache=True, error_model="numpy")
 def kinetic_energy(t, y, p, n_seg):
-    """1/2 z^T M z + 1/2 K_s sum q^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
+    """1/2 z^T M z + 1/2 sum K_i q_i^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
     nz = 3 + n_seg
     M = np.zeros((nz, nz))
     G = np.zeros(nz)
@@ -463,7 +471,7 @@ def kinetic_energy(t, y, p, n_seg):
         for j in range(nz):
             e += 0.5 * z[i] * M[i, j] * z[j]
     for k in range(n_seg):
-        e += 0.5 * p[I_K] * y[3 + k] ** 2
+        e += 0.5 * p[I_KJ + k] * y[3 + k] ** 2
     return e
 
 

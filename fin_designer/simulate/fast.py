@@ -79,7 +79,7 @@ def _accelerations(t, y, p, n_seg, M, Mc, G, AF, F0, aP, zd, outputs, wk, no_wak
 def integrate_one(genes, rv, sv, y0, rec):
     """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
 
-    genes : (6,) SI genes; rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
+    genes : (6,) SI genes, or a graded row (design.graded_width(N)); rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
     rec : (n_rec, 8 + N) series buffer filled with t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N at every
         step (n_rec = total steps + 1), or shape (0, 7 + N) for no series.
     The window integrals use the velocity-only form of dynamics.wake_quantities between
@@ -92,8 +92,7 @@ def integrate_one(genes, rv, sv, y0, rec):
     n_pre, dt_pre, n_win, dt_win = step_plan(genes[1], sv)
     t_win = sv[st.S_DURATION] - sv[st.S_WINDOW]
     fold = sv[st.S_FOLD]
-    kq = p[dy.I_K]
-    cq = p[dy.I_C]
+    kj = dy.I_KJ  # K_i = p[kj + i - 1], c_i = p[kj + n_seg + i - 1]
 
     M = np.empty((nz, nz))
     Ms = np.empty((nz, nz))
@@ -173,14 +172,14 @@ def integrate_one(genes, rv, sv, y0, rec):
             for c in range(nz):
                 W[r, c] = M[r, c]
         for k in range(n_seg):
-            W[3 + k, 3 + k] += gdt * cq + gdt * gdt * kq
+            W[3 + k, 3 + k] += gdt * p[kj + n_seg + k] + gdt * gdt * p[kj + k]
         if not dy.cholesky(W, nz):
             status = ev.STATUS_NONFINITE
             break
         for r in range(nz):
             rhs[r] = G[r]
         for k in range(n_seg):
-            rhs[3 + k] -= gdt * kq * y[3 + nz + k]
+            rhs[3 + k] -= gdt * p[kj + k] * y[3 + nz + k]
         dy.cholesky_solve_at(W, nz, rhs, k1, 3 + n_seg)
         k1[0] = vx1
         k1[1] = vy1
@@ -210,7 +209,7 @@ def integrate_one(genes, rv, sv, y0, rec):
                 acc += M[r, c] * zds[c]
             rhs[r] = acc
         for k in range(n_seg):
-            rhs[3 + k] -= gdt * kq * k2[3 + k]
+            rhs[3 + k] -= gdt * p[kj + k] * k2[3 + k]
         dy.cholesky_solve_at(W, nz, rhs, k2, 3 + n_seg)
         for k in range(n_seg):
             k2[3 + k] += gdt * k2[3 + nz + k]

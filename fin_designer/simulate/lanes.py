@@ -249,9 +249,9 @@ def vassemble(th, dth, ddth, Y, P, D, n_seg, M, G, WQ, wake, WK):
     for r in range(nz):
         for q in range(r + 1, nz):
             v.store(M, q * nz + r, v.load(M, r * nz + q))
-    kq = v.load(P, dy.I_K)
-    cq = v.load(P, dy.I_C)
     for k in range(n_seg):
+        kq = v.load(P, dy.I_KJ + k)
+        cq = v.load(P, dy.I_KJ + n_seg + k)
         v.store(G, 3 + k, v.load(G, 3 + k) + (-kq * v.load(Y, 3 + k) - cq * v.load(Y, 6 + n_seg + k)))
 
 
@@ -299,7 +299,7 @@ def vsolve_at(L, n, b, x, off):
 def _start(l, genes, rv, sv, P, D, S, Y, RAW, WQ0, n_seg):
     """Put a design into lane l: parameters, step plan, rest state, empty accumulators."""
     p = pa.design_params(genes, rv)
-    for k in range(dy.N_PARAMS):
+    for k in range(p.shape[0]):
         P[k, l] = p[k]
     seg = p[dy.I_L]
     mt = p[dy.I_MU] + p[dy.I_MV]
@@ -415,8 +415,8 @@ def _step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZD
             yy = v.load(WQ1, kx + 1)
             v.store(WQ1, kx, cp * x - sp * yy)
             v.store(WQ1, kx + 1, sp * x + cp * yy)
-        kq = v.load(P, dy.I_K)
-        cq = v.load(P, dy.I_C)
+        kq = v.load(P, dy.I_KJ)  # joint 1's spring and damper carry the shaft torque
+        cq = v.load(P, dy.I_KJ + n_seg)
         tau = -kq * v.load(Y, 3) - cq * v.load(Y, 6 + n_seg)
         atau = v.fabs(tau)
         tpk = v.load(RAW, ev.RAW_TAU_PEAK)
@@ -470,19 +470,18 @@ def _step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZD
         v.store(S, S_VY0, v.select(in_win, vy1, v.load(S, S_VY0)))
 
     gdt = GAMMA * dt
-    kq = v.load(P, dy.I_K)
-    cq = v.load(P, dy.I_C)
     for r in range(nz * nz):
         v.store(Wm, r, v.load(M, r))
-    diag = gdt * cq + gdt * gdt * kq
     for k in range(n_seg):
+        # joint k + 1's spring and damper (rows I_KJ.. of P), as fast.integrate_one
         idx = (3 + k) * nz + 3 + k
+        diag = gdt * v.load(P, dy.I_KJ + n_seg + k) + gdt * gdt * v.load(P, dy.I_KJ + k)
         v.store(Wm, idx, v.load(Wm, idx) + diag)
     fail = vcholesky(Wm, nz)
-    gk = gdt * kq
     for r in range(nz):
         v.store(RHS, r, v.load(G, r))
     for k in range(n_seg):
+        gk = gdt * v.load(P, dy.I_KJ + k)
         v.store(RHS, 3 + k, v.load(RHS, 3 + k) - gk * v.load(Y, 3 + nz + k))
     vsolve_at(Wm, nz, RHS, K1, 3 + n_seg)
     v.store(K1, 0, vx1)
@@ -517,6 +516,7 @@ def _step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZD
             acc = acc + v.load(M, r * nz + c) * v.load(ZDS, c)
         v.store(RHS, r, acc)
     for k in range(n_seg):
+        gk = gdt * v.load(P, dy.I_KJ + k)
         v.store(RHS, 3 + k, v.load(RHS, 3 + k) - gk * v.load(K2, 3 + k))
     vsolve_at(Wm, nz, RHS, K2, 3 + n_seg)
     for k in range(n_seg):
@@ -559,7 +559,7 @@ def integrate_chunk(genes, order, rv, sv, out):
     n_seg = int(rv[pa.R_N])
     nz = 3 + n_seg
     ny = 6 + 2 * n_seg
-    P = np.zeros((dy.N_PARAMS, W))
+    P = np.zeros((dy.N_PARAMS + 2 * n_seg, W))  # design_params' layout, one design a column
     D = np.zeros((N_D, W))
     S = np.zeros((N_S, W))
     Y = np.zeros((ny, W))
@@ -607,7 +607,7 @@ def integrate_chunk(genes, order, rv, sv, out):
 
 
 def integrate_batch(genes, rv, sv):
-    """Raw rows (n, N_RAW) for genes (n, 6), each design integrated independently from rest,
+    """Raw rows (n, N_RAW) for genes (n, 6) or graded rows (n, 6 + 2 (N - 1)), each design integrated independently from rest,
     W designs at a time in SIMD lanes, one chunk of the batch per numba thread; bitwise equal
     to :func:`fast_baseline.integrate_batch` (and independent of the batch and thread count)."""
     genes = np.ascontiguousarray(genes, dtype=np.float64)

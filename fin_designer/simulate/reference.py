@@ -76,7 +76,7 @@ class _System:
 def integrate_reference(genes, rv, settings, y0=None, series: bool = False):
     """Raw row (evaluate.RAW_* layout) for one design, and the series array or None.
 
-    genes : (6,) SI; rv : robot vector (params.robot_vector); settings : SwimSettings.
+    genes : (6,) SI, or a graded row (design.graded_width(N)); rv : robot vector (params.robot_vector); settings : SwimSettings.
     y0 : optional initial state (6 + 2N,), default rest. The series has the fast path's columns
     (t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N) at the solver's own steps.
     """
