@@ -15,11 +15,15 @@ from fin_designer.simulate.reference import _System
 
 SANITY = [0.36, 1.68, 0.098, 0.031, 1.94e9, 0.29]
 SOFT = [0.45, 1.0, 0.12, 0.04, 0.15e9, 0.05]
+# a graded fin (docs/model.md "Graded fins"): stiff, lightly damped root, soft, well-damped tip;
+# genes are the six, then E_2..E_5 (Pa), then zeta_2..zeta_5
+GRADED = [0.36, 1.68, 0.098, 0.031, 2.5e9, 0.05, 1.5e9, 0.8e9, 0.4e9, 0.2e9, 0.1, 0.2, 0.3, 0.4]
 
 
-@pytest.mark.parametrize("genes", [SANITY, SOFT], ids=["sanity-1", "soft-long"])
+@pytest.mark.parametrize("genes", [SANITY, SOFT, GRADED], ids=["sanity-1", "soft-long", "graded"])
 def test_mean_shaft_power_is_wake_plus_dissipation_plus_stored_energy_change(genes):
-    """int tau dtheta0 = int P_abs + int D_hull + int D_damp + Delta E over any interval."""
+    """int tau dtheta0 = int P_abs + int D_hull + int D_damp + Delta E over any interval (with each
+    joint's own K_i in E and c_i in D_damp for the graded fin)."""
     robot = RobotProfile()
     sysm = _System(np.array(genes, float), pa.robot_vector(robot))
     n, ny, p = sysm.n_seg, sysm.ny, sysm.p
