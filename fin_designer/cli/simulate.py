@@ -16,7 +16,10 @@ DESCRIPTION = (
     "efficiency and the servo's shaft power over the final 5 s (docs/model.md; the fin's rate of working and "
     "Froude efficiency are reported too). Give the six genes as flags, "
     "or --solution NAME from a solutions file, or a CSV table with --designs IN.csv --out OUT.csv "
-    "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio)."
+    "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio; graded fins add "
+    "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N). A graded fin, whose core changes along "
+    "its length, is one flag of N comma-separated values root first: --segment-modulus and/or "
+    "--segment-damping (docs/model.md, Graded fins)."
 )
 
 #: gene -> (flag, what it is); the unit, the conversion to SI and the genome's range in the help come
@@ -53,6 +56,16 @@ def add_arguments(parser):
     for flag, dest, metavar, text, _ in _gene_flags():  # built now: the help shows the bounds as they are
         kind = "any" if dest == "amplitude" else "nonnegative" if dest == "damping" else "positive"
         genes.add_argument(flag, dest=dest, type=number(kind), metavar=metavar, help=text)
+    graded = parser.add_argument_group(
+        "a graded fin (core changing along the fin, docs/model.md 'Graded fins')",
+        "One value per segment of the robot (N = [fin] segments, 5 in the shipped profile), root first, "
+        "comma-separated. Each list replaces its single-value flag: --modulus / --damping may then be "
+        "left out, and if given must equal the list's first value (segment 1). A list given alone leaves "
+        "the other quantity uniform (its single-value flag for every segment).")
+    graded.add_argument("--segment-modulus", dest="segment_modulus", type=_number_list("positive"),
+                        metavar="GPA,...", help="Young's modulus E_1..E_N of each segment, GPa")
+    graded.add_argument("--segment-damping", dest="segment_damping", type=_number_list("nonnegative"),
+                        metavar="RATIO,...", help="joint damping ratio zeta_1..zeta_N of each segment")
     named = parser.add_argument_group("or a named solution")
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
     named.add_argument("--solutions", metavar="FILE",
@@ -78,10 +91,51 @@ def add_arguments(parser):
     add_force(parser)
 
 
-def _design(args):
-    from fin_designer.design import FinDesign
+def _number_list(kind: str):
+    """An argparse ``type`` for comma-separated finite numbers (each as _common.number(kind))."""
+    import argparse
+
+    one = number(kind)
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = [t.strip() for t in text.split(",")]
+        if not all(parts):
+            raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated numbers, e.g. 0.3,0.25,0.2")
+        return tuple(one(t) for t in parts)
+
+    return parse
+
+
+_SEGMENT_FLAGS = (("segment_modulus", "--segment-modulus", "modulus", "--modulus"),
+                  ("segment_damping", "--segment-damping", "damping", "--damping"))
+
+
+def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
+    """The graded flags given, checked: N values each, the first agreeing with its single flag;
+    fills the single flag from the list when it was left out. Keys: modulus, damping (display units)."""
+    out = {}
+    for dest, flag, single, single_flag in _SEGMENT_FLAGS:
+        values = getattr(args, dest, None)
+        if values is None:
+            continue
+        if len(values) != n_segments:
+            raise InputError(f"{flag} has {len(values)} values; the robot has {n_segments} segments "
+                             "(one value per segment, root first)")
+        if getattr(args, single) is None:
+            setattr(args, single, values[0])
+        elif getattr(args, single) != values[0]:
+            raise InputError(f"{single_flag} {getattr(args, single):g} and {flag}'s first value {values[0]:g} "
+                             f"disagree; segment 1 is {flag}'s first value (leave {single_flag} out or make "
+                             "them equal)")
+        out[single] = values
+    return out
+
+
+def _design(args, n_segments: int):
+    from fin_designer.design import DISPLAY_UNITS, FinDesign
 
     given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
+    given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
     if args.solution:
         if given:
             raise InputError(f"--solution and {', '.join(given)} were both given; use one or the other")
@@ -89,11 +143,19 @@ def _design(args):
 
         sols = load_solutions(args.solutions)
         return sols.get(args.solution).design, sols
-    if len(given) != len(_GENE_FLAGS):
+    lists = _segment_lists(args, n_segments)
+    if any(getattr(args, dest) is None for _, dest, *_ in _GENE_FLAGS):
         missing = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is None]
-        raise InputError(f"missing {', '.join(missing)}; give all six genes, or --solution NAME, "
+        raise InputError(f"missing {', '.join(missing)}; give all six genes (--segment-modulus / "
+                         "--segment-damping may stand for --modulus / --damping), or --solution NAME, "
                          "or --designs IN.csv")
-    return FinDesign(*(to_si(getattr(args, dest)) for _, dest, _, _, to_si in _GENE_FLAGS)), None
+    genes = [to_si(getattr(args, dest)) for _, dest, _, _, to_si in _GENE_FLAGS]
+    if not lists:
+        return FinDesign(*genes), None
+    e_si = DISPLAY_UNITS["modulus_Pa"].si
+    moduli = tuple(e_si(v) for v in lists.get("modulus", (args.modulus,) * n_segments))
+    dampings = tuple(float(v) for v in lists.get("damping", (args.damping,) * n_segments))
+    return FinDesign(*genes, segment_moduli_Pa=moduli, segment_damping_ratios=dampings), None
 
 
 def run(args) -> int:
@@ -110,7 +172,7 @@ def run(args) -> int:
         raise InputError("--out is for --designs tables; use --json or --plot for one design")
     from fin_designer.simulate import swim
 
-    design, sols = _design(args)
+    design, sols = _design(args, robot.n_segments)
     if sols is not None and not args.json:  # first line: whose fin this is
         print(sols.banner(), flush=True)
     _warn(design.to_genes())
@@ -152,9 +214,10 @@ def run(args) -> int:
 
 def _run_table(args, robot, settings) -> int:
     given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
+    given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
     if given or args.solution or args.reference or args.plot:
-        raise InputError("--designs runs a table with the fast path; drop the gene flags, --solution, "
-                         "--reference and --plot")
+        raise InputError("--designs runs a table with the fast path; drop the gene flags (graded columns go in "
+                         "the table), --solution, --reference and --plot")
     from fin_designer.simulate.table import simulate_table
 
     from fin_designer.simulate.table import read_designs
@@ -233,6 +296,10 @@ def _summary(r, extra=None) -> str:
                       for g, u in DISPLAY_UNITS.items())
     head = (f"{genes} on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of "
             f"{r.settings.duration_s:g} s)")
+    if d.graded:  # the six genes above show segment 1's E and zeta
+        e, z = d.segments(len(d.segment_moduli_Pa))
+        head += ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
+                 + ", ".join(f"{v:.3g}" for v in z))
     if not r.valid:
         return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
     from fin_designer.simulate.evaluate import shown

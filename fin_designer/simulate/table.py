@@ -4,6 +4,11 @@ Input columns (user units, one design a row, extra columns are carried through u
 
     amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio
 
+and, for graded fins (docs/model.md "Graded fins"; ``FinDesign.display()``'s names), segments 2..N
+of the robot's N: ``modulus_2_GPa .. modulus_N_GPa, damping_ratio_2 .. damping_ratio_N`` (the six
+columns hold segment 1's, the root's). A table with graded columns must name all 2 (N - 1) of them;
+a row whose graded cells are all empty is a uniform fin, a row with some empty is refused.
+
 The output repeats every input column and adds the results in SI (:data:`RESULT_COLUMNS`);
 objectives of invalid designs are written as ``nan`` and ``failure`` names the reason.
 ``feasible`` is the optimiser's test (valid, L >= 3 d, power within the robot's limit) and
@@ -17,6 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -38,10 +44,38 @@ _DERIVED = ("failure", "feasible", "power_fraction_of_limit")
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}
 _EXTRA = "\0extra"  # DictReader's key for cells beyond the header (no column can be named so)
 CHUNK = 256  # designs per swim_batch call between progress updates (results do not depend on it)
+_GRADED = re.compile(r"^(modulus_(\d+)_GPa|damping_ratio_(\d+))$")
+
+
+def graded_columns(n_segments: int) -> tuple[str, ...]:
+    """A graded table's extra columns for ``n_segments`` segments (display units, as
+    ``FinDesign.display()``): modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N."""
+    n = int(n_segments)
+    return (tuple(f"modulus_{i}_GPa" for i in range(2, n + 1))
+            + tuple(f"damping_ratio_{i}" for i in range(2, n + 1)))
+
+
+def _graded_header(path, header) -> tuple[str, ...]:
+    """The graded columns a header names (all of them for its N), or () for a uniform table."""
+    found = [(h, int(m.group(2) or m.group(3))) for h in header if (m := _GRADED.match(h))]
+    if not found:
+        return ()
+    n = max(i for _, i in found)
+    want = graded_columns(n)
+    missing = [c for c in want if c not in header]
+    odd = [h for h, i in found if i < 2]
+    if missing or odd or n < 2:
+        raise DataFileError(path, f"a graded fin of {n} segments needs the columns {', '.join(want)}"
+                            + (f"; missing {', '.join(missing)}" if missing else "")
+                            + (f"; {', '.join(odd)} is not one (segment 1 is modulus_GPa, damping_ratio)"
+                               if odd else ""), row=1)
+    return want
 
 
 def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray]:
-    """Read a design table; returns (header, rows as read, genes (n, 6) SI).
+    """Read a design table; returns (header, rows as read, genes SI): (n, 6), or for a table with
+    graded columns (n, 6 + 2 (N - 1)) in design.graded_gene_names order (a uniform row among them
+    written with every segment equal, which simulates bitwise as the six genes).
 
     Every problem is one :class:`DataFileError` naming the row (as a text editor numbers it,
     the header being row 1) and the column.
@@ -65,6 +99,9 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     if missing:
         raise DataFileError(path, f"missing column(s) {', '.join(missing)}; the header must name "
                             f"{', '.join(INPUT_COLUMNS)}", row=1)
+    graded = _graded_header(path, header)
+    n_seg = len(graded) // 2 + 1
+    e_si = DISPLAY_UNITS["modulus_Pa"].si
     rows, genes = [], []
     for row in reader:
         row_no = reader.line_num  # the file line (a blank line before it counts)
@@ -90,11 +127,35 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                 need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
                 raise DataFileError(path, f"{value} is not allowed; the value must be {need}", row=row_no, column=col)
             values.append(to_si(value))
+        if graded:
+            values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
         genes.append(values)
     if not genes:
         raise DataFileError(path, "no designs in the table; add one row per design under the header")
     return header, rows, np.array(genes, dtype=float)
+
+
+def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[float]:
+    """A row's SI moduli of segments 2..N then damping ratios 2..N; all cells empty: the root's."""
+    cells = [(row.get(c) or "").strip() for c in columns]
+    if not any(cells):
+        return [values[4]] * (n_seg - 1) + [values[5]] * (n_seg - 1)
+    out = []
+    for col, cell in zip(columns, cells):
+        if not cell:
+            raise DataFileError(path, "empty cell in a graded row; give every segment's value (or leave all the "
+                                "graded cells of the row empty for a uniform fin)", row=row_no, column=col)
+        try:
+            value = float(cell)
+        except ValueError:
+            raise not_a_number(path, cell, row_no, col) from None
+        modulus = col.startswith("modulus")
+        if not math.isfinite(value) or (value <= 0 if modulus else value < 0):
+            raise DataFileError(path, f"{value} is not allowed; the value must be {'> 0' if modulus else '>= 0'}",
+                                row=row_no, column=col)
+        out.append(e_si(value) if modulus else value)
+    return out
 
 
 def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *,
@@ -111,6 +172,11 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     from fin_designer.simulate import swim_batch
 
     header, rows, genes = read_designs(designs_csv)
+    n_robot = (robot if robot is not None else _default_robot()).n_segments
+    if genes.shape[1] > len(GENE_NAMES) and genes.shape[1] != len(GENE_NAMES) + 2 * (n_robot - 1):
+        n_table = (genes.shape[1] - len(GENE_NAMES)) // 2 + 1
+        raise DataFileError(Path(designs_csv), f"the table's graded columns are for {n_table} segments; the robot "
+                            f"has {n_robot} (give {', '.join(graded_columns(n_robot))})", row=1)
     if out_csv is not None and Path(out_csv).is_dir():  # say so before simulating a long table
         from fin_designer.errors import ExportError
 
@@ -129,9 +195,7 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
                for name in RESULT_COLUMNS if name not in _DERIVED}
     codes = np.concatenate([p.failure_code for p in parts])
     from fin_designer.checks import feasible as feasible_of
-    from fin_designer.robot import load_robot
-
-    limit = (robot if robot is not None else load_robot()).max_power_W
+    limit = (robot if robot is not None else _default_robot()).max_power_W
     results["feasible"] = feasible_of(genes, results["valid"], results["power_W"], limit)
     results["power_fraction_of_limit"] = results["power_W"] / limit
     columns = header + [c for c in RESULT_COLUMNS if c not in header]
@@ -149,3 +213,9 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     if out_csv is not None:
         atomic_write_text(out_csv, text)
     return text, len(rows), int(results["valid"].sum()), int(results["feasible"].sum())
+
+
+def _default_robot() -> RobotProfile:
+    from fin_designer.robot import load_robot
+
+    return load_robot()
