@@ -210,3 +210,109 @@ def test_swim_refuses_a_graded_fin_with_another_number_of_segments():
     three = FinDesign.from_genes(graded(UNIFORM[0], [1e9, 0.5e9, 0.2e9], [0.1, 0.1, 0.1]))
     with pytest.raises(InputError, match="3 segments; the robot has 5"):
         swim(three, ROBOT)
+
+
+# ------------------------------------------------------------------ CLI and tables
+
+QUICK = ["--duration", "2", "--window", "1"]
+PLANFORM = ["--amplitude", "0.36", "--frequency", "1.68", "--length", "9.8", "--height", "3.1"]
+E_GPA = [1.4, 1.1, 0.8, 0.5, 0.3]
+ZETA = [0.29, 0.25, 0.2, 0.15, 0.1]
+GRADED_SI = [0.36, 1.68, 0.098, 0.031, 1.4e9, 0.29, 1.1e9, 0.8e9, 0.5e9, 0.3e9, 0.25, 0.2, 0.15, 0.1]
+QUICK_SETTINGS = SwimSettings(duration_s=2, window_s=1)
+
+
+def _csv(values):
+    return ",".join(map(str, values))
+
+
+def test_cli_graded_flags_swim_the_graded_fin_and_json_carries_its_genes(run_cli, in_tmp_root):
+    import json
+
+    code, out, err = run_cli("simulate", *PLANFORM, "--segment-modulus", _csv(E_GPA),
+                             "--segment-damping", _csv(ZETA), *QUICK, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["design"] == pytest.approx(FinDesign.from_genes(GRADED_SI).as_dict())
+    assert "modulus_5_Pa" in d["design"] and "damping_ratio_5" in d["design"]
+    want = swim_batch(np.array([GRADED_SI]), ROBOT, QUICK_SETTINGS)
+    assert d["speed_m_s"] == want.speed_m_s[0]
+    # the same fin with --modulus / --damping equal to the lists' first values
+    code, out2, err = run_cli("simulate", *PLANFORM, "--modulus", "1.4", "--damping", "0.29",
+                              "--segment-modulus", _csv(E_GPA), "--segment-damping", _csv(ZETA), *QUICK, "--json")
+    assert code == 0, err
+    assert json.loads(out2)["speed_m_s"] == d["speed_m_s"]
+
+
+def test_cli_one_graded_list_leaves_the_other_quantity_uniform(run_cli, in_tmp_root):
+    import json
+
+    code, out, err = run_cli("simulate", *PLANFORM, "--segment-modulus", _csv(E_GPA), "--damping", "0.2",
+                             *QUICK, "--json")
+    assert code == 0, err
+    design = json.loads(out)["design"]
+    assert [design[f"damping_ratio_{i}"] for i in range(2, 6)] == [0.2] * 4 and design["damping_ratio"] == 0.2
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--modulus", "2", "--damping", "0.29", "--segment-modulus", _csv(E_GPA)], "disagree"),
+    (["--damping", "0.29", "--segment-modulus", "1,2,3"], "has 3 values; the robot has 5 segments"),
+    (["--damping", "0.29", "--segment-modulus", "1,,2,3,4"], "comma-separated"),
+    (["--damping", "0.29", "--segment-modulus", "1,2,-3,4,5"], "must be > 0"),
+    (["--modulus", "1", "--segment-damping", "0.1,0.1,0.1,0.1,-0.1"], "must be >= 0"),
+    (["--segment-modulus", _csv(E_GPA)], "missing --damping"),
+])
+def test_cli_bad_graded_flags_are_one_line_errors(run_cli, in_tmp_root, extra, needle):
+    code, out, err = run_cli("simulate", *PLANFORM, *extra, *QUICK)
+    assert code != 0 and needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
+    import csv
+
+    from fin_designer.simulate.table import graded_columns
+
+    header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
+              *graded_columns(N), "label"]
+    rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:], "graded"],
+            [0.36, 1.68, 9.8, 3.1, 1.94, 0.29, *[""] * (2 * N - 2), "uniform"]]
+    (in_tmp_root / "in.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
+    code, out, err = run_cli("simulate", "--designs", "in.csv", "--out", "out.csv", *QUICK)
+    assert code == 0, err
+    with open(in_tmp_root / "out.csv", newline="") as fh:
+        got = list(csv.DictReader(fh))
+    assert [r["label"] for r in got] == ["graded", "uniform"] and got[0]["modulus_5_GPa"] == "0.3"
+    want = swim_batch(np.array([GRADED_SI, as_graded(UNIFORM[0])[0]]), ROBOT, QUICK_SETTINGS)
+    uniform = swim_batch(UNIFORM[:1], ROBOT, QUICK_SETTINGS)
+    for i, r in enumerate(got):
+        np.testing.assert_equal(float(r["speed_m_s"]), want.speed_m_s[i])
+    assert float(got[1]["speed_m_s"]) == uniform.speed_m_s[0]  # empty graded cells: the uniform fin
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda h, r: (h[:-1], [x[:-1] for x in r]), "missing damping_ratio_5"),
+    (lambda h, r: (h, [r[0][:7] + [""] + r[0][8:]]), "column 'modulus_3_GPa'"),
+    (lambda h, r: (h, [r[0][:11] + [-0.1] + r[0][12:]]), "column 'damping_ratio_3'"),
+])
+def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
+    from fin_designer.simulate.table import graded_columns
+
+    header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
+              *graded_columns(N)]
+    rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:]]]
+    header, rows = edit(header, rows)
+    (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
+    code, out, err = run_cli("simulate", "--designs", "bad.csv", "--out", "out.csv", *QUICK)
+    assert code != 0 and needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (in_tmp_root / "out.csv").exists()
+
+
+def test_graded_table_for_another_segment_count_is_refused(run_cli, in_tmp_root):
+    from fin_designer.simulate.table import graded_columns
+
+    header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
+              *graded_columns(3)]
+    rows = [[0.36, 1.68, 9.8, 3.1, 1.4, 0.29, 1.0, 0.5, 0.2, 0.1]]
+    (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
+    code, out, err = run_cli("simulate", "--designs", "bad.csv", "--out", "out.csv", *QUICK)
+    assert code != 0 and "for 3 segments; the robot has 5" in err and len(err.strip().splitlines()) == 1
