@@ -157,18 +157,19 @@ def test_extra_and_reordered_columns_are_read_by_name(in_tmp_root, run_cli):
     study = in_tmp_root / "s"
     study.mkdir()
     rows = front_rows(in_tmp_root / "studies/paper/front.csv")[:50]
-    cols = ["lab_power_W", "lab_efficiency", *reversed(list(rows[0]))]
+    cols = ["note_lab_power_W", "note_lab_efficiency", *reversed(list(rows[0]))]
     with open(study / "front.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, cols)
         w.writeheader()
         for r in rows:
-            w.writerow({**r, "lab_power_W": "0.001", "lab_efficiency": "nan"})
+            w.writerow({**r, "note_lab_power_W": "0.001", "note_lab_efficiency": "not measured"})
     code, _, err = run_cli("report", study, "--no-calibration")
     assert code == 0, err
     page = parse((study / "report.html").read_text(encoding="utf-8"))
     d = page.payload["designs"]
     assert d["n"] == 50 and d["columns"] == cols
-    assert d["raw"]["lab_power_W"] == [0.001] * 50 and d["raw"]["lab_efficiency"] == [None] * 50
+    # a user's note_ columns are carried along unchecked (text reads as no number)
+    assert d["raw"]["note_lab_power_W"] == [0.001] * 50 and d["raw"]["note_lab_efficiency"] == [None] * 50
     assert d["card"]["t_inner_mm"] == [None] * 50 and page.payload["named"] == []
 
 

@@ -1,5 +1,5 @@
 """The schema layer (fin_designer/schema.py), over every file type it reads: robot and mount
-profiles, printer and material files, the calibration, solutions. For each: an unknown key and an unknown section
+profiles, printer and material files, the calibration, solutions, a study's front.csv. For each: an unknown key and an unknown section
 are refused with a did-you-mean, types are strict (no bool for a number, no text for a number, no
 text for a table), and a number outside its declared plausible range is refused, naming its unit."""
 
@@ -91,3 +91,75 @@ def test_text_for_a_table_is_one_line(in_tmp_root, run_cli):
     (in_tmp_root / "s.toml").write_text('schema = "fin-designer/solutions@1"\nsolutions = [1, 2]\n')
     code, _, err = run_cli("simulate", "--solution", "Fin1", "--solutions", "s.toml")
     assert code == 1 and "[solutions #1] must be a table, got 1" in err
+
+
+# -- front.csv (read back by report): one declared schema of columns ---------------------------------
+def _front_edit(text: str, column: str, value: str | None = None, rename: str | None = None,
+                add: dict | None = None) -> str:
+    """The shipped front.csv with ``column``'s first value set, the column renamed, or columns added."""
+    import csv
+    import io
+
+    rows = list(csv.reader(text.splitlines()))
+    j = rows[0].index(column)
+    if rename is not None:
+        rows[0][j] = rename
+    if value is not None:
+        rows[1][j] = value
+    for name, cell in (add or {}).items():
+        rows[0].append(name)
+        for r in rows[1:]:
+            r.append(cell)
+    out = io.StringIO()
+    csv.writer(out, lineterminator="\n").writerows(rows)
+    return out.getvalue()
+
+
+GRADED_3 = {"modulus_2_Pa": "2e8", "modulus_3_Pa": "3e8", "damping_ratio_2": "0.04", "damping_ratio_3": "0.05",
+            "core_layers_2": "12", "core_layers_3": "10"}
+
+FRONT_CASES = {
+    "unknown column": (dict(column="efficiency", rename="efficency"),
+                       r"column 'efficency'.*unknown column 'efficency'; did you mean 'efficiency'\?.*note_"),
+    "unknown extra column": (dict(column="id", add={"lab_W": "1"}), r"unknown column 'lab_W'; a front.csv holds only"),
+    "text for a number": (dict(column="power_W", value="fast"), r"row 2, column 'power_W': 'fast' is not a number"),
+    "fraction for a whole number": (dict(column="core_layers", value="16.5"),
+                                    r"row 2, column 'core_layers': core_layers must be a whole number >= 1, got 16.5"),
+    "flipped exponent": (dict(column="efficiency", value="5.7e182"),
+                         r"row 2, column 'efficiency': efficiency must be at most 1000\S*, got 5.7e\+182"),
+    "implausible gene": (dict(column="length_m", value="150"),
+                         r"row 2, column 'length_m': length_m must be at most 10\S* \(m\), got 150"),
+    "negative gene": (dict(column="modulus_Pa", value="-1e8"), r"modulus_Pa must be at least 0\S* \(Pa\)"),
+    "a graded segment missing": (dict(column="id", add={k: v for k, v in GRADED_3.items() if k != "damping_ratio_3"}),
+                                 r"a graded front of 3 segments lacks column\(s\) damping_ratio_3"),
+    "a graded value implausible": (dict(column="id", add={**GRADED_3, "modulus_3_Pa": "3e18"}),
+                                   r"column 'modulus_3_Pa': modulus_3_Pa must be at most \S+ \(Pa\), got 3e\+18"),
+}
+
+
+@pytest.mark.parametrize("case", list(FRONT_CASES))
+def test_front_csv_is_read_through_its_schema(in_tmp_root, run_cli, case):
+    edit, message = FRONT_CASES[case]
+    study = in_tmp_root / "s"
+    study.mkdir()
+    (study / "front.csv").write_text(_front_edit((in_tmp_root / "studies/paper/front.csv").read_text(), **edit))
+    code, out, err = run_cli("report", study, "--no-calibration")
+    assert code == 1, (out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert re.search(message, lines[0]), lines[0]
+    assert lines[0].endswith("rewrite it with `fin-designer front STUDY`") or "note_" in lines[0], lines[0]
+    assert not list(study.glob("*.html"))
+
+
+def test_front_csv_of_a_graded_study_reads_with_every_segment(in_tmp_root):
+    from fin_designer.report.data import read_front_csv
+
+    path = in_tmp_root / "front.csv"
+    shipped = (in_tmp_root / "studies/paper/front.csv").read_text()
+    path.write_text(_front_edit(shipped, "id", add=GRADED_3))
+    front, names = read_front_csv(path)
+    assert names[-6:] == tuple(GRADED_3) and front["modulus_3_Pa"][0] == 3e8 and front["core_layers_2"][-1] == 12
+    # a graded study without printable cores has no core_layers_i
+    path.write_text(_front_edit(shipped, "id", add={k: v for k, v in GRADED_3.items() if "core" not in k}))
+    assert "core_layers_2" not in read_front_csv(path)[1]

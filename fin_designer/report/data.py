@@ -1,6 +1,7 @@
 """What a design report reads from a study directory, and only that (SI throughout).
 
-The shipped files are enough: ``front.csv`` (read by column name; extra columns are kept),
+The shipped files are enough: ``front.csv`` (read by column name through :func:`front_model`;
+unknown columns are refused, a user's ``note_`` columns are kept),
 ``guidelines.json`` and, when present, ``solutions.toml``. The study store ``study.sqlite`` is
 optional: when it is there it adds every feasible design (Fig. 8's cloud, sampled above
 :data:`MAX_CLOUD` points) and the study's settings, robot and software versions.
@@ -9,9 +10,13 @@ optional: when it is there it adds every feasible design (Fig. 8's cloud, sample
 from __future__ import annotations
 
 import csv
+import difflib
+import functools
 import json
 import math
+import re
 import sqlite3
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,9 +33,6 @@ FRONT_CSV = "front.csv"
 GUIDELINES_JSON = "guidelines.json"
 SOLUTIONS_TOML = "solutions.toml"
 STORE = "study.sqlite"
-
-#: Columns a front.csv must have; every other column is carried along untouched.
-REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
 
 #: The background cloud of all feasible designs is drawn as SVG; above this many points it is a
 #: uniform random sample (seed :data:`CLOUD_SEED`), and the page says so.
@@ -77,39 +79,178 @@ def _float(text: str) -> float:
     return float(text)
 
 
-def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
-    """front.csv -> ({column: float array}, column names in file order).
+# -- front.csv: one declared schema ----------------------------------------------------------------
+#: Columns a front.csv must have; every other declared column is optional (older files lack some).
+REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
+#: A column of the user's own, carried along unchecked (the escape hatch of every input table).
+NOTE_PREFIXES = ("note_", "comment_")
+#: Integer columns: whole numbers, never empty.
+_WHOLE = ("id", "replicate", "generation", "core_layers")
+#: The genes' plausible ranges (SI): wider than any study's bounds, narrow enough that a flipped
+#: exponent or a unit mistake is damage (the calibration's modulus range is 1 kPa-1 TPa).
+_GENE_RANGE = {"amplitude_rad": ("rad", math.pi), "frequency_Hz": ("Hz", 100.0), "length_m": ("m", 10.0),
+               "height_m": ("m", 10.0), "modulus_Pa": ("Pa", 1e12), "damping_ratio": ("", 10.0)}
+_UNIT_SUFFIX = (("_rad_s", "rad/s"), ("_N_m", "N m"), ("_m_s", "m/s"), ("_W", "W"), ("_N", "N"), ("_rad", "rad"))
+_GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+))$")
 
-    Columns are found by name; missing required columns or a non-number is one DataFileError.
+
+def _result_type(name: str):
+    """A swim result: NaN (None) where the evaluator left it out, else finite and within the store's
+    plausible magnitude (:data:`fin_designer.optimize.store._PLAUSIBLE`; none: within 1e300)."""
+    from fin_designer.optimize.store import _PLAUSIBLE
+
+    unit = next((u for s, u in _UNIT_SUFFIX if name.endswith(s)), "")
+    bound = _PLAUSIBLE.get(name, 1e300)
+    return quantity(unit, ge=-bound, le=bound) | None
+
+
+def _gene_type(name: str):
+    unit, top = _GENE_RANGE[name]
+    return quantity(unit, ge=0.0, le=top)
+
+
+def graded_columns(n_segments: int) -> tuple[str, ...]:
+    """The columns a graded study's front.csv adds for segments 2..N: the genes of
+    :func:`fin_designer.design.graded_gene_names` and, for a printable-cores study, ``core_layers_2 ..
+    core_layers_N``."""
+    from fin_designer.design import graded_gene_names
+
+    return (*graded_gene_names(n_segments), *(f"core_layers_{i}" for i in range(2, int(n_segments) + 1)))
+
+
+@functools.lru_cache(maxsize=None)
+def front_model(n_segments: int = 1, printable: bool = False):
+    """front.csv as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.front_csv_text`),
+    one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
+    graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
+    printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
+    from fin_designer.optimize.evaluation import FIELDS
+    from fin_designer.optimize.state import MAX_SCALE
+    from fin_designer.robot import MAX_SEGMENTS
+
+    whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
+             "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
+    fields: list[tuple] = []
+    for name in ("id", "replicate", "generation"):
+        fields.append((name, list[whole[name]], None))
+    for name in GENE_NAMES:
+        fields.append((name, list[_gene_type(name)]))
+    n = int(n_segments)
+    if not 1 <= n <= MAX_SEGMENTS:
+        raise ValueError(f"n_segments must be 1-{MAX_SEGMENTS}")
+    for name in graded_columns(n) if n >= 2 else ():
+        if name.startswith("core_layers_"):
+            if printable:
+                fields.append((name, list[whole["core_layers"]]))
+        else:
+            fields.append((name, list[_gene_type("modulus_Pa" if name.startswith("modulus_") else "damping_ratio")]))
+    fields.append(("core_layers", list[whole["core_layers"]], None) if not (printable and n >= 2)
+                  else ("core_layers", list[whole["core_layers"]]))
+    for name in FIELDS:
+        fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
+                      else (name, list[_result_type(name)]))
+    fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
+    return msgspec.defstruct(f"FrontCsv{n}{'p' if printable else ''}", fields, bases=(Section,))
+
+
+def _graded_shape(path, header: list[str]) -> tuple[int, bool]:
+    """(N, printable) of a header: N = 1 for a uniform fin; a graded header must carry the columns
+    of segments 2..N, every one of them (:func:`graded_columns`)."""
+    from fin_designer.robot import MAX_SEGMENTS
+
+    seg = [int(next(g for g in m.groups() if g)) for h in header if (m := _GRADED.match(h))]
+    if not seg:
+        return 1, False
+    n = max(seg)
+    if not 2 <= n <= MAX_SEGMENTS or min(seg) < 2:
+        raise DataFileError(path, f"graded columns name segment {n if n > MAX_SEGMENTS else min(seg)}: segments "
+                                  f"are 2-{MAX_SEGMENTS}; rewrite it with `fin-designer front STUDY`")
+    printable = any(h.startswith("core_layers_") for h in header)
+    expected = [c for c in graded_columns(n) if printable or not c.startswith("core_layers_")]
+    absent = [c for c in expected if c not in header]
+    if absent:
+        raise DataFileError(path, f"a graded front of {n} segments lacks column(s) {', '.join(absent)} (segments "
+                                  "2..N are written together); rewrite it with `fin-designer front STUDY`")
+    return n, printable
+
+
+def _cell_problem(model, name: str, value) -> str:
+    """The schema's one line for one bad cell (its unit and range), from a one-column model."""
+    tp = typing.get_args(typing.get_type_hints(model, include_extras=True)[name])[0]
+    cell = msgspec.defstruct("Cell", [(name, tp)], bases=(Section,))
+    try:
+        msgspec.convert({name: value}, cell, strict=True)
+    except msgspec.ValidationError as exc:
+        return describe(str(exc), cell, {name: value})
+    return f"{name}: {value!r} is not allowed"
+
+
+def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
+    """front.csv -> ({column: float array}, column names in file order), through :func:`front_model`.
+
+    Columns are found by name, in any order. A missing required column, an unknown column (with a
+    did-you-mean; a user's own column is kept when prefixed ``note_``, unchecked, non-numbers as
+    NaN), a repeated one, a non-number, a fraction in a whole-number column or a value outside its
+    column's plausible range (a flipped exponent: efficiency 5.7e182) is one DataFileError calling
+    the file damaged, with the fix: rewrite it with ``fin-designer front STUDY``.
     """
+    fix = "rewrite it with `fin-designer front STUDY`"
     rows = list(csv.reader(line for line in read_text(path, "front CSV").splitlines() if not line.startswith("#")))
     if not rows:
-        raise DataFileError(path, "empty file; write it with `fin-designer front STUDY`")
+        raise DataFileError(path, f"empty file; {fix}")
     header = [h.strip() for h in rows[0]]
-    missing = [c for c in REQUIRED if c not in header]
-    if missing:
-        raise DataFileError(path, f"lacks column(s) {', '.join(missing)}; rewrite it with `fin-designer front STUDY`")
     if len(set(header)) != len(header):
-        raise DataFileError(path, "a column name appears twice; rewrite it with `fin-designer front STUDY`")
+        raise DataFileError(path, f"a column name appears twice; {fix}")
+    n_seg, printable = _graded_shape(path, header)
+    model = front_model(n_seg, printable)
+    declared = list(model.__struct_fields__)
+    notes = {h for h in header if h.startswith(NOTE_PREFIXES)}
+    unknown = [h for h in header if h not in declared and h not in notes]
+    close = {h: difflib.get_close_matches(h, declared, n=1, cutoff=0.6) for h in unknown}
+    missing = [c for c in REQUIRED if c not in header]
+    for h in sorted(unknown, key=lambda h: not close[h]) if unknown else ():  # a misspelling first, then absence
+        if not close[h] and missing:
+            break
+        hint = f"did you mean '{close[h][0]}'?" if close[h] else "a front.csv holds only the columns `fin-designer front` writes"
+        raise DataFileError(path, f"unknown column '{h}'; {hint} (prefix a column of your own with note_ to keep "
+                                  f"it; otherwise {fix})", column=h)
+    if missing:
+        raise DataFileError(path, f"lacks column(s) {', '.join(missing)}; {fix}")
     values = np.full((len(rows) - 1, len(header)), math.nan)
     for i, row in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise DataFileError(path, f"has {len(row)} fields, the header {len(header)}; rewrite the file",
-                                row=i + 2)
+            raise DataFileError(path, f"has {len(row)} fields, the header {len(header)}; {fix}", row=i + 2)
         for j, cell in enumerate(row):
             try:
                 values[i, j] = _float(cell)
             except ValueError:
-                raise DataFileError(path, f"{cell!r} is not a number", row=i + 2, column=header[j]) from None
+                if header[j] in notes:
+                    continue
+                raise DataFileError(path, f"{cell!r} is not a number; {fix}", row=i + 2, column=header[j]) from None
     if len(values) == 0:
         raise DataFileError(path, "has no designs; the study has no feasible design yet")
-    from fin_designer.optimize.store import implausible
-
-    for j, h in enumerate(header):  # as the store's own reads: a flipped exponent is damage, not a result
-        i = implausible(h, values[:, j])
-        if i is not None:
-            raise DataFileError(path, f"{values[i, j]:.3g} is not a value a swim can give; the file is damaged: "
-                                      "rewrite it with `fin-designer front STUDY`", row=i + 2, column=h)
+    data = {}
+    for j, h in enumerate(header):
+        if h in notes:
+            continue
+        col = values[:, j]
+        if h in _WHOLE or h.startswith("core_layers_"):
+            data[h] = [int(v) if math.isfinite(v) and v == int(v) else v for v in col.tolist()]
+        elif h in GENE_NAMES or _GRADED.match(h):
+            data[h] = col.tolist()
+        else:
+            data[h] = [None if math.isnan(v) else v for v in col.tolist()]
+    try:
+        msgspec.convert(data, model, strict=True)
+    except msgspec.ValidationError as exc:
+        where = re.search(r"at `\$\.(?P<col>[^\[`]+)\[(?P<i>\d+)\]`", str(exc))
+        if where is None:
+            text = describe(str(exc), model, data)
+            raise DataFileError(path, (f"lacks column {text[8:]}" if text.startswith("missing ") else text)
+                                + f"; {fix}") from None
+        name, i = where.group("col"), int(where.group("i"))
+        raise DataFileError(path, f"{_cell_problem(model, name, data[name][i])}: not a value a study writes; the "
+                                  f"file is damaged: {fix}", row=i + 2, column=name) from None
     return {h: values[:, j] for j, h in enumerate(header)}, tuple(header)
 
 
