@@ -191,10 +191,35 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def recover_set_aside(final: Path, old: Path) -> None:
+    """Finish the swap of a process killed between setting ``final`` aside as ``old``
+    (``.NAME.old-PID``) and committing, never losing data:
+
+    - ``final`` absent: the new content never landed (a directory was moved aside, or a rollback
+      was cut short): ``old`` is the only copy, and is put back as ``final``;
+    - ``final`` present: the new content landed (or, for a file, ``old`` is a second link to the
+      very same file): ``old`` is superseded and removed, after the files of the user's in an old
+      directory (not listed in its fin-designer marker) are moved into the new one, as a commit
+      does. When one cannot be moved, ``old`` is kept.
+    """
+    if not os.path.lexists(final):
+        os.replace(old, final)
+        return
+    if old.is_dir() and not old.is_symlink():
+        if not (final.is_dir() and not final.is_symlink()):
+            return  # a directory replaced by a file: not a swap this module makes; keep it
+        from fin_designer.ownership import carry_over
+
+        carry_over(old, final)  # raises OSError when a file cannot be moved: old is kept
+    _remove(old)
+
+
 def remove_stale_temporaries(final: str | os.PathLike) -> list[Path]:
-    """Delete temporaries of ``final`` (``.NAME.PID.XXXX.tmp`` files or directories, and the
-    ``.NAME.old-PID`` a swap sets aside) whose process no longer runs; returns what was removed.
-    Temporaries of a running process are kept, so two commands writing beside each other are safe."""
+    """Delete temporaries of ``final`` (``.NAME.PID.XXXX.tmp`` files or directories) whose process
+    no longer runs, and recover a ``.NAME.old-PID`` a dead process's swap set aside
+    (:func:`recover_set_aside`: put back when the new ``final`` never landed, else removed);
+    returns what was removed or put back. Temporaries of a running process are kept, so two
+    commands writing side by side are safe."""
     final = Path(final)
     removed = []
     try:
@@ -221,6 +246,11 @@ def remove_stale_temporaries(final: str | os.PathLike) -> list[Path]:
         else:
             continue
         if not stale:
+            continue
+        if old:
+            with contextlib.suppress(OSError):
+                recover_set_aside(final, entry)
+                removed.append(entry)
             continue
         with contextlib.suppress(OSError):
             if entry.is_dir() and not entry.is_symlink():

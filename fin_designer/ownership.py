@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fin_designer.errors import ExportError
+from fin_designer.fileio import remove_stale_temporaries
 
 #: The marker file inside every directory fin-designer makes: ``kind = "NAME"`` and its files.
 MARKER = ".fin-designer.toml"
@@ -245,6 +246,7 @@ class Outputs:
         when known, for the byte-identical case). Returns the path."""
         path = check_name_length(path, flag)
         self._input_clash(path, flag)
+        remove_stale_temporaries(path)  # a killed run's swap finished first
         try:
             exists = path.exists() or path.is_symlink()
         except OSError:
@@ -265,6 +267,7 @@ class Outputs:
         marked as that kind (``legacy``: recognises one made by a version before the marker)."""
         path = check_name_length(path, flag)
         self._input_clash(path, flag)
+        remove_stale_temporaries(path)  # a killed run's swap finished first
         try:
             is_dir = path.is_dir()
             exists = is_dir or path.exists()

@@ -99,3 +99,71 @@ def test_export_all_with_a_name_too_long_in_bytes_writes_nothing(in_tmp_root, ru
     assert code == 1 and "(300 bytes in UTF-8); use at most 100 bytes" in err
     assert not (in_tmp_root / "ex").exists() or not list((in_tmp_root / "ex").iterdir())
     shutil.rmtree(in_tmp_root / "ex", ignore_errors=True)
+
+
+# -- kill -9 mid-transaction: the next writing command finishes the swap ---------------------------
+def _dead_pid() -> int:
+    """The pid of a real process that has exited (free: no process has it)."""
+    import subprocess
+    import sys
+
+    return int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                              text=True, check=True).stdout)
+
+
+EXPORT = ("export", "--length", "10", "--height", "3", "--modulus", "0.8", "--no-step", "--name", "Mine",
+          "--out", "ex")
+
+
+def test_a_killed_swap_is_finished_by_the_next_run_without_losing_data(in_tmp_root, run_cli):
+    """A run killed with SIGKILL leaves ``.NAME.old-PID`` (the replaced output, set aside). The next
+    run of a writing command puts it back when the new output never landed, and otherwise removes
+    it after moving the user's files of an old directory into the new one; a live process's is kept."""
+    import os
+
+    from fin_designer.fileio import atomic_write_text, remove_stale_temporaries
+    from fin_designer.ownership import FRONT_CSV, Outputs
+
+    assert run_cli(*EXPORT)[0] == 0
+    ex, dead = in_tmp_root / "ex", _dead_pid()
+    built = sorted(p.name for p in (ex / "Mine").iterdir())
+    (ex / "Mine" / "notes.txt").write_text("my notes")
+
+    # killed after the old export was moved aside, before the new one landed: only the backup holds
+    # the user's notes; the next export puts it back, then rebuilds it keeping the notes
+    os.replace(ex / "Mine", ex / f".Mine.old-{dead}")
+    assert run_cli(*EXPORT)[0] == 0
+    assert sorted(os.listdir(ex)) == ["Mine"]
+    assert (ex / "Mine" / "notes.txt").read_text() == "my notes"
+    assert sorted(p.name for p in (ex / "Mine").iterdir()) == sorted([*built, "notes.txt"])
+
+    # killed after the new export landed, before the commit moved the user's files over: they are
+    # moved into the new one, and the superseded backup goes
+    old = ex / f".Mine.old-{dead}"
+    shutil.copytree(ex / "Mine", old)
+    (ex / "Mine" / "notes.txt").unlink()
+    (old / "photo.jpg").write_text("a photo")
+    assert run_cli(*EXPORT)[0] == 0
+    assert sorted(os.listdir(ex)) == ["Mine"]
+    assert (ex / "Mine" / "notes.txt").read_text() == "my notes" and (ex / "Mine" / "photo.jpg").exists()
+
+    # a file: set aside as a second link, then replaced; killed with the new file in place, the
+    # backup is superseded and removed by the next write of that file
+    f = in_tmp_root / "front.csv"
+    f.write_text("new,content\n")
+    (in_tmp_root / f".front.csv.old-{dead}").write_text("old,content\n")
+    atomic_write_text(f, "newer,content\n")
+    assert sorted(p.name for p in in_tmp_root.glob("*front.csv*")) == ["front.csv"]
+
+    # a rollback cut short (the new file removed, the old not yet back): the check of the next run
+    # sees the user's file put back, and refuses to replace it
+    f.unlink()
+    (in_tmp_root / f".front.csv.old-{dead}").write_text("the user's table\n")
+    with pytest.raises(Exception, match="exists and is not a front.csv written by fin-designer"):
+        Outputs().file(f, FRONT_CSV)
+    assert f.read_text() == "the user's table\n" and not (in_tmp_root / f".front.csv.old-{dead}").exists()
+
+    # a running process's backup is its own, mid-swap: kept
+    live = in_tmp_root / f".front.csv.old-{os.getppid()}"
+    live.write_text("in use")
+    assert remove_stale_temporaries(f) == [] and live.read_text() == "in use"
