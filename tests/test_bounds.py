@@ -58,7 +58,16 @@ CASES = {
     "simulate --plot name bytes": (lambda r: ("simulate", *SIX, "--plot", LONG + ".png"), r"is 244 bytes"),
     "report --out name bytes": (lambda r: ("report", "studies/paper", "--out", LONG + ".html"), r"is 245 bytes"),
     "export --name bytes": (lambda r: (*EXPORT, "--name", "鱼" * 34), r"\(102 bytes in UTF-8\); use at most 100"),
+    # beyond the filesystem's 255 bytes (a stat of the name itself fails): still counted first
+    "simulate --designs --out over 255 bytes": (lambda r: ("simulate", "--designs", _designs(r), "--out", "x" * 300 + ".csv"),
+                                                r"is 304 bytes; file names may"),
 }
+
+
+def _designs(root) -> str:
+    (root / "in.csv").write_text("amplitude_rad,frequency_Hz,length_cm,height_cm,modulus_GPa,damping_ratio\n"
+                                 "0.36,1.68,9.8,3.1,0.5,0.03\n")
+    return "in.csv"
 
 
 @pytest.mark.parametrize("name", list(CASES))

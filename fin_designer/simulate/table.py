@@ -111,14 +111,13 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     from fin_designer.simulate import swim_batch
 
     header, rows, genes = read_designs(designs_csv)
-    if out_csv is not None and Path(out_csv).is_dir():  # say so before simulating a long table
+    if out_csv is not None:  # say so before simulating a long table (the name's length first)
         from fin_designer.errors import ExportError
-
-        raise ExportError(f"cannot write {out_csv}: it is a directory; give a file name")
-    if out_csv is not None:
         from fin_designer.ownership import SIMULATED_TABLE, Outputs
 
         Outputs((designs_csv, *inputs), force).file(out_csv, SIMULATED_TABLE)
+        if Path(out_csv).is_dir():
+            raise ExportError(f"cannot write {out_csv}: it is a directory; give a file name")
     parts = []
     with progress(len(genes), "simulate", enabled=show_progress if len(genes) > CHUNK else False,
                   unit="design") as bar:
