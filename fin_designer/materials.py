@@ -11,7 +11,6 @@ files") says what is known and what is [unverified].
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -27,22 +26,23 @@ ROLES = ("core", "skin")
 _COLOR = re.compile(r"^#[0-9A-Fa-f]{6}$")
 
 
-def _positive(owner: str, name: str, value) -> float:
+def _through_schema(obj, model, owner: str) -> None:
+    """Check and normalise every field of a Material/Printer through its file's schema
+    (:class:`MaterialFile`, :class:`PrinterFile`): the one behaviour of a file and of a programmatic
+    construction (types strict, numbers within their plausible ranges, lists as tuples)."""
+    import msgspec
+
+    from fin_designer.schema import describe
+
+    data = {f.name: getattr(obj, f.name) for f in fields(obj)}
+    data = {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items() if v is not None}
     try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{owner} {name} must be a number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"{owner} {name} must be a positive finite number, got {value}")
-    return value
-
-
-def _positive_tuple(owner: str, name: str, value, length: int | None = None) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise InputError(f"{owner} {name} must be a list of numbers, got {value!r}")
-    if length is not None and len(value) != length:
-        raise InputError(f"{owner} {name} must have {length} numbers, got {len(value)}")
-    return tuple(_positive(owner, name, v) for v in value)
+        checked = msgspec.convert({"schema": "", **data}, model, strict=True)
+    except msgspec.ValidationError as exc:
+        raise InputError(f"{owner} {describe(str(exc), model, data)}") from None
+    for f in fields(obj):
+        if f.name != "sources":
+            object.__setattr__(obj, f.name, getattr(checked, f.name))
 
 
 def _check_sources(owner: str, obj, sources: dict) -> dict[str, str]:
@@ -101,19 +101,12 @@ class Material:
             raise InputError(f"{owner} display_color must look like \"#RRGGBB\", got {self.display_color!r}")
         if self.role not in ROLES:
             raise InputError(f"{owner} role must be one of {', '.join(ROLES)}, got {self.role!r}")
+        _through_schema(self, MaterialFile, owner)
         object.__setattr__(self, "display_color", self.display_color.upper())
-        object.__setattr__(self, "density_kg_m3", _positive(owner, "density_kg_m3", self.density_kg_m3))
-        if self.youngs_modulus_Pa is not None:
-            object.__setattr__(self, "youngs_modulus_Pa", _positive(owner, "youngs_modulus_Pa", self.youngs_modulus_Pa))
-        if self.loss_factor is not None:
-            object.__setattr__(self, "loss_factor", _positive(owner, "loss_factor", self.loss_factor))
         for name in ("youngs_modulus_range_Pa", "shore_a_hardness", "loss_factor_range", "laminate_damping_ratio_range"):
             value = getattr(self, name)
-            if value is not None:
-                value = _positive_tuple(owner, name, value, 2)
-                if value[0] > value[1]:
-                    raise InputError(f"{owner} {name} must be [low, high], got {list(value)}")
-                object.__setattr__(self, name, value)
+            if value is not None and value[0] > value[1]:
+                raise InputError(f"{owner} {name} must be [low, high], got {list(value)}")
         zr = self.laminate_damping_ratio_range
         if zr is not None and not zr[1] < 1:
             raise InputError(f"{owner} laminate_damping_ratio_range must lie in (0, 1), got {list(zr)}")
@@ -174,25 +167,11 @@ class Printer:
         owner = f"printer {self.name!r}"
         if not self.name:
             raise InputError("printer name must not be empty")
-        for name in ("layer_pitch_m", "fine_layer_pitch_m", "min_feature_m", "accuracy_m", "dimension_step_m"):
-            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
-        object.__setattr__(self, "tray_size_m", _positive_tuple(owner, "tray_size_m", self.tray_size_m, 3))
-        for name in ("plane_accuracy_m", "layer_accuracy_m"):
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
-        if self.accuracy_range_m is not None:
-            object.__setattr__(self, "accuracy_range_m",
-                               _positive_tuple(owner, "accuracy_range_m", self.accuracy_range_m, 2))
-        if isinstance(self.min_skin_layers, bool) or not isinstance(self.min_skin_layers, int) \
-                or self.min_skin_layers < 1:
-            raise InputError(f"{owner} min_skin_layers must be a whole number of layers >= 1, "
-                             f"got {self.min_skin_layers!r}")
+        _through_schema(self, PrinterFile, owner)
         for name in ("skin_material", "core_material"):
             value = getattr(self, name)
             if not isinstance(value, str) or not value.strip():
                 raise InputError(f"{owner} {name} must name a material file in materials/, got {value!r}")
-        if not isinstance(self.odd_cores, bool):
-            raise InputError(f"{owner} odd_cores must be true or false, got {self.odd_cores!r}")
         if self.skin_material == self.core_material:
             raise InputError(f"{owner} skin_material and core_material are both {self.skin_material!r}; "
                              f"the laminate needs a flexible skin and a rigid core")

@@ -186,6 +186,9 @@ def describe(message: str, model, data) -> str:
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
             return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
+        if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
+            n = rest.split()[2].rstrip(",")
+            return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"
         bound = rest.split(" ", 1)  # a broken constraint ("<= 50"): the plausible range and its unit
         limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound[0], bound[0])
         unit = (meta.extra or {}).get("unit", "") if meta is not None else ""

@@ -68,7 +68,7 @@ def test_bad_values_are_refused(in_tmp_root):
     with pytest.raises(ValueError, match="core_material must name a material"):
         Printer(**{**good, "core_material": ""})
     for bad in (0, 2.5, True, "3"):
-        with pytest.raises(ValueError, match="min_skin_layers must be a whole number"):
+        with pytest.raises(ValueError, match="min_skin_layers must be (a whole number|at least 1)"):
             Printer(**{**good, "min_skin_layers": bad})
     path = in_tmp_root / "materials" / "connex350.toml"
     path.write_text(path.read_text().replace('schema = "fin-designer/printer@1"', 'schema = "x"'))
