@@ -125,18 +125,9 @@ def test_batch_and_single_swim_agree_on_graded_fins():
 @pytest.mark.parametrize("row", [STIFF_ROOT, SOFT_ROOT], ids=["stiff-root-soft-tip", "soft-root-stiff-tip"])
 def test_graded_fast_path_matches_reference(row):
     """Tolerances of tests/test_simulate_reference.py::test_fast_path_matches_reference."""
-    design = FinDesign.from_genes(row)
-    fast = swim(design, ROBOT)
-    ref = swim(design, ROBOT, REF, method="reference")
-    assert fast.valid and ref.valid, (fast.failure, ref.failure)
-    assert fast.speed_m_s == pytest.approx(ref.speed_m_s, rel=5e-3)
-    assert fast.efficiency == pytest.approx(ref.efficiency, abs=5e-3)
-    assert fast.power_W == pytest.approx(ref.power_W, rel=2e-2, abs=1e-8)
-    assert fast.froude_efficiency == pytest.approx(ref.froude_efficiency, abs=5e-3)
-    assert fast.fin_power_W == pytest.approx(ref.fin_power_W, rel=2e-2)
-    assert fast.peak_torque_N_m == pytest.approx(ref.peak_torque_N_m, rel=2e-2)
-    assert fast.window_speed_change == pytest.approx(ref.window_speed_change, abs=5e-3)
-    assert fast.heading_drift_rad == pytest.approx(ref.heading_drift_rad, abs=5e-3)
+    from test_simulate_reference import assert_fast_matches_reference
+
+    assert_fast_matches_reference(FinDesign.from_genes(row), ROBOT)
 
 
 # ------------------------------------------------------------------ closed form

@@ -28,12 +28,11 @@ CORNERS = {
 }
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", list(CORNERS))
-def test_fast_path_matches_reference(name):
-    design = FinDesign.from_genes(CORNERS[name])
-    fast = swim(design, ROBOT)
-    ref = swim(design, ROBOT, REF, method="reference")
+def assert_fast_matches_reference(design, robot=None):
+    """The fast path against the Radau reference on one design, to the tolerances of the corners."""
+    robot = ROBOT if robot is None else robot
+    fast = swim(design, robot)
+    ref = swim(design, robot, REF, method="reference")
     assert fast.valid and ref.valid, (fast.failure, ref.failure)
     assert fast.speed_m_s == pytest.approx(ref.speed_m_s, rel=5e-3)
     assert fast.efficiency == pytest.approx(ref.efficiency, abs=5e-3)
@@ -45,6 +44,12 @@ def test_fast_path_matches_reference(name):
     assert fast.peak_torque_N_m == pytest.approx(ref.peak_torque_N_m, rel=2e-2)
     assert fast.window_speed_change == pytest.approx(ref.window_speed_change, abs=5e-3)
     assert fast.heading_drift_rad == pytest.approx(ref.heading_drift_rad, abs=5e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(CORNERS))
+def test_fast_path_matches_reference(name):
+    assert_fast_matches_reference(FinDesign.from_genes(CORNERS[name]))
 
 
 def test_halving_the_step_changes_speed_by_less_than_half_a_percent():
