@@ -20,6 +20,11 @@ TOML, SI units in every key::
     [solutions.part]                   # the printed part (optional): its core
     core_layers = 16                    # the genes' modulus and damping are this core's calibrated E, zeta
     designed_modulus_Pa = 1.3e8         # only when the study's design gene differed from the printed core
+    segment_core_layers = [16, 14, 12, 12, 10]  # a graded fin: each segment's core, root first
+
+A graded fin (docs/model.md "Graded fins") adds, beside the six genes, the moduli and damping
+ratios of segments 2..N (``modulus_2_Pa .. modulus_N_Pa, damping_ratio_2 .. damping_ratio_N``,
+:func:`fin_designer.design.graded_gene_names`): all of them or none.
     [solutions.robustness]             # optional: the fin over its tolerance samples (fin_designer/robustness.py)
     samples = 100
     invalid_fraction = 0.0
@@ -37,7 +42,7 @@ from pathlib import Path
 from fin_designer import paths
 import msgspec
 
-from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
+from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign, graded_gene_names
 from fin_designer.errors import DataFileError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
@@ -137,6 +142,7 @@ class _Part(Section):
     core_layers: count(ge=1, le=10000) | None = None
     designed_modulus_Pa: quantity("Pa", gt=0.0, le=1e12) | None = None
     designed_damping_ratio: quantity("", gt=0.0, le=10.0) | None = None
+    segment_core_layers: list[count(ge=1, le=10000)] | None = None  #: a graded fin's cores, root first
 
 
 def _gene(i: int):
@@ -145,11 +151,23 @@ def _gene(i: int):
     return quantity(DISPLAY_UNITS[GENE_NAMES[i]].unit and "SI", ge=0.0, le=10.0 * float(GENE_UPPER[i]))
 
 
+#: The most segments a graded fin in a solutions file may have (the robot's limit).
+MAX_FILE_SEGMENTS = 50
+#: The graded genes a solutions file may carry (segments 2..MAX_FILE_SEGMENTS), SI.
+_GRADED_KEYS = graded_gene_names(MAX_FILE_SEGMENTS)
+
+
+def _graded_field(name: str):
+    j = GENE_NAMES.index("modulus_Pa" if name.startswith("modulus_") else "damping_ratio")
+    return (name, _gene(j) | None, None)
+
+
 #: One ``[[solutions]]`` entry (:mod:`fin_designer.schema`): its name, the six genes, and the open
 #: table of what was predicted (metric name -> SI number; metrics may be added freely). A new
 #: per-fin table is one more field here (e.g. ``part: _Part | None = None``).
 SolutionEntry = msgspec.defstruct(
     "SolutionEntry", [("name", str), *[(g, _gene(i)) for i, g in enumerate(GENE_NAMES)],
+                      *[_graded_field(k) for k in _GRADED_KEYS],
                       ("predicted", dict[str, float], {}), ("part", _Part | None, None),
                       ("robustness", dict[str, float], {})], bases=(Section,), kw_only=True)
 
@@ -176,8 +194,9 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     seen = set()
     for i, row in enumerate(parsed.solutions, 1):
         try:
-            design = FinDesign(**{g: getattr(row, g) for g in GENE_NAMES})
+            design = _design_of(row)
             part = {} if row.part is None else {k: v for k, v in msgspec.structs.asdict(row.part).items() if v is not None}
+            _check_part(design, part)
             rob = {k: (int(v) if k in ("samples", "seed") else float(v)) for k, v in row.robustness.items()}
             sol = NamedSolution(row.name, design, dict(row.predicted), part=part, robustness=rob)
         except (InputError, TypeError, ValueError) as exc:
@@ -189,6 +208,51 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     result = SolutionSet(tuple(out), str(data.get("source", "")), path, why)
     check_against_study(result)
     return result
+
+
+def _segment_of(key: str) -> int:
+    """``modulus_3_Pa`` and ``damping_ratio_3`` -> 3."""
+    return int(key.split("_")[1] if key.startswith("modulus_") else key.split("_")[2])
+
+
+def _design_of(row) -> FinDesign:
+    """A ``[[solutions]]`` entry's design: uniform, or graded when it carries the graded genes,
+    all of them for one N (else one line naming what is missing or extra)."""
+    base = {g: getattr(row, g) for g in GENE_NAMES}
+    graded = {k: getattr(row, k) for k in _GRADED_KEYS if getattr(row, k) is not None}
+    if not graded:
+        return FinDesign(**base)
+    moduli = sorted(_segment_of(k) for k in graded if k.startswith("modulus_"))
+    zetas = sorted(_segment_of(k) for k in graded if k.startswith("damping_"))
+    n = max(moduli + zetas)
+    need = graded_gene_names(n)
+    missing = [k for k in need if k not in graded]
+    if missing:
+        # a stray key of one segment more than the complete set: say which fin the rest describe
+        hint = ""
+        if n > 2 and set(graded_gene_names(n - 1)) <= set(graded):
+            stray = [k for k in graded if _segment_of(k) == n]
+            hint = f"; did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
+        raise InputError(f"a graded fin of {n} segments needs modulus_2_Pa..modulus_{n}_Pa and "
+                         f"damping_ratio_2..damping_ratio_{n} (all or none); missing {', '.join(missing)}{hint}")
+    return FinDesign.from_dict({**base, **graded})
+
+
+def _check_part(design: FinDesign, part: dict) -> None:
+    """``segment_core_layers``: one whole layer count per segment of a graded fin, the first one
+    ``core_layers`` when both are given."""
+    cores = part.get("segment_core_layers")
+    if cores is None:
+        return
+    if not design.graded:
+        raise InputError("[solutions.part] segment_core_layers is for a graded fin; this fin has no modulus_2_Pa.. "
+                         "(did you mean core_layers?)")
+    n = len(design.segment_moduli_Pa)
+    if len(cores) != n:
+        raise InputError(f"[solutions.part] segment_core_layers has {len(cores)} entries; the fin has {n} segments")
+    if "core_layers" in part and part["core_layers"] != cores[0]:
+        raise InputError(f"[solutions.part] core_layers {part['core_layers']} must be segment 1's core, "
+                         f"segment_core_layers[0] = {cores[0]}")
 
 
 def study_of(solutions: SolutionSet) -> Path | None:

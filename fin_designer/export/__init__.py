@@ -27,10 +27,10 @@ from fin_designer.geometry import (
     Planform,
     build_solid,
     layout,
-    layup_from_calibration,
     load_mount,
     validate_solid,
 )
+from fin_designer.geometry.composite import fin_layup
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.solutions import NamedSolution
 
@@ -122,7 +122,15 @@ def _printed_design(solution: NamedSolution, layup):
 
     d = solution.design
     zeta = d.damping_ratio if layup.damping_ratio is None else float(layup.damping_ratio)
-    return replace(d, modulus_Pa=float(layup.modulus_achieved_Pa), damping_ratio=zeta)
+    if not d.graded:
+        return replace(d, modulus_Pa=float(layup.modulus_achieved_Pa), damping_ratio=zeta)
+    # a graded fin: every segment's calibrated E (and zeta, with ring-down data) of its own step
+    steps = layup.segment_layups()
+    moduli = tuple(float(s.modulus_achieved_Pa) for s in steps)
+    zetas = tuple(z if s.damping_ratio is None else float(s.damping_ratio)
+                  for s, z in zip(steps, d.segment_damping_ratios))
+    return replace(d, modulus_Pa=moduli[0], damping_ratio=zetas[0], segment_moduli_Pa=moduli,
+                   segment_damping_ratios=zetas)
 
 
 def _swim_numbers(design, robot) -> dict:
@@ -193,8 +201,8 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     solution, not_given = _with_calibrated_damping(solution, cal, printer, not_given)
     predict = predict and not not_given
     try:
-        layup = layup_from_calibration(solution.design, robot, cal, printer)
-    except CalibrationError as exc:
+        layup = fin_layup(solution.design, robot, cal, printer, solution.part)
+    except (CalibrationError, GeometryError) as exc:
         raise type(exc)(f"{solution.name}: {exc}") from None
     if notes:
         from dataclasses import replace
@@ -274,6 +282,10 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
             "modulus_achieved_GPa": f"{plan.layup.modulus_achieved_Pa / 1e9:.4f}", "printer": plan.printer.name,
             "calibration": plan.calibration_info["path"], "calibration_sha256": plan.calibration_info["sha256"],
             "calibration_synthetic": "true" if plan.calibration_info["synthetic"] else "false"}
+    if plan.layup.graded:  # the stepped core, root first
+        meta["segment_core_layers"] = ",".join(str(n) for n in plan.layup.segment_core_layers)
+        meta["segment_modulus_achieved_GPa"] = ",".join(f"{s.modulus_achieved_Pa / 1e9:.4f}"
+                                                        for s in plan.layup.segment_layups())
     files["3mf"] = threemf.write_3mf(tmp / f"{name}.3mf", plan.solid, colors, name, meta)
     checks["3mf"] = _check_3mf(files["3mf"], plan)
     for material in plan.solid.materials():
@@ -290,7 +302,9 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
     files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, colors,
                                      f"{name}: {plan.solution.design.length_m * 100:.1f} x "
                                      f"{plan.solution.design.height_m * 100:.1f} cm, "
-                                     f"E {plan.layup.modulus_achieved_Pa / 1e9:.3f} GPa")
+                                     + (f"E {plan.layup.modulus_achieved_Pa / 1e9:.3f} GPa" if not plan.layup.graded else
+                                        "graded, E " + "/".join(f"{s.modulus_achieved_Pa / 1e9:.3f}"
+                                                                for s in plan.layup.segment_layups()) + " GPa"))
     sheet = build_sheet(solution=plan.solution, solution_source=solution_source, not_given=tuple(not_given),
                         predicted=plan.predicted, layup=plan.layup, outline=plan.outline, solid=plan.solid,
                         materials=plan.materials, roles=plan.roles, printer=plan.printer,

@@ -11,6 +11,13 @@ happens here, once, and every coordinate is rounded to :data:`MM_DECIMALS` decim
 millimetre (1 pm) so float noise from the SI conversion (0.13 m -> 129.99999999999997 mm) never
 reaches a file. Materials come from the printer by role (``{"skin": name, "core": name}``):
 nothing here names a material.
+
+A graded fin (:class:`~fin_designer.geometry.composite.GradedLayup`) has stepped bodies: the
+outline is cut into N bands at the segment joints x = root + i L / N (:func:`clip_band`, which
+computes each cut point from the original outline edge, so the two bands either side of a joint
+share bit-identical vertices), each band is extruded between its own segment's interface
+heights, and each layer body is the union of its N slabs. The three stepped bodies tile the
+plate: at every x their z ranges are 0..s_b, s_b..s_b + t, s_b + t..h of that segment.
 """
 
 from __future__ import annotations
@@ -117,8 +124,76 @@ def _slab(polygons_mm: list[np.ndarray], z_lo_mm: float, z_hi_mm: float) -> m3.M
     return solid
 
 
+def _cut(p, q, x_mm: float) -> tuple[float, float]:
+    """Where the edge p-q crosses x = x_mm, computed from its endpoints in a fixed order, so the
+    bands either side of a joint get the same point."""
+    (x0, y0), (x1, y1) = sorted((tuple(p), tuple(q)))
+    return x_mm, float(np.round(y0 + (x_mm - x0) * (y1 - y0) / (x1 - x0), MM_DECIMALS)) + 0.0
+
+
+def clip_band(polygon_mm: np.ndarray, x_lo_mm: float, x_hi_mm: float) -> np.ndarray:
+    """The part of a convex CCW polygon with x_lo <= x <= x_hi, CCW (n, 2)."""
+    out: list[tuple[float, float]] = []
+    pts = np.asarray(polygon_mm, dtype=float)
+    for p, q in zip(pts, np.roll(pts, -1, axis=0)):
+        (px, py), (qx, qy) = p, q
+        if px == qx:  # a vertical edge: inside or outside as a whole
+            if x_lo_mm <= px <= x_hi_mm:
+                out += [(px, py), (qx, qy)]
+            continue
+        # the parametric range of the edge inside the band, and the boundary that bounds each end
+        ta, tb = (x_lo_mm - px) / (qx - px), (x_hi_mm - px) / (qx - px)
+        (t_first, x_first), (t_last, x_last) = sorted(((ta, x_lo_mm), (tb, x_hi_mm)))
+        if max(t_first, 0.0) > min(t_last, 1.0):
+            continue
+        out.append((px, py) if t_first <= 0.0 else _cut(p, q, x_first))
+        out.append((qx, qy) if t_last >= 1.0 else _cut(p, q, x_last))
+    keep = [pt for i, pt in enumerate(out) if pt != out[i - 1]] if out else []
+    return np.array(keep, dtype=float)
+
+
+def segment_edges_mm(outline: FinOutline, n_segments: int) -> tuple[float, ...]:
+    """The x of the segment joints and the fin's two ends, mm: root + i L / N, i = 0..N."""
+    x0, length = outline.fin_root_x_m, outline.planform.length_m
+    return tuple(to_mm(x0 + i * length / n_segments) for i in range(n_segments + 1))
+
+
+def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
+    """Area of the printed outline between two x, mm^2: d (x_hi - x_lo) where the band lies before
+    the rounded trailing-edge corners (closed form), else the shoelace area of the band of the SI
+    polygon (the corners are chord fans)."""
+    pl = outline.planform
+    corner_start_mm = to_mm(outline.fin_root_x_m + pl.length_m - pl.corner_radius_m)
+    if x_hi_mm <= corner_start_mm or pl.corner_radius_m == 0:
+        return (x_hi_mm - x_lo_mm) * pl.height_m * MM_PER_M
+    from fin_designer.geometry.outline import polygon_area
+
+    return polygon_area(clip_band(outline.fin_polygon_m * MM_PER_M, x_lo_mm, x_hi_mm))
+
+
+def _stepped_bodies(outline: FinOutline, layup: Layup, materials: dict[str, str]) -> list[Body]:
+    steps = layup.segment_layups()
+    edges = segment_edges_mm(outline, len(steps))
+    fin_mm = to_mm(outline.fin_polygon_m)
+    bands = [clip_band(fin_mm, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
+    areas = [band_area_mm2(outline, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
+    bodies = []
+    for k, (name, role) in enumerate(LAYER_ROLES):
+        slabs, expected = [], 0.0
+        for band, area, step in zip(bands, areas, steps):
+            z = [to_mm(v) for v in step.z_levels_m()]
+            slabs.append(_slab([band], z[k], z[k + 1]))
+            expected += float(area) * (z[k + 1] - z[k])
+        solid = m3.Manifold.batch_boolean(slabs, m3.OpType.Add)
+        if solid.status() != m3.Error.NoError or len(solid.decompose()) != 1:
+            raise GeometryError(f"the stepped {name} body is not one solid ({solid.status()})")
+        bodies.append(Body(name, materials[role], solid, expected, role))
+    return bodies
+
+
 def build_solid(outline: FinOutline, layup: Layup, materials: dict[str, str]) -> FinSolid:
-    """The three layer bodies (skin, core, skin) and, with a mount, the tab, in mm.
+    """The three layer bodies (skin, core, skin) and, with a mount, the tab, in mm (stepped
+    bodies for a graded layup, see the module docstring).
 
     materials : role -> material name, ``{"skin": ..., "core": ...}`` (the printer profile's
         ``skin_material`` and ``core_material``).
@@ -131,9 +206,12 @@ def build_solid(outline: FinOutline, layup: Layup, materials: dict[str, str]) ->
     # expected volumes come from the closed-form areas, not from the polygons, so validation
     # compares manifold3d's volume against an independent number
     area_mm2 = outline.planform.ideal_area_m2() * MM_PER_M**2
-    bodies = []
-    for (name, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:]):
-        bodies.append(Body(name, materials[role], _slab([fin_mm], lo, hi), area_mm2 * (hi - lo), role))
+    if getattr(layup, "graded", False):
+        bodies = _stepped_bodies(outline, layup, materials)
+    else:
+        bodies = []
+        for (name, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:]):
+            bodies.append(Body(name, materials[role], _slab([fin_mm], lo, hi), area_mm2 * (hi - lo), role))
     if outline.mount is not None:
         tab_polys = [to_mm(outline.tab_polygon_m)] + [to_mm(h) for h in outline.hole_polygons_m]
         tab_area = outline.mount.ideal_area_m2() * MM_PER_M**2

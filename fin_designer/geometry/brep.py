@@ -38,6 +38,24 @@ def _slab(outline: FinOutline, z_lo_mm: float, z_hi_mm: float) -> cq.Shape:
     return _fin_face_wire(outline, z_lo_mm).extrude(z_hi_mm - z_lo_mm).val()
 
 
+def _stepped(outline: FinOutline, layup: Layup, k: int) -> cq.Shape:
+    """Layer ``k`` (0 bottom skin, 1 core, 2 top skin) of a graded fin: each segment's band of the
+    outline slab between that segment's heights, fused at the joints."""
+    from fin_designer.geometry.bodies import segment_edges_mm
+
+    steps = layup.segment_layups()
+    edges = segment_edges_mm(outline, len(steps))
+    y0 = to_mm(float(outline.fin_polygon_m[:, 1].min()))
+    d = to_mm(outline.planform.height_m)
+    solid = None
+    for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
+        z = [to_mm(v) for v in step.z_levels_m()]
+        box = cq.Solid.makeBox(hi - lo, d + 2.0, z[k + 1] - z[k] + 2.0, cq.Vector(lo, y0 - 1.0, z[k] - 1.0))
+        piece = _slab(outline, z[k], z[k + 1]).intersect(box)
+        solid = piece if solid is None else solid.fuse(piece).clean()
+    return solid
+
+
 def _tab(outline: FinOutline, z_hi_mm: float) -> cq.Shape:
     tab = to_mm(outline.tab_polygon_m)
     solid = cq.Workplane("XY").polyline([tuple(p) for p in tab]).close().extrude(z_hi_mm).val()
@@ -68,7 +86,10 @@ def build_assembly(outline: FinOutline, layup: Layup, materials: dict[str, str],
     """
     z = [to_mm(v) for v in layup.z_levels_m()]
     assy = cq.Assembly(name=name)
-    parts = [(part, role, _slab(outline, lo, hi)) for (part, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:])]
+    if getattr(layup, "graded", False):
+        parts = [(part, role, _stepped(outline, layup, k)) for k, (part, role) in enumerate(LAYER_ROLES)]
+    else:
+        parts = [(part, role, _slab(outline, lo, hi)) for (part, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:])]
     if outline.mount is not None:
         parts.append(("mount_tab", TAB_ROLE, _tab(outline, z[3])))
     for part, role, shape in parts:
@@ -82,10 +103,42 @@ def expected_volumes_mm3(outline: FinOutline, layup: Layup) -> dict[str, float]:
     """Closed-form volume of each B-rep part (true arcs), mm^3."""
     z = [to_mm(v) for v in layup.z_levels_m()]
     a = outline.planform.smooth_area_m2() * MM_PER_M**2
+    if getattr(layup, "graded", False):
+        from fin_designer.geometry.bodies import segment_edges_mm
+
+        steps = layup.segment_layups()
+        edges = segment_edges_mm(outline, len(steps))
+        out = dict.fromkeys((part for part, _ in LAYER_ROLES), 0.0)
+        for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
+            zs = [to_mm(v) for v in step.z_levels_m()]
+            area = smooth_band_area_mm2(outline, lo, hi)
+            for k, (part, _) in enumerate(LAYER_ROLES):
+                out[part] += area * (zs[k + 1] - zs[k])
+        if outline.mount is not None:
+            out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * z[3]
+        return out
     out = {"skin_bottom": a * (z[1] - z[0]), "core": a * (z[2] - z[1]), "skin_top": a * (z[3] - z[2])}
     if outline.mount is not None:
         out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * z[3]
     return out
+
+
+def smooth_band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
+    """Area of the outline with true circular corners between two x, mm^2 (closed form): the band
+    of the L x d rectangle less, for each of the two corners of radius r centred at x_c = x_end - r,
+    the integral over the band of r - sqrt(r^2 - (x - x_c)^2) for x > x_c."""
+    pl = outline.planform
+    d, r = pl.height_m * MM_PER_M, pl.corner_radius_m * MM_PER_M
+    area = d * (x_hi_mm - x_lo_mm)
+    if r == 0:
+        return area
+    xc = (outline.fin_root_x_m + pl.length_m) * MM_PER_M - r
+
+    def primitive(u):  # integral of r - sqrt(r^2 - u^2) du from 0 to u
+        u = min(max(u, 0.0), r)
+        return r * u - 0.5 * (u * math.sqrt(max(r * r - u * u, 0.0)) + r * r * math.asin(u / r))
+
+    return area - 2.0 * (primitive(x_hi_mm - xc) - primitive(x_lo_mm - xc))
 
 
 def save_step(assy: cq.Assembly, path) -> None:

@@ -81,6 +81,9 @@ class Layup:
     skin_bottom_m: float = 0.0
     skin_top_m: float = 0.0
 
+    #: A uniform laminate (:class:`GradedLayup` overrides it).
+    graded = False
+
     def __post_init__(self):
         for name in ("skin_bottom_m", "skin_top_m"):
             if not getattr(self, name):
@@ -118,6 +121,10 @@ class Layup:
     def z_levels_m(self) -> tuple[float, float, float, float]:
         """Heights of the four layer interfaces from the tray: 0, bottom skin, + core, total (m)."""
         return (0.0, self.skin_bottom_m, self.skin_bottom_m + self.t_inner_m, self.total_thickness_m)
+
+    def segment_layups(self) -> tuple[Layup, ...]:
+        """The laminate of each of the N segments, root first (N times this one for a uniform fin)."""
+        return (self,) * self.n_segments
 
     def as_dict(self) -> dict:
         out = asdict(self)
@@ -226,7 +233,8 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
 DAMPING_TOL = 0.02
 
 
-def layup_from_calibration(design: FinDesign, robot: RobotProfile, calibration, printer=None) -> Layup:
+def layup_from_calibration(design: FinDesign, robot: RobotProfile, calibration, printer=None, *,
+                           core=None) -> Layup:
     """The layup the calibration prints for ``design`` on ``printer``.
 
     ``calibration`` is a :class:`fin_designer.calibration.Calibration`; its ``snap`` picks the
@@ -234,8 +242,11 @@ def layup_from_calibration(design: FinDesign, robot: RobotProfile, calibration, 
     raises :class:`~fin_designer.errors.OutOfRangeError` when E is outside the calibrated range.
     ``printer``: a Printer, or ``None`` for the printer the calibration was made on. A target
     beyond the allowed cores' moduli adds a warning naming the modulus actually printed.
+    ``core``: a :class:`~fin_designer.calibration.CoreChoice` already chosen (its target set to
+    ``design.modulus_Pa``), instead of the snapped one.
     """
-    core = calibration.snap(design.modulus_Pa, printer)
+    if core is None:
+        core = calibration.snap(design.modulus_Pa, printer)
     min_skin = math.ceil(calibration.min_skin_m(printer) / calibration.layer_pitch_m - LAYER_TOL)
     layup = make_layup(design, robot, t_inner_m=core.t_inner_m, core_layers=core.layers,
                        modulus_achieved_Pa=core.modulus_achieved_Pa, layer_pitch_m=calibration.layer_pitch_m,
@@ -259,3 +270,129 @@ def layup_from_calibration(design: FinDesign, robot: RobotProfile, calibration, 
                 f"damping is {zeta:.4g}; its swim will differ (name fins from a study with this damping "
                 f"calibration, or re-simulate with --damping {zeta:.4g})",))
     return layup
+
+
+@dataclass(frozen=True)
+class GradedLayup(Layup):
+    """The printed laminate of a graded fin: one :class:`Layup` per segment (``steps``, root first).
+
+    The core is a stepped body: segment i's core (``steps[i].core_layers`` whole layers) spans
+    x = i l .. (i + 1) l from the fin root, between its two skins; every step is centred in the
+    laminate (equal skins, or for an odd core the one-layer asymmetry of :func:`make_layup`: the
+    thicker skin at the bottom; docs/fabrication.md "Graded fins"). The laminate's total thickness
+    is the same everywhere.
+
+    The inherited fields are segment 1's (the root), except ``stiffness_target_N_m_rad`` and
+    ``stiffness_achieved_N_m_rad``: K_i = E_i d h^3 / (12 l) of each segment's own modulus
+    (target: the design's E_i at the design thickness; achieved: the step's calibrated E_i at the
+    printed thickness), and ``warnings``: every step's, each prefixed with its segment.
+    """
+
+    steps: tuple[Layup, ...] = ()
+
+    graded = True
+
+    def __post_init__(self):
+        super().__post_init__()
+        if len(self.steps) != self.n_segments or self.n_segments < 2:
+            raise GeometryError(f"a graded layup needs one step per segment ({self.n_segments}), got {len(self.steps)}")
+        if len({s.total_layers for s in self.steps}) != 1:
+            raise GeometryError("every step of a graded layup must have the same total thickness")
+
+    def segment_layups(self) -> tuple[Layup, ...]:
+        return self.steps
+
+    @property
+    def segment_core_layers(self) -> tuple[int, ...]:
+        """Each segment's core in whole print layers, root first."""
+        return tuple(s.core_layers for s in self.steps)
+
+    def segment_x_m(self) -> tuple[tuple[float, float], ...]:
+        """Each segment's x range from the fin root (the start of the hydrodynamic length), m."""
+        n, l = self.n_segments, self.segment_length_m
+        return tuple((i * l, (i + 1) * l) for i in range(n))
+
+    def as_dict(self) -> dict:
+        out = super().as_dict()
+        del out["steps"]
+        out["graded"] = True
+        out["segment_core_layers"] = list(self.segment_core_layers)
+        out["segments"] = []
+        for i, (s, (x0, x1)) in enumerate(zip(self.steps, self.segment_x_m())):
+            out["segments"].append({
+                "segment": i + 1, "x_from_root_m": [x0, x1], "core_layers": s.core_layers, "t_inner_m": s.t_inner_m,
+                "skin_bottom_m": s.skin_bottom_m, "skin_top_m": s.skin_top_m,
+                "skin_bottom_layers": s.skin_bottom_layers, "skin_top_layers": s.skin_top_layers,
+                "modulus_target_Pa": s.modulus_target_Pa, "modulus_achieved_Pa": s.modulus_achieved_Pa,
+                "relative_error": s.relative_error, "damping_ratio": s.damping_ratio,
+                "stiffness_target_N_m_rad": self.stiffness_target_N_m_rad[i],
+                "stiffness_achieved_N_m_rad": self.stiffness_achieved_N_m_rad[i]})
+        return out
+
+
+def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibration, printer=None,
+                                  segment_core_layers=None) -> GradedLayup:
+    """The stepped laminate a calibration prints for a graded ``design`` on ``printer``.
+
+    Each segment's core is chosen by the uniform fin's rule (:func:`layup_from_calibration`: the
+    allowed core whose calibrated modulus is nearest that segment's E_i), or, when
+    ``segment_core_layers`` (N whole layer counts, root first; a solutions file's
+    ``[solutions.part] segment_core_layers``) is given, that core, which must be one the printer
+    allows (whole layers, both skins at least the printer's minimum). Refuses (GeometryError, one
+    line) any step whose skins fall below the printer's minimum skin.
+    """
+    n = robot.n_segments
+    moduli, zetas = design.segments(n)
+    pitch = calibration.layer_pitch_m
+    min_skin = math.ceil(calibration.min_skin_m(printer) / pitch - LAYER_TOL)
+    chosen = None
+    if segment_core_layers is not None:
+        chosen = [int(c) for c in segment_core_layers]
+        if len(chosen) != n:
+            raise GeometryError(f"segment_core_layers has {len(chosen)} entries; the fin has {n} segments")
+        allowed = {c.layers: c for c in calibration.allowed_cores(printer)}
+        bad = [c for c in chosen if c not in allowed]
+        if bad:
+            raise GeometryError(f"segment_core_layers {chosen}: a {bad[0]}-layer core is not one the printer allows "
+                                f"(allowed {min(allowed)}-{max(allowed)} layers with skins of at least {min_skin} "
+                                f"layers{'' if len(allowed) == max(allowed) - min(allowed) + 1 else ', even only'})")
+    steps = []
+    for i, (e, z) in enumerate(zip(moduli, zetas)):
+        seg = FinDesign(design.amplitude_rad, design.frequency_Hz, design.length_m, design.height_m, e, z)
+        core = None
+        if chosen is not None:
+            c = allowed[chosen[i]]
+            core = replace(c, modulus_target_Pa=e, relative_error=(c.modulus_achieved_Pa - e) / e)
+        lay = layup_from_calibration(seg, robot, calibration, printer, core=core)
+        thinnest = min(lay.skin_bottom_m, lay.skin_top_m) / pitch
+        if thinnest < min_skin - LAYER_TOL:
+            raise GeometryError(f"segment {i + 1}'s {lay.core_layers}-layer core leaves a {thinnest:.1f}-layer skin, "
+                                f"under the printer's minimum {min_skin}; choose a softer segment {i + 1}")
+        steps.append(lay)
+    first = steps[0]
+    h_design, h = robot.fin_thickness_m, first.total_thickness_m
+    k_target = [float(segment_stiffness(s.modulus_target_Pa, design.height_m, h_design, design.length_m, n)[0])
+                for s in steps]
+    k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, design.height_m, h, design.length_m, n)[0])
+                  for s in steps]
+    warnings, seen = [], set()
+    for i, s in enumerate(steps, 1):
+        for w in s.warnings:
+            if w.startswith("the robot's") or w.startswith("the calibration"):  # whole-fin notes, said once
+                if w not in seen:
+                    seen.add(w)
+                    warnings.append(w)
+            else:
+                warnings.append(f"segment {i}: {w}")
+    return GradedLayup(**{**{f: getattr(first, f) for f in first.__dataclass_fields__},
+                          "stiffness_target_N_m_rad": tuple(k_target), "stiffness_achieved_N_m_rad": tuple(k_achieved),
+                          "warnings": tuple(warnings)}, steps=tuple(steps))
+
+
+def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part: dict | None = None) -> Layup:
+    """The layup of any fin: :func:`graded_layup_from_calibration` for a graded design (honouring
+    ``part["segment_core_layers"]``), else :func:`layup_from_calibration`."""
+    if design.graded:
+        return graded_layup_from_calibration(design, robot, calibration, printer,
+                                             (part or {}).get("segment_core_layers"))
+    return layup_from_calibration(design, robot, calibration, printer)

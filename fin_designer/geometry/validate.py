@@ -5,6 +5,7 @@ exported triangles (:mod:`fin_designer.geometry.meshcheck`: closed, consistently
 volume). The checks:
 
 - every body closed, consistently oriented, positive volume equal to its closed-form volume;
+- the layer bodies (stepped for a graded fin) sum to the plate, outline area x thickness;
 - pairwise intersection volume of the bodies ~ 0 (touching layers, no overlap);
 - union volume = sum of volumes, and the union is ONE connected solid (interfaces coincide);
 - total thickness along z equals the layup's; every coordinate >= 0; fits the printer tray.
@@ -19,7 +20,7 @@ import manifold3d as m3
 import numpy as np
 
 from fin_designer.errors import GeometryError
-from fin_designer.geometry.bodies import FinSolid
+from fin_designer.geometry.bodies import MM_PER_M, FinSolid
 from fin_designer.geometry.meshcheck import mesh_facts
 
 #: Relative volume tolerance: manifold3d and numpy sum float64 triangles, far tighter than this.
@@ -68,6 +69,11 @@ def validate_solid(solid: FinSolid, tray_size_mm=(342.0, 342.0, 200.0)) -> Solid
         worst = max(worst, overlap)
         if overlap > VOLUME_RTOL * total:
             raise GeometryError(f"bodies {a.name} and {b.name} overlap by {overlap:.6g} mm^3")
+    layers = [b for b in solid.bodies if b.name != "mount_tab"]
+    plate = solid.outline.planform.ideal_area_m2() * MM_PER_M**2 * solid.thickness_mm
+    if abs(sum(b.volume_mm3 for b in layers) - plate) > VOLUME_RTOL * plate:
+        raise GeometryError(f"the layer bodies hold {sum(b.volume_mm3 for b in layers):.6f} mm^3, not the "
+                            f"{plate:.6f} mm^3 plate (outline area x thickness): gaps or overlaps")
     union = m3.Manifold.batch_boolean([b.solid for b in solid.bodies], m3.OpType.Add)
     pieces = len(union.decompose())
     if abs(union.volume() - total) > VOLUME_RTOL * total:
