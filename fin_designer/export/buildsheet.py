@@ -37,8 +37,7 @@ def _skin_rows(lay: dict, material: str) -> list[str]:
 
 def to_markdown(sheet: dict) -> str:
     """A human-readable rendering of the build-sheet dictionary."""
-    g, lay, pred = sheet["genes"], sheet["layup"], sheet["predicted"]
-    geo, prn, cal = sheet["geometry"], sheet["printer"], sheet["calibration"]
+    g, lay, pred, prn = sheet["genes"], sheet["layup"], sheet["predicted"], sheet["printer"]
     out = [f"# Build sheet: {sheet['name']}", "",
            f"Solution from `{sheet['solution_source'] or 'explicit genes'}`, exported {sheet['created_utc']} "
            f"by fin-designer {sheet['software']['fin-designer']}.", ""]
@@ -47,7 +46,7 @@ def to_markdown(sheet: dict) -> str:
     out += ["## Design (genes)", "", _row("gene", "value", "unit"), _row("---", "---:", "---")]
     for key, value in g["display"].items():
         name, _, unit = key.rpartition("_")
-        if key == "damping_ratio":  # dimensionless: the suffix is part of the name, not a unit
+        if key.startswith("damping_ratio"):  # dimensionless: the suffix is part of the name, not a unit
             name, unit = key, "-"
         out.append(_row(name, f"{value:.6g}", unit))
     if g.get("not_given"):
@@ -59,7 +58,9 @@ def to_markdown(sheet: dict) -> str:
                     f"{_fmt(p.get('power_W') and p['power_W'] * 1e3, '.3f')} mW")
 
         out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
-                _row(f"printed (E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core)",
+                _row(f"printed (E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core)"
+                     if not lay.get("graded") else
+                     f"printed (graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers)",
                      *cells(pred))]
         asked = pred.get("as_designed")
         if asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W"):
@@ -84,6 +85,43 @@ def to_markdown(sheet: dict) -> str:
                      _fmt(rob.get("efficiency_p10"), ".3f"))]
     else:
         out.append(f"No prediction: {pred.get('source', '')}.")
+    if lay.get("graded"):
+        out += _graded_rows(lay, prn)
+    else:
+        out += _uniform_rows(lay, prn)
+    out += _geometry_rows(sheet)
+    return "\n".join(out)
+
+
+def _graded_rows(lay: dict, prn: dict) -> list[str]:
+    """A graded fin's stepped layup: one row per segment (docs/fabrication.md "Graded fins")."""
+    pitch = lay["layer_pitch_m"]
+    out = ["", "## Graded layup (a stepped core: bottom to top skin / core / skin in every segment)", "",
+           f"The core ({prn['core_material']}) steps at the segment joints, x = i l from the fin root "
+           f"(l = L / N = {lay['segment_length_m'] * 1e3:.2f} mm, N = {lay['n_segments']}); every step is whole "
+           f"{pitch * 1e6:.3g} um layers, centred in the {lay['total_thickness_m'] * 1e3:.3f} mm = "
+           f"{lay['total_layers']}-layer laminate (an odd core's extra skin layer at the bottom). "
+           f"Skins ({prn['skin_material']}) of at least {prn['min_skin_layers']} layers everywhere. "
+           "K_i = E_i d h^3 / (12 l) (paper Eq. 6).", "",
+           _row("segment", "x from root mm", "core layers", "t_inner mm", "bottom skin", "top skin", "target E GPa",
+                "achieved E GPa", "zeta", "K_i target N mm/rad", "K_i achieved N mm/rad"),
+           _row("---:", "---", "---:", "---:", "---:", "---:", "---:", "---:", "---:", "---:", "---:")]
+    for seg in lay["segments"]:
+        x0, x1 = seg["x_from_root_m"]
+        out.append(_row(seg["segment"], f"{x0 * 1e3:.2f}-{x1 * 1e3:.2f}", seg["core_layers"],
+                        f"{seg['t_inner_m'] * 1e3:.3f}", f"{seg['skin_bottom_m'] * 1e3:.3f} mm = "
+                        f"{seg['skin_bottom_layers']:.0f} layers", f"{seg['skin_top_m'] * 1e3:.3f} mm = "
+                        f"{seg['skin_top_layers']:.0f} layers", f"{seg['modulus_target_Pa'] / 1e9:.4f}",
+                        f"{seg['modulus_achieved_Pa'] / 1e9:.4f} ({seg['relative_error'] * 100:+.2f} %)",
+                        _fmt(seg["damping_ratio"], ".4f"), f"{seg['stiffness_target_N_m_rad'] * 1e3:.4f}",
+                        f"{seg['stiffness_achieved_N_m_rad'] * 1e3:.4f}"))
+    out += ["", "zeta: the ring-down calibration's damping of each step's core"
+            + ("" if lay.get("damping_ratio") is not None else " (not calibrated: -)") + "."]
+    return out
+
+
+def _uniform_rows(lay: dict, prn: dict) -> list[str]:
+    out = []
     out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
             _row("quantity", "value"), _row("---", "---:"),
             _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
@@ -100,7 +138,12 @@ def to_markdown(sheet: dict) -> str:
             _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
     for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
         out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
-    out += ["", "## Geometry", "",
+    return out
+
+
+def _geometry_rows(sheet: dict) -> list[str]:
+    geo, prn, cal = sheet["geometry"], sheet["printer"], sheet["calibration"]
+    out = ["", "## Geometry", "",
             f"- Planform {geo['length_mm']:.2f} x {geo['height_mm']:.2f} mm (L x d), trailing-edge corner "
             f"radius {geo['corner_radius_mm']:.2f} mm; lying flat, thickness along z.",
             f"- Mount: {geo['mount']['description'] if geo['mount'] else 'none (--no-mount)'}.",
@@ -130,7 +173,7 @@ def to_markdown(sheet: dict) -> str:
     for fname, digest in sheet["files"].items():
         out.append(_row(fname, f"`{digest}`"))
     out += ["", "## Software", "", ", ".join(f"{k} {v}" for k, v in sheet["software"].items()), ""]
-    return "\n".join(out)
+    return out
 
 
 def write_markdown(path: str | Path, sheet: dict) -> Path:

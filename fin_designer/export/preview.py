@@ -31,7 +31,8 @@ def scale_bar_mm(span_mm: float) -> int:
 
 
 def render_png(solid: FinSolid, layup: Layup, colors: dict[str, str], title: str) -> bytes:
-    """PNG bytes: top view (x-y, to scale) and a section through the thickness (x-z, z exaggerated)."""
+    """PNG bytes: top view (x-y, to scale) and a section through the thickness (x-z, z exaggerated;
+    for a graded fin the stepped thickness profile along the length, x to scale)."""
     from PIL import Image, ImageDraw, ImageFont
 
     img = Image.new("RGB", (WIDTH, HEIGHT), BACKGROUND)
@@ -78,16 +79,38 @@ def render_png(solid: FinSolid, layup: Layup, colors: dict[str, str], title: str
         return MARGIN + (x - b[0][0]) * scale, sec_bottom - zz * z_scale
 
     layers = [bd.material for bd in solid.bodies if bd.name != "mount_tab"]
-    for (lo, hi), material in zip(zip(z[:-1], z[1:]), layers):
-        draw.rectangle([sec_px(x0, hi), sec_px(x1, lo)], fill=colors[material], outline=EDGE)
+    if getattr(layup, "graded", False):
+        _stepped_section(draw, solid, layup, colors, layers, sec_px)
+    else:
+        for (lo, hi), material in zip(zip(z[:-1], z[1:]), layers):
+            draw.rectangle([sec_px(x0, hi), sec_px(x1, lo)], fill=colors[material], outline=EDGE)
     if outline.mount is not None:
         draw.rectangle([sec_px(float(b[0][0]), z[-1]), sec_px(x0, z[0])], fill=colors[core], outline=EDGE)
-    draw.text((MARGIN, sec_top - FONT_PX - 8),
-              f"section (z exaggerated): {skin} {layup.skin_top_m * 1e3:.3f} / {core} {layup.t_inner_m * 1e3:.3f} "
-              f"({layup.core_layers} layers) / {skin} {layup.skin_bottom_m * 1e3:.3f} mm", fill=TEXT, font=font)
+    if getattr(layup, "graded", False):
+        caption = (f"side section, x to scale, z x{z_scale / scale:.0f}: {core} core of "
+                   f"{'/'.join(str(n) for n in layup.segment_core_layers)} layers, steps at the segment joints")
+    else:
+        caption = (f"section (z exaggerated): {skin} {layup.skin_top_m * 1e3:.3f} / {core} {layup.t_inner_m * 1e3:.3f} "
+                   f"({layup.core_layers} layers) / {skin} {layup.skin_bottom_m * 1e3:.3f} mm")
+    draw.text((MARGIN, sec_top - FONT_PX - 8), caption, fill=TEXT, font=font)
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return buf.getvalue()
+
+
+def _stepped_section(draw, solid: FinSolid, layup: Layup, colors: dict[str, str], layers: list[str], sec_px) -> None:
+    """A graded fin's thickness profile: each segment's skin / core / skin between its joints, with
+    a tick under every joint."""
+    from fin_designer.geometry.bodies import segment_edges_mm, to_mm
+
+    edges = segment_edges_mm(solid.outline, layup.n_segments)
+    for step, lo, hi in zip(layup.segment_layups(), edges[:-1], edges[1:]):
+        z = [to_mm(v) for v in step.z_levels_m()]
+        for k, material in enumerate(layers):
+            draw.rectangle([sec_px(lo, z[k + 1]), sec_px(hi, z[k])], fill=colors[material], outline=EDGE)
+    for x in edges[1:-1]:  # a tick under every joint
+        px, py = sec_px(x, 0.0)
+        draw.line([(px, py), (px, py + 10)], fill=TEXT, width=2)
 
 
 def write_png(path: str | Path, solid: FinSolid, layup: Layup, colors: dict[str, str], title: str) -> Path:

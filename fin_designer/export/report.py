@@ -74,7 +74,7 @@ def build_sheet(*, solution: NamedSolution, solution_source: str, not_given: tup
         "solution_source": paths.portable_name(solution_source) if Path(solution_source).is_absolute()
         else solution_source,
         "robot": robot_name,
-        "genes": {"si": {n: getattr(d, n) for n in GENE_NAMES}, "display": d.display(), "not_given": list(not_given)},
+        "genes": {"si": d.as_dict() if d.graded else {n: getattr(d, n) for n in GENE_NAMES}, "display": d.display(), "not_given": list(not_given)},
         "predicted": predicted,
         "robustness": dict(getattr(solution, "robustness", {}) or {}),
         "layup": layup.as_dict(),
