@@ -133,6 +133,14 @@ def _printed_design(solution: NamedSolution, layup):
                    segment_damping_ratios=zetas)
 
 
+def _printed_text(d) -> str:
+    """E and damping of the printed part, per segment for a graded fin."""
+    if not d.graded:
+        return f"E {d.modulus_Pa / 1e9:.4g} GPa, damping {d.damping_ratio:.4g}"
+    return (f"graded, E {'/'.join(f'{e / 1e9:.4g}' for e in d.segment_moduli_Pa)} GPa, damping "
+            f"{'/'.join(f'{z:.4g}' for z in d.segment_damping_ratios)}")
+
+
 def _swim_numbers(design, robot) -> dict:
     from fin_designer.simulate import swim
 
@@ -156,8 +164,7 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
     if not predict:
         return {"source": "motion genes not given; pass --amplitude and --frequency to predict the printed part"}
     out = {**_swim_numbers(printed, robot), "printed_part": True,
-           "source": f"fin_designer.simulate.swim of the printed part (E {printed.modulus_Pa / 1e9:.4g} GPa, "
-                     f"damping {printed.damping_ratio:.4g}) with robot {robot.name}"}
+           "source": f"fin_designer.simulate.swim of the printed part ({_printed_text(printed)}) with robot {robot.name}"}
     asked = dict(solution.predicted) if solution.predicted else _swim_numbers(solution.design, robot)
     out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
     out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa
