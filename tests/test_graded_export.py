@@ -359,3 +359,37 @@ def test_segment_cores_on_a_uniform_fin_are_refused(tmp_path):
                                                        part={"segment_core_layers": [20, 20]})])
     with pytest.raises(DataFileError, match="segment_core_layers is for a graded fin"):
         load_solutions(tmp_path / "s.toml")
+
+
+# --- the report card ----------------------------------------------------------------------------
+
+def test_report_card_draws_a_graded_fins_stepped_section(in_tmp_root, run_cli):
+    """A graded named fin beside the (uniform) paper front: its card has the stepped layup the
+    export would print, and the page draws it without a script error."""
+    from fin_designer.calibration import load_calibration
+    from tests.test_report import parse
+
+    shipped = load_solutions(in_tmp_root / "studies" / "paper" / "solutions.toml")
+    g = NamedSolution("G1", graded((1.0e9, 0.8e9, 0.5e9, 0.3e9, 0.1e9), L=0.13, d=0.04),
+                      {"speed_m_s": 0.04, "efficiency": 0.4, "power_W": 6e-4, "front_distance": 0.01})
+    mine = in_tmp_root / "mine.toml"
+    save_solutions(mine, list(shipped.solutions) + [g], source=shipped.source)
+    out = in_tmp_root / "out" / "paper.html"
+    code, _, err = run_cli("report", "studies/paper", "--solutions", str(mine), "--out", str(out))
+    assert code == 0, err
+    page = parse(out.read_text())
+    card = page.payload["designs"]["card"]
+    cal = load_calibration(in_tmp_root / "calibration" / "calibration.toml")
+    want = fin_layup(g.design, ROBOT, cal).segment_core_layers
+    i = card["segment_core_layers"].index(list(want))  # the graded fin's row
+    assert sum(c is not None for c in card["segment_core_layers"]) == 1
+    assert card["segment_length_mm"][i] == pytest.approx(26.0)
+    assert card["core_layers"][i] == want[0]
+    from fin_designer.report.browser import find_chromium, render
+
+    if find_chromium() is None:
+        pytest.skip("no Chromium: the page's drawing of the graded card is not checked")
+    shown = render(out, fragment="G1")
+    assert shown.console == (), f"the page logged: {shown.console}"
+    assert 'data-errors="[]"' in shown.dom
+    assert "graded: side section along the fin" in shown.dom

@@ -375,15 +375,23 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                 for s in steps]
     k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, design.height_m, h, design.length_m, n)[0])
                   for s in steps]
-    warnings, seen = [], set()
+    warnings, seen, damped = [], set(), []
     for i, s in enumerate(steps, 1):
         for w in s.warnings:
             if w.startswith("the robot's") or w.startswith("the calibration"):  # whole-fin notes, said once
                 if w not in seen:
                     seen.add(w)
                     warnings.append(w)
+            elif w.startswith("the design assumes damping ratio"):
+                damped.append(i)
             else:
                 warnings.append(f"segment {i}: {w}")
+    if damped:  # one line for the damping of every segment that differs
+        warnings.append(
+            "the design assumes damping ratios " + "/".join(f"{z:.4g}" for z in zetas) + ", but the printed cores' "
+            "measured damping is " + "/".join(f"{s.damping_ratio:.4g}" for s in steps) + " (segments "
+            + ", ".join(str(i) for i in damped) + " differ); its swim will differ (name fins from a study with "
+            "this damping calibration)")
     return GradedLayup(**{**{f: getattr(first, f) for f in first.__dataclass_fields__},
                           "stiffness_target_N_m_rad": tuple(k_target), "stiffness_achieved_N_m_rad": tuple(k_achieved),
                           "warnings": tuple(warnings)}, steps=tuple(steps))

@@ -136,14 +136,19 @@ def _match_named(study: StudyFiles, solutions) -> tuple[dict[str, np.ndarray], d
     named, notes = {}, []
     if solutions is None:
         return cols, named, notes
-    G = np.column_stack([study.front[g] for g in GENE_NAMES])
     for sol in solutions.solutions:
-        genes = sol.design.to_genes()
-        hit = np.flatnonzero(np.all(np.isclose(G, genes, rtol=1e-12, atol=0.0), axis=1))
-        if len(hit):
-            named[sol.name] = int(hit[0])
-            continue
-        row = {**dict(zip(GENE_NAMES, genes)), **sol.predicted}
+        genes, names = sol.design.to_genes(), sol.design.gene_names
+        # a graded fin is a front row only of a front that has its graded genes
+        if all(g in study.front for g in names):
+            G = np.column_stack([study.front[g] for g in names])
+            hit = np.flatnonzero(np.all(np.isclose(G, genes, rtol=1e-12, atol=0.0), axis=1))
+            if len(hit):
+                named[sol.name] = int(hit[0])
+                continue
+        row = {**dict(zip(names, genes)), **sol.predicted}
+        for g in names:  # the graded genes of a named fin, NaN for the rows that have none
+            if g not in cols:
+                cols[g] = np.full(len(cols["speed_m_s"]), np.nan)
         for k in cols:
             cols[k] = np.append(cols[k], float(row.get(k, np.nan)))
         named[sol.name] = len(cols["speed_m_s"]) - 1
@@ -299,7 +304,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
 
     cols, named, notes = _match_named(study, sols)
     n_front = len(study)
-    genes = {g: cols[g] for g in GENE_NAMES}
+    genes = {g: cols[g] for g in GENE_NAMES + tuple(k for k in cols if cards.is_graded_gene(k))}
     card = cards.card_columns(genes, robot, cal, printer_obj, mount_profile)
     messages: dict[str, int] = {}
     check_idx = [[messages.setdefault(m, len(messages)) for m in checks] for checks in card.pop("checks")]

@@ -1,6 +1,6 @@
 """The numbers on each design's card: layup, planform placement and the printable check.
 
-Every number comes from the library the export uses (``layup_from_calibration``, ``layout``),
+Every number comes from the library the export uses (``fin_layup``, ``layout``),
 so a card shows what ``fin-designer export`` would print for that design; only the solid-model
 validation (manifold3d), which takes about a second per fin, is left to the export itself.
 Lengths are returned in mm, moduli in GPa: these dictionaries are a file format (the page's JSON).
@@ -9,6 +9,7 @@ Lengths are returned in mm, moduli in GPa: these dictionaries are a file format 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -16,15 +17,25 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.design import FinDesign
 from fin_designer.errors import FinDesignerError
-from fin_designer.geometry.composite import layup_from_calibration
+from fin_designer.geometry.composite import fin_layup
 from fin_designer.geometry.outline import Planform, layout
 
 MM = 1e3
 
 
+_GRADED_GENE = re.compile(r"^(modulus_\d+_Pa|damping_ratio_\d+)$")
+
+
+def is_graded_gene(name: str) -> bool:
+    """True for a graded fin's per-segment gene (``modulus_3_Pa``, ``damping_ratio_3``)."""
+    return bool(_GRADED_GENE.match(name))
+
+
 def _design(genes: dict[str, float]) -> FinDesign | None:
+    """The design of one row: graded when the row has graded genes (NaN: a row without them)."""
+    genes = {k: v for k, v in genes.items() if not (is_graded_gene(k) and math.isnan(v))}
     try:
-        return FinDesign(**genes)
+        return FinDesign.from_dict(genes)
     except (FinDesignerError, TypeError, ValueError):
         return None
 
@@ -50,9 +61,12 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
     the layup columns are None and the check says so.
     """
     n = len(genes["length_m"])
+    graded = any(is_graded_gene(k) for k in genes)
     out = {k: [None] * n for k in ("t_inner_mm", "core_layers", "skin_mm", "skin_layers", "skin_bottom_mm",
                                    "skin_top_mm", "E_achieved_GPa",
-                                   "fin_y0_mm", "tab_y0_mm", "printable", "checks")}
+                                   "fin_y0_mm", "tab_y0_mm", "printable", "checks")
+           + (("segment_core_layers", "segment_skin_bottom_mm", "segment_t_inner_mm", "segment_length_mm")
+              if graded else ())}
     tray = np.asarray(printer.tray_size_m) if printer is not None else None
     for i in range(n):
         d = _design({k: float(v[i]) for k, v in genes.items()})
@@ -68,7 +82,7 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
             verdict = "warn"
         else:
             try:
-                lay = layup_from_calibration(d, robot, calibration, printer)
+                lay = fin_layup(d, robot, calibration, printer)
             except FinDesignerError as exc:
                 out["printable"][i], out["checks"][i] = "no", [str(exc).split(";")[0]]
                 continue
@@ -79,6 +93,15 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
             out["skin_bottom_mm"][i] = lay.skin_bottom_m * MM
             out["skin_top_mm"][i] = lay.skin_top_m * MM
             out["E_achieved_GPa"][i] = lay.modulus_achieved_Pa * 1e-9
+            if lay.graded:  # the stepped core, root first (the card draws its side section)
+                steps = lay.segment_layups()
+                out["segment_core_layers"][i] = [s.core_layers for s in steps]
+                out["segment_skin_bottom_mm"][i] = [s.skin_bottom_m * MM for s in steps]
+                out["segment_t_inner_mm"][i] = [s.t_inner_m * MM for s in steps]
+                out["segment_length_mm"][i] = lay.segment_length_m * MM
+                checks.append("graded: cores " + "/".join(str(s.core_layers) for s in steps) + " layers -> E "
+                              + "/".join(f"{s.modulus_achieved_Pa * 1e-9:.3f}" for s in steps) + " GPa, steps at "
+                              "the segment joints")
             checks.append(f"E {d.modulus_Pa * 1e-9:.3f} GPa is printable: core {lay.core_layers} layers = "
                           f"{lay.t_inner_m * MM:.3f} mm gives {lay.modulus_achieved_Pa * 1e-9:.3f} GPa "
                           f"({lay.relative_error * 100:+.2f} %)")

@@ -81,10 +81,31 @@ SCRIPT = r"""
       legend: {orientation: "h", y: -0.35, font: {size: 10}}, template: "plotly_white"}, {displayModeBar: false});
   }
 
+  function steppedSection(el, i) {
+    // a graded fin: the side section along the length, each segment's skin / core / skin
+    var l = C.segment_length_mm[i], h = C.skin_bottom_mm[i] + C.t_inner_mm[i] + C.skin_top_mm[i];
+    var data = [];
+    C.segment_core_layers[i].forEach(function (cl, k) {
+      var x0 = k * l, x1 = (k + 1) * l, s = C.segment_skin_bottom_mm[i][k], t = C.segment_t_inner_mm[i][k];
+      [[0, s, "#444", "skin"], [s, s + t, "#eeeedd", "core " + cl + " layers"], [s + t, h, "#444", "skin"]].forEach(
+        function (b) {
+          data.push({x: [x0, x1, x1, x0, x0], y: [b[0], b[0], b[1], b[1], b[0]], fill: "toself", mode: "lines",
+                     line: {color: "#333", width: 1}, fillcolor: b[2], hoverinfo: "text",
+                     text: "segment " + (k + 1) + ": " + b[3] + ", z " + fmt(b[0], 3) + "-" + fmt(b[1], 3) + " mm"});
+        });
+    });
+    Plotly.react(el, data, {height: 170, margin: {l: 55, r: 10, t: 30, b: 35}, showlegend: false,
+      title: {text: "graded: side section along the fin (z stretched), cores " +
+              C.segment_core_layers[i].join("/") + " layers", font: {size: 13}},
+      xaxis: {title: {text: "x from the fin root (mm)"}, range: [0, l * C.segment_core_layers[i].length]},
+      yaxis: {title: {text: "z (mm)"}, range: [0, h]}, template: "plotly_white"}, {displayModeBar: false});
+  }
+
   function section(i) {
     var el = document.getElementById("card-section");
     if (C.t_inner_mm[i] === null) { Plotly.purge(el); el.innerHTML = "<p class='note'>no layup: " +
       esc(D.check_messages[D.check_idx[i][0]]) + "</p>"; return; }
+    if (C.segment_core_layers && C.segment_core_layers[i]) { return steppedSection(el, i); }
     var s = C.skin_bottom_mm[i], u = C.skin_top_mm[i], t = C.t_inner_mm[i], cl = C.core_layers[i];
     var sl = s / R.layer_pitch_mm, ul = u / R.layer_pitch_mm;
     function bar(name, h, base, color, label) {
