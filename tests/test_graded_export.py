@@ -393,3 +393,28 @@ def test_report_card_draws_a_graded_fins_stepped_section(in_tmp_root, run_cli):
     assert shown.console == (), f"the page logged: {shown.console}"
     assert 'data-errors="[]"' in shown.dom
     assert "graded: side section along the fin" in shown.dom
+
+
+def test_prediction_swims_the_printed_graded_part_segment_by_segment(root, monkeypatch):
+    """The prediction calls the simulator with the graded part as printed: each segment's
+    calibrated E (the simulator itself is not run here)."""
+    import types
+
+    import fin_designer.simulate as simulate
+    from fin_designer.export import prepare
+
+    seen = []
+
+    def fake_swim(design, robot):
+        seen.append(design)
+        return types.SimpleNamespace(speed_m_s=0.03, efficiency=0.3, power_W=5e-4, valid=True)
+
+    monkeypatch.setattr(simulate, "swim", fake_swim)
+    sol = NamedSolution("G3", graded((1.0e9, 0.8e9, 0.5e9, 0.3e9, 0.1e9)), {"speed_m_s": 0.04, "efficiency": 0.4,
+                                                                            "power_W": 6e-4})
+    plan = prepare(sol, calibration=CAL, mount=None, predict=True)
+    printed = seen[0]
+    assert printed.graded and printed.segment_moduli_Pa == tuple(s.modulus_achieved_Pa for s in plan.layup.steps)
+    assert printed.segment_damping_ratios == sol.design.segment_damping_ratios  # no ring-down data: as designed
+    assert plan.predicted["printed_part"] and plan.predicted["speed_m_s"] == 0.03
+    assert plan.predicted["as_designed"]["segment_moduli_Pa"] == list(sol.design.segment_moduli_Pa)

@@ -169,6 +169,9 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
     out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
     out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa
     out["as_designed"]["damping_ratio"] = solution.design.damping_ratio
+    if solution.design.graded:
+        out["as_designed"]["segment_moduli_Pa"] = list(solution.design.segment_moduli_Pa)
+        out["as_designed"]["segment_damping_ratios"] = list(solution.design.segment_damping_ratios)
     return out
 
 

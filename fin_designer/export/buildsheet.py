@@ -64,8 +64,13 @@ def to_markdown(sheet: dict) -> str:
                      *cells(pred))]
         asked = pred.get("as_designed")
         if asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W"):
-            out.append(_row(f"as designed (E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping "
-                            f"{asked['damping_ratio']:.4g}; not printable)", *cells(asked)))
+            if asked.get("segment_moduli_Pa"):  # a graded fin
+                what = (f"as designed (graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
+                        f"damping {'/'.join(f'{z:.4g}' for z in asked['segment_damping_ratios'])}; not printable)")
+            else:
+                what = (f"as designed (E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping "
+                        f"{asked['damping_ratio']:.4g}; not printable)")
+            out.append(_row(what, *cells(asked)))
             out += ["", f"The printed part swims {(pred['speed_m_s'] / asked['speed_m_s'] - 1) * 100:+.1f} % in speed "
                         f"and draws {(pred['power_W'] / asked['power_W'] - 1) * 100:+.1f} % power against the "
                         "design as asked."]
