@@ -284,6 +284,17 @@ class FinDesign:
         return out
 
 
+def stack_genes(designs) -> np.ndarray:
+    """Genes rows of several :class:`FinDesign` in one array: (n, 6) when all are uniform, else
+    (n, 6 + 2 (N - 1)) with each uniform fin's one core repeated in every segment (which
+    simulates bitwise like its six genes)."""
+    rows = [d.to_genes() for d in designs]
+    width = max((len(r) for r in rows), default=N_GENES)
+    n1 = (width - N_GENES) // 2
+    return np.array([r if len(r) == width else np.concatenate([r, np.repeat(r[4], n1), np.repeat(r[5], n1)])
+                     for r in rows], dtype=float).reshape(len(rows), width)
+
+
 def check_genes(genes, n_segments: int | None = None) -> np.ndarray:
     """Validate and return a float array of genes with shape (n_designs, 6), or, given the robot's
     ``n_segments``, also (n_designs, 6 + 2 (N - 1)) for graded fins."""

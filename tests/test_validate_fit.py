@@ -198,3 +198,42 @@ def test_the_fitted_profile_carries_the_coefficients_covariance(in_tmp_root):
     path = write_toml(in_tmp_root / "fitted.toml", robot_to_toml_dict(fit.robot))
     back = reload(path)
     assert back.fit_coefficients == fit.robot.fit_coefficients and back.fit_covariance == fit.robot.fit_covariance
+
+
+def _with_graded_fin(in_tmp_root):
+    """The shipped named fins plus G1: Fin2's planform and drive on a stepped core, 20 layers at the
+    root to 14 at the tip, each step the calibration's core (the part a lab would print)."""
+    from fin_designer.calibration import load_calibration
+    from fin_designer.design import FinDesign
+    from fin_designer.solutions import NamedSolution, SolutionSet, save_solutions
+
+    sols = load_solutions()
+    cal = load_calibration()
+    by_layers = {c.layers: c for c in cal.allowed_cores()}
+    layers = [20, 18, 17, 15, 14]
+    E = tuple(by_layers[n].modulus_achieved_Pa for n in layers)
+    Z = tuple(float(cal.damping_ratio_at(by_layers[n].t_inner_m)) for n in layers)
+    base = sols.get("Fin2").design
+    g1 = FinDesign(base.amplitude_rad, base.frequency_Hz, base.length_m, base.height_m, E[0], Z[0], E, Z)
+    graded = NamedSolution("G1", g1, {}, part={"core_layers": 20, "segment_core_layers": layers})
+    path = save_solutions(in_tmp_root / "with_graded.toml", SolutionSet((*sols.solutions, graded)))
+    return load_solutions(path), path, g1
+
+
+def test_validate_and_fit_take_a_graded_fin_named_in_a_solutions_file(run_cli, in_tmp_root):
+    from fin_designer.simulate import swim
+
+    sols, path, g1 = _with_graded_fin(in_tmp_root)
+    assert sols.get("G1").design == g1 and g1.graded
+    trials = in_tmp_root / "graded_trials.csv"
+    trials.write_text(generate(sols, load_robot(), replace(SyntheticSpec(), speed_sd=2e-4, power_sd=2e-4)))
+    code, out, err = run_cli("validate", trials, "--solutions", path, "--json")
+    assert code == 0, err
+    rows = {f["name"]: f for f in json.loads(out)["trials"]["fins"]}
+    assert rows["G1"]["simulated_m_s"] == swim(g1, load_robot()).speed_m_s  # the stepped part, not segment 1's
+    uniform = dataclasses.replace(g1, segment_moduli_Pa=None, segment_damping_ratios=None)
+    assert rows["G1"]["simulated_m_s"] != swim(uniform, load_robot()).speed_m_s
+    robot = load_robot()
+    fit = fit_profile(read_trials(trials, solutions=sols), robot, parse_names(robot, BOTH))
+    for c in fit.coefficients:  # the graded fin's trials pin the truth as a uniform fin's do
+        assert c.value == pytest.approx(TRUTH[c.name], rel=5e-3)

@@ -71,13 +71,11 @@ class Comparison:
 
 
 def genes_of(trials: Trials) -> np.ndarray:
-    """(n_fins, 6) SI genes in file order; (n_fins, 6 + 2 (N - 1)) when a fin is graded, the
-    uniform fins' rows then repeating their one core in every segment (which swims bit-identically)."""
-    rows = [f.design.to_genes() for f in trials.fins]
-    width = max((len(r) for r in rows), default=6)
-    n1 = (width - 6) // 2
-    return np.array([r if len(r) == width else np.concatenate([r, np.repeat(r[4], n1), np.repeat(r[5], n1)])
-                     for r in rows], dtype=float)
+    """(n_fins, 6) SI genes in file order; (n_fins, 6 + 2 (N - 1)) when a fin is graded
+    (:func:`fin_designer.design.stack_genes`)."""
+    from fin_designer.design import stack_genes
+
+    return stack_genes([f.design for f in trials.fins])
 
 
 def settings_for(trials: Trials) -> SwimSettings:

@@ -14,6 +14,7 @@ from dataclasses import replace, dataclass, field
 
 import numpy as np
 
+from fin_designer.design import stack_genes
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import SwimSettings, swim_batch
 from fin_designer.validate.profile_keys import field_of
@@ -41,7 +42,7 @@ def generate(solutions, base: RobotProfile, spec: SyntheticSpec = SyntheticSpec(
     robot = true_robot(base, spec)
     from fin_designer.optimize.printed import printed_design
 
-    genes = np.array([printed_design(s).to_genes() for s in solutions.solutions])  # the printed fins swim
+    genes = stack_genes([printed_design(s) for s in solutions.solutions])  # the printed fins swim
     batch = swim_batch(genes, robot, SwimSettings())
     rng = np.random.default_rng(spec.seed)
     lines = [
