@@ -151,3 +151,30 @@ def test_pipeline_on_the_j750_end_to_end(in_tmp_root, run_cli):
     assert "--printer j750" in [line for line in stdout.splitlines() if "fin-designer export" in line][0]
     html = (out / "report.html").read_text(encoding="utf-8")
     assert "exports/Fin1/Fin1-Agilus30.stl" in html and "exports/Fin1/Fin1-VeroPureWhite.stl" in html
+
+
+def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, run_cli):
+    """`pipeline --stiffness graded`: one flag gives a graded study, graded named fins and their
+    stepped print files; each build sheet's printed part reproduces its named fin's prediction."""
+    from fin_designer.simulate import swim
+    from fin_designer.solutions import load_solutions
+
+    out = in_tmp_root / "graded"
+    code, stdout, err = run_cli("pipeline", "--out", out, "--stiffness", "graded", "--population", 12,
+                                "--generations", 2, "--replicates", 1, "--count", 2, "--workers", 1,
+                                "--min-speed", 0, "--no-step")
+    assert code == 0, err
+    sols = load_solutions(out / "study" / "solutions.toml")
+    assert sols.solutions and all(s.design.graded for s in sols.solutions)
+    assert (out / "figures" / "gradient.png").is_file()
+    for s in sols.solutions:
+        layers = s.part["segment_core_layers"]
+        sheet = json.loads((out / "exports" / s.name / f"{s.name}-build.json").read_text())
+        steps = sheet["layup"]["segments"]
+        assert [st["core_layers"] for st in steps] == layers
+        # the stepped part's E and zeta, simulated again, give the prediction the sheet states
+        E = tuple(st["modulus_achieved_Pa"] for st in steps)
+        Z = tuple(st["damping_ratio"] for st in steps)
+        assert (E, Z) == s.design.segments(len(layers))
+        assert swim(s.design).speed_m_s == pytest.approx(sheet["predicted"]["speed_m_s"], rel=1e-12)
+        assert sheet["predicted"]["speed_m_s"] == pytest.approx(s.predicted["speed_m_s"], rel=1e-12)
