@@ -61,3 +61,76 @@ def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_predic
         assert sheet["robustness"] == rob
     speeds = [s.predicted["speed_m_s"] for s in sols.solutions]
     assert speeds == sorted(speeds, reverse=True) and np.all(np.diff(speeds) < 0)
+
+
+GRADED = STUDY.parent / "graded"
+
+
+def _graded_front():
+    with open(GRADED / "front.csv", newline="") as fh:
+        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
+
+
+def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_line():
+    from fin_designer.design import segment_values
+
+    cal = load_calibration()
+    cores = {c.layers: c for c in cal.allowed_cores()}
+    study_layers = sorted(n for n in cores if cores[n].modulus_achieved_Pa >= 0.1e9)
+    rows = _graded_front()
+    assert len(rows) > 100
+    n = load_robot().n_segments
+    for r in rows:
+        layers = [int(r["core_layers"])] + [int(r[f"core_layers_{i}"]) for i in range(2, n + 1)]
+        E, Z = segment_values(FinDesign.from_dict({k: float(v) for k, v in r.items()
+                                                   if k.startswith(("amplitude", "frequency", "length", "height",
+                                                                    "modulus", "damping"))}).to_genes(), n)
+        for lay, e, z in zip(layers, E[0], Z[0]):
+            assert e == cores[lay].modulus_achieved_Pa  # exactly each step's core
+            assert z == pytest.approx(float(cal.damping_ratio_at(cores[lay].t_inner_m)), rel=1e-12)
+        k0, k1 = study_layers.index(layers[0]), study_layers.index(layers[-1])
+        line = [study_layers[int(np.floor(k0 + (k1 - k0) * i / (n - 1) + 0.5))] for i in range(n)]
+        assert layers == line
+
+
+def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_prediction(tmp_path):
+    import json
+
+    from fin_designer.export import export_solution
+    from fin_designer.simulate import swim
+
+    sols = load_solutions(GRADED / "solutions.toml")
+    assert sols.names() == ["Fin1", "Fin2", "Fin3", "Fin4"]
+    robot = load_robot()
+    for s in sols.solutions:
+        assert s.design.graded
+        rep = export_solution(s, tmp_path, step=False)
+        sheet = json.loads((rep.directory / f"{s.name}-build.json").read_text())
+        steps = sheet["layup"]["segments"]
+        assert [st["core_layers"] for st in steps] == s.part["segment_core_layers"]
+        printed = FinDesign.from_dict({**sheet["genes"]["si"]})
+        assert printed.segments(robot.n_segments) == (tuple(st["modulus_achieved_Pa"] for st in steps),
+                                                      tuple(st["damping_ratio"] for st in steps))
+        r = swim(printed, robot)
+        for key in ("speed_m_s", "efficiency", "power_W"):
+            assert getattr(r, key) == pytest.approx(s.predicted[key], rel=1e-3), (s.name, key)
+        rob = s.robustness
+        assert rob["samples"] >= 100 and rob["invalid_fraction"] == 0
+        assert rob["speed_m_s_p10"] >= 0.9 * s.predicted["speed_m_s"]
+
+
+def test_the_docs_quote_the_uniform_graded_comparison_as_compare_gives_it():
+    from fin_designer.optimize.compare import compare_studies
+
+    got = compare_studies(STUDY, GRADED)
+    a, b = got["studies"]
+    quoted = [f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
+              f"{a['top_speed_m_s'] * 100:.3f} cm/s", f"{b['top_speed_m_s'] * 100:.3f} cm/s",
+              f"{a['best_efficiency_above_min_speed'] * 100:.2f} %", f"{b['best_efficiency_above_min_speed'] * 100:.2f} %",
+              f"{got['hypervolume_ratio']:.3f}"]
+    for doc in (STUDY.parent.parent / "docs" / "study.md", GRADED / "README.md"):
+        text = doc.read_text()
+        for q in quoted:
+            assert q in text, (doc.name, q)
+    g = b["gradient"]
+    assert g["share_stiffer_root"] == 1.0 and g["root_core_layers"]["median"] == 22
