@@ -365,3 +365,18 @@ def test_preview_is_readable_and_has_a_scale_bar(tmp_path, run_cli, in_tmp_root)
             if len(right) and np.all(np.diff(right) == 1):
                 runs.append(len(right))
     assert runs and abs(max(runs) - want) <= 4, (runs, want)  # +- the end ticks, 3 px wide
+
+
+def test_writing_and_reading_a_3mf_leaves_the_process_locale_alone(tmp_path):
+    """lib3mf sets the C locale in its writer and reader; the export puts it back, so text I/O
+    after an export stays UTF-8 (a report written after an export in one process)."""
+    import locale
+
+    from fin_designer.design import FinDesign
+    from fin_designer.export import export_solution
+    from fin_designer.solutions import NamedSolution
+
+    before = locale.setlocale(locale.LC_ALL)
+    export_solution(NamedSolution("Loc", FinDesign(0.2, 1.0, 0.1, 0.03, 0.3e9, 0.03)), tmp_path, step=False)
+    assert locale.setlocale(locale.LC_ALL) == before
+    assert locale.getpreferredencoding(False).lower().replace("-", "") == "utf8"

@@ -18,10 +18,13 @@ def _strict_read(path, strict=True):
     """(model, number of warnings) from lib3mf, or raise lib3mf's exception."""
     import lib3mf
 
+    from fin_designer.export.threemf import _locale_kept
+
     model = lib3mf.get_wrapper().CreateModel()
     reader = model.QueryReader("3mf")
     reader.SetStrictModeActive(strict)
-    reader.ReadFromFile(str(path))
+    with _locale_kept():  # lib3mf leaves the C locale behind; later tests read UTF-8 text
+        reader.ReadFromFile(str(path))
     return model, reader.GetWarningCount()
 
 
@@ -80,7 +83,10 @@ def test_lib3mf_strict_reading_does_not_check_topology(tmp_path):
     mesh.SetGeometry(verts, tris)
     model.AddBuildItem(mesh, wrapper.GetIdentityTransform())
     path = tmp_path / "open.3mf"
-    model.QueryWriter("3mf").WriteToFile(str(path))
+    from fin_designer.export.threemf import _locale_kept
+
+    with _locale_kept():
+        model.QueryWriter("3mf").WriteToFile(str(path))
 
     back, n_warnings = _strict_read(path)
     assert n_warnings == 0  # strict mode is satisfied...

@@ -64,7 +64,10 @@ def test_pipeline_end_to_end(in_tmp_root, run_cli):
         model = lib3mf.get_wrapper().CreateModel()
         reader = model.QueryReader("3mf")
         reader.SetStrictModeActive(True)
-        reader.ReadFromFile(str(d / f"{fin['name']}.3mf"))
+        from fin_designer.export.threemf import _locale_kept
+
+        with _locale_kept():  # lib3mf leaves the C locale behind
+            reader.ReadFromFile(str(d / f"{fin['name']}.3mf"))
         assert reader.GetWarningCount() == 0
         for stl in d.glob("*.stl"):
             mesh = trimesh.load(stl, force="mesh")

@@ -20,6 +20,8 @@ trimesh and cadquery 3MF exports are not used: their files fail lib3mf strict mo
 
 from __future__ import annotations
 
+import contextlib
+import locale
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -102,6 +104,18 @@ def slicer_config_xml(object_id: int, name: str, volumes: list[VolumeRange]) -> 
     return "\n".join(lines).encode("utf-8")
 
 
+@contextlib.contextmanager
+def _locale_kept():
+    """Put the process locale back after a lib3mf call: its writer and reader set the C locale
+    (``setlocale(LC_ALL, "C")``) and leave it, which turns the default text encoding of the rest of
+    the process into ASCII (a later ``open()`` of UTF-8 text would fail)."""
+    saved = locale.setlocale(locale.LC_ALL)
+    try:
+        yield
+    finally:
+        locale.setlocale(locale.LC_ALL, saved)
+
+
 def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: dict[str, str]) -> bytes:
     """The 3MF package as bytes.
 
@@ -140,7 +154,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
     config = model.AddAttachment(SLICER_CONFIG_PATH, _SLICER_CONFIG_REL)
     config.ReadFromBuffer(list(slicer_config_xml(mesh.GetModelResourceID(), name, volumes)))
     writer = model.QueryWriter("3mf")
-    return bytes(writer.WriteToBuffer())
+    with _locale_kept():
+        return bytes(writer.WriteToBuffer())
 
 
 def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: str,
@@ -200,7 +215,8 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
     reader.SetStrictModeActive(True)
     reader.AddRelationToRead(_SLICER_CONFIG_REL)
     try:
-        reader.ReadFromFile(str(path))
+        with _locale_kept():
+            reader.ReadFromFile(str(path))
     except lib3mf.ELib3MFException as exc:
         raise GeometryError(f"lib3mf strict reader rejected {path}: {exc}") from None
     warnings = tuple(reader.GetWarning(i)[0] for i in range(reader.GetWarningCount()))
