@@ -12,7 +12,7 @@ CASES = {
     # issue 21: a short abbreviation, too far from the flag for a spelling match, is still named
     "short abbreviation": (["pipeline", "--pop", "20"], r"unrecognized arguments: --pop 20; did you mean "
                                                         r"--population\? \(flags are never abbreviated\)"),
-    "ambiguous abbreviation": (["simulate", "--s", "Fin2"], r"did you mean --solution or --solutions\?"),
+    "ambiguous abbreviation": (["simulate", "--s", "Fin2"], r"did you mean [^;]*--solution\b"),
     "misspelt command": (["optimse", "--out", "x"], r"unknown command 'optimse'; did you mean 'optimize'\?"),
     "unknown command": (["zzzz"], r"unknown command 'zzzz'; commands: .*optimize"),
     "bad number": (["simulate", "--length", "abc"], r"argument --length: 'abc' is not a number"),

@@ -264,7 +264,7 @@ def test_a_study_at_schema_1_is_refused_in_one_line(in_tmp_root, run_cli):
     code, out, err = run_cli("front", "s")
     assert code == 1 and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
-    assert "'fin-designer/study@1'" in err and "reads fin-designer/study@4, fin-designer/study@3, fin-designer/study@2" in err
+    assert "'fin-designer/study@1'" in err and "reads fin-designer/study@5, fin-designer/study@4, fin-designer/study@3, fin-designer/study@2" in err
 
 
 # -- one source for each fact -------------------------------------------------------------------
