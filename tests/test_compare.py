@@ -77,5 +77,6 @@ def test_report_has_the_comparison_section(two_studies, run_cli, tmp_path):
     assert code == 0, err
     html = out_html.read_text()
     assert "Uniform and graded cores" in html and 'id="fig-compare"' in html
+    assert '"segment_modulus_GPa":[[' in html  # the graded cards list every segment's modulus
     v, e = front_columns(gra)
     assert f"{sweep_hypervolume(v, e) * 1e3:.4f}" in html

@@ -312,6 +312,10 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     check_idx = [[messages.setdefault(m, len(messages)) for m in checks] for checks in card.pop("checks")]
 
     display = {DISPLAY_UNITS[g].column: cards.finite_or_none(DISPLAY_UNITS[g].show(cols[g])) for g in GENE_NAMES}
+    seg = sorted((k for k in cols if cards.is_graded_gene(k) and k.startswith("modulus_")), key=lambda k: int(k[8:-3]))
+    if seg:  # a graded fin's card lists every segment's modulus, root first (None: a uniform row)
+        E = np.column_stack([cols["modulus_Pa"]] + [cols[k] for k in seg])
+        display["segment_modulus_GPa"] = [[float(v) * 1e-9 for v in r] if np.all(np.isfinite(r)) else None for r in E]
     display.update(speed_cm_s=cards.finite_or_none(cols["speed_m_s"] * 100),
                    efficiency_pct=cards.finite_or_none(cols["efficiency"] * 100),
                    power_mW=cards.finite_or_none(cols["power_W"] * 1e3),

@@ -138,6 +138,10 @@ SCRIPT = r"""
       ["length L", fmt(disp.length_cm[i], 3) + " cm"], ["height d", fmt(disp.height_cm[i], 3) + " cm"],
       ["modulus E", fmt(disp.modulus_GPa[i], 4) + " GPa" + (C.E_achieved_GPa[i] === null ? "" :
         " (printed: " + fmt(C.E_achieved_GPa[i], 4) + ")")], ["damping zeta", fmt(disp.damping_ratio[i], 4)]];
+    var segE = disp.segment_modulus_GPa ? disp.segment_modulus_GPa[i] : null;
+    if (segE) {
+      genes[4] = ["modulus E, root to tip", segE.map(function (v) { return fmt(v, 3); }).join(" / ") + " GPa"];
+    }
     document.getElementById("card-genes").innerHTML = rows(genes);
     var v = C.printable[i];
     document.getElementById("card-check").innerHTML = "<span class='badge " + v + "'>" +
