@@ -20,6 +20,15 @@ CORNERS = {
     "sanity-2": [0.37, 1.28, 0.130, 0.042, 1.22e9, 0.16],
     "sanity-3": [0.39, 2.92, 0.069, 0.022, 1.46e9, 0.11],
 }
+#: graded fins (docs/model.md "2a"): the graded study's Fin1 (cores 22 -> 14 layers, studies/graded)
+#: and the same fin with its gradient reversed; genes 6 + moduli of segments 2..5 + their damping
+_E = (0.3926e9, 0.2953e9, 0.2157e9, 0.1519e9, 0.1022e9)
+_Z = (0.0304, 0.0307, 0.0310, 0.0315, 0.0324)
+GRADED = {
+    "graded 22->14 layers (0.082, 1.54, 0.15, 0.05)": [0.082, 1.54, 0.15, 0.05, _E[0], _Z[0], *_E[1:], *_Z[1:]],
+    "graded 14->22 layers (0.082, 1.54, 0.15, 0.05)": [0.082, 1.54, 0.15, 0.05, _E[-1], _Z[-1], *_E[-2::-1],
+                                                        *_Z[-2::-1]],
+}
 
 
 def main() -> int:
@@ -30,10 +39,12 @@ def main() -> int:
     print("| design (A rad, F Hz, L m, d m, E Pa, zeta) | fast cm/s | reference | diff | fast eff | ref | diff "
           f"| fast mW | ref mW | {half.steps_per_period} vs {base.steps_per_period} steps (speed) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, genes in CORNERS.items():
+    rows = {f"{name} ({', '.join(f'{g:g}' for g in genes)})": genes for name, genes in CORNERS.items()}
+    rows.update(GRADED)
+    for label, genes in rows.items():
         d = FinDesign.from_genes(genes)
         f, r, h = swim(d, robot, base), swim(d, robot, ref_settings, method="reference"), swim(d, robot, half)
-        print(f"| {name} ({', '.join(f'{g:g}' for g in genes)}) | {f.speed_m_s * 100:.4f} | {r.speed_m_s * 100:.4f} "
+        print(f"| {label} | {f.speed_m_s * 100:.4f} | {r.speed_m_s * 100:.4f} "
               f"| {(f.speed_m_s / r.speed_m_s - 1) * 100:+.3f} % | {f.efficiency:.4f} | {r.efficiency:.4f} "
               f"| {f.efficiency - r.efficiency:+.4f} | {f.power_W * 1e3:.4f} | {r.power_W * 1e3:.4f} "
               f"| {(h.speed_m_s / f.speed_m_s - 1) * 100:+.3f} % |")
