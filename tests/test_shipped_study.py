@@ -18,8 +18,8 @@ from fin_designer.solutions import load_solutions
 STUDY = Path(__file__).resolve().parent.parent / "studies" / "paper"
 
 
-def _front():
-    with open(STUDY / "front.csv", newline="") as fh:
+def _front(study=STUDY):
+    with open(study / "front.csv", newline="") as fh:
         return list(csv.DictReader(line for line in fh if not line.startswith("#")))
 
 
@@ -66,18 +66,13 @@ def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_predic
 GRADED = STUDY.parent / "graded"
 
 
-def _graded_front():
-    with open(GRADED / "front.csv", newline="") as fh:
-        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
-
-
 def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_line():
     from fin_designer.design import segment_values
 
     cal = load_calibration()
     cores = {c.layers: c for c in cal.allowed_cores()}
     study_layers = sorted(n for n in cores if cores[n].modulus_achieved_Pa >= 0.1e9)
-    rows = _graded_front()
+    rows = _front(GRADED)
     assert len(rows) > 100
     n = load_robot().n_segments
     for r in rows:
