@@ -182,13 +182,22 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
     from plotly.colors import sample_colorscale
 
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-    u = (np.column_stack([front[g] for g in GENE_NAMES]) - lo) / (hi - lo)
+    genes, labels = np.column_stack([front[g] for g in GENE_NAMES]), list(_GENE_LABELS)
+    tips = sorted((k for k in front if k.startswith("modulus_") and k[8:-3].isdigit() and k.endswith("_Pa")),
+                  key=lambda k: int(k[8:-3]))
+    if tips:  # a graded front: the root's E in the modulus axis, the tip's beside it
+        e = GENE_NAMES.index("modulus_Pa")
+        genes = np.column_stack([genes, front[tips[-1]]])
+        lo, hi = np.append(lo, lo[e]), np.append(hi, hi[e])
+        labels[e] = "E root (GPa)"
+        labels.append("E tip (GPa)")
+    u = (genes - lo) / (hi - lo)
     speed = shown("speed_m_s", front["speed_m_s"])
     edges = np.linspace(speed.min(), speed.max(), bins + 1) if np.ptp(speed) > 0 else np.array([speed.min()] * 2)
     band = np.clip(np.searchsorted(edges, speed, side="right") - 1, 0, len(edges) - 2)
     colors = sample_colorscale("Viridis", list(np.linspace(0, 1, len(edges) - 1)))
     fig = go.Figure()
-    axis = list(range(len(GENE_NAMES)))
+    axis = list(range(u.shape[1]))
     for b in range(len(edges) - 1):
         rows = u[band == b]
         if not len(rows):
@@ -201,7 +210,7 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
                                  name=f"{edges[b]:.2f}-{edges[b + 1]:.2f} cm/s ({len(rows)})", hoverinfo="skip"))
     fig.update_layout(template=TEMPLATE, title="Fig. 10: front genes scaled to their bounds (colour: speed band)",
                       height=400, margin=dict(l=60, r=20, t=50, b=50),
-                      xaxis=dict(tickmode="array", tickvals=axis, ticktext=list(_GENE_LABELS)),
+                      xaxis=dict(tickmode="array", tickvals=axis, ticktext=labels),
                       yaxis=dict(title="0 = lower bound, 1 = upper", range=[-0.03, 1.03]))
     return fig
 
