@@ -78,5 +78,6 @@ def test_report_has_the_comparison_section(two_studies, run_cli, tmp_path):
     html = out_html.read_text()
     assert "Uniform and graded cores" in html and 'id="fig-compare"' in html
     assert '"segment_modulus_GPa":[[' in html  # the graded cards list every segment's modulus
+    assert "E tip (GPa)" in html and "E root (GPa)" in html  # Fig. 10 of a graded front
     v, e = front_columns(gra)
     assert f"{sweep_hypervolume(v, e) * 1e3:.4f}" in html
