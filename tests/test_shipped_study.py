@@ -23,6 +23,16 @@ def _front(study=STUDY):
         return list(csv.DictReader(line for line in fh if not line.startswith("#")))
 
 
+def _assert_predicted_and_robust(s, swum):
+    """The printed part ``swum`` reproduces named fin ``s``'s prediction to 0.1 %, and the fin
+    passes select's robustness rule at its tolerances."""
+    for key in ("speed_m_s", "efficiency", "power_W"):
+        assert getattr(swum, key) == pytest.approx(s.predicted[key], rel=1e-3), (s.name, key)
+    rob = s.robustness
+    assert rob["samples"] >= 100 and rob["invalid_fraction"] == 0
+    assert rob["speed_m_s_p10"] >= 0.9 * s.predicted["speed_m_s"]
+
+
 def test_every_front_design_is_an_allowed_core_with_its_calibrated_damping():
     cal = load_calibration()
     cores = {c.layers: c for c in cal.allowed_cores()}
@@ -52,13 +62,8 @@ def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_predic
         assert lay["modulus_achieved_Pa"] == s.design.modulus_Pa and lay["core_layers"] == s.part["core_layers"]
         printed = FinDesign(**{**sheet["genes"]["si"], "modulus_Pa": lay["modulus_achieved_Pa"],
                                "damping_ratio": lay["damping_ratio"]})
-        r = swim(printed, robot)
-        for key in ("speed_m_s", "efficiency", "power_W"):
-            assert getattr(r, key) == pytest.approx(s.predicted[key], rel=1e-3), (s.name, key)
-        rob = s.robustness
-        assert rob["samples"] >= 100 and rob["invalid_fraction"] == 0
-        assert rob["speed_m_s_p10"] >= 0.9 * s.predicted["speed_m_s"]
-        assert sheet["robustness"] == rob
+        _assert_predicted_and_robust(s, swim(printed, robot))
+        assert sheet["robustness"] == s.robustness
     speeds = [s.predicted["speed_m_s"] for s in sols.solutions]
     assert speeds == sorted(speeds, reverse=True) and np.all(np.diff(speeds) < 0)
 
@@ -106,12 +111,7 @@ def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_predictio
         printed = FinDesign.from_dict({**sheet["genes"]["si"]})
         assert printed.segments(robot.n_segments) == (tuple(st["modulus_achieved_Pa"] for st in steps),
                                                       tuple(st["damping_ratio"] for st in steps))
-        r = swim(printed, robot)
-        for key in ("speed_m_s", "efficiency", "power_W"):
-            assert getattr(r, key) == pytest.approx(s.predicted[key], rel=1e-3), (s.name, key)
-        rob = s.robustness
-        assert rob["samples"] >= 100 and rob["invalid_fraction"] == 0
-        assert rob["speed_m_s_p10"] >= 0.9 * s.predicted["speed_m_s"]
+        _assert_predicted_and_robust(s, swim(printed, robot))
 
 
 def test_the_docs_quote_the_uniform_graded_comparison_as_compare_gives_it():
