@@ -38,9 +38,9 @@ def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
     s = spec()
     assert s.n_var == 7 and s.gene_width == graded_width(N) == 14
     xl, xu = s.variable_bounds()
-    assert (xl[6], xu[6]) == (-0.5, len(CORES) - 0.5)
+    assert (xl[6], xu[6]) == (-(len(CORES) - 1) - 0.5, len(CORES) - 1 + 0.5)  # the root-to-tip step
     X = np.tile([0.2, 1.0, 0.1, 0.03, 0.0, 0.03, 0.0], (3, 1))
-    X[:, 4], X[:, 6] = [0, 10, 3], [10, 0, 3]  # soft root to stiff tip, the reverse, uniform
+    X[:, 4], X[:, 6] = [0, 10, 3], [10, -10, 0]  # soft root to stiff tip, the reverse, uniform
     genes = s.to_genes(X)
     E, Z = segment_values(genes, N)
     layers = s.segment_core_layers(genes)
@@ -63,9 +63,23 @@ def test_rounding_makes_both_core_variables_whole_and_the_inverse_exact():
     xl, xu = s.variable_bounds()
     x = np.random.default_rng(0).uniform(xl, xu, size=(5000, 7))
     r = CoreRounding()._do(FinProblem(s, None), x)
-    for col in (4, 6):
-        assert np.all(r[:, col] == np.round(r[:, col])) and set(r[:, col]) == set(range(len(CORES)))
+    n = len(CORES)
+    assert set(r[:, 4]) == set(range(n))
+    assert np.all(r[:, 6] == np.round(r[:, 6])) and set(r[:, 6]) == set(range(-(n - 1), n))
+    tip = r[:, 4] + r[:, 6]
+    assert set(tip) == set(range(n))  # the step is clipped to a tip core that exists
     np.testing.assert_array_equal(s.to_variables(s.to_genes(r)), r)
+
+
+def test_a_mutation_of_the_root_alone_keeps_a_fin_uniform():
+    """The search coordinates are root and step: a uniform fin (step 0) whose root alone changes is
+    still uniform, so the uniform fins stay within the operators' reach."""
+    s = spec()
+    X = np.array([[0.2, 1.0, 0.1, 0.03, 3.0, 0.03, 0.0]])
+    for root in (0.0, 4.2, 9.7):
+        X[0, 4] = root
+        layers = s.segment_core_layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
+        assert len(set(layers)) == 1
 
 
 def test_graded_needs_printable_cores_and_a_segment_count():

@@ -36,14 +36,17 @@ layer count. :meth:`ProblemSpec.to_variables` is the exact inverse (a resume reb
 population from the stored genes).
 
 Graded fins (``graded_segments`` N >= 2, ``optimize --stiffness graded``, docs/study.md "Graded
-fins"): the fin's core changes along its length. pymoo searches a seventh variable, the *tip*
-core's index, beside the root core's in the modulus column; segment i of N (root first) takes the
-core of index ``round(k_root + (k_tip - k_root) (i - 1) / (N - 1))`` (round half up), a straight
-line in core index (in layers when the allowed cores are evenly spaced), and that core's
-calibrated E and zeta. :meth:`ProblemSpec.to_genes` gives the graded genes rows of
-:func:`fin_designer.design.graded_width` (segment 1 in the classic columns); root = tip is the
-uniform fin, so the graded space holds every uniform design. A graded study needs printable
-cores: its steps are cores the printer makes.
+fins"): the fin's core changes along its length. Segment i of N (root first) takes the core of
+index ``round(k_root + (k_tip - k_root) (i - 1) / (N - 1))`` (round half up), a straight line in
+core index (in layers when the allowed cores are evenly spaced), and that core's calibrated E and
+zeta. pymoo searches the root core's index in the modulus column and, as a seventh variable, the
+*step* ``k_tip - k_root`` over [-(n - 1) - 0.5, n - 1 + 0.5]; :class:`CoreRounding` rounds it and
+clips it to the cores that exist (``-k_root .. n - 1 - k_root``). A step of 0 is the uniform fin,
+so the graded space holds every uniform design, and a mutation of the root alone keeps a fin's
+gradient (a uniform fin stays uniform), which root and tip coordinates would not.
+:meth:`ProblemSpec.to_genes` gives the graded genes rows of
+:func:`fin_designer.design.graded_width` (segment 1 in the classic columns). A graded study needs
+printable cores: its steps are cores the printer makes.
 
 Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
 for every core the printer may make, its achieved modulus and its measured damping ratio; each
@@ -207,7 +210,7 @@ class ProblemSpec:
 
     @property
     def n_var(self) -> int:
-        """pymoo's number of variables: the six genes, and the tip core's index when graded."""
+        """pymoo's number of variables: the six genes, and the root-to-tip core step when graded."""
         return N_GENES + (1 if self.graded else 0)
 
     @property
@@ -226,7 +229,7 @@ class ProblemSpec:
         if self.cores is None:
             return "continuous E (Table I, the paper's setting; no calibration)"
         lay = [c[0] for c in self.cores]
-        graded = f"graded ({self.graded_segments} segments, root and tip cores), " if self.graded else ""
+        graded = f"graded ({self.graded_segments} segments, root core and root-to-tip step), " if self.graded else ""
         return (f"{graded}printable cores ({len(lay)} cores of {lay[0]}-{lay[-1]} layers, E "
                 f"{self.cores[0][1] / 1e9:.4g}-{self.cores[-1][1] / 1e9:.4g} GPa)")
 
@@ -237,8 +240,16 @@ class ProblemSpec:
         if self.cores is not None:
             xl[_E], xu[_E] = -0.5, len(self.cores) - 0.5
         if self.graded:
-            xl, xu = np.append(xl, -0.5), np.append(xu, len(self.cores) - 0.5)
+            n = len(self.cores)
+            xl, xu = np.append(xl, -(n - 1) - 0.5), np.append(xu, n - 1 + 0.5)
         return xl, xu
+
+    def core_step(self, k_root, x) -> np.ndarray:
+        """Whole root-to-tip core steps of pymoo's step values ``x`` (round half up), clipped so the
+        tip is a core that exists (``-k_root .. n - 1 - k_root``)."""
+        k_root = np.asarray(k_root, int)
+        step = np.floor(np.asarray(x, float) + 0.5).astype(int)
+        return np.clip(step, -k_root, len(self.cores) - 1 - k_root)
 
     def core_index(self, x) -> np.ndarray:
         """Whole core indices of pymoo's modulus-column values ``x`` (round half up, clipped)."""
@@ -268,21 +279,21 @@ class ProblemSpec:
             genes[:, _Z] = Z_cores[k]
         if not self.graded:
             return genes
-        seg = self.segment_core_index(k, self.core_index(genes[:, N_GENES]))
+        seg = self.segment_core_index(k, k + self.core_step(k, genes[:, N_GENES]))
         zeta = Z_cores[seg[:, 1:]] if Z_cores is not None else np.repeat(genes[:, _Z:_Z + 1], seg.shape[1] - 1, axis=1)
         return np.column_stack([genes[:, :N_GENES], E_cores[seg[:, 1:]], zeta])
 
     def to_variables(self, genes: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_genes` for stored genes: the modulus column back to the index of
         the core with that modulus (nearest, so a value read back from a file maps exactly); when
-        graded, the last segment's modulus back to the tip core's index."""
+        graded, the last segment's modulus back to the root-to-tip core step."""
         genes = np.asarray(genes, dtype=float)
         X = np.array(genes[:, :N_GENES], dtype=float, copy=True)
         if self.cores is not None:
             X[:, _E] = self._nearest_core(X[:, _E])
         if self.graded:
             tip = self._nearest_core(genes[:, N_GENES + self.graded_segments - 2])
-            X = np.column_stack([X, tip])
+            X = np.column_stack([X, tip - X[:, _E]])
         return X
 
     def _nearest_core(self, E) -> np.ndarray:
@@ -454,7 +465,7 @@ class CoreRounding(Repair):
         k = spec.core_index(X[:, _E])
         X[:, _E] = k
         if spec.graded:
-            X[:, N_GENES] = spec.core_index(X[:, N_GENES])
+            X[:, N_GENES] = spec.core_step(k, X[:, N_GENES])
         if spec.cores[0][2] is not None:  # the calibrated damping is the core's: pymoo's copy says so too
             X[:, _Z] = np.array([c[2] for c in spec.cores])[k]
         return X
