@@ -152,3 +152,26 @@ def test_front_and_select_carry_the_segments(in_tmp_root):
         E, _ = segment_values(s.design.to_genes(), N)
         by_layers = {n: e for n, e, _ in CORES}
         assert list(E[0]) == [by_layers[n] for n in layers]
+
+
+def test_graded_polish_swims_every_root_tip_pair_of_each_design():
+    """scripts/graded_polish.py builds, for each design, every (root, tip) core pair, each segment
+    on the line between them (a wrong coordinate for pymoo's seventh variable would not)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "graded_polish.py"
+    mod_spec = importlib.util.spec_from_file_location("graded_polish", path)
+    mod = importlib.util.module_from_spec(mod_spec)
+    mod_spec.loader.exec_module(mod)
+    s = spec()
+    genes6 = np.array([[0.2, 1.0, 0.1, 0.03, CORES[3][1], CORES[3][2]], [0.3, 2.0, 0.12, 0.04, CORES[0][1], CORES[0][2]]])
+    genes, pairs = mod.graded_variants(genes6, s)
+    n = len(CORES)
+    assert genes.shape == (2 * n * n, graded_width(N))
+    layers = s.segment_core_layers(genes)
+    lay = np.array([c[0] for c in CORES])
+    np.testing.assert_array_equal(layers[:, 0], lay[pairs[:, 0]])
+    np.testing.assert_array_equal(layers[:, -1], lay[pairs[:, 1]])
+    assert {tuple(p) for p in pairs[:n * n]} == {(a, b) for a in range(n) for b in range(n)}
+    np.testing.assert_array_equal(genes[:n * n, :4], np.repeat(genes6[:1, :4], n * n, axis=0))
