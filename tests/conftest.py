@@ -47,3 +47,12 @@ def in_tmp_root(tmp_path, monkeypatch):
 
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture
+def dask_client():
+    """A Dask client on an in-process LocalCluster of two one-thread workers (skips without distributed)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        yield client

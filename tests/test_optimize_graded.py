@@ -111,13 +111,10 @@ def test_graded_study_stores_every_segment_and_resumes_exactly(in_tmp_root):
         run_study(in_tmp_root / "ext", resume=True, workers=1, evaluate=zdt1, progress=False, stiffness="uniform")
 
 
-def test_graded_study_is_identical_in_process_in_a_pool_and_on_dask(in_tmp_root):
-    distributed = pytest.importorskip("distributed")
+def test_graded_study_is_identical_in_process_in_a_pool_and_on_dask(in_tmp_root, dask_client):
     run_study(in_tmp_root / "serial", workers=1, evaluate=zdt1, **SMALL)
     run_study(in_tmp_root / "pool", workers=2, evaluate=zdt1, **SMALL)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        run_study(in_tmp_root / "dask", scheduler=client, evaluate=zdt1, **SMALL)
+    run_study(in_tmp_root / "dask", scheduler=dask_client, evaluate=zdt1, **SMALL)
     ref, _, _ = stored(in_tmp_root / "serial")
     for other in ("pool", "dask"):
         got, _, _ = stored(in_tmp_root / other)

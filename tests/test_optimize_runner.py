@@ -80,13 +80,10 @@ def test_extending_generations_on_resume_equals_one_long_run(in_tmp_root):
     assert_same_study(in_tmp_root / "long", in_tmp_root / "ext")
 
 
-def test_serial_pool_and_dask_give_identical_studies(in_tmp_root):
-    distributed = pytest.importorskip("distributed")
+def test_serial_pool_and_dask_give_identical_studies(in_tmp_root, dask_client):
     run_study(in_tmp_root / "serial", workers=1, evaluate=zdt1, **SMALL)
     run_study(in_tmp_root / "pool", workers=2, evaluate=zdt1, **SMALL)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        run_study(in_tmp_root / "dask", scheduler=client, evaluate=zdt1, **SMALL)
+    run_study(in_tmp_root / "dask", scheduler=dask_client, evaluate=zdt1, **SMALL)
     assert_same_study(in_tmp_root / "serial", in_tmp_root / "pool")
     assert_same_study(in_tmp_root / "serial", in_tmp_root / "dask")
 

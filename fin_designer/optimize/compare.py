@@ -69,7 +69,12 @@ def compare_studies(first, second, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_
     """The numbers of two study directories side by side, and their ratios (second / first)."""
     from fin_designer.report.data import read_study
 
-    a, b = (summarise(read_study(d), min_speed_m_s) for d in (first, second))
+    return _compare(read_study(first), read_study(second), min_speed_m_s)
+
+
+def _compare(first, second, min_speed_m_s: float) -> dict:
+    """:func:`compare_studies` of two read studies (:class:`fin_designer.report.data.StudyFiles`)."""
+    a, b = summarise(first, min_speed_m_s), summarise(second, min_speed_m_s)
     notes = []
     if a["max_power_W"] is not None and b["max_power_W"] is not None \
             and not np.isclose(a["max_power_W"], b["max_power_W"], rtol=1e-9):
@@ -85,8 +90,11 @@ def compare_studies(first, second, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_
             "best_efficiency_ratio": ratio("best_efficiency_above_min_speed"), "notes": notes}
 
 
-def comparison_figure(first, second, path: Path, labels=None) -> Path:
-    """Both studies' fronts (speed against efficiency) on one pair of axes, PNG."""
+def comparison_figure(studies, summaries, path: Path) -> Path:
+    """Both read studies' fronts (speed against efficiency) on one pair of axes, PNG; ``summaries``
+    are their :func:`summarise` numbers (for the legend)."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -94,18 +102,13 @@ def comparison_figure(first, second, path: Path, labels=None) -> Path:
 
     from fin_designer.fileio import atomic_write_bytes
     from fin_designer.ownership import STUDY_FIGURE, figure_metadata
-    from fin_designer.report.data import read_study
-
-    import io
 
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for k, d in enumerate((first, second)):
-        s = read_study(d)
-        num = summarise(s)
-        name = labels[k] if labels else f"{num['stiffness']} ({Path(d).name})"
+    for k, (s, num) in enumerate(zip(studies, summaries)):
         order = np.argsort(s.front["speed_m_s"])
         ax.plot(s.front["speed_m_s"][order] * 100, s.front["efficiency"][order] * 100, "o-", ms=2.5, lw=0.8,
-                color=f"C{k}", label=f"{name}: {num['n_front']} designs, HV {num['hypervolume_m_s'] * 1e3:.3f} mm/s")
+                color=f"C{k}", label=f"{num['stiffness']} ({Path(s.study_dir).name}): {num['n_front']} designs, "
+                                     f"HV {num['hypervolume_m_s'] * 1e3:.3f} mm/s")
     ax.set_xlabel("speed (cm/s)")
     ax.set_ylabel("efficiency (%)")
     ax.grid(alpha=0.3)
@@ -121,8 +124,10 @@ def comparison_figure(first, second, path: Path, labels=None) -> Path:
 def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S,
                      force: bool = False) -> dict:
     """:func:`compare_studies`, and with ``figure`` (a .png path) :func:`comparison_figure`
-    written there (a file fin-designer wrote, or ``force``; never a study's own files)."""
-    result = compare_studies(first, second, min_speed_m_s)
+    written there (a file fin-designer wrote, or ``force``; never a study's own files). Each
+    study is read once."""
+    from fin_designer.report.data import read_study
+
     if figure is not None:
         from fin_designer.optimize.store import study_inputs
         from fin_designer.ownership import STUDY_FIGURE, Outputs
@@ -131,6 +136,9 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
         if figure.suffix.lower() != ".png":
             raise StudyError(f"--figure {figure} must end in .png")
         Outputs((*study_inputs(first), *study_inputs(second)), force).file(figure, STUDY_FIGURE, "--figure")
+    studies = (read_study(first), read_study(second))
+    result = _compare(*studies, min_speed_m_s)
+    if figure is not None:
         figure.parent.mkdir(parents=True, exist_ok=True)
-        result["figure"] = str(comparison_figure(first, second, figure))
+        result["figure"] = str(comparison_figure(studies, result["studies"], figure))
     return result
