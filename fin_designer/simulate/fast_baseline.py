@@ -38,6 +38,7 @@ from fin_designer.simulate import dynamics as dy
 from fin_designer.simulate import evaluate as ev
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import settings as st
+from fin_designer.simulate import threads  # noqa: F401  (fixes numba's threading layer first)
 from fin_designer.simulate.trig import sincos
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)

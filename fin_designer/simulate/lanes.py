@@ -35,6 +35,7 @@ from fin_designer.simulate import fast
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import settings as st
 from fin_designer.simulate import simd as v
+from fin_designer.simulate import threads
 from fin_designer.simulate import trig as tg
 
 W = v.W
@@ -611,7 +612,8 @@ def integrate_batch(genes, rv, sv):
     W designs at a time in SIMD lanes, one chunk of the batch per numba thread; bitwise equal
     to :func:`fast_baseline.integrate_batch` (and independent of the batch and thread count)."""
     genes = np.ascontiguousarray(genes, dtype=np.float64)
-    return integrate_chunks(genes, rv, sv, max(1, min(len(genes), get_num_threads())))
+    with threads.launching():  # workqueue: one parallel launch at a time per process
+        return integrate_chunks(genes, rv, sv, max(1, min(len(genes), get_num_threads())))
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
