@@ -128,8 +128,8 @@ class _Terminal(io.StringIO):
         return True
 
 
-def test_compilation_is_announced_once_on_a_terminal_and_never_elsewhere(monkeypatch):
-    monkeypatch.setattr(compiling, "_said", False)
+def test_compilation_is_announced_once_per_kernel_on_a_terminal_and_never_elsewhere(monkeypatch):
+    monkeypatch.setattr(compiling, "_said", set())
 
     def fresh():
         @numba.njit
@@ -140,14 +140,18 @@ def test_compilation_is_announced_once_on_a_terminal_and_never_elsewhere(monkeyp
 
     quiet = io.StringIO()
     monkeypatch.setattr("sys.stderr", quiet)
-    with compiling.announced():
+    with compiling.announced("batch"):
         fresh()(1)
     assert quiet.getvalue() == ""
     term = _Terminal()
     monkeypatch.setattr("sys.stderr", term)
-    with compiling.announced():
+    with compiling.announced("batch"):
         fresh()(1)
-    with compiling.announced():
+    with compiling.announced("batch"):
         fresh()(2)
+    with compiling.announced("scalar"):
+        fresh()(3)
     lines = term.getvalue().splitlines()
-    assert lines[0] == compiling.MESSAGE and lines[1].startswith("compiled in ") and len(lines) == 2
+    assert lines[0] == compiling.message("batch") and lines[1].startswith("compiled in ")
+    assert lines[2] == compiling.message("scalar") and lines[3].startswith("compiled in ") and len(lines) == 4
+    assert "~35 s" in lines[0]

@@ -114,7 +114,7 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         rec = np.zeros((n_rec, fast.N_REC_FIXED + n_seg))
         from fin_designer.simulate import compiling
 
-        with compiling.announced():
+        with compiling.announced("scalar"):
             raw = fast.integrate_one(genes, rv, sv, y0, rec)
         if series:
             rec = rec[: int(raw[ev.RAW_NSTEPS]) + (1 if raw[ev.RAW_STATUS] == ev.STATUS_OK else 0)]
@@ -134,7 +134,7 @@ def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray) -> np.nd
     """The lane kernel, announcing on stderr the one-off numba compilation of a fresh install."""
     from fin_designer.simulate import compiling, lanes
 
-    with compiling.announced(), np.errstate(all="ignore"):  # NaN lanes are normal (pure-Python mode)
+    with compiling.announced("batch"), np.errstate(all="ignore"):  # NaN lanes are normal (pure-Python mode)
         return lanes.integrate_batch(genes, rv, sv)
 
 

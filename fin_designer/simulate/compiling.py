@@ -1,11 +1,16 @@
 """Say so on stderr when numba compiles the simulator, instead of a silent pause.
 
-A fresh install (or an edit of the kernels) compiles the fast path once, about 20 s; afterwards
-numba's cache (``fin_designer/simulate/__pycache__/*.nb*``) loads it in about a second. The
-kernels call :func:`announced` around their first call: if numba compiles anything meanwhile
-(a cache miss, seen through numba's ``numba:compile`` event), one line is printed, once per
-process, and how long it took when it ends, on an interactive stderr (a terminal) only: a log,
-a pipe or a test's captured output gets no extra lines.
+The simulator has two compiled kernels, and a command compiles only the one it reaches: the
+batch kernel (``swim_batch``, and ``swim`` without a time series: every study, select, export,
+validate and the plain ``simulate``) and the scalar kernel (``swim(..., series=True)``:
+``simulate --plot`` and the synthetic-trial scripts). A fresh install (or an edit of the kernels)
+compiles a kernel once, which costs the CPU seconds in :data:`ESTIMATE_S` (measured with an empty
+cache, README "Compile time"); afterwards numba's cache (``fin_designer/simulate/__pycache__/*.nb*``)
+loads it in about a second. The kernels run inside :func:`announced`: if numba compiles anything
+meanwhile (a cache miss, seen through numba's ``numba:compile`` event), one line names the kernel
+and the expected time, once per kernel and process, and a second line says how long it took, on
+an interactive stderr (a terminal) only: a log, a pipe or a test's captured output gets no extra
+lines.
 """
 
 from __future__ import annotations
@@ -16,22 +21,29 @@ import time
 
 from numba.core import event
 
-MESSAGE = "compiling the simulator (once, ~20 s; cached afterwards)..."
-_said = False
+# CPU seconds of import + compile with an empty cache on the 2-core development machine
+# (compilation is single-threaded, so on an idle machine this is the wall time).
+ESTIMATE_S = {"batch": 35, "scalar": 30}
+_LABEL = {"batch": "the simulator", "scalar": "the simulator's time-series kernel"}
+_said: set[str] = set()
+
+
+def message(kernel: str) -> str:
+    """The line printed when ``kernel`` ("batch" or "scalar") starts compiling."""
+    return f"compiling {_LABEL[kernel]} (once, ~{ESTIMATE_S[kernel]} s; cached afterwards)..."
 
 
 class _Announcer(event.Listener):
-    def __init__(self, message: str):
-        self.message = message
+    def __init__(self, kernel: str):
+        self.kernel = kernel
         self.depth = 0
         self.started = None
 
     def on_start(self, ev):
-        global _said
-        if self.depth == 0 and not _said:
-            _said = True
+        if self.depth == 0 and self.started is None:
+            _said.add(self.kernel)
             self.started = time.perf_counter()
-            print(self.message, file=sys.stderr, flush=True)
+            print(message(self.kernel), file=sys.stderr, flush=True)
         self.depth += 1
 
     def on_end(self, ev):
@@ -46,12 +58,12 @@ def _interactive() -> bool:
 
 
 @contextlib.contextmanager
-def announced(message: str = MESSAGE):
-    """Print ``message`` on stderr if numba compiles within the block (once per process)."""
-    if _said or not _interactive():
+def announced(kernel: str = "batch"):
+    """Print :func:`message` on stderr if numba compiles within the block (once per kernel and process)."""
+    if kernel in _said or not _interactive():
         yield
         return
-    listener = _Announcer(message)
+    listener = _Announcer(kernel)
     with event.install_listener("numba:compile", listener):
         yield
     if listener.started is not None:
