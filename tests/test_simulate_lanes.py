@@ -154,4 +154,4 @@ def test_compilation_is_announced_once_per_kernel_on_a_terminal_and_never_elsewh
     lines = term.getvalue().splitlines()
     assert lines[0] == compiling.message("batch") and lines[1].startswith("compiled in ")
     assert lines[2] == compiling.message("scalar") and lines[3].startswith("compiled in ") and len(lines) == 4
-    assert "~35 s" in lines[0]
+    assert f"~{compiling.ESTIMATE_S['batch']} s" in lines[0]

@@ -23,7 +23,7 @@ from numba.core import event
 
 # CPU seconds of import + compile with an empty cache on the 2-core development machine
 # (compilation is single-threaded, so on an idle machine this is the wall time).
-ESTIMATE_S = {"batch": 35, "scalar": 30}
+ESTIMATE_S = {"batch": 25, "scalar": 20}
 _LABEL = {"batch": "the simulator", "scalar": "the simulator's time-series kernel"}
 _said: set[str] = set()
 
