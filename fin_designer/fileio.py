@@ -17,6 +17,7 @@ import contextlib
 import contextvars
 import errno
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -418,6 +419,65 @@ def toml_text(data: dict[str, Any], header: str = "") -> str:
 def write_toml(path: str | os.PathLike, data: dict[str, Any], header: str = "") -> Path:
     """Write ``data`` as TOML, with ``header`` as leading ``#`` comment lines, atomically."""
     return atomic_write_text(path, toml_text(data, header))
+
+
+#: Relative tolerance within which two floats of a written file are "the same value"
+#: (:func:`first_difference`): far below any measurement or model error, far above the last-digit
+#: differences another machine's BLAS, libm or SIMD width leaves in a fit (1e-16 to 1e-13).
+VALUE_RTOL = 1e-9
+#: Absolute floors in SI (by the unit a key's name ends in; others :data:`ABS_FLOOR`): a value that
+#: is round-off of a larger quantity (an interpolating fit's residuals: 1e-7 Pa of a 1e9 Pa curve,
+#: a relative error of 2e-16) has no relative digits to agree in.
+ABS_FLOORS = {"_Pa": 1e-3}
+ABS_FLOOR = 1e-12
+
+
+def si_abs_floor(key: str) -> float:
+    """The absolute tolerance of a value named ``key`` (its unit suffix; :data:`ABS_FLOORS`)."""
+    return next((tol for suffix, tol in ABS_FLOORS.items() if key.endswith(suffix)), ABS_FLOOR)
+
+
+def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol=si_abs_floor,
+                     where: str = "") -> str | None:
+    """Where ``old`` and ``new`` (parsed TOML/JSON/CSV: dicts, lists, strings, ints, bools, floats)
+    differ beyond the tolerance, as ``"key.path: old != new"``; ``None`` when they agree.
+
+    The one rule every keep-if-unchanged writer uses: floats agree when
+    ``|a - b| <= max(rel_tol * max(|a|, |b|), abs_tol)`` (NaN agrees with NaN, an infinity only with
+    itself); ``abs_tol`` is a number or a function of the key (default :func:`si_abs_floor`).
+    Everything else must be equal exactly and of the same type: strings, ints (layer counts),
+    bools, the keys of a table, the length of an array. So a file written on another machine from
+    the same inputs, its fit differing in the last digits, agrees; a changed input does not."""
+    label = where or "(top level)"
+    if isinstance(old, dict) and isinstance(new, dict):
+        if set(old) != set(new):
+            missing, extra = sorted(set(old) - set(new)), sorted(set(new) - set(old))
+            return f"{label}: keys {missing} != {extra}"
+        for k in old:
+            found = first_difference(old[k], new[k], rel_tol=rel_tol, abs_tol=abs_tol,
+                                     where=f"{where}.{k}" if where else str(k))
+            if found is not None:
+                return found
+        return None
+    if isinstance(old, (list, tuple)) and isinstance(new, (list, tuple)):
+        if len(old) != len(new):
+            return f"{label}: {len(old)} items != {len(new)}"
+        for i, (a, b) in enumerate(zip(old, new)):
+            found = first_difference(a, b, rel_tol=rel_tol, abs_tol=abs_tol, where=f"{where}[{i}]")
+            if found is not None:
+                return found
+        return None
+    if type(old) is float and type(new) is float:
+        if old == new or (math.isnan(old) and math.isnan(new)):
+            return None
+        key = where.rsplit(".", 1)[-1].split("[", 1)[0]
+        floor = abs_tol(key) if callable(abs_tol) else abs_tol
+        if math.isfinite(old) and math.isfinite(new) and abs(old - new) <= max(rel_tol * max(abs(old), abs(new)), floor):
+            return None
+        return f"{label}: {old!r} != {new!r}"
+    if type(old) is not type(new) or old != new:
+        return f"{label}: {old!r} != {new!r}"
+    return None
 
 
 def sha256_file(path: str | os.PathLike) -> str:

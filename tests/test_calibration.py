@@ -12,6 +12,9 @@ from fin_designer.calibration.loadcell import read_loadcell
 from fin_designer.calibration.run import calibrate_file
 from fin_designer.calibration.synthetic import SyntheticSpec, generate
 from fin_designer.errors import CalibrationError, DataFileError
+from fin_designer.fileio import first_difference
+
+from tolerance import assert_same_table
 
 QUIET = dict(interface_m=0.0, replicate_cv=0.0, load_sd_N=1e-7, load_rel_sd=1e-4, dims_sd_m=(0.0, 0.0, 0.0))
 HEADER = "specimen,t_inner_mm,replicate,length_mm,width_mm,thickness_mm,displacement_mm,load_N"
@@ -75,19 +78,96 @@ def test_cli_text_summary_and_pitch(in_tmp_root, run_cli):
 
 
 def test_shipped_calibration_is_what_the_command_produces(in_tmp_root, run_cli):
+    """The shipped file against a fresh fit, written elsewhere (a rerun onto the shipped file would
+    keep it): every float within 1e-9 relative (the fit's last digits depend on the machine's BLAS
+    and libm), every string, integer and flag exactly."""
     shipped = tomllib.loads((in_tmp_root / "calibration" / "calibration.toml").read_text())
-    code, _, err = run_cli("calibrate", "data/loadcell.csv")
+    code, _, err = run_cli("calibrate", "data/loadcell.csv", "--out", "fresh.toml")
     assert code == 0, err
-    fresh = tomllib.loads((in_tmp_root / "calibration" / "calibration.toml").read_text())
+    fresh = tomllib.loads((in_tmp_root / "fresh.toml").read_text())
     shipped.pop("created"), fresh.pop("created")
-    assert fresh == shipped
+    assert first_difference(shipped, fresh, rel_tol=1e-9) is None
+    assert fresh["allowed_core_layers"] == shipped["allowed_core_layers"] == list(range(10, 35))
+    assert fresh["params"]["E_core_Pa"] == pytest.approx(shipped["params"]["E_core_Pa"], rel=1e-9)
     assert load_calibration().source_sha256 == shipped["source"]["sha256"]
+
+
+def _perturbed(text: str, rel: float) -> str:
+    """The calibration file ``text`` as another machine might write it: every float times (1 + rel),
+    the header and layout fin-designer writes."""
+    import tomli_w
+
+    def scale(v):
+        if isinstance(v, dict):
+            return {k: scale(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [scale(x) for x in v]
+        return v * (1 + rel) if type(v) is float else v
+
+    comments = "".join(line + "\n" for line in text.splitlines() if line.startswith("#"))
+    return comments + tomli_w.dumps(scale(tomllib.loads(text)))
+
+
+@pytest.mark.parametrize("rel, kept", [(1e-15, True), (-3e-16, True), (1e-6, False)])
+def test_a_file_whose_floats_differ_in_the_last_digits_is_kept_byte_for_byte(in_tmp_root, run_cli, rel, kept):
+    """Another machine's fit of the same inputs differs in the last digits (1e-16 to 1e-13): the
+    file is kept as it is. A value 1e-6 off is another calibration: rewritten."""
+    target = in_tmp_root / "calibration" / "calibration.toml"
+    text = _perturbed(target.read_text(), rel)
+    assert text != target.read_text() and text.count("\n") == target.read_text().count("\n")
+    target.write_text(text)
+    stat = target.stat()
+    code, out, err = run_cli("calibrate", "data/loadcell.csv")
+    assert code == 0, err
+    if kept:
+        assert f"kept {target} (unchanged)" in out
+        assert target.read_text() == text and target.stat().st_mtime_ns == stat.st_mtime_ns  # not even rewritten
+    else:
+        assert f"wrote {target}" in out and target.read_text() != text
+        assert first_difference(tomllib.loads(target.read_text()), tomllib.loads(text)) is not None
+
+
+def test_the_other_machines_calibration_of_issue_30_is_kept(in_tmp_root, run_cli):
+    """The floats an AMD EPYC machine's `calibrate` gave (issue 30), and round-off residuals of the
+    interpolating candidate at other round-off: the shipped file stays as it is."""
+    target = in_tmp_root / "calibration" / "calibration.toml"
+    text = target.read_text()
+    other = {"rmse_Pa = 13404659.691118965": "rmse_Pa = 13404659.691118902",
+             "    1445445512.5458062,": "    1445445512.5458064,",
+             "rmse_Pa = 1.7589262336120778e-07": "rmse_Pa = 3.1e-07",
+             "relative_rmse = 2.451560107643633e-16": "relative_rmse = 4.9e-16"}
+    for a, b in other.items():
+        assert a in text
+        text = text.replace(a, b)
+    target.write_text(text)
+    code, out, err = run_cli("calibrate", "data/loadcell.csv")
+    assert code == 0, err
+    assert f"kept {target} (unchanged)" in out and target.read_text() == text
+
+
+@pytest.mark.parametrize("edit", ["sha256", "layers", "comment", "model"])
+def test_a_file_with_another_string_integer_or_a_hand_edit_is_rewritten(in_tmp_root, run_cli, edit):
+    """Only floats get a tolerance: another source hash, another core layer count, another model
+    name, or a file edited by hand (not as fin-designer writes it) is rewritten."""
+    target = in_tmp_root / "calibration" / "calibration.toml"
+    text = target.read_text()
+    changed = {"sha256": lambda t: t.replace('sha256 = "04e9', 'sha256 = "14e9', 1),
+               "layers": lambda t: t.replace("    34,\n]", "    35,\n]", 1),
+               "comment": lambda t: t.replace("# re-run the command", "# rerun the command", 1),
+               "model": lambda t: t.replace('chosen = "three-layer"', 'chosen = "three_layer"', 1)}[edit](text)
+    assert changed != text
+    target.write_text(changed)
+    code, out, err = run_cli("calibrate", "data/loadcell.csv")
+    assert code == 0, err
+    assert f"wrote {target}" in out
+    assert tomllib.loads(target.read_text())["source"]["sha256"].startswith("04e9")
+    assert target.read_text().count("    34,\n]") == 1 and "# re-run the command" in target.read_text()
 
 
 def test_shipped_example_is_labelled_synthetic_and_reproducible(in_tmp_root):
     text = (in_tmp_root / "data" / "loadcell.csv").read_text()
     assert text.startswith("# SYNTHETIC")
-    assert text == generate(SyntheticSpec())[0]
+    assert_same_table(generate(SyntheticSpec())[0], text)  # each number to its last printed digit
 
 
 def test_known_units_are_converted(tmp_path, example):

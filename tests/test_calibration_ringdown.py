@@ -25,6 +25,9 @@ from fin_designer.calibration.ringdown import (
 from fin_designer.calibration.run import calibrate_file
 from fin_designer.calibration.synthetic import RingdownSpec, generate_ringdown, strain_energy_zeta
 from fin_designer.errors import CalibrationError, DataFileError, OutOfRangeError
+from fin_designer.fileio import first_difference
+
+from tolerance import assert_same_table
 
 HEADER = "specimen,t_inner_mm,replicate,length_mm,width_mm,thickness_mm,t_s,tip_displacement_mm"
 
@@ -220,12 +223,18 @@ def test_shipped_calibration_has_damping_and_is_what_the_command_produces(in_tmp
     shipped_text = (in_tmp_root / "calibration" / "calibration.toml").read_text()
     shipped = tomllib.loads(shipped_text)
     assert shipped["damping"]["source"]["path"] == "data/ringdown.csv"
-    code, out, err = run_cli("calibrate", "data/loadcell.csv")
+    code, out, err = run_cli("calibrate", "data/loadcell.csv", "--out", "fresh.toml")  # not kept: a new file
     assert code == 0, err
     assert "zeta_logdec" in out and "E_dynamic_GPa" in out and "damping: strain-energy" in out
-    fresh_text = (in_tmp_root / "calibration" / "calibration.toml").read_text()
-    strip = lambda s: re.sub(r'(?m)^created = ".*"$', "", s)  # noqa: E731
-    assert strip(fresh_text) == strip(shipped_text)  # byte for byte, but for the date
+    fresh = tomllib.loads((in_tmp_root / "fresh.toml").read_text())
+    shipped.pop("created"), fresh.pop("created")
+    # every value, damping included, as shipped: floats within 1e-9 relative (a fit's last digits
+    # depend on the machine's BLAS and libm), strings, counts and flags exactly
+    assert first_difference(shipped, fresh, rel_tol=1e-9) is None
+    assert fresh["damping"]["source"] == shipped["damping"]["source"]
+    assert fresh["damping"]["params"]["zeta_core"] == pytest.approx(shipped["damping"]["params"]["zeta_core"], rel=1e-9)
+    head = lambda s: [line for line in s.splitlines() if line.startswith("#")][:2]  # noqa: E731
+    assert head((in_tmp_root / "fresh.toml").read_text()) == head(shipped_text)  # the command that made it
     cal = load_calibration()
     assert cal.has_damping
     assert 0.02 < cal.damping_ratio_at(cal.t_inner_min_m) < 0.05
@@ -250,7 +259,7 @@ def test_user_loadcell_is_never_paired_with_the_example_ringdown(in_tmp_root, ru
 def test_shipped_ringdown_is_labelled_synthetic_and_reproducible(in_tmp_root):
     text = (in_tmp_root / "data" / "ringdown.csv").read_text()
     assert text.startswith("# SYNTHETIC")
-    assert text == generate_ringdown(RingdownSpec())[0]
+    assert_same_table(generate_ringdown(RingdownSpec())[0], text)  # each number to its last printed digit
     recs = read_ringdown(in_tmp_root / "data" / "ringdown.csv")
     loadcell = (in_tmp_root / "data" / "loadcell.csv").read_text()
     for r in recs:  # the same specimens, at the same cores, as the load-cell example

@@ -1,7 +1,7 @@
 import pytest
 
 from fin_designer.errors import DataFileError
-from fin_designer.fileio import atomic_directory, atomic_write_text, read_toml, write_toml
+from fin_designer.fileio import atomic_directory, atomic_write_text, first_difference, read_toml, write_toml
 
 
 def test_atomic_write_replaces_whole(tmp_path):
@@ -129,3 +129,21 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
         (d / "a").write_text("1")
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == sorted(["Fin2", live.name, other.name])
+
+
+def test_first_difference_gives_floats_a_tolerance_and_nothing_else():
+    """The keep-if-unchanged rule: floats within 1e-9 relative (or a round-off floor of their unit),
+    everything else exactly and of the same type."""
+    base = {"a_Pa": 1445445512.5458062, "n": [10, 34], "name": "three-layer", "ok": True,
+            "t": {"x_m": 3e-4, "r": 2.45e-16}, "nan": float("nan")}
+    same = {**base, "a_Pa": 1445445512.5458064, "t": {"x_m": 3e-4 * (1 + 1e-12), "r": 4.9e-16}}
+    assert first_difference(base, base) is None and first_difference(base, same) is None
+    assert first_difference({"rmse_Pa": 1.76e-7}, {"rmse_Pa": 3.1e-7}) is None  # round-off of a 1e9 Pa fit
+    for key, value, where in [("a_Pa", 1445445512.5458062 * (1 + 1e-6), "a_Pa"), ("n", [10, 35], "n[1]"),
+                              ("n", [10], "n: 2 items"), ("name", "three_layer", "name"), ("ok", 1, "ok"),
+                              ("t", {"x_m": 3e-4 * (1 + 1e-8), "r": 2.45e-16}, "t.x_m"), ("nan", 1.0, "nan"),
+                              ("t", {"x_m": 3e-4}, "t: keys ['r']"), ("n", [10.0, 34], "n[0]")]:
+        found = first_difference(base, {**base, key: value})
+        assert found is not None and found.startswith(where), (key, found)
+    assert first_difference(float("inf"), float("inf")) is None and first_difference(float("inf"), 1e308) is not None
+    assert first_difference(1.0, 1.0 + 1e-6, rel_tol=1e-5) is None and first_difference(0.0, 1e-13, abs_tol=0.0) is not None

@@ -40,7 +40,9 @@ def test_every_front_design_is_an_allowed_core_with_its_calibrated_damping():
     assert len(rows) > 100
     for r in rows:
         core = cores[int(r["core_layers"])]
-        assert float(r["modulus_Pa"]) == core.modulus_achieved_Pa  # exactly, not near it
+        # the core's E, not near it: the file was written on another machine, whose libm computed the
+        # cores' E (x**3) perhaps an ulp apart; 1e-12 is a few ulps, cores are percent apart
+        assert float(r["modulus_Pa"]) == pytest.approx(core.modulus_achieved_Pa, rel=1e-12)
         assert float(r["damping_ratio"]) == pytest.approx(float(cal.damping_ratio_at(core.t_inner_m)), rel=1e-12)
 
 
@@ -59,7 +61,8 @@ def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_predic
         rep = export_solution(s, tmp_path, step=False)
         sheet = json.loads((rep.directory / f"{s.name}-build.json").read_text())
         lay = sheet["layup"]
-        assert lay["modulus_achieved_Pa"] == s.design.modulus_Pa and lay["core_layers"] == s.part["core_layers"]
+        assert lay["modulus_achieved_Pa"] == pytest.approx(s.design.modulus_Pa, rel=1e-12)  # computed here, written there
+        assert lay["core_layers"] == s.part["core_layers"]
         printed = FinDesign(**{**sheet["genes"]["si"], "modulus_Pa": lay["modulus_achieved_Pa"],
                                "damping_ratio": lay["damping_ratio"]})
         _assert_predicted_and_robust(s, swim(printed, robot))
@@ -86,7 +89,7 @@ def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_l
                                                    if k.startswith(("amplitude", "frequency", "length", "height",
                                                                     "modulus", "damping"))}).to_genes(), n)
         for lay, e, z in zip(layers, E[0], Z[0]):
-            assert e == cores[lay].modulus_achieved_Pa  # exactly each step's core
+            assert e == pytest.approx(cores[lay].modulus_achieved_Pa, rel=1e-12)  # each step's core (ulps apart at most)
             assert z == pytest.approx(float(cal.damping_ratio_at(cores[lay].t_inner_m)), rel=1e-12)
         k0, k1 = study_layers.index(layers[0]), study_layers.index(layers[-1])
         line = [study_layers[int(np.floor(k0 + (k1 - k0) * i / (n - 1) + 0.5))] for i in range(n)]
@@ -109,8 +112,11 @@ def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_predictio
         steps = sheet["layup"]["segments"]
         assert [st["core_layers"] for st in steps] == s.part["segment_core_layers"]
         printed = FinDesign.from_dict({**sheet["genes"]["si"]})
-        assert printed.segments(robot.n_segments) == (tuple(st["modulus_achieved_Pa"] for st in steps),
-                                                      tuple(st["damping_ratio"] for st in steps))
+        # the genes are the solutions file's (written on another machine), the layup's E and damping
+        # computed here from the calibration: a few ulps apart at most, cores percent apart
+        E, Z = printed.segments(robot.n_segments)
+        assert E == pytest.approx([st["modulus_achieved_Pa"] for st in steps], rel=1e-12)
+        assert Z == pytest.approx([st["damping_ratio"] for st in steps], rel=1e-12)
         _assert_predicted_and_robust(s, swim(printed, robot))
 
 

@@ -11,9 +11,15 @@ describes is then the fin's as the printer builds it, its thickness in whole lay
 can only use a calibration made at the fin's thickness. A thickness column in the wrong unit or
 of the wrong specimens (2.4 mm for a 1.2 mm fin) is caught here rather than at export.
 
-Reproducible output: the file records the date it was made, but when a calibration file with
-the same content except that date already exists, it is kept as it is, so rerunning calibrate
-on unchanged inputs leaves the file, its hash and the build sheets that cite it byte-identical.
+Reproducible output: the file records the date it was made, but when the calibration file
+already holds this calibration, it is kept as it is (:func:`_kept_unchanged`), so rerunning
+calibrate on unchanged inputs leaves the file, its hash and the build sheets that cite it
+byte-identical. "Holds this calibration" is judged by value, not by bytes: a fit's last digits
+differ from one machine's BLAS and libm to another's (rmse_Pa 13404659.691118902 against
+...965), so every float must agree within :data:`fin_designer.fileio.VALUE_RTOL` (1e-9 relative;
+round-off-sized values within the absolute floor of their unit) and every string, integer and
+flag exactly (the source's sha256, the model, the allowed core layers), and the file must be
+the one fin-designer writes for its own values (schema, header and layout: not edited by hand).
 """
 
 from __future__ import annotations
@@ -277,8 +283,8 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     if image is not None:
         outputs.file(plot, CALIBRATION_FIGURE, "--plot", content=image)
     if write:
-        if today is None and _same_but_date(target, cal, prn):
-            written, unchanged = target, True  # unchanged inputs: keep the file byte for byte
+        if today is None and _kept_unchanged(target, cal, prn):
+            written, unchanged = target, True  # the same calibration: keep the file byte for byte
         else:
             written = save_calibration(target, cal, header=_header(cal, prn))
     if image is not None:
@@ -287,23 +293,27 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
                              prn, unchanged, robot.fin_thickness_m, measured)
 
 
-def _same_but_date(target: Path, cal: Calibration, printer) -> bool:
-    """True when ``target`` is exactly what would be written for ``cal`` with the date it holds."""
-    import dataclasses
+def _kept_unchanged(target: Path, cal: Calibration, printer) -> bool:
+    """True when ``target`` already holds ``cal`` (see the module docstring): a calibration file
+    fin-designer wrote (its text is what it writes for the values it holds, date included) whose
+    every value but ``created`` agrees with ``cal``'s by :func:`fin_designer.fileio.first_difference`."""
+    import tomllib
 
-    from fin_designer.calibration.model import calibration_to_toml_dict
-    from fin_designer.fileio import read_toml, toml_text
+    from fin_designer.calibration.model import SCHEMA, _calibration_from, calibration_to_toml_dict
+    from fin_designer.fileio import first_difference, read_toml, toml_text
 
     try:
         if not target.is_file():
             return False
-        old_date = read_toml(target, "calibration").get("created")
-        if not isinstance(old_date, str):
+        old = read_toml(target, "calibration")
+        if old.get("schema") != SCHEMA or not isinstance(old.get("created"), str):
             return False
-        same = dataclasses.replace(cal, created=old_date)
-        text = toml_text(calibration_to_toml_dict(same), _header(same, printer))
-        return target.read_bytes() == text.encode("utf-8")
-    except (OSError, ValueError, TypeError, FinDesignerError):
+        # written by fin-designer, as it is: its own values give back its bytes (a hand edit does not)
+        if target.read_bytes() != toml_text(old, _header(_calibration_from(target, old), printer)).encode("utf-8"):
+            return False
+        new = tomllib.loads(toml_text(calibration_to_toml_dict(replace(cal, created=old["created"]))))
+        return first_difference(old, new) is None
+    except (OSError, ValueError, TypeError, KeyError, FinDesignerError):
         return False
 
 
