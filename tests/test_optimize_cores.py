@@ -61,6 +61,7 @@ def test_rounding_is_a_no_op_without_cores():
     np.testing.assert_array_equal(spec.to_genes(x), x)
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_cores_study_resumes_exactly_and_refuses_other_cores(in_tmp_root):
     run_study(in_tmp_root / "long", workers=1, evaluate=zdt1, cores=CORES, **SMALL)
     run_study(in_tmp_root / "ext", workers=1, evaluate=zdt1, cores=CORES, **dict(SMALL, generations=3))

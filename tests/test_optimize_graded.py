@@ -111,6 +111,7 @@ def test_graded_study_stores_every_segment_and_resumes_exactly(in_tmp_root):
         run_study(in_tmp_root / "ext", resume=True, workers=1, evaluate=zdt1, progress=False, stiffness="uniform")
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_graded_study_is_identical_in_process_in_a_pool_and_on_dask(in_tmp_root, dask_client):
     run_study(in_tmp_root / "serial", workers=1, evaluate=zdt1, **SMALL)
     run_study(in_tmp_root / "pool", workers=2, evaluate=zdt1, **SMALL)

@@ -83,6 +83,7 @@ def test_modulus_bounds_replace_table_i_only_for_e():
         ProblemSpec.with_modulus_bounds((2e9, 1e9))
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.lists(st.floats(0, 1), min_size=6, max_size=6), min_size=1, max_size=12))
 def test_vectorised_evaluation_equals_row_by_row(units):
@@ -114,6 +115,7 @@ def test_evaluator_results_are_checked():
     assert zdt1(genes_from_unit(np.zeros((1, 6))))["violation"][0] == 0.0
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_real_simulator_vectorised_equals_row_by_row():
     """The real simulator as evaluator: the batch gives, bit for bit, what one design at a time gives."""
     robot = RobotProfile()

@@ -34,6 +34,7 @@ def final_state(study_dir):
     return pops, every
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def assert_same_study(a, b):
     pops_a, all_a = final_state(a)
     pops_b, all_b = final_state(b)

@@ -58,6 +58,7 @@ def test_tolerances_come_from_the_files_that_own_them():
     assert tolerances_for(robot).modulus_relative_sd(np.array([E3]))[0] == FALLBACK_RELATIVE_SD
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_samples_are_deterministic_and_independent_of_the_other_designs():
     robot = load_robot()
     a = robustness_batch(SAFE[None, :], robot, samples=6)

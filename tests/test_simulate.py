@@ -50,6 +50,7 @@ def test_sanity_designs_land_near_the_independent_implementation():
     assert np.all(b.efficiency < b.effective_power_W / b.wake_power_W)
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_batch_equals_single_design_runs_bitwise_whatever_the_batch():
     rng = np.random.default_rng(7)
     genes = GENE_LOWER + rng.random((9, 6)) * (GENE_UPPER - GENE_LOWER)

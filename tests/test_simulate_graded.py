@@ -85,6 +85,7 @@ def test_uniform_row_gives_the_same_floats_in_every_joint():
 
 # ------------------------------------------------------------------ bit identity
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_uniform_designs_as_graded_rows_swim_bitwise_the_same():
     a = swim_batch(UNIFORM, ROBOT)
     b = swim_batch(as_graded(UNIFORM), ROBOT)

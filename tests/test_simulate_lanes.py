@@ -61,6 +61,7 @@ def test_lane_kernel_reproduces_the_previous_kernel_for_other_fin_segmentations(
                           equal_nan=True)
 
 
+# Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)
 def test_a_designs_result_is_bitwise_the_same_in_any_batch_order_lane_and_thread_count():
     genes = _genes(31, seed=5)  # 37 designs: not a whole number of lane groups
     n = len(genes)
