@@ -74,6 +74,25 @@ def test_cores_study_resumes_exactly_and_refuses_other_cores(in_tmp_root):
         run_study(in_tmp_root / "ext", resume=True, workers=1, evaluate=zdt1, progress=False, cores=CORES[:3])
 
 
+def test_a_study_resumes_with_the_same_calibration_computed_on_another_machine(in_tmp_root):
+    """The same calibration file on another machine gives the cores' E and zeta an ulp or so apart
+    (its libm): the study resumes, with its stored cores, exactly; a core 1e-6 off is another
+    calibration and is refused."""
+    ulps = tuple((n, e * (1 + 1e-15), z * (1 - 2e-16)) for n, e, z in CORES)
+    assert ulps != CORES
+    run_study(in_tmp_root / "long", workers=1, evaluate=zdt1, cores=CORES, **SMALL)
+    run_study(in_tmp_root / "ext", workers=1, evaluate=zdt1, cores=CORES, **dict(SMALL, generations=3))
+    run_study(in_tmp_root / "ext", resume=True, generations=6, workers=1, evaluate=zdt1, progress=False, cores=ulps)
+    a, _ = stored(in_tmp_root / "long")
+    b, meta = stored(in_tmp_root / "ext")
+    for key in ("generation", "modulus_Pa", "damping_ratio", "f1", "f2"):  # same machine: bit for bit
+        np.testing.assert_array_equal(a[key], b[key])
+    assert meta["settings"]["problem"]["cores"][0]["modulus_Pa"] == CORES[0][1]  # the stored cores kept
+    off = tuple((n, e * (1 + 1e-6), z) for n, e, z in CORES)
+    with pytest.raises(StudyError, match="printable cores"):
+        run_study(in_tmp_root / "ext", resume=True, generations=7, workers=1, evaluate=zdt1, progress=False, cores=off)
+
+
 def test_without_calibration_damping_the_cores_keep_the_damping_gene(in_tmp_root):
     bare = tuple((n, e, None) for n, e, _ in CORES)
     run_study(in_tmp_root / "b", workers=1, evaluate=zdt1, cores=bare, damping_bounds=(0.015, 0.06), **SMALL)

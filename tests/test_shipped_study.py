@@ -43,7 +43,9 @@ def test_every_front_design_is_an_allowed_core_with_its_calibrated_damping():
         # the core's E, not near it: the file was written on another machine, whose libm computed the
         # cores' E (x**3) perhaps an ulp apart; 1e-12 is a few ulps, cores are percent apart
         assert float(r["modulus_Pa"]) == pytest.approx(core.modulus_achieved_Pa, rel=1e-12)
-        assert float(r["damping_ratio"]) == pytest.approx(float(cal.damping_ratio_at(core.t_inner_m)), rel=1e-12)
+        # 1e-9 (fin_designer.fileio.VALUE_RTOL): the study ran with the calibration before its ring-down
+        # fit was polished to the exact least-squares minimum; the two zeta curves are 1.4e-10 apart
+        assert float(r["damping_ratio"]) == pytest.approx(float(cal.damping_ratio_at(core.t_inner_m)), rel=1e-9)
 
 
 def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_prediction(tmp_path):
@@ -90,7 +92,7 @@ def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_l
                                                                     "modulus", "damping"))}).to_genes(), n)
         for lay, e, z in zip(layers, E[0], Z[0]):
             assert e == pytest.approx(cores[lay].modulus_achieved_Pa, rel=1e-12)  # each step's core (ulps apart at most)
-            assert z == pytest.approx(float(cal.damping_ratio_at(cores[lay].t_inner_m)), rel=1e-12)
+            assert z == pytest.approx(float(cal.damping_ratio_at(cores[lay].t_inner_m)), rel=1e-9)  # as above
         k0, k1 = study_layers.index(layers[0]), study_layers.index(layers[-1])
         line = [study_layers[int(np.floor(k0 + (k1 - k0) * i / (n - 1) + 0.5))] for i in range(n)]
         assert layers == line
@@ -113,10 +115,11 @@ def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_predictio
         assert [st["core_layers"] for st in steps] == s.part["segment_core_layers"]
         printed = FinDesign.from_dict({**sheet["genes"]["si"]})
         # the genes are the solutions file's (written on another machine), the layup's E and damping
-        # computed here from the calibration: a few ulps apart at most, cores percent apart
+        # computed here from the calibration: E a few ulps apart at most (cores are percent apart),
+        # zeta 1.4e-10 (the study's calibration before the ring-down fit was polished)
         E, Z = printed.segments(robot.n_segments)
         assert E == pytest.approx([st["modulus_achieved_Pa"] for st in steps], rel=1e-12)
-        assert Z == pytest.approx([st["damping_ratio"] for st in steps], rel=1e-12)
+        assert Z == pytest.approx([st["damping_ratio"] for st in steps], rel=1e-9)
         _assert_predicted_and_robust(s, swim(printed, robot))
 
 

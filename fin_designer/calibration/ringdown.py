@@ -18,7 +18,9 @@ carries higher modes) and stopping where the decay envelope reaches 3 x the nois
     x(t) = exp(-a (t - t0)) (C cos(w_d (t - t0)) + S sin(w_d (t - t0))) + x0
     a = zeta w_n,  w_d = w_n sqrt(1 - zeta^2)   =>  w_n = sqrt(a^2 + w_d^2), zeta = a / w_n
 
-by nonlinear least squares (scipy.optimize.least_squares, trust-region reflective, a, w_d > 0),
+by nonlinear least squares (scipy.optimize.least_squares, trust-region reflective, a, w_d > 0,
+analytic Jacobian, then Gauss-Newton steps to the minimum itself so the answer is the same to
+round-off on every machine: :func:`_polish`),
 started from the zero-crossing period (w_d) and the logarithmic decrement (zeta); the
 log-decrement zeta (delta = ln(x_k / x_k+1) per cycle, zeta = delta / sqrt(4 pi^2 + delta^2)) is
 reported beside it as a cross-check. The undamped natural frequency gives a dynamic modulus by the
@@ -202,6 +204,17 @@ def _model(p, tau):
     return e * (C * np.cos(wd * tau) + S * np.sin(wd * tau)) + x0
 
 
+def _jacobian(p, tau):
+    """d _model / d (a, w_d, C, S, x0), analytic: a finite-difference Jacobian (step ~1e-8) turns
+    the last-bit differences of one machine's exp/cos from another's into 1e-8 differences of the
+    derivative, and the fitted zeta into 1e-10 ones, where the analytic one keeps them at round-off."""
+    a, wd, C, S, _ = p
+    e = np.exp(-a * tau)
+    c, s = np.cos(wd * tau), np.sin(wd * tau)
+    osc = C * c + S * s
+    return np.column_stack([-tau * e * osc, tau * e * (S * c - C * s), e * c, e * s, np.ones_like(tau)])
+
+
 def _linear_amplitudes(a, wd, tau, x):
     """Best C, S, x0 for fixed a, w_d (linear least squares): the start of the nonlinear fit."""
     e = np.exp(-a * tau)
@@ -214,12 +227,35 @@ def _lsq(tau, x, a0, wd0):
     C, S, x0 = _linear_amplitudes(a0, wd0, tau, x)
     scale = max(float(np.max(np.abs(x - np.median(x)))), 1e-12)
     p0 = np.array([a0, wd0, C / scale, S / scale, x0 / scale])
-    res = least_squares(lambda p: _model(p, tau) - x / scale, p0, bounds=([0, 0.2 * wd0, -np.inf, -np.inf, -np.inf],
-                                                                          [np.inf, 5 * wd0, np.inf, np.inf, np.inf]),
+    res = least_squares(lambda p: _model(p, tau) - x / scale, p0, jac=lambda p: _jacobian(p, tau),
+                        bounds=([0, 0.2 * wd0, -np.inf, -np.inf, -np.inf], [np.inf, 5 * wd0, np.inf, np.inf, np.inf]),
                         x_scale="jac", method="trf")
-    p = res.x.copy()
+    p = _polish(res.x, tau, x / scale, (0.0, 0.2 * wd0), (math.inf, 5 * wd0))
     p[2:] *= scale
     return p, _model(p, tau) - x
+
+
+def _polish(p, tau, y, lower, upper, steps: int = 6):
+    """Gauss-Newton steps from least_squares' answer to the minimum itself. least_squares stops
+    when a step changes the cost by < 1e-8 relative, where the parameters can still be 1e-10 off;
+    a last-bit difference of another machine's exp/cos moves that stop, so zeta moved by 1e-10
+    from machine to machine. At the minimum the answer is the same to round-off everywhere. The
+    cost cannot judge these steps (a 1e-10 error changes it by 1e-20): a step is taken while it
+    stays inside the bounds of (a, w_d) and does not raise the cost beyond round-off, until it is
+    round-off itself."""
+    cost = float(np.sum((_model(p, tau) - y) ** 2))
+    for _ in range(steps):
+        step, *_ = np.linalg.lstsq(_jacobian(p, tau), y - _model(p, tau), rcond=None)
+        q = p + step
+        if not (lower[0] <= q[0] <= upper[0] and lower[1] <= q[1] <= upper[1]):
+            break
+        c = float(np.sum((_model(q, tau) - y) ** 2))
+        if not c <= cost * (1 + 1e-12):
+            break
+        p, cost = q, min(c, cost)
+        if np.all(np.abs(step) <= 1e-15 * np.maximum(np.abs(p), 1e-300)):
+            break
+    return p.copy()
 
 
 def _fft_frequency(t, y) -> tuple[float, float]:

@@ -154,6 +154,17 @@ def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
     return store, settings, robot, -1
 
 
+def _same_table(a, b) -> bool:
+    """The calibration's cores or damping table as a study stored them and as this machine computes
+    them from the same calibration file: layer counts exactly, E and zeta within
+    :data:`fin_designer.fileio.VALUE_RTOL` (another machine's libm computes E = E_s + (E_c - E_s) x^3
+    an ulp apart). The study resumes with its stored table, so its results stay bit for bit."""
+    from fin_designer.fileio import first_difference
+
+    rows = lambda t: None if t is None else [list(r) for r in t]  # noqa: E731
+    return first_difference(rows(a), rows(b)) is None
+
+
 def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict) -> StudySettings:
     def differs(name, old, new):
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
@@ -179,12 +190,12 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
             differs("modulus bounds", f"{p.lower[i]:.4g}-{p.upper[i]:.4g} Pa", f"{e.lower[i]:.4g}-{e.upper[i]:.4g} Pa")
     if req.get("damping_table") is not None:
         e = ProblemSpec.with_modulus_bounds(damping_table=req["damping_table"])
-        if e.damping_table != p.damping_table:
+        if not _same_table(e.damping_table, p.damping_table):
             differs("damping calibration", "another" if p.damping_table else "none (damping searched)",
                     "this one")
     if req.get("cores") is not None:
         e = ProblemSpec.with_modulus_bounds(cores=req["cores"])
-        if e.cores != p.cores:
+        if not _same_table(e.cores, p.cores):
             differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
                     "this calibration's")
     if req.get("stiffness") is not None and (req["stiffness"] == "graded") != p.graded:
