@@ -44,7 +44,9 @@ def test_json_is_table_two_in_si_with_an_independent_summary(run_cli, in_tmp_roo
     sim = swim_batch(genes, load_robot()).speed_m_s
     for f, v in zip(d["trials"]["fins"], sim):
         mean, sd, n = means[f["name"]]
-        assert f["simulated_m_s"] == v
+        # validate swims the solutions file's genes (written on another machine, with the calibration
+        # of then); these are the printed part's as computed here: the same part within 1e-9
+        assert f["simulated_m_s"] == pytest.approx(v, rel=1e-9)
         assert f["measured_mean_m_s"] == pytest.approx(mean, rel=1e-12)
         assert f["measured_sd_m_s"] == pytest.approx(sd, rel=1e-9) and f["n_trials"] == n
         assert f["difference_m_s"] == pytest.approx(v - mean) and f["ratio"] == pytest.approx(v / mean)
