@@ -20,6 +20,7 @@ import hashlib
 import os
 import re
 import shutil
+import stat
 import time
 import tempfile
 import tomllib
@@ -361,21 +362,75 @@ def atomic_directory(final: str | os.PathLike, kind=None) -> Iterator[Path]:
         raise
 
 
-def read_text(path: str | os.PathLike, what: str, save_as: str = "UTF-8 text") -> str:
-    """Read a UTF-8 text file (a BOM is dropped), turning every failure into one
-    :class:`DataFileError` that names ``what`` the file is and how to fix it."""
+def file_kind(mode: int) -> str:
+    """What a non-regular file is, in words (``st_mode`` of :func:`os.stat`)."""
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_regular(path: str | os.PathLike, what: str) -> Path:
+    """Refuse ``path`` in one :class:`DataFileError` unless it is a regular file (a symlink to one
+    is one). :func:`os.stat` never blocks, so a FIFO is refused, not waited on."""
     path = Path(path)
     try:
-        return path.read_text(encoding="utf-8-sig")
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise DataFileError(path, f"{what} not found; check the path") from None
+    except OSError as exc:
+        raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
+                            f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
+    if not stat.S_ISREG(mode):
+        if stat.S_ISDIR(mode):
+            raise DataFileError(path, f"is a directory, not a {what}; give the file's path")
+        raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
+    return path
+
+
+def read_bytes(path: str | os.PathLike, what: str) -> bytes:
+    """The bytes of the regular file ``path``: THE one way fin-designer opens an input. It is
+    checked with :func:`os.stat` first, then opened with ``O_NONBLOCK`` (opening a FIFO never waits for a writer) and checked with
+    :func:`os.fstat` on the open descriptor (no race with a swap of the name): a directory, FIFO,
+    socket or device is one :class:`DataFileError`, as is every :class:`OSError`."""
+    path = check_regular(path, what)  # a socket cannot even be opened: named before the open
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise DataFileError(path, f"{what} not found; check the path") from None
     except IsADirectoryError:
         raise DataFileError(path, f"is a directory, not a {what}; give the file's path") from None
-    except UnicodeDecodeError as exc:
-        raise DataFileError(path, f"the {what} is not UTF-8 (at byte offset {exc.start}); save it as {save_as}") from None
     except OSError as exc:
         raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
                             f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            if stat.S_ISDIR(mode):
+                raise DataFileError(path, f"is a directory, not a {what}; give the file's path")
+            raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
+        with os.fdopen(fd, "rb", closefd=True) as fh:
+            fd = None
+            return fh.read()
+    except OSError as exc:
+        raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
+                            f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
+    finally:
+        if fd is not None:
+            os.close(fd)
+
+
+def read_text(path: str | os.PathLike, what: str, save_as: str = "UTF-8 text") -> str:
+    """Read a UTF-8 text file (a BOM is dropped) through :func:`read_bytes`, turning every failure
+    into one :class:`DataFileError` that names ``what`` the file is and how to fix it."""
+    path = Path(path)
+    data = read_bytes(path, what)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(path, f"the {what} is not UTF-8 (at byte offset {exc.start}); save it as {save_as}") from None
 
 
 def read_toml(path: str | os.PathLike, what: str = "file") -> dict[str, Any]:
@@ -422,11 +477,4 @@ def write_toml(path: str | os.PathLike, data: dict[str, Any], header: str = "") 
 
 def sha256_file(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes (the provenance hash recorded in calibrations and exports)."""
-    digest = hashlib.sha256()
-    try:
-        with open(path, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 16), b""):
-                digest.update(chunk)
-    except OSError as exc:
-        raise io_error(path, exc, "read", DataFileError) from None
-    return digest.hexdigest()
+    return hashlib.sha256(read_bytes(path, "file")).hexdigest()

@@ -194,7 +194,7 @@ def _resolve(name_or_path: str | Path, what: str) -> Path:
     if text.endswith(".toml") or "/" in text or "\\" in text:
         return Path(text)
     path = paths.materials_dir() / f"{text}.toml"
-    if not path.is_file():
+    if not path.exists():  # there but not a file (a FIFO): the reader names what it is
         known = sorted(p.stem for p in paths.materials_dir().glob("*.toml"))
         raise NotFoundError(f"no {what} named {text!r} in {paths.materials_dir()}; "
                             f"known: {', '.join(known) or 'none'}")

@@ -199,6 +199,21 @@ def check_name_length(path, flag: str = "--out") -> Path:
     return path
 
 
+def _refuse_special(path: Path, flag: str) -> None:
+    """An output path that is a FIFO, socket or device is refused, with --force too: reading it to
+    recognise it would block, and replacing it is never what was meant."""
+    import stat
+
+    from fin_designer.fileio import file_kind
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # a dangling symlink: the atomic write replaces the link
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise ExportError(f"{path} is {file_kind(mode)}, not a regular file; choose another {flag}")
+
+
 def _identity(path: Path):
     try:
         st = path.stat()
@@ -252,6 +267,7 @@ class Outputs:
         except OSError:
             exists = False
         if exists and not path.is_dir():
+            _refuse_special(path, flag)
             if kind.name != "study" and study_store(path):  # the one thing never to lose: refused with --force too
                 raise ExportError(f"{path} is a fin-designer study; no output is ever written over a study: "
                                   f"choose another {flag}")

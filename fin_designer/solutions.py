@@ -44,7 +44,7 @@ import msgspec
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign, graded_gene_names
 from fin_designer.errors import DataFileError, InputError, NotFoundError, StudyError, warn_stale
-from fin_designer.fileio import read_toml, write_toml
+from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
 
 SCHEMA = "fin-designer/solutions@1"
@@ -122,8 +122,8 @@ def resolve_solutions(path: str | Path | None = None) -> tuple[Path, str]:
     record = paths.latest_solutions_record()
     gone = ""
     try:
-        text = record.read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError):
+        text = read_text(record, "record of the latest solutions file").strip() if record.exists() else ""
+    except DataFileError:  # a FIFO, a directory, unreadable: no record
         text = ""
     if text:
         rel, _, command = text.partition("\t")

@@ -453,7 +453,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
     Missing file -> :class:`NotFoundError` telling how to make one; malformed -> :class:`DataFileError`.
     """
     path = Path(path) if path is not None else paths.default_calibration_path()
-    if not path.is_file():
+    if not path.exists():  # a FIFO or a directory is there: read_toml names what it is
         raise NotFoundError(f"no calibration at {path}; run `fin-designer calibrate data/loadcell.csv` "
                             f"(or pass --out/--calibration to choose another file)")
     data = read_toml(path, "calibration")

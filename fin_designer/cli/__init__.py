@@ -180,6 +180,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fin-designer: error: a study database cannot be read ({exc}); it is damaged: move it aside "
               "and run the study again, or restore it from a backup (--debug shows which file)", file=sys.stderr)
         return 1
+    except OSError as exc:  # an I/O failure no layer words itself (a backstop; fileio names the common ones)
+        if isinstance(exc, BrokenPipeError):
+            return 0
+        if debug:
+            traceback.print_exc()
+        from fin_designer.fileio import io_error
+
+        where = exc.filename if getattr(exc, "filename", None) is not None else "a file"
+        print(f"fin-designer: error: {io_error(where, exc, 'use')}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         if debug:
             traceback.print_exc()

@@ -1,18 +1,40 @@
-"""Shared flag parsers and output helpers for the CLI modules."""
+"""Shared flag parsers and output helpers for the CLI modules.
+
+Every value a flag takes is parsed here into its range before any command sees it
+(docs/robustness.md, "Classes"): a number is finite and between its flag's declared bounds, a
+whole number between its bounds (a 25-digit ``--workers`` is refused, not passed to the OS), a
+path fits the filesystem's limits (at most 4,095 bytes, each component at most 255), a scheduler
+address is one this tool can connect to. Each parser carries its bounds as ``.bounds`` so a test
+can walk every flag of every command.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import sys
 from typing import Any
 
 import numpy as np
 
+#: PATH_MAX and NAME_MAX of Linux (the tightest of the systems fin-designer runs on), in bytes
+PATH_MAX_BYTES = 4095
+NAME_MAX_BYTES = 255
 
-def number(kind: str = "any"):
-    """An argparse ``type`` that parses a finite float; ``kind`` is 'any', 'positive' or 'nonnegative'."""
+
+def _fmt(value: float) -> str:
+    return f"{value:,}" if isinstance(value, int) else f"{value:g}"
+
+
+def number(kind: str = "any", *, at_most: float, at_least: float | None = None, unit: str = ""):
+    """An argparse ``type`` that parses a finite float within its flag's range: ``kind`` is
+    'any', 'positive' (> 0) or 'nonnegative' (>= 0); ``at_most`` (and ``at_least``) are the
+    flag's plausible bounds in the flag's own unit, ``unit`` said in the message."""
+    if at_least is None:
+        at_least = -at_most if kind == "any" else 0.0
+    suffix = f" {unit}" if unit else ""
 
     def parse(text: str) -> float:
         try:
@@ -25,29 +47,97 @@ def number(kind: str = "any"):
             raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
         if kind == "nonnegative" and value < 0:
             raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+        if value > at_most:
+            raise argparse.ArgumentTypeError(f"{text!r} must be at most {_fmt(at_most)}{suffix}")
+        if value < at_least:
+            raise argparse.ArgumentTypeError(f"{text!r} must be at least {_fmt(at_least)}{suffix}")
         return value
 
+    parse.bounds = (at_least, at_most)
     return parse
 
 
-def _integer(text: str, low: int) -> int:
+def integer(at_least: int, at_most: int):
+    """An argparse ``type`` for a whole number in [at_least, at_most] (the bound a count may have:
+    a 25-digit ``--workers`` is refused here, before it reaches the OS)."""
+
+    def parse(text: str) -> int:
+        t = text.strip()
+        if len(t) > 30:  # no quantity has 30 digits; int() of a 5,000-digit text is slow or refused
+            raise argparse.ArgumentTypeError(f"{text[:20]!r}... ({len(t)} characters) is not a whole number in "
+                                             f"{_fmt(at_least)}-{_fmt(at_most)}")
+        try:
+            value = int(t)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < at_least:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {_fmt(at_least)}")
+        if value > at_most:
+            raise argparse.ArgumentTypeError(f"{text!r} must be at most {_fmt(at_most)}")
+        return value
+
+    parse.bounds = (at_least, at_most)
+    return parse
+
+
+#: the upper bound of a whole-number flag without a tighter one of its own (a seed, a count the
+#: library bounds itself with a clearer message): the largest integer SQLite and numpy store
+INT64_MAX = 2**63 - 1
+
+
+#: the most local worker processes a flag may ask for (a 25-digit --workers reached the OS as a
+#: semaphore count); far beyond any machine's cores
+MAX_WORKERS = 4096
+
+#: each gene flag's upper bound in its display unit (rad, Hz, cm, cm, GPa, ratio): the widest a
+#: design can be and still be a fin this model describes (front.csv's plausible ranges)
+GENE_AT_MOST = {"amplitude": math.pi, "frequency": 100.0, "length": 1000.0, "height": 1000.0, "modulus": 1000.0,
+                "damping": 10.0}
+
+
+def count(at_most: int = INT64_MAX):
+    """An argparse ``type`` for a positive integer at most ``at_most``."""
+    return integer(1, at_most)
+
+
+def whole(at_most: int = INT64_MAX):
+    """An argparse ``type`` for a whole number >= 0 (a count where 0 means "none") at most ``at_most``."""
+    return integer(0, at_most)
+
+
+def path(text: str) -> str:
+    """An argparse ``type`` for a file or directory path: refused in one line when the filesystem
+    could not take it (over :data:`PATH_MAX_BYTES` as an absolute path, or a component over
+    :data:`NAME_MAX_BYTES`), so no ``ENAMETOOLONG`` reaches a command; an empty path too."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path; give a file or directory")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError("a path with a NUL byte; give a file or directory")
+    full = os.path.abspath(text).encode("utf-8", "surrogateescape")
+    if len(full) > PATH_MAX_BYTES:
+        raise argparse.ArgumentTypeError(f"the path {text[:30]}... is {len(full):,} bytes as an absolute path; "
+                                         f"paths may have at most {PATH_MAX_BYTES:,}; choose a shorter path")
+    for part in text.split(os.sep):
+        n = len(part.encode("utf-8", "surrogateescape"))
+        if n > NAME_MAX_BYTES:
+            raise argparse.ArgumentTypeError(f"the name {part[:20]}... in the path is {n} bytes; file names may "
+                                             f"have at most {NAME_MAX_BYTES}; choose a shorter name")
+    return text
+
+
+path.bounds = None
+
+
+def scheduler(text: str) -> str:
+    """An argparse ``type`` for ``--scheduler``: an address this tool can connect to
+    (:func:`fin_designer.optimize.executors.check_scheduler_address`: tcp://HOST:PORT)."""
+    from fin_designer.errors import InputError
+    from fin_designer.optimize.executors import check_scheduler_address
+
     try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < low:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= {low}")
-    return value
-
-
-def count(text: str) -> int:
-    """An argparse ``type`` for a positive integer."""
-    return _integer(text, 1)
-
-
-def whole(text: str) -> int:
-    """An argparse ``type`` for a whole number >= 0 (a count where 0 means "none")."""
-    return _integer(text, 0)
+        return check_scheduler_address(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--scheduler ")) from None
 
 
 def _jsonable(obj: Any):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from fin_designer.cli._common import add_force, number, print_json, table
+from fin_designer.cli._common import add_force, number, path, print_json, table
 
 NAME = "calibrate"
 ORDER = 60
@@ -20,21 +20,21 @@ DESCRIPTION = (
 
 
 def add_arguments(parser):
-    parser.add_argument("csv", metavar="CSV", help="load-cell CSV (units in the column names; mm and N)")
+    parser.add_argument("csv", type=path, metavar="CSV", help="load-cell CSV (units in the column names; mm and N)")
     parser.add_argument("--model", choices=("auto", "three-layer", "linear", "monotone"), default="auto",
                         help="curve of E vs t_inner; auto keeps the three-layer law unless another model predicts "
                              "held-out specimens clearly better (default: auto)")
-    parser.add_argument("--pitch", type=number("positive"), metavar="UM",
+    parser.add_argument("--pitch", type=number("positive", at_most=1000.0, unit="um"), metavar="UM",
                         help="layer pitch to snap t_inner to, um (default: the printer's Digital Material pitch, 30 um)")
-    parser.add_argument("--printer", default="connex350", metavar="NAME",
+    parser.add_argument("--printer", type=path, default="connex350", metavar="NAME",
                         help="printer file materials/NAME.toml (default: connex350)")
-    parser.add_argument("--robot", metavar="FILE", help="robot profile whose fin thickness the specimens must match "
+    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile whose fin thickness the specimens must match "
                         "(default profiles/robot-14cm.toml)")
-    parser.add_argument("--out", metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")
-    parser.add_argument("--plot", metavar="FILE", help="also draw Fig. 6 (specimen moduli, fitted curves; with ring-down data a second "
+    parser.add_argument("--out", type=path, metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")
+    parser.add_argument("--plot", type=path, metavar="FILE", help="also draw Fig. 6 (specimen moduli, fitted curves; with ring-down data a second "
                              "panel of the damping ratio) to FILE (.png/.pdf/.svg)")
     ring = parser.add_mutually_exclusive_group()
-    ring.add_argument("--ringdown", metavar="CSV",
+    ring.add_argument("--ringdown", type=path, metavar="CSV",
                       help="also fit the damping ratio vs t_inner from cantilever ring-down tests (CSV: specimen, "
                            "t_inner_mm, replicate, length_mm, width_mm, thickness_mm, t_s, tip_displacement_mm); default: "
                            "data/ringdown.csv when CSV is the shipped data/loadcell.csv, else none")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from fin_designer.cli._common import add_force, number, print_json
+from fin_designer.cli._common import GENE_AT_MOST, add_force, number, path, print_json
 
 NAME = "export"
 ORDER = 60
@@ -25,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--solution", metavar="NAME", help="named solution to export (e.g. Fin3)")
     which.add_argument("--all", action="store_true", help="export every named solution of the solutions file")
-    p.add_argument("--solutions", metavar="FILE",
+    p.add_argument("--solutions", type=path, metavar="FILE",
                    help="named-solutions TOML (default: the one `select` or `pipeline` wrote last in this project, "
                         "else studies/paper/solutions.toml; the first line of output names it)")
     from fin_designer.design import DISPLAY_UNITS, gene_range_text
@@ -36,25 +36,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     for flag, gene in _PART + _MOTION:
         u = DISPLAY_UNITS[gene]
         optional = "" if (flag, gene) in _PART else "; optional, default mid-genome"
-        g.add_argument(f"--{flag}", type=number("nonnegative" if flag == "damping" else "positive"),
+        g.add_argument(f"--{flag}", type=number("nonnegative" if flag == "damping" else "positive", at_most=GENE_AT_MOST[flag]),
                        metavar=(u.unit or "ratio").upper(),
                        help=f"{what[flag]} {u.symbol}, {u.unit or 'dimensionless'} (genome {gene_range_text(gene)}"
                             f"{optional})")
     g.add_argument("--name", default="Custom", help="name of the explicit design (default Custom)")
-    p.add_argument("--calibration", metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
-    p.add_argument("--printer", default="connex350", metavar="NAME",
+    p.add_argument("--calibration", type=path, metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
+    p.add_argument("--printer", type=path, default="connex350", metavar="NAME",
                    help="printer file materials/NAME.toml: layers, tray and the skin/core materials "
                         "(default connex350; j750 for a J750/J850 with Agilus30 and VeroPureWhite)")
     p.add_argument("--allow-other-printer", action="store_true",
                    help="use a calibration made on another printer than --printer (warned; refused without this)")
-    p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
     m = p.add_mutually_exclusive_group()
-    m.add_argument("--mount", metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
+    m.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
     m.add_argument("--no-mount", action="store_true", help="no root mount tab (just the L x d fin)")
-    p.add_argument("--corner-radius", type=number("nonnegative"), default=0.0, metavar="MM",
+    p.add_argument("--corner-radius", type=number("nonnegative", at_most=1000.0, unit="mm"), default=0.0, metavar="MM",
                    help="round the trailing-edge corners, mm (default 0: the model's rectangle, same area)")
     p.add_argument("--no-step", action="store_true", help="skip the STEP file (the slow part)")
-    p.add_argument("--out", metavar="DIR", help="write DIR/<name>/ (default exports/<name>/)")
+    p.add_argument("--out", type=path, metavar="DIR", help="write DIR/<name>/ (default exports/<name>/)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
     add_force(p)
 

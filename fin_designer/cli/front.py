@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, print_json
+from fin_designer.cli._common import add_force, path, print_json
 
 NAME = "front"
 ORDER = 31
@@ -16,9 +16,9 @@ DESCRIPTION = (
 
 
 def add_arguments(parser):
-    parser.add_argument("study", metavar="STUDY", help="study directory written by `fin-designer optimize`")
+    parser.add_argument("study", type=path, metavar="STUDY", help="study directory written by `fin-designer optimize`")
     figs = parser.add_mutually_exclusive_group()
-    figs.add_argument("--figures", metavar="DIR",
+    figs.add_argument("--figures", type=path, metavar="DIR",
                       help="write fig7_front.png .. fig10_parallel.png into DIR (default STUDY/figures)")
     figs.add_argument("--no-figures", action="store_true", help="write no figures (front.csv and guidelines.json only)")
     parser.add_argument("--json", action="store_true",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import count, number, print_json, whole
+from fin_designer.cli._common import MAX_WORKERS, count, number, path, print_json, scheduler, whole
 
 NAME = "optimize"
 ALIASES = ("optimise",)  # British spelling, as the docs use for the verb
@@ -18,30 +18,31 @@ DESCRIPTION = (
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", required=True, metavar="DIR", help="study directory, e.g. studies/paper")
+    parser.add_argument("--out", required=True, type=path, metavar="DIR", help="study directory, e.g. studies/paper")
     from fin_designer.optimize.objectives import DEFAULT_OBJECTIVES, OBJECTIVES
+    from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES
     from fin_designer.optimize.scale import PAPER_SCALE
 
-    parser.add_argument("--population", type=count, metavar="N",
+    parser.add_argument("--population", type=count(), metavar="N",
                         help=f"designs per generation (default {PAPER_SCALE['population']})")
-    parser.add_argument("--generations", type=lambda t: count(t) if t != "0" else 0, metavar="N",
+    parser.add_argument("--generations", type=whole(), metavar="N",
                         help=f"evolved generations after the random initial one (default {PAPER_SCALE['generations']})")
-    parser.add_argument("--replicates", type=count, metavar="N",
+    parser.add_argument("--replicates", type=count(), metavar="N",
                         help=f"independent runs (default {PAPER_SCALE['replicates']})")
     parser.add_argument("--objectives", type=_objectives, metavar="A,B",
                         help=f"two or more of {', '.join(f'{n} ({o.sense})' for n, o in OBJECTIVES.items())}, "
                              f"comma-separated (default {','.join(DEFAULT_OBJECTIVES)}); fixed for a study")
-    parser.add_argument("--seed", type=int, metavar="S", help="master random seed (default: random, recorded in the study)")
+    parser.add_argument("--seed", type=whole(), metavar="S", help="master random seed (default: random, recorded in the study)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=count, metavar="N", help="local worker processes (default: CPU count; 1 = in-process)")
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="evaluate on this Dask distributed scheduler")
+    where.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: CPU count; 1 = in-process)")
+    where.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="evaluate on this Dask distributed scheduler")
     parser.add_argument("--resume", action="store_true", help="continue the study in --out (it may also be extended "
                         "with a larger --generations)")
-    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
-    parser.add_argument("--max-power", type=number("positive"), metavar="MW",
+    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    parser.add_argument("--max-power", type=number("positive", at_most=1e7, unit="mW"), metavar="MW",
                         help="power limit MAX_POWER, mW (default: the robot profile's limits.max_power_W)")
     cal = parser.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", metavar="FILE", help="search this calibration's printable cores: every design "
+    cal.add_argument("--calibration", type=path, metavar="FILE", help="search this calibration's printable cores: every design "
                      "is at one allowed core's calibrated E and damping (default: calibration/calibration.toml when present)")
     cal.add_argument("--no-calibration", action="store_true", help="search E continuously over Table I's 0.1-3 GPa "
                      "(the paper's setting)")
@@ -52,10 +53,10 @@ def add_arguments(parser):
     parser.add_argument("--evaluator", metavar="MODULE:FUNCTION",
                         help="evaluate designs with this function instead of the simulator "
                              "(e.g. fin_designer.optimize.testproblems:zdt1, to check the tooling)")
-    parser.add_argument("--joint-margin", type=number("nonnegative"), default=None, metavar="RAD",
+    parser.add_argument("--joint-margin", type=number("nonnegative", at_most=3.0, unit="rad"), default=None, metavar="RAD",
                         help="largest joint angle a design may reach, rad: the margin from the fold cliff (default "
                              "0.45, docs/study.md \"Margin from the fold cliff\"; 0 = none); a new study only")
-    parser.add_argument("--robust", type=whole, default=0, metavar="K",
+    parser.add_argument("--robust", type=whole(MAX_ROBUST_SAMPLES), default=0, metavar="K",
                         help="evaluate each design at K tolerance samples and optimise its 10th percentile speed "
                              "and mean efficiency with every sample valid (K x the swims; docs/study.md); a new "
                              "study only")

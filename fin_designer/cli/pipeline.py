@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, count, number, print_json, table
+from fin_designer.cli._common import MAX_WORKERS, add_force, count, number, path, print_json, scheduler, table, whole
 from fin_designer.design import DISPLAY_UNITS
 from fin_designer.simulate.evaluate import metric_si, shown
 from fin_designer.optimize.scale import PAPER_SCALE
@@ -25,24 +25,24 @@ DESCRIPTION = (
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/pipeline)")
-    p.add_argument("--loadcell", metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
-    p.add_argument("--population", type=count, metavar="N",
+    p.add_argument("--out", type=path, metavar="DIR", help="run directory (default: runs/pipeline)")
+    p.add_argument("--loadcell", type=path, metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
+    p.add_argument("--population", type=count(), metavar="N",
                    help=f"individuals per generation (default {QUICK['population']})")
-    p.add_argument("--generations", type=count, metavar="N",
+    p.add_argument("--generations", type=count(), metavar="N",
                    help=f"generations per replicate (default {QUICK['generations']})")
-    p.add_argument("--replicates", type=count, metavar="N", help=f"independent NSGA-II runs (default {QUICK['replicates']})")
+    p.add_argument("--replicates", type=count(), metavar="N", help=f"independent NSGA-II runs (default {QUICK['replicates']})")
     p.add_argument("--paper", action="store_true",
                    help="the paper's scale: population {population}, {generations} generations, "
                         "{replicates} replicates".format(**PAPER_SCALE))
-    p.add_argument("--seed", type=int, default=1, help="random seed of the study (default 1)")
-    p.add_argument("--workers", type=count, metavar="N", help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
-    p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
-    p.add_argument("--printer", default="connex350", metavar="NAME",
+    p.add_argument("--seed", type=whole(), default=1, help="random seed of the study (default 1)")
+    p.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
+    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
+    p.add_argument("--printer", type=path, default="connex350", metavar="NAME",
                    help="printer file materials/NAME.toml for calibration and print files (default: connex350)")
-    p.add_argument("--count", type=count, default=4, metavar="N", help="named fins to select and export (default 4)")
-    p.add_argument("--min-speed", type=number("nonnegative"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
+    p.add_argument("--count", type=count(10_000), default=4, metavar="N", help="named fins to select and export (default 4)")
+    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
                    metavar="CM_S", help=f"name fins only where the front is at least this fast, cm/s (default "
                                         f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
     p.add_argument("--stiffness", choices=("uniform", "graded"), default="uniform",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, number, print_json
+from fin_designer.cli._common import add_force, number, path, print_json
 
 NAME = "report"
 ORDER = 33
@@ -17,26 +17,26 @@ DESCRIPTION = (
 
 
 def add_arguments(p) -> None:
-    p.add_argument("study", metavar="STUDY", help="study directory (holds front.csv; e.g. studies/paper)")
-    p.add_argument("--out", metavar="FILE.html", help="output file (default: STUDY/report.html)")
+    p.add_argument("study", type=path, metavar="STUDY", help="study directory (holds front.csv; e.g. studies/paper)")
+    p.add_argument("--out", type=path, metavar="FILE.html", help="output file (default: STUDY/report.html)")
     cal = p.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", metavar="FILE",
+    cal.add_argument("--calibration", type=path, metavar="FILE",
                      help="printer calibration for the layups (default: STUDY/../calibration.toml if present, "
                           "else calibration/calibration.toml)")
     cal.add_argument("--no-calibration", action="store_true", help="no layups and no Fig. 6")
-    p.add_argument("--solutions", metavar="FILE", help="named fins (default: STUDY/solutions.toml if present)")
-    p.add_argument("--exports", metavar="DIR",
+    p.add_argument("--solutions", type=path, metavar="FILE", help="named fins (default: STUDY/solutions.toml if present)")
+    p.add_argument("--exports", type=path, metavar="DIR",
                    help="where `fin-designer export` wrote the named fins (default: STUDY/../exports if it exists, "
                         "else exports/)")
-    p.add_argument("--robot", metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
+    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
     mount = p.add_mutually_exclusive_group()
-    mount.add_argument("--mount", metavar="FILE", help="mount-tab profile (default: profiles/mount-servo-horn.toml)")
+    mount.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile (default: profiles/mount-servo-horn.toml)")
     mount.add_argument("--no-mount", action="store_true", help="draw the planforms without the mount tab")
-    p.add_argument("--min-speed", type=number("nonnegative"), default=2.0, metavar="CM_S",
+    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=2.0, metavar="CM_S",
                    help="the naming cut drawn on Fig. 7, cm/s (default 2, as `select --min-speed`; 0 = none)")
-    p.add_argument("--screenshot", metavar="FILE.png",
+    p.add_argument("--screenshot", type=path, metavar="FILE.png",
                    help="also save a PNG of the page's top 1500 x 2000 px, rendered by headless Chromium")
-    p.add_argument("--compare", metavar="OTHER",
+    p.add_argument("--compare", type=path, metavar="OTHER",
                    help="another study directory (e.g. studies/graded): a section with both fronts and their "
                         "hypervolume, top speed and best efficiency at >= 5 cm/s")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import sys
 
-from fin_designer.cli._common import add_force, number, print_json, whole
+from fin_designer.cli._common import GENE_AT_MOST, add_force, number, path, print_json, whole
 from fin_designer.errors import InputError
 
 NAME = "simulate"
@@ -55,35 +55,35 @@ def add_arguments(parser):
     genes = parser.add_argument_group("one design by its genes")
     for flag, dest, metavar, text, _ in _gene_flags():  # built now: the help shows the bounds as they are
         kind = "any" if dest == "amplitude" else "nonnegative" if dest == "damping" else "positive"
-        genes.add_argument(flag, dest=dest, type=number(kind), metavar=metavar, help=text)
+        genes.add_argument(flag, dest=dest, type=number(kind, at_most=GENE_AT_MOST[dest]), metavar=metavar, help=text)
     graded = parser.add_argument_group(
         "a graded fin (core changing along the fin, docs/model.md 'Graded fins')",
         "One value per segment of the robot (N = [fin] segments, 5 in the shipped profile), root first, "
         "comma-separated. Each list replaces its single-value flag: --modulus / --damping may then be "
         "left out, and if given must equal the list's first value (segment 1). A list given alone leaves "
         "the other quantity uniform (its single-value flag for every segment).")
-    graded.add_argument("--segment-modulus", dest="segment_modulus", type=_number_list("positive"),
+    graded.add_argument("--segment-modulus", dest="segment_modulus", type=_number_list("positive", GENE_AT_MOST["modulus"]),
                         metavar="GPA,...", help="Young's modulus E_1..E_N of each segment, GPa")
-    graded.add_argument("--segment-damping", dest="segment_damping", type=_number_list("nonnegative"),
+    graded.add_argument("--segment-damping", dest="segment_damping", type=_number_list("nonnegative", GENE_AT_MOST["damping"]),
                         metavar="RATIO,...", help="joint damping ratio zeta_1..zeta_N of each segment")
     named = parser.add_argument_group("or a named solution")
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
-    named.add_argument("--solutions", metavar="FILE",
+    named.add_argument("--solutions", type=path, metavar="FILE",
                        help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
                             "else studies/paper/solutions.toml; the first line of output names it)")
     tab = parser.add_argument_group("or a table of designs")
-    tab.add_argument("--designs", metavar="IN.csv", help="CSV of designs in user units, one a row")
-    tab.add_argument("--out", metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
+    tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units, one a row")
+    tab.add_argument("--out", type=path, metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
                      "(default: print to stdout)")
-    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
-    parser.add_argument("--duration", type=number("positive"), default=10.0, metavar="S",
+    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    parser.add_argument("--duration", type=number("positive", at_most=600.0, unit="s"), default=10.0, metavar="S",
                         help="simulated time from rest, s (default 10, at most 600)")
-    parser.add_argument("--window", type=number("positive"), default=5.0, metavar="S",
+    parser.add_argument("--window", type=number("positive", at_most=600.0, unit="s"), default=5.0, metavar="S",
                         help="final window the metrics average over, s (default 5, at least 0.2)")
     parser.add_argument("--reference", action="store_true",
                         help="use the slow scipy Radau reference integrator instead of the fast path")
-    parser.add_argument("--plot", metavar="FILE.png", help="draw trajectory, heading, joint angles and power vs time")
-    parser.add_argument("--robustness", type=whole, default=0, metavar="N",
+    parser.add_argument("--plot", type=path, metavar="FILE.png", help="draw trajectory, heading, joint angles and power vs time")
+    parser.add_argument("--robustness", type=whole(100_000), default=0, metavar="N",
                         help="also swim N deterministic samples of the tolerances (printer, calibration, robot "
                              "profile; docs/robustness.md) and report the invalid fraction and the median and "
                              "10th percentile of speed, efficiency and power")
@@ -91,11 +91,11 @@ def add_arguments(parser):
     add_force(parser)
 
 
-def _number_list(kind: str):
+def _number_list(kind: str, at_most: float):
     """An argparse ``type`` for comma-separated finite numbers (each as _common.number(kind))."""
     import argparse
 
-    one = number(kind)
+    one = number(kind, at_most=at_most)
 
     def parse(text: str) -> tuple[float, ...]:
         parts = [t.strip() for t in text.split(",")]

@@ -6,7 +6,7 @@ import math
 import shlex
 import sys
 
-from fin_designer.cli._common import add_force, print_json, table
+from fin_designer.cli._common import add_force, path, print_json, table
 
 NAME = "validate"
 ORDER = 75
@@ -22,17 +22,17 @@ DESCRIPTION = (
 
 
 def add_arguments(parser):
-    parser.add_argument("trials", metavar="TRIALS.csv", help="tank trials: speeds or video tracks (units in the "
+    parser.add_argument("trials", type=path, metavar="TRIALS.csv", help="tank trials: speeds or video tracks (units in the "
                         "column names: speed_cm_s, t_s, x_mm, y_mm, power_W)")
-    parser.add_argument("--solutions", metavar="FILE", help="solutions file the fin names are looked up in "
+    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file the fin names are looked up in "
                         "(default: the one `select` or `pipeline` wrote last in this project, else studies/paper/solutions.toml; "
                         "the first line of output names it)")
-    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML to compare with and start a fit from "
+    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML to compare with and start a fit from "
                         "(default profiles/robot-14cm.toml)")
     parser.add_argument("--fit", metavar="NAME[,NAME...]", help="robot-profile coefficients to fit, by their "
                         "file names, e.g. body.drag_coefficient,fin.crossflow_drag_coefficient")
-    parser.add_argument("--out", metavar="FILE.toml", help="write the fitted robot profile (needs --fit)")
-    parser.add_argument("--plot", metavar="FILE.png", help="draw measured against simulated speed, error bars, y = x")
+    parser.add_argument("--out", type=path, metavar="FILE.toml", help="write the fitted robot profile (needs --fit)")
+    parser.add_argument("--plot", type=path, metavar="FILE.png", help="draw measured against simulated speed, error bars, y = x")
     add_force(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object (SI units) instead of tables")
 

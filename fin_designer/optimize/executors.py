@@ -237,7 +237,11 @@ def _is_lost(exc: BaseException) -> bool:
         "lost the connection to the scheduler" in str(exc).lower()
 
 
-_SCHEMES = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+#: The schemes ``optimize --scheduler`` can connect to: plain TCP. ``inproc://`` reaches only a
+#: scheduler inside the same process (never the case for a command), ``ucx://`` needs ucx-py,
+#: ``tls://``/``wss://`` need certificates no flag passes, ``ws://`` a scheduler started for it:
+#: refused in one line rather than failing inside distributed with a traceback.
+_SCHEMES = ("tcp",)
 
 
 def check_scheduler_address(address: str) -> str:
@@ -256,8 +260,10 @@ def check_scheduler_address(address: str) -> str:
     except ValueError as exc:
         raise InputError(f"--scheduler {address!r} is not an address ({exc}); {fix}") from None
     if parts.scheme not in _SCHEMES:
-        raise InputError(f"--scheduler {address!r}: unknown scheme {parts.scheme!r} (known: {', '.join(_SCHEMES)}); {fix}")
-    if parts.scheme != "inproc" and (not parts.hostname or port is None or not 1 <= port <= 65535):
+        known = ("tls", "ucx", "ws", "wss", "inproc")
+        what = "a scheme fin-designer cannot connect with" if parts.scheme in known else "unknown scheme"
+        raise InputError(f"--scheduler {address!r}: {what} {parts.scheme!r} (supported: {', '.join(_SCHEMES)}); {fix}")
+    if not parts.hostname or port is None or not 1 <= port <= 65535:
         raise InputError(f"--scheduler {address!r} needs a host and a port 1-65535; {fix}")
     if parts.path not in ("", "/") or parts.query or parts.fragment:
         raise InputError(f"--scheduler {address!r} has more than SCHEME://HOST:PORT; {fix}")

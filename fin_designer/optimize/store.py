@@ -322,6 +322,12 @@ class StudyStore:
         path = db_path(study_dir)
         if not Path(study_dir).is_dir():
             raise StudyError(f"no study directory {study_dir}; run `fin-designer optimize --out {study_dir}` first")
+        if path.exists() and not path.is_file():
+            import os
+            from fin_designer.fileio import file_kind
+
+            raise StudyError(f"{path} is {file_kind(os.stat(path).st_mode)}, not a study store; move it aside, or "
+                             f"choose another study")
         if not path.is_file():
             raise StudyError(f"{study_dir} holds no {DB_NAME}; run `fin-designer optimize --out {study_dir}` first")
         uri = f"file:{path.resolve()}?mode={'rw' if writable else 'ro'}"
