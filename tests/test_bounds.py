@@ -46,9 +46,9 @@ CASES = {
     "pipeline --population": (lambda r: ("pipeline", "--out", "run", "--population", "1099511627776"),
                               r"population 1099511627776 is more than"),
     "optimize --scheduler": (lambda r: ("optimize", "--out", "s", *STUDY[:-2], "--scheduler", "tcp://127.0.0.1:notaport"),
-                             r"--scheduler 'tcp://127.0.0.1:notaport' is not an address"),
+                             r"--scheduler: 'tcp://127.0.0.1:notaport' is not an address"),
     "optimize --scheduler scheme": (lambda r: ("optimize", "--out", "s", "--scheduler", "http://host:8786"),
-                                    r"unknown scheme 'http'"),
+                                    r"unknown scheme 'http' \(supported: tcp\)"),
     "pipeline --scheduler": (lambda r: ("pipeline", "--out", "run", "--scheduler", "tcp://:8786"),
                              r"needs a host and a port"),
     "optimize --out name bytes": (lambda r: ("optimize", "--out", LONG, *STUDY), r"is 240 bytes; file names may"),
@@ -61,6 +61,9 @@ CASES = {
     # beyond the filesystem's 255 bytes (a stat of the name itself fails): still counted first
     "simulate --designs --out over 255 bytes": (lambda r: ("simulate", "--designs", _designs(r), "--out", "x" * 300 + ".csv"),
                                                 r"is 304 bytes; file names may"),
+    # beyond PATH_MAX as a whole, every component legal: counted by the flag's parser
+    "optimize --out over 4,095 bytes": (lambda r: ("optimize", "--out", "/".join(["d" * 200] * 25), *STUDY),
+                                        r"is [\d,]+ bytes as an absolute path; paths may have at most 4,095"),
 }
 
 
@@ -78,7 +81,8 @@ def test_a_cost_beyond_its_bound_is_one_line_before_anything_is_written(in_tmp_r
     code, out, err = run_cli(*argv)
     assert code != 0
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("fin-designer: error: ") and re.search(message, lines[0]), err
+    # "fin-designer: error:" from a command, "fin-designer CMD: error: argument --X:" from a flag's parser
+    assert len(lines) == 1 and re.match(r"fin-designer( \w+)?: error: ", lines[0]) and re.search(message, lines[0]), err
     assert {p for p in in_tmp_root.rglob("*")} == before  # nothing written
 
 

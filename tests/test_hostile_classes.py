@@ -115,3 +115,108 @@ def test_every_input_that_is_not_a_regular_file_is_one_line_without_blocking(in_
             keep.close()
     what = {"fifo": "named pipe", "directory": "directory", "socket": "socket", "device": "character device"}[kind]
     _one_line_error(code, err, rf"{what}|not a regular file|is a directory|holds no")
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 2: every URL-like, numeric and path flag parsed into range before use (cli/_common.py)
+
+def _flags():
+    """(command, flag, action) for every flag of every command that takes a value."""
+    from fin_designer.cli import _subparsers, build_parser
+
+    out = []
+    for name, sub in sorted(_subparsers(build_parser()).items()):
+        if name != sub.prog.split()[-1]:
+            continue  # an alias (optimise)
+        for a in sub._actions:
+            if a.nargs == 0 or a.dest == "help":
+                continue
+            out.append((name, (a.option_strings or [a.dest])[0], a))
+    return out
+
+
+#: the positional arguments each command needs to reach its flags' parsing
+POSITIONAL = {"calibrate": ["x.csv"], "compare": ["a", "b"], "front": ["s"], "report": ["s"], "select": ["s"],
+              "validate": ["t.csv"]}
+#: flags that take free text (a name, a list of names), not a number or a path
+TEXT = {("simulate", "--solution"), ("export", "--solution"), ("export", "--name"), ("optimize", "--evaluator"),
+        ("validate", "--fit")}
+
+
+def _is_numeric(action) -> bool:
+    return getattr(action.type, "bounds", None) is not None
+
+
+def test_every_flag_that_takes_a_value_has_a_range_checking_parser():
+    """No flag reaches a command unparsed: a number or count has declared bounds, a path is a
+    path, a choice is a choice, free text is listed here on purpose."""
+    from fin_designer.cli import _common
+
+    loose = [(c, f) for c, f, a in _flags()
+             if not (_is_numeric(a) or a.type in (_common.path, _common.scheduler) or a.choices is not None
+                     or getattr(a.type, "__name__", "") == "_objectives" or (c, f) in TEXT)]
+    assert loose == []
+
+
+ABSURD = ("1e308", "-1e308", "nan", "inf", "-inf", "1" * 25, "-" + "1" * 25, "0x10", "")
+NUMERIC = [(c, f) for c, f, a in _flags() if _is_numeric(a)]
+
+
+@pytest.mark.parametrize("value", ABSURD)
+@pytest.mark.parametrize("command,flag", NUMERIC)
+def test_every_numeric_flag_refuses_an_absurd_value_in_one_line(run_cli, command, flag, value):
+    argv = [command, *POSITIONAL.get(command, []), f"{flag}={value}"]
+    if command == "optimize":
+        argv += ["--out", "s"]
+    code, out, err = run_cli(*argv)
+    assert code == 2
+    line = _one_line_error(code, err, rf"argument {re.escape(flag)}")
+    assert "Traceback" not in line
+
+
+@pytest.mark.parametrize("command,flag", NUMERIC)
+def test_every_numeric_flag_refuses_minus_one_unless_its_range_allows_it(run_cli, command, flag):
+    action = next(a for c, f, a in _flags() if (c, f) == (command, flag))
+    low, high = action.type.bounds
+    assert high < 1e300 and low > -1e300  # a real range, not just "a number"
+    argv = [command, *POSITIONAL.get(command, []), f"{flag}=-1"] + (["--out", "s"] if command == "optimize" else [])
+    if low <= -1:
+        assert action.type("-1") == -1
+    else:
+        code, out, err = run_cli(*argv)
+        _one_line_error(code, err, rf"argument {re.escape(flag)}: '-1' must be")
+
+
+LONG_PATH = "/".join(["d" * 200] * 25)  # 5,024 bytes, each component legal
+LONG_NAME = "n" * 300  # one component beyond NAME_MAX
+PATHS = [(c, f) for c, f, a in _flags() if getattr(a.type, "__name__", "") == "path"]
+
+
+@pytest.mark.parametrize("value", [LONG_PATH, LONG_NAME + "/x", ""], ids=["whole path", "component", "empty"])
+@pytest.mark.parametrize("command,flag", PATHS)
+def test_every_path_flag_refuses_a_path_the_filesystem_cannot_take_in_one_line(run_cli, tmp_path, monkeypatch,
+                                                                               command, flag, value):
+    monkeypatch.chdir(tmp_path)
+    dests = {"calibrate": ["csv"], "compare": ["first", "second"], "front": ["study"], "report": ["study"],
+             "select": ["study"], "validate": ["trials"]}.get(command, [])
+    positional = [value if d == flag else v for d, v in zip(dests, POSITIONAL.get(command, []))]
+    argv = [command, *positional] + ([] if flag in dests else [flag, value])
+    if command == "optimize" and flag != "--out":
+        argv += ["--out", "s"]
+    code, out, err = run_cli(*argv)
+    assert code == 2
+    _one_line_error(code, err, r"bytes|empty path")
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("address", ["inproc://", "inproc://127.0.0.1/1/x", "ucx://host:8786", "tls://host:8786",
+                                     "ws://host:8786", "http://host:8786", "tcp://host:0", "tcp://host:99999",
+                                     "tcp://", "tcp://host:8786/path"])
+@pytest.mark.parametrize("command", ["optimize", "pipeline"])
+def test_every_scheduler_address_fin_designer_cannot_connect_with_is_one_line(run_cli, tmp_path, monkeypatch,
+                                                                             command, address):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(command, "--out", "s", "--scheduler", address)
+    assert code == 2
+    _one_line_error(code, err, r"argument --scheduler: .*tcp://HOST:PORT")
+    assert not any(tmp_path.iterdir())

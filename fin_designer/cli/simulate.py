@@ -103,6 +103,7 @@ def _number_list(kind: str, at_most: float):
             raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated numbers, e.g. 0.3,0.25,0.2")
         return tuple(one(t) for t in parts)
 
+    parse.bounds = one.bounds
     return parse
 
 
