@@ -201,8 +201,8 @@ def _resolve(name_or_path: str | Path, what: str) -> Path:
     return path
 
 
-_Length = quantity("m", gt=0.0, le=5.0)
-_Pair = tuple[quantity("", gt=0.0, le=1e12), quantity("", gt=0.0, le=1e12)]
+_Length = quantity("m", ge=1e-3, le=5.0)
+_Pair = tuple[quantity("", ge=1e-6, le=1e12), quantity("", ge=1e-6, le=1e12)]
 
 
 class PrinterFile(Section, kw_only=True):
@@ -212,17 +212,17 @@ class PrinterFile(Section, kw_only=True):
     name: str | None = None
     description: str = ""
     print_mode: str = ""
-    layer_pitch_m: quantity("m", gt=0.0, le=1e-3)
-    fine_layer_pitch_m: quantity("m", gt=0.0, le=1e-3)
+    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
+    fine_layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
     tray_size_m: tuple[_Length, _Length, _Length]
-    min_feature_m: quantity("m", gt=0.0, le=0.01)
-    accuracy_m: quantity("m", gt=0.0, le=0.01)
-    accuracy_range_m: tuple[quantity("m", gt=0.0, le=0.01), quantity("m", gt=0.0, le=0.01)] | None = None
+    min_feature_m: quantity("m", ge=1e-6, le=0.01)
+    accuracy_m: quantity("m", ge=1e-7, le=0.01)
+    accuracy_range_m: tuple[quantity("m", ge=1e-7, le=0.01), quantity("m", ge=1e-7, le=0.01)] | None = None
     min_skin_layers: count(ge=1, le=100, example=3)
     skin_material: str
     core_material: str
     # a grid coarser than 0.1 mm changes the printed shape (0.02 m made a 150 x 50 mm fin 140 x 40 mm)
-    dimension_step_m: quantity("m", gt=0.0, le=1e-4)
+    dimension_step_m: quantity("m", ge=1e-7, le=1e-4)
     odd_cores: bool = False  # cores of an odd layer count (skins one layer apart; docs/fabrication.md)
     plane_accuracy_m: quantity("m", ge=0.0, le=0.01) | None = None  # tolerances (robustness)
     layer_accuracy_m: quantity("m", ge=0.0, le=1e-4) | None = None
@@ -238,11 +238,11 @@ class MaterialFile(Section, kw_only=True):
     description: str = ""
     role: str
     display_color: str
-    density_kg_m3: quantity("kg/m^3", gt=0.0, le=30000.0)
-    youngs_modulus_Pa: quantity("Pa", gt=0.0, le=1e12) | None = None
+    density_kg_m3: quantity("kg/m^3", ge=10.0, le=30000.0)
+    youngs_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
     youngs_modulus_range_Pa: _Pair | None = None
     shore_a_hardness: tuple[quantity("Shore A", ge=0.0, le=100.0), quantity("Shore A", ge=0.0, le=100.0)] | None = None
-    loss_factor: quantity("", gt=0.0, le=10.0) | None = None
+    loss_factor: quantity("", ge=1e-6, le=10.0) | None = None
     loss_factor_range: _Pair | None = None
     laminate_damping_ratio_range: _Pair | None = None  # (0, 1): checked with the Material, as before
     sources: dict[str, str] = {}

@@ -105,7 +105,7 @@ class RobotProfile:
     servo_no_load_speed_rad_s: float = 6.2
     servo_envelope_constraint: bool = False
     water_density_min_kg_m3: float = 995.65  # tank water 30 deg C (profiles/robot-14cm.toml)
-    water_density_max_kg_m3: float = 999.70  # tank water 10 deg C
+    water_density_max_kg_m3: float = 1000.0  # fresh water at 4 deg C, its densest (the nominal 1000.0)
     servo_amplitude_resolution_rad: float = 0.0035  # estimate, see profiles/robot-14cm.toml
     servo_frequency_resolution_Hz: float = 0.01  # estimate
     fit_coefficients: tuple[str, ...] = ()
@@ -142,6 +142,13 @@ class RobotProfile:
         if self.water_density_min_kg_m3 > self.water_density_max_kg_m3:
             raise InputError(f"robot water density range must be [min, max], got {self.water_density_min_kg_m3} > "
                              f"{self.water_density_max_kg_m3}")
+        # the nominal water is one the tolerance range holds (0, a vacuum, is a test setting of its own)
+        if self.water_density_kg_m3 > 0 and not (self.water_density_min_kg_m3 <= self.water_density_kg_m3
+                                                 <= self.water_density_max_kg_m3):
+            raise InputError(f"robot water_density_kg_m3 {self.water_density_kg_m3:g} is outside the robot's own "
+                             f"tolerance range, robot water_density_min_kg_m3 {self.water_density_min_kg_m3:g} to "
+                             f"robot water_density_max_kg_m3 {self.water_density_max_kg_m3:g} (kg/m^3); fix the "
+                             "density or widen the range")
         self._check_fit()
 
     def _check_fit(self):
@@ -175,14 +182,14 @@ class _Water(Section):
 
 
 class _Body(Section):
-    length_m: quantity("m", gt=0.0, le=10.0)
-    peduncle_offset_m: quantity("m", gt=0.0, le=10.0)
-    mass_kg: quantity("kg", gt=0.0, le=1000.0)
+    length_m: quantity("m", ge=1e-3, le=10.0)
+    peduncle_offset_m: quantity("m", ge=1e-4, le=10.0)
+    mass_kg: quantity("kg", ge=1e-3, le=1000.0)
     added_mass_surge_kg: quantity("kg", ge=0.0, le=1000.0)
     added_mass_sway_kg: quantity("kg", ge=0.0, le=1000.0)
-    inertia_kg_m2: quantity("kg m^2", gt=0.0, le=1000.0)
+    inertia_kg_m2: quantity("kg m^2", ge=1e-9, le=1000.0)
     added_inertia_kg_m2: quantity("kg m^2", ge=0.0, le=1000.0)
-    wetted_area_m2: quantity("m^2", gt=0.0, le=100.0)
+    wetted_area_m2: quantity("m^2", ge=1e-6, le=100.0)
     drag_coefficient: quantity("", ge=0.0, le=100.0)
     lift_coefficient: quantity("", ge=0.0, le=100.0)
     yaw_drag_coefficient_kg_m2: quantity("kg m^2", ge=0.0, le=1000.0)
@@ -190,20 +197,20 @@ class _Body(Section):
 
 class _Fin(Section):
     segments: count(ge=1, le=50, example=5)  # MAX_SEGMENTS: a swim's cost grows with it
-    thickness_m: quantity("m", gt=0.0, le=0.1)
-    density_kg_m3: quantity("kg/m^3", gt=0.0, le=20000.0)
+    thickness_m: quantity("m", ge=1e-5, le=0.1)
+    density_kg_m3: quantity("kg/m^3", ge=10.0, le=20000.0)
     virtual_mass_coefficient: quantity("", ge=0.0, le=100.0)
     crossflow_drag_coefficient: quantity("", ge=0.0, le=100.0)
 
 
 class _Limits(Section):
-    max_power_W: quantity("W", gt=0.0, le=1e4)
+    max_power_W: quantity("W", ge=1e-6, le=1e4)
 
 
 class _Servo(Section):
     regenerative: bool
-    stall_torque_N_m: quantity("N m", gt=0.0, le=1000.0)
-    no_load_speed_rad_s: quantity("rad/s", gt=0.0, le=1e4)
+    stall_torque_N_m: quantity("N m", ge=1e-4, le=1000.0)
+    no_load_speed_rad_s: quantity("rad/s", ge=1e-2, le=1e4)
     envelope_constraint: bool
     amplitude_resolution_rad: quantity("rad", ge=0.0, le=1.0) | None = None  # tolerances (robustness)
     frequency_resolution_Hz: quantity("Hz", ge=0.0, le=10.0) | None = None

@@ -35,7 +35,16 @@ class Section(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=T
 
 def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
              lt: float | None = None, description: str = "") -> Any:
-    """A float key in ``unit`` (SI; "" for a ratio) with its plausible range."""
+    """A float key in ``unit`` (SI; "" for a ratio) with its plausible range: both ends declared,
+    a ceiling (``le``/``lt``) always, and a strictly positive quantity its plausible floor
+    (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
+    a key any other way fails at import, so no key can be added without its range."""
+    if le is None and lt is None:
+        raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
+    if ge is None and gt is None:
+        raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
+    if gt is not None:
+        raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
     return Annotated[float, msgspec.Meta(ge=ge, gt=gt, le=le, lt=lt, description=description or None,
                                          extra={"unit": unit})]
 
@@ -186,6 +195,9 @@ def describe(message: str, model, data) -> str:
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
             return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
+        if rest.startswith("of length >= "):  # a list that may not be empty (allowed_core_layers)
+            n = rest.split()[3].rstrip(",")
+            return f"{_spell(parts)} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
         if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
             n = rest.split()[2].rstrip(",")
             return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"

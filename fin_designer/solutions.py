@@ -140,8 +140,8 @@ class _Part(Section):
     """``[solutions.part]``: the printed part (a printable-cores study, or select's printed parts)."""
 
     core_layers: count(ge=1, le=10000) | None = None
-    designed_modulus_Pa: quantity("Pa", gt=0.0, le=1e12) | None = None
-    designed_damping_ratio: quantity("", gt=0.0, le=10.0) | None = None
+    designed_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
+    designed_damping_ratio: quantity("", ge=1e-6, le=10.0) | None = None
     segment_core_layers: list[count(ge=1, le=10000)] | None = None  #: a graded fin's cores, root first
 
 

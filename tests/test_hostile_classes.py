@@ -220,3 +220,110 @@ def test_every_scheduler_address_fin_designer_cannot_connect_with_is_one_line(ru
     assert code == 2
     _one_line_error(code, err, r"argument --scheduler: .*tcp://HOST:PORT")
     assert not any(tmp_path.iterdir())
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 3: implausible values refused (schema.quantity: both ends declared, a positive floor)
+
+def _sections():
+    """Every schema Section of the package (importing every module that declares one)."""
+    import importlib
+    import pkgutil
+
+    import fin_designer
+    from fin_designer.schema import Section
+
+    for info in pkgutil.walk_packages(fin_designer.__path__, "fin_designer."):
+        if ".cli" in info.name or info.name.endswith("__main__"):
+            continue
+        importlib.import_module(info.name)
+    seen, todo = [], list(Section.__subclasses__())
+    while todo:
+        c = todo.pop()
+        seen.append(c)
+        todo += c.__subclasses__()
+    return seen
+
+
+def test_every_number_of_every_file_format_has_a_plausible_floor_and_ceiling():
+    import typing
+
+    import msgspec
+
+    def metas(tp):
+        origin = typing.get_origin(tp)
+        if origin is typing.Annotated:
+            base, *extra = typing.get_args(tp)
+            if base is float:
+                yield from (m for m in extra if isinstance(m, msgspec.Meta))
+            else:
+                yield from metas(base)
+            return
+        for arg in typing.get_args(tp):
+            yield from metas(arg)
+
+    sections = _sections()
+    assert len(sections) > 15
+    floats = 0
+    for cls in sections:
+        for name, tp in typing.get_type_hints(cls, include_extras=True).items():
+            for meta in metas(tp):
+                floats += 1
+                where = f"{cls.__qualname__}.{name}"
+                assert meta.le is not None or meta.lt is not None, where
+                assert meta.ge is not None and meta.gt is None, where  # a floor, never just "> 0"
+    assert floats > 50
+
+
+def test_a_quantity_cannot_be_declared_without_its_floor():
+    from fin_designer.schema import quantity
+
+    for kw in ({"gt": 0.0, "le": 1.0}, {"le": 1.0}, {"ge": 0.0}):
+        with pytest.raises(ValueError):
+            quantity("m", **kw)
+
+
+def _sub(root, src, dst, pattern, replacement):
+    text = (root / src).read_text()
+    new, n = re.subn(pattern, replacement, text, count=1, flags=re.M | re.S)
+    assert n == 1, pattern
+    (root / dst).write_text(new)
+    return dst
+
+
+IMPLAUSIBLE = {
+    "material density 1e-300": (
+        lambda r: (_sub(r, "materials/VeroWhitePlus.toml", "materials/VeroWhitePlus.toml", r"^density_kg_m3 = [\d.]+",
+                        "density_kg_m3 = 1e-300"), EXPORT)[1], r"density_kg_m3 must be at least 10"),
+    "a 5000 % prediction error": (
+        lambda r: (*EXPORT, "--calibration", _sub(r, "calibration/calibration.toml", "c.toml",
+                                                  r"(modulus_relative_sd = \[\s*)[\d.]+", r"\g<1>50.0")),
+        r"modulus_relative_sd #1\] must be at most 1"),
+    "an empty allowed_core_layers": (
+        lambda r: (*EXPORT, "--calibration", _sub(r, "calibration/calibration.toml", "c.toml",
+                                                  r"^allowed_core_layers = \[[^\]]*\]", "allowed_core_layers = []")),
+        r"allowed_core_layers must have at least 1 value"),
+    "water density outside its own range": (
+        lambda r: ("simulate", *SIX, "--robot", _sub(r, "profiles/robot-14cm.toml", "r.toml",
+                                                     r"^density_kg_m3 = 1000.0", "density_kg_m3 = 1025.0")),
+        r"\[water\] density_kg_m3 1025 is outside the robot's own tolerance range, \[water\] density_min_kg_m3 "
+        r"995.65 to \[water\] density_max_kg_m3 1000"),
+    "fin density 1e-300": (
+        lambda r: ("simulate", *SIX, "--robot", _sub(r, "profiles/robot-14cm.toml", "r.toml",
+                                                     r"^density_kg_m3 = 1170.0", "density_kg_m3 = 1e-300")),
+        r"\[fin\] density_kg_m3 must be at least 10"),
+    "a printer's layer pitch 1e-300": (
+        lambda r: (_sub(r, "materials/connex350.toml", "materials/connex350.toml", r"^layer_pitch_m = [\de.-]+",
+                        "layer_pitch_m = 1e-300"), EXPORT)[1], r"layer_pitch_m must be at least 1e-06"),
+    "--pitch 1e9": (lambda r: ("calibrate", "data/loadcell.csv", "--pitch", "1e9", "--out", "c2.toml"),
+                    r"--pitch: '1e9' must be at most 1000 um"),
+}
+
+
+@pytest.mark.parametrize("name", list(IMPLAUSIBLE))
+def test_an_implausible_value_in_any_file_is_one_line(in_tmp_root, run_cli, name):
+    make, pattern = IMPLAUSIBLE[name]
+    argv = make(in_tmp_root)
+    code, out, err = run_cli(*argv)
+    _one_line_error(code, err, pattern)
+    assert not (in_tmp_root / "ex").exists()

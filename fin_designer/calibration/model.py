@@ -29,8 +29,9 @@ import math
 from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+import msgspec
 import numpy as np
 
 from fin_designer import paths
@@ -402,7 +403,7 @@ class _Source(Section):
 class _Specimen(Section):
     specimen: str
     t_inner_m: _Thickness
-    thickness_m: quantity("m", gt=0.0, le=0.1)
+    thickness_m: quantity("m", ge=1e-5, le=0.1)
     E_Pa: quantity("Pa", ge=0.0, le=1e12)
     E_std_Pa: quantity("Pa", ge=0.0, le=1e12)
     replicates: count(ge=1, le=100_000, example=3)
@@ -413,13 +414,25 @@ class _Damping(Section, kw_only=True):
     kind: str
     t_inner_min_m: _Thickness
     t_inner_max_m: _Thickness
-    total_thickness_m: quantity("m", gt=0.0, le=0.1)
+    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
     extrapolation: bool = False
     ratio_range: list[quantity("", ge=0.0, le=10.0)] = []
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
     specimens: list[dict[str, Any]] = []  # checked by DampingSpecimen
+
+
+class _PredictionError(Section, kw_only=True):
+    """``[prediction_error]``: sd(E)/E and sd(zeta) of a printed part about the curve (at most 1:
+    a 5000 % error is not a calibration). Cross-checks (equal lengths, increasing cores) stay in
+    :class:`~fin_designer.calibration.prediction_error.PredictionError`."""
+
+    source: str = ""
+    modulus_t_inner_m: list[_Thickness]
+    modulus_relative_sd: list[quantity("", ge=0.0, le=1.0)]
+    damping_t_inner_m: list[_Thickness] = []
+    damping_sd: list[quantity("", ge=0.0, le=1.0)] = []
 
 
 class CalibrationFile(Section, kw_only=True):
@@ -431,20 +444,22 @@ class CalibrationFile(Section, kw_only=True):
     kind: str
     printer: str = ""
     synthetic: bool = False
-    total_thickness_m: quantity("m", gt=0.0, le=0.1)
-    layer_pitch_m: quantity("m", gt=0.0, le=1e-3)
+    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
+    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
     t_inner_min_m: _Thickness
     t_inner_max_m: _Thickness
     extrapolation: bool = False
     printable_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []
-    allowed_core_layers: list[count(ge=1, le=10000)] = []  # informational: the allowed cores (printable range)
+    # informational: the allowed cores (printable range); written with at least one, so an empty
+    # list is damage (a calibration that allows no core prints nothing)
+    allowed_core_layers: Annotated[list[count(ge=1, le=10000)], msgspec.Meta(min_length=1)] | None = None
     calibrated_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []  # informational: the fitted curve's span
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
     specimens: list[_Specimen] = []
     damping: _Damping | None = None
-    prediction_error: dict[str, Any] | None = None  # checked by PredictionError.from_toml_dict
+    prediction_error: _PredictionError | None = None
 
 
 def load_calibration(path: str | Path | None = None) -> Calibration:

@@ -164,13 +164,13 @@ MAX_HOLE_SIDES = 1024
 
 
 class _Tab(Section):
-    length_m: quantity("m", gt=0.0, le=0.2)
-    width_m: quantity("m", gt=0.0, le=0.2)
+    length_m: quantity("m", ge=1e-4, le=0.2)
+    width_m: quantity("m", ge=1e-4, le=0.2)
 
 
 class _Holes(Section):
     count: count(ge=0, le=MAX_HOLES, example=2)
-    diameter_m: quantity("m", gt=0.0, le=0.05)
+    diameter_m: quantity("m", ge=1e-4, le=0.05)
     pitch_m: quantity("m", ge=0.0, le=0.2) = 0.0
     sides: count(ge=6, le=MAX_HOLE_SIDES, example=32) = 32
 

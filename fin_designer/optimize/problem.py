@@ -345,8 +345,8 @@ class StoredCore(Section):
     """One printable core as a study stores it (``settings.problem.cores``)."""
 
     layers: count(ge=1, le=10_000)
-    modulus_Pa: quantity("Pa", gt=0.0, le=1e12)
-    damping_ratio: quantity("", gt=0.0, le=10.0) | None
+    modulus_Pa: quantity("Pa", ge=1e3, le=1e12)
+    damping_ratio: quantity("", ge=1e-6, le=10.0) | None
 
 
 class ProblemRecord(Section, kw_only=True):
@@ -358,12 +358,12 @@ class ProblemRecord(Section, kw_only=True):
 
     lower: list[float]
     upper: list[float]
-    max_power_W: quantity("W", gt=0.0, le=1e4) | None
+    max_power_W: quantity("W", ge=1e-6, le=1e4) | None
     objectives: list[str]
     damping_table: list[list[float]] | None = None
     servo_envelope: bool = False
-    max_speed_change: quantity("", gt=0.0, le=10.0) | None = None
-    max_joint_angle_rad: quantity("rad", gt=0.0, lt=math.pi) | None = None
+    max_speed_change: quantity("", ge=1e-6, le=10.0) | None = None
+    max_joint_angle_rad: quantity("rad", ge=1e-3, lt=math.pi) | None = None
     robust_samples: count(ge=0, le=MAX_ROBUST_SAMPLES) = 0
     robust_tolerances: dict[str, Any] | None = None
     cores: list[StoredCore | list[float | None]] | None = None
