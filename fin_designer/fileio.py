@@ -49,6 +49,19 @@ _FIXES = {
 }
 
 
+def disk_full(exc: BaseException) -> bool:
+    """True when ``exc`` says the disk (or the user's quota) is full: an :class:`OSError` with
+    ``ENOSPC``/``EDQUOT``, or SQLite's ``SQLITE_FULL`` ("database or disk is full"). The one test
+    every layer uses, so a full disk is never reported as damage."""
+    if isinstance(exc, OSError):
+        return exc.errno in (errno.ENOSPC, errno.EDQUOT)
+    import sqlite3
+
+    if isinstance(exc, sqlite3.Error):
+        return getattr(exc, "sqlite_errorcode", None) == 13 or "full" in str(exc).lower()  # 13: SQLITE_FULL
+    return False
+
+
 def io_error(path, exc: BaseException, action: str = "write", cls=ExportError) -> Exception:
     """The one-line error for an :class:`OSError` or :class:`UnicodeDecodeError` on ``path``.
 

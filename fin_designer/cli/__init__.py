@@ -177,6 +177,11 @@ def main(argv: list[str] | None = None) -> int:
     except sqlite3.DatabaseError as exc:  # a read the store's own guards did not cover: still one line
         if debug:
             traceback.print_exc()
+        from fin_designer.fileio import disk_full
+
+        if disk_full(exc):  # a full disk is not damage
+            print(f"fin-designer: error: the disk is full ({exc}); free space, then continue ({hint})", file=sys.stderr)
+            return 1
         print(f"fin-designer: error: a study database cannot be read ({exc}); it is damaged: move it aside "
               "and run the study again, or restore it from a backup (--debug shows which file)", file=sys.stderr)
         return 1
@@ -187,8 +192,11 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         from fin_designer.fileio import io_error
 
+        from fin_designer.fileio import disk_full
+
         where = exc.filename if getattr(exc, "filename", None) is not None else "a file"
-        print(f"fin-designer: error: {io_error(where, exc, 'use')}", file=sys.stderr)
+        more = f" ({hint})" if disk_full(exc) else ""
+        print(f"fin-designer: error: {io_error(where, exc, 'use')}{more}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         if debug:

@@ -125,8 +125,14 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     out_dir = check_name_length(Path(out_dir), "--out")
     db = db_path(out_dir)
     if db.is_file() and ((not resume and not study_store(db)) or foreign_sqlite(db)):  # before the lock
+        holder = StudyLock(out_dir).holder()
+        if holder is not None:  # a study being created this instant: its schema is not written yet
+            raise StudyError(f"{out_dir} is in use by {holder}; wait for it to finish or stop it, then continue "
+                             "with --resume")
         raise StudyError(f"{db} exists and is not a fin-designer study (another program's file, or "
                          "a damaged study); nothing was changed: choose another --out")
+    if resume and not db.exists():
+        raise StudyError(_nothing_to_resume(out_dir, requested))
     lock_existed = (out_dir / "study.lock").exists()
     lock = StudyLock(out_dir).acquire()
     try:
@@ -135,10 +141,14 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
             store, settings, robot, start = open_or_create(out_dir, requested, resume, DEFAULTS)
             try:
                 return _run(store, settings, robot, start, workers, scheduler, progress, batches_per_worker)
-            except BaseException:
+            except BaseException as exc:
                 if fresh and _nothing_committed(store):
                     store.close()
                     remove_study_files(out_dir)  # a study that never ran leaves nothing behind
+                    if getattr(exc, "disk_full", False):  # nothing to resume: say so, not "--resume"
+                        raise StudyError(f"the disk under {out_dir} is full; nothing was stored (the study stopped "
+                                         "before its first generation); free space and run the same command "
+                                         "again, without --resume") from None
                 raise
             finally:
                 store.close()
@@ -153,6 +163,23 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
         elif not lock_existed and not study_store(db_path(out_dir)):  # not our file: leave no trace beside it
             with contextlib.suppress(OSError):
                 lock.path.unlink()
+
+
+def _nothing_to_resume(out_dir: Path, requested: dict) -> str:
+    """--resume with no stored study: never start one silently (at the paper's scale, when the
+    scale flags were left out); name the command that starts it, with the scale it would have."""
+    flags = []
+    for name in ("population", "generations", "replicates"):
+        value = requested[name] if requested[name] is not None else DEFAULTS[name]
+        flags.append(f"--{name} {value}")
+    if requested["seed"] is not None:
+        flags.append(f"--seed {requested['seed']}")
+    left = [n for n in ("population", "generations", "replicates") if requested[n] is None]
+    note = (f" ({', '.join(left)} as the defaults, the paper's scale; give smaller ones for a quick study)"
+            if left else "")
+    return (f"--resume: {out_dir} holds no study to continue (no {db_path(out_dir).name}; a study stopped "
+            f"before its first generation was stored keeps nothing); start it without --resume: "
+            f"`fin-designer optimize --out {out_dir} {' '.join(flags)}`{note}")
 
 
 def _tolerances(samples, tolerances, robot) -> dict | None:
@@ -242,7 +269,8 @@ def _lost_cluster(exc: ClusterLost, store, settings: StudySettings, done: int) -
     study = store.path.parent
     if done < 0:
         return ClusterLost(f"{exc} before the first generation was stored; nothing was kept: start the scheduler and "
-                           "its workers again and run the same command (or use --workers N on this machine)")
+                           "its workers again and run the same command without --resume (or use --workers N on this "
+                           "machine)")
     err = ClusterLost(f"{exc}; the study is safe: generation {done} of {settings.generations} is stored in "
                       f"{store.path}; start the scheduler and its workers again and continue with `fin-designer "
                       f"optimize --out {study} --resume --scheduler ADDRESS` (or --workers N on this machine: the "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,9 +126,24 @@ def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettin
                                  robust_tolerances=req.get("robust_tolerances"),
                                  graded_segments=robot.n_segments if req.get("stiffness") == "graded" else 0)
     seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
-    return StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
-                                                                                    "replicates")),
-                         seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+    settings = StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
+                                                                                        "replicates")),
+                             seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+    check_storable(settings)
+    return settings
+
+
+def check_storable(settings: StudySettings) -> None:
+    """Read ``settings`` back the way every later command will (:meth:`StudySettings.from_dict`,
+    through :class:`SettingsRecord`) before the first swim: a setting the store would not read
+    back (``--max-power 1e308``) is refused now, in one line, instead of after the whole study,
+    when the store would read as damaged."""
+    try:
+        StudySettings.from_dict(json.loads(json.dumps(settings.as_dict())), where="the new study's settings")
+    except DataFileError as exc:
+        raise StudyError(f"{exc}; give a value in that range (nothing was written)") from None
+    except (InputError, StudyError) as exc:
+        raise StudyError(f"the new study's settings: {exc}; nothing was written") from None
 
 
 def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):

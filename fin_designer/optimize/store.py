@@ -49,6 +49,7 @@ import functools
 import json
 import os
 import socket
+import stat
 import sqlite3
 import sys
 from datetime import datetime, timezone
@@ -154,11 +155,13 @@ def damaged_advice(study_dir) -> str:
 
 def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
     """One line for an :class:`sqlite3.Error` on the study file ``path``, with the fix."""
+    from fin_designer.fileio import disk_full
+
     text = str(exc)
     low = text.lower()
     study_dir = Path(path).parent
-    if "full" in low:
-        fix = "the disk is full; free space, then continue with --resume (committed generations are kept)"
+    if disk_full(exc) or ("disk i/o error" in low and _little_space(study_dir)):
+        return disk_full_error(path, text)
     elif "readonly" in low or "read-only" in low or "attempt to write" in low:
         fix = f"the study is read-only; make {study_dir} writable or copy the study somewhere writable"
     elif "locked" in low or "busy" in low:
@@ -172,6 +175,28 @@ def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
     else:
         fix = "check the disk; " + damaged_advice(study_dir)
     return StudyError(f"{path}: {text}; {fix}")
+
+
+def _little_space(directory, least_bytes: int = 1 << 20) -> bool:
+    """True when the filesystem of ``directory`` has less than ``least_bytes`` free: SQLite reports
+    some writes on a full disk as a "disk I/O error" rather than as full."""
+    import shutil
+
+    try:
+        return shutil.disk_usage(directory).free < least_bytes
+    except OSError:
+        return False
+
+
+def disk_full_error(path, text: str) -> StudyError:
+    """The one line for a full disk under a study: it is NOT damage (SQLite rolls back the
+    generation in flight), so the fix is to free space and resume, never to move the store aside."""
+    study_dir = Path(path).parent
+    err = StudyError(f"{path}: the disk is full ({text}); free space, then continue the study with "
+                     f"`fin-designer optimize --out {study_dir} --resume` (committed generations are kept; "
+                     "a pipeline: run the same pipeline command again)")
+    err.disk_full = True
+    return err
 
 
 def _guarded(method):
@@ -218,11 +243,18 @@ class StudyLock:
             fh.close()
             raise StudyError(f"{self.study_dir} is in use by {holder}; wait for it to finish or stop it, "
                              "then continue with --resume") from None
-        fh.seek(0)
-        fh.truncate()
         cmd = " ".join(os.path.basename(a) if i == 0 else a for i, a in enumerate(sys.argv[:6]))
-        fh.write(f"process {os.getpid()} on {socket.gethostname()} ({cmd}, started {utc_now()})\n")
-        fh.flush()
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"process {os.getpid()} on {socket.gethostname()} ({cmd}, started {utc_now()})\n")
+            fh.flush()
+        except OSError as exc:  # a full disk: the lock is held all the same, the note is only for messages
+            from fin_designer.fileio import disk_full, io_error
+
+            if not disk_full(exc):
+                fh.close()
+                raise io_error(self.path, exc, "write the study lock", StudyError) from None
         self._fh = fh
         return self
 
@@ -233,6 +265,27 @@ class StudyLock:
                 self._fh.truncate()
             self._fh.close()  # closing drops the flock
             self._fh = None
+
+    def holder(self) -> str | None:
+        """Who holds this study's lock, when another process does (its recorded line), else
+        ``None``; never creates, writes or follows a symlinked lock file, never waits."""
+        import fcntl
+
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+        except OSError:
+            return None
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:
+                return os.read(fd, 4096).decode("utf-8", "replace").strip() or "another process"
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return None
+        finally:
+            os.close(fd)
 
     def __enter__(self):
         return self.acquire()
@@ -313,6 +366,9 @@ class StudyStore:
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
+            if getattr(err, "disk_full", False):
+                err = StudyError(f"{path}: the disk is full ({exc}); nothing was stored; free space and run the "
+                                 "same command again, without --resume")
             raise err from None
         return store
 
