@@ -327,3 +327,150 @@ def test_an_implausible_value_in_any_file_is_one_line(in_tmp_root, run_cli, name
     code, out, err = run_cli(*argv)
     _one_line_error(code, err, pattern)
     assert not (in_tmp_root / "ex").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 4: schema-derived settings checked before a study runs (state.check_storable)
+
+ZDT = ("--evaluator", "fin_designer.optimize.testproblems:zdt1", "--no-calibration")
+
+
+@pytest.mark.parametrize("argv,pattern", [
+    (("--max-power", "1e7"), None),  # the flag's own bound: 1e7 mW = 1e4 W, the store's too: accepted
+    (("--max-power", "1e8"), r"argument --max-power: '1e8' must be at most"),
+])
+def test_max_power_beyond_what_the_store_reads_is_refused_before_any_swim(in_tmp_root, run_cli, argv, pattern):
+    code, out, err = run_cli("optimize", "--out", "s", "--population", "8", "--generations", "0", "--replicates",
+                             "1", "--workers", "1", "--seed", "1", *ZDT, *argv)
+    if pattern is None:
+        assert code == 0, err
+        code, out, err = run_cli("front", "s", "--no-figures")  # the store reads back
+        assert code == 0, err
+    else:
+        _one_line_error(code, err, pattern)
+        assert not (in_tmp_root / "s").exists()
+
+
+def test_the_library_refuses_settings_the_store_would_not_read_before_creating_anything(in_tmp_root):
+    from fin_designer.errors import StudyError
+    from fin_designer.optimize.runner import run_study
+
+    with pytest.raises(StudyError, match=r"the new study's settings: \[problem\] max_power_W must be at most "
+                                         r"10000.0, got 1e\+308.*nothing was written"):
+        run_study(in_tmp_root / "s", population=8, generations=1, replicates=1, seed=1, workers=1,
+                  evaluate="fin_designer.optimize.testproblems:zdt1", max_power_W=1e308,
+                  modulus_bounds_Pa=(1e8, 3e9), progress=False)
+    assert not (in_tmp_root / "s").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 5: --resume with nothing to resume refuses and names the command that starts the study
+
+@pytest.mark.parametrize("command", ["optimize", "optimise"])
+@pytest.mark.parametrize("scale", [(), ("--population", "8", "--generations", "2", "--replicates", "1")],
+                         ids=["paper scale", "given scale"])
+@pytest.mark.parametrize("where", ["absent", "empty dir", "dir with a lock only"])
+def test_resume_with_nothing_stored_refuses_and_names_the_settings(in_tmp_root, run_cli, command, scale, where):
+    out = in_tmp_root / "s"
+    if where != "absent":
+        out.mkdir()
+    if where == "dir with a lock only":  # a study lost before its first generation leaves at most this
+        (out / "study.lock").write_text("")
+    before = sorted(p.name for p in in_tmp_root.rglob("*"))
+    code, o, err = run_cli(command, "--out", "s", "--resume", "--workers", "1", *scale)
+    line = _one_line_error(code, err, r"--resume: s holds no study to continue")
+    if scale:
+        assert "`fin-designer optimize --out s --population 8 --generations 2 --replicates 1`" in line
+    else:
+        assert re.search(r"--population 200 --generations 500 --replicates 20`.*the paper's scale", line)
+    assert sorted(p.name for p in in_tmp_root.rglob("*")) == before
+
+
+def test_a_cluster_lost_before_the_first_generation_says_run_without_resume():
+    from fin_designer.optimize.executors import ClusterLost
+    from fin_designer.optimize.runner import _lost_cluster
+
+    class Store:
+        path = __import__("pathlib").Path("s/study.sqlite")
+
+    err = _lost_cluster(ClusterLost("the Dask cluster at tcp://h:1 was lost"), Store(), None, -1)
+    assert "without --resume" in str(err)
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 10: a full disk says "disk full" with the resume command, never "damaged"
+
+def _small_study(root, run_cli, generations="1"):
+    code, out, err = run_cli("optimize", "--out", "s", "--population", "8", "--generations", generations,
+                             "--replicates", "1", "--workers", "1", "--seed", "1", *ZDT)
+    assert code == 0, err
+
+
+@pytest.mark.parametrize("failure", ["sqlite full", "sqlite io error on a full disk", "OSError ENOSPC",
+                                     "OSError EDQUOT"])
+def test_a_full_disk_while_a_study_runs_says_disk_full_with_the_resume_command(in_tmp_root, run_cli, monkeypatch,
+                                                                               failure):
+    import errno
+    import sqlite3
+
+    from fin_designer.optimize import store as store_mod
+
+    _small_study(in_tmp_root, run_cli)
+    exc = {"sqlite full": sqlite3.OperationalError("database or disk is full"),
+           "sqlite io error on a full disk": sqlite3.OperationalError("disk I/O error"),
+           "OSError ENOSPC": OSError(errno.ENOSPC, "No space left on device"),
+           "OSError EDQUOT": OSError(errno.EDQUOT, "Disk quota exceeded")}[failure]
+    if "full disk" in failure:
+        monkeypatch.setattr(store_mod, "_little_space", lambda d, least_bytes=1 << 20: True)
+    original = store_mod.StudyStore.commit_generation
+
+    def full(self, generation, records):
+        raise exc
+
+    monkeypatch.setattr(store_mod.StudyStore, "commit_generation", store_mod._guarded(full))
+    code, out, err = run_cli("optimize", "--out", "s", "--resume", "--generations", "3", "--workers", "1")
+    monkeypatch.setattr(store_mod.StudyStore, "commit_generation", original)
+    line = _one_line_error(code, err, r"(disk is full|No space left|quota)")
+    assert "damaged" not in line and "move it aside" not in line
+    assert "--resume" in line
+    code, out, err = run_cli("optimize", "--out", "s", "--resume", "--generations", "3", "--workers", "1")
+    assert code == 0, err  # the study was not damaged: it continues
+
+
+def test_a_full_disk_before_the_first_generation_says_run_again_without_resume(in_tmp_root, run_cli, monkeypatch):
+    import sqlite3
+
+    from fin_designer.optimize import store as store_mod
+
+    def full(self, generation, records):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(store_mod.StudyStore, "commit_generation", store_mod._guarded(full))
+    code, out, err = run_cli("optimize", "--out", "s", "--population", "8", "--generations", "1", "--replicates",
+                             "1", "--workers", "1", "--seed", "1", *ZDT)
+    line = _one_line_error(code, err, r"disk under s is full; nothing was stored.*without --resume")
+    assert "damaged" not in line
+    assert not (in_tmp_root / "s" / "study.sqlite").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 11: the loser of two studies started on one --out is told who holds it
+
+def test_a_study_being_created_is_in_use_not_foreign(in_tmp_root, run_cli):
+    """The window of the race: the winner holds the lock and has created study.sqlite, but its
+    schema is not written yet (an empty file, as SQLite leaves it at first)."""
+    import fcntl
+
+    out = in_tmp_root / "s"
+    out.mkdir()
+    with open(out / "study.lock", "a+") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fh.write("process 4242 on host (fin-designer optimize --out s, started now)\n")
+        fh.flush()
+        (out / "study.sqlite").write_bytes(b"")
+        for argv in (("optimize", "--out", "s", *STUDY, *ZDT), ("optimize", "--out", "s", "--resume", "--workers", "1")):
+            code, o, err = run_cli(*argv)
+            line = _one_line_error(code, err, r"s is in use by process 4242 on host")
+            assert "not a fin-designer study" not in line
+    code, o, err = run_cli("optimize", "--out", "s", *STUDY, *ZDT)  # the lock released: now it is foreign
+    _one_line_error(code, err, r"is not a fin-designer study")

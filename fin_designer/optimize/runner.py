@@ -177,7 +177,7 @@ def _nothing_to_resume(out_dir: Path, requested: dict) -> str:
     left = [n for n in ("population", "generations", "replicates") if requested[n] is None]
     note = (f" ({', '.join(left)} as the defaults, the paper's scale; give smaller ones for a quick study)"
             if left else "")
-    return (f"--resume: {out_dir} holds no study to continue (no {db_path(out_dir).name}; a study stopped "
+    return (f"--resume: {out_dir} holds no study to continue (no study.sqlite; a study stopped "
             f"before its first generation was stored keeps nothing); start it without --resume: "
             f"`fin-designer optimize --out {out_dir} {' '.join(flags)}`{note}")
 
