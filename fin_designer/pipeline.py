@@ -165,6 +165,9 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         check_scheduler_address(scheduler)
     check_name_length(run_dir, "--out")
     cal = calibrate_file(loadcell, out=cal_path, plot=None, printer=printer, write=False)
+    from fin_designer.solutions import check_latest_record
+
+    check_latest_record()  # written last, after the study: checked before anything
     outputs = Outputs((loadcell, cal.ringdown_path), force)
     outputs.file(cal_path, CALIBRATION)
     outputs.file(fig6, CALIBRATION_FIGURE, "--out")

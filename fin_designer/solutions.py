@@ -43,7 +43,7 @@ from fin_designer import paths
 import msgspec
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign, graded_gene_names
-from fin_designer.errors import DataFileError, InputError, NotFoundError, StudyError, warn_stale
+from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
 
@@ -98,6 +98,42 @@ class SolutionSet:
         raise NotFoundError(f"no solution named {name!r}{where}; known: {', '.join(self.names()) or 'none'}")
 
 
+def check_latest_record() -> Path:
+    """Check, before a command writes anything, that the record of the latest solutions file
+    (``$FIN_DESIGNER_LATEST_SOLUTIONS``) can be written: a bad path is one line now, not a
+    traceback after ``solutions.toml`` was already written."""
+    import stat
+
+    from fin_designer.fileio import file_kind
+    from fin_designer.ownership import check_name_length
+
+    record = paths.latest_solutions_record()
+    fix = "set FIN_DESIGNER_LATEST_SOLUTIONS to a file in a writable directory, or unset it"
+    try:
+        check_name_length(record, "FIN_DESIGNER_LATEST_SOLUTIONS")
+    except FinDesignerError as exc:
+        raise InputError(f"{exc}; {fix}") from None
+    if len(os.fsencode(os.path.abspath(record))) > 4095:
+        raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS is a path over 4,095 bytes; {fix}")
+    try:
+        if record.exists() or record.is_symlink():
+            mode = os.stat(record).st_mode
+            if not stat.S_ISREG(mode):
+                raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record} is {file_kind(mode)}, not a file; {fix}")
+            if not os.access(record, os.W_OK):
+                raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record} is not writable; {fix}")
+        parent = record.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {parent} is a file, not a directory; {fix}")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {parent} is not writable; {fix}")
+    except OSError as exc:
+        raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {exc.strerror or exc}; {fix}") from None
+    return record
+
+
 def record_latest(path: str | Path, command: str) -> None:
     """Record ``path`` as the solutions file this project's ``command`` (select, pipeline) wrote
     last; :func:`resolve_solutions` reads it back. The record names the file relative to itself."""
@@ -105,8 +141,13 @@ def record_latest(path: str | Path, command: str) -> None:
 
     from fin_designer.fileio import atomic_write_text
 
-    record = paths.latest_solutions_record()
-    record.parent.mkdir(parents=True, exist_ok=True)
+    from fin_designer.fileio import io_error
+
+    record = check_latest_record()
+    try:
+        record.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise io_error(record.parent, exc, "create directory") from None
     rel = Path(os.path.relpath(Path(path).resolve(), record.parent.resolve())).as_posix()
     atomic_write_text(record, f"{rel}\t{command}\n")
 

@@ -474,3 +474,70 @@ def test_a_study_being_created_is_in_use_not_foreign(in_tmp_root, run_cli):
             assert "not a fin-designer study" not in line
     code, o, err = run_cli("optimize", "--out", "s", *STUDY, *ZDT)  # the lock released: now it is foreign
     _one_line_error(code, err, r"is not a fin-designer study")
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 8: a flag a command would ignore is refused, not dropped
+
+def test_simulate_designs_refuses_robustness_instead_of_ignoring_it(in_tmp_root, run_cli):
+    (in_tmp_root / "in.csv").write_text("amplitude_rad,frequency_Hz,length_cm,height_cm,modulus_GPa,damping_ratio\n"
+                                        "0.36,1.68,9.8,3.1,0.5,0.03\n")
+    for extra in ((), ("--out", "out.csv")):
+        code, out, err = run_cli("simulate", "--designs", "in.csv", "--robustness", "10", *extra)
+        _one_line_error(code, err, r"--robustness is for one design")
+        assert not (in_tmp_root / "out.csv").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 9: tracebacks: a front of NaN results, a bad record path found only after writing
+
+def _nan_front(root, name="nan"):
+    import csv
+    import shutil
+
+    shutil.copytree(root / "studies" / "paper", root / name)
+    path = root / name / "front.csv"
+    lines = path.read_text().splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
+    header = rows[0]
+    for r in rows[1:]:
+        for col in ("speed_m_s", "efficiency"):
+            r[header.index(col)] = "nan"
+    path.write_text("\n".join(comments + [",".join(r) for r in rows]) + "\n")
+    return name
+
+
+@pytest.mark.parametrize("argv", [("compare", "studies/paper", "{N}"), ("compare", "{N}", "studies/paper"),
+                                  ("report", "studies/paper", "--compare", "{N}", "--out", "r.html")])
+def test_a_front_whose_results_are_all_nan_is_one_line_in_every_comparison(in_tmp_root, run_cli, argv):
+    name = _nan_front(in_tmp_root)
+    code, out, err = run_cli(*[a.replace("{N}", name) for a in argv])
+    _one_line_error(code, err, r"no design of its front.csv has a finite speed and efficiency")
+    assert not (in_tmp_root / "r.html").exists()
+
+
+@pytest.mark.parametrize("bad", ["a file as its directory", "a directory", "a fifo", "a name too long"])
+@pytest.mark.parametrize("command", ["select", "pipeline"])
+def test_a_bad_latest_solutions_record_is_refused_before_anything_is_written(in_tmp_root, run_cli, monkeypatch,
+                                                                             bad, command):
+    (in_tmp_root / "afile").write_text("x")
+    record = {"a file as its directory": in_tmp_root / "afile" / "latest.txt",
+              "a directory": in_tmp_root / "adir", "a fifo": in_tmp_root / "afifo",
+              "a name too long": in_tmp_root / ("n" * 250)}[bad]
+    if bad == "a directory":
+        record.mkdir()
+    if bad == "a fifo":
+        os.mkfifo(record)
+    monkeypatch.setenv("FIN_DESIGNER_LATEST_SOLUTIONS", str(record))
+    if command == "select":
+        _small_study(in_tmp_root, run_cli)
+        argv = ("select", "s", "--no-calibration", "--robust-samples", "0", "--min-speed", "0")
+    else:
+        argv = ("pipeline", "--out", "run", "--population", "8", "--generations", "1", "--replicates", "1",
+                "--workers", "1", "--no-step")
+    before = sorted(str(p) for p in in_tmp_root.rglob("*"))
+    with _deadline(120):
+        code, out, err = run_cli(*argv)
+    _one_line_error(code, err, r"FIN_DESIGNER_LATEST_SOLUTIONS")
+    assert sorted(str(p) for p in in_tmp_root.rglob("*")) == before

@@ -216,6 +216,9 @@ def run(args) -> int:
 def _run_table(args, robot, settings) -> int:
     given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
     given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
+    if args.robustness:  # a flag a command would ignore is refused, never dropped silently
+        raise InputError("--robustness is for one design (the gene flags or --solution), not a --designs table; "
+                         "drop it, or run `fin-designer simulate --solution NAME --robustness N` per fin")
     if given or args.solution or args.reference or args.plot:
         raise InputError("--designs runs a table with the fast path; drop the gene flags (graded columns go in "
                          "the table), --solution, --reference and --plot")

@@ -47,6 +47,10 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
         raise StudyError(f"{study.study_dir} optimises {', '.join(objectives)}, not speed and efficiency; "
                          "compare studies of speed and efficiency")
     speed, eff = f["speed_m_s"], f["efficiency"]
+    if not np.any(np.isfinite(speed) & np.isfinite(eff)):  # every result NaN (an evaluator left them out)
+        raise StudyError(f"{study.study_dir}: no design of its front.csv has a finite speed and efficiency "
+                         f"({len(speed)} rows, all NaN), so there is no front to compare; rewrite it with "
+                         f"`fin-designer front {study.study_dir}`, or compare a study of speed and efficiency")
     fast = speed >= min_speed_m_s
     limit, _ = max_power_W(study, None)
     stiffness = study.guidelines.get("stiffness") or {}

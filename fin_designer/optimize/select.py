@@ -188,6 +188,10 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
 
     target = Path(out) if out is not None else Path(study_dir) / "solutions.toml"
     Outputs(study_inputs(study_dir), force).file(target, SOLUTIONS)
+    if record_as:  # the record is written last: a bad record path is refused before anything is written
+        from fin_designer.solutions import check_latest_record
+
+        check_latest_record()
     front = combined_front(study_dir)
     c, every = front.columns, front.feasible_all
     fast = np.ones(len(front), bool) if min_speed_m_s is None else c["speed_m_s"] >= min_speed_m_s
