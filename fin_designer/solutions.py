@@ -314,6 +314,50 @@ def study_of(solutions: SolutionSet) -> Path | None:
     return None
 
 
+def study_genes(sol) -> dict[str, float]:
+    """Every gene of a named fin as its study stores it, by the store's column names: the six of
+    :data:`GENE_NAMES` and, for a graded fin, ``modulus_i_Pa`` and ``damping_ratio_i`` of segments
+    2..N; the study's design genes where the printed part differs (``[solutions.part] designed_*``)."""
+    d = sol.design
+    genes = {g: float(sol.part.get(f"designed_{g}", getattr(d, g))) for g in GENE_NAMES}
+    if d.graded:
+        n = len(d.segment_moduli_Pa)
+        extra = dict(zip(graded_gene_names(n), (*d.segment_moduli_Pa[1:], *d.segment_damping_ratios[1:])))
+        genes.update({g: float(sol.part.get(f"designed_{g}", v)) for g, v in extra.items()})
+    return genes
+
+
+def belongs_to(solutions: SolutionSet, study_dir) -> bool:
+    """True when ``solutions`` names fins of ``study_dir``: its ``source`` is that study (or it
+    records none, as hand-written files may). A solutions file copied into another study's folder
+    is not that study's fins."""
+    if not solutions.source:
+        return True
+    src = Path(solutions.source)
+    bases = [Path()] if src.is_absolute() else [paths.project_root(), Path(solutions.path).parent]
+    try:
+        here = Path(study_dir).resolve()
+        return any((base / src).resolve() == here for base in bases)
+    except OSError:
+        return False
+
+
+def solutions_of_study(study_dir, what: str = "its named fins"):
+    """``STUDY/solutions.toml`` when it names fins of ``STUDY``, else ``None``: a file whose
+    ``source`` is another study is left out with one warning line (the report and Figs. 7-10
+    never show another study's fins as this one's)."""
+    path = Path(study_dir) / "solutions.toml"
+    if not path.is_file():
+        return None
+    sols = load_solutions(path)
+    if not belongs_to(sols, study_dir):
+        warn_stale(f"{paths.shown(path)} names fins of the study {sols.source}, not of {paths.shown(study_dir)}; "
+                   f"they are left out of {what}: re-run `fin-designer select {paths.shown(study_dir)}`, or pass "
+                   "--solutions FILE to show them on purpose")
+        return None
+    return sols
+
+
 def check_against_study(solutions: SolutionSet) -> list[str]:
     """Warn (:class:`~fin_designer.errors.StaleSourceWarning`, one line) when a named fin is not a
     design of the study its file names: no row of the study's individuals table has its genes (the
@@ -334,10 +378,15 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
         return []
     missing = []
     try:
-        where = " AND ".join(f"abs({g} - ?) <= ?" for g in GENE_NAMES)
+        n_store = store.graded_segments()
         for sol in solutions.solutions:
-            genes = [float(sol.part.get(f"designed_{g}", getattr(sol.design, g))) for g in GENE_NAMES]
-            params = [x for v in genes for x in (v, 1e-9 * abs(v))]
+            genes = study_genes(sol)  # every gene: a graded fin's segments 2..N too
+            if (len(genes) > len(GENE_NAMES)) != bool(n_store) or (n_store and len(genes) != len(GENE_NAMES)
+                                                                   + len(graded_gene_names(n_store))):
+                missing.append(sol.name)  # a graded fin of a uniform study, or the other way round
+                continue
+            where = " AND ".join(f"abs({g} - ?) <= ?" for g in genes)
+            params = [x for v in genes.values() for x in (v, 1e-9 * abs(v))]
             if store.conn.execute(f"SELECT 1 FROM individuals WHERE {where} LIMIT 1", params).fetchone() is None:
                 missing.append(sol.name)
     except sqlite3.Error as exc:

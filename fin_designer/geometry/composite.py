@@ -362,6 +362,15 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
         core = None
         if chosen is not None:
             c = allowed[chosen[i]]
+            # each segment is checked as a uniform fin is: E_i within the calibrated range (snap
+            # raises OutOfRangeError beyond it), and the core it names is the one E_i prints with
+            nearest = calibration.snap(e, printer)
+            if nearest.layers != c.layers and not math.isclose(c.modulus_achieved_Pa, e, rel_tol=1e-6):
+                key = "modulus_Pa" if i == 0 else f"modulus_{i + 1}_Pa"
+                raise GeometryError(
+                    f"segment_core_layers[{i + 1}] = {c.layers} layers (E {c.modulus_achieved_Pa / 1e9:.4g} GPa) "
+                    f"contradicts segment {i + 1}'s {key} = {e / 1e9:.4g} GPa, which the {nearest.layers}-layer core "
+                    "prints; fix segment_core_layers or the modulus (or re-run `fin-designer select`)")
             core = replace(c, modulus_target_Pa=e, relative_error=(c.modulus_achieved_Pa - e) / e)
         lay = layup_from_calibration(seg, robot, calibration, printer, core=core)
         thinnest = min(lay.skin_bottom_m, lay.skin_top_m) / pitch

@@ -258,9 +258,9 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
         for name in figure_files(front).values():
             outputs.file(figures_dir / name, STUDY_FIGURE, "--figures")
         if solutions is None and (front.study_dir / "solutions.toml").is_file():
-            from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S, load_solutions
+            from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
 
-            solutions = load_solutions(front.study_dir / "solutions.toml")
+            solutions = solutions_of_study(front.study_dir, "Figs. 7-10")
             min_speed_m_s = DEFAULT_MIN_SPEED_M_S if min_speed_m_s is None else min_speed_m_s
         with tempfile.TemporaryDirectory(prefix="fin-designer-figures-") as tmp:
             for key, path in write_figures(front, Path(tmp), solutions, min_speed_m_s).items():

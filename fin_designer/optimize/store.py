@@ -48,6 +48,7 @@ import contextlib
 import functools
 import json
 import os
+import re
 import socket
 import stat
 import sqlite3
@@ -413,7 +414,38 @@ class StudyStore:
             raise StudyError(f"{path} has schema {schema!r}; this fin-designer reads {', '.join(READABLE_SCHEMAS)} "
                              "(@1 predates the servo shaft power, a newer one was written by a newer fin-designer); "
                              "open it with the version that wrote it, or run the study again into a new --out")
+        try:
+            store._check_layout(meta, schema)
+        except BaseException:
+            store.close()
+            raise
         return store
+
+    def _check_layout(self, meta: dict, schema: str) -> None:
+        """A store is read as the kind its columns and settings agree on, never as another:
+        a graded store (schema @5, per-segment columns) whose settings lost ``graded_segments``
+        is damage, not a uniform study; so is a graded store missing one of its columns
+        (``core_layers_N``), which every later read would trip over."""
+        n = _graded_segments(meta)
+        have = set(self.table_columns())
+        segment_cols = sorted(c for c in have if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+)", c))
+        if not n and (segment_cols or schema == GRADED_SCHEMA):
+            what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {GRADED_SCHEMA}"
+            raise self._damaged(f"it is a graded study ({what}) whose settings lack graded_segments, so it would "
+                                "read as a uniform one")
+        if n:
+            if schema != GRADED_SCHEMA:
+                raise self._damaged(f"its settings have graded_segments = {n} but its schema is {schema!r}, not "
+                                    f"{GRADED_SCHEMA}")
+            want = [*gene_columns(n), *layer_columns(n)]
+            lost = [c for c in want if c not in have]
+            if lost:
+                raise self._damaged(f"the graded study's individuals table lacks column{'s' if len(lost) > 1 else ''} "
+                                    f"{', '.join(lost[:3])}{'...' if len(lost) > 3 else ''}")
+            extra = [c for c in segment_cols if c not in want]
+            if extra:
+                raise self._damaged(f"the individuals table has {', '.join(extra[:3])}, beyond the {n} segments its "
+                                    "settings name")
 
     @staticmethod
     def _connect(target, uri: bool = False) -> sqlite3.Connection:

@@ -103,8 +103,9 @@ def _solutions(arg, study_dir: Path):
         return None
     if arg is not DEFAULT:
         return load_solutions(arg)
-    path = study_dir / "solutions.toml"
-    return load_solutions(path) if path.is_file() else None
+    from fin_designer.solutions import solutions_of_study
+
+    return solutions_of_study(study_dir, "the report")
 
 
 def _exports_dir(arg, study_dir: Path) -> Path | None:
