@@ -356,7 +356,7 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
             raise GeometryError(f"segment_core_layers {chosen}: a {bad[0]}-layer core is not one the printer allows "
                                 f"(allowed {min(allowed)}-{max(allowed)} layers with skins of at least {min_skin} "
                                 f"layers{'' if len(allowed) == max(allowed) - min(allowed) + 1 else ', even only'})")
-    steps = []
+    steps, contradictions = [], []
     for i, (e, z) in enumerate(zip(moduli, zetas)):
         seg = FinDesign(design.amplitude_rad, design.frequency_Hz, design.length_m, design.height_m, e, z)
         core = None
@@ -365,12 +365,17 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
             # each segment is checked as a uniform fin is: E_i within the calibrated range (snap
             # raises OutOfRangeError beyond it), and the core it names is the one E_i prints with
             nearest = calibration.snap(e, printer)
-            if nearest.layers != c.layers and not math.isclose(c.modulus_achieved_Pa, e, rel_tol=1e-6):
+            below = [a for a in allowed.values() if a.modulus_achieved_Pa <= e * (1 + 1e-6)]
+            above = [a for a in allowed.values() if a.modulus_achieved_Pa >= e * (1 - 1e-6)]
+            bracket = {max(below, key=lambda a: a.modulus_achieved_Pa).layers if below else None,
+                       min(above, key=lambda a: a.modulus_achieved_Pa).layers if above else None}
+            if c.layers not in bracket:  # a core on either side of E_i is a rounding; any other is named
                 key = "modulus_Pa" if i == 0 else f"modulus_{i + 1}_Pa"
-                raise GeometryError(
-                    f"segment_core_layers[{i + 1}] = {c.layers} layers (E {c.modulus_achieved_Pa / 1e9:.4g} GPa) "
-                    f"contradicts segment {i + 1}'s {key} = {e / 1e9:.4g} GPa, which the {nearest.layers}-layer core "
-                    "prints; fix segment_core_layers or the modulus (or re-run `fin-designer select`)")
+                contradictions.append(
+                    f"segment_core_layers[{i + 1}] = {c.layers} layers (E {c.modulus_achieved_Pa / 1e9:.4g} GPa) is "
+                    f"not the core of segment {i + 1}'s {key} = {e / 1e9:.4g} GPa (the {nearest.layers}-layer core "
+                    "prints it); the stated core is printed: check segment_core_layers and the moduli agree "
+                    "(re-run `fin-designer select`)")
             core = replace(c, modulus_target_Pa=e, relative_error=(c.modulus_achieved_Pa - e) / e)
         lay = layup_from_calibration(seg, robot, calibration, printer, core=core)
         thinnest = min(lay.skin_bottom_m, lay.skin_top_m) / pitch
@@ -384,7 +389,7 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                 for s in steps]
     k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, design.height_m, h, design.length_m, n)[0])
                   for s in steps]
-    warnings, seen, damped = [], set(), []
+    warnings, seen, damped = list(contradictions), set(), []
     for i, s in enumerate(steps, 1):
         for w in s.warnings:
             if w.startswith("the robot's") or w.startswith("the calibration"):  # whole-fin notes, said once
