@@ -541,3 +541,103 @@ def test_a_bad_latest_solutions_record_is_refused_before_anything_is_written(in_
         code, out, err = run_cli(*argv)
     _one_line_error(code, err, r"FIN_DESIGNER_LATEST_SOLUTIONS")
     assert sorted(str(p) for p in in_tmp_root.rglob("*")) == before
+
+
+# ---------------------------------------------------------------------------------------------
+# Classes 6 and 7: a graded store read as graded; stale-source checks cover every gene
+
+CORES = tuple((n, 0.1e9 * (1.2 ** (n - 14)), 0.035 - 0.0002 * n) for n in range(14, 25))
+GRADED = dict(population=8, generations=1, replicates=1, seed=5, progress=False, cores=CORES, stiffness="graded",
+              workers=1, evaluate="fin_designer.optimize.testproblems:zdt1")
+
+
+@pytest.fixture
+def graded_study(in_tmp_root):
+    from fin_designer.optimize.runner import run_study
+
+    run_study(in_tmp_root / "g", **GRADED)
+    return in_tmp_root / "g"
+
+
+def _sql(study, *statements):
+    import sqlite3
+
+    conn = sqlite3.connect(study / "study.sqlite")
+    with conn:
+        for s in statements:
+            conn.execute(s)
+    conn.close()
+
+
+@pytest.mark.parametrize("damage", ["settings lost graded_segments", "a core_layers_N column lost"])
+@pytest.mark.parametrize("command", ["front", "select", "resume"])
+def test_a_graded_store_whose_columns_and_settings_disagree_is_damage(graded_study, run_cli, damage, command):
+    import json
+    import sqlite3
+
+    conn = sqlite3.connect(graded_study / "study.sqlite")
+    with conn:
+        if damage.startswith("settings"):
+            settings = json.loads(conn.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()[0])
+            del settings["problem"]["graded_segments"]
+            conn.execute("UPDATE meta SET value = ? WHERE key = 'settings'", (json.dumps(settings),))
+        else:
+            conn.execute("ALTER TABLE individuals DROP COLUMN core_layers_5")
+    conn.close()
+    argv = {"front": ("front", "g", "--no-figures"), "select": ("select", "g", "--robust-samples", "0"),
+            "resume": ("optimize", "--out", "g", "--resume", "--generations", "2", "--workers", "1")}[command]
+    def files():  # SQLite's -wal/-shm side files come and go with any reader
+        return sorted(p.name for p in graded_study.iterdir() if not p.name.endswith(("-wal", "-shm")))
+
+    before = files()
+    code, out, err = run_cli(*argv)
+    _one_line_error(code, err, r"graded study.*(lack graded_segments|lacks column core_layers_5)")
+    assert files() == before
+
+
+def test_each_segment_of_a_graded_fin_is_range_checked_as_a_uniform_fin(in_tmp_root, run_cli):
+    """A graded fin's segment 3 at 29 GPa is refused as a uniform fin at 29 GPa is."""
+    text = (in_tmp_root / "studies" / "graded" / "solutions.toml").read_text()
+    new, n = re.subn(r"^modulus_3_Pa = .*$", "modulus_3_Pa = 2.9e10", text, count=1, flags=re.M)
+    assert n == 1
+    (in_tmp_root / "g.toml").write_text(new)
+    code, out, err = run_cli("export", "--solution", "Fin1", "--solutions", "g.toml", "--no-step", "--out", "ex")
+    lines = [line for line in err.strip().splitlines() if "error:" in line]
+    assert code == 1 and len(lines) == 1 and "modulus 29 GPa is outside the calibrated range" in lines[0], err
+    assert not (in_tmp_root / "ex").exists()
+    code, out, err = run_cli("export", "--length", "10", "--height", "3", "--modulus", "29", "--no-step", "--out", "ex")
+    assert code == 1 and "outside the calibrated range" in err
+
+
+def test_stale_source_checks_cover_graded_genes(graded_study, run_cli):
+    import warnings
+
+    from fin_designer.errors import StaleSourceWarning
+    from fin_designer.optimize.select import select_solutions
+    from fin_designer.solutions import check_against_study, load_solutions, study_genes
+
+    sols, path, _ = select_solutions(graded_study, count=1, min_speed_m_s=None, robust=False, record_as=None,
+                                     calibration=None)
+    assert len(study_genes(sols.solutions[0])) == 6 + 2 * 4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StaleSourceWarning)
+        assert check_against_study(load_solutions(path)) == []
+    text = path.read_text()
+    new, n = re.subn(r"^(modulus_4_Pa = )([\d.e+]+)$", lambda m: m.group(1) + repr(float(m.group(2)) * 1.01), text,
+                     count=1, flags=re.M)
+    assert n == 1
+    path.write_text(new)
+    with pytest.warns(StaleSourceWarning, match=r"Fin1 is not a design of its study"):
+        assert check_against_study(load_solutions(path)) == ["Fin1"]
+
+
+def test_a_solutions_file_of_another_study_is_not_shown_as_this_studys_fins(in_tmp_root, run_cli):
+    import shutil
+
+    from fin_designer.errors import StaleSourceWarning
+    from fin_designer.solutions import solutions_of_study
+
+    shutil.copy(in_tmp_root / "studies" / "graded" / "solutions.toml", in_tmp_root / "studies" / "paper" / "solutions.toml")
+    with pytest.warns(StaleSourceWarning, match=r"names fins of the study studies/graded, not of"):
+        assert solutions_of_study(in_tmp_root / "studies" / "paper") is None
+    assert solutions_of_study(in_tmp_root / "studies" / "graded") is not None
