@@ -204,7 +204,7 @@ class _Fin(Section):
 
 
 class _Limits(Section):
-    max_power_W: quantity("W", ge=1e-6, le=1e4)
+    max_power_W: quantity("W", ge=1e-12, le=1e4)
 
 
 class _Servo(Section):

@@ -187,6 +187,13 @@ def test_every_numeric_flag_refuses_minus_one_unless_its_range_allows_it(run_cli
         _one_line_error(code, err, rf"argument {re.escape(flag)}: '-1' must be")
 
 
+def test_flag_bounds_that_mirror_a_library_bound_agree_with_it():
+    from fin_designer.simulate.settings import MAX_DURATION_S
+
+    bounds = {(c, f): a.type.bounds for c, f, a in _flags() if _is_numeric(a)}
+    assert bounds[("simulate", "--duration")][1] == MAX_DURATION_S
+
+
 LONG_PATH = "/".join(["d" * 200] * 25)  # 5,024 bytes, each component legal
 LONG_NAME = "n" * 300  # one component beyond NAME_MAX
 PATHS = [(c, f) for c, f, a in _flags() if getattr(a.type, "__name__", "") == "path"]

@@ -169,7 +169,9 @@ def test_disk_full_while_committing_is_one_line(in_tmp_root, run_cli, monkeypatc
     monkeypatch.setattr(store_mod.StudyStore, "commit_generation", store_mod._guarded(full))
     code, out, err = run_cli("optimize", "--out", "s", *SMALL)
     assert code != 0
-    _one_line(err, r"study.sqlite: database or disk is full; the disk is full; free space")
+    # before the first generation nothing is stored (the empty study is removed): run again, not --resume
+    _one_line(err, r"the disk under s is full; nothing was stored .*free space and run the same command again, "
+                   r"without --resume")
 
 
 def _children(pid):

@@ -25,7 +25,8 @@ def _robot(root, edits=None):
 
 def _one_line(err, pattern):
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("fin-designer: error: "), err
+    # "fin-designer: error:" from the command, "fin-designer simulate: error: argument --X:" from a flag's parser
+    assert len(lines) == 1 and re.match(r"fin-designer( simulate)?: error: ", lines[0]), err
     assert "Traceback" not in err
     assert re.search(pattern, lines[0]), lines[0]
 
@@ -55,7 +56,8 @@ def test_bad_design_tables_are_refused(in_tmp_root, run_cli, case):
 
 SETTINGS = {
     "window of one step": (["--duration", "1e-9", "--window", "1e-9"], r"window_s 1e-09 s is shorter than 0.2 s"),
-    "unbounded duration": (["--duration", "1e7"], r"duration_s 1e\+07 s is longer than the 600 s"),
+    # the flag's parser holds the library's bound (simulate.settings.MAX_DURATION_S)
+    "unbounded duration": (["--duration", "1e7"], r"argument --duration: '1e7' must be at most 600 s"),
     "window beyond duration": (["--duration", "2", "--window", "3"], r"must not exceed duration_s"),
 }
 

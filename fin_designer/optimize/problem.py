@@ -358,7 +358,7 @@ class ProblemRecord(Section, kw_only=True):
 
     lower: list[float]
     upper: list[float]
-    max_power_W: quantity("W", ge=1e-6, le=1e4) | None
+    max_power_W: quantity("W", ge=1e-12, le=1e4) | None  # 1 pW: "nothing feasible" in tests
     objectives: list[str]
     damping_table: list[list[float]] | None = None
     servo_envelope: bool = False

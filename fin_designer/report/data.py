@@ -337,7 +337,7 @@ class _Stiffness(Section):
 
 
 class _Power(Section):
-    max_power_mW: quantity("mW", ge=1e-3, le=1e7)
+    max_power_mW: quantity("mW", ge=1e-9, le=1e7)
     fraction_of_limit_median: _n("")
     fraction_of_limit_min: _n("")
 
