@@ -58,6 +58,15 @@ _OPTIONAL = {"water_density_min_kg_m3", "water_density_max_kg_m3", "servo_amplit
 # covariance = [[...]] in the coefficients' SI units squared. Not numbers of the model itself.
 _FIT_FIELDS = {"fit_coefficients", "fit_covariance"}
 
+#: Fields that only describe tolerances (what robustness samples), never the nominal swim: a study
+#: resumes with a profile that differs only in them (a robust study stores its own tolerances).
+TOLERANCE_FIELDS = frozenset(_OPTIONAL | _FIT_FIELDS)
+
+
+def swim_fields(robot: RobotProfile) -> dict:
+    """The profile without its :data:`TOLERANCE_FIELDS`: what a nominal swim depends on."""
+    return {k: v for k, v in robot.as_dict().items() if k not in TOLERANCE_FIELDS}
+
 # True/false switches (every other field is a number).
 _BOOL_FIELDS = {"servo_regenerative", "servo_envelope_constraint"}
 
@@ -142,13 +151,6 @@ class RobotProfile:
         if self.water_density_min_kg_m3 > self.water_density_max_kg_m3:
             raise InputError(f"robot water density range must be [min, max], got {self.water_density_min_kg_m3} > "
                              f"{self.water_density_max_kg_m3}")
-        # the nominal water is one the tolerance range holds (0, a vacuum, is a test setting of its own)
-        if self.water_density_kg_m3 > 0 and not (self.water_density_min_kg_m3 <= self.water_density_kg_m3
-                                                 <= self.water_density_max_kg_m3):
-            raise InputError(f"robot water_density_kg_m3 {self.water_density_kg_m3:g} is outside the robot's own "
-                             f"tolerance range, robot water_density_min_kg_m3 {self.water_density_min_kg_m3:g} to "
-                             f"robot water_density_max_kg_m3 {self.water_density_max_kg_m3:g} (kg/m^3); fix the "
-                             "density or widen the range")
         self._check_fit()
 
     def _check_fit(self):
@@ -236,6 +238,19 @@ class RobotFile(Section, kw_only=True):
     fit: _FitTable | None = None  # written by `validate --fit`: the coefficients' covariance
 
 
+def _check_nominal_water(self: RobotProfile) -> None:
+    """A profile file's cross-field check: its nominal water is one its own tolerance range holds
+    (0, a vacuum, is a test setting of its own). On the file, not the dataclass, so a study that
+    stored a robot before the check (995.65-999.70 around a nominal 1000.0) still resumes, and a
+    sample's water drawn from another source's range is still a robot."""
+    if self.water_density_kg_m3 > 0 and not (self.water_density_min_kg_m3 <= self.water_density_kg_m3
+                                             <= self.water_density_max_kg_m3):
+        raise InputError(f"robot water_density_kg_m3 {self.water_density_kg_m3:g} is outside the robot's own "
+                         f"tolerance range, robot water_density_min_kg_m3 {self.water_density_min_kg_m3:g} to "
+                         f"robot water_density_max_kg_m3 {self.water_density_max_kg_m3:g} (kg/m^3); fix the "
+                         "density or widen the range")
+
+
 def load_robot(path: str | Path | None = None) -> RobotProfile:
     """Load a robot profile TOML file; ``None`` loads the shipped default (``profiles/robot-14cm.toml``)."""
     path = Path(path) if path is not None else paths.default_robot_path()
@@ -248,7 +263,9 @@ def load_robot(path: str | Path | None = None) -> RobotProfile:
     if parsed.fit is not None:
         kw["fit_coefficients"], kw["fit_covariance"] = parsed.fit.coefficients, parsed.fit.covariance
     try:
-        return RobotProfile(**kw)
+        robot = RobotProfile(**kw)
+        _check_nominal_water(robot)
+        return robot
     except InputError as exc:
         message = str(exc)
         for field_name, (table, key) in _FILE_LAYOUT.items():  # name the key as the file spells it

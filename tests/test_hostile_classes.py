@@ -648,3 +648,20 @@ def test_a_solutions_file_of_another_study_is_not_shown_as_this_studys_fins(in_t
     with pytest.warns(StaleSourceWarning, match=r"names fins of the study studies/graded, not of"):
         assert solutions_of_study(in_tmp_root / "studies" / "paper") is None
     assert solutions_of_study(in_tmp_root / "studies" / "graded") is not None
+
+
+def test_a_study_stored_with_the_old_water_range_resumes_with_the_profile(in_tmp_root):
+    """The nominal-water check is the profile file's: a study that stored a robot from before it
+    (995.65-999.70 kg/m^3 around 1000.0) resumes, also with the profile given again (tolerance
+    fields never enter a nominal study's results)."""
+    from dataclasses import replace
+
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.robot import load_robot
+
+    old = replace(load_robot(), water_density_max_kg_m3=999.70)
+    kw = dict(population=8, replicates=1, seed=1, workers=1, progress=False,
+              evaluate="fin_designer.optimize.testproblems:zdt1", modulus_bounds_Pa=(1e8, 3e9))
+    run_study(in_tmp_root / "s", generations=1, robot=old, **kw)
+    info = run_study(in_tmp_root / "s", generations=2, robot=load_robot(), resume=True, **kw)
+    assert info.generations_done == 2

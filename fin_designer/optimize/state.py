@@ -180,8 +180,11 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
             differs(name, getattr(stored, name), req[name])
     if req["generations"] is not None and req["generations"] < stored.generations:
         differs("generations", stored.generations, f"{req['generations']} (a study can only be extended)")
-    # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes.
-    if req["robot"] is not None and req["robot"].as_dict() != RobotProfile(**stored_robot).as_dict():
+    # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes;
+    # tolerance fields are left out: they never enter a study's results (a robust study stores its own)
+    from fin_designer.robot import swim_fields
+
+    if req["robot"] is not None and swim_fields(req["robot"]) != swim_fields(RobotProfile(**stored_robot)):
         differs("robot", stored_robot.get("name"), f"a different profile ({req['robot'].name})")
     p = stored.problem
     if not req["power_constraint"] and p.max_power_W is not None:
