@@ -484,15 +484,33 @@ def test_a_study_being_created_is_in_use_not_foreign(in_tmp_root, run_cli):
 
 
 # ---------------------------------------------------------------------------------------------
-# Class 8: a flag a command would ignore is refused, not dropped
+# Class 8: a flag is never ignored: simulate --designs --robustness N gives every row its statistics
 
-def test_simulate_designs_refuses_robustness_instead_of_ignoring_it(in_tmp_root, run_cli):
+def test_simulate_designs_with_robustness_gives_every_row_what_one_design_gets(in_tmp_root, run_cli):
+    import csv
+    import json
+
+    rows = ["0.36,1.68,9.8,3.1,0.5,0.03", "0.30,2.00,12.0,4.0,0.3,0.03"]
     (in_tmp_root / "in.csv").write_text("amplitude_rad,frequency_Hz,length_cm,height_cm,modulus_GPa,damping_ratio\n"
-                                        "0.36,1.68,9.8,3.1,0.5,0.03\n")
-    for extra in ((), ("--out", "out.csv")):
-        code, out, err = run_cli("simulate", "--designs", "in.csv", "--robustness", "10", *extra)
-        _one_line_error(code, err, r"--robustness is for one design")
-        assert not (in_tmp_root / "out.csv").exists()
+                                        + "\n".join(rows) + "\n")
+    code, out, err = run_cli("simulate", "--designs", "in.csv", "--robustness", "4", "--out", "out.csv",
+                             "--duration", "3", "--window", "1")
+    assert code == 0, err
+    with open(in_tmp_root / "out.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    from fin_designer.simulate.table import ROBUST_COLUMNS
+
+    assert len(table) == 2 and all(c in table[0] for c in ROBUST_COLUMNS)
+    for row, genes in zip(table, rows):
+        a, f, L, d, E, z = genes.split(",")
+        code, out, err = run_cli("simulate", "--amplitude", a, "--frequency", f, "--length", L, "--height", d,
+                                 "--modulus", E, "--damping", z, "--robustness", "4", "--json", "--duration", "3",
+                                 "--window", "1")
+        assert code == 0, err
+        one = json.loads(out)["robustness"]
+        assert int(row["robust_samples"]) == one["samples"] == 4
+        for key in ("invalid_fraction", "speed_m_s_median", "speed_m_s_p10", "efficiency_median"):
+            assert float(row[f"robust_{key}"]) == pytest.approx(one[key], rel=1e-9, abs=1e-12), key
 
 
 # ---------------------------------------------------------------------------------------------

@@ -86,7 +86,8 @@ def add_arguments(parser):
     parser.add_argument("--robustness", type=whole(100_000), default=0, metavar="N",
                         help="also swim N deterministic samples of the tolerances (printer, calibration, robot "
                              "profile; docs/robustness.md) and report the invalid fraction and the median and "
-                             "10th percentile of speed, efficiency and power")
+                             "10th percentile of speed, efficiency and power (a --designs table: robust_* columns "
+                             "for every row)")
     parser.add_argument("--json", action="store_true", help="print one JSON object (SI units, full parameter set)")
     add_force(parser)
 
@@ -216,9 +217,6 @@ def run(args) -> int:
 def _run_table(args, robot, settings) -> int:
     given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
     given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
-    if args.robustness:  # a flag a command would ignore is refused, never dropped silently
-        raise InputError("--robustness is for one design (the gene flags or --solution), not a --designs table; "
-                         "drop it, or run `fin-designer simulate --solution NAME --robustness N` per fin")
     if given or args.solution or args.reference or args.plot:
         raise InputError("--designs runs a table with the fast path; drop the gene flags (graded columns go in "
                          "the table), --solution, --reference and --plot")
@@ -228,13 +226,21 @@ def _run_table(args, robot, settings) -> int:
 
     _, _, genes = read_designs(args.designs)
     _warn_table(genes)
+    cal = None
+    if args.robustness:  # every row at N tolerance samples: robust_* columns, as --robustness gives one design
+        from fin_designer.robust_select import _default_calibration
+
+        cal = _default_calibration()
     text, n, n_valid, n_feasible = simulate_table(args.designs, args.out, robot=robot, settings=settings,
-                                                  inputs=(args.robot,), force=args.force)
+                                                  inputs=(args.robot,), force=args.force,
+                                                  robustness_samples=int(args.robustness), calibration=cal)
     if args.json:
         print_json({"designs": n, "valid": n_valid, "feasible": n_feasible, "out": args.out,
+                    "robustness_samples": int(args.robustness),
                     "robot": robot.as_dict(), "settings": settings.as_dict()})
     elif args.out:
-        print(f"simulated {n} designs ({n_valid} valid, {n_feasible} feasible); wrote {args.out}")
+        rob = f", each at {args.robustness} tolerance samples (robust_* columns)" if args.robustness else ""
+        print(f"simulated {n} designs ({n_valid} valid, {n_feasible} feasible){rob}; wrote {args.out}")
     else:
         print(text, end="")
     return 0

@@ -41,6 +41,11 @@ TO_SI = tuple(DISPLAY_UNITS[g].si for g in GENE_NAMES)
 #: The metrics (``SCALARS``: every window metric, then valid and violation) and what the table derives.
 RESULT_COLUMNS: tuple[str, ...] = (*SCALARS, "failure", "feasible", "power_fraction_of_limit")
 _DERIVED = ("failure", "feasible", "power_fraction_of_limit")
+#: With ``--robustness N``: the tolerance statistics of each design (fin_designer.robustness.KEYS, SI)
+ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in ("samples", "seed", "invalid_fraction",
+                                                                "over_power_fraction", "speed_m_s_median",
+                                                                "speed_m_s_p10", "efficiency_median", "efficiency_p10",
+                                                                "power_W_median", "power_W_p10"))
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}
 _EXTRA = "\0extra"  # DictReader's key for cells beyond the header (no column can be named so)
 CHUNK = 256  # designs per swim_batch call between progress updates (results do not depend on it)
@@ -160,8 +165,14 @@ def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[floa
 
 def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *,
                    robot: RobotProfile | None = None, settings: SwimSettings | None = None,
-                   show_progress: bool | None = None, inputs=(), force: bool = False) -> tuple[str, int, int, int]:
+                   show_progress: bool | None = None, inputs=(), force: bool = False, robustness_samples: int = 0,
+                   calibration=None) -> tuple[str, int, int, int]:
     """Simulate every design of a CSV table (fast path) and write the table with results added.
+
+    ``robustness_samples`` N > 0: also swim every design at N deterministic tolerance samples
+    (:func:`fin_designer.robustness.robustness_batch`, the tolerances of the robot and of
+    ``calibration``) and add one ``robust_<statistic>`` column per statistic
+    (:data:`ROBUST_COLUMNS`), as ``simulate --robustness`` reports for one design.
 
     Returns (CSV text, number of designs, number valid, number feasible). The output file, if given, is written
     atomically and only after every design is read and simulated; ``None`` writes nothing. It is
@@ -197,7 +208,16 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     limit = (robot if robot is not None else _default_robot()).max_power_W
     results["feasible"] = feasible_of(genes, results["valid"], results["power_W"], limit)
     results["power_fraction_of_limit"] = results["power_W"] / limit
-    columns = header + [c for c in RESULT_COLUMNS if c not in header]
+    extra = list(RESULT_COLUMNS)
+    if robustness_samples:
+        from fin_designer.robustness import KEYS, robustness_batch
+
+        robs = robustness_batch(genes, robot if robot is not None else _default_robot(), samples=int(robustness_samples),
+                                calibration=calibration, settings=settings)
+        for key in KEYS:
+            results[f"robust_{key}"] = np.array([getattr(r, key) for r in robs], float)
+        extra += list(ROBUST_COLUMNS)
+    columns = header + [c for c in extra if c not in header]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
     writer.writeheader()
@@ -205,6 +225,7 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
         out = dict(row)
         for name, values in results.items():
             out[name] = (str(bool(values[i])).lower() if name in ("valid", "feasible")
+                         else str(int(values[i])) if name in ("robust_samples", "robust_seed")
                          else repr(float(values[i])))
         out["failure"] = _FAILURES.get(int(codes[i]), "invalid")
         writer.writerow(out)
