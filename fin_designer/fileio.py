@@ -403,11 +403,12 @@ def check_regular(path: str | os.PathLike, what: str) -> Path:
     return path
 
 
-def read_bytes(path: str | os.PathLike, what: str) -> bytes:
+def read_bytes(path: str | os.PathLike, what: str, limit: int | None = None) -> bytes:
     """The bytes of the regular file ``path``: THE one way fin-designer opens an input. It is
     checked with :func:`os.stat` first, then opened with ``O_NONBLOCK`` (opening a FIFO never waits for a writer) and checked with
     :func:`os.fstat` on the open descriptor (no race with a swap of the name): a directory, FIFO,
-    socket or device is one :class:`DataFileError`, as is every :class:`OSError`."""
+    socket or device is one :class:`DataFileError`, as is every :class:`OSError`. ``limit``: read
+    at most that many bytes (the head of a file)."""
     path = check_regular(path, what)  # a socket cannot even be opened: named before the open
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
@@ -426,7 +427,7 @@ def read_bytes(path: str | os.PathLike, what: str) -> bytes:
             raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
         with os.fdopen(fd, "rb", closefd=True) as fh:
             fd = None
-            return fh.read()
+            return fh.read() if limit is None else fh.read(limit)
     except OSError as exc:
         raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
                             f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None

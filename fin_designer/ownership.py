@@ -47,12 +47,31 @@ class Kind:
     recognise: Callable[[Path], bool] | None = None
 
 
-def _head(path: Path, n: int = _HEAD_BYTES) -> bytes:
+def _read(path, limit: int | None = None) -> bytes | None:
+    """The bytes of an existing output (to recognise it), through the one input reader
+    (:func:`fin_designer.fileio.read_bytes`: a FIFO or device is never read); ``None`` when it
+    cannot be read as a regular file."""
+    from fin_designer.errors import DataFileError
+    from fin_designer.fileio import read_bytes
+
     try:
-        with open(path, "rb") as fh:
-            return fh.read(n)
-    except OSError:
-        return b""
+        return read_bytes(path, "file", limit)
+    except DataFileError:
+        return None
+
+
+def _read_str(path, encoding: str = "utf-8") -> str | None:
+    data = _read(path)
+    if data is None:
+        return None
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError:
+        return None
+
+
+def _head(path: Path, n: int = _HEAD_BYTES) -> bytes:
+    return _read(path, n) or b""
 
 
 def toml_schema(prefix: str) -> Callable[[Path], bool]:
@@ -60,7 +79,7 @@ def toml_schema(prefix: str) -> Callable[[Path], bool]:
 
     def recognise(path: Path) -> bool:
         try:
-            data = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
+            data = tomllib.loads(_read_str(path, "utf-8-sig") or "")
         except (OSError, ValueError):
             return False
         schema = data.get("schema")
@@ -79,7 +98,7 @@ def tagged(tag: str, whole: bool = False) -> Callable[[Path], bool]:
             try:
                 if Path(path).stat().st_size > 64 << 20:
                     return False
-                return raw in Path(path).read_bytes()
+                return raw in (_read(path) or b"")
             except OSError:
                 return False
         return raw in _head(Path(path))
@@ -104,7 +123,7 @@ def json_keys(*keys: str) -> Callable[[Path], bool]:
 
     def recognise(path: Path) -> bool:
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
+            data = json.loads(_read_str(path) or "null")
         except (OSError, ValueError):
             return False
         return isinstance(data, dict) and all(k in data for k in keys)
@@ -153,7 +172,7 @@ def figure_metadata(kind: Kind, suffix: str = ".png") -> dict:
 def marked_kind(directory: Path) -> str | None:
     """The kind named by ``directory``'s marker, or ``None``."""
     try:
-        data = tomllib.loads((Path(directory) / MARKER).read_text(encoding="utf-8"))
+        data = tomllib.loads(_read_str(Path(directory) / MARKER) or "")
     except (OSError, ValueError):
         return None
     kind = data.get("kind")
@@ -163,7 +182,7 @@ def marked_kind(directory: Path) -> str | None:
 def marked_files(directory: Path) -> set[str] | None:
     """The names of the files fin-designer wrote into ``directory`` (its marker), or ``None``."""
     try:
-        data = tomllib.loads((Path(directory) / MARKER).read_text(encoding="utf-8"))
+        data = tomllib.loads(_read_str(Path(directory) / MARKER) or "")
     except (OSError, ValueError):
         return None
     files = data.get("files")
@@ -322,7 +341,7 @@ class Outputs:
 
 def _same_bytes(path: Path, content: bytes) -> bool:
     try:
-        return path.stat().st_size == len(content) and path.read_bytes() == content
+        return path.stat().st_size == len(content) and _read(path) == content
     except OSError:
         return False
 
@@ -348,7 +367,7 @@ def _fitted_robot(path: Path) -> bool:
     if not toml_schema("fin-designer/robot@")(path):
         return False
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
+        data = tomllib.loads(_read_str(path, "utf-8-sig") or "")
     except (OSError, ValueError):
         return False
     prov = data.get("provenance")
@@ -409,7 +428,7 @@ def legacy_export(name: str) -> Callable[[Path], bool]:
     build-sheet schema."""
     def recognise(directory: Path) -> bool:
         try:
-            data = json.loads((Path(directory) / f"{name}-build.json").read_text(encoding="utf-8"))
+            data = json.loads(_read_str(Path(directory) / f"{name}-build.json") or "null")
         except (OSError, ValueError):
             return False
         return isinstance(data, dict) and str(data.get("schema", "")).startswith("fin-designer/build-sheet@")

@@ -683,3 +683,27 @@ def test_a_study_stored_with_the_old_water_range_resumes_with_the_profile(in_tmp
     run_study(in_tmp_root / "s", generations=1, robot=old, **kw)
     info = run_study(in_tmp_root / "s", generations=2, robot=load_robot(), resume=True, **kw)
     assert info.generations_done == 2
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX special files")
+@pytest.mark.parametrize("where", ["an export's marker", "an export's build sheet", "an output of select",
+                                   "an output of calibrate", "the latest-solutions record"])
+def test_a_fifo_where_a_command_looks_at_its_own_files_never_blocks(in_tmp_root, run_cli, monkeypatch, where):
+    """Files a command reads to recognise its own outputs (ownership) or its bookkeeping: a FIFO
+    there is skipped or refused in one line, never opened for a blocking read."""
+    (in_tmp_root / "ex" / "Custom").mkdir(parents=True)
+    argv = {"an export's marker": (*EXPORT,), "an export's build sheet": (*EXPORT,),
+            "an output of select": ("select", "studies/paper", "--out", "fifo.toml"),
+            "an output of calibrate": ("calibrate", "data/loadcell.csv", "--out", "fifo.toml"),
+            "the latest-solutions record": ("simulate", "--solution", "Fin1", "--duration", "2", "--window", "1")}[where]
+    fifo = {"an export's marker": in_tmp_root / "ex" / "Custom" / ".fin-designer.toml",
+            "an export's build sheet": in_tmp_root / "ex" / "Custom" / "Custom-build.json",
+            "the latest-solutions record": in_tmp_root / "record.txt"}.get(where, in_tmp_root / "fifo.toml")
+    os.mkfifo(fifo)
+    if where == "the latest-solutions record":
+        monkeypatch.setenv("FIN_DESIGNER_LATEST_SOLUTIONS", str(fifo))
+    with _deadline(90):
+        code, out, err = run_cli(*argv)
+    assert "Traceback" not in err
+    if code != 0:
+        _one_line_error(code, err)

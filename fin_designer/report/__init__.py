@@ -183,9 +183,12 @@ def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: P
         return [], f"not exported yet: `{command}` writes {named(d)}/"
     sheet = d / f"{name}-build.json"
     try:
-        si = json.loads(sheet.read_text(encoding="utf-8"))["genes"]["si"]
+        from fin_designer.errors import DataFileError
+        from fin_designer.fileio import read_text
+
+        si = json.loads(read_text(sheet, "build sheet"))["genes"]["si"]
         same = np.allclose([float(si[g]) for g in GENE_NAMES], genes, rtol=1e-9, atol=0.0)
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, DataFileError):
         return [], f"{named(d)}/ has no readable build sheet; re-export with `{command}`"
     if not same:
         return [], (f"{named(d)}/ holds another design called {name} (its build sheet's genes differ): not linked; "
