@@ -142,7 +142,8 @@ def test_cli_percent_flags_are_checked_in_percent_and_min_speed_0_gets_no_lower_
     code, _, err = run_cli("select", study, "--tolerance", "150", "--out", tmp_path / "x.toml")
     assert code != 0 and "--tolerance 150 is a percentage and must be below 100" in err
     assert not (tmp_path / "x.toml").exists()
-    code, _, err = run_cli("select", study, "--min-speed", "1000000", "--out", tmp_path / "x.toml")
+    # within the flag's range (at most 10,000 cm/s, the store's plausible speed) but above every design
+    code, _, err = run_cli("select", study, "--min-speed", "5000", "--out", tmp_path / "x.toml")
     assert code != 0 and "lower --min-speed" in err
     with pytest.raises(StudyError) as info:
         from unittest import mock
