@@ -11,6 +11,26 @@ import os
 from pathlib import Path
 
 
+def env_seconds(name: str, default: float, at_most: float = 86_400.0) -> float:
+    """A number of seconds from the environment variable ``name`` (``default`` when unset), parsed
+    into its range like a flag: anything but a finite number in 0..``at_most`` is one line
+    (:class:`~fin_designer.errors.InputError`) naming the variable, never a traceback mid-run."""
+    import math
+
+    text = os.environ.get(name)
+    if text is None or not text.strip():
+        return float(default)
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 <= value <= at_most):
+        from fin_designer.errors import InputError
+
+        raise InputError(f"{name}={text[:40]!r} is not a number of seconds in 0-{at_most:g}; fix it or unset it")
+    return value
+
+
 def project_root() -> Path:
     """The directory that holds ``materials/``, ``profiles/``, ``calibration/``, ``studies/``."""
     env = os.environ.get("FIN_DESIGNER_ROOT")

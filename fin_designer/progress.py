@@ -27,13 +27,10 @@ class PeriodicLines:
     """Print a line on stderr at most every ``every_s`` seconds (the first one at once)."""
 
     def __init__(self, every_s: float | None = None, file=None):
-        import os
-
         if every_s is None:
-            try:
-                every_s = float(os.environ.get("FIN_DESIGNER_PROGRESS_S", EVERY_S))
-            except ValueError:
-                every_s = EVERY_S
+            from fin_designer.paths import env_seconds
+
+            every_s = env_seconds("FIN_DESIGNER_PROGRESS_S", EVERY_S)
         self.every_s = every_s
         self.file = file if file is not None else sys.stderr
         self._last = None

@@ -707,3 +707,13 @@ def test_a_fifo_where_a_command_looks_at_its_own_files_never_blocks(in_tmp_root,
     assert "Traceback" not in err
     if code != 0:
         _one_line_error(code, err)
+
+
+@pytest.mark.parametrize("name", ["FIN_DESIGNER_PROGRESS_S", "FIN_DESIGNER_DASK_NO_WORKERS_S"])
+@pytest.mark.parametrize("value", ["abc", "nan", "inf", "-1", "1e308", "1" * 25])
+def test_every_numeric_environment_variable_is_parsed_into_range_before_a_study(in_tmp_root, run_cli, monkeypatch,
+                                                                              name, value):
+    monkeypatch.setenv(name, value)
+    code, out, err = run_cli("optimize", "--out", "s", *STUDY, *ZDT)
+    _one_line_error(code, err, rf"{name}=.* is not a number of seconds in 0-86400; fix it or unset it")
+    assert not (in_tmp_root / "s").exists()

@@ -176,7 +176,9 @@ class DaskExecutor:
         evaluator's) is raised as it is."""
         from distributed import wait
 
-        limit = float(os.environ.get("FIN_DESIGNER_DASK_NO_WORKERS_S", NO_WORKERS_S))
+        from fin_designer.paths import env_seconds
+
+        limit = env_seconds("FIN_DESIGNER_DASK_NO_WORKERS_S", NO_WORKERS_S)
         alone_since = None
         while True:
             try:

@@ -122,6 +122,10 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
 
     if isinstance(scheduler, str):
         check_scheduler_address(scheduler)  # before anything is written
+    from fin_designer.paths import env_seconds
+
+    for name, default in (("FIN_DESIGNER_PROGRESS_S", 5.0), ("FIN_DESIGNER_DASK_NO_WORKERS_S", 60.0)):
+        env_seconds(name, default)  # read mid-run: a bad value is refused now, before anything is written
     out_dir = check_name_length(Path(out_dir), "--out")
     db = db_path(out_dir)
     if db.is_file() and ((not resume and not study_store(db)) or foreign_sqlite(db)):  # before the lock
