@@ -113,7 +113,10 @@ def path(text: str) -> str:
         raise argparse.ArgumentTypeError("an empty path; give a file or directory")
     if "\0" in text:
         raise argparse.ArgumentTypeError("a path with a NUL byte; give a file or directory")
-    full = os.path.abspath(text).encode("utf-8", "surrogateescape")
+    try:
+        full = os.path.abspath(text).encode("utf-8", "surrogateescape")
+    except OSError:  # the working directory is gone: the path as given
+        full = text.encode("utf-8", "surrogateescape")
     if len(full) > PATH_MAX_BYTES:
         raise argparse.ArgumentTypeError(f"the path {text[:30]}... is {len(full):,} bytes as an absolute path; "
                                          f"paths may have at most {PATH_MAX_BYTES:,}; choose a shorter path")
