@@ -717,3 +717,13 @@ def test_every_numeric_environment_variable_is_parsed_into_range_before_a_study(
     code, out, err = run_cli("optimize", "--out", "s", *STUDY, *ZDT)
     _one_line_error(code, err, rf"{name}=.* is not a number of seconds in 0-86400; fix it or unset it")
     assert not (in_tmp_root / "s").exists()
+
+
+def test_segment_core_layers_that_contradict_the_moduli_are_named(in_tmp_root, run_cli):
+    text = (in_tmp_root / "studies" / "graded" / "solutions.toml").read_text()
+    new, n = re.subn(r"(segment_core_layers = \[\s*\d+,\s*\d+,\s*)\d+", r"\g<1>20", text, count=1)
+    assert n == 1
+    (in_tmp_root / "g.toml").write_text(new)
+    code, out, err = run_cli("export", "--solution", "Fin1", "--solutions", "g.toml", "--no-step", "--out", "ex")
+    assert re.search(r"segment_core_layers\[3\] = 20 layers \(E [\d.]+ GPa\) is not the core of segment 3's "
+                     r"modulus_3_Pa", err + out), err + out
