@@ -99,14 +99,13 @@ def _special(kind: str, where):
 @pytest.mark.parametrize("kind", ["fifo", "directory", "socket", "device"])
 @pytest.mark.parametrize("name", list(INPUTS))
 def test_every_input_that_is_not_a_regular_file_is_one_line_without_blocking(in_tmp_root, run_cli, name, kind):
-    (in_tmp_root / "data" / "trials.csv").exists() or pytest.skip("no shipped trials")
     target = in_tmp_root / FOUND.get(name, "hostile")
     if target.exists():
         target.unlink()
-    keep = _special(kind, target)
     rel = os.path.relpath(target, in_tmp_root)
-    if len(rel) + len(str(in_tmp_root)) > 100 and kind == "socket":
-        pytest.skip("a socket path is limited to 108 bytes")
+    if kind == "socket" and len(os.fsencode(str(target))) > 100:
+        pytest.skip("a socket's path is limited to 108 bytes")
+    keep = _special(kind, target)
     try:
         with _deadline(60):
             code, out, err = run_cli(*[a.replace("{X}", rel) for a in INPUTS[name]])
