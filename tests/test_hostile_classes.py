@@ -726,3 +726,27 @@ def test_segment_core_layers_that_contradict_the_moduli_are_named(in_tmp_root, r
     code, out, err = run_cli("export", "--solution", "Fin1", "--solutions", "g.toml", "--no-step", "--out", "ex")
     assert re.search(r"segment_core_layers\[3\] = 20 layers \(E [\d.]+ GPa\) is not the core of segment 3's "
                      r"modulus_3_Pa", err + out), err + out
+
+
+def test_two_studies_started_on_one_out_at_once_the_loser_is_told_it_is_in_use(in_tmp_root):
+    """Two real processes race for one --out, three times: each run either makes the study or is
+    refused as in use (never as "not a fin-designer study"); exactly one study is made."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent), "FIN_DESIGNER_ROOT": str(in_tmp_root)}
+    for round_ in range(3):
+        out = f"race{round_}"
+        argv = [sys.executable, "-m", "fin_designer", "optimize", "--out", out, "--population", "8", "--generations",
+                "1", "--replicates", "1", "--workers", "1", "--seed", "1", *ZDT]
+        procs = [subprocess.Popen(argv, cwd=in_tmp_root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True) for _ in range(2)]
+        results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+        for p in procs:
+            p.stdout.close()
+            p.stderr.close()
+        errors = [err for code, err in results if code != 0]
+        assert all("not a fin-designer study" not in e for e in errors), errors
+        assert all(re.search(r"is in use by process \d+|already holds a study", e) for e in errors), errors
+        assert (in_tmp_root / out / "study.sqlite").is_file()

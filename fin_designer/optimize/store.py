@@ -213,6 +213,19 @@ def _guarded(method):
     return wrapper
 
 
+def _holder_line(fd: int, wait_s: float = 1.0) -> str:
+    """The holder's note of a lock held elsewhere: a holder that has just taken the lock writes its
+    line a moment later, so an empty note is read again for up to ``wait_s`` (never longer)."""
+    import time
+
+    end = time.monotonic() + wait_s
+    while True:
+        text = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+        if text or time.monotonic() >= end:
+            return text or "another process"
+        time.sleep(0.02)
+
+
 class StudyLock:
     """Exclusive hold of a study directory for one writing process (``with StudyLock(dir):``).
 
@@ -239,8 +252,7 @@ class StudyLock:
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
+            holder = _holder_line(fh.fileno())
             fh.close()
             raise StudyError(f"{self.study_dir} is in use by {holder}; wait for it to finish or stop it, "
                              "then continue with --resume") from None
@@ -282,7 +294,7 @@ class StudyLock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
             except OSError:
-                return os.read(fd, 4096).decode("utf-8", "replace").strip() or "another process"
+                return _holder_line(fd)
             fcntl.flock(fd, fcntl.LOCK_UN)
             return None
         finally:
