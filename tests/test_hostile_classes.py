@@ -750,3 +750,24 @@ def test_two_studies_started_on_one_out_at_once_the_loser_is_told_it_is_in_use(i
         assert all("not a fin-designer study" not in e for e in errors), errors
         assert all(re.search(r"is in use by process \d+|already holds a study", e) for e in errors), errors
         assert (in_tmp_root / out / "study.sqlite").is_file()
+
+
+@pytest.mark.parametrize("exc,pattern", [
+    (OSError(36, "File name too long", "x" * 300), r"cannot use x+.*name is too long"),
+    (OSError(28, "No space left on device", "f.csv"), r"disk is full.*studies continue with --resume"),
+    (__import__("sqlite3").OperationalError("database or disk is full"), r"the disk is full .*free space, then continue"),
+    (__import__("sqlite3").DatabaseError("file is not a database"), r"a study database cannot be read .*damaged"),
+])
+def test_an_unguarded_os_or_database_error_is_still_one_line(run_cli, monkeypatch, exc, pattern):
+    """The CLI's backstop (cli.main): an error no layer words itself is one line, a full disk
+    never called damage."""
+    from fin_designer.cli import simulate
+
+    def boom(args):
+        raise exc
+
+    monkeypatch.setattr(simulate, "run", boom)
+    code, out, err = run_cli("simulate", *SIX)
+    line = _one_line_error(code, err, pattern)
+    if "full" in str(exc) or "No space" in str(exc):
+        assert "damaged" not in line
