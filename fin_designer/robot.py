@@ -58,6 +58,15 @@ _OPTIONAL = {"water_density_min_kg_m3", "water_density_max_kg_m3", "servo_amplit
 # covariance = [[...]] in the coefficients' SI units squared. Not numbers of the model itself.
 _FIT_FIELDS = {"fit_coefficients", "fit_covariance"}
 
+#: Fields that only describe tolerances (what robustness samples), never the nominal swim: a study
+#: resumes with a profile that differs only in them (a robust study stores its own tolerances).
+TOLERANCE_FIELDS = frozenset(_OPTIONAL | _FIT_FIELDS)
+
+
+def swim_fields(robot: RobotProfile) -> dict:
+    """The profile without its :data:`TOLERANCE_FIELDS`: what a nominal swim depends on."""
+    return {k: v for k, v in robot.as_dict().items() if k not in TOLERANCE_FIELDS}
+
 # True/false switches (every other field is a number).
 _BOOL_FIELDS = {"servo_regenerative", "servo_envelope_constraint"}
 
@@ -105,7 +114,7 @@ class RobotProfile:
     servo_no_load_speed_rad_s: float = 6.2
     servo_envelope_constraint: bool = False
     water_density_min_kg_m3: float = 995.65  # tank water 30 deg C (profiles/robot-14cm.toml)
-    water_density_max_kg_m3: float = 999.70  # tank water 10 deg C
+    water_density_max_kg_m3: float = 1000.0  # fresh water at 4 deg C, its densest (the nominal 1000.0)
     servo_amplitude_resolution_rad: float = 0.0035  # estimate, see profiles/robot-14cm.toml
     servo_frequency_resolution_Hz: float = 0.01  # estimate
     fit_coefficients: tuple[str, ...] = ()
@@ -175,14 +184,14 @@ class _Water(Section):
 
 
 class _Body(Section):
-    length_m: quantity("m", gt=0.0, le=10.0)
-    peduncle_offset_m: quantity("m", gt=0.0, le=10.0)
-    mass_kg: quantity("kg", gt=0.0, le=1000.0)
+    length_m: quantity("m", ge=1e-3, le=10.0)
+    peduncle_offset_m: quantity("m", ge=1e-4, le=10.0)
+    mass_kg: quantity("kg", ge=1e-3, le=1000.0)
     added_mass_surge_kg: quantity("kg", ge=0.0, le=1000.0)
     added_mass_sway_kg: quantity("kg", ge=0.0, le=1000.0)
-    inertia_kg_m2: quantity("kg m^2", gt=0.0, le=1000.0)
+    inertia_kg_m2: quantity("kg m^2", ge=1e-9, le=1000.0)
     added_inertia_kg_m2: quantity("kg m^2", ge=0.0, le=1000.0)
-    wetted_area_m2: quantity("m^2", gt=0.0, le=100.0)
+    wetted_area_m2: quantity("m^2", ge=1e-6, le=100.0)
     drag_coefficient: quantity("", ge=0.0, le=100.0)
     lift_coefficient: quantity("", ge=0.0, le=100.0)
     yaw_drag_coefficient_kg_m2: quantity("kg m^2", ge=0.0, le=1000.0)
@@ -190,20 +199,20 @@ class _Body(Section):
 
 class _Fin(Section):
     segments: count(ge=1, le=50, example=5)  # MAX_SEGMENTS: a swim's cost grows with it
-    thickness_m: quantity("m", gt=0.0, le=0.1)
-    density_kg_m3: quantity("kg/m^3", gt=0.0, le=20000.0)
+    thickness_m: quantity("m", ge=1e-5, le=0.1)
+    density_kg_m3: quantity("kg/m^3", ge=10.0, le=20000.0)
     virtual_mass_coefficient: quantity("", ge=0.0, le=100.0)
     crossflow_drag_coefficient: quantity("", ge=0.0, le=100.0)
 
 
 class _Limits(Section):
-    max_power_W: quantity("W", gt=0.0, le=1e4)
+    max_power_W: quantity("W", ge=1e-12, le=1e4)
 
 
 class _Servo(Section):
     regenerative: bool
-    stall_torque_N_m: quantity("N m", gt=0.0, le=1000.0)
-    no_load_speed_rad_s: quantity("rad/s", gt=0.0, le=1e4)
+    stall_torque_N_m: quantity("N m", ge=1e-4, le=1000.0)
+    no_load_speed_rad_s: quantity("rad/s", ge=1e-2, le=1e4)
     envelope_constraint: bool
     amplitude_resolution_rad: quantity("rad", ge=0.0, le=1.0) | None = None  # tolerances (robustness)
     frequency_resolution_Hz: quantity("Hz", ge=0.0, le=10.0) | None = None
@@ -229,6 +238,19 @@ class RobotFile(Section, kw_only=True):
     fit: _FitTable | None = None  # written by `validate --fit`: the coefficients' covariance
 
 
+def _check_nominal_water(self: RobotProfile) -> None:
+    """A profile file's cross-field check: its nominal water is one its own tolerance range holds
+    (0, a vacuum, is a test setting of its own). On the file, not the dataclass, so a study that
+    stored a robot before the check (995.65-999.70 around a nominal 1000.0) still resumes, and a
+    sample's water drawn from another source's range is still a robot."""
+    if self.water_density_kg_m3 > 0 and not (self.water_density_min_kg_m3 <= self.water_density_kg_m3
+                                             <= self.water_density_max_kg_m3):
+        raise InputError(f"robot water_density_kg_m3 {self.water_density_kg_m3:g} is outside the robot's own "
+                         f"tolerance range, robot water_density_min_kg_m3 {self.water_density_min_kg_m3:g} to "
+                         f"robot water_density_max_kg_m3 {self.water_density_max_kg_m3:g} (kg/m^3); fix the "
+                         "density or widen the range")
+
+
 def load_robot(path: str | Path | None = None) -> RobotProfile:
     """Load a robot profile TOML file; ``None`` loads the shipped default (``profiles/robot-14cm.toml``)."""
     path = Path(path) if path is not None else paths.default_robot_path()
@@ -241,7 +263,9 @@ def load_robot(path: str | Path | None = None) -> RobotProfile:
     if parsed.fit is not None:
         kw["fit_coefficients"], kw["fit_covariance"] = parsed.fit.coefficients, parsed.fit.covariance
     try:
-        return RobotProfile(**kw)
+        robot = RobotProfile(**kw)
+        _check_nominal_water(robot)
+        return robot
     except InputError as exc:
         message = str(exc)
         for field_name, (table, key) in _FILE_LAYOUT.items():  # name the key as the file spells it

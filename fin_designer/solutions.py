@@ -43,8 +43,8 @@ from fin_designer import paths
 import msgspec
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign, graded_gene_names
-from fin_designer.errors import DataFileError, InputError, NotFoundError, StudyError, warn_stale
-from fin_designer.fileio import read_toml, write_toml
+from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
+from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
 
 SCHEMA = "fin-designer/solutions@1"
@@ -98,6 +98,42 @@ class SolutionSet:
         raise NotFoundError(f"no solution named {name!r}{where}; known: {', '.join(self.names()) or 'none'}")
 
 
+def check_latest_record() -> Path:
+    """Check, before a command writes anything, that the record of the latest solutions file
+    (``$FIN_DESIGNER_LATEST_SOLUTIONS``) can be written: a bad path is one line now, not a
+    traceback after ``solutions.toml`` was already written."""
+    import stat
+
+    from fin_designer.fileio import file_kind
+    from fin_designer.ownership import check_name_length
+
+    record = paths.latest_solutions_record()
+    fix = "set FIN_DESIGNER_LATEST_SOLUTIONS to a file in a writable directory, or unset it"
+    try:
+        check_name_length(record, "FIN_DESIGNER_LATEST_SOLUTIONS")
+    except FinDesignerError as exc:
+        raise InputError(f"{exc}; {fix}") from None
+    if len(os.fsencode(os.path.abspath(record))) > 4095:
+        raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS is a path over 4,095 bytes; {fix}")
+    try:
+        if record.exists() or record.is_symlink():
+            mode = os.stat(record).st_mode
+            if not stat.S_ISREG(mode):
+                raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record} is {file_kind(mode)}, not a file; {fix}")
+            if not os.access(record, os.W_OK):
+                raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record} is not writable; {fix}")
+        parent = record.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {parent} is a file, not a directory; {fix}")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {parent} is not writable; {fix}")
+    except OSError as exc:
+        raise InputError(f"FIN_DESIGNER_LATEST_SOLUTIONS={record}: {exc.strerror or exc}; {fix}") from None
+    return record
+
+
 def record_latest(path: str | Path, command: str) -> None:
     """Record ``path`` as the solutions file this project's ``command`` (select, pipeline) wrote
     last; :func:`resolve_solutions` reads it back. The record names the file relative to itself."""
@@ -105,8 +141,13 @@ def record_latest(path: str | Path, command: str) -> None:
 
     from fin_designer.fileio import atomic_write_text
 
-    record = paths.latest_solutions_record()
-    record.parent.mkdir(parents=True, exist_ok=True)
+    from fin_designer.fileio import io_error
+
+    record = check_latest_record()
+    try:
+        record.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise io_error(record.parent, exc, "create directory") from None
     rel = Path(os.path.relpath(Path(path).resolve(), record.parent.resolve())).as_posix()
     atomic_write_text(record, f"{rel}\t{command}\n")
 
@@ -122,8 +163,8 @@ def resolve_solutions(path: str | Path | None = None) -> tuple[Path, str]:
     record = paths.latest_solutions_record()
     gone = ""
     try:
-        text = record.read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError):
+        text = read_text(record, "record of the latest solutions file").strip() if record.exists() else ""
+    except DataFileError:  # a FIFO, a directory, unreadable: no record
         text = ""
     if text:
         rel, _, command = text.partition("\t")
@@ -140,8 +181,8 @@ class _Part(Section):
     """``[solutions.part]``: the printed part (a printable-cores study, or select's printed parts)."""
 
     core_layers: count(ge=1, le=10000) | None = None
-    designed_modulus_Pa: quantity("Pa", gt=0.0, le=1e12) | None = None
-    designed_damping_ratio: quantity("", gt=0.0, le=10.0) | None = None
+    designed_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
+    designed_damping_ratio: quantity("", ge=1e-6, le=10.0) | None = None
     segment_core_layers: list[count(ge=1, le=10000)] | None = None  #: a graded fin's cores, root first
 
 
@@ -273,6 +314,50 @@ def study_of(solutions: SolutionSet) -> Path | None:
     return None
 
 
+def study_genes(sol) -> dict[str, float]:
+    """Every gene of a named fin as its study stores it, by the store's column names: the six of
+    :data:`GENE_NAMES` and, for a graded fin, ``modulus_i_Pa`` and ``damping_ratio_i`` of segments
+    2..N; the study's design genes where the printed part differs (``[solutions.part] designed_*``)."""
+    d = sol.design
+    genes = {g: float(sol.part.get(f"designed_{g}", getattr(d, g))) for g in GENE_NAMES}
+    if d.graded:
+        n = len(d.segment_moduli_Pa)
+        extra = dict(zip(graded_gene_names(n), (*d.segment_moduli_Pa[1:], *d.segment_damping_ratios[1:])))
+        genes.update({g: float(sol.part.get(f"designed_{g}", v)) for g, v in extra.items()})
+    return genes
+
+
+def belongs_to(solutions: SolutionSet, study_dir) -> bool:
+    """True when ``solutions`` names fins of ``study_dir``: its ``source`` is that study (or it
+    records none, as hand-written files may). A solutions file copied into another study's folder
+    is not that study's fins."""
+    if not solutions.source:
+        return True
+    src = Path(solutions.source)
+    bases = [Path()] if src.is_absolute() else [paths.project_root(), Path(solutions.path).parent]
+    try:
+        here = Path(study_dir).resolve()
+        return any((base / src).resolve() == here for base in bases)
+    except OSError:
+        return False
+
+
+def solutions_of_study(study_dir, what: str = "its named fins"):
+    """``STUDY/solutions.toml`` when it names fins of ``STUDY``, else ``None``: a file whose
+    ``source`` is another study is left out with one warning line (the report and Figs. 7-10
+    never show another study's fins as this one's)."""
+    path = Path(study_dir) / "solutions.toml"
+    if not path.is_file():
+        return None
+    sols = load_solutions(path)
+    if not belongs_to(sols, study_dir):
+        warn_stale(f"{paths.shown(path)} names fins of the study {sols.source}, not of {paths.shown(study_dir)}; "
+                   f"they are left out of {what}: re-run `fin-designer select {paths.shown(study_dir)}`, or pass "
+                   "--solutions FILE to show them on purpose")
+        return None
+    return sols
+
+
 def check_against_study(solutions: SolutionSet) -> list[str]:
     """Warn (:class:`~fin_designer.errors.StaleSourceWarning`, one line) when a named fin is not a
     design of the study its file names: no row of the study's individuals table has its genes (the
@@ -293,10 +378,15 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
         return []
     missing = []
     try:
-        where = " AND ".join(f"abs({g} - ?) <= ?" for g in GENE_NAMES)
+        n_store = store.graded_segments()
         for sol in solutions.solutions:
-            genes = [float(sol.part.get(f"designed_{g}", getattr(sol.design, g))) for g in GENE_NAMES]
-            params = [x for v in genes for x in (v, 1e-9 * abs(v))]
+            genes = study_genes(sol)  # every gene: a graded fin's segments 2..N too
+            if (len(genes) > len(GENE_NAMES)) != bool(n_store) or (n_store and len(genes) != len(GENE_NAMES)
+                                                                   + len(graded_gene_names(n_store))):
+                missing.append(sol.name)  # a graded fin of a uniform study, or the other way round
+                continue
+            where = " AND ".join(f"abs({g} - ?) <= ?" for g in genes)
+            params = [x for v in genes.values() for x in (v, 1e-9 * abs(v))]
             if store.conn.execute(f"SELECT 1 FROM individuals WHERE {where} LIMIT 1", params).fetchone() is None:
                 missing.append(sol.name)
     except sqlite3.Error as exc:
