@@ -11,6 +11,9 @@ Every writing command goes through one :class:`Outputs` before it writes anythin
   rebuild keeps every other file (a user's notes inside an export directory survive a re-export).
 * an output that is one of the command's inputs (the same file, by inode) is refused, ``--force``
   or not; so is a directory to be replaced that holds an input.
+* an output inside a *reference study* (a directory whose marker says ``reference = true``: the
+  shipped ``studies/paper`` and ``studies/graded``) is refused unless ``--force`` asks for it: the
+  shipped results are reference data, and a user's own study goes elsewhere (``studies/mine``).
 
 A refusal is one line naming the path and the way out: another ``--out`` (or the flag that named
 the path), or ``--force`` where a user may really mean to replace a file fin-designer did not write.
@@ -170,6 +173,50 @@ def marked_files(directory: Path) -> set[str] | None:
     return {f for f in files if isinstance(f, str)} if isinstance(files, list) else None
 
 
+def is_reference(directory: Path) -> bool:
+    """True when ``directory`` carries a marker with ``reference = true`` (a shipped study)."""
+    try:
+        marker = Path(directory) / MARKER
+        if not marker.is_file():
+            return False
+        data = tomllib.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return data.get("reference") is True
+
+
+def reference_study_of(path) -> Path | None:
+    """The reference study ``path`` lies in (``path`` itself or one of its parents), or ``None``."""
+    path = Path(path)
+    try:
+        full = Path(os.path.abspath(path))
+    except (OSError, ValueError):
+        return None
+    for i, d in enumerate((full, *full.parents)):
+        if is_reference(d):
+            shown = path
+            for _ in range(i):
+                shown = shown.parent
+            return shown if str(shown) not in ("", ".") else d
+    return None
+
+
+def reference_refusal(study: Path, flag: str = "--out") -> ExportError:
+    """The one line that refuses to write into the reference study ``study``."""
+    where = "a study of your own (e.g. --out studies/mine)" if flag == "--out" else f"another {flag}, or a study of your own"
+    return ExportError(f"{study} is a shipped reference study (its {MARKER} says reference = true), never written "
+                       f"to unless asked: use {where}, or pass --force to update the reference on purpose")
+
+
+def check_not_reference(path, force: bool, flag: str = "--out") -> None:
+    """Refuse ``path`` inside a reference study unless ``force`` (see the module's rule)."""
+    if force:
+        return
+    study = reference_study_of(path)
+    if study is not None:
+        raise reference_refusal(study, flag)
+
+
 def mark(directory: Path, kind: Kind, files: Iterable[str] = ()) -> Path:
     """Write the marker into ``directory`` (being built): its kind and the files the tool wrote."""
     from fin_designer.fileio import atomic_write_text
@@ -246,6 +293,7 @@ class Outputs:
         when known, for the byte-identical case). Returns the path."""
         path = check_name_length(path, flag)
         self._input_clash(path, flag)
+        check_not_reference(path, self.force, flag)
         remove_stale_temporaries(path)  # a killed run's swap finished first
         try:
             exists = path.exists() or path.is_symlink()
@@ -267,6 +315,7 @@ class Outputs:
         marked as that kind (``legacy``: recognises one made by a version before the marker)."""
         path = check_name_length(path, flag)
         self._input_clash(path, flag)
+        check_not_reference(path, self.force, flag)
         remove_stale_temporaries(path)  # a killed run's swap finished first
         try:
             is_dir = path.is_dir()
@@ -339,19 +388,22 @@ def _fitted_robot(path: Path) -> bool:
     return isinstance(prov, dict) and isinstance(prov.get("fitted_by"), str)
 
 
-def _legacy_figure(names: tuple[str, ...]) -> Callable[[Path], bool]:
-    """A figure under one of the tool's own file names, drawn by matplotlib before figures were tagged."""
-    def recognise(path: Path) -> bool:
-        return Path(path).name in names and _head(Path(path), 4096).find(b"Matplotlib version") >= 0
-    return recognise
+def _figure(name: str, what: str) -> Kind:
+    """A figure kind, recognised by its tag only: an untagged PNG of the same name (a user's own
+    plot, matplotlib's or not) is never replaced without --force."""
+    return Kind(name, what, tagged(f"{FIGURE_TAG}: {name}", whole=True))
 
 
-def _any(*tests: Callable[[Path], bool]) -> Callable[[Path], bool]:
-    return lambda path: any(t(path) for t in tests)
+#: The figures `front` writes (fin_designer.optimize.figures: FIGURE_FILES, GRADED_FIGURE).
+FRONT_FIGURE_NAMES = ("fig7_front.png", "fig8_all_feasible.png", "fig9_length.png", "fig10_parallel.png",
+                      "gradient.png")
 
 
-def _figure(name: str, what: str, legacy_names: tuple[str, ...] = ()) -> Kind:
-    return Kind(name, what, _any(tagged(f"{FIGURE_TAG}: {name}", whole=True), _legacy_figure(legacy_names)))
+def _compare_figure(path: Path) -> bool:
+    """A comparison figure: tagged as one, or (written before it had its own tag) a study figure
+    under a name `front` never writes, so `compare --figure` never replaces a study's own figure."""
+    return tagged(f"{FIGURE_TAG}: compare-figure", whole=True)(path) or (
+        Path(path).name not in FRONT_FIGURE_NAMES and tagged(f"{FIGURE_TAG}: study-figure", whole=True)(path))
 
 
 # The kinds of every output; each writer names its own. A new output kind is one line here.
@@ -365,11 +417,11 @@ SIMULATED_TABLE = Kind("simulated-table", "a table of simulated designs",
 REPORT = Kind("report", "a design report", tagged("<title>fin-designer report: "))
 PIPELINE_SUMMARY = Kind("pipeline-summary", "a pipeline summary.json", json_keys("run_dir", "study_dir", "fins"))
 STUDY = Kind("study", "a study store", study_store)
-CALIBRATION_FIGURE = _figure("calibration-fig6", "a calibration figure", ("calibration-fig6.png",))
+CALIBRATION_FIGURE = _figure("calibration-fig6", "a calibration figure")
 SWIM_PLOT = _figure("swim-plot", "a swim plot")
 VALIDATION_PLOT = _figure("validation-plot", "a validation plot")
-STUDY_FIGURE = _figure("study-figure", "a study figure", ("fig7_front.png", "fig8_all_feasible.png", "fig9_length.png",
-                                                          "fig10_parallel.png"))
+STUDY_FIGURE = _figure("study-figure", "a study figure")
+COMPARE_FIGURE = Kind("compare-figure", "a comparison figure of `fin-designer compare`", _compare_figure)
 SCREENSHOT = _figure("report-screenshot", "a report screenshot")
 EXPORT = Kind("export", "an export directory")
 

@@ -38,6 +38,21 @@ QUICK = {"population": 100, "generations": 100, "replicates": 4}
 #: Named fins come from the front at or above this speed (m/s), like the shipped study's.
 
 
+def default_run_dir(printer: str = "connex350", stiffness: str = "uniform", paper: bool = False) -> Path:
+    """The run directory of a pipeline without ``--out``: ``runs/pipeline`` for the defaults, and
+    one of its own for every other printer, stiffness or the paper's scale (``runs/pipeline-j750``,
+    ``runs/pipeline-graded``, ``runs/pipeline-paper``, ``runs/pipeline-j750-graded`` ...), so a
+    run for another printer never meets a study made with another calibration's printable cores."""
+    parts = ["pipeline"]
+    if printer != "connex350":
+        parts.append(str(printer))
+    if stiffness != "uniform":
+        parts.append(str(stiffness))
+    if paper:
+        parts.append("paper")
+    return paths.project_root() / "runs" / "-".join(parts)
+
+
 @dataclass(frozen=True)
 class FinRow:
     """One named fin of the final table (SI)."""
@@ -121,7 +136,8 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                  force: bool = False, stiffness: str = "uniform") -> PipelineReport:
     """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
 
-    out_dir : run directory (default ``runs/pipeline`` under the project root).
+    out_dir : run directory (default :func:`default_run_dir`: ``runs/pipeline`` under the project
+        root, ``runs/pipeline-PRINTER`` for another printer, ``-graded`` for graded cores).
     loadcell : load-cell CSV for the calibration (default ``data/loadcell.csv``).
     population, generations, replicates, seed, workers, scheduler : the study (see
         :func:`fin_designer.optimize.runner.run_study`).
@@ -151,7 +167,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     from fin_designer.optimize.store import db_path
     from fin_designer.robot import load_robot
 
-    run_dir = Path(out_dir) if out_dir is not None else paths.project_root() / "runs" / "pipeline"
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(printer, stiffness)
     loadcell = Path(loadcell) if loadcell is not None else paths.project_root() / "data" / "loadcell.csv"
     robot = robot if robot is not None else load_robot()
     study_dir = run_dir / "study"
@@ -197,22 +213,19 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
     from fin_designer.optimize.front import guidelines_si, write_front_outputs
     from fin_designer.optimize.runner import run_study
     from fin_designer.optimize.select import select_solutions
-    from fin_designer.optimize.store import remove_study_files
     from fin_designer.report import build_report
 
-    if fresh and study_dir.is_dir():
-        remove_study_files(study_dir)  # the store only (recognised above); the directory if that empties it
     cal = calibrate_file(loadcell, out=cal_path, plot=fig6, printer=printer, force=force)
     warnings = list(cal.warnings)
 
     scale = {k: v for k, v in (("population", population), ("generations", generations),
                                ("replicates", replicates)) if v is not None}
     scale = {**QUICK, **scale}
-    resume = (study_dir / "study.sqlite").exists()
-    try:
+    resume = not fresh and (study_dir / "study.sqlite").exists()
+    try:  # --fresh removes the store only once run_study holds the study's lock
         info = run_study(study_dir, **scale, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
                          robot=robot, **study_stiffness(cal.calibration), progress=progress,
-                         stiffness=stiffness)
+                         stiffness=stiffness, fresh=fresh, force=force)
     except StudyError as exc:
         if resume:
             raise StudyError(f"{exc} (the run directory {run_dir} holds an earlier pipeline study; "

@@ -18,7 +18,8 @@ DESCRIPTION = (
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", required=True, metavar="DIR", help="study directory, e.g. studies/paper")
+    parser.add_argument("--out", required=True, metavar="DIR", help="study directory, e.g. studies/mine "
+                        "(a shipped reference study, studies/paper or studies/graded, only with --force)")
     from fin_designer.optimize.objectives import DEFAULT_OBJECTIVES, OBJECTIVES
     from fin_designer.optimize.scale import PAPER_SCALE
 
@@ -59,6 +60,8 @@ def add_arguments(parser):
                         help="evaluate each design at K tolerance samples and optimise its 10th percentile speed "
                              "and mean efficiency with every sample valid (K x the swims; docs/study.md); a new "
                              "study only")
+    parser.add_argument("--force", action="store_true",
+                        help="write into a shipped reference study (studies/paper, studies/graded) on purpose")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
 
 
@@ -149,7 +152,7 @@ def run(args) -> int:
         robot=robot,
         max_power_W=None if args.max_power is None else metric_si("power_W", args.max_power),
         evaluate=args.evaluator, objectives=args.objectives, progress=True,
-        joint_margin_rad=margin, stiffness=args.stiffness, **robust, **stiffness)
+        joint_margin_rad=margin, stiffness=args.stiffness, force=args.force, **robust, **stiffness)
     s = info.settings
     objectives = objectives_of(s.problem.objectives)
     hv_unit = hypervolume_unit(s.problem.objectives)

@@ -25,7 +25,8 @@ DESCRIPTION = (
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/pipeline)")
+    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/pipeline; runs/pipeline-PRINTER for "
+                   "another --printer, -graded for --stiffness graded, -paper for --paper: a run of its own each)")
     p.add_argument("--loadcell", metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
     p.add_argument("--population", type=count, metavar="N",
                    help=f"individuals per generation (default {QUICK['population']})")
@@ -59,16 +60,15 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from fin_designer import paths
-    from fin_designer.pipeline import run_pipeline
+    from fin_designer.pipeline import default_run_dir, run_pipeline
     from fin_designer.robot import load_robot
 
-    run_dir = Path(args.out) if args.out else paths.project_root() / "runs" / "pipeline"
+    run_dir = Path(args.out) if args.out else default_run_dir(args.printer, args.stiffness, args.paper)
     continued = not args.fresh and (run_dir / "study" / "study.sqlite").exists()
     scale = dict(population=args.population, generations=args.generations, replicates=args.replicates)
     if args.paper:
         scale = {k: v if v is not None else PAPER_SCALE[k] for k, v in scale.items()}
-    report = run_pipeline(args.out, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
+    report = run_pipeline(run_dir, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
                           count=args.count, min_speed_m_s=metric_si("speed_m_s", args.min_speed) or None, step=not args.no_step,
                           fresh=args.fresh, progress=not args.json, printer=args.printer,

@@ -101,7 +101,7 @@ def comparison_figure(studies, summaries, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.ownership import STUDY_FIGURE, figure_metadata
+    from fin_designer.ownership import COMPARE_FIGURE, figure_metadata
 
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
     for k, (s, num) in enumerate(zip(studies, summaries)):
@@ -116,7 +116,7 @@ def comparison_figure(studies, summaries, path: Path) -> Path:
     ax.set_title("Combined fronts: uniform and graded cores")
     buf = io.BytesIO()
     fig.tight_layout()
-    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(STUDY_FIGURE))
+    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(COMPARE_FIGURE))
     plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())
 
@@ -130,12 +130,13 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
 
     if figure is not None:
         from fin_designer.optimize.store import study_inputs
-        from fin_designer.ownership import STUDY_FIGURE, Outputs
+        from fin_designer.ownership import COMPARE_FIGURE, Outputs
 
         figure = Path(figure)
         if figure.suffix.lower() != ".png":
             raise StudyError(f"--figure {figure} must end in .png")
-        Outputs((*study_inputs(first), *study_inputs(second)), force).file(figure, STUDY_FIGURE, "--figure")
+        read = [Path(s) / n for s in (first, second) for n in ("front.csv", "guidelines.json", "solutions.toml")]
+        Outputs((*study_inputs(first), *study_inputs(second), *read), force).file(figure, COMPARE_FIGURE, "--figure")
     studies = (read_study(first), read_study(second))
     result = _compare(*studies, min_speed_m_s)
     if figure is not None:

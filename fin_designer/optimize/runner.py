@@ -80,7 +80,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
               joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD, robust_samples: int = 0,
               robust_tolerances=None, stiffness: str | None = None, evaluate=None,
               objectives: tuple[str, ...] | None = None, progress: bool | None = True,
-              batches_per_worker: int = 4) -> StudyInfo:
+              batches_per_worker: int = 4, force: bool = False, fresh: bool = False) -> StudyInfo:
     """Run (or with ``resume=True`` continue) the study stored in ``out_dir``.
 
     Settings left ``None`` take the stored value on resume, else the defaults (the paper's scale
@@ -106,6 +106,11 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     resumed study's.
     ``workers``/``scheduler`` choose where batches run and never change the results.
     ``progress``: ``True`` shows a bar on a terminal, ``None``/``False`` never.
+    ``force``: write into a shipped reference study (``studies/paper``, ``studies/graded``; refused
+    otherwise, :func:`fin_designer.ownership.check_not_reference`).
+    ``fresh``: delete a study already stored in ``out_dir`` and start over; done only once the
+    study's lock is held, so a study another process is running is refused before anything is
+    removed.
     """
     requested = {"population": population, "generations": generations, "replicates": replicates, "seed": seed,
                  "evaluator": None if evaluate is None else evaluator_path(evaluate), "robot": robot,
@@ -118,25 +123,32 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     from fin_designer.optimize.store import StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
-    from fin_designer.ownership import check_name_length, foreign_sqlite, study_store
+    from fin_designer.ownership import check_name_length, check_not_reference, foreign_sqlite, study_store
 
     if isinstance(scheduler, str):
         check_scheduler_address(scheduler)  # before anything is written
     out_dir = check_name_length(Path(out_dir), "--out")
+    check_not_reference(out_dir, force, "--out")
     db = db_path(out_dir)
-    if db.is_file() and ((not resume and not study_store(db)) or foreign_sqlite(db)):  # before the lock
+    if fresh and db.is_file() and not study_store(db):
+        raise StudyError(f"{db} is not a fin-designer study; --fresh removes only a study, so nothing was "
+                         "removed: choose another --out")
+    if db.is_file() and not fresh and ((not resume and not study_store(db)) or foreign_sqlite(db)):  # before the lock
         raise StudyError(f"{db} exists and is not a fin-designer study (another program's file, or "
                          "a damaged study); nothing was changed: choose another --out")
     lock_existed = (out_dir / "study.lock").exists()
     lock = StudyLock(out_dir).acquire()
     try:
+        if fresh:  # only now that the lock is held: a study another process runs is never removed
+            remove_study_files(out_dir, keep_dir=True)
+            resume = False
         with _sigterm_stops():
-            fresh = not db_path(out_dir).exists()
+            new_store = not db_path(out_dir).exists()
             store, settings, robot, start = open_or_create(out_dir, requested, resume, DEFAULTS)
             try:
                 return _run(store, settings, robot, start, workers, scheduler, progress, batches_per_worker)
             except BaseException:
-                if fresh and _nothing_committed(store):
+                if new_store and _nothing_committed(store):
                     store.close()
                     remove_study_files(out_dir)  # a study that never ran leaves nothing behind
                 raise
@@ -206,16 +218,24 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
         if isinstance(executor.description, str) and executor.description == "serial":
             n_batches = 1
         algs = _algorithms(settings, store, start)
+        n_workers = 1 if n_batches == 1 else max(1, getattr(executor, "workers", None) or _dask_slots(executor))
+        if progress is True:
+            print(announcement(settings, start, n_workers, store.path.parent), file=sys.stderr, flush=True)
         bar = _bar(settings, start, progress)
         log = _log(settings, progress)
         gen = start
         try:
             for gen in range(start + 1, settings.generations + 1):
+                t_gen = time.perf_counter()
                 try:
                     records = _advance(settings, robot, algs, gen, executor, n_batches)
                 except ClusterLost as exc:
                     raise _lost_cluster(exc, store, settings, gen - 1) from None
                 store.commit_generation(gen, records)
+                if progress is True and gen == start + 2 and gen < settings.generations:
+                    # the second generation of this run: the first timed without the start-up
+                    (bar.write if not bar.disable else _eprint)(
+                        measured_estimate(settings, gen, time.perf_counter() - t_gen))
                 for rec, alg in zip(records, algs):
                     _remember_ids(alg, rec)
                 bar.update(settings.replicates)
@@ -235,6 +255,62 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
                 executor.abort()
             else:
                 executor.close()
+
+
+#: Swims per second of one worker process, for the estimate a study announces when it starts:
+#: measured on the 2-core reference machine nearly idle, 404,000 swims in 155.9 s on --workers 2
+#: (docs/study.md "Scale and time"). A loaded machine is slower; the second generation measures it.
+SWIMS_PER_S_PER_WORKER = 1300.0
+
+
+def _eprint(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def study_swims(settings: StudySettings, start: int) -> int:
+    """Swims still to run: every generation after ``start`` (-1: none stored, so the initial
+    population too), ``population`` designs per replicate, each K + 1 times in a robust study."""
+    per_design = 1 + int(getattr(settings.problem, "robust_samples", 0) or 0)
+    return settings.population * settings.replicates * max(0, settings.generations - start) * per_design
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _swims_model(settings: StudySettings) -> bool:
+    from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR
+
+    return settings.evaluator == DEFAULT_EVALUATOR
+
+
+def announcement(settings: StudySettings, start: int, n_workers: int, study_dir) -> str:
+    """The line a study prints when it starts: its scale, its swims and a time estimate from
+    :data:`SWIMS_PER_S_PER_WORKER` (none for an evaluator other than the swimming model)."""
+    swims = study_swims(settings, start)
+    scale = f"population {settings.population} x {settings.generations} generations x {settings.replicates} replicates"
+    K = int(getattr(settings.problem, "robust_samples", 0) or 0)
+    what = "swims" + (f" ({K + 1} per design)" if K else "")
+    head = f"optimize: {study_dir}: {scale}" + (f", continuing after generation {start}" if start >= 0 else "")
+    if not _swims_model(settings):
+        return f"{head}: {swims:,} evaluations by {settings.evaluator}"
+    rate = SWIMS_PER_S_PER_WORKER * n_workers
+    return (f"{head}: {swims:,} {what} on {n_workers} worker(s), about {_duration(swims / rate)} at "
+            f"{rate:,.0f} swims/s (an idle machine's; a loaded one takes longer: measured after the second generation)")
+
+
+def measured_estimate(settings: StudySettings, gen: int, seconds: float) -> str:
+    """The estimate from generation ``gen``'s own time (``seconds``)."""
+    per_design = 1 + int(getattr(settings.problem, "robust_samples", 0) or 0)
+    swims_gen = settings.population * settings.replicates * per_design
+    rate = swims_gen / max(seconds, 1e-9)
+    left = study_swims(settings, gen) / rate
+    unit = "swims/s" if _swims_model(settings) else "evaluations/s"
+    return f"optimize: generation {gen} ran at {rate:,.0f} {unit}: about {_duration(left)} left"
 
 
 def _lost_cluster(exc: ClusterLost, store, settings: StudySettings, done: int) -> ClusterLost:

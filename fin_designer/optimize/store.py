@@ -205,11 +205,11 @@ class StudyLock:
             raise StudyError(f"{self.study_dir} is a file, not a study directory; choose another --out")
         try:
             self.study_dir.mkdir(parents=True, exist_ok=True)
-            fh = open(self.path, "a+", encoding="utf-8")
         except OSError as exc:
             from fin_designer.fileio import io_error
 
-            raise io_error(self.path, exc, "create the study lock", StudyError) from None
+            raise io_error(self.study_dir, exc, "create the study directory", StudyError) from None
+        fh = self._open()
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -225,6 +225,35 @@ class StudyLock:
         fh.flush()
         self._fh = fh
         return self
+
+    def _open(self):
+        """The lock file, opened without following a symbolic link and without blocking (a
+        symlinked or non-regular lock is refused in one line: truncating it would truncate
+        whatever it points to)."""
+        import errno
+        import stat
+
+        from fin_designer.fileio import io_error
+
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | \
+            getattr(os, "O_CLOEXEC", 0)
+        fix = f"a study's lock is a plain file fin-designer makes: remove {self.path} and run again"
+        try:
+            fd = os.open(self.path, flags, 0o644)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP or os.path.islink(self.path):
+                raise StudyError(f"{self.path} is a symbolic link; {fix}") from None
+            if exc.errno == errno.ENXIO:  # a FIFO with no reader
+                raise StudyError(f"{self.path} is not a regular file; {fix}") from None
+            raise io_error(self.path, exc, "create the study lock", StudyError) from None
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise StudyError(f"{self.path} is not a regular file; {fix}")
+            os.set_blocking(fd, True)
+            return os.fdopen(fd, "a+", encoding="utf-8")
+        except BaseException:
+            os.close(fd)
+            raise
 
     def release(self) -> None:
         if self._fh is not None:
@@ -323,6 +352,14 @@ class StudyStore:
         if not Path(study_dir).is_dir():
             raise StudyError(f"no study directory {study_dir}; run `fin-designer optimize --out {study_dir}` first")
         if not path.is_file():
+            from fin_designer.ownership import is_reference
+
+            if is_reference(study_dir):  # a clean clone: never point at a run into the shipped study
+                raise StudyError(f"{study_dir} is a shipped reference study without its {DB_NAME} (not in the "
+                                 f"repository): its front.csv, solutions.toml and figures are the results, and "
+                                 f"`fin-designer report {study_dir} --out report.html` shows them; to run front or "
+                                 f"select, make a study of your own: `fin-designer optimize --out studies/mine "
+                                 f"--population 40 --generations 20 --replicates 2`")
             raise StudyError(f"{study_dir} holds no {DB_NAME}; run `fin-designer optimize --out {study_dir}` first")
         uri = f"file:{path.resolve()}?mode={'rw' if writable else 'ro'}"
         store = None
@@ -553,14 +590,16 @@ def study_inputs(study_dir) -> tuple[Path, ...]:
                                          LOCK_NAME))
 
 
-def remove_study_files(study_dir) -> None:
-    """Delete a study's database files (and its directory when that leaves it empty)."""
+def remove_study_files(study_dir, keep_dir: bool = False) -> None:
+    """Delete a study's database files (and, unless ``keep_dir``, its directory when that leaves it
+    empty). A caller that is not creating the study holds its :class:`StudyLock` first."""
     study_dir = Path(study_dir)
     for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal"):
         with contextlib.suppress(OSError):
             (study_dir / name).unlink()
-    with contextlib.suppress(OSError):
-        study_dir.rmdir()
+    if not keep_dir:
+        with contextlib.suppress(OSError):
+            study_dir.rmdir()
 
 
 def _individual_rows(rec: dict, generation: int, n_columns: int) -> list[tuple]:
