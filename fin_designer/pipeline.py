@@ -195,8 +195,11 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                        *((run_dir / "figures" / f, STUDY_FIGURE) for f in FIGURE_FILES.values()),
                        *((run_dir / "figures" / f, STUDY_FIGURE) for f in GRADED_FIGURE.values())):
         outputs.file(path, kind, "--out")
+    from fin_designer.export import export_dir_name
+
     for k in range(1, count + 1):
-        outputs.directory(run_dir / "exports" / f"Fin{k}", EXPORT, "--out", legacy=legacy_export(f"Fin{k}"))
+        outputs.directory(run_dir / "exports" / export_dir_name(f"Fin{k}", printer), EXPORT, "--out",
+                          legacy=legacy_export(f"Fin{k}"))
     if stiffness not in ("uniform", "graded"):
         raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
     with transaction():

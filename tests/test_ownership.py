@@ -232,8 +232,9 @@ def test_every_writing_command_is_in_the_table_and_has_force():
         outputs = flags & {"--out", "--plot", "--figures"}
         if not outputs:
             continue
-        # optimize replaces nothing, ever: an existing study is resumed or refused, so it has no --force
-        assert ("--force" in flags) == (command not in ("optimize", "optimise")), command
+        # optimize replaces nothing, ever (an existing study is resumed or refused): its --force only
+        # lets it write into a shipped reference study (test_reference_studies.py)
+        assert "--force" in flags, command
         for flag in outputs:
             assert any(spec[0][0] == command.replace("optimise", "optimize") and (flag in spec[0] or flag == "--out")
                        for spec in WRITERS.values()), f"{command} {flag} is not in WRITERS"

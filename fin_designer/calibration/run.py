@@ -274,6 +274,8 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     outputs = Outputs(inputs=(path, ringdown_path), force=force)
     if write:
         outputs.file(target, CALIBRATION)
+        if out is None and not force:
+            _keep_active(target, cal)
     if image is not None:
         outputs.file(plot, CALIBRATION_FIGURE, "--plot", content=image)
     if write:
@@ -285,6 +287,31 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
         plot_written = atomic_write_bytes(plot, image)
     return CalibrationResult(cal, fits, candidates, reason, tuple(warnings), written, plot_written, damping, ringdown_path,
                              prn, unchanged, robot.fin_thickness_m, measured)
+
+
+def _keep_active(target: Path, cal: Calibration) -> None:
+    """Refuse to replace the active calibration (``target``, the default ``--out``) with one fitted
+    to another load-cell file or for another printer: every later export and study would silently
+    change. Its own source again (e.g. remeasured data in the same file) replaces it as before."""
+    from fin_designer.fileio import read_toml
+
+    try:
+        if not target.is_file():
+            return
+        data = read_toml(target, "calibration")
+    except (OSError, ValueError, FinDesignerError):
+        return  # not readable as a calibration: the ownership check has decided already
+    source = data.get("source") if isinstance(data.get("source"), dict) else {}
+    old_src, old_printer = str(source.get("path", "")), str(data.get("printer", ""))
+    if old_src and old_src != cal.source_path:
+        why = f"was fitted to {old_src}, not {cal.source_path}"
+    elif old_printer and old_printer != cal.printer:
+        why = f"is for the {old_printer}, not the {cal.printer}"
+    else:
+        return
+    raise CalibrationError(f"{paths.shown(target)} is the active calibration and {why}; write this one elsewhere "
+                           f"with --out FILE (and use it with --calibration FILE), or pass --force to make it "
+                           f"the active calibration")
 
 
 def _same_but_date(target: Path, cal: Calibration, printer) -> bool:

@@ -54,7 +54,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--corner-radius", type=number("nonnegative"), default=0.0, metavar="MM",
                    help="round the trailing-edge corners, mm (default 0: the model's rectangle, same area)")
     p.add_argument("--no-step", action="store_true", help="skip the STEP file (the slow part)")
-    p.add_argument("--out", metavar="DIR", help="write DIR/<name>/ (default exports/<name>/)")
+    p.add_argument("--out", metavar="DIR", help="write DIR/<name>/ (default exports/<name>/; "
+                   "<name>-PRINTER/ for another --printer, e.g. exports/Fin3-j750/)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
     add_force(p)
 

@@ -276,8 +276,59 @@ def _check_stl(path: Path, plan: ExportPlan, material: str) -> dict:
     return {"bounds_mm": check.bounds_mm, "volume_mm3": check.volume_mm3, "shells": check.shells}
 
 
+#: The printer whose exports keep the bare fin name as their directory (``exports/Fin3/``).
+DEFAULT_PRINTER = "connex350"
+
+
+def export_dir_name(name: str, printer="connex350") -> str:
+    """The directory an export of fin ``name`` for ``printer`` (a name or Printer) goes to inside
+    its export root: ``name`` for the default printer, ``name-PRINTER`` for any other
+    (``Fin3-j750``), so exports of one fin for two printers never replace each other."""
+    printer_name = getattr(printer, "name", None) or str(printer)
+    return name if printer_name == DEFAULT_PRINTER else f"{name}-{printer_name}"
+
+
+def _old_sheet(final: Path, name: str) -> dict:
+    """The build sheet of the export already in ``final`` (``{}`` when none is readable)."""
+    try:
+        data = json.loads((final / f"{name}-build.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _other_printer(final: Path, name: str, printer_name: str) -> str | None:
+    """The printer an export already in ``final`` was made for, when it is another one."""
+    old = _old_sheet(final, name).get("printer")
+    old = old.get("name") if isinstance(old, dict) else old
+    return old if isinstance(old, str) and old and old != printer_name else None
+
+
+def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> tuple[Path | None, str | None]:
+    """A re-export without STEP: the STEP fin-designer wrote into ``final`` earlier, copied into
+    ``tmp`` when it still describes this part (every per-material STL byte-identical to the one its
+    build sheet recorded), and the line that says what happened to it (``None``: there was none)."""
+    import shutil
+
+    from fin_designer.ownership import marked_files
+
+    old_step = final / f"{name}.step"
+    if not old_step.is_file() or f"{name}.step" not in (marked_files(final) or set()):
+        return None, None
+    recorded = _old_sheet(final, name).get("files")
+    stls = [p for k, p in files.items() if k.startswith("stl:")]
+    same = isinstance(recorded, dict) and bool(stls) and all(recorded.get(p.name) == sha256_file(p) for p in stls) \
+        and isinstance(recorded.get(old_step.name), str) and recorded.get(old_step.name) == sha256_file(old_step)
+    if same:
+        shutil.copy2(old_step, tmp / old_step.name)
+        return tmp / old_step.name, f"kept the earlier {old_step.name}: the part is unchanged (its STL files are " \
+                                    "byte-identical to the ones the STEP was exported with)"
+    return None, (f"removed the earlier {old_step.name}: it described another part (the STL files changed); "
+                  f"export without --no-step for a new one")
+
+
 def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
-               not_given) -> tuple[dict[str, Path], dict]:
+               not_given, final: Path | None = None) -> tuple[dict[str, Path], dict, tuple[str, ...]]:
     from fin_designer.export import buildsheet, preview, stl, threemf
 
     name = plan.solution.name
@@ -309,6 +360,12 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
         files["step"] = step_mod.write_step(tmp / f"{name}.step", plan.outline, plan.layup, plan.roles, colors,
                                             densities, name)
         checks["step"] = {"volumes_mm3": step_mod.check_step(files["step"], plan.outline, plan.layup)}
+    notes: tuple[str, ...] = ()
+    if not step and final is not None:
+        kept, note = _earlier_step(final, tmp, name, files)
+        if kept is not None:
+            files["step"] = kept
+        notes = (note,) if note else ()
     files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, colors,
                                      f"{name}: {plan.solution.design.length_m * 100:.1f} x "
                                      f"{plan.solution.design.height_m * 100:.1f} cm, "
@@ -323,23 +380,24 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
                         checks=checks, warnings=plan.layup.warnings, step=step)
     files["build_json"] = buildsheet.write_json(tmp / f"{name}-build.json", sheet)
     files["build_md"] = buildsheet.write_markdown(tmp / f"{name}-build.md", sheet)
-    return files, checks
+    return files, checks, notes
 
 
-def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict) -> ExportReport:
+def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict, notes=()) -> ExportReport:
     volumes = plan.solid.volume_by_material_mm3()
     return ExportReport(
         name=plan.solution.name, directory=final, files={k: final / p.name for k, p in files.items()},
         layup=plan.layup, volumes_mm3=volumes,
         mass_kg={m: v * 1e-9 * plan.materials[m].density_kg_m3 for m, v in volumes.items()},
-        warnings=plan.layup.warnings, checks=checks)
+        warnings=(*plan.layup.warnings, *notes), checks=checks)
 
 
 def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, mount=DEFAULT_MOUNT,
                      step: bool = True, corner_radius_m: float = 0.0, printer="connex350",
                      allow_other_printer: bool = False, predict: bool = True,
                      solution_source: str = "", not_given=(), force: bool = False, inputs=()) -> list[ExportReport]:
-    """Export several solutions to ``<out_dir>/<name>/`` each (default out_dir: ``exports/``).
+    """Export several solutions to ``<out_dir>/<name>/`` each (default out_dir: ``exports/``;
+    ``<name>-PRINTER/`` for a printer other than the Connex350, :func:`export_dir_name`).
 
     All or nothing: every name and every target directory is checked (:func:`name_problem`;
     :class:`fin_designer.ownership.Outputs`: a directory is rebuilt only when fin-designer made it,
@@ -364,18 +422,27 @@ def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, m
         seen[s.name.casefold()] = s.name
     given = [p for p in (calibration, robot, mount, *inputs) if isinstance(p, (str, os.PathLike))]
     outputs = Outputs(given, force)
+    printer_name = getattr(printer, "name", None) or str(printer)
     for s in solutions:
-        outputs.directory(out_dir / s.name, EXPORT, "--out (or another --name)", legacy=legacy_export(s.name))
+        final = out_dir / export_dir_name(s.name, printer_name)
+        outputs.directory(final, EXPORT, "--out (or another --name)", legacy=legacy_export(s.name))
+        other = None if force else _other_printer(final, s.name, printer_name)
+        if other is not None:
+            from fin_designer.errors import ExportError
+
+            raise ExportError(f"{final} holds {s.name}'s export for the {other}; exporting it for the "
+                              f"{printer_name} would replace those files: choose another --out, or pass --force")
     plans = [prepare(s, calibration=calibration, robot=robot, mount=mount, corner_radius_m=corner_radius_m,
                      printer=printer, allow_other_printer=allow_other_printer, predict=predict, not_given=not_given)
              for s in solutions]
     reports = []
     with transaction(), contextlib.ExitStack() as stack:  # every directory complete before the first swap
         for plan in plans:
-            final = out_dir / plan.solution.name
+            final = out_dir / export_dir_name(plan.solution.name, printer_name)
             tmp = stack.enter_context(atomic_directory(final, kind=EXPORT))
-            files, checks = _write_all(tmp, plan, step=step, solution_source=solution_source, not_given=plan.not_given)
-            reports.append(_report(plan, final, files, checks))
+            files, checks, notes = _write_all(tmp, plan, step=step, solution_source=solution_source,
+                                              not_given=plan.not_given, final=final)
+            reports.append(_report(plan, final, files, checks, notes))
     return reports
 
 

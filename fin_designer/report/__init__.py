@@ -174,10 +174,12 @@ def export_command(name: str, solutions_path, exports: Path | None, cal_path, pr
 
 
 def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: Path, command: str,
-                  named, files=None) -> tuple[list, str]:
+                  named, files=None, printer: str = "connex350") -> tuple[list, str]:
+    from fin_designer.export import export_dir_name
+
     if exports is None:
         return [], "no export directory given"
-    d = exports / name
+    d = exports / export_dir_name(name, printer)
     if not d.is_dir():
         return [], f"not exported yet: `{command}` writes {named(d)}/"
     sheet = d / f"{name}-build.json"
@@ -331,10 +333,13 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     for name, i in named.items():
         command = export_command(name, None if sols is None else sols.path, exports_dir, cal_path, printer_name, shown)
         links, note = _export_links(name, np.array([cols[g][i] for g in GENE_NAMES]), exports_dir, out_dir,
-                                    command, shown, export_files(printer_obj))
+                                    command, shown, export_files(printer_obj), printer_name)
         linked[name] = len(links)
+        from fin_designer.export import export_dir_name
+
         named_rows.append({"name": name, "index": i, "files": links, "export_note": note,
-                           "export_dir": "" if exports_dir is None else shown(exports_dir / name),
+                           "export_dir": "" if exports_dir is None else
+                           shown(exports_dir / export_dir_name(name, printer_name)),
                            "robustness": _robustness_text(sols, name)})
     data = {"designs": {"n": n_front, "columns": list(study.front_names),
                         "ids": [int(v) for v in study.front["id"]] if "id" in study.front
