@@ -49,7 +49,7 @@ def test_j750_export_is_refused_with_a_connex_calibration_unless_overridden(root
     assert not (root / "exports").exists() or os.listdir(root / "exports") == []
     code, out, err = run_cli("export", "--printer", "j750", "--allow-other-printer", "--solution", "Fin3", "--no-step")
     assert code == 0, err
-    d = root / "exports" / "Fin3"
+    d = root / "exports" / "Fin3-j750"  # another printer's export has a directory of its own
     assert {"Fin3-Agilus30.stl", "Fin3-VeroPureWhite.stl"} <= set(os.listdir(d))
     assert not any("TangoBlack" in n or "VeroWhitePlus" in n for n in os.listdir(d))
     assert "warning: the calibration was made on the connex350, not the j750" in out
@@ -150,7 +150,7 @@ def test_j750_path_end_to_end_from_the_readme(root, run_cli):
                              "--no-step")
     assert code == 0, err
     assert "it prints as 44 layers = 1.188 mm (-0.012 mm, -1.0% from the robot's fin" in out
-    sheet = json.loads((root / "exports" / "Fin3" / "Fin3-build.json").read_text())
+    sheet = json.loads((root / "exports" / "Fin3-j750" / "Fin3-build.json").read_text())
     lay = sheet["layup"]
     assert sheet["printer"]["name"] == "j750" and lay["total_layers"] == 44
     assert lay["total_thickness_m"] == pytest.approx(1.188e-3)
@@ -240,3 +240,46 @@ def test_issue10_whole_layer_skin_is_not_warned_and_unknown_printer_is_one_line(
     code, _, err = run_cli("export", "--printer", "nope", "--solution", "Fin3", "--no-step")
     assert code != 0 and len(err.strip().splitlines()) == 1 and "no printer named 'nope'" in err
     assert "connex350" in err and "j750" in err  # the known ones are listed
+
+
+def test_exports_for_two_printers_never_replace_each_other(root, run_cli):
+    """Issue 30: a J750 export of Fin3 removed the Connex350 files of exports/Fin3/."""
+    assert run_cli("export", "--solution", "Fin3", "--no-step")[0] == 0
+    connex = root / "exports" / "Fin3"
+    before = {p.name: p.read_bytes() for p in connex.iterdir()}
+    save_calibration(root / "cal-j750.toml", cal_for("j750", 27e-6, 44 * 27e-6))
+    code, out, err = run_cli("export", "--solution", "Fin3", "--printer", "j750", "--calibration", "cal-j750.toml",
+                             "--no-step")
+    assert code == 0, err
+    assert "exports/Fin3-j750" in out
+    assert {p.name: p.read_bytes() for p in connex.iterdir()} == before
+    # a directory that holds another printer's export (an older version's layout) is refused
+    out_dir = root / "mixed"
+    out_dir.mkdir()
+    shutil.copytree(root / "exports" / "Fin3-j750", out_dir / "Fin3")
+    held = {p.name: p.read_bytes() for p in (out_dir / "Fin3").iterdir()}
+    code, _, err = run_cli("export", "--solution", "Fin3", "--no-step", "--out", out_dir)
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "export for the j750" in err and "--force" in err
+    assert {p.name: p.read_bytes() for p in (out_dir / "Fin3").iterdir()} == held
+    assert run_cli("export", "--solution", "Fin3", "--no-step", "--out", out_dir, "--force")[0] == 0
+
+
+def test_a_no_step_reexport_keeps_a_step_of_the_same_part_and_says_when_it_removes_one(root, run_cli):
+    pytest.importorskip("cadquery")
+    d = root / "exports" / "Fin3"
+    assert run_cli("export", "--solution", "Fin3")[0] == 0
+    step = (d / "Fin3.step").read_bytes()
+    code, out, err = run_cli("export", "--solution", "Fin3", "--no-step")
+    assert code == 0, err
+    assert (d / "Fin3.step").read_bytes() == step and "kept the earlier Fin3.step" in out
+    assert "Fin3.step" in (d / ".fin-designer.toml").read_text()  # still fin-designer's own file
+    sheet = json.loads((d / "Fin3-build.json").read_text())
+    assert sheet["files"]["Fin3.step"] == sha256_file(d / "Fin3.step")
+    # another part under the same name: its STEP would describe the wrong fin, so it goes, said so
+    other = NamedSolution("Fin3", FinDesign(0.22, 1.18, 0.12, 0.04, 1.2e9, 0.02),
+                          {"speed_m_s": 0.04, "efficiency": 0.5, "power_W": 7e-4})
+    save_solutions(root / "studies" / "paper" / "solutions.toml", [other])
+    code, out, err = run_cli("export", "--solution", "Fin3", "--no-step")
+    assert code == 0, err
+    assert not (d / "Fin3.step").exists() and "removed the earlier Fin3.step" in out

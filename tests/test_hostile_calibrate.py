@@ -105,7 +105,11 @@ def test_changed_inputs_are_written_with_todays_date(in_tmp_root, run_cli):
     target = in_tmp_root / "calibration" / "calibration.toml"
     before = target.read_bytes()
     (in_tmp_root / "other.csv").write_text(_rows())
+    # another file never silently becomes the active calibration (issue 30): --out, or --force
     code, out, err = run_cli("calibrate", "other.csv")
+    assert code == 1 and target.read_bytes() == before
+    assert "active calibration" in err and "--out FILE" in err and "--force" in err
+    code, out, err = run_cli("calibrate", "other.csv", "--force")
     assert code == 0, err
     assert target.read_bytes() != before and "wrote " in out
     assert tomllib.loads(target.read_text())["created"] == datetime.date.today().isoformat()
