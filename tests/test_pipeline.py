@@ -147,13 +147,13 @@ def test_pipeline_on_the_j750_end_to_end(in_tmp_root, run_cli):
     assert code == 0, stderr
     cal = load_calibration(out / "calibration.toml")
     assert cal.printer == "j750" and cal.total_layers() == 44
-    sheet = json.loads((out / "exports" / "Fin1" / "Fin1-build.json").read_text())
+    sheet = json.loads((out / "exports" / "Fin1-j750" / "Fin1-build.json").read_text())
     assert sheet["printer"]["name"] == "j750" and sheet["layup"]["total_layers"] == 44
     assert "prints as 44 layers = 1.188 mm (-0.012 mm, -1.0% from the robot's fin" in stdout
-    assert (out / "exports" / "Fin1" / "Fin1-Agilus30.stl").is_file()
+    assert (out / "exports" / "Fin1-j750" / "Fin1-Agilus30.stl").is_file()
     assert "--printer j750" in [line for line in stdout.splitlines() if "fin-designer export" in line][0]
     html = (out / "report.html").read_text(encoding="utf-8")
-    assert "exports/Fin1/Fin1-Agilus30.stl" in html and "exports/Fin1/Fin1-VeroPureWhite.stl" in html
+    assert "exports/Fin1-j750/Fin1-Agilus30.stl" in html and "exports/Fin1-j750/Fin1-VeroPureWhite.stl" in html
 
 
 def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, run_cli):
@@ -181,3 +181,15 @@ def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, 
         assert (E, Z) == s.design.segments(len(layers))
         assert swim(s.design).speed_m_s == pytest.approx(sheet["predicted"]["speed_m_s"], rel=1e-12)
         assert sheet["predicted"]["speed_m_s"] == pytest.approx(s.predicted["speed_m_s"], rel=1e-12)
+
+
+def test_the_default_run_directory_is_one_per_printer_stiffness_and_scale(in_tmp_root):
+    """Issue 30: `pipeline --printer j750` after `pipeline` met the Connex350 run's study."""
+    from fin_designer.pipeline import default_run_dir
+
+    runs = in_tmp_root / "runs"
+    assert default_run_dir() == runs / "pipeline"
+    assert default_run_dir("j750") == runs / "pipeline-j750"
+    assert default_run_dir(stiffness="graded") == runs / "pipeline-graded"
+    assert default_run_dir(paper=True) == runs / "pipeline-paper"
+    assert default_run_dir("j750", "graded", True) == runs / "pipeline-j750-graded-paper"

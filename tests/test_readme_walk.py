@@ -1,6 +1,6 @@
 """Every command line of README.md, in order, in a fresh-clone-like copy of the repository; then the
 shipped studies must be byte-identical (issue 30: "the shipped studies are byte-identical after
-running every README line in order").
+running every README line in order"), and so must the active calibration.
 
 The walker reads README.md's code blocks (fenced, or indented by four spaces), joins lines
 continued with a backslash, drops comments, and keeps every line that starts with `fin-designer`,
@@ -155,6 +155,7 @@ def test_every_readme_line_in_order_leaves_the_shipped_studies_byte_identical(tm
     root.mkdir()
     _copy_repository(root)
     shipped = {d: _tree(ROOT / d) for d in SHIPPED}
+    active = (root / "calibration" / "calibration.toml").read_bytes()
     env = {k: v for k, v in os.environ.items() if k != "FIN_DESIGNER_LATEST_SOLUTIONS"}
     env.update(FIN_DESIGNER_ROOT=str(root), MPLBACKEND="Agg",
                PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH")))))
@@ -172,4 +173,6 @@ def test_every_readme_line_in_order_leaves_the_shipped_studies_byte_identical(tm
     assert len(ran) > 15, ran
     for d in SHIPPED:
         assert _tree(root / d) == shipped[d], f"{d} changed after the README's lines ran"
+    # `calibrate data/loadcell.csv` keeps it; the other calibrate lines write their --out files
+    assert (root / "calibration" / "calibration.toml").read_bytes() == active
     print(f"ran {len(ran)} README lines; skipped {len(skipped)}:\n" + "\n".join(f"  {c}: {w}" for c, w in skipped))
