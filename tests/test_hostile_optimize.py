@@ -25,8 +25,13 @@ SMALL = ["--population", "8", "--generations", "3", "--replicates", "2", "--seed
          "--evaluator", ZDT, "--no-calibration"]
 
 
+def _progress(line: str) -> bool:
+    """A study's own stderr lines (its scale and estimate, progress): `optimize: ...`."""
+    return line.startswith("optimize: ")
+
+
 def _one_line(err, pattern):
-    lines = err.strip().splitlines()
+    lines = [ln for ln in err.strip().splitlines() if not _progress(ln)]
     assert len(lines) == 1 and lines[0].startswith("fin-designer: error: "), err
     assert "Traceback" not in err
     assert re.search(pattern, lines[0]), lines[0]
@@ -44,7 +49,8 @@ def test_progress_lines_without_a_terminal_survive_no_feasible_design(in_tmp_roo
                              "1", "--seed", "1", "--workers", "1", "--evaluator", ZDT, "--no-calibration",
                              "--max-power", "1e-9")
     assert code == 0, err
-    lines = err.strip().splitlines()
+    assert err.startswith("optimize: s: population 2 x 3 generations x 1 replicates: 8 evaluations"), err
+    lines = [ln for ln in err.strip().splitlines() if ln.startswith("optimize: gen ")]
     assert [ln.split(" best")[0] for ln in lines] == [f"optimize: gen {g}/3" for g in (0, 1, 2, 3)], err
     assert all(re.fullmatch(r"optimize: gen \d/3 best speed - cm/s best efficiency - % HV 0 m/s", ln) for ln in lines), err
     assert "best         speed -, efficiency -" in out
@@ -269,7 +275,7 @@ def test_a_killed_worker_is_one_line_that_says_resume(in_tmp_root):
         os.kill(workers[0], signal.SIGKILL)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 1
-        lines = [ln for ln in err.strip().splitlines() if not ln.startswith("optimize: gen ")]  # progress
+        lines = [ln for ln in err.strip().splitlines() if not _progress(ln)]
         assert len(lines) == 1 and "Traceback" not in err, err
         assert lines[0].startswith("fin-designer: error: a worker process died (killed, or out of memory); "
                                    "committed generations are kept: continue with --resume"), lines[0]

@@ -106,7 +106,7 @@ def test_a_lost_cluster_is_one_line_and_the_study_resumes_exactly(in_tmp_root, r
             opt.kill()
             opt.wait()
     assert opt.returncode == 1, err
-    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("optimize: gen")]
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("optimize: ")]  # scale, estimate, progress
     assert len(lines) == 1, err
     line = lines[0]
     assert line.startswith(f"fin-designer: error: the Dask cluster at {address} was lost"), line

@@ -219,7 +219,7 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
             n_batches = 1
         algs = _algorithms(settings, store, start)
         n_workers = 1 if n_batches == 1 else max(1, getattr(executor, "workers", None) or _dask_slots(executor))
-        if progress is True:
+        if progress is True and study_swims(settings, start):  # nothing left to run: nothing to announce
             print(announcement(settings, start, n_workers, store.path.parent), file=sys.stderr, flush=True)
         bar = _bar(settings, start, progress)
         log = _log(settings, progress)
