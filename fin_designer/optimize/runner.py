@@ -275,9 +275,8 @@ def study_swims(settings: StudySettings, start: int) -> int:
 
 
 def _duration(seconds: float) -> str:
-    if seconds < 1:
-        return "under 1 s"
     if seconds < 90:
+        seconds = max(seconds, 1.0)
         return f"{seconds:.0f} s"
     if seconds < 90 * 60:
         return f"{seconds / 60:.0f} min"
