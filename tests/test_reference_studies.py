@@ -192,3 +192,22 @@ def test_front_never_replaces_a_users_png_of_the_same_name(in_tmp_root, run_cli)
     (figs / "fig7_front.png").unlink()
     assert run_cli("front", "studies/mine", "--figures", figs)[0] == 0
     assert run_cli("front", "studies/mine", "--figures", figs)[0] == 0  # its own figures: replaced
+
+
+@pytest.mark.parametrize("argv", [
+    ("calibrate", "data/loadcell.csv", "--out", "cal.toml", "--plot", "{dir}/calibration-fig6.png"),
+    ("simulate", "--solution", "Fin2", "--plot", "{dir}/swim.png"),
+    ("compare", "studies/paper", "studies/graded", "--figure", "{dir}/compare.png"),
+])
+def test_every_figure_writer_refuses_a_users_png_of_its_own_name(in_tmp_root, run_cli, argv):
+    """A user's matplotlib plot under the tool's own file name (once taken for the tool's own, as
+    figures drawn before the tag) is never replaced without --force."""
+    figs = in_tmp_root / "mine"
+    target = Path(argv[-1].format(dir=figs))
+    mine = _user_png(target)
+    code, _, err = run_cli(*(a.format(dir=figs) for a in argv))
+    assert code == 1
+    assert target.name in _one_line(err) and "--force" in err
+    assert target.read_bytes() == mine
+    assert run_cli(*(a.format(dir=figs) for a in argv), "--force")[0] == 0
+    assert target.read_bytes() != mine
