@@ -368,6 +368,7 @@ STUDY = Kind("study", "a study store", study_store)
 CALIBRATION_FIGURE = _figure("calibration-fig6", "a calibration figure", ("calibration-fig6.png",))
 SWIM_PLOT = _figure("swim-plot", "a swim plot")
 VALIDATION_PLOT = _figure("validation-plot", "a validation plot")
+TRIALS_PLAN = Kind("trials-plan", "a trials plan written by `plan`", tagged("# fin-designer plan:"))
 STUDY_FIGURE = _figure("study-figure", "a study figure", ("fig7_front.png", "fig8_all_feasible.png", "fig9_length.png",
                                                           "fig10_parallel.png"))
 SCREENSHOT = _figure("report-screenshot", "a report screenshot")

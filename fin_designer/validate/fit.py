@@ -147,7 +147,7 @@ class _Problem:
         return self.start * np.exp(np.asarray(theta, dtype=float))
 
     def robot_at(self, theta) -> RobotProfile:
-        return replace(self.robot, **{f: float(c) for f, c in zip(self.fields, self.values(theta))})
+        return robot_at(self.robot, self.fields, self.start, theta)
 
     def simulate(self, theta, genes=None):
         batch = swim_batch(self.genes if genes is None else genes, self.robot_at(theta), self.settings)
@@ -203,6 +203,61 @@ class _Problem:
             else:
                 cols.append((self.residuals(theta + e) - self.residuals(theta)) / STEP)
         return np.column_stack(cols)
+
+
+def robot_at(robot: RobotProfile, fields, start, theta) -> RobotProfile:
+    """``robot`` with coefficients ``fields`` at ``start * exp(theta)``: the fit's parametrisation
+    theta = ln(c / c_start)."""
+    values = np.asarray(start, dtype=float) * np.exp(np.asarray(theta, dtype=float))
+    return replace(robot, **{f: float(c) for f, c in zip(fields, values)})
+
+
+@dataclass(frozen=True)
+class Sensitivities:
+    """Speed and power of genes rows and their slopes in theta = ln(c / c_start), the fit's Jacobian
+    before its division by the measurement's standard error. ``ok``: the model calls the row valid
+    at the point and at every step, so its slopes are measured (not a fold cliff inside the step)."""
+
+    speed_m_s: np.ndarray      # (n,)
+    power_W: np.ndarray        # (n,)
+    efficiency: np.ndarray     # (n,)
+    d_speed: np.ndarray        # (n, k) d v / d theta_j, m/s
+    d_power: np.ndarray        # (n, k) d P / d theta_j, W
+    d_efficiency: np.ndarray   # (n, k)
+    ok: np.ndarray             # (n,) bool
+    n_swims: int
+    servo_envelope_use: np.ndarray  # (n,) at the point (> 1: beyond the servo's torque-speed envelope)
+
+
+def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
+                  central: bool = True) -> Sensitivities:
+    """The slopes ``--fit`` uses (step :data:`STEP` in theta, central differences as at the solution),
+    for any genes rows: one :func:`swim_batch` call per step. ``theta`` defaults to 0 (the profile's
+    own values)."""
+    from fin_designer.simulate import SwimSettings
+
+    settings = SwimSettings() if settings is None else settings
+    genes = np.asarray(genes, dtype=float)
+    start = np.array([getattr(robot, f) for f in fields], dtype=float)
+    theta = np.zeros(len(fields)) if theta is None else np.asarray(theta, dtype=float)
+    b0 = swim_batch(genes, robot_at(robot, fields, start, theta), settings)
+    n = len(genes)
+    ok = np.isfinite(b0.speed_m_s) & np.isfinite(b0.power_W)
+    dv, dp, de = (np.zeros((n, len(fields))) for _ in range(3))
+    swims = n
+    for j in range(len(fields)):
+        e = np.zeros_like(theta)
+        e[j] = STEP
+        pts = [theta + e, theta - e] if central else [theta + e, theta]
+        res = [swim_batch(genes, robot_at(robot, fields, start, pt), settings) for pt in pts]
+        swims += n * len(res)
+        for b in res:
+            ok &= np.isfinite(b.speed_m_s) & np.isfinite(b.power_W)
+        h = (2 if central else 1) * STEP
+        dv[:, j] = (res[0].speed_m_s - res[1].speed_m_s) / h
+        dp[:, j] = (res[0].power_W - res[1].power_W) / h
+        de[:, j] = (res[0].efficiency - res[1].efficiency) / h
+    return Sensitivities(b0.speed_m_s, b0.power_W, b0.efficiency, dv, dp, de, ok, swims, b0.servo_envelope_use)
 
 
 def _check_jacobian(J: np.ndarray, names: list[str], where: str) -> float:

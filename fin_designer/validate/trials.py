@@ -11,7 +11,13 @@ Units: speeds in m_s, cm_s, mm_s; positions in m, cm, mm; times in s or ms; powe
 x and y must share one unit, and a quantity may appear in one column only (mixed units are
 refused). A ``fin`` is a name in the solutions file, unless the file also gives its genes in the
 columns of ``fin-designer simulate --designs`` (amplitude_rad, frequency_Hz, length_cm,
-height_cm, modulus_GPa, damping_ratio), the same on every row of that fin.
+height_cm, modulus_GPa, damping_ratio), the same part on every row of that fin.
+
+Trials at other gaits: a printed fin swum at another amplitude or frequency is a trial of that
+fin's part at that gait. Give ``amplitude_rad`` and ``frequency_Hz`` beside ``fin`` (the part is
+the named solution's printed part) or all six genes (the part in the file). Each (fin, gait) is a
+trial condition of its own: a fin's trials at its design gait keep its name, others are named
+:func:`gait_name` (``Fin1@0.3rad/1.5Hz``); Table II and ``--fit`` take one row per condition.
 
 Tracks are reduced to a speed with the model's window (docs/model.md): the net displacement of
 the tracked point between ``duration - window`` and ``duration`` seconds after the fin started
@@ -29,7 +35,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +63,7 @@ UNITS = {
     "damping": ({"ratio": 1.0}, "damping_ratio"),
 }
 GENE_QUANTITIES = ("amplitude", "frequency", "length", "height", "modulus", "damping")
+GAIT_QUANTITIES = ("amplitude", "frequency")
 LABELS = ("fin", "trial")
 SPEEDS_HEADER = "fin,trial,speed_cm_s[,power_W]"
 TRACKS_HEADER = "fin,trial,t_s,x_mm,y_mm[,power_W]"
@@ -73,6 +80,7 @@ class FinTrials:
     speeds_m_s: np.ndarray
     power_W: np.ndarray
     rows: tuple[int, ...]
+    fin: str = ""  #: the printed fin's name (``name`` is the trial condition's: the fin at a gait)
 
     @property
     def n(self) -> int:
@@ -164,9 +172,10 @@ def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, w
     columns = _parse_header(path, names, header_row)
     kind = _kind(path, columns, names, header_row)
     genes_given = [q for q in GENE_QUANTITIES if q in columns]
-    if genes_given and len(genes_given) != len(GENE_QUANTITIES):
+    if genes_given and len(genes_given) != len(GENE_QUANTITIES) and set(genes_given) != set(GAIT_QUANTITIES):
         missing = [UNITS[q][1] for q in GENE_QUANTITIES if q not in columns]
-        raise DataFileError(path, f"missing gene column(s) {', '.join(missing)}; give all six genes or none "
+        raise DataFileError(path, f"missing gene column(s) {', '.join(missing)}; give all six genes, only the gait "
+                                  f"(amplitude_rad, frequency_Hz: the named fin's part at that gait) or none "
                                   f"(then the fin names are looked up in the solutions file)", row=header_row)
     allowed = {"speeds": {"fin", "trial", "speed", "power", *GENE_QUANTITIES},
                "tracks": {"fin", "trial", "t", "x", "y", "power", *GENE_QUANTITIES}}[kind]
@@ -214,12 +223,46 @@ def _one_spelling(path, records, column: str) -> None:
                                 column=column)
 
 
+def gait_name(fin: str, amplitude_rad: float, frequency_Hz: float) -> str:
+    """The name of a fin's trials at a gait other than its design gait (Table II and the fit's rows)."""
+    return f"{fin}@{amplitude_rad:.4g}rad/{frequency_Hz:.4g}Hz"
+
+
+def _same(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0)
+
+
+def _conditions(records, designs: dict[str, FinDesign], given: dict[str, FinDesign] | None) -> dict[str, FinDesign]:
+    """Name each record's trial condition (``rec["cond"]``) and return condition -> design. A fin swum at
+    one gait keeps its name; a fin swum at several is one condition per gait, named by :func:`gait_name`
+    except at its design gait (``given``: the named fins' own designs; None when the file gives genes)."""
+    gaits: dict[str, list[tuple[float, float]]] = {}
+    for rec in records:
+        d = designs[rec["fin"]] if "amplitude" not in rec else None
+        g = (d.amplitude_rad, d.frequency_Hz) if d is not None else (rec["amplitude"], rec["frequency"])
+        rec["_gait"] = g
+        seen = gaits.setdefault(rec["fin"], [])
+        if not any(_same(g[0], a) and _same(g[1], f) for a, f in seen):
+            seen.append(g)
+    out: dict[str, FinDesign] = {}
+    for rec in records:
+        fin, (a, f) = rec["fin"], rec["_gait"]
+        own = given[fin] if given is not None else None
+        at_own = own is not None and _same(own.amplitude_rad, a) and _same(own.frequency_Hz, f)
+        cond = fin if at_own or len(gaits[fin]) == 1 else gait_name(fin, a, f)
+        rec["cond"] = cond
+        if cond not in out:
+            out[cond] = replace(designs[fin], amplitude_rad=a, frequency_Hz=f)
+    return out
+
+
 def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, FinDesign], object]:
-    """The fins' designs, and the SolutionSet their names were looked up in (None if not used)."""
+    """The designs of the trial conditions (a fin at a gait: :func:`_conditions`), and the SolutionSet
+    their names were looked up in (None if not used)."""
     designs: dict[str, FinDesign] = {}
     first_row: dict[str, int] = {}
     _one_spelling(path, records, columns["fin"].name)
-    if genes_given:
+    if len(genes_given) == len(GENE_QUANTITIES):
         for rec in records:
             genes = [rec[q] for q in GENE_QUANTITIES]
             try:
@@ -228,10 +271,12 @@ def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, 
                 raise DataFileError(path, f"{exc}; fix the fin's genes", row=rec["row"]) from None
             seen = designs.setdefault(rec["fin"], design)
             first_row.setdefault(rec["fin"], rec["row"])
-            if not np.allclose(seen.to_genes(), design.to_genes(), rtol=1e-9, atol=0):
-                raise DataFileError(path, f"fin {rec['fin']!r} has other genes than on row {first_row[rec['fin']]}; "
-                                          f"one name is one fin (rename the other fin)", row=rec["row"])
-        return designs, None
+            # the same part on every row of a fin; its gait may change (a trial at another gait)
+            if not np.allclose(seen.to_genes()[2:], design.to_genes()[2:], rtol=1e-9, atol=0):
+                raise DataFileError(path, f"fin {rec['fin']!r} has another part (length, height, modulus or "
+                                          f"damping) than on row {first_row[rec['fin']]}; one name is one printed "
+                                          f"fin (rename the other fin)", row=rec["row"])
+        return _conditions(records, designs, None), None
     if solutions is None:
         from fin_designer.solutions import load_solutions
 
@@ -255,16 +300,25 @@ def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, 
                                       f"FILE, or give the fin's genes in columns amplitude_rad, frequency_Hz, "
                                       f"length_cm, height_cm, modulus_GPa, damping_ratio",
                                 row=rec["row"], column=columns["fin"].name) from None
-    return designs, solutions
+    if genes_given:  # amplitude_rad, frequency_Hz only: the named fin's part at that gait
+        for rec in records:
+            try:
+                replace(designs[rec["fin"]], amplitude_rad=rec["amplitude"], frequency_Hz=rec["frequency"])
+            except InputError as exc:
+                raise DataFileError(path, f"{exc}; fix the trial's gait", row=rec["row"]) from None
+    else:
+        for rec in records:
+            rec.pop("amplitude", None)
+    return _conditions(records, designs, dict(designs)), solutions
 
 
 def _speeds(path, records, designs, columns) -> tuple[FinTrials, ...]:
     groups: dict[str, dict] = {}
     for rec in records:
-        g = groups.setdefault(rec["fin"], {"trials": [], "v": [], "p": [], "rows": []})
+        g = groups.setdefault(rec["cond"], {"trials": [], "v": [], "p": [], "rows": [], "fin": rec["fin"]})
         if rec["trial"] in g["trials"]:
             other = g["rows"][g["trials"].index(rec["trial"])]
-            raise DataFileError(path, f"trial {rec['trial']!r} of fin {rec['fin']!r} already given on row {other}; "
+            raise DataFileError(path, f"trial {rec['trial']!r} of fin {rec['cond']!r} already given on row {other}; "
                                       f"number each trial once", row=rec["row"],
                                 column=columns["trial"].name)
         g["trials"].append(rec["trial"])
@@ -273,7 +327,7 @@ def _speeds(path, records, designs, columns) -> tuple[FinTrials, ...]:
             g["p"].append(rec["power"])
         g["rows"].append(rec["row"])
     return tuple(FinTrials(name, designs[name], tuple(g["trials"]), np.array(g["v"]), np.array(g["p"]),
-                           tuple(g["rows"])) for name, g in groups.items())
+                           tuple(g["rows"]), g["fin"]) for name, g in groups.items())
 
 
 def window_speed(t_s, x_m, y_m, duration_s: float, window_s: float):
@@ -323,9 +377,9 @@ def window_mean(t_s, values, duration_s: float, window_s: float) -> float:
 def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tuple[FinTrials, ...]:
     tracks: dict[tuple[str, str], list[dict]] = {}
     for rec in records:
-        track = tracks.setdefault((rec["fin"], rec["trial"]), [])
+        track = tracks.setdefault((rec["cond"], rec["trial"]), [])
         if track and rec["t"] <= track[-1]["t"]:
-            raise DataFileError(path, f"time {rec['t']:g} s does not increase (previous frame of fin {rec['fin']!r} "
+            raise DataFileError(path, f"time {rec['t']:g} s does not increase (previous frame of fin {rec['cond']!r} "
                                       f"trial {rec['trial']!r} is at {track[-1]['t']:g} s on row {track[-1]['row']}); "
                                       f"list each track's frames in time order", row=rec["row"], column=t_column)
         track.append(rec)
@@ -339,7 +393,7 @@ def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tupl
         if problem:
             raise DataFileError(path, f"track of fin {fin!r} trial {trial!r} (rows {track[0]['row']}-"
                                       f"{track[-1]['row']}) {problem}", row=track[0]["row"])
-        g = groups.setdefault(fin, {"trials": [], "v": [], "p": [], "rows": []})
+        g = groups.setdefault(fin, {"trials": [], "v": [], "p": [], "rows": [], "fin": track[0]["fin"]})
         g["trials"].append(trial)
         g["v"].append(speed)
         g["rows"].append(track[0]["row"])
@@ -348,4 +402,4 @@ def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tupl
             if math.isfinite(p):
                 g["p"].append(p)
     return tuple(FinTrials(name, designs[name], tuple(g["trials"]), np.array(g["v"]), np.array(g["p"]),
-                           tuple(g["rows"])) for name, g in groups.items())
+                           tuple(g["rows"]), g["fin"]) for name, g in groups.items())

@@ -1,0 +1,617 @@
+"""Which tank trials to run next (`fin-designer plan`): the few swims and prints that pin the model.
+
+State today: a robot profile (its ``[fit]`` covariance, when it has one, is what is known), the fins
+already printed (a solutions file, and/or a trials file whose measured trials count as information
+already in hand) and candidates for new prints (a study's front.csv or a solutions file).
+
+A *trial condition* is a printed part at a gait: the fin's design gait, or a point of a grid of
+amplitudes and frequencies inside the genome's box (``amplitude_rad`` 0.08-0.50, ``frequency_Hz``
+0.5-3.0) that the servo can drive (peak shaft speed 2 pi A F at most the servo's no-load speed, and
+the simulated torque-speed envelope use at most 1). Its sensitivities are the ones ``validate --fit``
+uses (:func:`fin_designer.validate.fit.sensitivities`: d speed / d theta and d power / d theta by
+central differences of step 1e-4 in theta = ln(c / c_profile)). With the noise model of one trial
+(relative sd ``speed_sd`` on speed, ``power_sd`` on power; default 3 % and 5 %), one trial at
+condition i adds the Fisher information
+
+    F_i = a_i a_i^T + b_i b_i^T,   a_i = (d v_i / d theta) / (speed_sd v_i),
+                                   b_i = (d P_i / d theta) / (power_sd P_i)      (b_i = 0 without power)
+
+and n_i trials add n_i F_i: the information ``--fit`` inverts, (J^T J), for fin means of n_i trials.
+
+Criteria (the plan is greedy sequential design, the standard approximation to the exact optimum:
+each step adds the trial with the largest gain per swim; a condition not yet swum enters with
+:data:`MIN_REPEATS` trials, because ``--fit`` needs a fin's own scatter):
+
+- ``d-optimal``: maximise log det(I_0 + sum_i n_i F_i);
+- ``speed-variance``: minimise sum over the fins to ship s of the relative variances of their
+  predicted speed and efficiency, g^T Sigma g / y^2 with g = d y / d theta and
+  Sigma = (I_0 + sum_i n_i F_i)^-1.
+
+I_0 is today's information: the inverse of the profile's ``[fit]`` covariance (in theta units) when
+it covers the coefficients, plus that of the measured trials of ``--trials``; coefficients with
+neither get a stated default prior (sd of ln c = ``prior_sd``, default 0.5, about +-50 %), which
+only keeps the design criterion finite: it is not information ``--fit`` has, so the standard
+errors ``--fit`` is expected to give leave it out.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAMES, FinDesign, gene_index, stack_genes
+from fin_designer.errors import ExportError, InputError
+from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.validate.fit import sensitivities
+from fin_designer.validate.profile_keys import parse_names
+
+SPEED_SD = 0.03   # relative sd of one trial's speed (tank trials of small robotic fish repeat to a few %)
+POWER_SD = 0.05   # relative sd of one trial's mean power
+PRIOR_SD = 0.5    # default prior sd of ln c for a coefficient without a [fit] covariance
+MIN_REPEATS = 2   # trials a new condition enters the plan with (--fit needs each fin's own scatter)
+MIN_REDUCTION = 0.10  # a coefficient whose sd the plan reduces by less than this is called not pinned
+CRITERIA = ("d-optimal", "speed-variance")
+MAX_CANDIDATES = 24
+_A, _F = gene_index("amplitude_rad"), gene_index("frequency_Hz")
+
+
+class PlanError(InputError):
+    """A plan request that cannot be answered (one line: the problem and the fix)."""
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A printed part (``fin``) at a gait; ``new_print``: a candidate that costs a print."""
+
+    fin: str
+    design: FinDesign
+    new_print: bool
+    design_gait: bool
+    measured: int = 0          # trials of it already measured (--trials)
+    measured_power: int = 0
+    next_trial: int = 1
+
+
+@dataclass(frozen=True)
+class PlannedTrial:
+    fin: str
+    trial: int
+    amplitude_rad: float
+    frequency_Hz: float
+    design_gait: bool
+    new_print: bool
+    genes: tuple[float, ...] = ()   # SI genes of the part at this gait (what the model swims)
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__) | {"genes": list(self.genes)}
+
+
+@dataclass(frozen=True)
+class CoefficientPlan:
+    name: str
+    value: float
+    se_today: float          # today's sd (the [fit] covariance / --trials; else the default prior, see ``today``)
+    today: str               # "fit", "trials", "fit+trials" or "default prior"
+    se_after: float          # with the plan's trials: what --fit of all trials (today's and the plan's) gives
+    se_plan_only: float      # --fit of the plan's trials alone (inf: they alone do not determine it)
+    reduction: float         # 1 - se_after / se_today (se_after with the prior where --fit alone cannot)
+    pinned: bool
+    reason: str
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Plan:
+    trials: tuple[PlannedTrial, ...]
+    coefficients: tuple[CoefficientPlan, ...]
+    prints: tuple[str, ...]
+    export_commands: tuple[str, ...]
+    criterion: str
+    criterion_today: float
+    criterion_after: float
+    speed_sd: float
+    power_sd: float
+    with_power: bool
+    prior: str
+    conditions: int
+    gaits: int
+    swims_simulated: int
+    ship: tuple[str, ...]
+    ship_rel_sd: dict = field(default_factory=dict)   # name -> (speed today, after, efficiency today, after)
+    columns: str = "gait"    # "gait" (fin, amplitude, frequency) or "genes" (all six genes)
+    solutions_path: Path | None = None   # where the trials' fin names are looked up ("gait" columns)
+    robot_name: str = ""
+    command: str = ""
+    text: str = ""
+    written: Path | None = None
+    notes: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict:
+        return {
+            "criterion": self.criterion, "criterion_today": self.criterion_today,
+            "criterion_after": self.criterion_after, "noise": {"speed_sd": self.speed_sd, "power_sd": self.power_sd,
+                                                               "with_power": self.with_power},
+            "prior": self.prior, "conditions": self.conditions, "gaits": self.gaits,
+            "swims_simulated": self.swims_simulated, "prints": list(self.prints),
+            "export_commands": list(self.export_commands), "ship": list(self.ship),
+            "ship_rel_sd": {k: list(v) for k, v in self.ship_rel_sd.items()},
+            "coefficients": [c.as_dict() for c in self.coefficients],
+            "trials": [t.as_dict() for t in self.trials], "columns": self.columns,
+            "written": None if self.written is None else str(self.written), "notes": list(self.notes),
+        }
+
+
+# ---------------------------------------------------------------------------------------------- inputs
+
+def gait_grid(robot: RobotProfile, spec: str = "4x4") -> list[tuple[float, float]]:
+    """(amplitude_rad, frequency_Hz) points of an ``NAxNF`` grid over the genome's box whose peak shaft
+    speed 2 pi A F is within the servo's no-load speed; rounded to 1 mrad and 0.01 Hz."""
+    try:
+        na, nf = (int(x) for x in spec.lower().split("x"))
+    except ValueError:
+        raise PlanError(f"--gaits {spec!r}: give NAxNF, e.g. 4x4 (amplitudes x frequencies)") from None
+    if na < 1 or nf < 1 or na * nf > 400:
+        raise PlanError(f"--gaits {spec!r}: give 1-400 gaits, e.g. 4x4")
+    amps = np.linspace(GENE_LOWER[_A], GENE_UPPER[_A], na) if na > 1 else np.array([GENE_LOWER[_A]])
+    freqs = np.linspace(GENE_LOWER[_F], GENE_UPPER[_F], nf) if nf > 1 else np.array([GENE_LOWER[_F]])
+    return [(round(float(a), 3), round(float(f), 2)) for a in amps for f in freqs
+            if 2 * math.pi * a * f <= robot.servo_no_load_speed_rad_s]
+
+
+def _candidates(path) -> tuple[list, object]:
+    """(NamedSolution list, the SolutionSet they came from or None) from a front.csv or a solutions file."""
+    from fin_designer.solutions import NamedSolution, load_solutions
+
+    path = Path(path)
+    if path.suffix.lower() == ".csv":
+        from fin_designer.report.data import read_front_csv  # the one front.csv reader
+
+        cols, names = read_front_csv(path)
+        n = len(cols["speed_m_s"])
+        if any(c.startswith("modulus_2") for c in names):
+            raise PlanError(f"--candidates {path}: a graded front; name candidates with `fin-designer select` into a "
+                            f"solutions file and pass that (a plan's trials file gives a front fin by its six genes)")
+        out = []
+        for i in range(n):
+            design = FinDesign(**{g: float(cols[g][i]) for g in GENE_NAMES})
+            part = {"core_layers": int(cols["core_layers"][i])} if "core_layers" in cols else {}
+            rid = int(cols["id"][i]) if "id" in cols else i + 1
+            out.append(NamedSolution(f"F{rid}", design, {"speed_m_s": float(cols["speed_m_s"][i])}, part=part))
+        return out, None
+    sols = load_solutions(path)
+    return list(sols.solutions), sols
+
+
+def _spread(cands: list, k: int) -> list:
+    """At most ``k`` candidates spread evenly along the front by predicted speed."""
+    if len(cands) <= k:
+        return cands
+    order = sorted(range(len(cands)), key=lambda i: cands[i].predicted.get("speed_m_s", 0.0))
+    pick = np.unique(np.round(np.linspace(0, len(cands) - 1, k)).astype(int))
+    return [cands[order[i]] for i in pick]
+
+
+def _theta_cov_of_fit(robot: RobotProfile, names: list[str], values: np.ndarray):
+    """(information in theta units (k, k), which names it covers) from the profile's [fit] covariance."""
+    k = len(names)
+    info = np.zeros((k, k))
+    have = [n for n in names if n in robot.fit_coefficients]
+    if not have:
+        return info, []
+    idx = [robot.fit_coefficients.index(n) for n in have]
+    cov = np.array(robot.fit_covariance, dtype=float)[np.ix_(idx, idx)]
+    mine = [names.index(n) for n in have]
+    c = values[mine]
+    cov_t = cov / np.outer(c, c)
+    try:
+        np.linalg.cholesky(cov_t)
+        ok = np.min(np.linalg.eigvalsh(cov_t)) > 1e-12 * np.max(np.diag(cov_t))
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        raise PlanError(f"the robot profile's [fit] covariance of {', '.join(have)} is not positive definite "
+                        f"(an eigenvalue <= 0: a coefficient with no uncertainty, or two known only as a combination); "
+                        f"refit with `fin-designer validate --fit`, or remove the [fit] table to plan from the default prior")
+    info[np.ix_(mine, mine)] = np.linalg.inv(cov_t)
+    return info, have
+
+
+# ---------------------------------------------------------------------------------------------- design
+
+def _fisher(sens, speed_sd: float, power_sd: float, with_power: bool) -> np.ndarray:
+    """(n, k, k) information of one trial at each condition."""
+    a = sens.d_speed / (speed_sd * sens.speed_m_s[:, None])
+    F = a[:, :, None] * a[:, None, :]
+    if with_power:
+        b = sens.d_power / (power_sd * sens.power_W[:, None])
+        F = F + b[:, :, None] * b[:, None, :]
+    return F
+
+
+def _inv(M: np.ndarray) -> np.ndarray:
+    return np.linalg.inv(M)
+
+
+def _criterion(kind: str, M: np.ndarray, G: np.ndarray | None) -> np.ndarray:
+    """Criterion value of information matrices ``M`` (..., k, k), larger is better."""
+    if kind == "d-optimal":
+        sign, logdet = np.linalg.slogdet(M)
+        return np.where(sign > 0, logdet, -np.inf)
+    S = _inv(M)
+    return -np.einsum("sk,...kl,sl->...", G, S, G)
+
+
+def greedy(F: np.ndarray, I0: np.ndarray, swims: int, *, criterion: str = "d-optimal", G=None,
+           new_print: np.ndarray | None = None, part: np.ndarray | None = None, prints: int = 0,
+           measured: np.ndarray | None = None, min_repeats: int = MIN_REPEATS) -> np.ndarray:
+    """Trials per condition (n,) for ``swims`` swims: greedy sequential design on the criterion.
+
+    F : (n, k, k) one trial's information per condition; I0 : today's (k, k) information (with the
+    design prior); ``part`` : the printed-part index of each condition, ``new_print`` whether that part
+    costs a print; at most ``prints`` new parts are used. ``measured`` : trials each condition already
+    has (then it needs no repeats to enter)."""
+    n = len(F)
+    counts = np.zeros(n, dtype=int)
+    measured = np.zeros(n, dtype=int) if measured is None else np.asarray(measured)
+    new_print = np.zeros(n, dtype=bool) if new_print is None else np.asarray(new_print, dtype=bool)
+    part = np.arange(n) if part is None else np.asarray(part)
+    printed: set[int] = set()
+    M = I0.copy()
+    current = float(_criterion(criterion, M[None], G)[0])
+    left = swims
+    while left > 0:
+        entered = (counts > 0) | (measured > 0)
+        m = np.where(entered, 1, min(min_repeats, left))
+        allowed = ~new_print | np.isin(part, list(printed)) | (len(printed) < prints)
+        if not allowed.any():
+            break
+        value = _criterion(criterion, M[None] + m[:, None, None] * F, G)
+        gain = np.where(allowed, (value - current) / m, -np.inf)
+        best = int(np.argmax(gain))
+        if not np.isfinite(gain[best]):
+            break
+        counts[best] += m[best]
+        left -= m[best]
+        M = M + m[best] * F[best]
+        current = float(value[best])
+        if new_print[best]:
+            printed.add(int(part[best]))
+    return counts
+
+
+# ---------------------------------------------------------------------------------------------- the command
+
+def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates=None, prints: int = 0,
+                swims: int = 12, gaits: str = "4x4", criterion: str = "d-optimal", ship: str | None = None,
+                speed_sd: float = SPEED_SD, power_sd: float = POWER_SD, prior_sd: float = PRIOR_SD,
+                with_power: bool = True, max_candidates: int = MAX_CANDIDATES, out=None, force: bool = False,
+                command: str = "") -> Plan:
+    """Plan the next trials (module doc); write the trials CSV to ``out`` (atomically, last) if given."""
+    from fin_designer import paths
+
+    if criterion not in CRITERIA:
+        raise PlanError(f"--criterion {criterion!r}: choose {' or '.join(CRITERIA)}")
+    if swims is None or swims < 1:
+        raise PlanError(f"--swims {swims}: a budget of 0 swims plans nothing; give --swims N >= 1 (trials in all)")
+    if prints is None or prints < 0:
+        raise PlanError(f"--prints {prints}: give the number of new fins you can print (>= 0)")
+    if not (speed_sd > 0 and power_sd > 0 and prior_sd > 0):
+        raise PlanError("--speed-sd, --power-sd and --prior-sd must be positive (relative standard deviations)")
+    if solutions is None and trials is None and candidates is None:
+        raise PlanError("no fins to plan with: give the printed fins (--solutions FILE and/or --trials FILE) "
+                        "and/or candidates for new prints (--candidates front.csv or a solutions file)")
+    if out is not None and not str(out).lower().endswith(".csv"):
+        raise PlanError(f"--out {out}: the plan is a trials CSV; name it *.csv")
+    base_path = Path(robot) if isinstance(robot, (str, Path)) else None
+    outputs = None
+    if out is not None:
+        from fin_designer.ownership import TRIALS_PLAN, Outputs
+
+        outputs = Outputs((solutions, trials, candidates, base_path or paths.default_robot_path()), force)
+        outputs.file(out, TRIALS_PLAN)
+    profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
+    coefs = parse_names(profile, fit)
+    names = [n for n, _ in coefs]
+    fields_ = [f for _, f in coefs]
+    values = np.array([getattr(profile, f) for f in fields_], dtype=float)
+    zero = [n for n, v in zip(names, values) if not v > 0]
+    if zero:
+        raise PlanError(f"{', '.join(zero)} is 0 in the robot profile; the fit scales it, so give it a positive value")
+
+    # printed fins: the solutions file's, and the parts of the trials file
+    from fin_designer.optimize.printed import printed_design
+    from fin_designer.solutions import load_solutions
+
+    sols = load_solutions(solutions) if solutions is not None else None
+    parts: list[tuple[str, FinDesign, bool]] = []   # (name, part at its design gait, new print)
+    if sols is not None:
+        parts += [(s.name, printed_design(s), False) for s in sols.solutions]
+    measured_conds = []
+    tr = None
+    if trials is not None:
+        from fin_designer.validate.trials import read_trials
+
+        tr = read_trials(trials, sols)
+        known = {p[0] for p in parts}
+        for f in tr.fins:
+            fin = f.fin or f.name
+            if fin not in known:
+                parts.append((fin, f.design, False))
+                known.add(fin)
+            measured_conds.append((fin, f.design, f.n, int(f.power_W.size), _next_trial(f.trials)))
+    cand_sols, cand_set = ([], None)
+    if candidates is not None:
+        cand_sols, cand_set = _candidates(candidates)
+        if not cand_sols:
+            raise PlanError(f"--candidates {candidates}: no candidate fins in it; pass a study's front.csv or a "
+                            f"solutions file with named fins")
+        taken = {p[0].casefold() for p in parts}
+        cand_sols = _spread([s for s in cand_sols if s.name.casefold() not in taken], max_candidates)
+        parts += [(s.name, printed_design(s), True) for s in cand_sols]
+    if prints > 0 and not cand_sols:
+        raise PlanError(f"--prints {prints}: no candidates for new prints; pass --candidates FILE (a study's "
+                        f"front.csv or a solutions file), or --prints 0 to swim the printed fins only")
+    if not any(not p[2] for p in parts) and prints == 0:
+        raise PlanError("--prints 0 and no printed fins: nothing can be swum; allow new prints (--prints K) or "
+                        "name the printed fins (--solutions FILE / --trials FILE)")
+    if not parts:
+        raise PlanError("no fins to plan with: the solutions and trials files name none; give --candidates FILE")
+
+    # conditions: every part at its design gait and at every grid gait
+    grid = gait_grid(profile, gaits)
+    conds: list[Condition] = []
+    part_idx: list[int] = []
+    for k, (name, d, new) in enumerate(parts):
+        seen = []
+        for a, f, own in [(d.amplitude_rad, d.frequency_Hz, True)] + [(a, f, False) for a, f in grid]:
+            if any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
+                continue
+            seen.append((a, f))
+            conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, own))
+            part_idx.append(k)
+    # measured trials (--trials) are conditions too, with their counts
+    for fin, d, n, n_p, nxt in measured_conds:
+        hit = [i for i, c in enumerate(conds) if c.fin == fin
+               and np.allclose(c.design.to_genes(), d.to_genes(), rtol=1e-9, atol=0)]
+        if hit:
+            conds[hit[0]] = replace(conds[hit[0]], measured=n, measured_power=n_p, next_trial=nxt)
+        else:
+            k = [p[0] for p in parts].index(fin)
+            conds.append(Condition(fin, d, False, False, n, n_p, nxt))
+            part_idx.append(k)
+    from fin_designer.simulate import SwimSettings, swim_batch
+
+    settings = SwimSettings() if tr is None else SwimSettings(duration_s=tr.duration_s, window_s=tr.window_s)
+    genes = stack_genes([c.design for c in conds])
+    sens = sensitivities(genes, profile, fields_, settings)
+    env = sens.servo_envelope_use
+    usable = sens.ok & (sens.speed_m_s > 0) & (sens.power_W > 0) & ~(env > 1.0)
+    F = _fisher(sens, speed_sd, power_sd, with_power)
+    F[~usable] = 0.0
+    measured = np.array([c.measured for c in conds])
+    measured_p = np.array([c.measured_power for c in conds])
+    a = np.where(usable[:, None], sens.d_speed / (speed_sd * sens.speed_m_s[:, None]), 0.0)
+    b = np.where(usable[:, None], sens.d_power / (power_sd * sens.power_W[:, None]), 0.0)
+    I_trials = np.einsum("i,ik,il->kl", measured, a, a) + np.einsum("i,ik,il->kl", measured_p, b, b)
+    lost = [conds[i].fin for i in np.flatnonzero(~usable & (measured > 0))]
+    I_fit, covered = _theta_cov_of_fit(profile, names, values)
+    I_data = I_fit + I_trials
+    uncovered = [j for j, n in enumerate(names) if n not in covered]
+    I_prior = np.zeros_like(I_data)
+    for j in uncovered:
+        I_prior[j, j] = 1.0 / prior_sd ** 2
+    I0 = I_data + I_prior
+    today = ("fit" if covered else "") + ("+trials" if tr is not None and covered else "trials" if tr is not None else "")
+    prior = _prior_text(names, covered, uncovered, tr is not None, prior_sd)
+
+    # ship fins (speed-variance)
+    G, ship_names, ship_rows = None, (), []
+    if criterion == "speed-variance" or ship:
+        if not ship:
+            raise PlanError("--criterion speed-variance needs the fins you mean to ship: --ship NAME[,NAME...]")
+        ship_names = tuple(s.strip() for s in ship.split(",") if s.strip())
+        for s in ship_names:
+            hit = [i for i, c in enumerate(conds) if c.fin.casefold() == s.casefold() and c.design_gait]
+            if not hit:
+                raise PlanError(f"--ship {s}: not a printed fin or candidate of this plan (known: "
+                                f"{', '.join(p[0] for p in parts)})")
+            if not usable[hit[0]]:
+                raise PlanError(f"--ship {s}: the model cannot swim it at its design gait on this profile; ship another")
+            ship_rows.append(hit[0])
+        rows = np.array(ship_rows)
+        gv = sens.d_speed[rows] / sens.speed_m_s[rows, None]
+        ge = sens.d_efficiency[rows] / sens.efficiency[rows, None]
+        G = np.concatenate([gv, ge])
+    crit_G = G if criterion == "speed-variance" else None
+    counts = greedy(F, I0, swims, criterion=criterion, G=crit_G,
+                    new_print=np.array([c.new_print for c in conds]), part=np.array(part_idx), prints=prints,
+                    measured=measured)
+    I_new = np.einsum("i,ikl->kl", counts, F)
+    crit_today = float(_criterion(criterion, I0[None], crit_G)[0])
+    crit_after = float(_criterion(criterion, (I0 + I_new)[None], crit_G)[0])
+
+    coefficients = _coefficient_plans(names, values, I_data, I_prior, I_new, F[usable], today, prior_sd)
+    ship_rel = {}
+    if G is not None:
+        S0, S1 = _inv(I0), _inv(I0 + I_new)
+        ns = len(ship_rows)
+        for j, s in enumerate(ship_names):
+            gv, ge = G[j], G[ns + j]
+            ship_rel[s] = (math.sqrt(gv @ S0 @ gv), math.sqrt(gv @ S1 @ gv), math.sqrt(ge @ S0 @ ge),
+                           math.sqrt(ge @ S1 @ ge))
+
+    planned = []
+    for i in np.flatnonzero(counts):
+        c = conds[i]
+        for t in range(counts[i]):
+            planned.append(PlannedTrial(c.fin, c.next_trial + t, c.design.amplitude_rad, c.design.frequency_Hz,
+                                        c.design_gait, c.new_print, tuple(c.design.to_genes().tolist())))
+    planned.sort(key=lambda t: ([p[0] for p in parts].index(t.fin), not t.design_gait, t.amplitude_rad,
+                                t.frequency_Hz, t.trial))
+    new_prints = tuple(dict.fromkeys(t.fin for t in planned if t.new_print))
+    design_of = {p[0]: p[1] for p in parts}
+    columns = "gait"
+    lookup = cand_set if candidates is not None and cand_set is not None and sols is None else sols
+    if any(not _named_in(t.fin, lookup) for t in planned) or (cand_sols and cand_set is None) \
+            or (sols is not None and cand_set is not None and Path(candidates).resolve() != Path(solutions).resolve()):
+        columns = "genes"
+        graded = [f for f in dict.fromkeys(t.fin for t in planned) if design_of[f].graded]
+        if graded:
+            raise PlanError(f"{', '.join(graded)} is graded and its name is not in one solutions file with the other "
+                            f"fins; put the printed fins and candidates in one solutions file (`fin-designer select`)")
+    exports = tuple(_export_command(f, design_of[f], lookup if columns == "gait" else None,
+                                    candidates if cand_set is not None else None) for f in new_prints)
+    notes = []
+    if lost:
+        notes.append(f"measured trials of {', '.join(dict.fromkeys(lost))} add no information: the model cannot swim "
+                     f"them on this profile (or their slope crosses a fold cliff)")
+    n_off = int((~usable).sum())
+    if n_off:
+        notes.append(f"{n_off} of {len(conds)} trial conditions left out: the model cannot swim them, their slope "
+                     f"crosses a fold cliff, or the servo's torque-speed envelope is exceeded")
+    plan = Plan(tuple(planned), coefficients, new_prints, exports, criterion, crit_today, crit_after, speed_sd,
+                power_sd, with_power, prior, len(conds), len(grid), sens.n_swims, ship_names, ship_rel, columns,
+                solutions_path=None if columns != "gait" or lookup is None else lookup.path, robot_name=profile.name,
+                command=command, notes=tuple(notes))
+    text = plan_csv(plan)
+    plan = replace(plan, text=text)
+    if out is not None:
+        from fin_designer.fileio import atomic_write_text
+
+        try:
+            written = atomic_write_text(out, text)
+        except ExportError:
+            raise
+        except OSError as exc:
+            raise ExportError(f"cannot write {exc.filename}: {exc.strerror}; choose a writable location") from None
+        plan = replace(plan, written=written)
+    return plan
+
+
+def _next_trial(labels) -> int:
+    nums = [int(t) for t in labels if str(t).isdigit()]
+    return (max(nums) if nums else len(labels)) + 1
+
+
+def _named_in(fin: str, sols) -> bool:
+    return sols is not None and fin in sols.names()
+
+
+def _prior_text(names, covered, uncovered, have_trials, prior_sd) -> str:
+    parts = []
+    if covered:
+        parts.append(f"the profile's [fit] covariance for {', '.join(covered)}")
+    if have_trials:
+        parts.append("the measured trials of --trials (their information from the noise model)")
+    if uncovered:
+        parts.append(f"a default prior sd of ln c = {prior_sd:g} (about +-{(math.exp(prior_sd) - 1) * 100:.0f} %) for "
+                     f"{', '.join(names[j] for j in uncovered)} (no [fit] covariance; it only keeps the criterion "
+                     f"finite, --fit does not have it)")
+    return "; ".join(parts)
+
+
+def _se(M: np.ndarray) -> np.ndarray:
+    """sqrt(diag(M^-1)), inf where M is singular along that coefficient."""
+    k = len(M)
+    w, V = np.linalg.eigh(M)
+    tol = 1e-10 * max(float(np.max(np.abs(w))), 1e-300)
+    out = np.empty(k)
+    for j in range(k):
+        bad = (w <= tol) & (np.abs(V[j]) > 1e-6)
+        out[j] = math.inf if bad.any() else math.sqrt(float(np.sum(V[j] ** 2 / np.where(w > tol, w, 1.0))))
+    return out
+
+
+def _coefficient_plans(names, values, I_data, I_prior, I_new, F_offer, today, prior_sd):
+    se_today_data = _se(I_data)
+    se_after = _se(I_data + I_new)
+    se_plan_only = _se(I_new)
+    se_prior_after = _se(I_data + I_prior + I_new)
+    se_prior_today = _se(I_data + I_prior)
+    S = np.linalg.inv(I_data + I_prior + I_new)
+    corr = S / np.sqrt(np.outer(np.diag(S), np.diag(S)))
+    reach = np.sqrt(np.max(F_offer[:, range(len(names)), range(len(names))], axis=0)) if len(F_offer) else \
+        np.zeros(len(names))
+    out = []
+    for j, (n, v) in enumerate(zip(names, values)):
+        st = se_today_data[j] if math.isfinite(se_today_data[j]) else se_prior_today[j]
+        src = today if math.isfinite(se_today_data[j]) and today else "default prior"
+        after = se_after[j] if math.isfinite(se_after[j]) else se_prior_after[j]
+        red = 1.0 - after / st
+        reason = ""
+        pinned = math.isfinite(se_after[j]) and red > MIN_REDUCTION
+        if not reach[j] > 1e-9:
+            pinned = False
+            reason = ("it does not change the simulated speed or power of any fin or gait on offer (its column of the "
+                      "Jacobian is 0): no trial can measure it")
+        elif not math.isfinite(se_after[j]):
+            other = _partner(corr, j, names)
+            reason = ("the planned trials cannot separate it" + (f" from {other}" if other else "")
+                      + " (information singular along it); allow more prints or gaits, or fit fewer coefficients")
+        elif not red > MIN_REDUCTION:
+            other = _partner(corr, j, names)
+            reason = (f"the best affordable plan reduces its sd by only {red * 100:.0f} % (< {MIN_REDUCTION:.0%})"
+                      + (f": it acts on every trial on offer almost like {other}" if other else
+                         f": one trial moves speed or power by at most {reach[j] * SPEED_SD * 0.1 * 100:.2g} % per "
+                         f"10 % change of it, small against the trial noise"))
+        out.append(CoefficientPlan(n, float(v), float(v * st), src, float(v * after),
+                                   float(v * se_plan_only[j]), float(red), bool(pinned), reason))
+    return tuple(out)
+
+
+def _partner(corr, j, names) -> str:
+    c = np.abs(corr[j].copy())
+    c[j] = 0
+    k = int(np.argmax(c)) if len(c) > 1 else -1
+    return f"{names[k]} (posterior correlation {corr[j, k]:+.2f})" if k >= 0 and c[k] > 0.9 else ""
+
+
+def _export_command(fin: str, design: FinDesign, sols, candidates) -> str:
+    if sols is not None and fin in sols.names():
+        return f"fin-designer export --solution {fin} --solutions {sols.path}"
+    flags = {"amplitude_rad": "amplitude", "frequency_Hz": "frequency", "length_m": "length", "height_m": "height",
+             "modulus_Pa": "modulus", "damping_ratio": "damping"}
+    parts = [f"--{flags[g]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES]
+    return f"fin-designer export --name {fin} " + " ".join(parts)
+
+
+def plan_csv(plan: Plan, measured=None, comments=()) -> str:
+    """The trials file to fill in, in the trials file's own columns, with empty speed_cm_s and power_W;
+    ``measured``: (speed_m_s, power_W) per planned trial to fill them (synthetic trials), ``comments``
+    extra comment lines (e.g. the word SYNTHETIC)."""
+    sols = f" --solutions {plan.solutions_path}" if plan.solutions_path is not None else ""
+    lines = [f"# {c}" for c in comments] + [
+        f"# fin-designer plan: {plan.command or 'fin-designer plan'}",
+        f"# date_utc {_dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()}; robot {plan.robot_name}; "
+        f"criterion {plan.criterion}; noise per trial: speed sd {plan.speed_sd:.0%}, power sd {plan.power_sd:.0%}",
+        f"# today's information: {plan.prior}",
+        "# expected standard errors (validate --fit of today's trials and these): "
+        + "; ".join(f"{c.name} {c.value:.4g} +- {c.se_today:.2g} -> +- {c.se_after:.2g}" for c in plan.coefficients),
+        "# Fill in speed_cm_s (and power_W: the model's servo shaft power, docs/model.md) for every row, then run",
+        f"# fin-designer validate THIS.csv{sols} --fit {','.join(c.name for c in plan.coefficients)}",
+    ]
+    if plan.prints:
+        lines.append(f"# new prints: {', '.join(plan.prints)} (export commands in the plan's output)")
+    head = "fin,trial,amplitude_rad,frequency_Hz"
+    if plan.columns != "gait":
+        head += ",length_cm,height_cm,modulus_GPa,damping_ratio"
+    lines.append(head + ",speed_cm_s,power_W")
+    for k, t in enumerate(plan.trials):
+        g = dict(zip(GENE_NAMES, t.genes))
+        row = f"{t.fin},{t.trial},{t.amplitude_rad!r},{t.frequency_Hz!r}"
+        if plan.columns != "gait":
+            row += (f",{g['length_m'] * 100!r},{g['height_m'] * 100!r},{g['modulus_Pa'] * 1e-9!r},"
+                    f"{g['damping_ratio']!r}")
+        if measured is None:
+            row += ",,"
+        else:
+            v, p = measured[k]
+            row += f",{v * 100:.4f}," + (f"{p:.5e}" if p is not None and math.isfinite(p) else "")
+        lines.append(row)
+    return "\n".join(lines) + "\n"
