@@ -125,6 +125,8 @@ class Plan:
     ship: tuple[str, ...]
     ship_rel_sd: dict = field(default_factory=dict)   # name -> (speed today, after, efficiency today, after)
     columns: str = "gait"    # "gait" (fin, amplitude, frequency) or "genes" (all six genes)
+    synthetic: bool = False  # the carried trials come from a SYNTHETIC file
+    carried: tuple = ()   # today's measured trials copied into the file: (PlannedTrial, speed_m_s, power_W | None)
     solutions_path: Path | None = None   # where the trials' fin names are looked up ("gait" columns)
     robot_name: str = ""
     command: str = ""
@@ -333,6 +335,8 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if sols is not None:
         parts += [(s.name, printed_design(s), False) for s in sols.solutions]
     measured_conds = []
+    carried: list = []   # today's measured trials, copied into the plan's file: (trial, speed, power)
+    uncopied: list = []
     tr = None
     if trials is not None:
         from fin_designer.validate.trials import read_trials
@@ -345,6 +349,13 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
                 parts.append((fin, f.design, False))
                 known.add(fin)
             measured_conds.append((fin, f.design, f.n, int(f.power_W.size), _next_trial(f.trials)))
+            if f.power_W.size in (0, f.n):  # each trial's power is known (or none is): the rows can be copied
+                for k, label in enumerate(f.trials):
+                    carried.append((PlannedTrial(fin, label, f.design.amplitude_rad, f.design.frequency_Hz, False,
+                                                 False, tuple(f.design.to_genes().tolist())),
+                                    float(f.speeds_m_s[k]), float(f.power_W[k]) if f.power_W.size else None))
+            else:
+                uncopied.append(f.name)
     cand_sols, cand_set = ([], None)
     if candidates is not None:
         cand_sols, cand_set = _candidates(candidates)
@@ -471,6 +482,12 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if lost:
         notes.append(f"measured trials of {', '.join(dict.fromkeys(lost))} add no information: the model cannot swim "
                      f"them on this profile (or their slope crosses a fold cliff)")
+    if uncopied:
+        notes.append(f"today's trials are not copied into the plan's file ({', '.join(uncopied)} has powers for some "
+                     f"trials only): put the plan's rows and today's in one file to fit them together")
+    elif carried:
+        notes.append(f"the plan's file starts with today's {len(carried)} measured trials of --trials: fill in the new "
+                     f"rows and `validate` fits them all together")
     n_off = int((~usable).sum())
     if n_off:
         notes.append(f"{n_off} of {len(conds)} trial conditions left out: the model cannot swim them, their slope "
@@ -478,6 +495,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     plan = Plan(tuple(planned), coefficients, new_prints, exports, criterion, crit_today, crit_after, speed_sd,
                 power_sd, with_power, prior, len(conds), len(grid), sens.n_swims, ship_names, ship_rel, columns,
                 solutions_path=None if columns != "gait" or lookup is None else lookup.path, robot_name=profile.name,
+                carried=() if uncopied else tuple(carried), synthetic=bool(tr is not None and tr.synthetic and carried),
                 command=command, notes=tuple(notes))
     text = plan_csv(plan)
     plan = replace(plan, text=text)
@@ -586,6 +604,8 @@ def plan_csv(plan: Plan, measured=None, comments=()) -> str:
     ``measured``: (speed_m_s, power_W) per planned trial to fill them (synthetic trials), ``comments``
     extra comment lines (e.g. the word SYNTHETIC)."""
     sols = f" --solutions {plan.solutions_path}" if plan.solutions_path is not None else ""
+    if plan.synthetic and not comments:
+        comments = ("SYNTHETIC: today's trials below are copied from a SYNTHETIC trials file",)
     lines = [f"# {c}" for c in comments] + [
         f"# fin-designer plan: {plan.command or 'fin-designer plan'}",
         f"# date_utc {_dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()}; robot {plan.robot_name}; "
@@ -602,16 +622,17 @@ def plan_csv(plan: Plan, measured=None, comments=()) -> str:
     if plan.columns != "gait":
         head += ",length_cm,height_cm,modulus_GPa,damping_ratio"
     lines.append(head + ",speed_cm_s,power_W")
-    for k, t in enumerate(plan.trials):
+    rows = [(t, v, p) for t, v, p in plan.carried] + [
+        (t, *(measured[k] if measured is not None else (None, None))) for k, t in enumerate(plan.trials)]
+    for t, v, p in rows:
         g = dict(zip(GENE_NAMES, t.genes))
         row = f"{t.fin},{t.trial},{t.amplitude_rad!r},{t.frequency_Hz!r}"
         if plan.columns != "gait":
             row += (f",{g['length_m'] * 100!r},{g['height_m'] * 100!r},{g['modulus_Pa'] * 1e-9!r},"
                     f"{g['damping_ratio']!r}")
-        if measured is None:
+        if v is None:
             row += ",,"
         else:
-            v, p = measured[k]
-            row += f",{v * 100:.4f}," + (f"{p:.5e}" if p is not None and math.isfinite(p) else "")
+            row += f",{v * 100:.6g}," + (f"{p:.6e}" if p is not None and math.isfinite(p) else "")
         lines.append(row)
     return "\n".join(lines) + "\n"
