@@ -251,13 +251,16 @@ def _criterion(kind: str, M: np.ndarray, G: np.ndarray | None) -> np.ndarray:
 
 def greedy(F: np.ndarray, I0: np.ndarray, swims: int, *, criterion: str = "d-optimal", G=None,
            new_print: np.ndarray | None = None, part: np.ndarray | None = None, prints: int = 0,
-           measured: np.ndarray | None = None, min_repeats: int = MIN_REPEATS) -> np.ndarray:
+           measured: np.ndarray | None = None, min_repeats: int = MIN_REPEATS,
+           min_conditions: int = 0) -> np.ndarray:
     """Trials per condition (n,) for ``swims`` swims: greedy sequential design on the criterion.
 
     F : (n, k, k) one trial's information per condition; I0 : today's (k, k) information (with the
     design prior); ``part`` : the printed-part index of each condition, ``new_print`` whether that part
     costs a print; at most ``prints`` new parts are used. ``measured`` : trials each condition already
-    has (then it needs no repeats to enter)."""
+    has (then it needs no repeats to enter). ``min_conditions`` : distinct conditions the trials must
+    reach (``--fit`` refuses more coefficients than distinct fins): once the swims left only just open
+    the missing ones, only new conditions are offered."""
     n = len(F)
     counts = np.zeros(n, dtype=int)
     measured = np.zeros(n, dtype=int) if measured is None else np.asarray(measured)
@@ -271,6 +274,9 @@ def greedy(F: np.ndarray, I0: np.ndarray, swims: int, *, criterion: str = "d-opt
         entered = (counts > 0) | (measured > 0)
         m = np.where(entered, 1, min(min_repeats, left))
         allowed = ~new_print | np.isin(part, list(printed)) | (len(printed) < prints)
+        need = min_conditions - int(entered.sum())
+        if need > 0 and left <= need * min_repeats:
+            allowed &= ~entered
         if not allowed.any():
             break
         value = _criterion(criterion, M[None] + m[:, None, None] * F, G)
@@ -442,7 +448,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     crit_G = G if criterion == "speed-variance" else None
     counts = greedy(F, I0, swims, criterion=criterion, G=crit_G,
                     new_print=np.array([c.new_print for c in conds]), part=np.array(part_idx), prints=prints,
-                    measured=measured)
+                    measured=measured, min_conditions=len(names))
     I_new = np.einsum("i,ikl->kl", counts, F)
     crit_today = float(_criterion(criterion, I0[None], crit_G)[0])
     crit_after = float(_criterion(criterion, (I0 + I_new)[None], crit_G)[0])

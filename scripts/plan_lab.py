@@ -1,0 +1,311 @@
+"""A simulated lab: does `fin-designer plan` pin the model faster than printing the named fins?
+
+A hidden "true" robot (the shipped profile with body.drag_coefficient and fin.crossflow_drag_coefficient
+changed, --truth) swims every trial; each trial's speed and power carry independent log-normal
+trial-to-trial factors (speed sd 3 %, power sd 5 %). Rounds of
+
+    choose trials -> swim (the truth, with noise) -> fit (validate --fit on every trial so far, from
+    the shipped profile) -> optimise (a small study on the fitted profile) -> name fins (select)
+
+for strategies at equal prints and swims per round:
+
+    paper    print the named fins, swim each at its design gait (swims / prints trials each)
+    random   print --prints fins drawn from the current front, swim random printed fins at random
+             servo-range gaits (2 trials per drawn condition)
+    plan     `plan` (D-optimal) over the printed fins and the current front, --prints, --swims
+    plan/2   `plan` with half the swims
+
+After each round: the coefficients' standard errors and their error against the truth; the fitted
+model's rms relative speed error on held-out fins (random printable genomes, noise-free truth); the
+true speed of the re-optimised Fin1 against the fastest feasible fin of a study of the same size on
+the true robot (regret %; negative: the small reference study found less), and whether Fin1 keeps
+the power limit on the truth.
+
+    python scripts/plan_lab.py --out lab/ [--rounds 2 --prints 4 --swims 16 --population 40 --generations 20]
+
+Writes lab/plan_lab.json, lab/plan_lab.md (the table) and lab/plan_lab.png. SYNTHETIC: no tank.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+FIT = "body.drag_coefficient,fin.crossflow_drag_coefficient"
+HEAD = "fin,trial,amplitude_rad,frequency_Hz,length_cm,height_cm,modulus_GPa,damping_ratio,speed_cm_s,power_W"
+
+
+def trials_csv(rows) -> str:
+    """rows: (fin, trial, genes SI, speed m/s, power W) -> a trials file (six-gene columns)."""
+    out = ["# SYNTHETIC trials of scripts/plan_lab.py (the hidden true robot, with noise)", HEAD]
+    for fin, trial, g, v, p in rows:
+        g = [float(x) for x in g]
+        out.append(f"{fin},{trial},{g[0]!r},{g[1]!r},{g[2] * 100!r},{g[3] * 100!r},{g[4] * 1e-9!r},{g[5]!r},"
+                   f"{v * 100:.6g},{p:.6e}")
+    return "\n".join(out) + "\n"
+
+
+class Lab:
+    def __init__(self, args, work: Path):
+        from fin_designer.robot import load_robot
+        from fin_designer.validate.profile_keys import field_of
+
+        self.args, self.work = args, work
+        self.base = load_robot()
+        self.truth_values = dict(zip(FIT.split(","), args.truth))
+        self.truth = replace(self.base, name="hidden-truth",
+                             **{field_of(self.base, k): v for k, v in self.truth_values.items()})
+        self.rng_master = np.random.default_rng(args.seed)
+        self.held_out = self._held_out(20)
+        self.studies = 0
+
+    # -- the tank
+    def swim(self, genes, rng):
+        from fin_designer.simulate import swim_batch
+
+        b = swim_batch(np.asarray(genes), self.truth)
+        v = b.speed_m_s * np.exp(rng.normal(0, self.args.speed_sd, len(genes)))
+        p = b.power_W * np.exp(rng.normal(0, self.args.power_sd, len(genes)))
+        return v, p
+
+    def _held_out(self, n):
+        from fin_designer.calibration import load_calibration
+        from fin_designer.design import GENE_LOWER, GENE_UPPER
+        from fin_designer.optimize.printed import printed_genes
+        from fin_designer.simulate import swim_batch
+
+        rng = np.random.default_rng(12345)
+        g = GENE_LOWER + (GENE_UPPER - GENE_LOWER) * rng.random((3 * n, 6))
+        g[:, 0] *= np.minimum(1.0, 6.2 / (2 * math.pi * g[:, 0] * g[:, 1]))  # inside the servo's speed
+        g, _ = printed_genes(g, load_calibration())
+        v = swim_batch(g, self.truth).speed_m_s
+        keep = np.flatnonzero(np.isfinite(v) & (v > 0.005))[:n]
+        return g[keep], v[keep]
+
+    # -- optimise and name
+    def optimise(self, robot, tag: str, seed: int):
+        from fin_designer.optimize.damping import default_or_given_calibration, study_stiffness
+        from fin_designer.optimize.front import combined_front, front_csv_text
+        from fin_designer.optimize.runner import run_study
+
+        d = self.work / f"study-{tag}"
+        shutil.rmtree(d, ignore_errors=True)
+        run_study(d, population=self.args.population, generations=self.args.generations, replicates=1, seed=seed,
+                  workers=1, robot=robot, progress=False, **study_stiffness(default_or_given_calibration(None)))
+        self.studies += 1
+        front = combined_front(d)
+        c = front.columns
+        genes = np.column_stack([c[n] for n in front.gene_names])
+        # candidates for the next prints: the front, ids made unique across studies
+        text = front_csv_text(front).splitlines()
+        offset = self.studies * 10_000_000
+        lines = [text[0]] + [f"{int(r.split(',', 1)[0]) + offset},{r.split(',', 1)[1]}" for r in text[1:]]
+        (d / "candidates.csv").write_text("\n".join(lines) + "\n")
+        return {"genes": genes, "speed": c["speed_m_s"], "power": c["power_W"],
+                "ids": c["id"].astype(int) + offset, "candidates": d / "candidates.csv", "dir": d}
+
+    def named(self, study, count=4):
+        """Fin1..Fin4: select's rule without its robustness check (time): Fin1 the fastest front design."""
+        from fin_designer.optimize.select import select_solutions
+
+        sols, _, _ = select_solutions(study["dir"], count=count, robust=False, record_as=None,
+                                      out=study["dir"] / "solutions.toml", force=True)
+        return sols
+
+    # -- fit
+    def fit(self, rows):
+        from fin_designer.validate.fit import FitError, fit_profile
+        from fin_designer.validate.profile_keys import parse_names
+        from fin_designer.validate.trials import read_trials
+
+        path = self.work / "fit-trials.csv"
+        path.write_text(trials_csv(rows))
+        tr = read_trials(path)
+        try:
+            return fit_profile(tr, self.base, parse_names(self.base, FIT), leave_one_out=False), None
+        except FitError as exc:
+            return None, str(exc)
+
+
+def run(args):
+    from fin_designer.simulate import swim_batch
+    from fin_designer.validate.plan import gait_grid, plan_trials
+
+    t0 = time.time()
+    work = Path(tempfile.mkdtemp(prefix="plan-lab-"))
+    lab = Lab(args, work)
+    print(f"truth: {lab.truth_values}; held-out fins {len(lab.held_out[1])}; work {work}", flush=True)
+    ref = lab.optimise(lab.truth, "truth", seed=args.seed + 999)
+    ok = np.isfinite(ref["speed"])
+    best_true = float(np.max(ref["speed"][ok]))
+    print(f"reference: fastest feasible fin of a {args.population}x{args.generations}x1 study on the truth "
+          f"{best_true * 100:.3f} cm/s ({time.time() - t0:.0f} s)", flush=True)
+    start = lab.optimise(lab.base, "shipped", seed=args.seed)  # round 1's named fins: the shipped profile's
+    start_named = lab.named(start)
+    grid = gait_grid(lab.base, args.gaits)
+    strategies = {"paper": args.swims, "random": args.swims, "plan": args.swims, "plan/2": max(2, args.swims // 2)}
+    results = {s: [] for s in strategies}
+    for name, swims in strategies.items():
+        rng = np.random.default_rng([args.seed, list(strategies).index(name)])
+        rows, printed = [], {}           # printed: fin -> part genes at its design gait
+        named, study = start_named, start
+        for rnd in range(1, args.rounds + 1):
+            new = []                      # (fin, genes) trials this round
+            if name == "paper":
+                per = max(1, swims // max(1, len(named.solutions)))
+                for s in named.solutions[:args.prints]:
+                    fin = f"R{rnd}{s.name}"
+                    printed[fin] = s.design.to_genes()
+                    new += [(fin, printed[fin])] * per
+            elif name == "random":
+                ids = rng.choice(len(study["ids"]), size=min(args.prints, len(study["ids"])), replace=False)
+                for i in ids:
+                    printed[f"F{study['ids'][i]}"] = study["genes"][i]
+                fins = list(printed)
+                while len(new) < swims:
+                    fin = fins[rng.integers(len(fins))]
+                    g = printed[fin].copy()
+                    if rng.random() < 0.8:
+                        g[0], g[1] = grid[rng.integers(len(grid))]
+                    new += [(fin, g)] * min(2, swims - len(new))
+            else:
+                tpath = work / f"{name.replace('/', '_')}-trials.csv"
+                if rows:
+                    tpath.write_text(trials_csv(rows))
+                p = plan_trials(fit=FIT, robot=lab.base, trials=tpath if rows else None, candidates=study["candidates"], prints=args.prints,
+                                swims=swims, gaits=args.gaits, max_candidates=args.candidates)
+                for t in p.trials:
+                    printed.setdefault(t.fin, np.array(t.genes))
+                    new.append((t.fin, np.array(t.genes)))
+            # swim: the truth, with noise
+            v, pw = lab.swim(np.array([g for _, g in new]), rng)
+            count: dict[tuple, int] = {}
+            for r in rows:
+                key = (r[0], round(r[2][0], 12), round(r[2][1], 12))
+                count[key] = max(count.get(key, 0), r[1])
+            for (fin, g), vi, pi in zip(new, v, pw):
+                key = (fin, round(g[0], 12), round(g[1], 12))
+                count[key] = count.get(key, 0) + 1
+                rows.append((fin, count[key], np.asarray(g, dtype=float), float(vi), float(pi)))
+            fit, problem = lab.fit(rows)
+            rec = {"round": rnd, "prints": len(printed), "swims": len(rows), "conditions": len(count)}
+            if fit is None:
+                rec.update(problem=problem)
+                results[name].append(rec)
+                print(f"{name} round {rnd}: fit refused: {problem}", flush=True)
+                continue
+            coef = {c.name: {"value": c.value, "se": c.se, "error": c.value - lab.truth_values[c.name],
+                             "z": (c.value - lab.truth_values[c.name]) / c.se} for c in fit.coefficients}
+            vh = swim_batch(lab.held_out[0], fit.robot).speed_m_s
+            held = float(np.sqrt(np.nanmean(((vh - lab.held_out[1]) / lab.held_out[1]) ** 2)))
+            study = lab.optimise(replace(fit.robot, fit_coefficients=(), fit_covariance=()), f"{name}-{rnd}".replace("/", "_"),
+                                 seed=args.seed + rnd)
+            named = lab.named(study)
+            fin1 = named.solutions[0].design.to_genes()
+            bt = swim_batch(fin1[None, :], lab.truth)
+            v1, p1 = float(bt.speed_m_s[0]), float(bt.power_W[0])
+            rec.update(coefficients=coef, held_out_rms_rel=held, fin1_true_speed_m_s=v1, fin1_true_power_W=p1,
+                       fin1_feasible_on_truth=bool(np.isfinite(v1) and p1 <= lab.truth.max_power_W * (1 + 1e-9)),
+                       regret=1.0 - v1 / best_true if math.isfinite(v1) else math.nan, chi2=fit.chi2, dof=fit.dof)
+            results[name].append(rec)
+            print(f"{name} round {rnd}: swims {len(rows)}, prints {len(printed)}; "
+                  + "; ".join(f"{k.split('.')[1]} {c['value']:.4f} +- {c['se']:.4f} (err {c['error']:+.4f})"
+                              for k, c in coef.items())
+                  + f"; held-out rms {held:.2%}; Fin1 true {v1 * 100:.3f} cm/s, regret {rec['regret']:.2%}"
+                  + ("" if rec["fin1_feasible_on_truth"] else " (over the power limit on the truth)")
+                  + f" [{time.time() - t0:.0f} s]", flush=True)
+    # the best the true robot allows, as far as known: the reference study's fastest feasible fin, or any
+    # strategy's Fin1 that is faster on the truth and keeps its power limit there
+    found = [r["fin1_true_speed_m_s"] for recs in results.values() for r in recs
+             if r.get("fin1_feasible_on_truth")]
+    best = max([best_true, *found])
+    for recs in results.values():
+        for r in recs:
+            if "fin1_true_speed_m_s" in r:
+                r["regret"] = 1.0 - r["fin1_true_speed_m_s"] / best
+    out = {"settings": vars(args) | {"truth": lab.truth_values, "held_out": int(len(lab.held_out[1]))},
+           "reference_study_best_m_s": best_true, "best_true_speed_m_s": best, "results": results,
+           "elapsed_s": time.time() - t0}
+    shutil.rmtree(work, ignore_errors=True)
+    return out
+
+
+def table(out) -> str:
+    names = FIT.split(",")
+    lines = ["| strategy | round | prints | swims | C_D +- se (err) | C_f +- se (err) | held-out speed rms | Fin1 regret |",
+             "|---|---|---|---|---|---|---|---|"]
+    for s, recs in out["results"].items():
+        for r in recs:
+            if "coefficients" not in r:
+                lines.append(f"| {s} | {r['round']} | {r['prints']} | {r['swims']} | fit refused | | | |")
+                continue
+            c = [r["coefficients"][n] for n in names]
+            reg = f"{r['regret'] * 100:.2f} %" + ("" if r["fin1_feasible_on_truth"] else " (over power)")
+            lines.append(f"| {s} | {r['round']} | {r['prints']} | {r['swims']} | "
+                         + " | ".join(f"{x['value']:.3f} +- {x['se']:.3f} ({x['error']:+.3f})" for x in c)
+                         + f" | {r['held_out_rms_rel'] * 100:.1f} % | {reg} |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(out, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = FIT.split(",")
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    for s, recs in out["results"].items():
+        recs = [r for r in recs if "coefficients" in r]
+        sw = [r["swims"] for r in recs]
+        for j, n in enumerate(names):
+            axes[j].plot(sw, [r["coefficients"][n]["se"] / out["settings"]["truth"][n] * 100 for r in recs], "o-", label=s)
+        axes[2].plot(sw, [r["held_out_rms_rel"] * 100 for r in recs], "o-", label=s)
+        axes[3].plot(sw, [r["regret"] * 100 for r in recs], "o-", label=s)
+    for ax, t in zip(axes, ["C_D standard error, % of truth", "C_f standard error, % of truth",
+                            "held-out speed rms error, %", "Fin1 regret, %"]):
+        ax.set_title(t, fontsize=9)
+        ax.set_xlabel("swims so far")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("SYNTHETIC simulated lab (scripts/plan_lab.py): hidden true robot, speed sd 3 %, power sd 5 %",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="lab", help="directory for plan_lab.json, .md, .png")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--prints", type=int, default=4)
+    ap.add_argument("--swims", type=int, default=16)
+    ap.add_argument("--population", type=int, default=40)
+    ap.add_argument("--generations", type=int, default=20)
+    ap.add_argument("--gaits", default="3x3")
+    ap.add_argument("--candidates", type=int, default=12, help="front fins plan considers for new prints")
+    ap.add_argument("--truth", type=float, nargs=2, default=(0.45, 0.5), metavar=("C_D", "C_f"))
+    ap.add_argument("--speed-sd", type=float, default=0.03)
+    ap.add_argument("--power-sd", type=float, default=0.05)
+    ap.add_argument("--seed", type=int, default=28)
+    args = ap.parse_args(argv)
+    out = run(args)
+    d = Path(args.out)
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "plan_lab.json").write_text(json.dumps(out, indent=1, default=float))
+    (d / "plan_lab.md").write_text(table(out))
+    figure(out, d / "plan_lab.png")
+    print(table(out))
+    print(f"wrote {d}/plan_lab.json, plan_lab.md, plan_lab.png ({out['elapsed_s']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
