@@ -21,7 +21,7 @@ true speed of the re-optimised Fin1 against the fastest feasible fin of a study 
 the true robot (regret %; negative: the small reference study found less), and whether Fin1 keeps
 the power limit on the truth.
 
-    python scripts/plan_lab.py --out lab/ [--rounds 2 --prints 4 --swims 16 --population 40 --generations 20]
+    python scripts/plan_lab.py --out lab/ [--labs 3 --rounds 2 --prints 4 --swims 16 --population 80 --generations 40]
 
 Writes lab/plan_lab.json, lab/plan_lab.md (the table) and lab/plan_lab.png. SYNTHETIC: no tank.
 """
@@ -238,24 +238,54 @@ def run(args):
     return out
 
 
-def table(out) -> str:
+def _mean(recs, get):
+    vals = [get(r) for r in recs if "coefficients" in r]
+    return float(np.mean(vals)) if vals else math.nan
+
+
+def aggregate(labs) -> dict:
+    """Per strategy and round, over the lab seeds: means of the standard errors, |error|, |z| > 3 counts,
+    held-out rms, regret; swims and prints."""
     names = FIT.split(",")
-    lines = ["| strategy | round | prints | swims | C_D +- se (err) | C_f +- se (err) | held-out speed rms | Fin1 regret |",
-             "|---|---|---|---|---|---|---|---|"]
-    for s, recs in out["results"].items():
-        for r in recs:
-            if "coefficients" not in r:
-                lines.append(f"| {s} | {r['round']} | {r['prints']} | {r['swims']} | fit refused | | | |")
-                continue
-            c = [r["coefficients"][n] for n in names]
-            reg = f"{r['regret'] * 100:.2f} %" + ("" if r["fin1_feasible_on_truth"] else " (over power)")
-            lines.append(f"| {s} | {r['round']} | {r['prints']} | {r['swims']} | "
-                         + " | ".join(f"{x['value']:.3f} +- {x['se']:.3f} ({x['error']:+.3f})" for x in c)
-                         + f" | {r['held_out_rms_rel'] * 100:.1f} % | {reg} |")
-    return "\n".join(lines) + "\n"
+    out = {}
+    for s in labs[0]["results"]:
+        rows = []
+        for k in range(len(labs[0]["results"][s])):
+            recs = [lab["results"][s][k] for lab in labs]
+            ok = [r for r in recs if "coefficients" in r]
+            row = {"round": k + 1, "swims": recs[0]["swims"], "prints": float(np.mean([r["prints"] for r in recs])),
+                   "fits": len(ok), "labs": len(recs),
+                   "held_out_rms_rel": _mean(ok, lambda r: r["held_out_rms_rel"]),
+                   "regret": _mean(ok, lambda r: r["regret"]),
+                   "regret_max": max((r["regret"] for r in ok), default=math.nan),
+                   "over_power": sum(1 for r in ok if not r["fin1_feasible_on_truth"])}
+            for n in names:
+                row[n] = {"se": _mean(ok, lambda r: r["coefficients"][n]["se"]),
+                          "abs_error": _mean(ok, lambda r: abs(r["coefficients"][n]["error"])),
+                          "beyond_3se": sum(1 for r in ok if abs(r["coefficients"][n]["z"]) > 3)}
+            rows.append(row)
+        out[s] = rows
+    return out
 
 
-def figure(out, path: Path) -> None:
+def table(agg, n_labs: int) -> str:
+    names = FIT.split(",")
+    lines = [f"| strategy | round | swims | prints | C_D se | C_D abs error | C_f se | C_f abs error | fits > 3 se off "
+             f"| held-out speed rms | Fin1 regret (max) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s, rows in agg.items():
+        for r in rows:
+            c = [r[n] for n in names]
+            off = sum(x["beyond_3se"] for x in c)
+            lines.append(f"| {s} | {r['round']} | {r['swims']} | {r['prints']:.1f} | {c[0]['se']:.4f} | "
+                         f"{c[0]['abs_error']:.4f} | {c[1]['se']:.4f} | {c[1]['abs_error']:.4f} | {off} of "
+                         f"{2 * r['fits']} | {r['held_out_rms_rel'] * 100:.2f} % | {r['regret'] * 100:.2f} % "
+                         f"({r['regret_max'] * 100:.2f} %)" + (f", {r['over_power']} over the power limit" if r["over_power"] else "")
+                         + " |")
+    return "\n".join(lines) + f"\n\n(means over {n_labs} lab seeds; a fit refused counts in 'fits' as missing)\n"
+
+
+def figure(agg, truth, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -263,23 +293,25 @@ def figure(out, path: Path) -> None:
 
     names = FIT.split(",")
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
-    for s, recs in out["results"].items():
-        recs = [r for r in recs if "coefficients" in r]
-        sw = [r["swims"] for r in recs]
+    for s, rows in agg.items():
+        sw = [r["swims"] for r in rows]
         for j, n in enumerate(names):
-            axes[j].plot(sw, [r["coefficients"][n]["se"] / out["settings"]["truth"][n] * 100 for r in recs], "o-", label=s)
-        axes[2].plot(sw, [r["held_out_rms_rel"] * 100 for r in recs], "o-", label=s)
-        axes[3].plot(sw, [r["regret"] * 100 for r in recs], "o-", label=s)
-    for ax, t in zip(axes, ["C_D standard error, % of truth", "C_f standard error, % of truth",
-                            "held-out speed rms error, %", "Fin1 regret, %"]):
+            axes[j].plot(sw, [r[n]["se"] / truth[n] * 100 for r in rows], "o-", label=s)
+            axes[j].plot(sw, [r[n]["abs_error"] / truth[n] * 100 for r in rows], "x:", color=axes[j].lines[-1].get_color())
+        axes[2].plot(sw, [r["held_out_rms_rel"] * 100 for r in rows], "o-", label=s)
+        axes[3].plot(sw, [r["regret"] * 100 for r in rows], "o-", label=s)
+    for ax, t in zip(axes, ["C_D: se (o) and |error| (x), % of truth", "C_f: se (o) and |error| (x), % of truth",
+                            "held-out speed rms error, %", "Fin1 regret, % (mean)"]):
         ax.set_title(t, fontsize=9)
         ax.set_xlabel("swims so far")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle("SYNTHETIC simulated lab (scripts/plan_lab.py): hidden true robot, speed sd 3 %, power sd 5 %",
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("log")
+    axes[2].legend(fontsize=8)
+    fig.suptitle("SYNTHETIC simulated lab (scripts/plan_lab.py): hidden true robot, trial noise speed sd 3 %, power sd 5 %",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
 
 
 def main(argv=None):
@@ -288,23 +320,35 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--prints", type=int, default=4)
     ap.add_argument("--swims", type=int, default=16)
-    ap.add_argument("--population", type=int, default=40)
-    ap.add_argument("--generations", type=int, default=20)
+    ap.add_argument("--population", type=int, default=80)
+    ap.add_argument("--generations", type=int, default=40)
     ap.add_argument("--gaits", default="3x3")
     ap.add_argument("--candidates", type=int, default=12, help="front fins plan considers for new prints")
     ap.add_argument("--truth", type=float, nargs=2, default=(0.45, 0.5), metavar=("C_D", "C_f"))
     ap.add_argument("--speed-sd", type=float, default=0.03)
     ap.add_argument("--power-sd", type=float, default=0.05)
     ap.add_argument("--seed", type=int, default=28)
+    ap.add_argument("--labs", type=int, default=3, help="independent labs (seeds seed, seed+1, ...) averaged")
     args = ap.parse_args(argv)
-    out = run(args)
+    labs = []
+    for k in range(args.labs):
+        labs.append(run(replace_seed(args, args.seed + k)))
+    agg = aggregate(labs)
     d = Path(args.out)
     d.mkdir(parents=True, exist_ok=True)
+    out = {"settings": vars(args), "aggregate": agg, "labs": labs,
+           "elapsed_s": float(sum(lab["elapsed_s"] for lab in labs))}
     (d / "plan_lab.json").write_text(json.dumps(out, indent=1, default=float))
-    (d / "plan_lab.md").write_text(table(out))
-    figure(out, d / "plan_lab.png")
-    print(table(out))
+    (d / "plan_lab.md").write_text(table(agg, len(labs)))
+    figure(agg, labs[0]["settings"]["truth"], d / "plan_lab.png")
+    print(table(agg, len(labs)))
     print(f"wrote {d}/plan_lab.json, plan_lab.md, plan_lab.png ({out['elapsed_s']:.0f} s)")
+
+
+def replace_seed(args, seed):
+    a = argparse.Namespace(**vars(args))
+    a.seed = seed
+    return a
 
 
 if __name__ == "__main__":
