@@ -121,7 +121,7 @@ class Lab:
         return sols
 
     # -- fit
-    def fit(self, rows):
+    def fit(self, rows, start=None):
         from fin_designer.validate.fit import FitError, fit_profile
         from fin_designer.validate.profile_keys import parse_names
         from fin_designer.validate.trials import read_trials
@@ -129,10 +129,31 @@ class Lab:
         path = self.work / "fit-trials.csv"
         path.write_text(trials_csv(rows))
         tr = read_trials(path)
-        try:
-            return fit_profile(tr, self.base, parse_names(self.base, FIT), leave_one_out=False), None
-        except FitError as exc:
-            return None, str(exc)
+        problem = None
+        for robot in ([start] if start is not None else []) + [self.base]:  # validate --fit --robot <last fit>
+            try:
+                return fit_profile(tr, robot, parse_names(robot, FIT), leave_one_out=False), None
+            except FitError as exc:
+                problem = problem or str(exc)
+        return None, problem
+
+    def fin1_true(self, genes):
+        """(true speed, true power, throttled) of Fin1: at its design gait when it keeps the true robot's
+        power limit, else at the largest amplitude (same frequency) that does (a lab turns the amplitude
+        down), searched on 41 amplitudes down to half."""
+        from fin_designer.simulate import swim_batch
+
+        b = swim_batch(genes[None, :], self.truth)
+        v, p = float(b.speed_m_s[0]), float(b.power_W[0])
+        if math.isfinite(v) and p <= self.truth.max_power_W:
+            return v, p, False
+        g = np.repeat(genes[None, :], 41, axis=0)
+        g[:, 0] = genes[0] * np.linspace(1.0, 0.5, 41)
+        b = swim_batch(g, self.truth)
+        ok = np.flatnonzero(np.isfinite(b.speed_m_s) & (b.power_W <= self.truth.max_power_W))
+        if not ok.size:
+            return math.nan, math.nan, True
+        return float(b.speed_m_s[ok[0]]), float(b.power_W[ok[0]]), True
 
 
 def run(args):
@@ -143,11 +164,7 @@ def run(args):
     work = Path(tempfile.mkdtemp(prefix="plan-lab-"))
     lab = Lab(args, work)
     print(f"truth: {lab.truth_values}; held-out fins {len(lab.held_out[1])}; work {work}", flush=True)
-    ref = lab.optimise(lab.truth, "truth", seed=args.seed + 999)
-    ok = np.isfinite(ref["speed"])
-    best_true = float(np.max(ref["speed"][ok]))
-    print(f"reference: fastest feasible fin of a {args.population}x{args.generations}x1 study on the truth "
-          f"{best_true * 100:.3f} cm/s ({time.time() - t0:.0f} s)", flush=True)
+    best_true = args.reference_m_s
     start = lab.optimise(lab.base, "shipped", seed=args.seed)  # round 1's named fins: the shipped profile's
     start_named = lab.named(start)
     grid = gait_grid(lab.base, args.gaits)
@@ -157,6 +174,7 @@ def run(args):
         rng = np.random.default_rng([args.seed, list(strategies).index(name)])
         rows, printed = [], {}           # printed: fin -> part genes at its design gait
         named, study = start_named, start
+        last_fit = None
         for rnd in range(1, args.rounds + 1):
             new = []                      # (fin, genes) trials this round
             if name == "paper":
@@ -170,11 +188,14 @@ def run(args):
                 for i in ids:
                     printed[f"F{study['ids'][i]}"] = study["genes"][i]
                 fins = list(printed)
+                model = last_fit or lab.base
                 while len(new) < swims:
                     fin = fins[rng.integers(len(fins))]
                     g = printed[fin].copy()
                     if rng.random() < 0.8:
                         g[0], g[1] = grid[rng.integers(len(grid))]
+                    if not np.isfinite(swim_batch(g[None, :], model).speed_m_s[0]):
+                        continue  # a lab would not swim a gait the current model says folds the fin
                     new += [(fin, g)] * min(2, swims - len(new))
             else:
                 tpath = work / f"{name.replace('/', '_')}-trials.csv"
@@ -195,7 +216,7 @@ def run(args):
                 key = (fin, round(g[0], 12), round(g[1], 12))
                 count[key] = count.get(key, 0) + 1
                 rows.append((fin, count[key], np.asarray(g, dtype=float), float(vi), float(pi)))
-            fit, problem = lab.fit(rows)
+            fit, problem = lab.fit(rows, start=last_fit)
             rec = {"round": rnd, "prints": len(printed), "swims": len(rows), "conditions": len(count)}
             if fit is None:
                 rec.update(problem=problem)
@@ -206,33 +227,33 @@ def run(args):
                              "z": (c.value - lab.truth_values[c.name]) / c.se} for c in fit.coefficients}
             vh = swim_batch(lab.held_out[0], fit.robot).speed_m_s
             held = float(np.sqrt(np.nanmean(((vh - lab.held_out[1]) / lab.held_out[1]) ** 2)))
+            last_fit = replace(fit.robot, fit_coefficients=(), fit_covariance=(), name=lab.base.name)
             study = lab.optimise(replace(fit.robot, fit_coefficients=(), fit_covariance=()), f"{name}-{rnd}".replace("/", "_"),
                                  seed=args.seed + rnd)
             named = lab.named(study)
             fin1 = named.solutions[0].design.to_genes()
-            bt = swim_batch(fin1[None, :], lab.truth)
-            v1, p1 = float(bt.speed_m_s[0]), float(bt.power_W[0])
+            v1, p1, throttled = lab.fin1_true(fin1)
             rec.update(coefficients=coef, held_out_rms_rel=held, fin1_true_speed_m_s=v1, fin1_true_power_W=p1,
-                       fin1_feasible_on_truth=bool(np.isfinite(v1) and p1 <= lab.truth.max_power_W * (1 + 1e-9)),
+                       fin1_feasible_on_truth=not throttled, fin1_throttled=throttled,
                        regret=1.0 - v1 / best_true if math.isfinite(v1) else math.nan, chi2=fit.chi2, dof=fit.dof)
             results[name].append(rec)
             print(f"{name} round {rnd}: swims {len(rows)}, prints {len(printed)}; "
                   + "; ".join(f"{k.split('.')[1]} {c['value']:.4f} +- {c['se']:.4f} (err {c['error']:+.4f})"
                               for k, c in coef.items())
                   + f"; held-out rms {held:.2%}; Fin1 true {v1 * 100:.3f} cm/s, regret {rec['regret']:.2%}"
-                  + ("" if rec["fin1_feasible_on_truth"] else " (over the power limit on the truth)")
+                  + ("" if rec["fin1_feasible_on_truth"] else " (over the true power limit: amplitude turned down)")
                   + f" [{time.time() - t0:.0f} s]", flush=True)
     # the best the true robot allows, as far as known: the reference study's fastest feasible fin, or any
     # strategy's Fin1 that is faster on the truth and keeps its power limit there
     found = [r["fin1_true_speed_m_s"] for recs in results.values() for r in recs
-             if r.get("fin1_feasible_on_truth")]
+             if math.isfinite(r.get("fin1_true_speed_m_s", math.nan))]
     best = max([best_true, *found])
     for recs in results.values():
         for r in recs:
             if "fin1_true_speed_m_s" in r:
                 r["regret"] = 1.0 - r["fin1_true_speed_m_s"] / best
     out = {"settings": vars(args) | {"truth": lab.truth_values, "held_out": int(len(lab.held_out[1]))},
-           "reference_study_best_m_s": best_true, "best_true_speed_m_s": best, "results": results,
+           "reference_study_best_m_s": best_true, "results": results,
            "elapsed_s": time.time() - t0}
     shutil.rmtree(work, ignore_errors=True)
     return out
@@ -258,7 +279,7 @@ def aggregate(labs) -> dict:
                    "held_out_rms_rel": _mean(ok, lambda r: r["held_out_rms_rel"]),
                    "regret": _mean(ok, lambda r: r["regret"]),
                    "regret_max": max((r["regret"] for r in ok), default=math.nan),
-                   "over_power": sum(1 for r in ok if not r["fin1_feasible_on_truth"])}
+                   "over_power": sum(1 for r in ok if r["fin1_throttled"])}
             for n in names:
                 row[n] = {"se": _mean(ok, lambda r: r["coefficients"][n]["se"]),
                           "abs_error": _mean(ok, lambda r: abs(r["coefficients"][n]["error"])),
@@ -280,9 +301,9 @@ def table(agg, n_labs: int) -> str:
             lines.append(f"| {s} | {r['round']} | {r['swims']} | {r['prints']:.1f} | {c[0]['se']:.4f} | "
                          f"{c[0]['abs_error']:.4f} | {c[1]['se']:.4f} | {c[1]['abs_error']:.4f} | {off} of "
                          f"{2 * r['fits']} | {r['held_out_rms_rel'] * 100:.2f} % | {r['regret'] * 100:.2f} % "
-                         f"({r['regret_max'] * 100:.2f} %)" + (f", {r['over_power']} over the power limit" if r["over_power"] else "")
+                         f"({r['regret_max'] * 100:.2f} %)" + (f", {r['over_power']} throttled" if r["over_power"] else "")
                          + " |")
-    return "\n".join(lines) + f"\n\n(means over {n_labs} lab seeds; a fit refused counts in 'fits' as missing)\n"
+    return "\n".join(lines) + f"\n\n(means over {n_labs} lab seeds; 'fits': fits that ran; 'throttled': Fin1 needed more than the true power limit and was swum at the largest amplitude within it)\n"
 
 
 def figure(agg, truth, path: Path) -> None:
@@ -329,15 +350,39 @@ def main(argv=None):
     ap.add_argument("--power-sd", type=float, default=0.05)
     ap.add_argument("--seed", type=int, default=28)
     ap.add_argument("--labs", type=int, default=3, help="independent labs (seeds seed, seed+1, ...) averaged")
+    ap.add_argument("--ref-population", type=int, default=160, help="the reference study on the true robot")
+    ap.add_argument("--ref-generations", type=int, default=120)
     args = ap.parse_args(argv)
+    t0 = time.time()
+    work = Path(tempfile.mkdtemp(prefix="plan-lab-ref-"))
+    lab = Lab(args, work)
+    ref_args = argparse.Namespace(**vars(args))
+    lab.args = argparse.Namespace(**(vars(args) | {"population": args.ref_population,
+                                                   "generations": args.ref_generations}))
+    ref = lab.optimise(lab.truth, "truth", seed=args.seed + 999)
+    args.reference_m_s = float(np.max(ref["speed"][np.isfinite(ref["speed"])]))
+    shutil.rmtree(work, ignore_errors=True)
+    print(f"reference: fastest feasible fin of a {args.ref_population}x{args.ref_generations}x1 study on the true "
+          f"robot {args.reference_m_s * 100:.3f} cm/s ({time.time() - t0:.0f} s)", flush=True)
+    del ref_args
     labs = []
     for k in range(args.labs):
         labs.append(run(replace_seed(args, args.seed + k)))
+    # the best the true robot is known to allow: the reference study's fastest feasible fin, or any lab's
+    # Fin1 on the truth within its power limit (throttled if need be), if faster
+    best = max([args.reference_m_s] + [r["fin1_true_speed_m_s"] for lab in labs for recs in lab["results"].values()
+                                       for r in recs if math.isfinite(r.get("fin1_true_speed_m_s", math.nan))])
+    for lab in labs:
+        lab["best_true_speed_m_s"] = best
+        for recs in lab["results"].values():
+            for r in recs:
+                if "fin1_true_speed_m_s" in r:
+                    r["regret"] = 1.0 - r["fin1_true_speed_m_s"] / best
+    print(f"best known on the true robot: {best * 100:.3f} cm/s")
     agg = aggregate(labs)
     d = Path(args.out)
     d.mkdir(parents=True, exist_ok=True)
-    out = {"settings": vars(args), "aggregate": agg, "labs": labs,
-           "elapsed_s": float(sum(lab["elapsed_s"] for lab in labs))}
+    out = {"settings": vars(args), "aggregate": agg, "labs": labs, "elapsed_s": time.time() - t0}
     (d / "plan_lab.json").write_text(json.dumps(out, indent=1, default=float))
     (d / "plan_lab.md").write_text(table(agg, len(labs)))
     figure(agg, labs[0]["settings"]["truth"], d / "plan_lab.png")
