@@ -212,3 +212,15 @@ def test_six_gene_trials_may_change_the_gait_not_the_part(tmp_path):
     half.write_text("fin,trial,amplitude_rad,speed_cm_s\nFin1,1,0.3,4.0\n")
     with pytest.raises(InputError, match="only the gait"):
         read_trials(half, load_solutions(SOLS))
+
+
+def test_plan_json_is_si(run_cli, in_tmp_root):
+    import json
+
+    from tests.test_json_si import problems
+
+    code, out, err = run_cli("plan", "--fit", FIT, "--solutions", SOLS, "--swims", "4", "--gaits", "2x2", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert problems(d) == []
+    assert len(d["trials"]) == 4 and set(d["coefficients"]) == set(FIT.split(","))

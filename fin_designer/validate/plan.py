@@ -135,15 +135,20 @@ class Plan:
     notes: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
+        """JSON-able, SI: coefficients keyed by their profile names (whose unit is in the name);
+        the criterion in theta = ln c units (relative)."""
         return {
-            "criterion": self.criterion, "criterion_today": self.criterion_today,
-            "criterion_after": self.criterion_after, "noise": {"speed_sd": self.speed_sd, "power_sd": self.power_sd,
-                                                               "with_power": self.with_power},
-            "prior": self.prior, "conditions": self.conditions, "gaits": self.gaits,
-            "swims_simulated": self.swims_simulated, "prints": list(self.prints),
+            "criterion": self.criterion, "criterion_today_relative": self.criterion_today,
+            "criterion_after_relative": self.criterion_after,
+            "noise": {"speed_sd_fraction": self.speed_sd, "power_sd_fraction": self.power_sd,
+                      "with_power": self.with_power},
+            "prior": self.prior, "n_conditions": self.conditions, "n_gaits": self.gaits,
+            "n_swims_simulated": self.swims_simulated, "prints": list(self.prints),
             "export_commands": list(self.export_commands), "ship": list(self.ship),
-            "ship_rel_sd": {k: list(v) for k, v in self.ship_rel_sd.items()},
-            "coefficients": [c.as_dict() for c in self.coefficients],
+            "ship_sd_relative": {k: {"speed_sd_relative_today": v[0], "speed_sd_relative_after": v[1],
+                                     "efficiency_sd_relative_today": v[2], "efficiency_sd_relative_after": v[3]}
+                                 for k, v in self.ship_rel_sd.items()},
+            "coefficients": {c.name: c.as_dict() for c in self.coefficients},
             "trials": [t.as_dict() for t in self.trials], "columns": self.columns,
             "written": None if self.written is None else str(self.written), "notes": list(self.notes),
         }
