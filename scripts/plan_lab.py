@@ -201,7 +201,7 @@ def run(args):
                 tpath = work / f"{name.replace('/', '_')}-trials.csv"
                 if rows:
                     tpath.write_text(trials_csv(rows))
-                p = plan_trials(fit=FIT, robot=lab.base, trials=tpath if rows else None, candidates=study["candidates"], prints=args.prints,
+                p = plan_trials(fit=FIT, robot=last_fit or lab.base, trials=tpath if rows else None, candidates=study["candidates"], prints=args.prints,
                                 swims=swims, gaits=args.gaits, max_candidates=args.candidates)
                 for t in p.trials:
                     printed.setdefault(t.fin, np.array(t.genes))

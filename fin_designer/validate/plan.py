@@ -27,8 +27,9 @@ each step adds the trial with the largest gain per swim; a condition not yet swu
   predicted speed and efficiency, g^T Sigma g / y^2 with g = d y / d theta and
   Sigma = (I_0 + sum_i n_i F_i)^-1.
 
-I_0 is today's information: the inverse of the profile's ``[fit]`` covariance (in theta units) when
-it covers the coefficients, plus that of the measured trials of ``--trials``; coefficients with
+I_0 is today's information: that of the measured trials of ``--trials`` when given, else the inverse
+of the profile's ``[fit]`` covariance (in theta units) where it covers the coefficients (not both:
+the fit is taken to be of those trials, which would count them twice); coefficients with
 neither get a stated default prior (sd of ln c = ``prior_sd``, default 0.5, about +-50 %), which
 only keeps the design criterion finite: it is not information ``--fit`` has, so the standard
 errors ``--fit`` is expected to give leave it out.
@@ -423,6 +424,11 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     I_trials = np.einsum("i,ik,il->kl", measured, a, a) + np.einsum("i,ik,il->kl", measured_p, b, b)
     lost = [conds[i].fin for i in np.flatnonzero(~usable & (measured > 0))]
     I_fit, covered = _theta_cov_of_fit(profile, names, values)
+    if tr is not None and covered:  # the [fit] is presumably the fit of these very trials: count them once
+        fit_ignored = covered
+        I_fit, covered = np.zeros_like(I_fit), []
+    else:
+        fit_ignored = []
     I_data = I_fit + I_trials
     uncovered = [j for j, n in enumerate(names) if n not in covered]
     I_prior = np.zeros_like(I_data)
@@ -431,6 +437,9 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     I0 = I_data + I_prior
     today = ("fit" if covered else "") + ("+trials" if tr is not None and covered else "trials" if tr is not None else "")
     prior = _prior_text(names, covered, uncovered, tr is not None, prior_sd)
+    if fit_ignored:
+        prior += (f" (the profile's [fit] covariance of {', '.join(fit_ignored)} is not added: with --trials it is "
+                  f"taken to be the fit of those trials, which would count them twice)")
 
     # ship fins (speed-variance)
     G, ship_names, ship_rows = None, (), []
