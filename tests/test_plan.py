@@ -224,3 +224,19 @@ def test_plan_json_is_si(run_cli, in_tmp_root):
     d = json.loads(out)
     assert problems(d) == []
     assert len(d["trials"]) == 4 and set(d["coefficients"]) == set(FIT.split(","))
+
+
+def test_gait_columns_carry_todays_trials_into_one_file(in_tmp_root):
+    """--trials of named fins and no new prints: the plan's file (fin, trial, gait columns) starts with today's
+    trials at their design gaits, so validate reads Fin1..Fin4 by name and the new conditions beside them."""
+    from fin_designer.validate.plan import plan_trials
+    from fin_designer.validate.synthetic import fill_plan
+    from fin_designer.validate.trials import read_trials
+
+    p = plan_trials(fit=FIT, solutions=SOLS, trials="data/trials.csv", swims=6, gaits="2x2")
+    assert p.columns == "gait" and len(p.carried) == 20
+    path = in_tmp_root / "round2.csv"
+    path.write_text(fill_plan(p, load_robot(), seed=1))
+    tr = read_trials(path, load_solutions(SOLS))
+    assert tr.names()[:4] == ["Fin1", "Fin2", "Fin3", "Fin4"] and [f.n for f in tr.fins[:4]] == [5, 5, 5, 5]
+    assert sum(f.n for f in tr.fins) == 26

@@ -489,10 +489,11 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     design_of = {p[0]: p[1] for p in parts}
     columns = "gait"
     lookup = cand_set if candidates is not None and cand_set is not None and sols is None else sols
-    if any(not _named_in(t.fin, lookup) for t in planned) or (cand_sols and cand_set is None) \
+    if any(not _named_in(t.fin, lookup) for t in [*planned, *(c[0] for c in carried)]) \
+            or (cand_sols and cand_set is None) \
             or (sols is not None and cand_set is not None and Path(candidates).resolve() != Path(solutions).resolve()):
         columns = "genes"
-        graded = [f for f in dict.fromkeys(t.fin for t in planned) if design_of[f].graded]
+        graded = [f for f in dict.fromkeys(t.fin for t in [*planned, *(c[0] for c in carried)]) if design_of[f].graded]
         if graded:
             raise PlanError(f"{', '.join(graded)} is graded and its name is not in one solutions file with the other "
                             f"fins; put the printed fins and candidates in one solutions file (`fin-designer select`)")
