@@ -168,6 +168,11 @@ def run(args):
     start = lab.optimise(lab.base, "shipped", seed=args.seed)  # round 1's named fins: the shipped profile's
     start_named = lab.named(start)
     grid = gait_grid(lab.base, args.gaits)
+    # the same study (size and seed) on the true robot: what a perfect model would have named as Fin1
+    oracle = {}
+    for rnd in range(1, args.rounds + 1):
+        o = lab.optimise(lab.truth, f"oracle-{rnd}", seed=args.seed + rnd)
+        oracle[rnd] = lab.fin1_true(lab.named(o).solutions[0].design.to_genes())[0]
     strategies = {"paper": args.swims, "random": args.swims, "plan": args.swims, "plan/2": max(2, args.swims // 2)}
     results = {s: [] for s in strategies}
     for name, swims in strategies.items():
@@ -235,7 +240,9 @@ def run(args):
             v1, p1, throttled = lab.fin1_true(fin1)
             rec.update(coefficients=coef, held_out_rms_rel=held, fin1_true_speed_m_s=v1, fin1_true_power_W=p1,
                        fin1_feasible_on_truth=not throttled, fin1_throttled=throttled,
-                       regret=1.0 - v1 / best_true if math.isfinite(v1) else math.nan, chi2=fit.chi2, dof=fit.dof)
+                       regret=1.0 - v1 / best_true if math.isfinite(v1) else math.nan, chi2=fit.chi2, dof=fit.dof,
+                       oracle_fin1_true_speed_m_s=oracle[rnd],
+                       model_regret=1.0 - v1 / oracle[rnd] if math.isfinite(v1) else math.nan)
             results[name].append(rec)
             print(f"{name} round {rnd}: swims {len(rows)}, prints {len(printed)}; "
                   + "; ".join(f"{k.split('.')[1]} {c['value']:.4f} +- {c['se']:.4f} (err {c['error']:+.4f})"
@@ -279,6 +286,8 @@ def aggregate(labs) -> dict:
                    "held_out_rms_rel": _mean(ok, lambda r: r["held_out_rms_rel"]),
                    "regret": _mean(ok, lambda r: r["regret"]),
                    "regret_max": max((r["regret"] for r in ok), default=math.nan),
+                   "model_regret": _mean(ok, lambda r: r["model_regret"]),
+                   "model_regret_max": max((r["model_regret"] for r in ok), default=math.nan),
                    "over_power": sum(1 for r in ok if r["fin1_throttled"])}
             for n in names:
                 row[n] = {"se": _mean(ok, lambda r: r["coefficients"][n]["se"]),
@@ -292,8 +301,8 @@ def aggregate(labs) -> dict:
 def table(agg, n_labs: int) -> str:
     names = FIT.split(",")
     lines = [f"| strategy | round | swims | prints | C_D se | C_D abs error | C_f se | C_f abs error | fits > 3 se off "
-             f"| held-out speed rms | Fin1 regret (max) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"| held-out speed rms | Fin1 regret (max) | Fin1 regret against the same study on the truth (max) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s, rows in agg.items():
         for r in rows:
             c = [r[n] for n in names]
@@ -302,7 +311,7 @@ def table(agg, n_labs: int) -> str:
                          f"{c[0]['abs_error']:.4f} | {c[1]['se']:.4f} | {c[1]['abs_error']:.4f} | {off} of "
                          f"{2 * r['fits']} | {r['held_out_rms_rel'] * 100:.2f} % | {r['regret'] * 100:.2f} % "
                          f"({r['regret_max'] * 100:.2f} %)" + (f", {r['over_power']} throttled" if r["over_power"] else "")
-                         + " |")
+                         + f" | {r['model_regret'] * 100:.2f} % ({r['model_regret_max'] * 100:.2f} %) |")
     return "\n".join(lines) + f"\n\n(means over {n_labs} lab seeds; 'fits': fits that ran; 'throttled': Fin1 needed more than the true power limit and was swum at the largest amplitude within it)\n"
 
 
@@ -321,8 +330,10 @@ def figure(agg, truth, path: Path) -> None:
             axes[j].plot(sw, [r[n]["abs_error"] / truth[n] * 100 for r in rows], "x:", color=axes[j].lines[-1].get_color())
         axes[2].plot(sw, [r["held_out_rms_rel"] * 100 for r in rows], "o-", label=s)
         axes[3].plot(sw, [r["regret"] * 100 for r in rows], "o-", label=s)
+        axes[3].plot(sw, [r["model_regret"] * 100 for r in rows], "x:", color=axes[3].lines[-1].get_color())
     for ax, t in zip(axes, ["C_D: se (o) and |error| (x), % of truth", "C_f: se (o) and |error| (x), % of truth",
-                            "held-out speed rms error, %", "Fin1 regret, % (mean)"]):
+                            "held-out speed rms error, %",
+                            "Fin1 regret, %: best known (o), same study on truth (x)"]):
         ax.set_title(t, fontsize=9)
         ax.set_xlabel("swims so far")
         ax.grid(alpha=0.3)
