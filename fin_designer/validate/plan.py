@@ -408,7 +408,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
             k = [p[0] for p in parts].index(fin)
             conds.append(Condition(fin, d, False, False, n, n_p, nxt))
             part_idx.append(k)
-    from fin_designer.simulate import SwimSettings, swim_batch
+    from fin_designer.simulate import SwimSettings
 
     settings = SwimSettings() if tr is None else SwimSettings(duration_s=tr.duration_s, window_s=tr.window_s)
     genes = stack_genes([c.design for c in conds])
