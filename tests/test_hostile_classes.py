@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import shutil
 import signal
 import socket
 
@@ -35,7 +36,8 @@ def _deadline(seconds: int):
 
 def _one_line_error(code, err, pattern=None):
     assert code != 0, err
-    lines = err.strip().splitlines()
+    # a study's own stderr lines (its scale and estimate, progress: `optimize: ...`) are not errors
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("optimize: ")]
     assert len(lines) == 1 and "error:" in lines[0] and "Traceback" not in err, err
     if pattern:
         assert re.search(pattern, lines[0]), lines[0]
@@ -65,7 +67,7 @@ INPUTS = {
     "validate TRIALS": ("validate", "{X}"),
     "validate --solutions": ("validate", "data/trials.csv", "--solutions", "{X}"),
     "validate --robot": ("validate", "data/trials.csv", "--robot", "{X}"),
-    "select --calibration": ("select", "studies/paper", "--calibration", "{X}"),
+    "select --calibration": ("select", "mine", "--calibration", "{X}", "--out", "sel.toml"),
     "report --solutions": ("report", "studies/paper", "--solutions", "{X}", "--out", "r.html"),
     "report --calibration": ("report", "studies/paper", "--calibration", "{X}", "--out", "r.html"),
     "report --robot": ("report", "studies/paper", "--robot", "{X}", "--out", "r.html"),
@@ -99,6 +101,9 @@ def _special(kind: str, where):
 @pytest.mark.parametrize("kind", ["fifo", "directory", "socket", "device"])
 @pytest.mark.parametrize("name", list(INPUTS))
 def test_every_input_that_is_not_a_regular_file_is_one_line_without_blocking(in_tmp_root, run_cli, name, kind):
+    if name == "select --calibration":  # a study of the user's own (the shipped ones are reference data)
+        shutil.copytree(in_tmp_root / "studies" / "paper", in_tmp_root / "mine")
+        (in_tmp_root / "mine" / ".fin-designer.toml").unlink()
     target = in_tmp_root / FOUND.get(name, "hostile")
     if target.exists():
         target.unlink()
@@ -139,7 +144,7 @@ POSITIONAL = {"calibrate": ["x.csv"], "compare": ["a", "b"], "front": ["s"], "re
               "validate": ["t.csv"]}
 #: flags that take free text (a name, a list of names), not a number or a path
 TEXT = {("simulate", "--solution"), ("export", "--solution"), ("export", "--name"), ("optimize", "--evaluator"),
-        ("validate", "--fit")}
+        ("validate", "--fit"), ("plan", "--fit"), ("plan", "--ship"), ("plan", "--gaits")}
 
 
 def _is_numeric(action) -> bool:

@@ -64,6 +64,8 @@ WRITERS = {
                            "--workers", "1", "--no-step", "--count", "2"), "run/report.html", "file"),
     "validate --fit --out": (("validate", "data/trials.csv", "--fit", "body.drag_coefficient", "--out", "{T}"),
                              "mine.toml", "file"),
+    "plan --out": (("plan", "--fit", "body.drag_coefficient", "--trials", "data/trials.csv", "--solutions",
+                    "studies/paper/solutions.toml", "--swims", "8", "--out", "{T}"), "mine.csv", "file"),
     "validate --plot": (("validate", "data/trials.csv", "--plot", "{T}"), "mine.png", "file"),
     "report": (("report", "S", "--no-calibration", "--out", "{T}"), "mine.html", "file"),
     "report --screenshot": (("report", "S", "--no-calibration", "--out", "r.html", "--screenshot", "{T}"), "mine.png",

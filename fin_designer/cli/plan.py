@@ -6,7 +6,7 @@ import math
 import shlex
 import sys
 
-from fin_designer.cli._common import add_force, print_json, table
+from fin_designer.cli._common import add_force, count, number, path, print_json, table, whole
 
 NAME = "plan"
 ORDER = 76
@@ -26,31 +26,31 @@ def add_arguments(parser):
     parser.add_argument("--fit", metavar="NAME[,NAME...]", required=True,
                         help="robot-profile coefficients to pin, as `validate --fit` names them, e.g. "
                              "body.drag_coefficient,fin.crossflow_drag_coefficient")
-    parser.add_argument("--robot", metavar="FILE", help="robot profile TOML; its [fit] covariance is today's "
+    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML; its [fit] covariance is today's "
                         "knowledge (default profiles/robot-14cm.toml)")
-    parser.add_argument("--solutions", metavar="FILE", help="solutions file of the fins already printed")
-    parser.add_argument("--trials", metavar="FILE", help="trials file of the fins already swum (its measured trials "
+    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file of the fins already printed")
+    parser.add_argument("--trials", type=path, metavar="FILE", help="trials file of the fins already swum (its measured trials "
                         "count as information in hand)")
-    parser.add_argument("--candidates", metavar="FILE", help="candidates for new prints: a study's front.csv or a "
+    parser.add_argument("--candidates", type=path, metavar="FILE", help="candidates for new prints: a study's front.csv or a "
                         "solutions file")
-    parser.add_argument("--prints", type=int, default=0, metavar="K", help="new fins you can print (default 0)")
-    parser.add_argument("--swims", type=int, default=12, metavar="N", help="trials in all (default 12)")
+    parser.add_argument("--prints", type=whole(1000), default=0, metavar="K", help="new fins you can print (default 0)")
+    parser.add_argument("--swims", type=whole(10000), default=12, metavar="N", help="trials in all (default 12)")
     parser.add_argument("--gaits", default="4x4", metavar="NAxNF", help="grid of amplitudes x frequencies over the "
                         "genome's box, kept where the servo can drive it (default 4x4)")
     parser.add_argument("--criterion", default="d-optimal", choices=("d-optimal", "speed-variance"),
                         help="d-optimal: log det of the information; speed-variance: the --ship fins' predicted "
                              "speed and efficiency variance")
     parser.add_argument("--ship", metavar="NAME[,NAME...]", help="the fins you mean to ship (speed-variance)")
-    parser.add_argument("--speed-sd", type=float, default=0.03, metavar="FRACTION",
+    parser.add_argument("--speed-sd", type=number("positive", at_most=1.0), default=0.03, metavar="FRACTION",
                         help="relative sd of one trial's speed (default 0.03)")
-    parser.add_argument("--power-sd", type=float, default=0.05, metavar="FRACTION",
+    parser.add_argument("--power-sd", type=number("positive", at_most=1.0), default=0.05, metavar="FRACTION",
                         help="relative sd of one trial's power (default 0.05)")
     parser.add_argument("--no-power", action="store_true", help="plan for speeds only (no power measurement)")
-    parser.add_argument("--prior-sd", type=float, default=0.5, metavar="SD",
+    parser.add_argument("--prior-sd", type=number("positive", at_most=10.0), default=0.5, metavar="SD",
                         help="default prior sd of ln c for a coefficient without a [fit] covariance (default 0.5)")
-    parser.add_argument("--max-candidates", type=int, default=24, metavar="M",
+    parser.add_argument("--max-candidates", type=count(10000), default=24, metavar="M",
                         help="candidates considered, spread along the front by speed (default 24)")
-    parser.add_argument("--out", metavar="FILE.csv", help="write the trials file to fill in")
+    parser.add_argument("--out", type=path, metavar="FILE.csv", help="write the trials file to fill in")
     add_force(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
 
