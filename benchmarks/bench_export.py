@@ -40,15 +40,26 @@ def _child_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run_best(argv: list[str], repeat: int, env: dict) -> tuple[float, float]:
-    """(best wall s, best CPU s) of ``repeat`` runs of ``argv`` in fresh interpreters."""
+class BenchError(Exception):
+    """A measured command failed: the message is its own error line."""
+
+
+def run_best(argv: list[str], repeat: int, env: dict, label: str = "") -> tuple[float, float]:
+    """(best wall s, best CPU s) of ``repeat`` runs of ``argv`` in fresh interpreters.
+
+    A run that exits non-zero raises :class:`BenchError` with the child's own last error line
+    (its stderr is kept for that; a benchmark of a failing command means nothing)."""
     walls, cpus = [], []
     for _ in range(repeat):
         c0, t0 = _child_cpu(), time.perf_counter()
-        subprocess.run(argv, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                       stdin=subprocess.DEVNULL)
+        proc = subprocess.run(argv, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              stdin=subprocess.DEVNULL, text=True, errors="replace")
         walls.append(time.perf_counter() - t0)
         cpus.append(_child_cpu() - c0)
+        if proc.returncode != 0:
+            lines = [line.strip() for line in proc.stderr.splitlines() if line.strip()]
+            said = lines[-1] if lines else "(no error output)"
+            raise BenchError(f"`{label or ' '.join(argv)}` failed (exit {proc.returncode}): {said}")
     return min(walls), min(cpus)
 
 
@@ -103,11 +114,26 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
     return timings
 
 
-def main() -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="fresh-interpreter runs per command (best is shown)")
     ap.add_argument("--solution", default="Fin3", help="named solution to export (default Fin3)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    try:
+        return _measure(args)
+    except BenchError as exc:
+        print(f"bench_export: error: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # the in-process stages: one line, as the CLI would say it
+        from fin_designer.errors import FinDesignerError
+
+        if not isinstance(exc, FinDesignerError):
+            raise
+        print(f"bench_export: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _measure(args) -> int:
     env = dict(os.environ, FIN_DESIGNER_ROOT=os.environ.get("FIN_DESIGNER_ROOT", str(ROOT)))
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
@@ -121,7 +147,7 @@ def main() -> int:
         results = {}
         print(f"fresh interpreters, best of {args.repeat} (wall s / CPU s):")
         for label, argv in cmds:
-            results[label] = run_best(argv, args.repeat, env)
+            results[label] = run_best(argv, args.repeat, env, label)
             print(f"  {label:<44} {results[label][0]:7.3f} / {results[label][1]:7.3f}")
         no_step = results[f"export --solution {args.solution} --no-step"]
         with_step = results[f"export --solution {args.solution} (with STEP)"]
