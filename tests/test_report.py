@@ -356,16 +356,20 @@ def test_fig7_draws_every_named_fin_with_its_distance_from_the_front(paper_repor
     assert len(labels) == len(sols.solutions)
     for s in sols.solutions:
         d = s.predicted.get("front_distance", 0.0)
-        want = f"<b>{s.name}</b>" + (f" ({d:.1%} from the front)" if d else "")
+        # a distance that rounds to 0.0 % is not said (issue 30: the label is shorter, so it fits)
+        want = f"<b>{s.name}</b>" + (f" ({d:.1%} from the front)" if d and f"{d:.1%}" != "0.0%" else "")
         assert want in labels
     diamonds = [t for t in fig["data"] if t.get("name") == "named fin near the front"]
     assert len(diamonds) == 1
     xs = diamonds[0]["x"]
     xs = xs if isinstance(xs, list) else _decode(xs)
     np.testing.assert_allclose(sorted(xs), sorted(s.predicted["speed_m_s"] * 100 for s in near))
-    # the cut's label is above the plot (paper y), not on the y axis' ticks
+    # the 2 cm/s cut lies left of the whole front (3.5 cm/s and up): the axes fit the data and the
+    # subtitle says the cut (issue 30), instead of a line that stretched the x axis down to 2
     cut = [a for a in fig["layout"]["annotations"] if "named fins only" in a.get("text", "")]
-    assert cut and cut[0]["yref"] == "paper" and cut[0]["y"] == 1.0
+    assert not cut and not fig["layout"].get("shapes")
+    assert "named fins only at >= 2 cm/s (the whole front)" in fig["layout"]["title"]["text"]
+    assert fig["layout"]["xaxis"]["range"][0] > 3.0
 
 
 def _decode(v):

@@ -26,9 +26,11 @@ def _figure(ncols: int = 1):
     return plt, fig, axes[0]
 
 
-def _save(plt, fig, path: Path) -> Path:
+def _save(plt, fig, path: Path, layout: bool = True) -> Path:
+    """PNG of ``fig`` (after a tight layout, unless the figure's layout is already final)."""
     buf = io.BytesIO()
-    fig.tight_layout()
+    if layout:
+        fig.tight_layout()
     from fin_designer.ownership import STUDY_FIGURE, figure_metadata
 
     fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(STUDY_FIGURE))
@@ -47,27 +49,113 @@ def _objective_axes(ax, x, y):
     ax.grid(alpha=0.3)
 
 
+#: Directions a label may sit in from its marker (x, y signs), tried nearest the preferred one first.
+_DIRECTIONS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]
+
+
+def fit_limits(ax, x, y, margin: float = 0.05) -> None:
+    """Axis limits that hold every (x, y) with ``margin`` of the span (or of the value) either side."""
+    for values, setter in ((np.asarray(x, float), ax.set_xlim), (np.asarray(y, float), ax.set_ylim)):
+        v = values[np.isfinite(values)]
+        if not len(v):
+            continue
+        lo, hi = float(v.min()), float(v.max())
+        pad = margin * (hi - lo) if hi > lo else margin * max(abs(lo), 1.0)
+        setter(lo - pad, hi + pad)
+
+
+def place_labels(fig, ax, anchors, texts, avoid, prefer, avoid_radius_px, fontsize: float = 8):
+    """Annotate each ``anchors[i]`` (data x, y) with ``texts[i]``, at the first of eight positions
+    around it (nearest the direction ``prefer[i]`` first, then farther out) whose box lies inside
+    the axes and covers no point of ``avoid`` ((m, 2) data, each a marker of
+    ``avoid_radius_px[j]`` pixels) and no label placed before it. Call after the layout is final
+    (axes position and limits). Returns the annotations."""
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    pts = ax.transData.transform(np.asarray(avoid, float).reshape(-1, 2)) if len(avoid) else np.zeros((0, 2))
+    r = np.broadcast_to(np.asarray(avoid_radius_px, float), (len(pts),))
+    boxes, out = [], []
+
+    def conflicts(bb) -> int:
+        inside = ((pts[:, 0] + r > bb.x0) & (pts[:, 0] - r < bb.x1) & (pts[:, 1] + r > bb.y0) & (pts[:, 1] - r < bb.y1))
+        n = int(inside.sum()) + sum(bb.overlaps(b) for b in boxes)
+        off = bb.x0 < frame.x0 or bb.x1 > frame.x1 or bb.y0 < frame.y0 or bb.y1 > frame.y1
+        return n + (1000 if off else 0)
+
+    for (x, y), text, (px, py) in zip(anchors, texts, prefer):
+        order = sorted(_DIRECTIONS, key=lambda d: -(d[0] * px + d[1] * py) / np.hypot(*d))
+        a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(0, 0), fontsize=fontsize)
+        best = None
+        for dist in (7.0, 14.0, 24.0):
+            for sx, sy in order:
+                a.set_position((sx * dist, sy * dist))
+                a.set_horizontalalignment({1: "left", 0: "center", -1: "right"}[sx])
+                a.set_verticalalignment({1: "bottom", 0: "center", -1: "top"}[sy])
+                bb = a.get_window_extent(renderer)
+                n = conflicts(bb)
+                if best is None or n < best[0]:
+                    best = (n, (sx * dist, sy * dist), sx, sy, bb)
+                if n == 0:
+                    break
+            if best[0] == 0:
+                break
+        _, pos, sx, sy, bb = best
+        a.set_position(pos)
+        a.set_horizontalalignment({1: "left", 0: "center", -1: "right"}[sx])
+        a.set_verticalalignment({1: "bottom", 0: "center", -1: "top"}[sy])
+        boxes.append(bb)
+        out.append(a)
+    return out
+
+
+def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
+    """Fig. 7 as a matplotlib figure (see :func:`fig7_front`); returns (pyplot, figure). Its layout
+    is final: the axes hold the front and the named fins (a 5 % margin), the legend sits below
+    the axes, and each fin's label is placed clear of every marker and of the other labels."""
+    plt, fig, (ax,) = _figure()
+    c = front.columns
+    xo, yo = _axes_objectives(front)
+    fx, fy = c[xo.field] * xo.scale, c[yo.field] * yo.scale
+    ax.plot(fx, fy, "o-", ms=4, lw=0.8, label="front")
+    fins = []
+    for k, sol in enumerate(() if solutions is None else solutions.solutions):
+        v, e = sol.predicted.get(xo.field), sol.predicted.get(yo.field)
+        if v is None or e is None or not (np.isfinite(v) and np.isfinite(e)):
+            continue
+        fins.append((sol.name, v * xo.scale, e * yo.scale, float(sol.predicted.get("front_distance", 0.0) or 0.0)))
+        ax.plot(v * xo.scale, e * yo.scale, marker="*", ms=12, color=f"C{(k + 1) % 10}", ls="none", mec="k", mew=0.5)
+    fit_limits(ax, np.concatenate([fx, [f[1] for f in fins]]), np.concatenate([fy, [f[2] for f in fins]]))
+    if min_speed_m_s and xo.field == "speed_m_s":
+        cut = min_speed_m_s * xo.scale
+        lo, hi = ax.get_xlim()
+        text = f"min. speed of named fins ({cut:g} {xo.unit})"
+        if lo <= cut <= hi:
+            ax.axvline(cut, color="0.4", ls="--", lw=0.8, label=text)
+            ax.set_xlim(lo, hi)
+        else:  # off the axes: said in the legend, so the axes still fit the data
+            ax.plot([], [], color="0.4", ls="--", lw=0.8,
+                    label=text + (": the whole front is faster" if cut < lo else ": above the whole front"))
+    ax.set_title(f"Combined Pareto front ({len(front)} designs)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
+    _objective_axes(ax, xo, yo)
+    fig.tight_layout()
+    if fins:
+        better = (1.0 if xo.sense == "max" else -1.0, 1.0 if yo.sense == "max" else -1.0)
+        # on the front the better-better quadrant holds no front design; off it, the worse-worse one
+        prefer = [better if d <= 0 else (-better[0], -better[1]) for *_, d in fins]
+        px = fig.dpi / 72.0
+        avoid = np.vstack([np.column_stack([fx, fy]), [(f[1], f[2]) for f in fins]])
+        radius = np.concatenate([np.full(len(fx), 2.0 * px), np.full(len(fins), 6.0 * px)])
+        place_labels(fig, ax, [(f[1], f[2]) for f in fins], [f[0] for f in fins], avoid, prefer, radius)
+    return plt, fig
+
+
 def fig7_front(front, path: Path, solutions=None, min_speed_m_s: float | None = None) -> Path:
     """Fig. 7: the combined Pareto front in the study's first two objectives (speed vs
     efficiency by default), with the named fins (a SolutionSet) and, when speed is on the x
     axis, the minimum-speed cut of their selection marked when given."""
-    plt, fig, (ax,) = _figure()
-    c = front.columns
-    xo, yo = _axes_objectives(front)
-    ax.plot(c[xo.field] * xo.scale, c[yo.field] * yo.scale, "o-", ms=4, lw=0.8, label="front")
-    if min_speed_m_s and xo.field == "speed_m_s":
-        ax.axvline(min_speed_m_s * xo.scale, color="0.4", ls="--", lw=0.8,
-                   label=f"min. speed of named fins ({min_speed_m_s * xo.scale:g} {xo.unit})")
-    for k, sol in enumerate(() if solutions is None else solutions.solutions):
-        v, e = sol.predicted.get(xo.field), sol.predicted.get(yo.field)
-        if v is None or e is None:
-            continue
-        ax.plot(v * xo.scale, e * yo.scale, marker="*", ms=12, color=f"C{(k + 1) % 10}", ls="none", mec="k", mew=0.5)
-        ax.annotate(sol.name, (v * xo.scale, e * yo.scale), textcoords="offset points", xytext=(6, 6), fontsize=8)
-    ax.set_title(f"Combined Pareto front ({len(front)} designs)")
-    ax.legend(loc="best", fontsize=8)
-    _objective_axes(ax, xo, yo)
-    return _save(plt, fig, path)
+    plt, fig = draw_fig7(front, solutions, min_speed_m_s)
+    return _save(plt, fig, path, layout=False)
 
 
 def fig8_all_feasible(front, path: Path) -> Path:
@@ -130,7 +218,8 @@ def fig10_parallel(front, path: Path) -> Path:
     norm = Normalize(float(v_cm.min()), float(v_cm.max()) if span > 0 else float(v_cm.min()) + 1e-9) \
         if len(v_cm) else Normalize(0, 1)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=first.label)
-    ax.set_xticks(x, labels, fontsize=8 if p.graded else None)
+    # the unit on a line of its own, so seven axes' labels (a graded front) stay clear of each other
+    ax.set_xticks(x, [label.replace(" (", "\n(") for label in labels], fontsize=8 if p.graded else None)
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel("scaled gene (0 = lower bound, 1 = upper)")
     ax.set_title("Front genes within their bounds")

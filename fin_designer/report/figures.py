@@ -52,10 +52,99 @@ def front_axes(front: dict, objectives=None):
     return chosen[0], chosen[1]
 
 
+#: Height of plotly's toolbar (the modebar, top right of every chart), px: titles start below it.
+TOOLBAR_PX = 34
+#: Height of one title line, px (plotly's default title font is 17 px).
+TITLE_LINE_PX = 24
+
+
+def clear_of_toolbar(fig, lines: int = 1) -> None:
+    """Put the title (of ``lines`` lines) at the left, below the band the toolbar takes at the top
+    of the chart, and the plot area below the title, so the toolbar never covers the title."""
+    top = TOOLBAR_PX + lines * TITLE_LINE_PX + 10
+    margin = fig.layout.margin.to_plotly_json() if fig.layout.margin else {}
+    fig.update_layout(title=dict(x=0.0, xref="container", xanchor="left", y=1.0, yref="container", yanchor="top",
+                                 pad=dict(t=TOOLBAR_PX, l=12)),
+                      margin={**margin, "t": max(int(margin.get("t") or 0), top)},
+                      modebar=dict(orientation="h"))
+
+
 def _objective_layout(fig, title: str) -> None:
     fig.update_layout(template=TEMPLATE, title=title, margin=dict(l=60, r=20, t=50, b=50), height=430,
                       xaxis_title=metric_label("speed_m_s"), yaxis_title=metric_label("efficiency"), hovermode="closest",
                       legend=dict(orientation="h", y=-0.2))
+    clear_of_toolbar(fig)
+
+
+def _fitted_range(values, margin: float = 0.05) -> list[float] | None:
+    """An axis range holding every finite value with ``margin`` of the span (or of the value) either side."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    pad = margin * (hi - lo) if hi > lo else margin * max(abs(lo), 1.0)
+    return [lo - pad, hi + pad]
+
+
+#: The plot area Fig. 7's labels are placed for, px: its height, and the narrowest and widest
+#: widths the page gives it (the chart is responsive); a label must be clear at both widths.
+FRONT_PLOT_PX = {"height": 400, "widths": (420, 1000)}
+LABEL_CHAR_PX, LABEL_HEIGHT_PX = 7.2, 22.0
+_DIRS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]
+
+
+def label_box_px(x, y, ax, ay, text, xr, yr, width):
+    """The (x0, y0, x1, y1) pixel box of an arrow annotation's label at data (x, y) with arrow
+    tail offset (ax, ay) px (plotly: y grows downwards), in a plot area ``width`` x
+    FRONT_PLOT_PX["height"] with ranges ``xr``, ``yr``: the label is centred on the tail."""
+    import re
+
+    h = FRONT_PLOT_PX["height"]
+    px = (x - xr[0]) / (xr[1] - xr[0]) * width + ax
+    py = (yr[1] - y) / (yr[1] - yr[0]) * h + ay
+    w = LABEL_CHAR_PX * len(re.sub(r"<[^>]+>", "", text)) + 8
+    return px - w / 2, py - LABEL_HEIGHT_PX / 2, px + w / 2, py + LABEL_HEIGHT_PX / 2
+
+
+def marker_px(x, y, xr, yr, width):
+    h = FRONT_PLOT_PX["height"]
+    return (np.asarray(x) - xr[0]) / (xr[1] - xr[0]) * width, (yr[1] - np.asarray(y)) / (yr[1] - yr[0]) * h
+
+
+def _place_front_labels(points, labels, prefer, markers, radius, xr, yr):
+    """Arrow offsets (ax, ay) px for each label: the first of eight directions around its point
+    (nearest ``prefer``, (x, y) signs with y up) and three distances whose box, at every width of
+    FRONT_PLOT_PX, covers no marker (``markers`` data (m, 2), ``radius`` px) and no earlier label."""
+    placed, out = [], []
+    for (x, y), text, (sx0, sy0) in zip(points, labels, prefer):
+        order = sorted(_DIRS, key=lambda d: -(d[0] * sx0 + d[1] * sy0) / np.hypot(*d))
+        best = None
+        x0, _, x1, _ = label_box_px(0.0, 0.0, 0.0, 0.0, text, (0.0, 1.0), (0.0, 1.0), 1.0)
+        w_half = (x1 - x0) / 2
+        for gap in (14.0, 40.0, 80.0, 130.0):  # px between the point and the nearest edge of its label
+            for sx, sy in order:
+                ax = sx * (w_half + gap)
+                ay = -sy * (LABEL_HEIGHT_PX / 2 + gap)
+                bad = 0
+                for width in FRONT_PLOT_PX["widths"]:
+                    x0, y0, x1, y1 = label_box_px(x, y, ax, ay, text, xr, yr, width)
+                    mx, my = marker_px(markers[:, 0], markers[:, 1], xr, yr, width)
+                    bad += int(np.sum((mx + radius > x0) & (mx - radius < x1) & (my + radius > y0) & (my - radius < y1)))
+                    bad += sum(not (x1 <= b[0] or b[2] <= x0 or y1 <= b[1] or b[3] <= y0)
+                               for b in placed if b[4] == width)
+                    bad += 100 * int(x0 < 0 or y0 < 0 or y1 > FRONT_PLOT_PX["height"] or x1 > width)
+                if best is None or bad < best[0]:
+                    best = (bad, ax, ay)
+                if bad == 0:
+                    break
+            if best[0] == 0:
+                break
+        _, ax, ay = best
+        for width in FRONT_PLOT_PX["widths"]:
+            placed.append((*label_box_px(x, y, ax, ay, text, xr, yr, width), width))
+        out.append((float(ax), float(ay)))
+    return out
 
 
 def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_speed_m_s: float | None,
@@ -92,23 +181,45 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
                                  customdata=cd_all[near],
                                  hovertemplate=HOVER.replace("{objectives}", extra).replace(
                                      "<extra>front</extra>", "<extra>near the front</extra>")))
-    for k, (name, i) in enumerate(named.items()):
-        d = distance.get(name, 0.0)
-        text = f"<b>{name}</b>" + ("" if i < n and not d else f" ({d:.1%} from the front)")
-        fig.add_annotation(x=x_all[i], y=y_all[i], text=text, showarrow=True, arrowhead=2,
-                           ax=35, ay=-30 - 22 * (k % 2), bgcolor="white", bordercolor="black", borderwidth=1)
+    xr = _fitted_range(x_all)
+    yr = _fitted_range(y_all)
+    if named and xr is not None and yr is not None:
+        texts, points, prefer = [], [], []
+        better = (1 if xo.sense == "max" else -1, 1 if yo.sense == "max" else -1)
+        for name, i in named.items():
+            d = distance.get(name, 0.0)
+            # a distance that rounds to 0.0 % is not said: the fin is on the front as drawn
+            texts.append(f"<b>{name}</b>" + ("" if (i < n and not d) or f"{d:.1%}" == "0.0%"
+                                             else f" ({d:.1%} from the front)"))
+            points.append((x_all[i], y_all[i]))
+            # on the front the better-better side holds no front design; off it, the worse-worse side
+            prefer.append(better if i < n and not d else (-better[0], -better[1]))
+        named_rows = list(named.values())
+        markers = np.column_stack([np.r_[x, x_all[named_rows]], np.r_[y, y_all[named_rows]]])
+        radius = np.r_[np.full(len(x), 4.0), np.full(len(named_rows), 7.0)]
+        for text, (px, py), (ax, ay) in zip(texts, points, _place_front_labels(points, texts, prefer, markers,
+                                                                                radius, xr, yr)):
+            fig.add_annotation(x=px, y=py, text=text, showarrow=True, arrowhead=2, ax=ax, ay=ay,
+                               bgcolor="white", bordercolor="black", borderwidth=1)
+    cut_note = ""
     if min_speed_m_s and xo.field == "speed_m_s":
-        # the cut's label above the plot, so it never sits on the y axis' tick labels
-        fig.add_vline(x=min_speed_m_s * xo.scale, line=dict(dash="dash", color="black", width=1))
-        fig.add_annotation(x=min_speed_m_s * xo.scale, y=1.0, yref="paper", yanchor="bottom", xanchor="left",
-                           showarrow=False, text=f"named fins only at >= {min_speed_m_s * xo.scale:g} {xo.unit}")
+        cut = min_speed_m_s * xo.scale
+        if xr is None or xr[0] <= cut <= xr[1]:
+            fig.add_vline(x=cut, line=dict(dash="dash", color="black", width=1))
+            # the cut's label above the plot, so it never sits on the y axis' tick labels
+            fig.add_annotation(x=cut, y=1.0, yref="paper", yanchor="bottom", xanchor="left",
+                               showarrow=False, text=f"named fins only at >= {cut:g} {xo.unit}")
+        else:  # off the axes, which fit the data: said in the subtitle
+            cut_note = f"; named fins only at >= {cut:g} {xo.unit}" + (
+                " (the whole front)" if cut < xr[0] else " (above the whole front)")
     limit = f", power limit {shown('power_W', limit_W):.3g} mW" if limit_W else ""
     _objective_layout(fig, f"Fig. 7: combined Pareto front ({len(x)} designs{limit})<br>"
-                           "<sup>click a point for its card; diamonds: named fins from near the front</sup>")
+                           f"<sup>click a point for its card; diamonds: named fins from near the front{cut_note}</sup>")
     fig.update_layout(xaxis_title=xo.label, yaxis_title=yo.label)
-    # the title left and low enough that plotly's toolbar (top right) never covers it
-    fig.update_layout(height=640, title=dict(x=0.0, xanchor="left", y=0.98, yanchor="top"),
-                      margin=dict(l=60, r=60, t=100, b=50), modebar=dict(orientation="v"))
+    if xr is not None and yr is not None:
+        fig.update_layout(xaxis=dict(range=xr), yaxis=dict(range=yr))
+    fig.update_layout(height=640, margin=dict(l=60, r=60, t=100, b=50))
+    clear_of_toolbar(fig, lines=2)
     return fig
 
 
@@ -131,6 +242,7 @@ def fig_power(front: dict, cloud, limit_W: float | None):
                       margin=dict(l=60, r=20, t=50, b=50), xaxis_title=metric_label("speed_m_s"),
                       yaxis_title=metric_label("power_W"),
                       legend=dict(orientation="h", y=-0.2))
+    clear_of_toolbar(fig)
     return fig
 
 
@@ -168,7 +280,8 @@ def fig9_length(front: dict):
         fig.update_xaxes(title_text="fin length L (cm)", row=1, col=col)
         fig.update_yaxes(title_text=label, row=1, col=col)
     fig.update_layout(template=TEMPLATE, title="Fig. 9: fin length against speed and efficiency (front)",
-                      height=380, margin=dict(l=60, r=20, t=50, b=50))
+                      height=400, margin=dict(l=60, r=20, t=50, b=50))
+    clear_of_toolbar(fig)
     return fig
 
 
@@ -212,7 +325,13 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
                       height=400, margin=dict(l=60, r=20, t=50, b=50),
                       xaxis=dict(tickmode="array", tickvals=axis, ticktext=labels),
                       yaxis=dict(title="0 = lower bound, 1 = upper", range=[-0.03, 1.03]))
+    clear_of_toolbar(fig)
     return fig
+
+
+#: Fig. 6's fin labels: the first row's height above its marker and the step between rows, px
+#: (a row is taller than one 12 px line of text).
+FIG6_FIRST_ROW_PX, FIG6_ROW_PX = 28, 20
 
 
 def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]]):
@@ -234,15 +353,22 @@ def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]]):
         same: dict[tuple[float, float], list[str]] = {}  # fins sharing one core get one label
         for name, core in named_cores.items():
             same.setdefault(core, []).append(name)
-        fig.add_trace(go.Scatter(x=[c[0] for c in same], y=[c[1] for c in same], mode="markers+text",
-                                 text=[", ".join(v) for v in same.values()], textposition="top left",
+        fig.add_trace(go.Scatter(x=[c[0] for c in same], y=[c[1] for c in same], mode="markers",
+                                 text=[", ".join(v) for v in same.values()],
                                  name="named fins (snapped core)",
                                  marker=dict(symbol="diamond", size=10, color=FRONT_COLOR),
                                  hovertemplate="%{text}: %{x:.3f} mm, %{y:.4f} GPa<extra></extra>"))
+        # neighbouring cores are a layer apart (30 um): each label on a row of its own, by core
+        # thickness, so no two labels share a row and none sits on another fin's marker
+        for k, (core, names) in enumerate(sorted(same.items())):
+            fig.add_annotation(x=core[0], y=core[1], text=", ".join(names), showarrow=True, arrowhead=0,
+                               arrowwidth=1, ax=-30, ay=-(FIG6_FIRST_ROW_PX + FIG6_ROW_PX * k),
+                               xanchor="right", bgcolor="white", font=dict(size=12))
     fig.update_layout(template=TEMPLATE, title=f"Fig. 6: printer calibration ({cal.total_thickness_m * 1e3:.3g} mm "
                       f"laminate, {cal.layer_pitch_m * 1e6:.0f} um layers)", height=400,
                       margin=dict(l=60, r=20, t=50, b=50), xaxis_title="core (VeroWhitePlus) thickness t_inner (mm)",
                       yaxis_title="effective modulus E (GPa)", legend=dict(orientation="h", y=-0.2))
+    clear_of_toolbar(fig)
     return fig
 
 
@@ -258,4 +384,5 @@ def fig_compare(fronts, labels):
                                  hovertemplate="speed %{x:.3f} cm/s<br>efficiency %{y:.2f} %<extra></extra>"))
     fig.update_layout(title="Combined fronts: uniform and graded cores", xaxis_title="speed (cm/s)",
                       yaxis_title="efficiency (%)", legend=dict(orientation="h", y=-0.2), margin=dict(t=50))
+    clear_of_toolbar(fig)
     return fig

@@ -32,6 +32,28 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
     path = check_plot(path, inputs=inputs, force=force)
     import io
 
+    import matplotlib.pyplot as plt
+
+    fig = draw_swim(result)
+    buf = io.BytesIO()
+    try:
+        from fin_designer.ownership import SWIM_PLOT, figure_metadata
+
+        fig.savefig(buf, format="png", dpi=110, metadata=figure_metadata(SWIM_PLOT))
+    finally:
+        plt.close(fig)
+    try:
+        return atomic_write_bytes(path, buf.getvalue())
+    except ExportError:
+        raise
+    except OSError as exc:
+        raise ExportError(f"cannot write plot {path}: {exc.strerror}; choose a writable location") from None
+
+
+def draw_swim(result: SwimResult):
+    """The figure :func:`plot_swim` writes (matplotlib, Agg; the caller closes it)."""
+    if result.series is None:
+        raise InputError("this swim has no time series; run swim(..., series=True) before plotting")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,7 +62,10 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
     s = result.series
     fig, ax = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     ax[0, 0].plot(s.x_m * 100, s.y_m * 100)
-    ax[0, 0].set(xlabel="x (cm)", ylabel="y (cm)", title="centre-of-mass trajectory", aspect="equal")
+    ax[0, 0].set(xlabel="x (cm)", ylabel="y (cm)", title="centre-of-mass trajectory")
+    # equal scales by widening the data limits, not by shrinking the box: a path along y would
+    # otherwise squeeze the x axis to a sliver with its tick labels on top of each other
+    ax[0, 0].set_aspect("equal", adjustable="datalim")
     ax[0, 1].plot(s.t_s, np.degrees(s.psi_rad))
     ax[0, 1].set(xlabel="t (s)", ylabel="heading psi (deg)", title="heading")
     for k in range(s.q_rad.shape[1]):
@@ -59,16 +84,4 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
     fig.suptitle(f"A {d.amplitude_rad:.3g} rad, F {d.frequency_Hz:.3g} Hz, L {d.length_m * 100:.3g} cm, "
                  f"d {d.height_m * 100:.3g} cm, E {d.modulus_Pa * 1e-9:.3g} GPa, zeta {d.damping_ratio:.3g}: "
                  f"{result.speed_m_s * 100:.3g} cm/s, efficiency {result.efficiency:.3g} ({state})")
-    buf = io.BytesIO()
-    try:
-        from fin_designer.ownership import SWIM_PLOT, figure_metadata
-
-        fig.savefig(buf, format="png", dpi=110, metadata=figure_metadata(SWIM_PLOT))
-    finally:
-        plt.close(fig)
-    try:
-        return atomic_write_bytes(path, buf.getvalue())
-    except ExportError:
-        raise
-    except OSError as exc:
-        raise ExportError(f"cannot write plot {path}: {exc.strerror}; choose a writable location") from None
+    return fig
