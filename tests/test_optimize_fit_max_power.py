@@ -36,3 +36,23 @@ def test_recovers_the_analytic_power_for_5_8_cm_s(script, in_tmp_root):
                      evaluate=power_law, progress=False)
     exact = POWER_SCALE_W * (0.058 / 0.1) ** 2
     assert res["max_power_W"] == pytest.approx(exact, rel=0.03)
+
+
+def test_defaults_are_the_scale_of_the_shipped_fit(script):
+    """Issue 30: the defaults (60 x 40 x 2) fitted 4.32 mW; they are now the shipped fit's
+    100 x 100 x 4, seed 1, and the script's doc says why that no longer gives 2.66 mW."""
+    args = script.parser().parse_args([])
+    assert (args.population, args.generations, args.replicates, args.seed) == (100, 100, 4, 1)
+    assert "2.66 mW" in script.__doc__ and "2.66 mW" in script.SHIPPED_FIT
+
+
+def test_output_names_the_profile_limit_beside_the_fit(script, in_tmp_root, capsys):
+    code = script.main(["--population", "30", "--generations", "25", "--replicates", "1", "--workers", "1",
+                        "--evaluator", "fin_designer.optimize.testproblems:power_law", "--no-calibration"])
+    assert code == 0
+    out = capsys.readouterr().out.splitlines()
+    fitted = float(out[-2].split("MAX_POWER = ")[1].split(" mW")[0])
+    last = out[-1]
+    assert last.startswith("the robot profile profiles/robot-14cm.toml has max_power_W = 2.66 mW (")
+    assert f"{(fitted / 2.66 - 1) * 100:+.1f} % from this fit" in last
+    assert "fitted on 2026-12-15" in last
