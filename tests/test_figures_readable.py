@@ -125,7 +125,7 @@ def test_fig9_and_fig10_tick_labels_do_not_overlap(name, monkeypatch, tmp_path):
     front, _ = shipped_front(name)
     drawn = {}
 
-    def keep(plt, fig, path, layout=True):
+    def keep(plt, fig, path):
         fig.tight_layout()
         drawn[Path(path).stem] = fig
         return path

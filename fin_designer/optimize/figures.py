@@ -26,11 +26,9 @@ def _figure(ncols: int = 1):
     return plt, fig, axes[0]
 
 
-def _save(plt, fig, path: Path, layout: bool = True) -> Path:
-    """PNG of ``fig`` (after a tight layout, unless the figure's layout is already final)."""
+def _save(plt, fig, path: Path) -> Path:
     buf = io.BytesIO()
-    if layout:
-        fig.tight_layout()
+    fig.tight_layout()
     from fin_designer.ownership import STUDY_FIGURE, figure_metadata
 
     fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(STUDY_FIGURE))
@@ -147,6 +145,7 @@ def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
         avoid = np.vstack([np.column_stack([fx, fy]), [(f[1], f[2]) for f in fins]])
         radius = np.concatenate([np.full(len(fx), 2.0 * px), np.full(len(fins), 6.0 * px)])
         place_labels(fig, ax, [(f[1], f[2]) for f in fins], [f[0] for f in fins], avoid, prefer, radius)
+        fig.tight_layout()  # as _save does: the labels lie inside the axes, so nothing moves
     return plt, fig
 
 
@@ -155,7 +154,7 @@ def fig7_front(front, path: Path, solutions=None, min_speed_m_s: float | None = 
     efficiency by default), with the named fins (a SolutionSet) and, when speed is on the x
     axis, the minimum-speed cut of their selection marked when given."""
     plt, fig = draw_fig7(front, solutions, min_speed_m_s)
-    return _save(plt, fig, path, layout=False)
+    return _save(plt, fig, path)
 
 
 def fig8_all_feasible(front, path: Path) -> Path:
