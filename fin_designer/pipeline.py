@@ -31,9 +31,11 @@ from fin_designer.ownership import (CALIBRATION, CALIBRATION_FIGURE, EXPORT, FRO
                                     REPORT, SOLUTIONS, STUDY, STUDY_FIGURE, Outputs, legacy_export)
 from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S
 
-#: The built-in defaults of `fin-designer pipeline`: a small study that finishes in minutes on a
-#: 2-core laptop. The paper's scale is fin_designer.optimize.runner.PAPER_SCALE.
-QUICK = {"population": 100, "generations": 100, "replicates": 4}
+#: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
+#: about 3.5 min on 2 cores and finds a front from 3.5 to 5.7 cm/s (a population of 100 converges
+#: on the fast knee alone: docs/study.md "The pipeline's default study"). The paper's scale is
+#: fin_designer.optimize.scale.PAPER_SCALE.
+QUICK = {"population": 200, "generations": 200, "replicates": 4}
 
 #: Named fins come from the front at or above this speed (m/s), like the shipped study's.
 

@@ -15,8 +15,8 @@ ORDER = 10
 HELP = "run everything: calibration -> small study -> front -> Fin1..Fin4 -> print files -> report"
 DESCRIPTION = (
     "The main job. With no arguments: fits the printer calibration to data/loadcell.csv, runs a "
-    "small NSGA-II study (population {population} x {generations} generations x {replicates} replicates; "
-    "the whole pipeline takes about 92 s on 2 idle cores), writes "
+    "NSGA-II study (population {population} x {generations} generations x {replicates} replicates; "
+    "the whole pipeline takes about 3.5 min on 2 cores), writes "
     "the front and the paper's figures, names Fin1..Fin4 along the front and exports each as 3MF, "
     "per-material STL, STEP and a build sheet, and writes the design report (report.html), all under "
     "runs/pipeline/. Rerunning continues the study. --paper scales the study to the paper's "
