@@ -163,8 +163,11 @@ SCRIPT = r"""
       b.classList.toggle("active", Number(b.dataset.index) === i); });
     var gd = document.getElementById("fig-front"), anns = (gd.layout.annotations || []).filter(function (a) {
       return a.name !== "selected"; });
+    // the marker's label towards the middle of the plot, so it never sits on the axes' tick labels
+    var xr = (gd.layout.xaxis || {}).range, yr = (gd.layout.yaxis || {}).range;
+    var right = xr ? disp.front_x[i] > (xr[0] + xr[1]) / 2 : true, low = yr ? disp.front_y[i] < (yr[0] + yr[1]) / 2 : false;
     anns.push({name: "selected", x: disp.front_x[i], y: disp.front_y[i], text: "selected", showarrow: true,
-               arrowhead: 1, ax: -40, ay: 30, font: {color: "#b00"}, arrowcolor: "#b00"});
+               arrowhead: 1, ax: right ? -40 : 40, ay: low ? -30 : 30, font: {color: "#b00"}, arrowcolor: "#b00"});
     Plotly.relayout(gd, {annotations: anns});
     document.getElementById("report-status").dataset.card = String(i);
   }
