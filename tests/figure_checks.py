@@ -14,6 +14,10 @@ import numpy as np
 
 
 def _renderer(fig):
+    if not hasattr(fig.canvas, "get_renderer"):  # a bare matplotlib.figure.Figure (no pyplot)
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        FigureCanvasAgg(fig)
     fig.canvas.draw()
     return fig.canvas.get_renderer()
 

@@ -278,3 +278,24 @@ def test_report_fig7_draws_a_cut_that_lies_inside_the_data():
     assert [s.x0 for s in fig.layout.shapes] == [pytest.approx(4.5)]
     cut = [a for a in fig.layout.annotations if "named fins only" in (a.text or "")]
     assert cut and cut[0].yref == "paper" and cut[0].y == 1.0  # above the plot, off the y ticks
+
+
+# -- Fig. 6 of `calibrate --plot` (matplotlib) -------------------------------------------------------
+def test_calibration_fig6_tick_labels_do_not_overlap(monkeypatch, tmp_path):
+    from fin_designer import paths
+    from fin_designer.calibration import plot
+    from fin_designer.calibration.run import calibrate_file
+
+    drawn = []
+    real = plot.draw_fig6
+
+    def keep(*a, **k):
+        drawn.append(real(*a, **k))
+        return drawn[-1]
+
+    monkeypatch.setattr(plot, "draw_fig6", keep)
+    calibrate_file(Path(paths.project_root()) / "data" / "loadcell.csv", plot=tmp_path / "fig6.png", write=False)
+    (fig,) = drawn
+    assert len(fig.axes) == 2  # the example data has ring-down data: the damping panel too
+    assert len(tick_labels(fig)) >= 10
+    assert not overlapping_tick_labels(fig), overlapping_tick_labels(fig)

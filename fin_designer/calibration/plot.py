@@ -26,6 +26,17 @@ def render_fig6(cal, candidates: dict, suffix: str, damping_candidates: dict | N
     suffix = suffix.lower()
     if suffix not in FORMATS:
         raise InputError(f"--plot file must end in {', '.join(FORMATS)}, got {suffix or 'no extension'!r}")
+    fig = draw_fig6(cal, candidates, damping_candidates)
+    buf = io.BytesIO()
+    from fin_designer.ownership import CALIBRATION_FIGURE, figure_metadata
+
+    meta = figure_metadata(CALIBRATION_FIGURE, suffix) | ({"Date": None} if suffix == ".pdf" else {})
+    fig.savefig(buf, format=suffix[1:], bbox_inches="tight", metadata=meta)
+    return buf.getvalue()
+
+
+def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
+    """The matplotlib Figure :func:`render_fig6` writes (no pyplot state)."""
     from matplotlib.figure import Figure
 
     two = cal.damping is not None
@@ -58,12 +69,7 @@ def render_fig6(cal, candidates: dict, suffix: str, damping_candidates: dict | N
     if two:
         _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {})
         fig.tight_layout()
-    buf = io.BytesIO()
-    from fin_designer.ownership import CALIBRATION_FIGURE, figure_metadata
-
-    meta = figure_metadata(CALIBRATION_FIGURE, suffix) | ({"Date": None} if suffix == ".pdf" else {})
-    fig.savefig(buf, format=suffix[1:], bbox_inches="tight", metadata=meta)
-    return buf.getvalue()
+    return fig
 
 
 _DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
