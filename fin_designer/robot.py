@@ -163,6 +163,58 @@ class RobotProfile:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class RobotRows:
+    """A robot per design row of a batch: row i is swum on ``robots[index[i]]``.
+
+    What varies between tolerance samples (water, fin thickness, fitted coefficients) is the
+    robot, so every sample of every design a command checks is one batch with this in place of
+    one :class:`RobotProfile` (:func:`fin_designer.simulate.swim_batch`, an evaluator).
+    Every robot has the same number of fin segments (the rows' genes have one layout)."""
+
+    robots: tuple[RobotProfile, ...]
+    index: np.ndarray  #: (n,) int: the robot of each row
+
+    def __post_init__(self):
+        robots = tuple(self.robots)
+        index = np.asarray(self.index, dtype=np.int64).reshape(-1)
+        if not robots or not all(isinstance(r, RobotProfile) for r in robots):
+            raise InputError("RobotRows needs at least one RobotProfile")
+        if len({r.n_segments for r in robots}) > 1:
+            raise InputError("every robot of one batch must have the same number of fin segments")
+        if index.size and (index.min() < 0 or index.max() >= len(robots)):
+            raise InputError(f"RobotRows index must name robots 0..{len(robots) - 1}")
+        object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "index", index)
+
+    @classmethod
+    def stacked(cls, robots, rows_each: int) -> RobotRows:
+        """``rows_each`` rows on each robot in turn: the rows of ``np.concatenate`` of equal blocks."""
+        return cls(tuple(robots), np.repeat(np.arange(len(robots)), rows_each))
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    @property
+    def n_segments(self) -> int:
+        return self.robots[0].n_segments
+
+    def take(self, rows) -> RobotRows:
+        """The robots of rows ``rows`` (a slice or indices), same table."""
+        return RobotRows(self.robots, self.index[rows])
+
+    def groups(self):
+        """(robot, row indices) for each robot some row swims on, in table order."""
+        for k, robot in enumerate(self.robots):
+            rows = np.flatnonzero(self.index == k)
+            if rows.size:
+                yield robot, rows
+
+    def column(self, name: str) -> np.ndarray:
+        """Field ``name`` of each row's robot, (n,)."""
+        return np.array([getattr(r, name) for r in self.robots])[self.index]
+
+
 #: The most fin segments a profile may ask for: a swim's cost grows with it (1,000 segments ran
 #: one simulate for 10 minutes); the paper's fin has 5.
 MAX_SEGMENTS = 50

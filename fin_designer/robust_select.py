@@ -3,7 +3,14 @@
 :class:`RobustCheck` evaluates a candidate's :class:`~fin_designer.robustness.Robustness` when
 ``select`` is about to name it (lazily: a study's front has hundreds of designs, the named fins
 are a handful) and applies the :class:`~fin_designer.robustness.RobustRule`: a candidate that
-fails is skipped, with its numbers, and the next candidate is taken. The robot is the study's
+fails is skipped, with its numbers, and the next candidate is taken. :meth:`RobustCheck.first`
+walks the candidates of one pick in order and swims them in batches (1, 2, 4, then
+:data:`MAX_BATCH` candidates, every sample of each in one ``swim_batch`` call), so a pick whose
+first candidate passes costs one candidate, and one that skips many pays the call overhead
+rarely. A candidate swum ahead of the walk is kept for a later pick and is not reported as
+skipped unless the walk reaches it: the named fins, their robustness and the skipped list are
+exactly those of checking one candidate at a time (a candidate's samples do not depend on which
+others are swum with it). The robot is the study's
 stored profile; the tolerances are those of that robot, the calibration's printer and the
 calibration (:func:`fin_designer.robustness.tolerances_for`).
 
@@ -26,6 +33,7 @@ from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR
 from fin_designer.robustness import DEFAULT_SAMPLES, DEFAULT_SEED, Robustness, RobustRule, robustness_batch
 
 DEFAULT_RULE = RobustRule(max_invalid_fraction=0.0, max_speed_drop=0.10)
+MAX_BATCH = 8  #: most candidates swum together in one pick's walk (the batch doubles up to it)
 
 
 @dataclass
@@ -54,11 +62,29 @@ class RobustCheck:
                                  "robustness": rob.as_dict()})
         return why is None
 
+    def first(self, candidates) -> int | None:
+        """The first of ``candidates`` (indices, in the order they would be named) that passes the
+        rule, the ones before it recorded as skipped; ``None`` when none passes. Swims ahead of
+        the walk in doubling batches (module doc)."""
+        candidates = [int(i) for i in candidates]
+        batch = 1
+        for pos, i in enumerate(candidates):
+            if i not in self.results:
+                ahead = [j for j in candidates[pos:] if j not in self.results][:batch]
+                self._evaluate(ahead)
+                batch = min(2 * batch, MAX_BATCH)
+            if self.accept(i):
+                return i
+        return None
+
+    def _evaluate(self, indices: list[int]) -> None:
+        rob = robustness_batch(self.genes[indices], self.robot, samples=self.samples, seed=self.seed,
+                               calibration=self.calibration, evaluate=self.evaluate)
+        self.results.update(zip(indices, rob))
+
     def _robustness(self, i: int) -> Robustness:
         if i not in self.results:
-            self.results[i] = robustness_batch(self.genes[i][None, :], self.robot, samples=self.samples,
-                                               seed=self.seed, calibration=self.calibration,
-                                               evaluate=self.evaluate)[0]
+            self._evaluate([i])
         return self.results[i]
 
     def robustness_of(self, i: int) -> dict:

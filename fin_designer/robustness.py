@@ -23,7 +23,9 @@ Samples are deterministic: :func:`draw` takes ``n`` and a seed and returns the s
 draws whatever designs they are applied to, so a design's robustness never depends on which
 other designs are evaluated with it (and two designs are compared at common random numbers).
 Sample k of a batch shares one robot (its water and thickness), so a batch of m designs at n
-samples is n calls of :func:`fin_designer.simulate.swim_batch` with m designs each.
+samples is one call of :func:`fin_designer.simulate.swim_batch` with n x m rows on a table of n
+robots (:class:`fin_designer.robot.RobotRows`): every row's result is bitwise what a call per
+sample gives.
 
 Statistics (:class:`Robustness`): the fraction of samples the model calls invalid (a joint
 folds, the state blows up), the fraction of valid samples over the robot's power limit, and
@@ -310,28 +312,29 @@ class SampleResults:
 def sample_batch(genes, robot=None, *, tolerances: Tolerances | None = None, draws: Draws | None = None,
                  samples: int = DEFAULT_SAMPLES, seed=DEFAULT_SEED, settings=None, calibration=None,
                  printer=None, evaluate=None) -> SampleResults:
-    """Swim every design of ``genes`` (m, 6) at every sample: n calls of ``swim_batch`` with m designs
-    (or of ``evaluate(genes, robot)``, a study's evaluator: valid where its violation is 0)."""
-    from fin_designer.robot import load_robot
+    """Swim every design of ``genes`` (m, 6) at every sample: one ``swim_batch`` call of n x m rows,
+    each sample's rows on its own robot (or ``evaluate(genes, robot)``, a study's evaluator:
+    valid where its violation is 0; one call per sample unless it takes a RobotRows)."""
+    from fin_designer.optimize.evaluation import evaluate_with
+    from fin_designer.robot import RobotRows, load_robot
     from fin_designer.simulate import swim_batch
 
     robot = load_robot() if robot is None else robot
     tol = tolerances if tolerances is not None else tolerances_for(robot, printer, calibration)
     draws = draws if draws is not None else draw(samples, seed, len(tol.fit_fields))
-    rows = {k: [] for k in ("speed_m_s", "efficiency", "power_W", "valid", "max_joint_angle_rad")}
-    for g, r in perturbed(genes, robot, tol, draws):
-        if evaluate is None:
-            b = swim_batch(g, r, settings)
-            got = {k: getattr(b, k) for k in rows}
-        else:
-            from fin_designer.optimize.evaluation import to_evaluation
-
-            ev = to_evaluation(evaluate(g, r), len(g))
-            got = {"speed_m_s": ev.speed_m_s, "efficiency": ev.efficiency, "power_W": ev.power_W,
-                   "valid": ev.valid, "max_joint_angle_rad": ev.max_joint_angle_rad}
-        for k in rows:
-            rows[k].append(np.asarray(got[k]))
-    return SampleResults(**{k: np.array(v) for k, v in rows.items()})
+    keys = ("speed_m_s", "efficiency", "power_W", "valid", "max_joint_angle_rad")
+    per_sample = list(perturbed(genes, robot, tol, draws))
+    n, m = len(per_sample), len(per_sample[0][0])
+    stacked = np.concatenate([g for g, _ in per_sample])  # row k m + j: design j at sample k
+    rows = RobotRows.stacked([r for _, r in per_sample], m)
+    if evaluate is None:
+        b = swim_batch(stacked, rows, settings)
+        got = {k: getattr(b, k) for k in keys}
+    else:
+        ev = evaluate_with(evaluate, rows, stacked)
+        got = {"speed_m_s": ev.speed_m_s, "efficiency": ev.efficiency, "power_W": ev.power_W,
+               "valid": ev.valid, "max_joint_angle_rad": ev.max_joint_angle_rad}
+    return SampleResults(**{k: np.asarray(got[k]).reshape(n, m) for k in keys})
 
 
 def robustness_batch(genes, robot=None, *, samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,

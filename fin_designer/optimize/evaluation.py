@@ -8,6 +8,11 @@ out, except ``cost_of_transport``, which :func:`evaluate_batch` derives from pow
 robot's body mass). The real study
 uses ``fin_designer.simulate:swim_batch`` (signature ``(genes, robot=None, settings=None)``).
 
+A batch may swim each row on its own robot (tolerance samples): ``robot`` is then a
+:class:`fin_designer.robot.RobotRows`. An evaluator that says it takes one (``f.robot_rows =
+True``, as ``swim_batch``) gets it in one call; any other is called once per robot of the table
+(:func:`evaluate_with`), so every evaluator works with it.
+
 Evaluators are named by a dotted path ``"package.module:function"`` so worker processes and Dask
 workers can import them: a path pickles where a closure would not, and it is recorded in the
 study so a resumed run evaluates with the same function.
@@ -25,7 +30,7 @@ import numpy as np
 
 from fin_designer.design import check_genes
 from fin_designer.errors import StudyError
-from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.robot import RobotProfile, RobotRows, load_robot
 
 DEFAULT_EVALUATOR = "fin_designer.simulate:swim_batch"
 REQUIRED_FIELDS = ("speed_m_s", "efficiency", "power_W", "violation")
@@ -150,21 +155,54 @@ def _limit_threads() -> None:
         numba.set_num_threads(1)
 
 
-def evaluate_batch(path: str, robot: RobotProfile, genes: np.ndarray, single_thread: bool = False) -> Evaluation:
+def evaluate_batch(path: str, robot: RobotProfile | RobotRows | None, genes: np.ndarray,
+                   single_thread: bool = False) -> Evaluation:
     """Evaluate one batch of designs with the evaluator at ``path`` (runs in any process)."""
     if single_thread:
         _limit_threads()
-    genes = check_genes(genes, (robot if robot is not None else load_robot()).n_segments)
-    result = resolve(path)(genes, robot)
+    return evaluate_with(resolve(path), robot, genes)
+
+
+def evaluate_with(fn: Callable, robot: RobotProfile | RobotRows | None, genes: np.ndarray) -> Evaluation:
+    """``fn(genes, robot)`` as an :class:`Evaluation`, the cost of transport derived when ``fn``
+    leaves it out. A :class:`RobotRows` goes to ``fn`` whole when ``fn.robot_rows``, else one
+    call per robot of the table (its rows), the results put back in row order."""
+    known = robot if robot is not None else load_robot()
+    genes = check_genes(genes, known.n_segments)
+    if isinstance(robot, RobotRows):
+        if len(robot) != len(genes):
+            raise StudyError(f"internal: {len(robot)} robot rows for {len(genes)} designs")
+        if not getattr(fn, "robot_rows", False):
+            out = {f: np.empty(len(genes)) for f in FIELDS}
+            for rob, rows in robot.groups():
+                ev = evaluate_with(fn, rob, genes[rows])
+                for f in FIELDS:
+                    out[f][rows] = getattr(ev, f)
+            return Evaluation(**out)
+    result = fn(genes, robot)
     ev = to_evaluation(result, len(genes))
     if not _returned(result, "cost_of_transport"):
         # An evaluator that knows speed and power but not the robot's mass: derive it here.
         from fin_designer.simulate.evaluate import cost_of_transport
 
-        mass = (robot if robot is not None else load_robot()).body_mass_kg
+        mass = known.column("body_mass_kg") if isinstance(known, RobotRows) else known.body_mass_kg
         cot = cost_of_transport(ev.power_W, ev.speed_m_s, mass)
         ev = Evaluation(**{**ev.as_dict(), "cost_of_transport": np.where(ev.valid, cot, np.nan)})
     return ev
+
+
+def batch_robots(robot: RobotProfile | RobotRows | None, batches: list[np.ndarray]) -> list:
+    """The robot of each of ``batches`` (consecutive rows of one batch): ``robot`` itself, or a
+    :class:`RobotRows`' rows of each (what the executors send with each batch)."""
+    if not isinstance(robot, RobotRows):
+        return [robot] * len(batches)
+    out, lo = [], 0
+    for b in batches:
+        out.append(robot.take(slice(lo, lo + len(b))))
+        lo += len(b)
+    if lo != len(robot):
+        raise StudyError(f"internal: {len(robot)} robot rows for {lo} designs")
+    return out
 
 
 def _returned(result, name: str) -> bool:

@@ -1,7 +1,8 @@
 """Where evaluation batches run: in-process, on a local process pool, or on a Dask cluster.
 
 All three map :func:`fin_designer.optimize.evaluation.evaluate_batch` over a list of gene arrays
-and return the results in order, so a study's numbers do not depend on what executed it (the
+(with one robot, or a :class:`~fin_designer.robot.RobotRows` cut to each batch's rows) and return
+the results in order, so a study's numbers do not depend on what executed it (the
 evaluator is deterministic per design and batches are re-assembled in submission order).
 
 No worker outlives its study: :meth:`PoolExecutor.abort` terminates the workers at once (the
@@ -25,8 +26,8 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 
 from fin_designer.errors import StudyError
-from fin_designer.optimize.evaluation import Evaluation, _limit_threads, evaluate_batch
-from fin_designer.robot import RobotProfile
+from fin_designer.optimize.evaluation import Evaluation, _limit_threads, batch_robots, evaluate_batch
+from fin_designer.robot import RobotProfile, RobotRows
 
 
 class SerialExecutor:
@@ -34,8 +35,8 @@ class SerialExecutor:
 
     description = "serial"
 
-    def map(self, path: str, robot: RobotProfile, batches: list[np.ndarray]) -> list[Evaluation]:
-        return [evaluate_batch(path, robot, b) for b in batches]
+    def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
+        return [evaluate_batch(path, r, b) for r, b in zip(batch_robots(robot, batches), batches)]
 
     def close(self) -> None:
         pass
@@ -77,11 +78,11 @@ class PoolExecutor:
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_die_with_parent, initargs=(os.getpid(),))
 
-    def map(self, path: str, robot: RobotProfile, batches: list[np.ndarray]) -> list[Evaluation]:
+    def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         futures = []
         try:
-            for b in batches:  # submit too raises BrokenProcessPool once a worker has died
-                futures.append(self._pool.submit(evaluate_batch, path, robot, b, True))
+            for r, b in zip(batch_robots(robot, batches), batches):  # submit too raises BrokenProcessPool
+                futures.append(self._pool.submit(evaluate_batch, path, r, b, True))  # once a worker has died
             return [f.result() for f in futures]
         except BrokenProcessPool:
             raise StudyError("a worker process died (killed, or out of memory); committed generations are kept: "
@@ -158,9 +159,10 @@ class DaskExecutor:
         self.client = client
         self.description = f"dask ({client.scheduler.address})"
 
-    def map(self, path: str, robot: RobotProfile, batches: list[np.ndarray]) -> list[Evaluation]:
+    def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         try:
-            futures = [self.client.submit(evaluate_batch, path, robot, b, True, pure=False) for b in batches]
+            futures = [self.client.submit(evaluate_batch, path, r, b, True, pure=False)
+                       for r, b in zip(batch_robots(robot, batches), batches)]
         except Exception as exc:
             raise self._lost(exc) from None
         try:

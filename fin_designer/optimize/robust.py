@@ -48,26 +48,35 @@ def check_robust(samples, objectives) -> None:
 def robust_columns(settings, robot, genes_by_replicate, generation: int, run_batches):
     """Robust objective values and the invalid fraction of every design, replicate by replicate.
 
-    run_batches(genes, robot) -> Evaluation of ``genes`` on ``robot`` (the runner's executor).
+    run_batches(genes, robot) -> Evaluation of ``genes`` on ``robot``, a RobotRows here (the
+    runner's executor).
     Returns (p10 speed, mean efficiency, invalid fraction), each an array over all designs in
     the order of ``genes_by_replicate``'s concatenation.
     """
+    from fin_designer.robot import RobotRows
     from fin_designer.robustness import Tolerances, draw, perturbed
 
     spec = settings.problem
     tol = Tolerances.from_dict(spec.robust_tolerances)
-    out = []
+    blocks, robots = [], []  # one block of rows per (replicate, sample), each on its sample's robot
     for r, genes in enumerate(genes_by_replicate):
         draws = draw(spec.robust_samples, (settings.seed, r, generation, ROBUST_STREAM), len(tol.fit_fields))
-        speed, eff, valid = [], [], []
         for g, rob in perturbed(genes, robot, tol, draws):
-            ev = run_batches(g, rob)
-            ok = ev.valid
-            speed.append(np.where(ok, ev.speed_m_s, 0.0))
-            eff.append(np.where(ok, ev.efficiency, 0.0))
-            valid.append(ok)
-        speed, eff, valid = np.array(speed), np.array(eff), np.array(valid)
-        out.append((np.percentile(speed, 10, axis=0), eff.mean(axis=0), 1.0 - valid.mean(axis=0)))
+            blocks.append(g)
+            robots.append(rob)
+    sizes = [len(b) for b in blocks]
+    if not sum(sizes):
+        return tuple(np.zeros(0) for _ in range(3))
+    ev = run_batches(np.concatenate(blocks), RobotRows(tuple(robots), np.repeat(np.arange(len(robots)), sizes)))
+    ok = ev.valid
+    speed, eff = np.where(ok, ev.speed_m_s, 0.0), np.where(ok, ev.efficiency, 0.0)
+    out, lo, k = [], 0, spec.robust_samples
+    for genes in genes_by_replicate:
+        m = len(genes)
+        hi = lo + k * m
+        sp, ef, va = (a[lo:hi].reshape(k, m) for a in (speed, eff, ok))
+        out.append((np.percentile(sp, 10, axis=0), ef.mean(axis=0), 1.0 - va.mean(axis=0)))
+        lo = hi
     return tuple(np.concatenate([o[j] for o in out]) for j in range(3))
 
 

@@ -101,20 +101,32 @@ def performance_distance(objectives: np.ndarray, row: np.ndarray) -> np.ndarray:
 
 
 def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndarray, count: int,
-                    separation: float, perf_separation: float = 0.0, usable=None, accept=None) -> list[int]:
+                    separation: float, perf_separation: float = 0.0, usable=None, accept=None,
+                    first_accepted=None) -> list[int]:
     """Indices of up to ``count`` candidates (see the module doc), the first the first usable row.
 
     ``usable`` (bool (n,)): rows that may be named at all (e.g. whose printed part is feasible).
     ``accept(i) -> bool`` (optional, e.g. the robustness rule): a candidate it refuses is skipped
-    and the next one in the same order is taken (the first pick: the next row)."""
+    and the next one in the same order is taken (the first pick: the next row).
+    ``first_accepted(candidates) -> i | None`` (optional, in place of ``accept``): the first of a
+    pick's candidates, in order, that is accepted (``RobustCheck.first``, which checks them in
+    batches); the same choice as asking ``accept`` one candidate at a time."""
+    if first_accepted is None:
+        def first_accepted(candidates):
+            return next((i for i in candidates if accept is None or accept(i)), None)
     span = np.ptp(objectives, axis=0)
     scaled = (objectives - objectives.min(axis=0)) / np.where(span > 0, span, 1.0)
     refused = np.zeros(len(parts), bool) if usable is None else ~np.asarray(usable, bool)
-    first = 0
-    while first < len(parts) and (refused[first] or (accept is not None and not accept(first))):
-        refused[first] = True
-        first += 1
-    if first == len(parts):
+
+    def pick_from(candidates) -> int | None:
+        """The first accepted candidate; the ones before it are refused from now on."""
+        candidates = [int(i) for i in candidates]
+        pick = first_accepted(candidates)
+        refused[candidates[:candidates.index(pick)] if pick is not None else candidates] = True
+        return pick
+
+    first = pick_from(np.flatnonzero(~refused))
+    if first is None:
         return []
     chosen = [first]
     while len(chosen) < count:
@@ -125,14 +137,7 @@ def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndar
             break
         spread = np.min(np.stack([np.linalg.norm(scaled - scaled[c], axis=1) for c in chosen]), axis=0)
         order = np.lexsort((distance, -np.round(spread, 9)))
-        pick = None
-        for i in order:
-            if not ok[i]:
-                continue
-            if accept is None or accept(int(i)):
-                pick = int(i)
-                break
-            refused[i] = True
+        pick = pick_from(order[ok[order]])
         if pick is None:
             break
         chosen.append(pick)
@@ -228,7 +233,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
 
     check = robust_check(robust, front, pg, pred["speed_m_s"])  # the printed parts' tolerances
     picked = choose_distinct(parts, np.nan_to_num(objective_values), cand_dist, count, separation,
-                             perf_separation, usable, accept=check.accept if check is not None else None)
+                             perf_separation, usable, first_accepted=check.first if check is not None else None)
     first = objectives[0]
     picked = sorted(picked, key=lambda i: first.sign * pred[first.field][i])
     sols = []

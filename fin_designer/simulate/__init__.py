@@ -4,7 +4,8 @@ Public API::
 
     swim(design, robot=None, settings=None, *, series=False, method="fast") -> SwimResult
     swim_batch(genes, robot=None, settings=None) -> BatchResult      # genes (n, 6) SI, or graded
-                                                                      # (n, design.graded_width(N))
+                                                                      # (n, design.graded_width(N));
+                                                                      # robot: one, or RobotRows
 
 ``method="fast"`` is the numba Rosenbrock-W path (:mod:`.fast`, batches in SIMD lanes by
 :mod:`.lanes`); ``"reference"`` the scipy Radau oracle (:mod:`.reference`). ``robot=None`` loads the shipped profile. Both paths share the
@@ -17,7 +18,7 @@ import numpy as np
 
 from fin_designer.design import GENE_NAMES, FinDesign, check_genes, graded_gene_names
 from fin_designer.errors import InputError
-from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.robot import RobotProfile, RobotRows, load_robot
 from fin_designer.simulate import evaluate as ev
 from fin_designer.simulate.result import SCALARS, BatchResult, SwimResult, SwimSeries
 from fin_designer.simulate.settings import SwimSettings
@@ -52,7 +53,8 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
     return arr
 
 
-def swim_batch(genes, robot: RobotProfile | None = None, settings: SwimSettings | None = None) -> BatchResult:
+def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
+               settings: SwimSettings | None = None) -> BatchResult:
     """Evaluate many designs with the fast path, in parallel over designs (numba prange).
 
     genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, design.graded_width(N)) with
@@ -60,18 +62,30 @@ def swim_batch(genes, robot: RobotProfile | None = None, settings: SwimSettings 
         fins"). A graded row whose segments are all equal gives bitwise the uniform row's results.
         Each design is integrated independently from rest, so results are bitwise identical
         whatever the batch size or chunking.
+    robot : one RobotProfile for every row, or a :class:`~fin_designer.robot.RobotRows` (a robot
+        per row: tolerance samples, perturbed coefficients). A row's result is bitwise the same
+        whether its robot is the batch's only one or one row of a table.
     """
     from fin_designer.simulate import params
 
     robot = load_robot() if robot is None else robot
     arr = _check_batch_genes(genes, robot.n_segments)
     settings = SwimSettings() if settings is None else settings
-    raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector())
+    if isinstance(robot, RobotRows):
+        if len(robot) != len(arr):
+            raise InputError(f"RobotRows has {len(robot)} rows for {len(arr)} designs; give one robot per design")
+        table = np.array([params.robot_vector(r) for r in robot.robots]).reshape(-1, params.N_ROBOT)
+        raw = _integrate_batch(arr, table, settings.vector(), robot.index)
+    else:
+        raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector())
     m = _metrics(raw, robot, settings)
     return BatchResult(
         **{k: m[k] for k in SCALARS},
         failure_code=m["status"], t_end_s=m["t_end_s"],
     )
+
+
+swim_batch.robot_rows = True  #: takes a RobotRows (optimize.evaluation: other evaluators get one robot a call)
 
 
 def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSettings | None = None,
@@ -130,20 +144,31 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
                       series=_series(rec, raw, n_seg) if series else None)
 
 
-def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray) -> np.ndarray:
-    """The lane kernel, announcing on stderr the one-off numba compilation of a fresh install."""
+def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray, robot_index=None) -> np.ndarray:
+    """The lane kernel, announcing on stderr the one-off numba compilation of a fresh install.
+    rv: one robot vector, or a table of them with each row's ``robot_index``."""
     from fin_designer.simulate import compiling, lanes
 
     with compiling.announced(), np.errstate(all="ignore"):  # NaN lanes are normal (pure-Python mode)
-        return lanes.integrate_batch(genes, rv, sv)
+        return lanes.integrate_batch(genes, rv, sv, robot_index)
 
 
-def _metrics(raw: np.ndarray, robot: RobotProfile, settings: SwimSettings) -> dict[str, np.ndarray]:
+def _robot_value(robot, name: str):
+    """A robot field for the metrics: one value, or per row when the rows' robots differ in it."""
+    if not isinstance(robot, RobotRows):
+        return getattr(robot, name)
+    values = {getattr(r, name) for r in robot.robots}
+    return next(iter(values)) if len(values) == 1 else robot.column(name)
+
+
+def _metrics(raw: np.ndarray, robot: RobotProfile | RobotRows, settings: SwimSettings) -> dict[str, np.ndarray]:
     """Window metrics by the robot's servo accounting, plus its torque-speed envelope use."""
     m = ev.metrics(raw, settings.window_s, settings.duration_s, settings.fold_limit_rad,
-                   regenerative=robot.servo_regenerative, body_mass_kg=robot.body_mass_kg)
+                   regenerative=_robot_value(robot, "servo_regenerative"),
+                   body_mass_kg=_robot_value(robot, "body_mass_kg"))
     m["servo_envelope_use"] = ev.envelope_use(m["peak_torque_N_m"], m["peak_shaft_speed_rad_s"],
-                                              robot.servo_stall_torque_N_m, robot.servo_no_load_speed_rad_s)
+                                              _robot_value(robot, "servo_stall_torque_N_m"),
+                                              _robot_value(robot, "servo_no_load_speed_rad_s"))
     return m
 
 

@@ -138,7 +138,8 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
 
     ``power_W`` is the window mean of the servo's shaft power tau dtheta0/dt: of its positive
     part by default (a hobby servo pays for positive shaft work and dissipates negative work),
-    signed when ``regenerative`` (the robot profile's ``[servo] regenerative``). ``efficiency`` is
+    signed when ``regenerative`` (the robot profile's ``[servo] regenerative``; per row, like
+    ``body_mass_kg``, an array of shape (n,) for a batch of several robots). ``efficiency`` is
     effective power / ``power_W``; the Froude efficiency is effective power / ``fin_power_W``.
     ``cost_of_transport`` needs the robot's ``body_mass_kg`` (NaN without it).
 
@@ -170,7 +171,10 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
                      + uy * uy * raw[:, RAW_TYY]) / window_s
         shaft_signed = raw[:, RAW_SHAFT] / window_s
         shaft_positive = raw[:, RAW_SHAFT_POS] / window_s
-        power = shaft_signed if regenerative else shaft_positive
+        if np.ndim(regenerative):  # per row (a batch of several robots)
+            power = np.where(regenerative, shaft_signed, shaft_positive)
+        else:
+            power = shaft_signed if regenerative else shaft_positive
         at_rest = (power == 0) & (eff_power == 0)
         efficiency = _ratio(eff_power, power, at_rest)
         froude = _ratio(eff_power, fin_power, at_rest)
@@ -195,7 +199,8 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         "peak_torque_N_m": raw[:, RAW_TAU_PEAK].copy(),
         "peak_shaft_speed_rad_s": raw[:, RAW_OM_PEAK].copy(),
         "window_speed_change": change,
-        "cost_of_transport": (cost_of_transport(power, dist / window_s, body_mass_kg) if body_mass_kg
+        "cost_of_transport": (cost_of_transport(power, dist / window_s, body_mass_kg)
+                              if body_mass_kg is not None and np.all(body_mass_kg)
                               else np.full(len(raw), np.nan)),
         "thrust_N": thrust,
         "heading_drift_rad": raw[:, RAW_PSI1] - raw[:, RAW_PSI0],

@@ -551,12 +551,13 @@ def _step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZD
 
 
 @njit(cache=True, error_model="numpy")
-def integrate_chunk(genes, order, rv, sv, out):
-    """Raw rows out[order[j]] for designs genes[order[j]], j = 0.., W lanes at a time."""
+def integrate_chunk(genes, order, rt, ri, sv, out):
+    """Raw rows out[order[j]] for designs genes[order[j]] on robots rt[ri[order[j]]], j = 0..,
+    W lanes at a time (rt: a table of robot vectors, one row per robot, all of one N)."""
     n = order.shape[0]
     if n == 0:
         return
-    n_seg = int(rv[pa.R_N])
+    n_seg = int(rt[0, pa.R_N])
     nz = 3 + n_seg
     ny = 6 + 2 * n_seg
     P = np.zeros((dy.N_PARAMS + 2 * n_seg, W))  # design_params' layout, one design a column
@@ -580,8 +581,8 @@ def integrate_chunk(genes, order, rv, sv, out):
     design = np.full(W, -1)  # design index per lane; -1 = idle (recomputes its last design)
     nxt = 0
     for l in range(W):
-        j = min(nxt, n - 1)
-        _start(l, genes[order[j]], rv, sv, P, D, S, Y, RAW, WQ0, n_seg)
+        j = order[min(nxt, n - 1)]
+        _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0, n_seg)
         if nxt < n:
             design[l] = order[nxt]
             nxt += 1
@@ -594,28 +595,46 @@ def integrate_chunk(genes, order, rv, sv, out):
                     continue
                 d = design[l]
                 if d >= 0:
-                    _finish(l, genes[d], rv, sv, S, Y, RAW, WQ0, n_seg, out[d])
+                    _finish(l, genes[d], rt[ri[d]], sv, S, Y, RAW, WQ0, n_seg, out[d])
                     busy -= 1
                     design[l] = -1
                 if nxt < n:
-                    design[l] = order[nxt]
-                    _start(l, genes[order[nxt]], rv, sv, P, D, S, Y, RAW, WQ0, n_seg)
+                    j = order[nxt]
+                    design[l] = j
+                    _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0, n_seg)
                     nxt += 1
                     busy += 1
                 else:
-                    _start(l, genes[order[n - 1]], rv, sv, P, D, S, Y, RAW, WQ0, n_seg)
+                    j = order[n - 1]
+                    _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0, n_seg)
 
 
-def integrate_batch(genes, rv, sv):
+def integrate_batch(genes, rv, sv, robot_index=None):
     """Raw rows (n, N_RAW) for genes (n, 6) or graded rows (n, 6 + 2 (N - 1)), each design integrated independently from rest,
     W designs at a time in SIMD lanes, one chunk of the batch per numba thread; bitwise equal
-    to :func:`fast_baseline.integrate_batch` (and independent of the batch and thread count)."""
+    to :func:`fast_baseline.integrate_batch` (and independent of the batch and thread count).
+
+    rv : one robot vector (params.robot_vector), or a table of them (n_robots, N_ROBOT), one N;
+    robot_index : (n,) the table row of each design (required with a table of more than one
+    row). One robot is the table of one row: every design reads the same numbers either way,
+    so a design's result does not depend on which robots the other rows of its batch swim on."""
     genes = np.ascontiguousarray(genes, dtype=np.float64)
-    return integrate_chunks(genes, rv, sv, max(1, min(len(genes), get_num_threads())))
+    rt = np.ascontiguousarray(np.atleast_2d(rv), dtype=np.float64)
+    if robot_index is None:
+        if rt.shape[0] != 1:
+            raise ValueError("a table of several robots needs robot_index")
+        ri = np.zeros(len(genes), dtype=np.int64)
+    else:
+        ri = np.ascontiguousarray(robot_index, dtype=np.int64)
+        if ri.shape != (len(genes),) or (ri.size and (ri.min() < 0 or ri.max() >= rt.shape[0])):
+            raise ValueError("robot_index must give a row of the robot table for every design")
+    if rt.shape[0] > 1 and np.any(rt[:, pa.R_N] != rt[0, pa.R_N]):
+        raise ValueError("every robot of one batch must have the same number of segments")
+    return integrate_chunks(genes, rt, ri, sv, max(1, min(len(genes), get_num_threads())))
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def integrate_chunks(genes, rv, sv, n_chunks):
+def integrate_chunks(genes, rt, ri, sv, n_chunks):
     """:func:`integrate_batch` in ``n_chunks`` chunks, one per prange iteration (numba gives each
     thread one contiguous block of iterations, so one chunk per thread leaves one tail each)."""
     n = genes.shape[0]
@@ -630,5 +649,5 @@ def integrate_chunks(genes, rv, sv, n_chunks):
     for c in prange(n_chunks):
         # chunk c takes every n_chunks-th design of the sorted list: the same mix in every chunk
         order = by_steps[c::n_chunks].copy()
-        integrate_chunk(genes, order, rv, sv, out)
+        integrate_chunk(genes, order, rt, ri, sv, out)
     return out

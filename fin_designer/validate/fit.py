@@ -32,7 +32,7 @@ from dataclasses import replace, dataclass
 import numpy as np
 
 from fin_designer.errors import InputError
-from fin_designer.robot import RobotProfile
+from fin_designer.robot import RobotProfile, RobotRows
 from fin_designer.simulate import swim_batch
 from fin_designer.validate.compare import genes_of, settings_for
 from fin_designer.validate.trials import Trials
@@ -157,28 +157,60 @@ class _Problem:
     def residuals(self, theta) -> np.ndarray:
         return self._evaluate(theta)[0]
 
+    def _key(self, theta) -> bytes:
+        return np.asarray(theta, dtype=float).tobytes()
+
+    def _store(self, theta, v, p) -> None:
+        r = (v - self.v) / self.sv
+        if self.used_power:
+            r = np.concatenate([r, ((p - self.p) / self.sp)[self.has_p]])
+        self._cache[self._key(theta)] = (np.where(np.isfinite(r), r, PENALTY), np.isfinite(v))
+
+    def prefetch(self, thetas) -> None:
+        """Swim every point of ``thetas`` not yet known in one batch, each point's fins on its own
+        robot (the same numbers as one :meth:`simulate` per point)."""
+        todo, seen = [], set()
+        for t in thetas:
+            t = np.asarray(t, dtype=float)
+            if self._key(t) not in self._cache and self._key(t) not in seen:
+                seen.add(self._key(t))
+                todo.append(t)
+        if len(todo) < 2:
+            return
+        m = len(self.genes)
+        batch = swim_batch(np.concatenate([self.genes] * len(todo)),
+                           RobotRows.stacked([self.robot_at(t) for t in todo], m), self.settings)
+        self.n_swims += len(batch)
+        for k, t in enumerate(todo):
+            self._store(t, batch.speed_m_s[k * m:(k + 1) * m], batch.power_W[k * m:(k + 1) * m])
+
     def _evaluate(self, theta) -> tuple[np.ndarray, np.ndarray]:
         """(residuals, valid per fin) at ``theta``; an invalid fin's residuals are :data:`PENALTY`."""
-        key = np.asarray(theta, dtype=float).tobytes()
+        key = self._key(theta)
         if key not in self._cache:
-            v, p = self.simulate(theta)
-            r = (v - self.v) / self.sv
-            if self.used_power:
-                r = np.concatenate([r, ((p - self.p) / self.sp)[self.has_p]])
-            self._cache[key] = (np.where(np.isfinite(r), r, PENALTY), np.isfinite(v))
+            self._store(theta, *self.simulate(theta))
         return self._cache[key]
+
+    def _steps(self, theta, central: bool, with_theta: bool = True) -> list[list[np.ndarray]]:
+        """The finite-difference points of each coefficient, swum together first (with
+        ``theta`` itself unless ``with_theta`` is False)."""
+        out = []
+        for j in range(theta.size):
+            e = np.zeros_like(theta)
+            e[j] = STEP
+            out.append([theta + e, theta - e] if central else [theta + e])
+        self.prefetch(([theta] if with_theta else []) + [pt for pts in out for pt in pts])
+        return out
 
     def unidentifiable(self, theta, central: bool = False) -> dict[int, str]:
         """Coefficients whose finite-difference step cannot measure a slope, index -> why: the step
         changes which fins the model calls valid (a cliff, read as a slope it would be a penalty
         over a step), or changes no residual at all."""
         theta = np.asarray(theta, dtype=float)
+        steps = self._steps(theta, central)
         r0, ok0 = self._evaluate(theta)
         out = {}
-        for j in range(theta.size):
-            e = np.zeros_like(theta)
-            e[j] = STEP
-            points = [theta + e, theta - e] if central else [theta + e]
+        for j, points in enumerate(steps):
             flips = set()
             moved = False
             for pt in points:
@@ -195,13 +227,11 @@ class _Problem:
     def jacobian(self, theta, central: bool = False) -> np.ndarray:
         theta = np.asarray(theta, dtype=float)
         cols = []
-        for j in range(theta.size):
-            e = np.zeros_like(theta)
-            e[j] = STEP
+        for points in self._steps(theta, central, with_theta=not central):
             if central:
-                cols.append((self.residuals(theta + e) - self.residuals(theta - e)) / (2 * STEP))
+                cols.append((self.residuals(points[0]) - self.residuals(points[1])) / (2 * STEP))
             else:
-                cols.append((self.residuals(theta + e) - self.residuals(theta)) / STEP)
+                cols.append((self.residuals(points[0]) - self.residuals(theta)) / STEP)
         return np.column_stack(cols)
 
 
