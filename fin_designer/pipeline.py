@@ -13,6 +13,9 @@ repository's shipped calibration, solutions or exports::
         report.html             the design report (last stage; `fin-designer report`)
         summary.json
 
+Each stage's wall time is in the summary and in ``summary.json`` (``stage_times_s``, seconds:
+:data:`STAGES`, each a positive number, and their ``total``), so a slow run says where its time went.
+
 The calibration comes first so its printable modulus range bounds the study's E gene
 (docs/study.md, "The problem"). A rerun continues a finished or interrupted study (same settings) instead
 of starting over; ``fresh=True`` starts over.
@@ -21,6 +24,7 @@ of starting over; ``fresh=True`` starts over.
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,6 +40,12 @@ from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S
 QUICK = {"population": 100, "generations": 100, "replicates": 4}
 
 #: Named fins come from the front at or above this speed (m/s), like the shipped study's.
+
+#: The stages timed in ``stage_times_s`` (wall seconds), in order: calibrate (the load-cell fit and
+#: Fig. 6, with the fit that checks it before anything is written), study (run or resume, or the
+#: read of a finished one), select (Fin1..FinN with their robustness check), front (front.csv,
+#: guidelines.json, Figs. 7-10), export (the print files) and report (report.html).
+STAGES = ("calibrate", "study", "select", "front", "export", "report")
 
 
 @dataclass(frozen=True)
@@ -68,6 +78,7 @@ class PipelineReport:
     study: dict = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     report_path: Path | None = None
+    stage_times_s: dict = field(default_factory=dict)  #: STAGES -> wall time, s, and "total"
 
     def as_dict(self, relative: bool = False) -> dict:
         """JSON-able; ``relative`` names every path relative to the run directory (for the
@@ -91,6 +102,7 @@ class PipelineReport:
             "study": self.study,
             "warnings": list(self.warnings),
             "report": None if self.report_path is None else name(self.report_path),
+            "stage_times_s": dict(self.stage_times_s),
         }
 
 
@@ -164,7 +176,9 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     if isinstance(scheduler, str):
         check_scheduler_address(scheduler)
     check_name_length(run_dir, "--out")
+    started = time.perf_counter()
     cal = calibrate_file(loadcell, out=cal_path, plot=None, printer=printer, write=False)
+    check_s = time.perf_counter() - started
     outputs = Outputs((loadcell, cal.ringdown_path), force)
     outputs.file(cal_path, CALIBRATION)
     outputs.file(fig6, CALIBRATION_FIGURE, "--out")
@@ -185,12 +199,13 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
     with transaction():
         return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
-                    fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness)
+                    fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness,
+                    check_s)
 
 
 def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step, fresh,
          population, generations, replicates, seed, workers, scheduler, progress, force,
-         stiffness="uniform") -> PipelineReport:
+         stiffness="uniform", check_s: float = 0.0) -> PipelineReport:
     from fin_designer.calibration import calibrate_file
     from fin_designer.export import export_solutions
     from fin_designer.optimize.damping import study_stiffness
@@ -200,10 +215,20 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
     from fin_designer.optimize.store import remove_study_files
     from fin_designer.report import build_report
 
+    times: dict[str, float] = {}
+    clock = [time.perf_counter()]
+
+    def lap(stage: str) -> None:
+        now = time.perf_counter()
+        times[stage] = now - clock[0]
+        clock[0] = now
+
     if fresh and study_dir.is_dir():
         remove_study_files(study_dir)  # the store only (recognised above); the directory if that empties it
     cal = calibrate_file(loadcell, out=cal_path, plot=fig6, printer=printer, force=force)
     warnings = list(cal.warnings)
+    lap("calibrate")
+    times["calibrate"] += check_s
 
     scale = {k: v for k, v in (("population", population), ("generations", generations),
                                ("replicates", replicates)) if v is not None}
@@ -218,13 +243,17 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
             raise StudyError(f"{exc} (the run directory {run_dir} holds an earlier pipeline study; "
                              "pass --fresh to start over or --out DIR for a new run)") from None
         raise
+    lap("study")
     solutions, solutions_path, selection = select_solutions(study_dir, count=count, min_speed_m_s=min_speed_m_s,
                                                                record_as="pipeline", force=force)
+    lap("select")
     front, stats, written = write_front_outputs(study_dir, figures_dir=run_dir / "figures", solutions=solutions,
                                                 min_speed_m_s=min_speed_m_s, force=force)
+    lap("front")
     # the written calibration file, so each build sheet records its name and sha256
     reports = export_solutions(solutions.solutions, run_dir / "exports", calibration=cal_path, robot=robot,
                                step=step, printer=printer, solution_source=str(solutions_path), force=force)
+    lap("export")
     fins = []
     per_fin: dict[str, list[str]] = {}  # one line per distinct export warning, naming its fins
     for sol, rep in zip(solutions.solutions, reports):
@@ -250,7 +279,9 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
         warnings.append(f"select: {selection['note']}")
     page = build_report(study_dir, run_dir / "report.html", calibration=cal_path, solutions=solutions_path,
                         exports=run_dir / "exports", robot=robot, min_speed_m_s=min_speed_m_s, force=force)
+    lap("report")
+    times["total"] = sum(times[k] for k in STAGES)
     report = PipelineReport(run_dir, study_dir, cal_path, solutions_path, figures, tuple(fins), study,
-                            tuple(dict.fromkeys(warnings)), page.path)
+                            tuple(dict.fromkeys(warnings)), page.path, {k: times[k] for k in (*STAGES, "total")})
     atomic_write_text(run_dir / "summary.json", json.dumps(report.as_dict(relative=True), indent=2, default=str) + "\n")
     return report

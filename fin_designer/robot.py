@@ -6,6 +6,7 @@ frozen :class:`RobotProfile`. Users replace the robot by copying and editing tha
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 from dataclasses import asdict, dataclass, fields, replace
@@ -118,31 +119,25 @@ class RobotProfile:
                 continue
             if f.name in _FIT_FIELDS:
                 continue
-            value = getattr(self, f.name)
-            if f.name in _BOOL_FIELDS:
-                if not isinstance(value, bool):
-                    raise InputError(f"robot {f.name} must be true or false, got {value!r}")
-                continue
-            if f.name == "n_segments":
-                ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-                if not ok or not math.isfinite(value) or int(value) != value or value < 1:
-                    raise InputError(f"robot n_segments must be a whole number >= 1 (e.g. 5), got {value!r}")
-                if value > MAX_SEGMENTS:
-                    raise InputError(f"robot n_segments must be at most {MAX_SEGMENTS} (the paper's fin has 5; "
-                                     f"each swim's cost grows with it), got {int(value)}")
-                object.__setattr__(self, f.name, int(value))
-                continue
-            # a TOML `true` is not 1 kg, and "0.2" is not a number: only real numbers are accepted
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-                raise InputError(f"robot {f.name} must be a number, got {value!r}; write a plain decimal number")
-            value = float(value)
-            if not math.isfinite(value) or value < 0 or (value == 0 and f.name not in _MAY_BE_ZERO):
-                raise InputError(f"robot {f.name} must be a positive finite number, got {value}")
-            object.__setattr__(self, f.name, value)
+            object.__setattr__(self, f.name, _checked_field(f.name, getattr(self, f.name)))
         if self.water_density_min_kg_m3 > self.water_density_max_kg_m3:
             raise InputError(f"robot water density range must be [min, max], got {self.water_density_min_kg_m3} > "
                              f"{self.water_density_max_kg_m3}")
         self._check_fit()
+
+    def varied(self, **changes) -> RobotProfile:
+        """A copy with the numbers ``changes`` (field -> value), each checked as the profile checks
+        it; the rest is this profile's, already checked (a tolerance sample's robot, made cheaply:
+        ``dataclasses.replace`` re-checks every field and the fit's covariance)."""
+        out = copy.copy(self)
+        for name, value in changes.items():
+            if name not in _NUMBER_FIELDS:
+                raise InputError(f"varied() changes numbers only; {name!r} is not a number of the robot profile")
+            object.__setattr__(out, name, _checked_field(name, value))
+        if out.water_density_min_kg_m3 > out.water_density_max_kg_m3:
+            raise InputError(f"robot water density range must be [min, max], got {out.water_density_min_kg_m3} > "
+                             f"{out.water_density_max_kg_m3}")
+        return out
 
     def _check_fit(self):
         names = self.fit_coefficients
@@ -213,6 +208,33 @@ class RobotRows:
     def column(self, name: str) -> np.ndarray:
         """Field ``name`` of each row's robot, (n,)."""
         return np.array([getattr(r, name) for r in self.robots])[self.index]
+
+
+def _checked_field(name: str, value):
+    """One field of a profile, checked and normalised (InputError naming it otherwise)."""
+    if name in _BOOL_FIELDS:
+        if not isinstance(value, bool):
+            raise InputError(f"robot {name} must be true or false, got {value!r}")
+        return value
+    if name == "n_segments":
+        ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+        if not ok or not math.isfinite(value) or int(value) != value or value < 1:
+            raise InputError(f"robot n_segments must be a whole number >= 1 (e.g. 5), got {value!r}")
+        if value > MAX_SEGMENTS:
+            raise InputError(f"robot n_segments must be at most {MAX_SEGMENTS} (the paper's fin has 5; "
+                             f"each swim's cost grows with it), got {int(value)}")
+        return int(value)
+    # a TOML `true` is not 1 kg, and "0.2" is not a number: only real numbers are accepted
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise InputError(f"robot {name} must be a number, got {value!r}; write a plain decimal number")
+    value = float(value)
+    if not math.isfinite(value) or value < 0 or (value == 0 and name not in _MAY_BE_ZERO):
+        raise InputError(f"robot {name} must be a positive finite number, got {value}")
+    return value
+
+
+#: Fields that hold one real number (what :meth:`RobotProfile.varied` may change).
+_NUMBER_FIELDS = frozenset(f.name for f in fields(RobotProfile)) - _BOOL_FIELDS - _FIT_FIELDS - {"name", "n_segments"}
 
 
 #: The most fin segments a profile may ask for: a swim's cost grows with it (1,000 segments ran

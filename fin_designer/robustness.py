@@ -36,7 +36,7 @@ it counts as speed 0 and efficiency 0 in their percentiles, and is left out of t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -240,7 +240,7 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
             for name, d in zip(tol.fit_fields, delta):
                 base = getattr(robot, name)
                 changes[name] = max(base + float(d), 0.0 if base == 0 else 1e-3 * base)
-        yield out, replace(robot, **changes)
+        yield out, robot.varied(**changes)
 
 
 def _quantile(u: float) -> float:

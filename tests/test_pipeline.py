@@ -27,6 +27,13 @@ def test_pipeline_end_to_end(in_tmp_root, run_cli):
     summary = json.loads((out / "summary.json").read_text())
     assert [f["name"] for f in summary["fins"]] == ["Fin1", "Fin2"]
     assert all(f["speed_m_s"] >= 0.005 for f in summary["fins"])  # --min-speed 0.5 cm/s
+    from fin_designer.pipeline import STAGES
+
+    times = summary["stage_times_s"]  # every documented stage timed, in order, and their total
+    assert list(times) == [*STAGES, "total"]
+    assert all(isinstance(v, float) and v > 0 for v in times.values())
+    assert times["total"] == pytest.approx(sum(times[k] for k in STAGES))
+    assert "stages: calibrate " in stdout and "select " in stdout
     assert (out / "calibration.toml").is_file() and (out / "calibration-fig6.png").stat().st_size > 0
     assert (out / "study" / "study.sqlite").is_file() and (out / "study" / "front.csv").is_file()
     assert "printable cores" in stdout  # the output says which stiffness search ran

@@ -263,3 +263,15 @@ def test_the_fits_jacobian_in_one_batch_is_bitwise_one_swim_per_point(tmp_path):
         np.testing.assert_array_equal(batched.jacobian(theta, central), single.jacobian(theta, central))
         assert batched.unidentifiable(theta, central) == single.unidentifiable(theta, central)
     assert batched.n_swims == single.n_swims
+
+
+def test_a_varied_robot_is_the_replaced_one_and_is_checked():
+    from fin_designer.errors import InputError
+
+    base = load_robot()
+    changes = {"water_density_kg_m3": np.float64(997.25), "fin_thickness_m": 1.21e-3, "drag_coefficient": 0.31}
+    assert base.varied(**changes) == replace(base, **changes)
+    with pytest.raises(InputError, match="fin_thickness_m must be a positive finite number"):
+        base.varied(fin_thickness_m=-1.0)
+    with pytest.raises(InputError, match="numbers only"):
+        base.varied(n_segments=4)

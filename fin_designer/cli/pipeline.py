@@ -104,6 +104,10 @@ def run(args) -> int:
     print(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
           f"({s['n_evaluated']} swims, {how}), front of {s.get('front_size')} designs")
     print(f"stiffness: {s['stiffness']}; predictions are of the printed parts")
+    t = report.stage_times_s
+    if t:
+        print("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k != "total")
+              + f" (total {t['total']:.1f} s)")
     for w in report.warnings:
         print(f"warning: {w}")
     print("\nwritten:")
