@@ -20,6 +20,10 @@ non-finite) takes the next design of its chunk at once, so lanes stay busy whate
 step counts. The batch is cut into chunks (one per worker thread and a few more), each with the
 same mix of beat frequencies, and each chunk runs its designs longest first. None of this
 changes a design's result: a design's arithmetic never reads another lane.
+
+Each design reads its robot from a table (one row per robot, ``robot_index`` per design: the
+tolerance samples of :mod:`fin_designer.robustness`, each with its own water and thickness, swim
+in one batch); one robot is the table of one row, and a design reads the same numbers either way.
 """
 
 from __future__ import annotations
