@@ -222,10 +222,11 @@ def _reference_robust_columns(settings, robot, genes_by_replicate, generation):
     return tuple(np.concatenate([o[j] for o in out]) for j in range(3))
 
 
-def test_the_robust_studys_samples_in_one_batch_are_bitwise_one_call_per_sample():
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_robust_studys_samples_in_one_batch_are_bitwise_one_call_per_sample(workers):
     from types import SimpleNamespace
 
-    from fin_designer.optimize.executors import split_batches
+    from fin_designer.optimize.executors import PoolExecutor, split_batches
     from fin_designer.optimize.robust import robust_columns
 
     robot = load_robot()
@@ -235,11 +236,16 @@ def test_the_robust_studys_samples_in_one_batch_are_bitwise_one_call_per_sample(
     fins = np.array([g for _, g, _ in _shipped_fins() if g.size == 6])
     parts = [fins[:3], fins[1:4]]
 
+    executor = SerialExecutor() if workers == 1 else PoolExecutor(workers)  # a pool: the rows' robots travel
+
     def run_batches(g, rob):  # as the runner: split over the executor's batches
         assert isinstance(rob, RobotRows) and len(rob) == len(g)
-        return Evaluation.concat(SerialExecutor().map(settings.evaluator, rob, split_batches(g, 3)))
+        return Evaluation.concat(executor.map(settings.evaluator, rob, split_batches(g, 3)))
 
-    new = robust_columns(settings, robot, parts, 2, run_batches)
+    try:
+        new = robust_columns(settings, robot, parts, 2, run_batches)
+    finally:
+        executor.close()
     old = _reference_robust_columns(settings, robot, parts, 2)
     for a, b in zip(new, old):
         np.testing.assert_array_equal(a, b)
