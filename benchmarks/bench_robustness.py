@@ -9,7 +9,8 @@ robots) and the per-sample loop the package ran before (one ``swim_batch`` call 
 on its own robot). Prints the median of each, the batched check's cost, the ratio loop / batched
 of the same run, and whether both give bitwise the same statistics. Then ``--cli`` rounds of the
 command itself, ``fin-designer simulate --solution FIN`` with and without ``--robustness N``
-(separate processes, warm numba cache): the cost of ``--robustness`` beyond the plain swim. The
+alternately (the CLI entry point called in this process, warm numba cache): the cost of
+``--robustness`` beyond the plain swim. The
 machine is shared: the load average is printed before and after; the same-run ratio is the figure
 to quote.
 """
@@ -19,7 +20,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -57,10 +57,19 @@ def timed(fn, *args, **kw):
 
 
 def cli_seconds(args: list[str]) -> float:
-    exe = Path(sys.executable).with_name("fin-designer")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "fin_designer"]
+    """Wall seconds of one ``fin-designer ARGS``, run in this process (the CLI's own entry point,
+    output discarded): process start-up and imports, the same with and without --robustness and
+    several seconds under load, would drown the difference."""
+    import contextlib
+    import io
+
+    from fin_designer.cli import main as cli_main
+
     t = time.perf_counter()
-    subprocess.run(cmd + args, check=True, stdout=subprocess.DEVNULL, cwd=paths.project_root())
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = cli_main(args)
+    if code:
+        raise RuntimeError(f"fin-designer {' '.join(args)} exited {code}")
     return time.perf_counter() - t
 
 
@@ -108,8 +117,9 @@ def main(argv=None) -> int:
         cli_seconds(base)  # warm
         plain_cli, rob_cli = [], []
         for r in range(args.cli):
-            plain_cli.append(cli_seconds(base))
-            rob_cli.append(cli_seconds(base + ["--robustness", str(args.samples)]))
+            pair = [(plain_cli, base), (rob_cli, base + ["--robustness", str(args.samples)])]
+            for times, cmd in (pair if r % 2 == 0 else pair[::-1]):
+                times.append(cli_seconds(cmd))
         extra = statistics.median(b - a for a, b in zip(plain_cli, rob_cli))
         print(f"`fin-designer simulate --solution {args.solution}`: median {statistics.median(plain_cli):.2f} s; with "
               f"`--robustness {args.samples}`: median {statistics.median(rob_cli):.2f} s; cost of --robustness beyond "
