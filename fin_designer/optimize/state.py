@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,9 +126,24 @@ def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettin
                                  robust_tolerances=req.get("robust_tolerances"),
                                  graded_segments=robot.n_segments if req.get("stiffness") == "graded" else 0)
     seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
-    return StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
-                                                                                    "replicates")),
-                         seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+    settings = StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
+                                                                                        "replicates")),
+                             seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+    check_storable(settings)
+    return settings
+
+
+def check_storable(settings: StudySettings) -> None:
+    """Read ``settings`` back the way every later command will (:meth:`StudySettings.from_dict`,
+    through :class:`SettingsRecord`) before the first swim: a setting the store would not read
+    back (``--max-power 1e308``) is refused now, in one line, instead of after the whole study,
+    when the store would read as damaged."""
+    try:
+        StudySettings.from_dict(json.loads(json.dumps(settings.as_dict())), where="the new study's settings")
+    except DataFileError as exc:
+        raise StudyError(f"{exc}; give a value in that range (nothing was written)") from None
+    except (InputError, StudyError) as exc:
+        raise StudyError(f"the new study's settings: {exc}; nothing was written") from None
 
 
 def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
@@ -154,6 +170,17 @@ def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
     return store, settings, robot, -1
 
 
+def _same_table(a, b) -> bool:
+    """The calibration's cores or damping table as a study stored them and as this machine computes
+    them from the same calibration file: layer counts exactly, E and zeta within
+    :data:`fin_designer.fileio.VALUE_RTOL` (another machine's libm computes E = E_s + (E_c - E_s) x^3
+    an ulp apart). The study resumes with its stored table, so its results stay bit for bit."""
+    from fin_designer.fileio import first_difference
+
+    rows = lambda t: None if t is None else [list(r) for r in t]  # noqa: E731
+    return first_difference(rows(a), rows(b)) is None
+
+
 def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict) -> StudySettings:
     def differs(name, old, new):
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
@@ -164,8 +191,11 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
             differs(name, getattr(stored, name), req[name])
     if req["generations"] is not None and req["generations"] < stored.generations:
         differs("generations", stored.generations, f"{req['generations']} (a study can only be extended)")
-    # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes.
-    if req["robot"] is not None and req["robot"].as_dict() != RobotProfile(**stored_robot).as_dict():
+    # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes;
+    # tolerance fields are left out: they never enter a study's results (a robust study stores its own)
+    from fin_designer.robot import swim_fields
+
+    if req["robot"] is not None and swim_fields(req["robot"]) != swim_fields(RobotProfile(**stored_robot)):
         differs("robot", stored_robot.get("name"), f"a different profile ({req['robot'].name})")
     p = stored.problem
     if not req["power_constraint"] and p.max_power_W is not None:
@@ -179,12 +209,12 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
             differs("modulus bounds", f"{p.lower[i]:.4g}-{p.upper[i]:.4g} Pa", f"{e.lower[i]:.4g}-{e.upper[i]:.4g} Pa")
     if req.get("damping_table") is not None:
         e = ProblemSpec.with_modulus_bounds(damping_table=req["damping_table"])
-        if e.damping_table != p.damping_table:
+        if not _same_table(e.damping_table, p.damping_table):
             differs("damping calibration", "another" if p.damping_table else "none (damping searched)",
                     "this one")
     if req.get("cores") is not None:
         e = ProblemSpec.with_modulus_bounds(cores=req["cores"])
-        if e.cores != p.cores:
+        if not _same_table(e.cores, p.cores):
             differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
                     "this calibration's")
     if req.get("stiffness") is not None and (req["stiffness"] == "graded") != p.graded:

@@ -48,7 +48,9 @@ import contextlib
 import functools
 import json
 import os
+import re
 import socket
+import stat
 import sqlite3
 import sys
 from datetime import datetime, timezone
@@ -154,11 +156,13 @@ def damaged_advice(study_dir) -> str:
 
 def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
     """One line for an :class:`sqlite3.Error` on the study file ``path``, with the fix."""
+    from fin_designer.fileio import disk_full
+
     text = str(exc)
     low = text.lower()
     study_dir = Path(path).parent
-    if "full" in low:
-        fix = "the disk is full; free space, then continue with --resume (committed generations are kept)"
+    if disk_full(exc) or ("disk i/o error" in low and _little_space(study_dir)):
+        return disk_full_error(path, text)
     elif "readonly" in low or "read-only" in low or "attempt to write" in low:
         fix = f"the study is read-only; make {study_dir} writable or copy the study somewhere writable"
     elif "locked" in low or "busy" in low:
@@ -174,6 +178,28 @@ def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
     return StudyError(f"{path}: {text}; {fix}")
 
 
+def _little_space(directory, least_bytes: int = 1 << 20) -> bool:
+    """True when the filesystem of ``directory`` has less than ``least_bytes`` free: SQLite reports
+    some writes on a full disk as a "disk I/O error" rather than as full."""
+    import shutil
+
+    try:
+        return shutil.disk_usage(directory).free < least_bytes
+    except OSError:
+        return False
+
+
+def disk_full_error(path, text: str) -> StudyError:
+    """The one line for a full disk under a study: it is NOT damage (SQLite rolls back the
+    generation in flight), so the fix is to free space and resume, never to move the store aside."""
+    study_dir = Path(path).parent
+    err = StudyError(f"{path}: the disk is full ({text}); free space, then continue the study with "
+                     f"`fin-designer optimize --out {study_dir} --resume` (committed generations are kept; "
+                     "a pipeline: run the same pipeline command again)")
+    err.disk_full = True
+    return err
+
+
 def _guarded(method):
     """Turn :class:`sqlite3.Error` raised by a store method into :func:`sqlite_error`."""
 
@@ -185,6 +211,19 @@ def _guarded(method):
             raise sqlite_error(self.path, exc) from None
 
     return wrapper
+
+
+def _holder_line(fd: int, wait_s: float = 1.0) -> str:
+    """The holder's note of a lock held elsewhere: a holder that has just taken the lock writes its
+    line a moment later, so an empty note is read again for up to ``wait_s`` (never longer)."""
+    import time
+
+    end = time.monotonic() + wait_s
+    while True:
+        text = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+        if text or time.monotonic() >= end:
+            return text or "another process"
+        time.sleep(0.02)
 
 
 class StudyLock:
@@ -213,16 +252,22 @@ class StudyLock:
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
+            holder = _holder_line(fh.fileno())
             fh.close()
             raise StudyError(f"{self.study_dir} is in use by {holder}; wait for it to finish or stop it, "
                              "then continue with --resume") from None
-        fh.seek(0)
-        fh.truncate()
         cmd = " ".join(os.path.basename(a) if i == 0 else a for i, a in enumerate(sys.argv[:6]))
-        fh.write(f"process {os.getpid()} on {socket.gethostname()} ({cmd}, started {utc_now()})\n")
-        fh.flush()
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"process {os.getpid()} on {socket.gethostname()} ({cmd}, started {utc_now()})\n")
+            fh.flush()
+        except OSError as exc:  # a full disk: the lock is held all the same, the note is only for messages
+            from fin_designer.fileio import disk_full, io_error
+
+            if not disk_full(exc):
+                fh.close()
+                raise io_error(self.path, exc, "write the study lock", StudyError) from None
         self._fh = fh
         return self
 
@@ -233,6 +278,27 @@ class StudyLock:
                 self._fh.truncate()
             self._fh.close()  # closing drops the flock
             self._fh = None
+
+    def holder(self) -> str | None:
+        """Who holds this study's lock, when another process does (its recorded line), else
+        ``None``; never creates, writes or follows a symlinked lock file, never waits."""
+        import fcntl
+
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+        except OSError:
+            return None
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:
+                return _holder_line(fd)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return None
+        finally:
+            os.close(fd)
 
     def __enter__(self):
         return self.acquire()
@@ -313,6 +379,9 @@ class StudyStore:
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
+            if getattr(err, "disk_full", False):
+                err = StudyError(f"{path}: the disk is full ({exc}); nothing was stored; free space and run the "
+                                 "same command again, without --resume")
             raise err from None
         return store
 
@@ -322,6 +391,12 @@ class StudyStore:
         path = db_path(study_dir)
         if not Path(study_dir).is_dir():
             raise StudyError(f"no study directory {study_dir}; run `fin-designer optimize --out {study_dir}` first")
+        if path.exists() and not path.is_file():
+            import os
+            from fin_designer.fileio import file_kind
+
+            raise StudyError(f"{path} is {file_kind(os.stat(path).st_mode)}, not a study store; move it aside, or "
+                             f"choose another study")
         if not path.is_file():
             raise StudyError(f"{study_dir} holds no {DB_NAME}; run `fin-designer optimize --out {study_dir}` first")
         uri = f"file:{path.resolve()}?mode={'rw' if writable else 'ro'}"
@@ -351,7 +426,38 @@ class StudyStore:
             raise StudyError(f"{path} has schema {schema!r}; this fin-designer reads {', '.join(READABLE_SCHEMAS)} "
                              "(@1 predates the servo shaft power, a newer one was written by a newer fin-designer); "
                              "open it with the version that wrote it, or run the study again into a new --out")
+        try:
+            store._check_layout(meta, schema)
+        except BaseException:
+            store.close()
+            raise
         return store
+
+    def _check_layout(self, meta: dict, schema: str) -> None:
+        """A store is read as the kind its columns and settings agree on, never as another:
+        a graded store (schema @5, per-segment columns) whose settings lost ``graded_segments``
+        is damage, not a uniform study; so is a graded store missing one of its columns
+        (``core_layers_N``), which every later read would trip over."""
+        n = _graded_segments(meta)
+        have = set(self.table_columns())
+        segment_cols = sorted(c for c in have if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+)", c))
+        if not n and (segment_cols or schema == GRADED_SCHEMA):
+            what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {GRADED_SCHEMA}"
+            raise self._damaged(f"it is a graded study ({what}) whose settings lack graded_segments, so it would "
+                                "read as a uniform one")
+        if n:
+            if schema != GRADED_SCHEMA:
+                raise self._damaged(f"its settings have graded_segments = {n} but its schema is {schema!r}, not "
+                                    f"{GRADED_SCHEMA}")
+            want = [*gene_columns(n), *layer_columns(n)]
+            lost = [c for c in want if c not in have]
+            if lost:
+                raise self._damaged(f"the graded study's individuals table lacks column{'s' if len(lost) > 1 else ''} "
+                                    f"{', '.join(lost[:3])}{'...' if len(lost) > 3 else ''}")
+            extra = [c for c in segment_cols if c not in want]
+            if extra:
+                raise self._damaged(f"the individuals table has {', '.join(extra[:3])}, beyond the {n} segments its "
+                                    "settings name")
 
     @staticmethod
     def _connect(target, uri: bool = False) -> sqlite3.Connection:

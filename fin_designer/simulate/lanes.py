@@ -39,6 +39,7 @@ from fin_designer.simulate import fast
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import settings as st
 from fin_designer.simulate import simd as v
+from fin_designer.simulate import threads
 from fin_designer.simulate import trig as tg
 
 W = v.W
@@ -634,7 +635,8 @@ def integrate_batch(genes, rv, sv, robot_index=None):
             raise ValueError("robot_index must give a row of the robot table for every design")
     if rt.shape[0] > 1 and np.any(rt[:, pa.R_N] != rt[0, pa.R_N]):
         raise ValueError("every robot of one batch must have the same number of segments")
-    return integrate_chunks(genes, rt, ri, sv, max(1, min(len(genes), get_num_threads())))
+    with threads.launching():  # workqueue: one parallel launch at a time per process
+        return integrate_chunks(genes, rt, ri, sv, max(1, min(len(genes), get_num_threads())))
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
