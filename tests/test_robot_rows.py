@@ -281,3 +281,27 @@ def test_a_varied_robot_is_the_replaced_one_and_is_checked():
         base.varied(fin_thickness_m=-1.0)
     with pytest.raises(InputError, match="numbers only"):
         base.varied(n_segments=4)
+
+
+@pytest.mark.parametrize("central", [True, False])
+def test_the_planners_sensitivities_are_one_batch_bitwise_the_per_step_loop(central):
+    """plan's (and --fit's) slopes: the point and every step's robot as row blocks of one swim_batch
+    call give bitwise what one call per step gave (same machine, same run: bit identity is right)."""
+    from fin_designer.validate.fit import STEP, robot_at, sensitivities
+
+    robot = load_robot()
+    genes = np.array([sol.design.to_genes() for sol in load_solutions(paths.default_solutions_path()).solutions][:3])
+    fields = ["drag_coefficient", "crossflow_drag_coefficient"]
+    start = np.array([getattr(robot, f) for f in fields])
+    got = sensitivities(genes, robot, fields, central=central)
+    b0 = swim_batch(genes, robot)
+    assert np.array_equal(got.speed_m_s, b0.speed_m_s) and np.array_equal(got.power_W, b0.power_W)
+    for j in range(len(fields)):
+        e = np.zeros(len(fields))
+        e[j] = STEP
+        hi = swim_batch(genes, robot_at(robot, fields, start, e))
+        lo = swim_batch(genes, robot_at(robot, fields, start, -e)) if central else b0
+        h = (2 if central else 1) * STEP
+        assert np.array_equal(got.d_speed[:, j], (hi.speed_m_s - lo.speed_m_s) / h)
+        assert np.array_equal(got.d_power[:, j], (hi.power_W - lo.power_W) / h)
+        assert np.array_equal(got.d_efficiency[:, j], (hi.efficiency - lo.efficiency) / h)

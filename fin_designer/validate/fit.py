@@ -259,10 +259,19 @@ class Sensitivities:
     servo_envelope_use: np.ndarray  # (n,) at the point (> 1: beyond the servo's torque-speed envelope)
 
 
+class _Rows:
+    """The rows ``rows`` of a BatchResult's per-design fields (the ones :func:`sensitivities` reads)."""
+
+    def __init__(self, batch, rows):
+        for name in ("speed_m_s", "power_W", "efficiency", "servo_envelope_use"):
+            setattr(self, name, np.asarray(getattr(batch, name))[rows])
+
+
 def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
                   central: bool = True) -> Sensitivities:
     """The slopes ``--fit`` uses (step :data:`STEP` in theta, central differences as at the solution),
-    for any genes rows: one :func:`swim_batch` call per step. ``theta`` defaults to 0 (the profile's
+    for any genes rows: one :func:`swim_batch` call for the point and every step (a robot per row
+    block, :class:`fin_designer.robot.RobotRows`). ``theta`` defaults to 0 (the profile's
     own values)."""
     from fin_designer.simulate import SwimSettings
 
@@ -270,17 +279,24 @@ def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
     genes = np.asarray(genes, dtype=float)
     start = np.array([getattr(robot, f) for f in fields], dtype=float)
     theta = np.zeros(len(fields)) if theta is None else np.asarray(theta, dtype=float)
-    b0 = swim_batch(genes, robot_at(robot, fields, start, theta), settings)
     n = len(genes)
-    ok = np.isfinite(b0.speed_m_s) & np.isfinite(b0.power_W)
-    dv, dp, de = (np.zeros((n, len(fields))) for _ in range(3))
-    swims = n
+    points = [theta]
     for j in range(len(fields)):
         e = np.zeros_like(theta)
         e[j] = STEP
-        pts = [theta + e, theta - e] if central else [theta + e, theta]
-        res = [swim_batch(genes, robot_at(robot, fields, start, pt), settings) for pt in pts]
-        swims += n * len(res)
+        points += [theta + e, theta - e] if central else [theta + e]
+    # every step's robot is a row block of one batch (RobotRows): one swim_batch call in all,
+    # each row bitwise what a call per step gives
+    robots = [robot_at(robot, fields, start, pt) for pt in points]
+    allb = swim_batch(np.concatenate([genes] * len(points)), RobotRows.stacked(robots, n), settings)
+    block = [slice(b * n, (b + 1) * n) for b in range(len(points))]
+    b0 = _Rows(allb, block[0])
+    ok = np.isfinite(b0.speed_m_s) & np.isfinite(b0.power_W)
+    dv, dp, de = (np.zeros((n, len(fields))) for _ in range(3))
+    swims = n * len(points)
+    per = 2 if central else 1
+    for j in range(len(fields)):
+        res = [_Rows(allb, block[1 + per * j + r]) for r in range(per)] + ([] if central else [b0])
         for b in res:
             ok &= np.isfinite(b.speed_m_s) & np.isfinite(b.power_W)
         h = (2 if central else 1) * STEP
