@@ -5,7 +5,7 @@
 Prints: numba compile time of a fresh install (empty cache dir, in a subprocess whose stderr is a
 terminal, with the progress line it shows), then ``--rounds`` rounds that time the fast path
 (``swim_batch``: the SIMD lane kernel, :mod:`fin_designer.simulate.lanes`) and the previous
-kernel (the frozen copy :mod:`fin_designer.simulate.fast_baseline`, with the same input checks
+kernel (one design per thread with the scalar kernel, ``benchmarks/scalar_batch.py``, with the same input checks
 and metrics) alternately on the same seeded random designs of the genome box, so both see the
 same machine load: swims per second of each, the median of the per-round ratios, and the load
 average (``os.getloadavg``, as ``uptime``) before and after. Then one thread of each (time per
@@ -32,7 +32,9 @@ import numpy as np
 from fin_designer.design import GENE_LOWER, GENE_UPPER, FinDesign
 from fin_designer.robot import load_robot
 from fin_designer.simulate import SwimSettings, _check_batch_genes, _metrics, swim, swim_batch
-from fin_designer.simulate import fast_baseline, params
+from fin_designer.simulate import params
+
+import scalar_batch  # benchmarks/, beside this script
 
 _COMPILE = """
 import time
@@ -77,9 +79,9 @@ def compile_seconds() -> tuple[float, float, str]:
 
 
 def baseline_swim_batch(genes, robot, settings):
-    """swim_batch with the previous kernel: the same checks and metrics, fast_baseline's loop."""
+    """swim_batch with the previous kernel: the same checks and metrics, scalar_batch's loop."""
     arr = _check_batch_genes(genes)
-    raw = fast_baseline.integrate_batch(arr, params.robot_vector(robot), settings.vector())
+    raw = scalar_batch.integrate_batch(arr, params.robot_vector(robot), settings.vector())
     return raw, _metrics(raw, robot, settings)
 
 
@@ -157,7 +159,7 @@ def main(argv=None) -> int:
     from fin_designer.simulate import lanes
 
     rv, sv = params.robot_vector(robot), settings.vector()
-    same = np.array_equal(lanes.integrate_batch(genes, rv, sv), fast_baseline.integrate_batch(genes, rv, sv),
+    same = np.array_equal(lanes.integrate_batch(genes, rv, sv), scalar_batch.integrate_batch(genes, rv, sv),
                           equal_nan=True)
     print(f"raw results of the two kernels bitwise equal on all {args.designs} designs: {same}")
     print(f"at end: {load()}")

@@ -1,5 +1,8 @@
-"""The SIMD lane kernel (fin_designer.simulate.lanes): bitwise the previous kernel, and a design's
-result bitwise the same whatever batch, lane, order, chunk or process it is evaluated in."""
+"""The SIMD lane kernel (fin_designer.simulate.lanes): bitwise the scalar kernel (fast.integrate_one)
+design by design, on uniform and graded rows and robot tables, and a design's result bitwise the
+same whatever batch, lane, order, chunk or process it is evaluated in. Every bit-for-bit
+comparison here has both sides computed in the test, on this machine (legitimate; never against
+another machine's numbers: tests/test_simulate_golden.py pins today's numbers at a tolerance)."""
 
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ import pytest
 
 from fin_designer.design import GENE_LOWER, GENE_UPPER, FinDesign
 from fin_designer.robot import RobotProfile
-from fin_designer.simulate import BatchResult, SwimSettings, compiling, fast_baseline, lanes, params, simd, swim, swim_batch
+from fin_designer.simulate import BatchResult, SwimSettings, compiling, fast, lanes, params, simd, swim, swim_batch
 
 ROBOT = RobotProfile()
 SHORT = SwimSettings(duration_s=2.0, window_s=1.0)
@@ -40,25 +43,64 @@ def _assert_rows_equal(a: BatchResult, ia, b: BatchResult, ib, what: str) -> Non
         assert np.array_equal(x, y, equal_nan=True), f"{what}: {f.name} differs"
 
 
+def scalar_rows(genes, rv, sv) -> np.ndarray:
+    """Raw rows of the scalar kernel, one design at a time (rv one robot vector or a table row per design)."""
+    rows = []
+    for i, g in enumerate(np.ascontiguousarray(genes, dtype=np.float64)):
+        r = rv if rv.ndim == 1 else rv[i]
+        n_seg = int(r[params.R_N])
+        rows.append(fast.integrate_one(np.ascontiguousarray(g), r, sv, np.zeros(6 + 2 * n_seg),
+                                       np.zeros((0, fast.N_REC_FIXED + n_seg))))
+    return np.array(rows)
+
+
+def _graded(genes, n_segments: int, seed: int) -> np.ndarray:
+    """Graded rows: segment 1 the uniform genes, segments 2..N moduli and damping drawn in the box."""
+    rng = np.random.default_rng(seed)
+    n = len(genes)
+    e = GENE_LOWER[4] + rng.random((n, n_segments - 1)) * (GENE_UPPER[4] - GENE_LOWER[4])
+    z = GENE_LOWER[5] + rng.random((n, n_segments - 1)) * (GENE_UPPER[5] - GENE_LOWER[5])
+    return np.hstack([genes, e, z])
+
+
 @pytest.mark.parametrize("settings", [SHORT, SwimSettings(duration_s=1.0, window_s=1.0, steps_per_period=12),
                                       SwimSettings(duration_s=3.0, window_s=1.3, steps_per_period=7, max_step_s=0.05)],
                          ids=["short", "all-window", "coarse"])
-def test_lane_kernel_reproduces_the_previous_kernel_bit_for_bit(settings):
+def test_lane_kernel_reproduces_the_scalar_kernel_bit_for_bit(settings):
     genes = _genes(41, seed=11)
     rv, sv = params.robot_vector(ROBOT), settings.vector()
     new = lanes.integrate_batch(genes, rv, sv)
-    old = fast_baseline.integrate_batch(genes, rv, sv)
-    assert np.array_equal(new, old, equal_nan=True)
+    assert np.array_equal(new, scalar_rows(genes, rv, sv), equal_nan=True)
     assert set(new[:, 0].astype(int)) >= {0, 1}  # valid and folded designs were both in it
 
 
 @pytest.mark.parametrize("n_segments", [1, 3, 8])
-def test_lane_kernel_reproduces_the_previous_kernel_for_other_fin_segmentations(n_segments):
+def test_lane_kernel_reproduces_the_scalar_kernel_for_other_fin_segmentations(n_segments):
     robot = RobotProfile(n_segments=n_segments)
     genes = _genes(12, seed=n_segments)
     rv, sv = params.robot_vector(robot), SHORT.vector()
-    assert np.array_equal(lanes.integrate_batch(genes, rv, sv), fast_baseline.integrate_batch(genes, rv, sv),
-                          equal_nan=True)
+    assert np.array_equal(lanes.integrate_batch(genes, rv, sv), scalar_rows(genes, rv, sv), equal_nan=True)
+
+
+@pytest.mark.parametrize("n_segments", [2, 5])
+def test_lane_kernel_reproduces_the_scalar_kernel_on_graded_rows(n_segments):
+    """The per-joint K_i, c_i (graded fins): the lanes' Jacobian against the scalar kernel's."""
+    robot = RobotProfile(n_segments=n_segments)
+    genes = _graded(_genes(14, seed=20 + n_segments), n_segments, seed=n_segments)
+    rv, sv = params.robot_vector(robot), SHORT.vector()
+    new = lanes.integrate_batch(genes, rv, sv)
+    assert np.array_equal(new, scalar_rows(genes, rv, sv), equal_nan=True)
+    assert (new[:, 0] == 0).any()  # some graded designs swam to the end
+
+
+def test_lane_kernel_reproduces_the_scalar_kernel_with_a_robot_per_row():
+    robots = [ROBOT, RobotProfile(drag_coefficient=0.6, water_density_kg_m3=997.0)]
+    genes = _genes(9, seed=3)
+    idx = np.arange(len(genes)) % 2
+    table = np.vstack([params.robot_vector(r) for r in robots])
+    sv = SHORT.vector()
+    new = lanes.integrate_batch(genes, table, sv, idx)
+    assert np.array_equal(new, scalar_rows(genes, table[idx], sv), equal_nan=True)
 
 
 # Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)

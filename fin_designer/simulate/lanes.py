@@ -4,7 +4,7 @@ This is :func:`fast.integrate_one` (from rest, no series) written on :mod:`.simd
 lane holds one design, and every arithmetic operation of the scalar kernel is done, in the same
 order, on all lanes in one vector instruction. No operation is reordered, fused or reassociated,
 so a lane computes bit for bit what the scalar kernel computes for its design (tested against
-the frozen scalar kernel, :mod:`.fast_baseline`, with ``np.array_equal``), whatever the other
+the scalar kernel, :func:`fast.integrate_one`, design by design with ``np.array_equal``), whatever the other
 lanes hold and wherever the design sits in the batch.
 
 Branches of the scalar kernel become lane-wise selects: both sides are computed and each lane
@@ -617,7 +617,7 @@ def integrate_chunk(genes, order, rt, ri, sv, out):
 def integrate_batch(genes, rv, sv, robot_index=None):
     """Raw rows (n, N_RAW) for genes (n, 6) or graded rows (n, 6 + 2 (N - 1)), each design integrated independently from rest,
     W designs at a time in SIMD lanes, one chunk of the batch per numba thread; bitwise equal
-    to :func:`fast_baseline.integrate_batch` (and independent of the batch and thread count).
+    to :func:`fast.integrate_one` design by design (and independent of the batch and thread count).
 
     rv : one robot vector (params.robot_vector), or a table of them (n_robots, N_ROBOT), one N;
     robot_index : (n,) the table row of each design (required with a table of more than one
