@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.conftest import load_script
+
 from fin_designer.errors import StudyError
 from fin_designer.optimize.testproblems import POWER_SCALE_W, power_law
 
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "fit_max_power.py"
 
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("fit_max_power", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("scripts/fit_max_power.py")
 
 
 def test_interpolates_the_running_maximum(script):

@@ -155,13 +155,9 @@ def test_front_and_select_carry_the_segments(in_tmp_root):
 def test_graded_polish_swims_every_root_tip_pair_of_each_design():
     """scripts/graded_polish.py builds, for each design, every (root, tip) core pair, each segment
     on the line between them (a wrong coordinate for pymoo's seventh variable would not)."""
-    import importlib.util
-    from pathlib import Path
+    from tests.conftest import load_script
 
-    path = Path(__file__).resolve().parent.parent / "scripts" / "graded_polish.py"
-    mod_spec = importlib.util.spec_from_file_location("graded_polish", path)
-    mod = importlib.util.module_from_spec(mod_spec)
-    mod_spec.loader.exec_module(mod)
+    mod = load_script("scripts/graded_polish.py")
     s = spec()
     genes6 = np.array([[0.2, 1.0, 0.1, 0.03, CORES[3][1], CORES[3][2]], [0.3, 2.0, 0.12, 0.04, CORES[0][1], CORES[0][2]]])
     genes, pairs = mod.graded_variants(genes6, s)

@@ -237,3 +237,14 @@ def add_force(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true",
                    help="replace an existing output file or directory that fin-designer did not write "
                         "(an input of the command is never replaced)")
+
+
+def invoked_command(name: str) -> str:
+    """The command line as the user typed it from ``name`` on (``fin-designer NAME ...``), shell-quoted,
+    for provenance in a written file; ``fin-designer NAME`` when called from Python."""
+    import shlex
+
+    argv = sys.argv[1:]
+    if name not in argv:
+        return f"fin-designer {name}"
+    return "fin-designer " + " ".join(shlex.quote(a) for a in argv[argv.index(name):])

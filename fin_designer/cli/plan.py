@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import math
-import shlex
-import sys
 
-from fin_designer.cli._common import add_force, count, number, path, print_json, table, whole
+from fin_designer.cli._common import invoked_command, add_force, count, number, path, print_json, table, whole
 
 NAME = "plan"
 ORDER = 76
@@ -58,9 +56,7 @@ def add_arguments(parser):
 def run(args) -> int:
     from fin_designer.validate.plan import plan_trials
 
-    argv = sys.argv[1:]
-    command = "fin-designer " + " ".join(shlex.quote(a) for a in argv[argv.index(NAME):]) \
-        if NAME in argv else "fin-designer plan"
+    command = invoked_command(NAME)  # recorded in what the command writes
     p = plan_trials(fit=args.fit, robot=args.robot, solutions=args.solutions, trials=args.trials,
                     candidates=args.candidates, prints=args.prints, swims=args.swims, gaits=args.gaits,
                     criterion=args.criterion, ship=args.ship, speed_sd=args.speed_sd, power_sd=args.power_sd,

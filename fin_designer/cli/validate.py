@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import math
-import shlex
-import sys
 
-from fin_designer.cli._common import add_force, path, print_json, table
+from fin_designer.cli._common import invoked_command, add_force, path, print_json, table
 
 NAME = "validate"
 ORDER = 75
@@ -40,9 +38,7 @@ def add_arguments(parser):
 def run(args) -> int:
     from fin_designer.validate.run import validate_file
 
-    argv = sys.argv[1:]
-    command = "fin-designer " + " ".join(shlex.quote(a) for a in argv[argv.index(NAME):]) \
-        if NAME in argv else "fin-designer validate"  # recorded in the fitted profile's provenance
+    command = invoked_command(NAME)  # recorded in what the command writes
     res = validate_file(args.trials, solutions=args.solutions, robot=args.robot, fit=args.fit, out=args.out,
                         plot=args.plot, command=command, force=args.force)
     if args.json:
