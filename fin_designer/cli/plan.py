@@ -39,13 +39,14 @@ def add_arguments(parser):
                         help="d-optimal: log det of the information; speed-variance: the --ship fins' predicted "
                              "speed and efficiency variance")
     parser.add_argument("--ship", metavar="NAME[,NAME...]", help="the fins you mean to ship (speed-variance)")
-    parser.add_argument("--speed-sd", type=number("positive", at_most=1.0), default=0.03, metavar="FRACTION",
-                        help="relative sd of one trial's speed (default 0.03)")
-    parser.add_argument("--power-sd", type=number("positive", at_most=1.0), default=0.05, metavar="FRACTION",
-                        help="relative sd of one trial's power (default 0.05)")
+    parser.add_argument("--speed-sd", type=number("positive", at_most=1.0), default=0.03, metavar="RATIO",
+                        help="relative sd of one trial's speed, dimensionless (default 0.03)")
+    parser.add_argument("--power-sd", type=number("positive", at_most=1.0), default=0.05, metavar="RATIO",
+                        help="relative sd of one trial's power, dimensionless (default 0.05)")
     parser.add_argument("--no-power", action="store_true", help="plan for speeds only (no power measurement)")
-    parser.add_argument("--prior-sd", type=number("positive", at_most=10.0), default=0.5, metavar="SD",
-                        help="default prior sd of ln c for a coefficient without a [fit] covariance (default 0.5)")
+    parser.add_argument("--prior-sd", type=number("positive", at_most=10.0), default=0.5, metavar="RATIO",
+                        help="default prior sd of ln c, dimensionless, for a coefficient without a [fit] covariance "
+                             "(default 0.5)")
     parser.add_argument("--max-candidates", type=count(10000), default=24, metavar="M",
                         help="candidates considered, spread along the front by speed (default 24)")
     parser.add_argument("--out", type=path, metavar="FILE.csv", help="write the trials file to fill in")
