@@ -17,6 +17,7 @@ import contextlib
 import contextvars
 import errno
 import hashlib
+import json
 import math
 import os
 import re
@@ -113,8 +114,6 @@ class _Transaction:
             if old is None:
                 continue
             if kind is not None and old.is_dir():
-                from fin_designer.ownership import carry_over
-
                 try:
                     carry_over(old, final)
                 except OSError as exc:
@@ -223,8 +222,6 @@ def recover_set_aside(final: Path, old: Path) -> None:
     if old.is_dir() and not old.is_symlink():
         if not (final.is_dir() and not final.is_symlink()):
             return  # a directory replaced by a file: not a swap this module makes; keep it
-        from fin_designer.ownership import carry_over
-
         carry_over(old, final)  # raises OSError when a file cannot be moved: old is kept
     _remove(old)
 
@@ -359,8 +356,6 @@ def atomic_directory(final: str | os.PathLike, kind=None) -> Iterator[Path]:
     try:
         yield tmp
         if kind is not None:
-            from fin_designer.ownership import mark
-
             mark(tmp, kind, (p.name for p in tmp.iterdir()))
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -552,3 +547,46 @@ def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol
 def sha256_file(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes (the provenance hash recorded in calibrations and exports)."""
     return hashlib.sha256(read_bytes(path, "file")).hexdigest()
+
+
+# The marker of a directory fin-designer builds (the ownership rule, fin_designer/ownership.py,
+# reads it; it is written and carried over here, where directories are built and swapped).
+
+#: The marker file inside every directory fin-designer makes: ``kind = "NAME"`` and its files.
+MARKER = ".fin-designer.toml"
+
+
+def mark(directory: Path, kind, files=()) -> Path:
+    """Write the marker into ``directory`` (being built): its kind (a
+    :class:`fin_designer.ownership.Kind`) and the files the tool wrote."""
+    names = sorted({str(f) for f in files} - {MARKER})
+    text = (f"# written by fin-designer: this directory is {kind.what}; fin-designer replaces only the\n"
+            f"# files listed here and keeps any other file you add.\n"
+            f"kind = {json.dumps(kind.name)}\nfiles = [{', '.join(json.dumps(n) for n in names)}]\n")
+    return atomic_write_text(Path(directory) / MARKER, text)
+
+
+def marked_files(directory: Path) -> set[str] | None:
+    """The names of the files fin-designer wrote into ``directory`` (its marker), or ``None``."""
+    try:
+        data = tomllib.loads(read_bytes(Path(directory) / MARKER, "file").decode("utf-8"))
+    except (DataFileError, OSError, ValueError):
+        return None
+    files = data.get("files")
+    return {f for f in files if isinstance(f, str)} if isinstance(files, list) else None
+
+
+def carry_over(old: Path, new: Path) -> list[str]:
+    """Move the files of ``old`` that fin-designer did not write (not in its marker; without a
+    marker: not a name ``new`` holds) into ``new``, the directory that replaced it. Returns their
+    names; raises :class:`OSError` when one cannot be moved (``old`` must then be kept)."""
+    own = marked_files(old) or set()
+    written = {p.name for p in new.iterdir()}
+    kept = []
+    for entry in list(old.iterdir()):
+        n = entry.name
+        if n == MARKER or n in written or n in own:
+            continue
+        os.replace(entry, new / n)
+        kept.append(n)
+    return kept

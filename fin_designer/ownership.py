@@ -7,7 +7,7 @@ Every writing command goes through one :class:`Outputs` before it writes anythin
   figure tag), or when it is byte-identical to what will be written. Anything else is refused.
 * ``outputs.directory(path, KIND)``: ``path`` may be (re)built when it does not exist, is empty,
   or carries the marker file :data:`MARKER` naming that kind (a directory fin-designer made).
-  :func:`mark` writes the marker into a directory the tool builds, with the files it wrote; a
+  :func:`fin_designer.fileio.mark` writes the marker into a directory the tool builds, with the files it wrote; a
   rebuild keeps every other file (a user's notes inside an export directory survive a re-export).
 * an output that is one of the command's inputs (the same file, by inode) is refused, ``--force``
   or not; so is a directory to be replaced that holds an input.
@@ -31,10 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fin_designer.errors import ExportError
-from fin_designer.fileio import remove_stale_temporaries
-
-#: The marker file inside every directory fin-designer makes: ``kind = "NAME"`` and its files.
-MARKER = ".fin-designer.toml"
+from fin_designer.fileio import MARKER, marked_files, remove_stale_temporaries
 #: The tag in the metadata of every figure fin-designer writes (PNG tEXt, PDF/SVG creator).
 FIGURE_TAG = "fin-designer figure"
 _HEAD_BYTES = 1 << 16
@@ -182,16 +179,6 @@ def marked_kind(directory: Path) -> str | None:
     return kind if isinstance(kind, str) else None
 
 
-def marked_files(directory: Path) -> set[str] | None:
-    """The names of the files fin-designer wrote into ``directory`` (its marker), or ``None``."""
-    try:
-        data = tomllib.loads(_read_str(Path(directory) / MARKER) or "")
-    except (OSError, ValueError):
-        return None
-    files = data.get("files")
-    return {f for f in files if isinstance(f, str)} if isinstance(files, list) else None
-
-
 def is_reference(directory: Path) -> bool:
     """True when ``directory`` carries a marker with ``reference = true`` (a shipped study)."""
     try:
@@ -234,17 +221,6 @@ def check_not_reference(path, force: bool, flag: str = "--out") -> None:
     study = reference_study_of(path)
     if study is not None:
         raise reference_refusal(study, flag)
-
-
-def mark(directory: Path, kind: Kind, files: Iterable[str] = ()) -> Path:
-    """Write the marker into ``directory`` (being built): its kind and the files the tool wrote."""
-    from fin_designer.fileio import atomic_write_text
-
-    names = sorted({str(f) for f in files} - {MARKER})
-    text = (f"# written by fin-designer: this directory is {kind.what}; fin-designer replaces only the\n"
-            f"# files listed here and keeps any other file you add.\n"
-            f"kind = {json.dumps(kind.name)}\nfiles = [{', '.join(json.dumps(n) for n in names)}]\n")
-    return atomic_write_text(Path(directory) / MARKER, text)
 
 
 #: The longest name of one path component on common filesystems (ext4, APFS, NTFS), in bytes.
@@ -393,22 +369,6 @@ def _same_bytes(path: Path, content: bytes) -> bool:
         return path.stat().st_size == len(content) and _read(path) == content
     except OSError:
         return False
-
-
-def carry_over(old: Path, new: Path) -> list[str]:
-    """Move the files of ``old`` that fin-designer did not write (not in its marker; without a
-    marker: not a name ``new`` holds) into ``new``, the directory that replaced it. Returns their
-    names; raises :class:`OSError` when one cannot be moved (``old`` must then be kept)."""
-    own = marked_files(old) or set()
-    written = {p.name for p in new.iterdir()}
-    kept = []
-    for entry in list(old.iterdir()):
-        n = entry.name
-        if n == MARKER or n in written or n in own:
-            continue
-        os.replace(entry, new / n)
-        kept.append(n)
-    return kept
 
 
 def _fitted_robot(path: Path) -> bool:
