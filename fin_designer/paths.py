@@ -66,7 +66,7 @@ def studies_dir() -> Path:
 def default_solutions_path() -> Path:
     """The shipped named-solutions file (the paper study's Fin1..Fin4): what `simulate --solution`,
     `export --solution` and `validate` read when no --solutions is given and no `select` or
-    `pipeline` has written one in this project (fin_designer.solutions.resolve_solutions)."""
+    `pipeline` has written one in this project (fin_designer.optimize.solutions.resolve_solutions)."""
     return studies_dir() / "paper" / "solutions.toml"
 
 

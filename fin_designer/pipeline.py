@@ -33,7 +33,7 @@ from fin_designer.errors import ExportError, StudyError
 from fin_designer.fileio import atomic_write_text, transaction
 from fin_designer.ownership import (CALIBRATION, CALIBRATION_FIGURE, EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY,
                                     REPORT, SOLUTIONS, STUDY, STUDY_FIGURE, Outputs, legacy_export)
-from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
 
 #: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
 #: about 3.5 min on 2 cores and finds a front from 3.5 to 5.7 cm/s (a population of 100 converges
@@ -197,7 +197,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     started = time.perf_counter()
     cal = calibrate_file(loadcell, out=cal_path, plot=None, printer=printer, write=False)
     check_s = time.perf_counter() - started
-    from fin_designer.solutions import check_latest_record
+    from fin_designer.optimize.solutions import check_latest_record
 
     check_latest_record()  # written last, after the study: checked before anything
     outputs = Outputs((loadcell, cal.ringdown_path), force)

@@ -156,7 +156,7 @@ def tolerances_for(robot, printer=None, calibration=None) -> Tolerances:
                           else "no damping prediction error: 1 % sd")
     fit_fields = ()
     if robot.fit_coefficients:
-        from fin_designer.validate.profile_keys import field_of
+        from fin_designer.profile_keys import field_of
 
         fit_fields = tuple(field_of(robot, name) for name in robot.fit_coefficients)
         sources["fitted coefficients"] = f"robot {robot.name} [fit] covariance ({', '.join(robot.fit_coefficients)})"
@@ -315,7 +315,7 @@ def sample_batch(genes, robot=None, *, tolerances: Tolerances | None = None, dra
     """Swim every design of ``genes`` (m, 6) at every sample: one ``swim_batch`` call of n x m rows,
     each sample's rows on its own robot (or ``evaluate(genes, robot)``, a study's evaluator:
     valid where its violation is 0; one call per sample unless it takes a RobotRows)."""
-    from fin_designer.optimize.evaluation import evaluate_with
+    from fin_designer.evaluation import evaluate_with
     from fin_designer.robot import RobotRows, load_robot
     from fin_designer.simulate import swim_batch
 

@@ -86,8 +86,8 @@ def shipped_front(name: str):
     from fin_designer.design import GENE_LOWER, GENE_UPPER
     from fin_designer.optimize.store import gene_columns
     from fin_designer.optimize.problem import objectives_of
-    from fin_designer.report.data import read_front_csv
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.study_files import read_front_csv
+    from fin_designer.optimize.solutions import load_solutions
 
     study = Path(paths.project_root()) / "studies" / name
     cols, _ = read_front_csv(study / "front.csv")

@@ -12,7 +12,7 @@ import pytest
 from fin_designer.design import FinDesign
 from fin_designer.export import buildsheet, export_solution
 from fin_designer.robot import RobotProfile
-from fin_designer.solutions import NamedSolution
+from fin_designer.optimize.solutions import NamedSolution
 
 DESIGN = FinDesign(0.30, 1.2, 0.10, 0.03, 1.0e9, 0.10)
 PREDICTED = {"speed_m_s": 0.05, "efficiency": 0.3, "power_W": 1.5e-3}
@@ -116,7 +116,7 @@ def test_the_build_sheet_shows_the_named_fins_robustness(tmp_path, monkeypatch):
     import json
 
     from fin_designer.export import export_solution
-    from fin_designer.solutions import NamedSolution
+    from fin_designer.optimize.solutions import NamedSolution
 
     rob = {"samples": 100, "seed": 7, "invalid_fraction": 0.0, "over_power_fraction": 0.02,
            "speed_m_s_median": 0.0512, "speed_m_s_p10": 0.0498, "efficiency_p10": 0.231}

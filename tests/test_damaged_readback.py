@@ -200,7 +200,7 @@ def test_damaged_guidelines_are_one_schema_line_with_the_remedy(in_tmp_root, run
 def test_the_shipped_guidelines_read_through_the_schema():
     from pathlib import Path
 
-    from fin_designer.report.data import read_study
+    from fin_designer.optimize.study_files import read_study
 
     g = read_study(Path(__file__).resolve().parents[1] / "studies" / "paper").guidelines
     assert g["n_front"] > 0 and set(g["objectives"]) == {"speed", "efficiency"}

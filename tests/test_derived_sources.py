@@ -12,7 +12,7 @@ import pytest
 
 from fin_designer.calibration import load_calibration
 from fin_designer.errors import StaleSourceWarning
-from fin_designer.solutions import NamedSolution, load_solutions, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, load_solutions, save_solutions
 
 
 def _stale(fn, *args):

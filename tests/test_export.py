@@ -23,7 +23,7 @@ from fin_designer.errors import ExportError, OutOfRangeError
 from fin_designer.ownership import MARKER, marked_files, marked_kind
 from fin_designer.export import export_solution, export_solutions
 from fin_designer.export.threemf import read_3mf_strict
-from fin_designer.solutions import NamedSolution, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, save_solutions
 
 # the shipped load-cell CSV the test root copies: its calibration records its true hash (else a
 # stale-source warning, tests/test_derived_sources.py)
@@ -374,7 +374,7 @@ def test_writing_and_reading_a_3mf_leaves_the_process_locale_alone(tmp_path):
 
     from fin_designer.design import FinDesign
     from fin_designer.export import export_solution
-    from fin_designer.solutions import NamedSolution
+    from fin_designer.optimize.solutions import NamedSolution
 
     before = locale.setlocale(locale.LC_ALL)
     export_solution(NamedSolution("Loc", FinDesign(0.2, 1.0, 0.1, 0.03, 0.3e9, 0.03)), tmp_path, step=False)

@@ -19,7 +19,7 @@ import pytest
 from fin_designer.calibration import Calibration, calibrate_file, load_calibration, save_calibration
 from fin_designer.design import FinDesign
 from fin_designer.fileio import sha256_file
-from fin_designer.solutions import NamedSolution, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, save_solutions
 
 CORE_NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 CHECKOUT = Path(__file__).resolve().parents[1]  # where the code and the shipped data live
@@ -168,7 +168,7 @@ def test_j750_path_end_to_end_from_the_readme(root, run_cli):
 def test_another_laminate_is_refused_with_a_command_that_makes_the_right_calibration(root):
     from fin_designer.errors import CalibrationError
     from fin_designer.export import prepare
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     thick = cal_for("j750", 27e-6, 45 * 27e-6)  # 1.215 mm: more than half a layer from the 1.2 mm fin
     with pytest.raises(CalibrationError, match=r"1\.215 mm laminate \(45 layers of 27 um\).*"

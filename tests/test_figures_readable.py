@@ -182,8 +182,9 @@ def test_swim_plot_tick_labels_do_not_overlap_whichever_way_the_fish_swims(direc
 # -- the report's Plotly charts --------------------------------------------------------------------
 def _report_inputs(name):
     from fin_designer import paths
-    from fin_designer.report import _match_named, data
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize import study_files as data
+    from fin_designer.report import _match_named
+    from fin_designer.optimize.solutions import load_solutions
 
     study_dir = Path(paths.project_root()) / "studies" / name
     study = data.read_study(study_dir)

@@ -33,7 +33,7 @@ from fin_designer.geometry.composite import (
     layup_from_calibration,
 )
 from fin_designer.robot import RobotProfile
-from fin_designer.solutions import NamedSolution, load_solutions, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, load_solutions, save_solutions
 
 CHECKOUT = Path(__file__).resolve().parents[1]
 CORE_NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"

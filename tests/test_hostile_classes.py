@@ -502,7 +502,7 @@ def test_simulate_designs_with_robustness_gives_every_row_what_one_design_gets(i
     assert code == 0, err
     with open(in_tmp_root / "out.csv", newline="") as fh:
         table = list(csv.DictReader(fh))
-    from fin_designer.simulate.table import ROBUST_COLUMNS
+    from fin_designer.design_table import ROBUST_COLUMNS
 
     assert len(table) == 2 and all(c in table[0] for c in ROBUST_COLUMNS)
     for row, genes in zip(table, rows):
@@ -643,7 +643,7 @@ def test_stale_source_checks_cover_graded_genes(graded_study, run_cli):
 
     from fin_designer.errors import StaleSourceWarning
     from fin_designer.optimize.select import select_solutions
-    from fin_designer.solutions import check_against_study, load_solutions, study_genes
+    from fin_designer.optimize.solutions import check_against_study, load_solutions, study_genes
 
     sols, path, _ = select_solutions(graded_study, count=1, min_speed_m_s=None, robust=False, record_as=None,
                                      calibration=None)
@@ -664,7 +664,7 @@ def test_a_solutions_file_of_another_study_is_not_shown_as_this_studys_fins(in_t
     import shutil
 
     from fin_designer.errors import StaleSourceWarning
-    from fin_designer.solutions import solutions_of_study
+    from fin_designer.optimize.solutions import solutions_of_study
 
     shutil.copy(in_tmp_root / "studies" / "graded" / "solutions.toml", in_tmp_root / "studies" / "paper" / "solutions.toml")
     with pytest.warns(StaleSourceWarning, match=r"names fins of the study studies/graded, not of"):

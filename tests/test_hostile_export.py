@@ -9,7 +9,7 @@ import pytest
 
 from fin_designer.calibration import save_calibration
 from test_export import CAL, fin
-from fin_designer.solutions import save_solutions
+from fin_designer.optimize.solutions import save_solutions
 
 
 @pytest.fixture

@@ -137,7 +137,7 @@ def test_calibrate_export_validate_json_are_si(run_cli, in_tmp_root):
 
 def load_area(root):
     """The planform area of Fin2 with its tab, m^2, roughly: L x d (the tab adds a little)."""
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     d = load_solutions(root / "studies" / "paper" / "solutions.toml").get("Fin2").design
     return d.length_m * d.height_m

@@ -12,7 +12,7 @@ import pytest
 
 from fin_designer.design import DISPLAY_UNITS, FinDesign
 from fin_designer.errors import InputError, StudyError
-from fin_designer.optimize.evaluation import FIELDS, Evaluation, evaluate_batch
+from fin_designer.evaluation import FIELDS, Evaluation, evaluate_batch
 from fin_designer.optimize.problem import (DEFAULT_OBJECTIVES, OBJECTIVES, ProblemSpec, hypervolume_unit,
                                            objectives_and_constraints, parse_objectives)
 from fin_designer.optimize.select import PREDICTED, front_distance
@@ -178,7 +178,8 @@ def test_select_spreads_over_speed_and_cost_of_transport(cot_study, run_cli):
 
 
 def test_the_report_front_chart_has_the_study_objectives_on_its_axes(cot_study, run_cli):
-    from fin_designer.report import data, figures
+    from fin_designer.optimize import study_files as data
+    from fin_designer.report import figures
 
     study, _, _ = cot_study
     assert run_cli("front", study)[0] == 0
@@ -275,7 +276,7 @@ def test_metric_names_reach_every_table_that_lists_metrics():
 
     from fin_designer.optimize.store import individual_columns
     from fin_designer.simulate.result import SCALARS, BatchResult, SwimResult
-    from fin_designer.simulate.table import RESULT_COLUMNS
+    from fin_designer.design_table import RESULT_COLUMNS
 
     from fin_designer.simulate.evaluate import PATH_NAMES
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 EVAL = "fin_designer.optimize.testproblems:zdt1"
 TINY = ["--population", "24", "--generations", "12", "--replicates", "2", "--seed", "4", "--workers", "1",

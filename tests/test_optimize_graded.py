@@ -126,7 +126,7 @@ def test_graded_study_is_identical_in_process_in_a_pool_and_on_dask(in_tmp_root,
 def test_front_and_select_carry_the_segments(in_tmp_root):
     from fin_designer.optimize.front import write_front_outputs
     from fin_designer.optimize.select import select_solutions
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     run_study(in_tmp_root / "s", workers=1, evaluate=zdt1, **SMALL)
     front, stats, written = write_front_outputs(in_tmp_root / "s", in_tmp_root / "figs")

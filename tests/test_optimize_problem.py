@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from fin_designer.design import GENE_LOWER, GENE_UPPER, N_GENES, gene_index
 from fin_designer.errors import InputError, StudyError
-from fin_designer.optimize.evaluation import evaluate_batch, to_evaluation
+from fin_designer.evaluation import evaluate_batch, to_evaluation
 from fin_designer.optimize.operators import make_algorithm
 from fin_designer.optimize.problem import FinProblem, ProblemSpec, objectives_and_constraints
 from fin_designer.optimize.testproblems import zdt1

@@ -13,7 +13,7 @@ from fin_designer.calibration import load_calibration
 from fin_designer.design import GENE_NAMES
 from fin_designer.optimize.select import part_distance
 from fin_designer.optimize.store import StudyStore
-from fin_designer.solutions import DEFAULT_SEPARATION, load_solutions
+from fin_designer.optimize.solutions import DEFAULT_SEPARATION, load_solutions
 
 
 @pytest.mark.slow
@@ -167,7 +167,7 @@ def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, 
     """`pipeline --stiffness graded`: one flag gives a graded study, graded named fins and their
     stepped print files; each build sheet's printed part reproduces its named fin's prediction."""
     from fin_designer.simulate import swim
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     out = in_tmp_root / "graded"
     code, stdout, err = run_cli("pipeline", "--out", out, "--stiffness", "graded", "--population", 12,

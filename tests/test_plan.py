@@ -10,7 +10,7 @@ import pytest
 
 from fin_designer.errors import InputError
 from fin_designer.robot import load_robot
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 FIT = "body.drag_coefficient,fin.crossflow_drag_coefficient"
 SOLS = "studies/paper/solutions.toml"
@@ -28,7 +28,7 @@ def test_filled_plan_fits_with_the_standard_errors_it_predicted(plan12, tmp_path
     compare the fit's relative standard errors with the plan's: geometric mean of the ratio over seeds
     within 0.5-2 (sampling error of 12 trials' scatter), and every seed within 0.3-3."""
     from fin_designer.validate.fit import fit_profile
-    from fin_designer.validate.profile_keys import parse_names
+    from fin_designer.profile_keys import parse_names
     from fin_designer.validate.synthetic import fill_plan
     from fin_designer.validate.trials import read_trials
 

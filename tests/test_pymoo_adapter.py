@@ -63,7 +63,7 @@ def test_restore_continues_as_the_uninterrupted_algorithm():
     from fin_designer.optimize.operators import make_algorithm
     from fin_designer.optimize.problem import FinProblem, ProblemSpec, objectives_and_constraints
     from fin_designer.optimize.testproblems import zdt1
-    from fin_designer.optimize.evaluation import to_evaluation
+    from fin_designer.evaluation import to_evaluation
 
     spec = ProblemSpec(max_power_W=1e-3)
     problem = FinProblem(spec, lambda genes: to_evaluation(zdt1(genes), len(genes)))

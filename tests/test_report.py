@@ -17,7 +17,7 @@ from fin_designer.calibration import load_calibration
 from fin_designer.design import GENE_NAMES
 from fin_designer.report.browser import find_chromium
 from fin_designer.robot import load_robot
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -233,7 +233,7 @@ def test_study_store_adds_every_feasible_design_and_samples_a_large_cloud(in_tmp
     from fin_designer.optimize.front import write_front_outputs
     from fin_designer.optimize.runner import run_study
     from fin_designer.optimize.testproblems import zdt1
-    import fin_designer.report.data as data
+    import fin_designer.optimize.study_files as data
 
     study = in_tmp_root / "z"
     run_study(study, population=12, generations=3, replicates=2, seed=5, workers=1, evaluate=zdt1, progress=False)

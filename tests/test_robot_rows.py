@@ -14,14 +14,14 @@ import pytest
 
 from fin_designer import paths
 from fin_designer.calibration import load_calibration
-from fin_designer.optimize.evaluation import Evaluation, evaluate_with
+from fin_designer.evaluation import Evaluation, evaluate_with
 from fin_designer.optimize.executors import SerialExecutor
 from fin_designer.robot import RobotProfile, RobotRows, load_robot
-from fin_designer.robust_select import RobustCheck, _default_calibration
+from fin_designer.optimize.robust_select import RobustCheck, _default_calibration
 from fin_designer.robustness import (DEFAULT_SEED, Robustness, RobustRule, SampleResults, draw, perturbed,
                                      robustness_batch, sample_batch, tolerances_for)
 from fin_designer.simulate import SwimSettings, swim_batch
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 KEYS = ("speed_m_s", "efficiency", "power_W", "valid", "max_joint_angle_rad")
 FIELDS = ("speed_m_s", "efficiency", "power_W", "violation", "cost_of_transport", "servo_envelope_use",

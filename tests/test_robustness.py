@@ -10,15 +10,15 @@ import pytest
 
 from fin_designer import paths
 from fin_designer.calibration import load_calibration
-from fin_designer.optimize.evaluation import to_evaluation
+from fin_designer.evaluation import to_evaluation
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.problem import ProblemSpec, objectives_and_constraints
 from fin_designer.optimize.select import choose_distinct
 from fin_designer.robot import load_robot
-from fin_designer.robust_select import RobustCheck
+from fin_designer.optimize.robust_select import RobustCheck
 from fin_designer.robustness import (FALLBACK_RELATIVE_SD, draw, perturbed, robustness_batch, tolerances_for)
 from fin_designer.simulate import swim_batch
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 # The first paper-scale study's Fin1 sits on the fold cliff: 44 % of its 0.1 % neighbours fold (issue 18);
 # its Fin2 does not. Kept here as numbers, so the test does not depend on which fins a later study names.
@@ -146,7 +146,7 @@ def test_simulate_robustness_flag(run_cli):
 def test_the_solutions_file_carries_each_fins_robustness_and_the_report_card_shows_it(tmp_path):
     from fin_designer.design import FinDesign
     from fin_designer.report import _robustness_text
-    from fin_designer.solutions import NamedSolution, save_solutions
+    from fin_designer.optimize.solutions import NamedSolution, save_solutions
 
     rob = robustness_batch(SAFE[None, :], load_robot(), samples=3)[0]
     path = save_solutions(tmp_path / "s.toml", [NamedSolution("Fin1", FinDesign.from_genes(SAFE), {"speed_m_s": 0.05},

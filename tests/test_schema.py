@@ -153,7 +153,7 @@ def test_front_csv_is_read_through_its_schema(in_tmp_root, run_cli, case):
 
 
 def test_front_csv_of_a_graded_study_reads_with_every_segment(in_tmp_root):
-    from fin_designer.report.data import read_front_csv
+    from fin_designer.optimize.study_files import read_front_csv
 
     path = in_tmp_root / "front.csv"
     shipped = (in_tmp_root / "studies/paper/front.csv").read_text()

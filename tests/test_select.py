@@ -13,7 +13,7 @@ from fin_designer.optimize.runner import run_study
 from fin_designer.design import GENE_NAMES
 from fin_designer.optimize.select import PREDICTED, choose_distinct, front_distance, part_distance, select_solutions
 from fin_designer.optimize.testproblems import zdt1
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 
 def test_front_distance_is_zero_on_the_front_and_the_relative_shortfall_off_it():

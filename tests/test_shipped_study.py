@@ -13,7 +13,7 @@ import pytest
 from fin_designer.calibration import load_calibration
 from fin_designer.design import FinDesign
 from fin_designer.robot import load_robot
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 STUDY = Path(__file__).resolve().parent.parent / "studies" / "paper"
 

@@ -262,7 +262,7 @@ def test_cli_bad_graded_flags_are_one_line_errors(run_cli, in_tmp_root, extra, n
 def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
     import csv
 
-    from fin_designer.simulate.table import graded_columns
+    from fin_designer.design_table import graded_columns
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
               *graded_columns(N), "label"]
@@ -287,7 +287,7 @@ def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
     (lambda h, r: (h, [r[0][:11] + [-0.1] + r[0][12:]]), "column 'damping_ratio_3'"),
 ])
 def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
-    from fin_designer.simulate.table import graded_columns
+    from fin_designer.design_table import graded_columns
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
               *graded_columns(N)]
@@ -300,7 +300,7 @@ def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
 
 
 def test_graded_table_for_another_segment_count_is_refused(run_cli, in_tmp_root):
-    from fin_designer.simulate.table import graded_columns
+    from fin_designer.design_table import graded_columns
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
               *graded_columns(3)]

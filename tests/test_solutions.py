@@ -2,7 +2,7 @@ import pytest
 
 from fin_designer.design import FinDesign
 from fin_designer.errors import DataFileError, NotFoundError
-from fin_designer.solutions import NamedSolution, load_solutions, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, load_solutions, save_solutions
 
 
 def test_shipped_solutions_load():
@@ -44,7 +44,7 @@ def mine(tmp_path_factory):
 def test_default_rule_explicit_then_latest_written_then_shipped(mine, tmp_path, _own_latest_solutions_record):
     from fin_designer import paths
     from fin_designer.optimize.select import select_solutions
-    from fin_designer.solutions import resolve_solutions
+    from fin_designer.optimize.solutions import resolve_solutions
 
     path, why = resolve_solutions()
     assert path == paths.default_solutions_path() and "shipped" in why and "no select or pipeline" in why

@@ -11,7 +11,7 @@ import pytest
 
 from fin_designer.robot import load_robot
 from fin_designer.simulate import swim_batch
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 
 def _file_means(path):

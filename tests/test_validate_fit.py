@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fin_designer.robot import load_robot
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 from fin_designer.validate import FitError, fit_profile, parse_names, read_trials
 from fin_designer.validate.synthetic import TRUTH, SyntheticSpec, generate
 
@@ -205,7 +205,7 @@ def _with_graded_fin(in_tmp_root):
     root to 14 at the tip, each step the calibration's core (the part a lab would print)."""
     from fin_designer.calibration import load_calibration
     from fin_designer.design import FinDesign
-    from fin_designer.solutions import NamedSolution, SolutionSet, save_solutions
+    from fin_designer.optimize.solutions import NamedSolution, SolutionSet, save_solutions
 
     sols = load_solutions()
     cal = load_calibration()

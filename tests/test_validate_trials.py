@@ -32,7 +32,7 @@ def test_speeds_file_is_read_in_si_per_fin(in_tmp_root):
     assert f1.mean_m_s == pytest.approx(0.052) and f1.sd_m_s == pytest.approx(np.std([0.05, 0.054], ddof=1))
     assert f1.power_W.tolist() == pytest.approx([2e-3])  # the empty cell is an unmeasured power
     assert f2.power_W.tolist() == pytest.approx([1e-3, 1.2e-3])
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     shipped = load_solutions(in_tmp_root / "studies" / "paper" / "solutions.toml")
     assert f1.design == shipped.get("Fin1").design  # looked up in studies/paper/solutions.toml
@@ -143,7 +143,7 @@ def test_the_window_reduction_reproduces_the_models_own_speed_from_its_path():
     # track must give the same number, or validate would compare unlike quantities.
     from fin_designer.robot import load_robot
     from fin_designer.simulate import swim
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     for sol in load_solutions().solutions[:2]:
         r = swim(sol.design, load_robot(), series=True)
@@ -156,7 +156,7 @@ def test_synthetic_video_tracks_read_back_to_the_true_speeds(in_tmp_root):
 
     from fin_designer.robot import load_robot
     from fin_designer.simulate import swim_batch
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
     from fin_designer.validate.synthetic import SyntheticSpec, TrackSpec, generate_tracks, true_robot
 
     sols, spec = load_solutions(), replace(SyntheticSpec(), speed_sd=0.0, trials=2)

@@ -64,7 +64,7 @@ def _explicit(args):
     """A NamedSolution from the gene flags, plus the motion genes not given (box midpoints)."""
     from fin_designer.design import DISPLAY_UNITS, GENE_LOWER, GENE_UPPER, FinDesign, gene_index
     from fin_designer.errors import InputError
-    from fin_designer.solutions import NamedSolution
+    from fin_designer.optimize.solutions import NamedSolution
 
     missing = [f"--{n}" for n in ("length", "height", "modulus") if getattr(args, n) is None]
     if missing:
@@ -107,7 +107,7 @@ def run(args) -> int:
     from fin_designer.design import DISPLAY_UNITS
     from fin_designer.errors import InputError
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     explicit = any(getattr(args, n) is not None for n in ("length", "height", "modulus"))
     if explicit and (args.solution or args.all):

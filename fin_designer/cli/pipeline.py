@@ -7,7 +7,7 @@ from fin_designer.design import DISPLAY_UNITS
 from fin_designer.simulate.evaluate import metric_si, shown
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.pipeline import QUICK
-from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
 
 NAME = "pipeline"
 RESUME_HINT = "rerun the same pipeline command to continue its study"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fin_designer.cli._common import add_force, count, number, path, print_json, table, whole
 from fin_designer.simulate.evaluate import metric_si, shown
-from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE
 
 NAME = "select"
 ORDER = 32
@@ -51,7 +51,7 @@ def run(args) -> int:
     from fin_designer.optimize.select import select_solutions
 
     from fin_designer.errors import InputError
-    from fin_designer.robust_select import RobustCheck, robustness_columns, skipped_lines
+    from fin_designer.optimize.robust_select import RobustCheck, robustness_columns, skipped_lines
     from fin_designer.robustness import RobustRule
 
 

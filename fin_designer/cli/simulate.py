@@ -141,7 +141,7 @@ def _design(args, n_segments: int):
     if args.solution:
         if given:
             raise InputError(f"--solution and {', '.join(given)} were both given; use one or the other")
-        from fin_designer.solutions import load_solutions
+        from fin_designer.optimize.solutions import load_solutions
 
         sols = load_solutions(args.solutions)
         return sols.get(args.solution).design, sols
@@ -194,7 +194,7 @@ def run(args) -> int:
     if args.robustness:
         if args.reference:
             raise InputError("--robustness runs on the fast path; drop --reference")
-        from fin_designer.robust_select import _default_calibration
+        from fin_designer.optimize.robust_select import _default_calibration
         from fin_designer.robustness import robustness, summary_lines, tolerances_for
 
         cal = _default_calibration()
@@ -220,15 +220,15 @@ def _run_table(args, robot, settings) -> int:
     if given or args.solution or args.reference or args.plot:
         raise InputError("--designs runs a table with the fast path; drop the gene flags (graded columns go in "
                          "the table), --solution, --reference and --plot")
-    from fin_designer.simulate.table import simulate_table
+    from fin_designer.design_table import simulate_table
 
-    from fin_designer.simulate.table import read_designs
+    from fin_designer.design_table import read_designs
 
     _, _, genes = read_designs(args.designs)
     _warn_table(genes)
     cal = None
     if args.robustness:  # every row at N tolerance samples: robust_* columns, as --robustness gives one design
-        from fin_designer.robust_select import _default_calibration
+        from fin_designer.optimize.robust_select import _default_calibration
 
         cal = _default_calibration()
     text, n, n_valid, n_feasible = simulate_table(args.designs, args.out, robot=robot, settings=settings,

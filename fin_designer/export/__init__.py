@@ -32,7 +32,7 @@ from fin_designer.geometry import (
 )
 from fin_designer.geometry.composite import fin_layup
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.solutions import NamedSolution
+from fin_designer.optimize.solutions import NamedSolution
 
 __all__ = ["DEFAULT_MOUNT", "ExportPlan", "ExportReport", "export_solution", "export_solutions", "prepare"]
 

@@ -13,7 +13,7 @@ from fin_designer.design import GENE_NAMES
 from fin_designer.geometry.bodies import MM_PER_M, FinSolid
 from fin_designer.geometry.composite import Layup
 from fin_designer.geometry.outline import FinOutline
-from fin_designer.solutions import NamedSolution
+from fin_designer.optimize.solutions import NamedSolution
 
 SHEET_SCHEMA = "fin-designer/build-sheet@1"
 

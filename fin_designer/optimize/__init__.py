@@ -5,7 +5,7 @@ Public entry points (import the submodules lazily in CLIs: pymoo is not light):
 * :func:`fin_designer.optimize.runner.run_study` -> :class:`~fin_designer.optimize.runner.StudyInfo`
 * :func:`fin_designer.optimize.front.combined_front` -> :class:`~fin_designer.optimize.front.Front`
 * :func:`fin_designer.optimize.front.write_front_outputs`
-* :func:`fin_designer.optimize.select.select_solutions` -> :class:`fin_designer.solutions.SolutionSet`
+* :func:`fin_designer.optimize.select.select_solutions` -> :class:`fin_designer.optimize.solutions.SolutionSet`
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ the shaft power (a servo that does not regenerate), or with ``[servo] regenerati
 signed mean. ``scripts/sensitivity.py`` also compares the mean absolute shaft power (a servo that
 pays for negative work as well as positive), and the fin's signed rate of working (the first
 implementation's accounting). Each evaluator here follows the evaluator contract of
-:mod:`fin_designer.optimize.evaluation` and differs from ``swim_batch`` only in ``power_W`` and
+:mod:`fin_designer.evaluation` and differs from ``swim_batch`` only in ``power_W`` and
 ``efficiency = effective_power_W / power_W``, and in applying the simulator's power-balance
 validity rule (efficiency >= 1, or no power while the fin moves, is outside the model) to that
 efficiency.

@@ -38,8 +38,8 @@ def front_hypervolume(speed_m_s, efficiency) -> float:
 
 
 def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
-    """The comparison numbers of one study (a :class:`fin_designer.report.data.StudyFiles`), SI."""
-    from fin_designer.report.data import max_power_W
+    """The comparison numbers of one study (a :class:`fin_designer.optimize.study_files.StudyFiles`), SI."""
+    from fin_designer.optimize.study_files import max_power_W
 
     f = study.front
     objectives = (study.guidelines.get("objectives") or {})
@@ -71,13 +71,13 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
 
 def compare_studies(first, second, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     """The numbers of two study directories side by side, and their ratios (second / first)."""
-    from fin_designer.report.data import read_study
+    from fin_designer.optimize.study_files import read_study
 
     return _compare(read_study(first), read_study(second), min_speed_m_s)
 
 
 def _compare(first, second, min_speed_m_s: float) -> dict:
-    """:func:`compare_studies` of two read studies (:class:`fin_designer.report.data.StudyFiles`)."""
+    """:func:`compare_studies` of two read studies (:class:`fin_designer.optimize.study_files.StudyFiles`)."""
     a, b = summarise(first, min_speed_m_s), summarise(second, min_speed_m_s)
     notes = []
     if a["max_power_W"] is not None and b["max_power_W"] is not None \
@@ -130,7 +130,7 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
     """:func:`compare_studies`, and with ``figure`` (a .png path) :func:`comparison_figure`
     written there (a file fin-designer wrote, or ``force``; never a study's own files). Each
     study is read once."""
-    from fin_designer.report.data import read_study
+    from fin_designer.optimize.study_files import read_study
 
     if figure is not None:
         from fin_designer.optimize.store import study_inputs

@@ -1,6 +1,6 @@
 """Where evaluation batches run: in-process, on a local process pool, or on a Dask cluster.
 
-All three map :func:`fin_designer.optimize.evaluation.evaluate_batch` over a list of gene arrays
+All three map :func:`fin_designer.evaluation.evaluate_batch` over a list of gene arrays
 (with one robot, or a :class:`~fin_designer.robot.RobotRows` cut to each batch's rows) and return
 the results in order, so a study's numbers do not depend on what executed it (the
 evaluator is deterministic per design and batches are re-assembled in submission order).
@@ -26,7 +26,7 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 
 from fin_designer.errors import StudyError
-from fin_designer.optimize.evaluation import Evaluation, _limit_threads, batch_robots, evaluate_batch
+from fin_designer.evaluation import Evaluation, _limit_threads, batch_robots, evaluate_batch
 from fin_designer.robot import RobotProfile, RobotRows
 
 

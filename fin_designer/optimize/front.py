@@ -18,7 +18,7 @@ import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, gene_index
 from fin_designer.errors import StudyError
-from fin_designer.optimize.evaluation import FIELDS
+from fin_designer.evaluation import FIELDS
 from fin_designer.optimize.problem import objectives_of
 from fin_designer.optimize.state import StudySettings, read_settings
 from fin_designer.optimize.store import StudyStore
@@ -258,7 +258,7 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
         for name in figure_files(front).values():
             outputs.file(figures_dir / name, STUDY_FIGURE, "--figures")
         if solutions is None and (front.study_dir / "solutions.toml").is_file():
-            from fin_designer.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
+            from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
 
             solutions = solutions_of_study(front.study_dir, "Figs. 7-10")
             min_speed_m_s = DEFAULT_MIN_SPEED_M_S if min_speed_m_s is None else min_speed_m_s

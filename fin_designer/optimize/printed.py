@@ -42,9 +42,9 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
 
 
 def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None):
-    """(printed genes, core layers, :class:`~fin_designer.optimize.evaluation.Evaluation` of the
+    """(printed genes, core layers, :class:`~fin_designer.evaluation.Evaluation` of the
     printed parts) for design ``genes`` (n, 6); each distinct printed part is simulated once."""
-    from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR, evaluate_batch
+    from fin_designer.evaluation import DEFAULT_EVALUATOR, evaluate_batch
 
     printed, layers = printed_genes(genes, calibration, printer)
     unique, inverse = np.unique(printed, axis=0, return_inverse=True)

@@ -74,7 +74,7 @@ from pymoo.core.repair import Repair
 
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index, graded_width
 from fin_designer.errors import InputError
-from fin_designer.optimize.evaluation import Evaluation
+from fin_designer.evaluation import Evaluation
 from fin_designer.optimize.objectives import (DEFAULT_OBJECTIVES, OBJECTIVES, Objective, _check_objectives,  # noqa: F401
                                               hypervolume_unit, objectives_of, parse_objectives)
 from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.errors import InputError
+from fin_designer.optimize.objectives import objectives_of
 
 ROBUST_STREAM = 18  #: the extra seed word of the robust samples (distinct from the optimiser's draws)
 STATISTICS = {"speed": "10th percentile speed", "efficiency": "mean efficiency"}
@@ -83,8 +84,6 @@ def robust_columns(settings, robot, genes_by_replicate, generation: int, run_bat
 def apply_robust(spec, F: np.ndarray, G: np.ndarray, ev_valid: np.ndarray, stats) -> tuple[np.ndarray, np.ndarray]:
     """F with the robust statistics in place of speed and efficiency (a nominally invalid design
     keeps its fallback) and G with the ``robust`` column (the invalid fraction) filled in."""
-    from fin_designer.optimize.problem import objectives_of
-
     p10, mean_eff, invalid = stats
     F = F.copy()
     for j, o in enumerate(objectives_of(spec.objectives)):

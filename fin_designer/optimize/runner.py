@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import FinDesignerError, StudyError, Terminated
-from fin_designer.optimize.evaluation import Evaluation, evaluator_path
+from fin_designer.evaluation import Evaluation, evaluator_path
 from fin_designer.optimize import pymoo_adapter
 from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
@@ -315,7 +315,7 @@ def _duration(seconds: float) -> str:
 
 
 def _swims_model(settings: StudySettings) -> bool:
-    from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR
+    from fin_designer.evaluation import DEFAULT_EVALUATOR
 
     return settings.evaluator == DEFAULT_EVALUATOR
 

@@ -43,7 +43,7 @@ from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import InputError, StudyError
 from fin_designer.optimize.front import combined_front
 from fin_designer.optimize.store import study_inputs
-from fin_designer.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution,
+from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution,
                                     SolutionSet, record_latest, save_solutions)
 
 #: The metrics (simulate.evaluate.METRIC_NAMES) a named fin carries as its prediction.
@@ -176,11 +176,11 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         designs as evaluated; ignored for a printable-cores study, whose designs are printed parts
         already).
     perf_separation : least performance distance between two fins' printed parts.
-    robust : ``True`` (default: :class:`fin_designer.robust_select.RobustCheck` with its defaults),
+    robust : ``True`` (default: :class:`fin_designer.optimize.robust_select.RobustCheck` with its defaults),
         a RobustCheck, or ``False``: name only fins that pass its rule, skipping the others with
         their numbers (``report["skipped"]``); each named fin carries its robustness.
     record_as : the command recorded as having written the file, so that ``simulate``/``export
-        --solution`` read it by default (fin_designer.solutions.resolve_solutions); None: no record.
+        --solution`` read it by default (fin_designer.optimize.solutions.resolve_solutions); None: no record.
     force : replace an ``out`` fin-designer did not write (never the study's own files).
     """
     if count < 1:
@@ -194,7 +194,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     target = Path(out) if out is not None else Path(study_dir) / "solutions.toml"
     Outputs(study_inputs(study_dir), force).file(target, SOLUTIONS)
     if record_as:  # the record is written last: a bad record path is refused before anything is written
-        from fin_designer.solutions import check_latest_record
+        from fin_designer.optimize.solutions import check_latest_record
 
         check_latest_record()
     front = combined_front(study_dir)
@@ -233,7 +233,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     pred = printed["values"]
     objective_values = np.column_stack([pred[f] for f in fields])
     usable = printed["usable"] & np.all(np.isfinite(objective_values), axis=1)
-    from fin_designer.robust_select import robust_check
+    from fin_designer.optimize.robust_select import robust_check
 
     check = robust_check(robust, front, pg, pred["speed_m_s"])  # the printed parts' tolerances
     picked = choose_distinct(parts, np.nan_to_num(objective_values), cand_dist, count, separation,

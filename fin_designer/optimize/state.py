@@ -13,7 +13,7 @@ import numpy as np
 
 from fin_designer.design import gene_index
 from fin_designer.errors import DataFileError, InputError, StudyError
-from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
+from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
 from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objectives_of

@@ -17,7 +17,7 @@ still written as @4):
   ``versions``, ``created_utc``.
 * ``individuals``: one row per evaluated design: ``id``, ``replicate``, ``generation`` (0 = the
   random initial population), the six SI genes, the evaluator's fields
-  (:data:`fin_designer.optimize.evaluation.FIELDS`: ``speed_m_s``, ``efficiency``, ``power_W``,
+  (:data:`fin_designer.evaluation.FIELDS`: ``speed_m_s``, ``efficiency``, ``power_W``,
   ``violation``, ``effective_power_W``, ``froude_efficiency``, ``fin_power_W``,
   ``cost_of_transport``, ...), pymoo's ``f1`` .. ``fN`` (one per study objective, in the order of
   ``settings.problem.objectives``, minimised: ``sign * value`` of
@@ -60,7 +60,7 @@ import numpy as np
 
 from fin_designer.design import GENE_NAMES, graded_gene_names
 from fin_designer.errors import StudyError
-from fin_designer.optimize.evaluation import FIELDS, Evaluation
+from fin_designer.evaluation import FIELDS, Evaluation
 
 SCHEMA = "fin-designer/study@4"  # @4: core_layers (printable cores); @3: one column per objective
 GRADED_SCHEMA = "fin-designer/study@5"  # a graded study: per-segment genes and core layers

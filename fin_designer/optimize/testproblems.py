@@ -2,7 +2,7 @@
 
 They stand in for the simulator when testing the optimiser wiring, the store, resume and the
 executors (which must be exercised with thousands of evaluations in seconds). They are NOT fish
-physics. They follow the evaluator contract of :mod:`fin_designer.optimize.evaluation`.
+physics. They follow the evaluator contract of :mod:`fin_designer.evaluation`.
 
 :func:`zdt1` is ZDT1 (Zitzler, Deb & Thiele, Evolutionary Computation 8(2), 2000) on the genes
 scaled to [0, 1] within Table I: f1 = u_A, g = 1 + 9 mean(u_F, u_E, u_zeta), f2 = g (1 -

@@ -30,7 +30,7 @@ from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, DISPLAY_UNIT
 from fin_designer.errors import InputError
 from fin_designer.fileio import atomic_write_text, sha256_file
 from fin_designer.report import cards, figures, page
-from fin_designer.report.data import STORE, StudyFiles, max_power_W, read_study
+from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
 from fin_designer.report.paper import comparison_rows
 
@@ -97,13 +97,13 @@ def _calibration(arg, study_dir: Path):
 
 
 def _solutions(arg, study_dir: Path):
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     if arg is None:
         return None
     if arg is not DEFAULT:
         return load_solutions(arg)
-    from fin_designer.solutions import solutions_of_study
+    from fin_designer.optimize.solutions import solutions_of_study
 
     return solutions_of_study(study_dir, "the report")
 

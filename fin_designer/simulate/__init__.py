@@ -85,7 +85,7 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
     )
 
 
-swim_batch.robot_rows = True  #: takes a RobotRows (optimize.evaluation: other evaluators get one robot a call)
+swim_batch.robot_rows = True  #: takes a RobotRows (fin_designer.evaluation: other evaluators get one robot a call)
 
 
 def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSettings | None = None,

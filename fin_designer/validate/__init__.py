@@ -10,7 +10,7 @@ Public API::
 
 from fin_designer.validate.compare import Comparison, FinComparison, compare
 from fin_designer.validate.fit import FitError, FitResult, fit_profile
-from fin_designer.validate.profile_keys import continuous_names, parse_names
+from fin_designer.profile_keys import continuous_names, parse_names
 from fin_designer.validate.trials import FinTrials, Trials, read_trials
 
 __all__ = ["read_trials", "Trials", "FinTrials", "compare", "Comparison", "FinComparison", "fit_profile",

@@ -48,7 +48,7 @@ from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAME
 from fin_designer.errors import ExportError, InputError
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.validate.fit import sensitivities
-from fin_designer.validate.profile_keys import parse_names
+from fin_designer.profile_keys import parse_names
 
 SPEED_SD = 0.03   # relative sd of one trial's speed (tank trials of small robotic fish repeat to a few %)
 POWER_SD = 0.05   # relative sd of one trial's mean power
@@ -174,11 +174,11 @@ def gait_grid(robot: RobotProfile, spec: str = "4x4") -> list[tuple[float, float
 
 def _candidates(path) -> tuple[list, object]:
     """(NamedSolution list, the SolutionSet they came from or None) from a front.csv or a solutions file."""
-    from fin_designer.solutions import NamedSolution, load_solutions
+    from fin_designer.optimize.solutions import NamedSolution, load_solutions
 
     path = Path(path)
     if path.suffix.lower() == ".csv":
-        from fin_designer.report.data import read_front_csv  # the one front.csv reader
+        from fin_designer.optimize.study_files import read_front_csv  # the one front.csv reader
 
         cols, names = read_front_csv(path)
         n = len(cols["speed_m_s"])
@@ -340,7 +340,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
 
     # printed fins: the solutions file's, and the parts of the trials file
     from fin_designer.optimize.printed import printed_design
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     sols = load_solutions(solutions) if solutions is not None else None
     parts: list[tuple[str, FinDesign, bool]] = []   # (name, part at its design gait, new print)

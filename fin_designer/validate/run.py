@@ -15,7 +15,7 @@ from fin_designer.fileio import atomic_write_bytes, atomic_write_text
 from fin_designer.robot import RobotProfile, load_robot, robot_to_toml_dict
 from fin_designer.validate.compare import Comparison, compare
 from fin_designer.validate.fit import FitResult, fit_profile
-from fin_designer.validate.profile_keys import parse_names
+from fin_designer.profile_keys import parse_names
 from fin_designer.validate.trials import Trials, read_trials
 
 
@@ -65,7 +65,7 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
     profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     sols = None
     if solutions is not None:
-        from fin_designer.solutions import load_solutions
+        from fin_designer.optimize.solutions import load_solutions
 
         sols = load_solutions(solutions)
     trials = read_trials(trials_path, sols)

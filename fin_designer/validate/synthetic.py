@@ -17,7 +17,7 @@ import numpy as np
 from fin_designer.design import stack_genes
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import SwimSettings, swim_batch
-from fin_designer.validate.profile_keys import field_of
+from fin_designer.profile_keys import field_of
 
 #: The "true" coefficients the synthetic robot swims with (profile file names -> value).
 TRUTH = {"body.drag_coefficient": 0.45, "fin.crossflow_drag_coefficient": 0.5}

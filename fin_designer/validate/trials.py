@@ -161,7 +161,7 @@ def _rows(path, text: str):
 def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, window_s: float = 5.0) -> Trials:
     """Read and validate a trials file (speeds or tracks) into per-fin speeds, SI.
 
-    solutions : a :class:`fin_designer.solutions.SolutionSet` to look fin names up in (loaded
+    solutions : a :class:`fin_designer.optimize.solutions.SolutionSet` to look fin names up in (loaded
         lazily from the default file only when a fin has no gene columns).
     duration_s, window_s : the swim and its final window the tracks are reduced with (s).
     """
@@ -278,7 +278,7 @@ def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, 
                                           f"fin (rename the other fin)", row=rec["row"])
         return _conditions(records, designs, None), None
     if solutions is None:
-        from fin_designer.solutions import load_solutions
+        from fin_designer.optimize.solutions import load_solutions
 
         solutions = load_solutions()
     from fin_designer.optimize.printed import printed_design

@@ -14,7 +14,8 @@ objectives of invalid designs are written as ``nan`` and ``failure`` names the r
 ``feasible`` is the optimiser's test (valid, L >= 3 d, power within the robot's limit) and
 ``power_fraction_of_limit`` the power over that limit. A header with an unnamed or repeated
 column, or a row with more cells than the header, is refused (the reader cannot know which cell
-was meant).
+was meant). With ``--robustness N`` each row gains the robustness statistics, so this module sits
+above :mod:`fin_designer.robustness` (docs/architecture.md, the layers), not inside ``simulate/``.
 """
 
 from __future__ import annotations

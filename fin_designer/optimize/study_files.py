@@ -1,4 +1,6 @@
-"""What a design report reads from a study directory, and only that (SI throughout).
+"""What is read back from a study directory, and only that (SI throughout): the one reader of the
+files ``front`` writes (:mod:`fin_designer.optimize.front`), used by the report, ``compare`` and
+``plan``, so it lives here beside their writer, below them all.
 
 The shipped files are enough: ``front.csv`` (read by column name through :func:`front_model`;
 unknown columns are refused, a user's ``note_`` columns are kept),
@@ -26,11 +28,9 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, StudyError
 from fin_designer.fileio import read_text, sha256_file
-from fin_designer.optimize.front import NEAR_LIMIT
+from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
 from fin_designer.schema import Section, count, describe, quantity
 
-FRONT_CSV = "front.csv"
-GUIDELINES_JSON = "guidelines.json"
 SOLUTIONS_TOML = "solutions.toml"
 STORE = "study.sqlite"
 
@@ -124,7 +124,7 @@ def front_model(n_segments: int = 1, printable: bool = False):
     one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
     graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
-    from fin_designer.optimize.evaluation import FIELDS
+    from fin_designer.evaluation import FIELDS
     from fin_designer.optimize.state import MAX_SCALE
     from fin_designer.robot import MAX_SEGMENTS
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fin_designer.optimize.evaluation import DEFAULT_EVALUATOR
+from fin_designer.evaluation import DEFAULT_EVALUATOR
 from fin_designer.robustness import DEFAULT_SAMPLES, DEFAULT_SEED, Robustness, RobustRule, robustness_batch
 
 DEFAULT_RULE = RobustRule(max_invalid_fraction=0.0, max_speed_drop=0.10)
