@@ -69,7 +69,7 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
     from fin_designer.export import buildsheet, preview, stl, threemf
     from fin_designer.export.report import build_sheet
     from fin_designer.geometry import Planform, build_solid, layout, layup_from_calibration, validate_solid
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     timings = []
 

@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from fin_designer.design import FinDesign
     from fin_designer.export import export_solution
-    from fin_designer.solutions import NamedSolution
+    from fin_designer.optimize.solutions import NamedSolution
 
     uniform = NamedSolution("U", FinDesign(0.37, 1.28, 0.13, 0.042, 1.0e9, 0.03))
     graded = NamedSolution("G", FinDesign(0.37, 1.28, 0.13, 0.042, 1.0e9, 0.03,

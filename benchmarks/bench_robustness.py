@@ -31,7 +31,7 @@ from fin_designer.calibration import load_calibration
 from fin_designer.robot import load_robot
 from fin_designer.robustness import DEFAULT_SEED, draw, perturbed, robustness, tolerances_for, SampleResults
 from fin_designer.simulate import swim, swim_batch
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 
 KEYS = ("speed_m_s", "efficiency", "power_W", "valid", "max_joint_angle_rad")
 

@@ -27,7 +27,7 @@ def main(argv=None) -> int:
 
     from fin_designer.design import GENE_LOWER, GENE_UPPER
     from fin_designer.simulate import swim_batch
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     rng = np.random.default_rng(args.seed)
     base = np.array([s.design.to_genes() for s in load_solutions().solutions])

@@ -56,11 +56,11 @@ def main(argv=None) -> int:
     from fin_designer.calibration import load_calibration
     from fin_designer.optimize.compare import front_hypervolume
     from fin_designer.optimize.damping import study_cores
-    from fin_designer.optimize.evaluation import to_evaluation
+    from fin_designer.evaluation import to_evaluation
     from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
     from fin_designer.optimize.problem import ProblemSpec, objectives_and_constraints
     from fin_designer.optimize.select import spread_indices
-    from fin_designer.report.data import read_study
+    from fin_designer.optimize.study_files import read_study
     from fin_designer.robot import load_robot
     from fin_designer.simulate import swim_batch
 

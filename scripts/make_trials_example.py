@@ -19,7 +19,7 @@ from pathlib import Path
 
 from fin_designer.fileio import atomic_write_text
 from fin_designer.robot import load_robot
-from fin_designer.solutions import load_solutions
+from fin_designer.optimize.solutions import load_solutions
 from fin_designer.validate.synthetic import SyntheticSpec, generate, generate_tracks
 
 

@@ -56,7 +56,7 @@ def trials_csv(rows) -> str:
 class Lab:
     def __init__(self, args, work: Path):
         from fin_designer.robot import load_robot
-        from fin_designer.validate.profile_keys import field_of
+        from fin_designer.profile_keys import field_of
 
         self.args, self.work = args, work
         self.base = load_robot()
@@ -123,7 +123,7 @@ class Lab:
     # -- fit
     def fit(self, rows, start=None):
         from fin_designer.validate.fit import FitError, fit_profile
-        from fin_designer.validate.profile_keys import parse_names
+        from fin_designer.profile_keys import parse_names
         from fin_designer.validate.trials import read_trials
 
         path = self.work / "fit-trials.csv"

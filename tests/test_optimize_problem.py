@@ -155,7 +155,7 @@ def test_limiting_threads_never_touches_numba_env_once_numba_is_loaded(monkeypat
 
     import numba
 
-    from fin_designer.optimize import evaluation
+    from fin_designer import evaluation
 
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     before = numba.get_num_threads()
