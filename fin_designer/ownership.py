@@ -7,8 +7,8 @@ Every writing command goes through one :class:`Outputs` before it writes anythin
   figure tag), or when it is byte-identical to what will be written. Anything else is refused.
 * ``outputs.directory(path, KIND)``: ``path`` may be (re)built when it does not exist, is empty,
   or carries the marker file :data:`MARKER` naming that kind (a directory fin-designer made).
-  :func:`fin_designer.fileio.mark` writes the marker into a directory the tool builds, with the files it wrote; a
-  rebuild keeps every other file (a user's notes inside an export directory survive a re-export).
+  :func:`fin_designer.fileio.mark` writes the marker into a directory the tool builds, with the
+  files it wrote; a rebuild keeps every other file (a user's notes inside an export directory survive a re-export).
 * an output that is one of the command's inputs (the same file, by inode) is refused, ``--force``
   or not; so is a directory to be replaced that holds an input.
 * an output inside a *reference study* (a directory whose marker says ``reference = true``: the
@@ -32,6 +32,7 @@ from pathlib import Path
 
 from fin_designer.errors import ExportError
 from fin_designer.fileio import MARKER, marked_files, remove_stale_temporaries
+
 #: The tag in the metadata of every figure fin-designer writes (PNG tEXt, PDF/SVG creator).
 FIGURE_TAG = "fin-designer figure"
 _HEAD_BYTES = 1 << 16

@@ -7,9 +7,10 @@ every feasible design (Figs. 7-8), a card per front design (planform to scale wi
 tab, layup cross-section, predicted swim, printable check, exported files), Figs. 9-10 and the
 guideline numbers beside the paper's, the calibration curve (Fig. 6) and the provenance.
 
-Modules: data (reading the study), cards (per-design layup and checks), figures (Plotly
+Modules: cards (per-design layup and checks), figures (Plotly
 charts), paper (the comparison table), page (the HTML and its small card script), browser
-(headless Chromium: load check and screenshot).
+(headless Chromium: load check and screenshot). The study is read by
+:mod:`fin_designer.optimize.study_files`, beside its writer.
 """
 
 from __future__ import annotations
