@@ -7,9 +7,10 @@ every feasible design (Figs. 7-8), a card per front design (planform to scale wi
 tab, layup cross-section, predicted swim, printable check, exported files), Figs. 9-10 and the
 guideline numbers beside the paper's, the calibration curve (Fig. 6) and the provenance.
 
-Modules: data (reading the study), cards (per-design layup and checks), figures (Plotly
+Modules: cards (per-design layup and checks), figures (Plotly
 charts), paper (the comparison table), page (the HTML and its small card script), browser
-(headless Chromium: load check and screenshot).
+(headless Chromium: load check and screenshot). The study is read by
+:mod:`fin_designer.optimize.study_files`, beside its writer.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, DISPLAY_UNIT
 from fin_designer.errors import InputError
 from fin_designer.fileio import atomic_write_text, sha256_file
 from fin_designer.report import cards, figures, page
-from fin_designer.report.data import STORE, StudyFiles, max_power_W, read_study
+from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
 from fin_designer.report.paper import comparison_rows
 
@@ -97,13 +98,13 @@ def _calibration(arg, study_dir: Path):
 
 
 def _solutions(arg, study_dir: Path):
-    from fin_designer.solutions import load_solutions
+    from fin_designer.optimize.solutions import load_solutions
 
     if arg is None:
         return None
     if arg is not DEFAULT:
         return load_solutions(arg)
-    from fin_designer.solutions import solutions_of_study
+    from fin_designer.optimize.solutions import solutions_of_study
 
     return solutions_of_study(study_dir, "the report")
 
