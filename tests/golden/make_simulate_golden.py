@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, graded_gene_names  # noqa: E402
 from fin_designer.robot import load_robot  # noqa: E402
 from fin_designer.simulate import SwimSettings, swim_batch  # noqa: E402
-from fin_designer.solutions import load_solutions  # noqa: E402
+from fin_designer.optimize.solutions import load_solutions  # noqa: E402
 
 METRICS = ("speed_m_s", "efficiency", "power_W", "effective_power_W", "max_joint_angle_rad", "thrust_N")
 
