@@ -29,6 +29,8 @@ COMMANDS = [
     ("simulate", ["simulate", "--solution", "Fin2", "--solutions", "studies/paper/solutions.toml"]),
     ("simulate --plot", ["simulate", "--solution", "Fin2", "--solutions", "studies/paper/solutions.toml",
                          "--plot", "{tmp}/swim.png"]),
+    ("simulate --plot --robustness", ["simulate", "--solution", "Fin2", "--solutions", "studies/paper/solutions.toml",
+                                      "--plot", "{tmp}/swim.png", "--robustness", "10"]),
     ("export --no-step", ["export", "--solution", "Fin3", "--solutions", "studies/paper/solutions.toml",
                           "--no-step", "--out", "{tmp}/exports"]),
     ("validate", ["validate", "data/trials.csv", "--solutions", "studies/paper/solutions.toml"]),

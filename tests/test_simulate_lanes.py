@@ -7,6 +7,7 @@ another machine's numbers: tests/test_simulate_golden.py pins today's numbers at
 from __future__ import annotations
 
 import io
+import os
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import fields
@@ -198,3 +199,64 @@ def test_compilation_is_announced_once_per_kernel_on_a_terminal_and_never_elsewh
     assert lines[0] == compiling.message("batch") and lines[1].startswith("compiled in ")
     assert lines[2] == compiling.message("scalar") and lines[3].startswith("compiled in ") and len(lines) == 4
     assert f"~{compiling.ESTIMATE_S['batch']} s" in lines[0]
+
+
+def test_kernels_compiled_together_are_announced_in_one_line(monkeypatch):
+    monkeypatch.setattr(compiling, "_said", set())
+    term = _Terminal()
+    monkeypatch.setattr("sys.stderr", term)
+
+    @numba.njit
+    def f(x):
+        return x + 2
+
+    with compiling.announced("scalar", "batch"):
+        f(1)
+    with compiling.announced("batch"):  # already announced with the other: nothing more
+        numba.njit(lambda x: x * 3)(2)
+    lines = term.getvalue().splitlines()
+    assert len(lines) == 2 and lines[0] == compiling.message("scalar", "batch") and lines[1].startswith("compiled in ")
+    total = compiling.ESTIMATE_S["scalar"] + compiling.ESTIMATE_S["batch"]
+    assert "time-series kernel" in lines[0] and f"~{total} s" in lines[0]
+
+
+@pytest.mark.slow
+def test_warm_compiles_both_kernels_so_the_swims_after_it_compile_nothing(tmp_path):
+    """On an empty numba cache (a fresh process), simulate.warm compiles both kernels, and a series
+    swim and a batch swim of other designs afterwards compile nothing more: the specialisations
+    warm makes are the ones the commands use."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        from numba.core import event
+        from fin_designer.design import FinDesign
+        from fin_designer.simulate import SwimSettings, swim, swim_batch, warm
+        n = [0]
+        class Count(event.Listener):
+            def on_start(self, ev):
+                n[0] += 1
+            def on_end(self, ev):
+                pass
+        with event.install_listener("numba:compile", Count()):
+            warm("scalar", "batch")
+            during = n[0]
+            short = SwimSettings(duration_s=2.0, window_s=1.0)
+            swim(FinDesign.from_genes([0.3, 1.5, 0.12, 0.04, 0.8e9, 0.1]), settings=short, series=True)
+            swim_batch([[0.3, 1.5, 0.12, 0.04, 0.8e9, 0.1]], settings=short)
+        print(during, n[0] - during)
+    """)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    during, after = map(int, proc.stdout.split()[-2:])
+    assert during > 0 and after == 0
+
+
+def test_warm_refuses_an_unknown_kernel():
+    from fin_designer.errors import InputError
+    from fin_designer.simulate import warm
+
+    with pytest.raises(InputError, match="unknown kernel"):
+        warm("gpu")

@@ -183,6 +183,10 @@ def run(args) -> int:
         from fin_designer.simulate.plot import check_plot
 
         check_plot(args.plot, inputs=inputs, force=args.force)
+    if args.plot and args.robustness and not args.reference:  # both kernels: one compile, one line
+        from fin_designer.simulate import warm
+
+        warm("scalar", "batch")
     result = swim(design, robot, settings, series=bool(args.plot),
                   method="reference" if args.reference else "fast")
     if args.plot:

@@ -23,7 +23,7 @@ from fin_designer.simulate import evaluate as ev
 from fin_designer.simulate.result import SCALARS, BatchResult, SwimResult, SwimSeries
 from fin_designer.simulate.settings import SwimSettings
 
-__all__ = ["swim", "swim_batch", "SwimSettings", "SwimResult", "BatchResult", "SwimSeries", "state_size"]
+__all__ = ["swim", "swim_batch", "warm", "SwimSettings", "SwimResult", "BatchResult", "SwimSeries", "state_size"]
 
 METHODS = ("fast", "reference")
 
@@ -142,6 +142,29 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     return SwimResult(**scalars, failure=failure, design=design, robot=robot, settings=settings,
                       method=method, n_steps=int(raw[ev.RAW_NSTEPS]),
                       series=_series(rec, raw, n_seg) if series else None)
+
+
+def warm(*kernels: str) -> None:
+    """Compile ``kernels`` ("batch": the lane kernel of :func:`swim_batch`; "scalar": the time-series
+    kernel of ``swim(..., series=True)``) now, together, under one announcement on a terminal: a
+    command that will reach both pays one compile line, not two pauses. Runs a 0.1 s swim of one
+    design on each; a kernel already compiled (or cached) costs about nothing."""
+    from fin_designer.simulate import compiling, fast, params
+
+    robot = load_robot()
+    genes = np.array([[0.2, 1.0, 0.1, 0.03, 0.5e9, 0.05]])
+    settings = SwimSettings(duration_s=0.2, window_s=0.2)
+    rv, sv = params.robot_vector(robot), settings.vector()
+    y0 = np.zeros(state_size(robot))
+    with compiling.announced(*kernels), np.errstate(all="ignore"):
+        for k in kernels:
+            if k == "batch":
+                _integrate_batch(genes, rv, sv)
+            elif k == "scalar":
+                fast.integrate_one(genes[0], rv, sv, y0, np.zeros((fast.n_steps(1.0, sv) + 1,
+                                                                     fast.N_REC_FIXED + robot.n_segments)))
+            else:
+                raise InputError(f"unknown kernel {k!r}; use 'batch' or 'scalar'")
 
 
 def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray, robot_index=None) -> np.ndarray:

@@ -6,7 +6,8 @@ validate and the plain ``simulate``) and the scalar kernel (``swim(..., series=T
 ``simulate --plot`` and the synthetic-trial scripts). A fresh install (or an edit of the kernels)
 compiles a kernel once, which costs the CPU seconds in :data:`ESTIMATE_S` (measured with an empty
 cache, README "Compile time"); afterwards numba's cache (``fin_designer/simulate/__pycache__/*.nb*``)
-loads it in about a second. The kernels run inside :func:`announced`: if numba compiles anything
+loads it in about a second. A command that reaches both kernels compiles them together first
+(:func:`fin_designer.simulate.warm`), under one announcement. The kernels run inside :func:`announced`: if numba compiles anything
 meanwhile (a cache miss, seen through numba's ``numba:compile`` event), one line names the kernel
 and the expected time, once per kernel and process, and a second line says how long it took, on
 an interactive stderr (a terminal) only: a log, a pipe or a test's captured output gets no extra
@@ -23,27 +24,28 @@ from numba.core import event
 
 # CPU seconds of import + compile with an empty cache on the 2-core development machine
 # (compilation is single-threaded, so on an idle machine this is the wall time).
-ESTIMATE_S = {"batch": 25, "scalar": 20}
+ESTIMATE_S = {"batch": 25, "scalar": 25}
 _LABEL = {"batch": "the simulator", "scalar": "the simulator's time-series kernel"}
 _said: set[str] = set()
 
 
-def message(kernel: str) -> str:
-    """The line printed when ``kernel`` ("batch" or "scalar") starts compiling."""
-    return f"compiling {_LABEL[kernel]} (once, ~{ESTIMATE_S[kernel]} s; cached afterwards)..."
+def message(*kernels: str) -> str:
+    """The line printed when ``kernels`` ("batch", "scalar" or both, compiled together) start compiling."""
+    what = " and ".join(_LABEL[k] for k in kernels)
+    return f"compiling {what} (once, ~{sum(ESTIMATE_S[k] for k in kernels)} s; cached afterwards)..."
 
 
 class _Announcer(event.Listener):
-    def __init__(self, kernel: str):
-        self.kernel = kernel
+    def __init__(self, kernels: tuple[str, ...]):
+        self.kernels = kernels
         self.depth = 0
         self.started = None
 
     def on_start(self, ev):
         if self.depth == 0 and self.started is None:
-            _said.add(self.kernel)
+            _said.update(self.kernels)
             self.started = time.perf_counter()
-            print(message(self.kernel), file=sys.stderr, flush=True)
+            print(message(*self.kernels), file=sys.stderr, flush=True)
         self.depth += 1
 
     def on_end(self, ev):
@@ -58,12 +60,15 @@ def _interactive() -> bool:
 
 
 @contextlib.contextmanager
-def announced(kernel: str = "batch"):
-    """Print :func:`message` on stderr if numba compiles within the block (once per kernel and process)."""
-    if kernel in _said or not _interactive():
+def announced(*kernels: str):
+    """Print :func:`message` on stderr if numba compiles within the block (once per kernel and
+    process); a block that compiles several kernels together (:func:`fin_designer.simulate.warm`)
+    names them all in one line."""
+    kernels = tuple(k for k in (kernels or ("batch",)) if k not in _said)
+    if not kernels or not _interactive():
         yield
         return
-    listener = _Announcer(kernel)
+    listener = _Announcer(kernels)
     with event.install_listener("numba:compile", listener):
         yield
     if listener.started is not None:
