@@ -86,12 +86,12 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
     outline = layout(Planform(plan.outline.planform.length_m, plan.outline.planform.height_m), plan.outline.mount)
     solid = timed("  meshing (manifold3d bodies)", build_solid, outline, plan.layup, plan.roles)
     timed("  mesh validation (manifold3d + numpy)", validate_solid, solid)
-    colors = {m: mat.display_color for m, mat in plan.materials.items()}
+    colors = plan.colors
     path = timed("3MF write (lib3mf)", threemf.write_3mf, out / "f.3mf", plan.solid, colors, "F", {"Title": "F"})
-    timed("3MF strict re-read and check (lib3mf)", ex._check_3mf, path, plan)
+    timed("3MF strict re-read and check (lib3mf)", threemf.check_export, path, plan)
     for material in plan.solid.materials():
         p = timed(f"STL write {material}", stl.write_stl, out / f"f-{material}.stl", plan.solid, material)
-        timed(f"STL re-read and check {material}", ex._check_stl, p, plan, material)
+        timed(f"STL re-read and check {material}", stl.check_export, p, plan, material)
     timed("PNG preview (Pillow)", preview.write_png, out / "f.png", plan.solid, plan.layup, colors, "F")
     sheet = timed("build sheet dict", build_sheet, solution=sol, solution_source="", not_given=(), predicted={},
                   layup=plan.layup, outline=plan.outline, solid=plan.solid, materials=plan.materials,

@@ -1,7 +1,8 @@
 """Print-ready export of a named solution: 3MF, per-material STL, STEP, build sheet, preview.
 
 One module per format (trimesh-style): :mod:`.threemf` (lib3mf), :mod:`.stl`, :mod:`.step`
-(cadquery, imported lazily), :mod:`.buildsheet`, :mod:`.preview`. :func:`export_solution`
+(cadquery, imported lazily), each with its writer and re-reader in the one table of print formats,
+:data:`.formats.FORMATS`; then :mod:`.buildsheet` and :mod:`.preview`. :func:`export_solution`
 resolves every input first (so bad input fails before anything is built), builds and validates
 the solid, then writes everything into a temporary sibling of ``<out_dir>/<name>/`` with
 :func:`fin_designer.fileio.atomic_directory`, re-reads each file with an independent reader, and
@@ -39,10 +40,6 @@ __all__ = ["DEFAULT_MOUNT", "ExportPlan", "ExportReport", "export_solution", "ex
 #: Sentinel for ``mount=``: the shipped profiles/mount-servo-horn.toml.
 DEFAULT_MOUNT = "default"
 
-#: 3MF re-read tolerance: lib3mf stores coordinates as 32-bit floats in text.
-_3MF_VOLUME_RTOL = 1e-4
-
-
 @dataclass(frozen=True, eq=False)
 class ExportPlan:
     """Everything resolved, built and validated for one solution before any file is written.
@@ -63,6 +60,11 @@ class ExportPlan:
     solid_report: object
     predicted: dict
     not_given: tuple = ()
+
+    @property
+    def colors(self) -> dict[str, str]:
+        """Material name -> display colour "#RRGGBB"."""
+        return {m: mat.display_color for m, mat in self.materials.items()}
 
 
 def _calibration(calibration):
@@ -238,44 +240,6 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
                       predicted, tuple(not_given))
 
 
-def _check_3mf(path: Path, plan: ExportPlan) -> dict:
-    """Re-read with lib3mf (strict): one mesh object, one build item, and one volume per body at
-    its true height with its material and volume."""
-    from fin_designer.export.threemf import read_3mf_strict
-
-    check = read_3mf_strict(path)
-    if check.unit != "MilliMeter" or len(check.objects) != 1 or check.build_items != 1 or check.components:
-        raise GeometryError(f"{path}: expected mm, 1 mesh object and 1 build item, got {check.unit}, "
-                            f"{len(check.objects)}, {check.build_items} (and {check.components} components objects)")
-    if set(check.volumes) != {b.name for b in plan.solid.bodies}:
-        raise GeometryError(f"{path}: volumes {sorted(check.volumes)} != bodies {[b.name for b in plan.solid.bodies]}")
-    for body in plan.solid.bodies:
-        vol = check.volumes[body.name]
-        z_lo, z_hi = body.solid.bounding_box()[2], body.solid.bounding_box()[5]
-        if vol["material"] != body.material:
-            raise GeometryError(f"{path}: body {body.name} has material {vol['material']}, not {body.material}")
-        if abs(vol["volume_mm3"] - body.volume_mm3) > _3MF_VOLUME_RTOL * body.volume_mm3:
-            raise GeometryError(f"{path}: body {body.name} re-read volume {vol['volume_mm3']:.4f} mm^3 != "
-                                f"{body.volume_mm3:.4f} mm^3")
-        if not np.allclose(vol["z_mm"], [z_lo, z_hi], atol=1e-5):
-            raise GeometryError(f"{path}: body {body.name} re-read at z {vol['z_mm']} mm, not [{z_lo}, {z_hi}] mm")
-    return {"strict_warnings": len(check.warnings), "objects": check.objects, "volumes": check.volumes,
-            "materials": check.materials}
-
-
-def _check_stl(path: Path, plan: ExportPlan, material: str) -> dict:
-    from fin_designer.export.stl import read_stl
-
-    check = read_stl(path)
-    want_vol = plan.solid.volume_by_material_mm3()[material]
-    boxes = np.array([b.solid.bounding_box() for b in plan.solid.by_material(material)])
-    want = [boxes[:, :3].min(axis=0).tolist(), boxes[:, 3:].max(axis=0).tolist()]
-    if not np.allclose(check.bounds_mm, want, atol=1e-4) or abs(check.volume_mm3 - want_vol) > 1e-5 * want_vol:
-        raise GeometryError(f"{path}: re-read bounds {check.bounds_mm} / volume {check.volume_mm3:.4f} mm^3 do not "
-                            f"match {want} / {want_vol:.4f} mm^3")
-    return {"bounds_mm": check.bounds_mm, "volume_mm3": check.volume_mm3, "shells": check.shells}
-
-
 #: The printer whose exports keep the bare fin name as their directory (``exports/Fin3/``).
 DEFAULT_PRINTER = "connex350"
 
@@ -329,10 +293,11 @@ def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> 
 
 def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
                not_given, final: Path | None = None) -> tuple[dict[str, Path], dict, tuple[str, ...]]:
-    from fin_designer.export import buildsheet, preview, stl, threemf
+    from fin_designer.export import buildsheet, preview
+    from fin_designer.export.formats import FORMATS
 
     name = plan.solution.name
-    colors = {m: mat.display_color for m, mat in plan.materials.items()}
+    colors = plan.colors
     files: dict[str, Path] = {}
     checks: dict = {"solid": plan.solid_report.as_dict()}
     skin, core = plan.roles["skin"], plan.roles["core"]
@@ -347,19 +312,12 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
         meta["segment_core_layers"] = ",".join(str(n) for n in plan.layup.segment_core_layers)
         meta["segment_modulus_achieved_GPa"] = ",".join(f"{s.modulus_achieved_Pa / 1e9:.4f}"
                                                         for s in plan.layup.segment_layups())
-    files["3mf"] = threemf.write_3mf(tmp / f"{name}.3mf", plan.solid, colors, name, meta)
-    checks["3mf"] = _check_3mf(files["3mf"], plan)
-    for material in plan.solid.materials():
-        key = f"stl:{material}"
-        files[key] = stl.write_stl(tmp / f"{name}-{material}.stl", plan.solid, material)
-        checks[key] = _check_stl(files[key], plan, material)
-    if step:
-        from fin_designer.export import step as step_mod
-
-        densities = {m: mat.density_kg_m3 for m, mat in plan.materials.items()}
-        files["step"] = step_mod.write_step(tmp / f"{name}.step", plan.outline, plan.layup, plan.roles, colors,
-                                            densities, name)
-        checks["step"] = {"volumes_mm3": step_mod.check_step(files["step"], plan.outline, plan.layup)}
+    for fmt in FORMATS:
+        if fmt.optional and not step:
+            continue
+        for key, file_name, material in fmt.files(name, plan.solid.materials()):
+            files[key] = fmt.write(tmp / file_name, plan, material, meta)
+            checks[key] = fmt.check(files[key], plan, material)
     notes: tuple[str, ...] = ()
     if not step and final is not None:
         kept, note = _earlier_step(final, tmp, name, files)

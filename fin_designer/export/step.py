@@ -42,6 +42,12 @@ def write_step(path: str | Path, outline: FinOutline, layup: Layup, materials: d
     return atomic_write_bytes(path, data)
 
 
+def write_export(path: str | Path, plan, material: None, metadata=None) -> Path:
+    """The export's STEP of ``plan`` (:data:`fin_designer.export.formats.FORMATS`)."""
+    densities = {m: mat.density_kg_m3 for m, mat in plan.materials.items()}
+    return write_step(path, plan.outline, plan.layup, plan.roles, plan.colors, densities, plan.solution.name)
+
+
 def check_step(path: str | Path, outline: FinOutline, layup: Layup) -> dict[str, float]:
     """Re-read with cadquery's importStep; match every solid's volume to a closed-form one.
 
@@ -59,3 +65,8 @@ def check_step(path: str | Path, outline: FinOutline, layup: Layup) -> dict[str,
             raise GeometryError(f"{path}: solid of {vol:.6f} mm^3 does not match {part} ({expected:.6f} mm^3)")
         out[part] = vol
     return out
+
+
+def check_export(path: Path, plan, material: None = None) -> dict:
+    """{"volumes_mm3": :func:`check_step`} of the export's STEP."""
+    return {"volumes_mm3": check_step(path, plan.outline, plan.layup)}

@@ -51,6 +51,11 @@ def write_stl(path: str | Path, solid: FinSolid, material: str) -> Path:
     return atomic_write_bytes(path, stl_bytes(vertices, faces, f"fin-designer {material} mm"))
 
 
+def write_export(path: str | Path, plan, material: str, metadata=None) -> Path:
+    """The export's STL of ``material`` (:data:`fin_designer.export.formats.FORMATS`)."""
+    return write_stl(path, plan.solid, material)
+
+
 @dataclass(frozen=True)
 class STLCheck:
     """What re-reading an STL found (mm, mm^3)."""
@@ -75,3 +80,15 @@ def read_stl(path: str | Path) -> STLCheck:
     if not facts.closed:
         raise GeometryError(f"{path} re-read as an open or inconsistently wound mesh")
     return STLCheck(bounds_mm=facts.bounds, volume_mm3=facts.volume, shells=facts.shells, watertight=facts.closed)
+
+
+def check_export(path: Path, plan, material: str) -> dict:
+    """Re-read one material's STL and match its bounds and volume to that material's bodies."""
+    check = read_stl(path)
+    want_vol = plan.solid.volume_by_material_mm3()[material]
+    boxes = np.array([b.solid.bounding_box() for b in plan.solid.by_material(material)])
+    want = [boxes[:, :3].min(axis=0).tolist(), boxes[:, 3:].max(axis=0).tolist()]
+    if not np.allclose(check.bounds_mm, want, atol=1e-4) or abs(check.volume_mm3 - want_vol) > 1e-5 * want_vol:
+        raise GeometryError(f"{path}: re-read bounds {check.bounds_mm} / volume {check.volume_mm3:.4f} mm^3 do not "
+                            f"match {want} / {want_vol:.4f} mm^3")
+    return {"bounds_mm": check.bounds_mm, "volume_mm3": check.volume_mm3, "shells": check.shells}

@@ -49,21 +49,14 @@ def _rgb(hex_rgb: str) -> lib3mf.Color:
     return c
 
 
-def _positions(vertices: np.ndarray) -> list:
+def _structs(make, attr: str, rows: np.ndarray) -> list:
+    """One lib3mf struct per row of ``rows``, its 3-array ``attr`` set from the row (a Position's
+    Coordinates from a vertex, a Triangle's Indices from a face)."""
     out = []
-    for v in vertices:
-        p = lib3mf.Position()
-        p.Coordinates[0], p.Coordinates[1], p.Coordinates[2] = float(v[0]), float(v[1]), float(v[2])
-        out.append(p)
-    return out
-
-
-def _triangles(faces: np.ndarray) -> list:
-    out = []
-    for f in faces:
-        t = lib3mf.Triangle()
-        t.Indices[0], t.Indices[1], t.Indices[2] = int(f[0]), int(f[1]), int(f[2])
-        out.append(t)
+    for row in rows.tolist():
+        s = make()
+        getattr(s, attr)[:] = row
+        out.append(s)
     return out
 
 
@@ -141,7 +134,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
         n_tris += len(f)
     mesh = model.AddMeshObject()
     mesh.SetName(name)
-    mesh.SetGeometry(_positions(np.concatenate(verts)), _triangles(np.concatenate(faces)))
+    mesh.SetGeometry(_structs(lib3mf.Position, "Coordinates", np.concatenate(verts)),
+                     _structs(lib3mf.Triangle, "Indices", np.concatenate(faces)))
     rid = group.GetUniqueResourceID()
     mesh.SetObjectLevelProperty(rid, pindex[solid.bodies[0].material])
     mesh.SetAllTriangleProperties(_properties(rid, props))
@@ -166,6 +160,11 @@ def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: s
     except lib3mf.ELib3MFException as exc:
         raise ExportError(f"lib3mf could not write the 3MF for {name}: {exc}") from None
     return atomic_write_bytes(path, data)
+
+
+def write_export(path: str | Path, plan, material: None, metadata: dict[str, str]) -> Path:
+    """The export's 3MF of ``plan`` (an ExportPlan) with ``metadata`` (:data:`fin_designer.export.formats.FORMATS`)."""
+    return write_3mf(path, plan.solid, plan.colors, plan.solution.name, metadata)
 
 
 @dataclass(frozen=True)
@@ -275,3 +274,30 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
         metadata[md.GetName()] = md.GetValue()
     return ThreeMFCheck(unit=model.GetUnit().name, warnings=warnings, materials=materials, objects=objects,
                         volumes=volumes, components=n_components, build_items=n_items, metadata=metadata)
+
+
+#: Re-read tolerance of a body's volume: lib3mf stores coordinates as 32-bit floats in text.
+VOLUME_RTOL = 1e-4
+
+
+def check_export(path: Path, plan, material: None = None) -> dict:
+    """Re-read with lib3mf (strict): one mesh object, one build item, and one volume per body of
+    ``plan.solid`` at its true height with its material and volume."""
+    check = read_3mf_strict(path)
+    if check.unit != "MilliMeter" or len(check.objects) != 1 or check.build_items != 1 or check.components:
+        raise GeometryError(f"{path}: expected mm, 1 mesh object and 1 build item, got {check.unit}, "
+                            f"{len(check.objects)}, {check.build_items} (and {check.components} components objects)")
+    if set(check.volumes) != {b.name for b in plan.solid.bodies}:
+        raise GeometryError(f"{path}: volumes {sorted(check.volumes)} != bodies {[b.name for b in plan.solid.bodies]}")
+    for body in plan.solid.bodies:
+        vol = check.volumes[body.name]
+        z_lo, z_hi = body.solid.bounding_box()[2], body.solid.bounding_box()[5]
+        if vol["material"] != body.material:
+            raise GeometryError(f"{path}: body {body.name} has material {vol['material']}, not {body.material}")
+        if abs(vol["volume_mm3"] - body.volume_mm3) > VOLUME_RTOL * body.volume_mm3:
+            raise GeometryError(f"{path}: body {body.name} re-read volume {vol['volume_mm3']:.4f} mm^3 != "
+                                f"{body.volume_mm3:.4f} mm^3")
+        if not np.allclose(vol["z_mm"], [z_lo, z_hi], atol=1e-5):
+            raise GeometryError(f"{path}: body {body.name} re-read at z {vol['z_mm']} mm, not [{z_lo}, {z_hi}] mm")
+    return {"strict_warnings": len(check.warnings), "objects": check.objects, "volumes": check.volumes,
+            "materials": check.materials}
