@@ -239,6 +239,14 @@ def add_force(p: argparse.ArgumentParser) -> None:
                         "(an input of the command is never replaced)")
 
 
+def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
+    """``--robot FILE`` and either ``--mount FILE`` or ``--no-mount``."""
+    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    m = p.add_mutually_exclusive_group()
+    m.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
+    m.add_argument("--no-mount", action="store_true", help=no_mount_help)
+
+
 def invoked_command(name: str) -> str:
     """The command line as the user typed it from ``name`` on (``fin-designer NAME ...``), shell-quoted,
     for provenance in a written file; ``fin-designer NAME`` when called from Python."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from fin_designer.cli._common import GENE_AT_MOST, add_force, number, path, print_json
+from fin_designer.cli._common import GENE_AT_MOST, add_force, add_robot_and_mount, number, path, print_json
 
 NAME = "export"
 ORDER = 60
@@ -47,10 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(default connex350; j750 for a J750/J850 with Agilus30 and VeroPureWhite)")
     p.add_argument("--allow-other-printer", action="store_true",
                    help="use a calibration made on another printer than --printer (warned; refused without this)")
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
-    m = p.add_mutually_exclusive_group()
-    m.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
-    m.add_argument("--no-mount", action="store_true", help="no root mount tab (just the L x d fin)")
+    add_robot_and_mount(p, "no root mount tab (just the L x d fin)")
     p.add_argument("--corner-radius", type=number("nonnegative", at_most=1000.0, unit="mm"), default=0.0, metavar="MM",
                    help="round the trailing-edge corners, mm (default 0: the model's rectangle, same area)")
     p.add_argument("--no-step", action="store_true", help="skip the STEP file (the slow part)")

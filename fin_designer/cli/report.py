@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, number, path, print_json
+from fin_designer.cli._common import add_force, add_robot_and_mount, number, path, print_json
 
 NAME = "report"
 ORDER = 33
@@ -28,10 +28,7 @@ def add_arguments(p) -> None:
     p.add_argument("--exports", type=path, metavar="DIR",
                    help="where `fin-designer export` wrote the named fins (default: STUDY/../exports if it exists, "
                         "else exports/)")
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
-    mount = p.add_mutually_exclusive_group()
-    mount.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile (default: profiles/mount-servo-horn.toml)")
-    mount.add_argument("--no-mount", action="store_true", help="draw the planforms without the mount tab")
+    add_robot_and_mount(p, "draw the planforms without the mount tab")
     p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=2.0, metavar="CM_S",
                    help="the naming cut drawn on Fig. 7, cm/s (default 2, as `select --min-speed`; 0 = none)")
     p.add_argument("--screenshot", type=path, metavar="FILE.png",
