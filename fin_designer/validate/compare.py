@@ -19,8 +19,15 @@ from fin_designer.simulate import SwimSettings, swim_batch
 from fin_designer.validate.trials import Trials
 
 
+class Record:
+    """A result row whose JSON form is its fields (SI), for ``--json``."""
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
 @dataclass(frozen=True)
-class FinComparison:
+class FinComparison(Record):
     """One row of Table II, SI. ``simulated_*`` are NaN when the model calls the design invalid;
     ``measured_power_W`` is NaN when no trial measured a power."""
 
@@ -35,13 +42,10 @@ class FinComparison:
     measured_power_W: float
     n_power: int
 
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass(frozen=True)
 class Comparison:
-    """Table II and its summary for one trials file, one robot profile."""
+    """Table II and its summary for one trials file (``trials``), one robot profile."""
 
     rows: tuple[FinComparison, ...]
     mae_m_s: float
@@ -52,16 +56,13 @@ class Comparison:
     measured_order: tuple[str, ...]
     simulated_order: tuple[str, ...]
     robot: RobotProfile
-    synthetic: bool
-    trials_path: str
-    trials_sha256: str
-    kind: str
+    trials: Trials
 
     def as_dict(self) -> dict:
         """JSON-able, SI."""
         return {
-            "synthetic": self.synthetic, "trials_file": self.trials_path, "trials_sha256": self.trials_sha256,
-            "trials_kind": self.kind, "robot": self.robot.as_dict(),
+            "synthetic": self.trials.synthetic, "trials_file": str(self.trials.path),
+            "trials_sha256": self.trials.sha256, "trials_kind": self.trials.kind, "robot": self.robot.as_dict(),
             "fins": [r.as_dict() for r in self.rows],
             "summary": {"mae_m_s": self.mae_m_s, "bias_m_s": self.bias_m_s, "relative_mae": self.relative_mae,
                         "spearman": self.spearman, "rank_agrees": self.rank_agrees,
@@ -124,5 +125,4 @@ def compare(trials: Trials, robot: RobotProfile) -> Comparison:
             n_power=int(fin.power_W.size)))
     mae, bias, rel, rho, agrees, m_order, s_order = summarize(
         [r.name for r in rows], [r.simulated_m_s for r in rows], [r.measured_mean_m_s for r in rows])
-    return Comparison(tuple(rows), mae, bias, rel, rho, agrees, m_order, s_order, robot, trials.synthetic,
-                      str(trials.path), trials.sha256, trials.kind)
+    return Comparison(tuple(rows), mae, bias, rel, rho, agrees, m_order, s_order, robot, trials)

@@ -34,7 +34,7 @@ import numpy as np
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, RobotRows
 from fin_designer.simulate import swim_batch
-from fin_designer.validate.compare import genes_of, settings_for
+from fin_designer.validate.compare import Record, genes_of, settings_for
 from fin_designer.validate.trials import Trials
 
 BOUND_FACTOR = 1e3
@@ -48,7 +48,7 @@ class FitError(InputError):
 
 
 @dataclass(frozen=True)
-class Coefficient:
+class Coefficient(Record):
     name: str        # table.key in the profile file
     field: str       # RobotProfile field
     start: float
@@ -56,20 +56,14 @@ class Coefficient:
     se: float
     at_bound: bool
 
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass(frozen=True)
-class LeaveOneOut:
+class LeaveOneOut(Record):
     name: str
     predicted_m_s: float
     measured_m_s: float
     error_m_s: float
     problem: str | None
-
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ import numpy as np
 from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAMES, FinDesign, gene_index, stack_genes
 from fin_designer.errors import ExportError, InputError
 from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.validate.compare import Record
 from fin_designer.validate.fit import sensitivities
 from fin_designer.profile_keys import parse_names
 
@@ -78,7 +79,7 @@ class Condition:
 
 
 @dataclass(frozen=True)
-class PlannedTrial:
+class PlannedTrial(Record):
     fin: str
     trial: int
     amplitude_rad: float
@@ -88,11 +89,11 @@ class PlannedTrial:
     genes: tuple[float, ...] = ()   # SI genes of the part at this gait (what the model swims)
 
     def as_dict(self) -> dict:
-        return dict(self.__dict__) | {"genes": list(self.genes)}
+        return super().as_dict() | {"genes": list(self.genes)}
 
 
 @dataclass(frozen=True)
-class CoefficientPlan:
+class CoefficientPlan(Record):
     name: str
     value: float
     se_today: float          # today's sd (the [fit] covariance / --trials; else the default prior, see ``today``)
@@ -102,9 +103,6 @@ class CoefficientPlan:
     reduction: float         # 1 - se_after / se_today (se_after with the prior where --fit alone cannot)
     pinned: bool
     reason: str
-
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
 
 
 @dataclass(frozen=True)

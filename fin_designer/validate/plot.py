@@ -39,7 +39,7 @@ def plot_bytes(base: Comparison, fitted: Comparison | None = None) -> bytes:
     ax.set(xlim=(0, top), ylim=(0, top), aspect="equal", xlabel="simulated speed (cm/s)",
            ylabel="measured speed (cm/s), mean +- sd of trials")
     title = "tank trials vs model"
-    if base.synthetic:
+    if base.trials.synthetic:
         title = "SYNTHETIC " + title
     ax.set_title(title)
     ax.legend(fontsize="small", loc="upper left")
