@@ -16,6 +16,28 @@ FIT = "body.drag_coefficient,fin.crossflow_drag_coefficient"
 SOLS = "studies/paper/solutions.toml"
 
 
+def fill_plan(plan, robot, *, seed: int = 11, speed_sd: float = 0.03, power_sd: float = 0.05,
+              with_power: bool = True, settings=None) -> str:
+    """A :class:`fin_designer.validate.plan.Plan`'s trials file with its measurement columns filled in
+    from ``robot`` (the "true" robot) with independent log-normal trial-to-trial factors (relative sd
+    ``speed_sd``, ``power_sd``), marked SYNTHETIC: the plan swum in a simulated tank."""
+    from fin_designer.design import FinDesign, stack_genes
+    from fin_designer.simulate import SwimSettings, swim_batch
+    from fin_designer.validate.plan import plan_csv
+
+    genes = stack_genes([FinDesign.from_genes(t.genes) for t in plan.trials])
+    batch = swim_batch(genes, robot, settings or SwimSettings())
+    rng = np.random.default_rng(seed)
+    measured = []
+    for i in range(len(plan.trials)):
+        v = float(batch.speed_m_s[i]) * float(np.exp(rng.normal(0.0, speed_sd)))
+        p = float(batch.power_W[i]) * float(np.exp(rng.normal(0.0, power_sd)))
+        measured.append((v, p if with_power else None))
+    return plan_csv(plan, measured, comments=(
+        f"SYNTHETIC trials: NOT measurements; the plan swum by the model on {robot.name} (seed {seed}, speed sd "
+        f"{speed_sd:.0%}, power sd {power_sd:.0%})",))
+
+
 @pytest.fixture(scope="module")
 def plan12():
     from fin_designer.validate.plan import plan_trials
@@ -29,7 +51,6 @@ def test_filled_plan_fits_with_the_standard_errors_it_predicted(plan12, tmp_path
     within 0.5-2 (sampling error of 12 trials' scatter), and every seed within 0.3-3."""
     from fin_designer.validate.fit import fit_profile
     from fin_designer.profile_keys import parse_names
-    from fin_designer.validate.synthetic import fill_plan
     from fin_designer.validate.trials import read_trials
 
     base = load_robot()
@@ -52,7 +73,6 @@ def test_filled_plan_fits_with_the_standard_errors_it_predicted(plan12, tmp_path
 
 
 def test_plan_file_is_read_by_validate_once_filled(plan12, tmp_path, run_cli):
-    from fin_designer.validate.synthetic import fill_plan
 
     empty = tmp_path / "plan.csv"
     empty.write_text(plan12.text)
@@ -230,7 +250,6 @@ def test_gait_columns_carry_todays_trials_into_one_file(in_tmp_root):
     """--trials of named fins and no new prints: the plan's file (fin, trial, gait columns) starts with today's
     trials at their design gaits, so validate reads Fin1..Fin4 by name and the new conditions beside them."""
     from fin_designer.validate.plan import plan_trials
-    from fin_designer.validate.synthetic import fill_plan
     from fin_designer.validate.trials import read_trials
 
     p = plan_trials(fit=FIT, solutions=SOLS, trials="data/trials.csv", swims=6, gaits="2x2")

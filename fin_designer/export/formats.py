@@ -17,18 +17,13 @@ from fin_designer.export import step, stl, threemf
 
 @dataclass(frozen=True)
 class Format:
-    """One print-file format.
-
-    name : the key of its file in ``ExportReport.files`` and of its check in the build sheet
-        (``name:<material>`` for a per-material format).
-    extension : the file's suffix; the file is ``<fin><extension>``, or ``<fin>-<material><extension>``
-        when ``per_material`` (one file per material, as Objet Studio takes STL).
-    write : ``(path, plan, material, metadata) -> path``; material is None unless ``per_material``,
-        metadata the model metadata (key -> text) a format may embed.
-    check : ``(path, plan, material) -> dict``: re-read the file and compare it with the plan
-        (GeometryError on a mismatch); the dict goes into the build sheet's checks.
-    optional : skipped by ``step=False`` (``export --no-step``), the slow format.
-    """
+    """One print-file format: ``name`` keys its file in ``ExportReport.files`` and its check in the
+    build sheet (``name:<material>`` when ``per_material``: one file ``<fin>-<material><extension>``
+    per material, as Objet Studio takes STL; else one ``<fin><extension>``). ``write(path, plan,
+    material, metadata) -> path`` (material None unless per material; metadata: key -> text a
+    format may embed); ``check(path, plan, material) -> dict`` re-reads the file, compares it with
+    the plan (GeometryError on a mismatch) and says what it found. ``optional``: skipped by
+    ``step=False`` (``export --no-step``), the slow format."""
 
     name: str
     extension: str

@@ -259,21 +259,11 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
             volumes[match["body"]] = {"material": match["material"], "triangles": len(part), "extruder": extruder,
                                       "volume_mm3": _signed_volume_mm3(verts, part),
                                       "z_mm": [float(z.min()), float(z.max())]}
-    n_components = 0
-    comps = model.GetComponentsObjects()
-    while comps.MoveNext():
-        n_components += 1
-    items = model.GetBuildItems()
-    n_items = 0
-    while items.MoveNext():
-        n_items += 1
     meta = model.GetMetaDataGroup()
-    metadata = {}
-    for i in range(meta.GetMetaDataCount()):
-        md = meta.GetMetaData(i)
-        metadata[md.GetName()] = md.GetValue()
+    metadata = {md.GetName(): md.GetValue() for md in map(meta.GetMetaData, range(meta.GetMetaDataCount()))}
     return ThreeMFCheck(unit=model.GetUnit().name, warnings=warnings, materials=materials, objects=objects,
-                        volumes=volumes, components=n_components, build_items=n_items, metadata=metadata)
+                        volumes=volumes, components=model.GetComponentsObjects().Count(),
+                        build_items=model.GetBuildItems().Count(), metadata=metadata)
 
 
 #: Re-read tolerance of a body's volume: lib3mf stores coordinates as 32-bit floats in text.

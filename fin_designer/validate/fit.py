@@ -137,9 +137,6 @@ class _Problem:
         self.n_swims = 0
         self._cache: dict[bytes, np.ndarray] = {}
 
-    def values(self, theta) -> np.ndarray:
-        return self.start * np.exp(np.asarray(theta, dtype=float))
-
     def robot_at(self, theta) -> RobotProfile:
         return robot_at(self.robot, self.fields, self.start, theta)
 
@@ -188,11 +185,7 @@ class _Problem:
     def _steps(self, theta, central: bool, with_theta: bool = True) -> list[list[np.ndarray]]:
         """The finite-difference points of each coefficient, swum together first (with
         ``theta`` itself unless ``with_theta`` is False)."""
-        out = []
-        for j in range(theta.size):
-            e = np.zeros_like(theta)
-            e[j] = STEP
-            out.append([theta + e, theta - e] if central else [theta + e])
+        out = _step_points(theta, central)
         self.prefetch(([theta] if with_theta else []) + [pt for pts in out for pt in pts])
         return out
 
@@ -227,6 +220,16 @@ class _Problem:
             else:
                 cols.append((self.residuals(points[0]) - self.residuals(theta)) / STEP)
         return np.column_stack(cols)
+
+
+def _step_points(theta: np.ndarray, central: bool) -> list[list[np.ndarray]]:
+    """Each coefficient's finite-difference points: theta +- :data:`STEP` along it (central), or theta + STEP."""
+    out = []
+    for j in range(theta.size):
+        e = np.zeros_like(theta)
+        e[j] = STEP
+        out.append([theta + e, theta - e] if central else [theta + e])
+    return out
 
 
 def robot_at(robot: RobotProfile, fields, start, theta) -> RobotProfile:
@@ -274,11 +277,7 @@ def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
     start = np.array([getattr(robot, f) for f in fields], dtype=float)
     theta = np.zeros(len(fields)) if theta is None else np.asarray(theta, dtype=float)
     n = len(genes)
-    points = [theta]
-    for j in range(len(fields)):
-        e = np.zeros_like(theta)
-        e[j] = STEP
-        points += [theta + e, theta - e] if central else [theta + e]
+    points = [theta] + [pt for pts in _step_points(theta, central) for pt in pts]
     # every step's robot is a row block of one batch (RobotRows): one swim_batch call in all,
     # each row bitwise what a call per step gives
     robots = [robot_at(robot, fields, start, pt) for pt in points]
@@ -335,9 +334,8 @@ def _solve(prob: _Problem, names: list[str], theta0):
     lim = math.log(BOUND_FACTOR)
     _check_identifiable(prob, names, np.asarray(theta0, dtype=float), "at the starting profile")
     _check_jacobian(prob.jacobian(np.zeros(len(names))), names, "at the starting profile")
-    sol = least_squares(prob.residuals, np.asarray(theta0, dtype=float), jac=prob.jacobian, bounds=(-lim, lim),
-                        method="trf", x_scale=1.0, xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=60)
-    return sol
+    return least_squares(prob.residuals, np.asarray(theta0, dtype=float), jac=prob.jacobian, bounds=(-lim, lim),
+                         method="trf", x_scale=1.0, xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=60)
 
 
 def fit_profile(trials: Trials, robot: RobotProfile, coefficients: list[tuple[str, str]], *,
@@ -372,7 +370,7 @@ def fit_profile(trials: Trials, robot: RobotProfile, coefficients: list[tuple[st
     cov = np.linalg.inv(J.T @ J) * scale
     se_theta = np.sqrt(np.diag(cov))
     corr = cov / np.outer(se_theta, se_theta)
-    values = prob.values(theta)
+    values = prob.start * np.exp(theta)
     lim = math.log(BOUND_FACTOR)
     coefs = tuple(Coefficient(n, f, float(s), float(v), float(v * e), bool(abs(t) > lim * (1 - 1e-6)))
                   for n, f, s, v, e, t in zip(names, fields, prob.start, values, se_theta, theta))

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAMES, FinDesign, gene_index, stack_genes
-from fin_designer.errors import ExportError, InputError
+from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.validate.compare import Record
 from fin_designer.validate.fit import sensitivities
@@ -521,13 +521,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if out is not None:
         from fin_designer.fileio import atomic_write_text
 
-        try:
-            written = atomic_write_text(out, text)
-        except ExportError:
-            raise
-        except OSError as exc:
-            raise ExportError(f"cannot write {exc.filename}: {exc.strerror}; choose a writable location") from None
-        plan = replace(plan, written=written)
+        plan = replace(plan, written=atomic_write_text(out, text))  # an OSError is one ExportError
     return plan
 
 

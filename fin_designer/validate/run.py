@@ -10,7 +10,7 @@ import numpy as np
 import tomli_w
 
 from fin_designer import paths
-from fin_designer.errors import ExportError, InputError
+from fin_designer.errors import InputError
 from fin_designer.fileio import atomic_write_bytes, atomic_write_text
 from fin_designer.robot import RobotProfile, load_robot, robot_to_toml_dict
 from fin_designer.validate.compare import Comparison, compare
@@ -82,16 +82,8 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
         plot_bytes = _plot(base, fitted)
     text = fitted_profile_text(result, trials, base_path or paths.default_robot_path(), command,
                                Path(out).resolve().parent) if out is not None else None
-    written_profile = written_plot = None
-    try:
-        if text is not None:
-            written_profile = atomic_write_text(out, text)
-        if plot_bytes is not None:
-            written_plot = atomic_write_bytes(plot, plot_bytes)
-    except ExportError:
-        raise
-    except OSError as exc:
-        raise ExportError(f"cannot write {exc.filename}: {exc.strerror}; choose a writable location") from None
+    written_profile = None if text is None else atomic_write_text(out, text)  # an OSError is one ExportError
+    written_plot = None if plot_bytes is None else atomic_write_bytes(plot, plot_bytes)
     return Validation(trials, base, result, fitted, written_profile, written_plot)
 
 

@@ -112,23 +112,3 @@ def generate_tracks(solutions, base: RobotProfile, spec: SyntheticSpec = Synthet
                 lines.append(f"{sol.name},{trial},{t[k]:.4f}{pos}")
     return "\n".join(lines) + "\n"
 
-
-def fill_plan(plan, robot: RobotProfile, *, seed: int = 11, speed_sd: float = 0.03, power_sd: float = 0.05,
-              with_power: bool = True, settings: SwimSettings | None = None) -> str:
-    """A :class:`fin_designer.validate.plan.Plan`'s trials file with its measurement columns filled in
-    from ``robot`` (the "true" robot) with independent log-normal trial-to-trial factors (relative sd
-    ``speed_sd``, ``power_sd``), marked SYNTHETIC: the plan swum in a simulated tank."""
-    from fin_designer.design import FinDesign
-    from fin_designer.validate.plan import plan_csv
-
-    genes = stack_genes([FinDesign.from_genes(t.genes) for t in plan.trials])
-    batch = swim_batch(genes, robot, settings or SwimSettings())
-    rng = np.random.default_rng(seed)
-    measured = []
-    for i in range(len(plan.trials)):
-        v = float(batch.speed_m_s[i]) * float(np.exp(rng.normal(0.0, speed_sd)))
-        p = float(batch.power_W[i]) * float(np.exp(rng.normal(0.0, power_sd)))
-        measured.append((v, p if with_power else None))
-    return plan_csv(plan, measured, comments=(
-        f"SYNTHETIC trials: NOT measurements; the plan swum by the model on {robot.name} (seed {seed}, speed sd "
-        f"{speed_sd:.0%}, power sd {power_sd:.0%})",))
