@@ -58,12 +58,11 @@ def write_export(path: str | Path, plan, material: str, metadata=None) -> Path:
 
 @dataclass(frozen=True)
 class STLCheck:
-    """What re-reading an STL found (mm, mm^3)."""
+    """What re-reading an STL found (mm, mm^3); :func:`read_stl` refuses an open mesh."""
 
     bounds_mm: list[list[float]]
     volume_mm3: float
     shells: int
-    watertight: bool
 
 
 def read_stl(path: str | Path) -> STLCheck:
@@ -79,7 +78,7 @@ def read_stl(path: str | Path) -> STLCheck:
     facts = mesh_facts(tri.reshape(-1, 3), np.arange(3 * count).reshape(-1, 3))
     if not facts.closed:
         raise GeometryError(f"{path} re-read as an open or inconsistently wound mesh")
-    return STLCheck(bounds_mm=facts.bounds, volume_mm3=facts.volume, shells=facts.shells, watertight=facts.closed)
+    return STLCheck(bounds_mm=facts.bounds, volume_mm3=facts.volume, shells=facts.shells)
 
 
 def check_export(path: Path, plan, material: str) -> dict:

@@ -5,7 +5,7 @@ Public API::
     read_trials(path, solutions=None) -> Trials          # speeds or video tracks, SI
     compare(trials, robot) -> Comparison                  # Table II and its summary
     fit_profile(trials, robot, parse_names(robot, "body.drag_coefficient")) -> FitResult
-    write_fitted_profile(path, fit, trials, base) -> Path # the fitted profile TOML + provenance
+    run.validate_file(path, fit=..., out=...) -> Validation  # the command: these, and the fitted profile TOML
 """
 
 from fin_designer.validate.compare import Comparison, FinComparison, compare
