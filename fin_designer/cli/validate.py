@@ -64,12 +64,10 @@ def run(args) -> int:
 
 def _table(comp) -> str:
     power = any(r.n_power for r in comp.rows)
-    rows = []
-    for r in comp.rows:
-        rows.append({"fin": r.name, "sim": _cm(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
-                     "sd": _cm(r.measured_sd_m_s), "n": r.n_trials, "diff": _cm(r.difference_m_s),
-                     "ratio": None if not math.isfinite(r.ratio) else r.ratio,
-                     "psim": _mw(r.simulated_power_W), "pmeas": _mw(r.measured_power_W)})
+    rows = [{"fin": r.name, "sim": _cm(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
+             "sd": _cm(r.measured_sd_m_s), "n": r.n_trials, "diff": _cm(r.difference_m_s),
+             "ratio": None if not math.isfinite(r.ratio) else r.ratio,
+             "psim": _mw(r.simulated_power_W), "pmeas": _mw(r.measured_power_W)} for r in comp.rows]
     cols = [("fin", "fin", "s"), ("sim", "simulated_cm_s", ".2f"), ("meas", "measured_cm_s", ".2f"),
             ("sd", "sd_cm_s", ".2f"), ("n", "trials", "d"), ("diff", "sim-meas_cm_s", "+.2f"),
             ("ratio", "sim/meas", ".2f")]

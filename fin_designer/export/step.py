@@ -7,7 +7,6 @@ are checked against the smooth closed-form volumes, not against the faceted mesh
 
 from __future__ import annotations
 
-import os
 import tempfile
 from pathlib import Path
 
@@ -29,16 +28,12 @@ def write_step(path: str | Path, outline: FinOutline, layup: Layup, materials: d
     from fin_designer.geometry import brep
 
     assy = brep.build_assembly(outline, layup, materials, colors, densities_kg_m3, name=name)
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(suffix=".step")
-    os.close(fd)
-    try:
-        brep.save_step(assy, tmp)
-        data = Path(tmp).read_bytes()
+    try:  # OCCT writes to a path: a private one first, then the file atomically
+        with tempfile.TemporaryDirectory() as tmp:
+            brep.save_step(assy, Path(tmp) / "fin.step")
+            data = (Path(tmp) / "fin.step").read_bytes()
     except Exception as exc:  # OCCT raises bare RuntimeErrors/StdFail
         raise ExportError(f"cadquery could not write the STEP for {name}: {exc}") from None
-    finally:
-        os.unlink(tmp)
     return atomic_write_bytes(path, data)
 
 
