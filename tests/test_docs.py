@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import builtins
 import functools
+import importlib
 import re
 import subprocess
 from pathlib import Path
@@ -127,8 +128,9 @@ def _packages() -> frozenset:
 
 def _has(module: str, chain: list[str]) -> bool:
     """Does ``module`` bind ``chain[0]`` and, for ``Class.attr``, its class ``attr`` (itself or through a base)?"""
-    if len(chain) == 1:
-        return chain[0] in _top(module)
+    if len(chain) == 1:  # a module's lazy ``__getattr__`` (optimize.run_study) is asked by importing it
+        return chain[0] in _top(module) or ("__getattr__" in _top(module)
+                                            and hasattr(importlib.import_module(module), chain[0]))
     found = _class(module, chain[0])
     while found is not None:
         mod, cls = found
@@ -163,8 +165,9 @@ def _items(text: str):
         yield from (item for item in re.split(r"\n(?=\s*[-*] )", para) if item.strip())
 
 
-def _problems(doc: Path) -> list[str]:
-    """Every name ``doc`` cites that does not exist where the citation says, with the reason."""
+def _problems(doc: Path, full_names_only: bool = False) -> list[str]:
+    """Every name ``doc`` cites that does not exist where the citation says, with the reason
+    (``full_names_only``: only names written with their full module, ``fin_designer.x.name``)."""
     bad = []
     for item in _items(doc.read_text(encoding="utf-8")):
         cited = [m for m in (".".join(p.removesuffix(".py").removesuffix("/__init__").split("/"))
@@ -174,6 +177,8 @@ def _problems(doc: Path) -> list[str]:
             if m is None or code.endswith(FILE_SUFFIXES):
                 continue
             parts = m.group(1).replace(":", ".").split(".")
+            if full_names_only and (parts[0] != "fin_designer" or len(parts) < 2):
+                continue
             # the longest leading part that names a module: `solutions.resolve_solutions`, `cli._common.print_json`
             for k in range(len(parts), 0, -1):
                 mods = _modules_named(".".join(parts[:k]))
@@ -207,6 +212,13 @@ def test_every_name_a_doc_cites_exists(doc):
     assert not bad, bad
 
 
+@pytest.mark.parametrize("doc", ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))])
+def test_every_fully_named_citation_exists(doc):
+    """In every doc, a name written with its full module (`fin_designer.fileio.first_difference`) exists."""
+    bad = _problems(ROOT / doc, full_names_only=True)
+    assert not bad, bad
+
+
 def test_a_stale_citation_is_named(tmp_path):
     doc = tmp_path / "x.md"
     doc.write_text("- `fin_designer/design.py`: `GENE_NAMES`, `NO_SUCH_GENES`, `FinDesign.length_m`, `FinDesign.nope`\n"
@@ -215,3 +227,6 @@ def test_a_stale_citation_is_named(tmp_path):
     bad = _problems(doc)
     assert [b.split(":")[0] for b in bad] == ["`NO_SUCH_GENES`", "`FinDesign.nope`", "`solutions.no_such`",
                                                "`fin_designer.nope`"], bad
+    assert [b.split(":")[0] for b in _problems(doc, full_names_only=True)] == ["`fin_designer.nope`"]
+    doc.write_text("`fin_designer.optimize.run_study` (lazy), `fin_designer.optimize.no_such`\n", encoding="utf-8")
+    assert [b.split(":")[0] for b in _problems(doc)] == ["`fin_designer.optimize.no_such`"]
