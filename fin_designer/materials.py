@@ -273,12 +273,12 @@ def load_material(name: str | Path) -> Material:
     return _load(_resolve(name, "material"), MATERIAL_SCHEMA, Material, "material")
 
 
-def load_printer(name: str | Path = "connex350") -> Printer:
+def load_printer(name: str | Path = paths.DEFAULT_PRINTER) -> Printer:
     """Load ``materials/<name>.toml`` (or a path to a printer TOML file)."""
     return _load(_resolve(name, "printer"), PRINTER_SCHEMA, Printer, "printer")
 
 
-def load_printer_materials(printer: Printer | str | Path = "connex350") -> dict[str, Material]:
+def load_printer_materials(printer: Printer | str | Path = paths.DEFAULT_PRINTER) -> dict[str, Material]:
     """The printer's two materials by role: ``{"skin": Material, "core": Material}``.
 
     Each is read from ``materials/<name>.toml`` and must carry the role the printer gives it
@@ -295,7 +295,7 @@ def load_printer_materials(printer: Printer | str | Path = "connex350") -> dict[
     return out
 
 
-def uncalibrated_damping_range(printer: str | Path = "connex350") -> tuple[float, float]:
+def uncalibrated_damping_range(printer: str | Path = paths.DEFAULT_PRINTER) -> tuple[float, float]:
     """(low, high) damping ratio of the printed fin when no ring-down calibration exists.
 
     Read from the printer's core material file (``laminate_damping_ratio_range``, sourced there):

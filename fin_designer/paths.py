@@ -46,6 +46,12 @@ def materials_dir() -> Path:
     return project_root() / "materials"
 
 
+#: The printer file (``materials/<name>.toml``) used when neither the command nor a calibration
+#: names one: the paper's Connex350. The one place its name is written; every printer and material
+#: name a run shows is read from the printer file.
+DEFAULT_PRINTER = "connex350"
+
+
 def profiles_dir() -> Path:
     return project_root() / "profiles"
 

@@ -50,13 +50,13 @@ QUICK = {"population": 200, "generations": 200, "replicates": 4}
 STAGES = ("calibrate", "study", "select", "front", "export", "report")
 
 
-def default_run_dir(printer: str = "connex350", stiffness: str = "uniform", paper: bool = False) -> Path:
+def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "uniform", paper: bool = False) -> Path:
     """The run directory of a pipeline without ``--out``: ``runs/pipeline`` for the defaults, and
     one of its own for every other printer, stiffness or the paper's scale (``runs/pipeline-j750``,
     ``runs/pipeline-graded``, ``runs/pipeline-paper``, ``runs/pipeline-j750-graded`` ...), so a
     run for another printer never meets a study made with another calibration's printable cores."""
     parts = ["pipeline"]
-    if printer != "connex350":
+    if printer != paths.DEFAULT_PRINTER:
         parts.append(str(printer))
     if stiffness != "uniform":
         parts.append(str(stiffness))
@@ -146,7 +146,7 @@ def _stored_span(study_dir: Path) -> dict:
 def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, generations: int | None = None,
                  replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
                  robot=None, count: int = 4, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S, step: bool = True,
-                 fresh: bool = False, progress: bool | None = True, printer: str = "connex350",
+                 fresh: bool = False, progress: bool | None = True, printer: str = paths.DEFAULT_PRINTER,
                  force: bool = False, stiffness: str = "uniform") -> PipelineReport:
     """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
 

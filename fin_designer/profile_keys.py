@@ -2,17 +2,14 @@
 
 The names are the profile file's ``[table] key`` pairs, as :func:`fin_designer.robot.robot_to_toml_dict`
 writes them, so a profile that gains fields (a new table, a new key) gains fit-able names with no
-change here. The dataclass field behind a name is found by changing each field in turn and seeing
-which file entry moves.
+change here. The field behind a name is the one declared with that ``file=`` location
+(:data:`fin_designer.robot.FILE_KEYS`).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import replace, fields
-
 from fin_designer.errors import InputError
-from fin_designer.robot import RobotProfile, robot_to_toml_dict
+from fin_designer.robot import FILE_KEYS, RobotProfile, robot_to_toml_dict
 
 
 def continuous_names(robot: RobotProfile) -> list[str]:
@@ -30,19 +27,7 @@ def field_of(robot: RobotProfile, name: str) -> str:
     if name not in known:
         raise InputError(f"--fit: {name!r} is not a coefficient of the robot profile; use table.key names "
                          f"from the profile file, e.g. {', '.join(known)}")
-    table, key = name.split(".", 1)
-    before = robot_to_toml_dict(robot)[table][key]
-    for f in fields(robot):
-        value = getattr(robot, f.name)
-        if not isinstance(value, float) or not math.isfinite(value):
-            continue
-        try:
-            moved = replace(robot, **{f.name: value * 2.0 + 1.0})
-        except (InputError, TypeError, ValueError):
-            continue
-        if robot_to_toml_dict(moved)[table][key] != before:
-            return f.name
-    raise InputError(f"--fit: {name!r} is derived, not a coefficient of its own; fit the coefficients it comes from")
+    return FILE_KEYS[name]
 
 
 def parse_names(robot: RobotProfile, text: str) -> list[tuple[str, str]]:

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fin_designer import paths
 from fin_designer.design import N_GENES, check_genes, gene_index
 from fin_designer.errors import InputError
 
@@ -122,12 +123,13 @@ class Tolerances:
 
 def tolerances_for(robot, printer=None, calibration=None) -> Tolerances:
     """The tolerances of ``robot`` (RobotProfile), ``printer`` (a Printer, a name, or ``None`` for
-    the calibration's printer or connex350) and ``calibration`` (a Calibration or ``None``)."""
+    the calibration's printer, else :data:`fin_designer.paths.DEFAULT_PRINTER`) and ``calibration``
+    (a Calibration or ``None``)."""
     from fin_designer.materials import Printer, load_printer
 
     if not isinstance(printer, Printer):
         printer = load_printer(printer or (calibration.printer if calibration is not None and calibration.printer
-                                           else "connex350"))
+                                           else paths.DEFAULT_PRINTER))
     sources = {
         "amplitude": f"robot {robot.name} [servo] amplitude_resolution_rad",
         "frequency": f"robot {robot.name} [servo] frequency_resolution_Hz",

@@ -17,6 +17,7 @@ is one small compiled package without further dependencies. A new key is one lin
 
 from __future__ import annotations
 
+import contextvars
 import difflib
 import re
 import typing
@@ -24,7 +25,7 @@ from typing import Annotated, Any, TypeVar
 
 import msgspec
 
-from fin_designer.errors import DataFileError
+from fin_designer.errors import DataFileError, InputError
 
 T = TypeVar("T")
 
@@ -34,11 +35,13 @@ class Section(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=T
 
 
 def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
-             lt: float | None = None, description: str = "") -> Any:
+             lt: float | None = None, description: str = "", **where) -> Any:
     """A float key in ``unit`` (SI; "" for a ratio) with its plausible range: both ends declared,
     a ceiling (``le``/``lt``) always, and a strictly positive quantity its plausible floor
     (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
-    a key any other way fails at import, so no key can be added without its range."""
+    a key any other way fails at import, so no key can be added without its range. ``where``:
+    what else the key's model reads from its declaration (e.g. ``file="body.mass_kg"``, where a
+    flat runtime field sits in its nested file; see :func:`flag`)."""
     if le is None and lt is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
     if ge is None and gt is None:
@@ -46,13 +49,80 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
     if gt is not None:
         raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
     return Annotated[float, msgspec.Meta(ge=ge, gt=gt, le=le, lt=lt, description=description or None,
-                                         extra={"unit": unit})]
+                                         extra={"unit": unit, **where})]
 
 
-def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "") -> Any:
+def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "", **where) -> Any:
     """A whole-number key with its range (``example``: said in the message, e.g. 5 segments)."""
-    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None,
-                                       extra={"example": example} if example is not None else None)]
+    extra = ({"example": example} if example is not None else {}) | where
+    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None, extra=extra or None)]
+
+
+def at(tp, **where) -> Any:
+    """A key of type ``tp`` with ``where`` in its declaration (as for :func:`quantity`)."""
+    return Annotated[tp, msgspec.Meta(extra=where or None)]
+
+
+def flag(**where) -> Any:
+    """A true/false key (``where`` as for :func:`quantity`)."""
+    return at(bool, **where)
+
+
+def extras(model) -> dict[str, dict]:
+    """Field name -> the ``extra`` of its declaration (unit, file location, ...), in field order."""
+    out = {}
+    for name, tp in typing.get_type_hints(model, include_extras=True).items():
+        metas = [a for a in typing.get_args(_optional(tp))[1:] if isinstance(a, msgspec.Meta)] \
+            if typing.get_origin(_optional(tp)) is Annotated else []
+        out[name] = dict(metas[0].extra or {}) if metas else {}
+    return out
+
+
+def _optional(tp):
+    """``X | None`` -> ``X`` (anything else unchanged)."""
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    return args[0] if typing.get_origin(tp) in (typing.Union, getattr(__import__("types"), "UnionType", None)) \
+        and len(args) == 1 else tp
+
+
+def _plain(value):
+    """A numpy scalar as the Python number it holds (anything else is refused)."""
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not a value of a file")
+
+
+_CHECKING = contextvars.ContextVar("fin_designer_schema_checking", default=False)
+
+
+class Model(Section):
+    """A runtime model that is its own file format: built from code (``Model(a=1.0)``,
+    ``msgspec.structs.replace``) it is checked exactly as a file is, against the same declared
+    types and ranges, with the same one-line message (prefixed by ``__owner__``), and its
+    numbers are normalised (an int for a float field becomes a float, a list a tuple). A
+    subclass's cross-field checks go in :meth:`check`; its errors are ``__error__``
+    (:class:`~fin_designer.errors.InputError`)."""
+
+    __owner__: typing.ClassVar[str] = ""
+    __error__: typing.ClassVar[type[Exception]] = InputError
+
+    def __post_init__(self):
+        if not _CHECKING.get():
+            token = _CHECKING.set(True)
+            try:
+                data = msgspec.structs.asdict(self)
+                checked = msgspec.convert(msgspec.to_builtins(data, enc_hook=_plain), type(self), strict=True)
+            except msgspec.ValidationError as exc:
+                owner = self.__owner__ or type(self).__name__
+                raise self.__error__(f"{owner} {describe(str(exc), type(self), data)}") from None
+            finally:
+                _CHECKING.reset(token)
+            for name in self.__struct_fields__:
+                msgspec.structs.force_setattr(self, name, getattr(checked, name))
+        self.check()
+
+    def check(self) -> None:
+        """Cross-field checks (a subclass's); the fields are already checked one by one."""
 
 
 _AT = re.compile(r" - at `\$(?P<path>[^`]*)`$")

@@ -676,7 +676,7 @@ def test_a_study_stored_with_the_old_water_range_resumes_with_the_profile(in_tmp
     """The nominal-water check is the profile file's: a study that stored a robot from before it
     (995.65-999.70 kg/m^3 around 1000.0) resumes, also with the profile given again (tolerance
     fields never enter a nominal study's results)."""
-    from dataclasses import replace
+    from msgspec.structs import replace
 
     from fin_designer.optimize.runner import run_study
     from fin_designer.robot import load_robot

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from msgspec.structs import replace
 
 import numpy as np
 import pytest

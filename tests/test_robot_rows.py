@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
+from msgspec.structs import replace
 
 import numpy as np
 import pytest
@@ -277,7 +277,7 @@ def test_a_varied_robot_is_the_replaced_one_and_is_checked():
     base = load_robot()
     changes = {"water_density_kg_m3": np.float64(997.25), "fin_thickness_m": 1.21e-3, "drag_coefficient": 0.31}
     assert base.varied(**changes) == replace(base, **changes)
-    with pytest.raises(InputError, match="fin_thickness_m must be a positive finite number"):
+    with pytest.raises(InputError, match="fin_thickness_m must be at least 1e-05 \\(m\\), got -1.0"):
         base.varied(fin_thickness_m=-1.0)
     with pytest.raises(InputError, match="numbers only"):
         base.varied(n_segments=4)

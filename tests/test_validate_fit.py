@@ -10,6 +10,7 @@ import sqlite3
 import tomllib
 from dataclasses import replace
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -119,7 +120,7 @@ def test_fit_cli_writes_a_profile_that_round_trips_and_optimize_accepts(run_cli,
             assert set(section) <= set(raw[table]), table
     fitted = load_robot(in_tmp_root / "fitted.toml")
     assert fitted.drag_coefficient == coef["value"]
-    assert fitted == dataclasses.replace(load_robot(), drag_coefficient=coef["value"], name=fitted.name,
+    assert fitted == msgspec.structs.replace(load_robot(), drag_coefficient=coef["value"], name=fitted.name,
                                          crossflow_drag_coefficient=raw["fin"]["crossflow_drag_coefficient"],
                                          fit_coefficients=tuple(raw["fit"]["coefficients"]),
                                          fit_covariance=tuple(map(tuple, raw["fit"]["covariance"])))

@@ -269,7 +269,7 @@ class Calibration:
         if printer is None:
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
         if isinstance(printer, bool):
             raise CalibrationError(f"minimum skin must be a printer or a number of layers, got {printer!r}")
         if isinstance(printer, int):
@@ -292,7 +292,7 @@ class Calibration:
         if printer is None:
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
         if isinstance(printer, (bool, int)):
             return False
         return bool(getattr(printer, "odd_cores", False))
@@ -315,7 +315,7 @@ class Calibration:
         if printer is None:  # read the printer file once for both settings
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
         min_skin = self.min_skin_m(printer)
         if odd_cores is None:
             odd_cores = self.odd_cores_allowed(printer)

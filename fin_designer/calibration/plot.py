@@ -67,7 +67,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if two:
-        _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {})
+        _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {}, core)
         fig.tight_layout()
     return fig
 
@@ -75,7 +75,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
 _DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
 
 
-def _damping_panel(ax, damping, candidates: dict) -> None:
+def _damping_panel(ax, damping, candidates: dict, core: str) -> None:
     from fin_designer.calibration.damping import evaluate
 
     t = np.array([s.t_inner_m for s in damping.specimens]) * 1e3
@@ -95,7 +95,7 @@ def _damping_panel(ax, damping, candidates: dict) -> None:
         ax.plot(grid * 1e3, np.asarray(evaluate(kind, params, damping.total_thickness_m, grid)),
                 _DAMPING_STYLE.get(kind, "-"), lw=2.0 if chosen else 1.0,
                 label=f"{kind}{rmse}" + (" [chosen]" if chosen else ""))
-    ax.set_xlabel("inner (VeroWhitePlus) layer thickness t_inner [mm]")
+    ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")
     ax.set_ylabel("damping ratio zeta (ring-down, in air)")
     ax.set_title("Structural damping of the printed fin")
     ax.grid(alpha=0.3)

@@ -201,7 +201,7 @@ def _warnings(fits, specimens, printer, t_max, total, robot=None) -> list[str]:
 
 
 def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | None = None,
-                   printer: str = "connex350", out: str | Path | None = None, plot: str | Path | None = None,
+                   printer: str = paths.DEFAULT_PRINTER, out: str | Path | None = None, plot: str | Path | None = None,
                    write: bool = True, today: str | None = None, ringdown: str | Path | None = "auto",
                    damping_model: str = "auto", robot=None, force: bool = False) -> CalibrationResult:
     """Fit a printer calibration to a load-cell CSV and (``write``) save it.

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from fin_designer import paths
 from fin_designer.cli._common import add_force, number, path, print_json, table
 
 NAME = "calibrate"
@@ -26,8 +27,8 @@ def add_arguments(parser):
                              "held-out specimens clearly better (default: auto)")
     parser.add_argument("--pitch", type=number("positive", at_most=1000.0, unit="um"), metavar="UM",
                         help="layer pitch to snap t_inner to, um (default: the printer's Digital Material pitch, 30 um)")
-    parser.add_argument("--printer", type=path, default="connex350", metavar="NAME",
-                        help="printer file materials/NAME.toml (default: connex350)")
+    parser.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
+                        help="printer file materials/NAME.toml (default: %(default)s)")
     parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile whose fin thickness the specimens must match "
                         "(default profiles/robot-14cm.toml)")
     parser.add_argument("--out", type=path, metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from fin_designer import paths
 from fin_designer.cli._common import GENE_AT_MOST, add_force, number, path, print_json
 
 NAME = "export"
@@ -42,9 +43,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                             f"{optional})")
     g.add_argument("--name", default="Custom", help="name of the explicit design (default Custom)")
     p.add_argument("--calibration", type=path, metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
-    p.add_argument("--printer", type=path, default="connex350", metavar="NAME",
+    p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
                    help="printer file materials/NAME.toml: layers, tray and the skin/core materials "
-                        "(default connex350; j750 for a J750/J850 with Agilus30 and VeroPureWhite)")
+                        "(default %(default)s; j750 for a J750/J850 with Agilus30 and VeroPureWhite)")
     p.add_argument("--allow-other-printer", action="store_true",
                    help="use a calibration made on another printer than --printer (warned; refused without this)")
     p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from fin_designer import paths
 from fin_designer.cli._common import MAX_WORKERS, add_force, count, number, path, print_json, scheduler, table, whole
 from fin_designer.design import DISPLAY_UNITS
 from fin_designer.simulate.evaluate import metric_si, shown
@@ -40,8 +41,8 @@ def add_arguments(p) -> None:
     p.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
     p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
-    p.add_argument("--printer", type=path, default="connex350", metavar="NAME",
-                   help="printer file materials/NAME.toml for calibration and print files (default: connex350)")
+    p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
+                   help="printer file materials/NAME.toml for calibration and print files (default: %(default)s)")
     p.add_argument("--count", type=count(10_000), default=4, metavar="N", help="named fins to select and export (default 4)")
     p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
                    metavar="CM_S", help=f"name fins only where the front is at least this fast, cm/s (default "
@@ -133,6 +134,6 @@ def next_commands(report, printer: str) -> list[str]:
     first = report.fins[0].name if report.fins else "Fin1"
     sols, cal = shown(report.solutions_path), shown(report.calibration_path)
     out = shown(report.run_dir / "exports")
-    prn = "" if printer == "connex350" else f" --printer {printer}"
+    prn = "" if printer == paths.DEFAULT_PRINTER else f" --printer {printer}"
     return [f"fin-designer simulate --solution {first} --solutions {sols}",
             f"fin-designer export --solution {first} --solutions {sols} --calibration {cal}{prn} --out {out}"]

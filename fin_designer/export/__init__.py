@@ -192,7 +192,7 @@ def _with_calibrated_damping(solution: NamedSolution, cal, printer, not_given):
 
 
 def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFAULT_MOUNT,
-            corner_radius_m: float = 0.0, printer="connex350", allow_other_printer: bool = False,
+            corner_radius_m: float = 0.0, printer=paths.DEFAULT_PRINTER, allow_other_printer: bool = False,
             predict: bool = True, not_given=()) -> ExportPlan:
     """Resolve inputs, compute the layup, build and validate the solid (writes nothing).
 
@@ -277,10 +277,10 @@ def _check_stl(path: Path, plan: ExportPlan, material: str) -> dict:
 
 
 #: The printer whose exports keep the bare fin name as their directory (``exports/Fin3/``).
-DEFAULT_PRINTER = "connex350"
+DEFAULT_PRINTER = paths.DEFAULT_PRINTER
 
 
-def export_dir_name(name: str, printer="connex350") -> str:
+def export_dir_name(name: str, printer=paths.DEFAULT_PRINTER) -> str:
     """The directory an export of fin ``name`` for ``printer`` (a name or Printer) goes to inside
     its export root: ``name`` for the default printer, ``name-PRINTER`` for any other
     (``Fin3-j750``), so exports of one fin for two printers never replace each other."""
@@ -393,7 +393,7 @@ def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict,
 
 
 def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, mount=DEFAULT_MOUNT,
-                     step: bool = True, corner_radius_m: float = 0.0, printer="connex350",
+                     step: bool = True, corner_radius_m: float = 0.0, printer=paths.DEFAULT_PRINTER,
                      allow_other_printer: bool = False, predict: bool = True,
                      solution_source: str = "", not_given=(), force: bool = False, inputs=()) -> list[ExportReport]:
     """Export several solutions to ``<out_dir>/<name>/`` each (default out_dir: ``exports/``;
@@ -464,7 +464,7 @@ def name_problem(name: str) -> str | None:
 
 
 def export_solution(solution: NamedSolution, out_dir=None, calibration=None, robot=None, mount=DEFAULT_MOUNT,
-                    step: bool = True, *, corner_radius_m: float = 0.0, printer="connex350",
+                    step: bool = True, *, corner_radius_m: float = 0.0, printer=paths.DEFAULT_PRINTER,
                     allow_other_printer: bool = False, predict: bool = True,
                     solution_source: str = "", not_given=(), force: bool = False) -> ExportReport:
     """Export one solution to ``<out_dir>/<name>/``: 3MF, one STL per material, STEP (``step=True``),

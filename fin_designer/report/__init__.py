@@ -168,7 +168,7 @@ def export_command(name: str, solutions_path, exports: Path | None, cal_path, pr
         parts.append(f"--solutions {named(solutions_path)}")
     if cal_path is not None:
         parts.append(f"--calibration {named(cal_path)}")
-    if printer != "connex350":
+    if printer != paths.DEFAULT_PRINTER:
         parts.append(f"--printer {printer}")
     if exports is not None:
         parts.append(f"--out {named(exports)}")
@@ -176,7 +176,7 @@ def export_command(name: str, solutions_path, exports: Path | None, cal_path, pr
 
 
 def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: Path, command: str,
-                  named, files=None, printer: str = "connex350") -> tuple[list, str]:
+                  named, files=None, printer: str = paths.DEFAULT_PRINTER) -> tuple[list, str]:
     from fin_designer.export import export_dir_name
 
     if exports is None:
@@ -272,7 +272,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     robot : RobotProfile or profile path (default the shipped profile); mount : mount profile
         path, ``None`` for no tab. min_speed_m_s : the naming cut drawn on Fig. 7 (m/s).
     printer : printer name or Printer of the layups and export file names; default the
-        calibration's own printer (connex350 without one).
+        calibration's own printer (:data:`fin_designer.paths.DEFAULT_PRINTER` without one).
     force : replace an ``out`` fin-designer did not write (never an input; docs/robustness.md).
     screenshot : also save a PNG of the page there (headless Chromium), checked with ``out``.
     compare : another study directory: a section draws both fronts and sets their hypervolume,
@@ -307,7 +307,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     exports_dir = _exports_dir(exports, study_dir)
     mount_profile = None if mount is None else load_mount(None if mount is DEFAULT else mount)
     if printer is DEFAULT:  # the printer the calibration was made on (the export's files are named for it)
-        printer = (getattr(cal, "printer", None) or "connex350") if cal is not None else "connex350"
+        printer = (getattr(cal, "printer", None) or paths.DEFAULT_PRINTER) if cal is not None else paths.DEFAULT_PRINTER
     printer_obj = load_printer(printer) if isinstance(printer, (str, Path)) else printer
     limit, limit_src = max_power_W(study, robot)
 
@@ -352,7 +352,8 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
                         "raw": {c: cards.finite_or_none(cols[c]) for c in study.front_names},
                         "display": display, "card": card, "check_messages": list(messages), "check_idx": check_idx},
             "named": named_rows, "mount": cards.mount_dict(mount_profile), "limit_mW": None if limit is None
-            else limit * 1e3, "layer_pitch_mm": None if cal is None else cal.layer_pitch_m * 1e3}
+            else limit * 1e3, "layer_pitch_mm": None if cal is None else cal.layer_pitch_m * 1e3,
+            "skin_material": printer_obj.skin_material, "core_material": printer_obj.core_material}
 
     problem = ((study.store_meta or {}).get("settings") or {}).get("problem") or {}
     xo, yo = figures.front_axes(cols, problem.get("objectives"))  # Fig. 7's axes, for the page's marker
@@ -389,7 +390,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     if cal is not None:
         cores = {k: (card["t_inner_mm"][i], card["E_achieved_GPa"][i]) for k, i in named.items()
                  if card["t_inner_mm"][i] is not None}
-        figs["fig-6"] = figures.fig6_calibration(cal, cores)
+        figs["fig-6"] = figures.fig6_calibration(cal, cores, printer_obj.core_material)
         page_notes["calibration"] = (f"<p class='note'>Calibration {_html.escape(shown(cal_path))}; printable E "
                                      f"{cal.printable_range_Pa[0] * 1e-9:.4g}-{cal.printable_range_Pa[1] * 1e-9:.4g} GPa "
                                      f"over the calibrated cores (no extrapolation); see docs/calibration.md.</p>")

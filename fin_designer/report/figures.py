@@ -334,7 +334,7 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
 FIG6_FIRST_ROW_PX, FIG6_ROW_PX = 28, 20
 
 
-def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]]):
+def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]], core_material: str = "core"):
     """Fig. 6: specimen modulus (mean +- std) against core thickness, the fitted curve over the
     calibrated range, and the snapped core of each named fin. ``named_cores``: name -> (mm, GPa)."""
     go = _go()
@@ -366,7 +366,7 @@ def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]]):
                                xanchor="right", bgcolor="white", font=dict(size=12))
     fig.update_layout(template=TEMPLATE, title=f"Fig. 6: printer calibration ({cal.total_thickness_m * 1e3:.3g} mm "
                       f"laminate, {cal.layer_pitch_m * 1e6:.0f} um layers)", height=400,
-                      margin=dict(l=60, r=20, t=50, b=50), xaxis_title="core (VeroWhitePlus) thickness t_inner (mm)",
+                      margin=dict(l=60, r=20, t=50, b=50), xaxis_title=f"core ({core_material}) thickness t_inner (mm)",
                       yaxis_title="effective modulus E (GPa)", legend=dict(orientation="h", y=-0.2))
     clear_of_toolbar(fig)
     return fig

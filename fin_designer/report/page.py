@@ -67,7 +67,7 @@ SCRIPT = r"""
     if (m) {
       var ty = C.tab_y0_mm[i], w = m.tab_width_mm;
       traces.push({x: [0, x0, x0, 0, 0], y: [ty, ty, ty + w, ty + w, ty], fill: "toself", mode: "lines",
-                   name: "mount tab (VeroWhitePlus)", line: {color: "#777"}, fillcolor: "rgba(235,235,225,1)",
+                   name: "mount tab (" + R.core_material + ")", line: {color: "#777"}, fillcolor: "rgba(235,235,225,1)",
                    hoverinfo: "name"});
       var r = m.hole_diameter_mm / 2, yc = ty + w / 2;
       m.hole_x_mm.forEach(function (hx) {
@@ -113,9 +113,9 @@ SCRIPT = r"""
               marker: {color: color, line: {color: "#333", width: 1}}, text: [label], textposition: "inside",
               insidetextanchor: "middle", hovertemplate: name + ": %{x:.3f} mm<extra></extra>"};
     }
-    var data = [bar("skin TangoBlackPlus", s, 0, "#444", fmt(s, 3) + " mm<br>" + fmt(sl, 1) + " layers"),
-                bar("core VeroWhitePlus", t, s, "#eeeedd", fmt(t, 3) + " mm<br>" + cl + " layers"),
-                bar("skin TangoBlackPlus ", u, s + t, "#444", fmt(u, 3) + " mm" + (Math.abs(u - s) > 1e-9 ?
+    var data = [bar("skin " + R.skin_material, s, 0, "#444", fmt(s, 3) + " mm<br>" + fmt(sl, 1) + " layers"),
+                bar("core " + R.core_material, t, s, "#eeeedd", fmt(t, 3) + " mm<br>" + cl + " layers"),
+                bar("skin " + R.skin_material + " ", u, s + t, "#444", fmt(u, 3) + " mm" + (Math.abs(u - s) > 1e-9 ?
                     "<br>" + fmt(ul, 1) + " layers" : ""))];
     Plotly.react(el, data, {barmode: "overlay", height: 150, margin: {l: 70, r: 10, t: 30, b: 35},
       title: {text: "layup cross-section through the thickness (mm)", font: {size: 13}}, showlegend: false,

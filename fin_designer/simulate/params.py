@@ -26,27 +26,11 @@ import math
 import numpy as np
 from numba import njit
 
-from fin_designer.robot import RobotProfile
+from fin_designer.robot import KERNEL_FIELDS, RobotProfile
 from fin_designer.simulate import dynamics as dy
 
-ROBOT_FIELDS: tuple[str, ...] = (
-    "water_density_kg_m3",
-    "peduncle_offset_m",
-    "body_mass_kg",
-    "added_mass_surge_kg",
-    "added_mass_sway_kg",
-    "body_inertia_kg_m2",
-    "added_inertia_kg_m2",
-    "wetted_area_m2",
-    "drag_coefficient",
-    "lift_coefficient",
-    "yaw_drag_coefficient_kg_m2",
-    "crossflow_drag_coefficient",
-    "n_segments",
-    "fin_thickness_m",
-    "fin_density_kg_m3",
-    "virtual_mass_coefficient",
-)
+#: The robot profile fields the kernels read, in vector order (declared with each field's ``kernel=``).
+ROBOT_FIELDS: tuple[str, ...] = KERNEL_FIELDS
 (R_RHO, R_A, R_MB, R_MX, R_MY, R_JB, R_JA, R_S, R_CD, R_CL, R_CM, R_CF, R_N, R_H, R_RHOF,
  R_BETA) = range(len(ROBOT_FIELDS))
 N_ROBOT = len(ROBOT_FIELDS)

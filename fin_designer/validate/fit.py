@@ -27,8 +27,9 @@ fitted profile predicts a fin it has not seen.
 from __future__ import annotations
 
 import math
-from dataclasses import replace, dataclass
+from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from fin_designer.errors import InputError
@@ -239,7 +240,7 @@ def robot_at(robot: RobotProfile, fields, start, theta) -> RobotProfile:
     """``robot`` with coefficients ``fields`` at ``start * exp(theta)``: the fit's parametrisation
     theta = ln(c / c_start)."""
     values = np.asarray(start, dtype=float) * np.exp(np.asarray(theta, dtype=float))
-    return replace(robot, **{f: float(c) for f, c in zip(fields, values)})
+    return msgspec.structs.replace(robot, **{f: float(c) for f, c in zip(fields, values)})
 
 
 @dataclass(frozen=True)
@@ -385,8 +386,8 @@ def fit_profile(trials: Trials, robot: RobotProfile, coefficients: list[tuple[st
     # The fitted coefficients' covariance in their own SI units (delta method: cov(c) = c c^T cov(theta)),
     # written as the profile's [fit] table so robustness samples the fitted coefficients.
     cov_c = cov * np.outer(values, values)
-    fitted = replace(prob.robot_at(theta), name=f"{robot.name}-fitted", fit_coefficients=tuple(names),
-                     fit_covariance=tuple(map(tuple, cov_c.tolist())))
+    fitted = msgspec.structs.replace(prob.robot_at(theta), name=f"{robot.name}-fitted",
+                                     fit_coefficients=tuple(names), fit_covariance=tuple(map(tuple, cov_c.tolist())))
     v, p = prob.simulate(theta)
     meas_p = np.array([np.mean(f.power_W) if f.power_W.size else math.nan for f in trials.fins])
     lofo, lofo_swims = _leave_one_out(trials, robot, fields, names, theta) if leave_one_out else ((), 0)

@@ -10,8 +10,9 @@ fish repeat to a few per cent). Seeded, so the file is reproducible.
 
 from __future__ import annotations
 
-from dataclasses import replace, dataclass, field
+from dataclasses import dataclass, field
 
+import msgspec
 import numpy as np
 
 from fin_designer.design import stack_genes
@@ -34,7 +35,7 @@ class SyntheticSpec:
 
 
 def true_robot(base: RobotProfile, spec: SyntheticSpec) -> RobotProfile:
-    return replace(base, **{field_of(base, k): v for k, v in spec.truth.items()}, name=f"{base.name}-synthetic-truth")
+    return msgspec.structs.replace(base, **{field_of(base, k): v for k, v in spec.truth.items()}, name=f"{base.name}-synthetic-truth")
 
 
 def generate(solutions, base: RobotProfile, spec: SyntheticSpec = SyntheticSpec()) -> str:
