@@ -91,3 +91,24 @@ def warn_stale(message: str) -> None:
     import warnings
 
     warnings.warn(message, StaleSourceWarning, stacklevel=3)
+
+
+def require(ok: bool, what: str, want: str, got, fix: str = "", error: type[Exception] = None) -> None:
+    """Raise ``error`` (default :class:`InputError`) with the one line every check of a value says,
+    ``"{what} must be {want}, got {got!r}; {fix}"``, unless ``ok``. Checks that a schema
+    (:mod:`fin_designer.schema`) cannot declare use it, so the wording stays one."""
+    if not ok:
+        raise (error or InputError)(f"{what} must be {want}, got {got!r}" + (f"; {fix}" if fix else ""))
+
+
+def positive(value, what: str, error: type[Exception] = None) -> float:
+    """``value`` as a positive finite float, else :func:`require`'s one line naming ``what``."""
+    import math
+
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    require(not isinstance(value, bool) and math.isfinite(number) and number > 0, what, "a positive finite number",
+            value, error=error)
+    return number

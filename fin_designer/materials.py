@@ -11,55 +11,53 @@ files") says what is known and what is [unverified].
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Annotated, Literal
+
+import msgspec
 
 from fin_designer import paths
 from fin_designer.errors import DataFileError, InputError, NotFoundError
 from fin_designer.fileio import read_toml
-from fin_designer.schema import Section, as_dict, count, load, quantity
+from fin_designer.schema import Model, count, load, quantity
 
 MATERIAL_SCHEMA = "fin-designer/material@1"
 PRINTER_SCHEMA = "fin-designer/printer@1"
 ROLES = ("core", "skin")
-_COLOR = re.compile(r"^#[0-9A-Fa-f]{6}$")
+
+_Name = Annotated[str, msgspec.Meta(min_length=1, extra={"want": "a name, not empty"})]
+_MaterialName = Annotated[str, msgspec.Meta(pattern=r"\S", extra={"want": "the name of a material file in materials/"})]
+_Color = Annotated[str, msgspec.Meta(pattern=r"^#[0-9A-Fa-f]{6}$", extra={"want": 'a colour like "#RRGGBB"'})]
+_Length = quantity("m", ge=1e-3, le=5.0)
+_Pair = tuple[quantity("", ge=1e-6, le=1e12), quantity("", ge=1e-6, le=1e12)]
+_Accuracy = quantity("m", ge=1e-7, le=0.01)
+_Shore = quantity("Shore A", ge=0.0, le=100.0)
+_Ratio = quantity("", ge=1e-6, lt=1.0)
 
 
-def _through_schema(obj, model, owner: str) -> None:
-    """Check and normalise every field of a Material/Printer through its file's schema
-    (:class:`MaterialFile`, :class:`PrinterFile`): the one behaviour of a file and of a programmatic
-    construction (types strict, numbers within their plausible ranges, lists as tuples)."""
-    import msgspec
+class _Sourced(Model, kw_only=True):
+    """A material or printer: the runtime model is the file format (``materials/<name>.toml``),
+    and every number set carries a source text (style rule 7)."""
 
-    from fin_designer.schema import describe
+    def _owner(self) -> str:
+        return f"{self.__owner__} {self.name!r}"
 
-    data = {f.name: getattr(obj, f.name) for f in fields(obj)}
-    data = {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items() if v is not None}
-    try:
-        checked = msgspec.convert({"schema": "", **data}, model, strict=True)
-    except msgspec.ValidationError as exc:
-        raise InputError(f"{owner} {describe(str(exc), model, data)}") from None
-    for f in fields(obj):
-        if f.name != "sources":
-            object.__setattr__(obj, f.name, getattr(checked, f.name))
-
-
-def _check_sources(owner: str, obj, sources: dict) -> dict[str, str]:
-    """Every numeric field that is set must have a non-empty source text (style rule 7)."""
-    clean = {str(k): str(v) for k, v in dict(sources).items()}
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-        numeric = numeric or (isinstance(value, tuple) and value and isinstance(value[0], float))
-        if numeric and not clean.get(f.name, "").strip():
-            raise InputError(f"{owner} {f.name} has no source; add `{f.name} = \"...\"` to its [sources] table")
-    return clean
+    def check(self):
+        for name in self.__struct_fields__:
+            value = getattr(self, name)
+            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+            numeric = numeric or (isinstance(value, tuple) and value and isinstance(value[0], float))
+            if numeric and not str(self.sources.get(name, "")).strip():
+                raise InputError(f"{self._owner()} {name} has no source; add `{name} = \"...\"` to its [sources] table")
+        for name in self.__struct_fields__:
+            value = getattr(self, name)
+            if name.endswith(("_range_Pa", "_range", "_hardness", "_range_m")) and value is not None \
+                    and value[0] > value[1]:
+                raise InputError(f"{self._owner()} {name} is [{value[0]:g}, {value[1]:g}]; write [low, high]")
 
 
-@dataclass(frozen=True)
-class Material:
-    """One print material, SI.
+class Material(_Sourced, kw_only=True):
+    """One print material, SI (a file ``materials/VeroWhitePlus.toml``).
 
     name : the file stem, e.g. "VeroWhitePlus".
     display_color : "#RRGGBB" used for 3MF base materials and plots.
@@ -79,43 +77,29 @@ class Material:
     sources : field name -> where the number comes from.
     """
 
-    name: str
-    display_color: str
-    density_kg_m3: float
-    role: str
-    youngs_modulus_Pa: float | None = None
-    youngs_modulus_range_Pa: tuple[float, float] | None = None
-    shore_a_hardness: tuple[float, float] | None = None
-    loss_factor: float | None = None
-    loss_factor_range: tuple[float, float] | None = None
-    laminate_damping_ratio_range: tuple[float, float] | None = None
+    __owner__ = "material"
+
+    name: _Name
+    display_color: _Color
+    density_kg_m3: quantity("kg/m^3", ge=10.0, le=30000.0)
+    role: Literal["core", "skin"]
+    youngs_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
+    youngs_modulus_range_Pa: _Pair | None = None
+    shore_a_hardness: tuple[_Shore, _Shore] | None = None
+    loss_factor: quantity("", ge=1e-6, le=10.0) | None = None
+    loss_factor_range: _Pair | None = None
+    laminate_damping_ratio_range: tuple[_Ratio, _Ratio] | None = None
     trade_name: str = ""
     description: str = ""
-    sources: dict[str, str] = field(default_factory=dict, hash=False)
+    sources: dict[str, str] = {}
 
-    def __post_init__(self):
-        owner = f"material {self.name!r}"
-        if not self.name:
-            raise InputError("material name must not be empty")
-        if not isinstance(self.display_color, str) or not _COLOR.match(self.display_color):
-            raise InputError(f"{owner} display_color must look like \"#RRGGBB\", got {self.display_color!r}")
-        if self.role not in ROLES:
-            raise InputError(f"{owner} role must be one of {', '.join(ROLES)}, got {self.role!r}")
-        _through_schema(self, MaterialFile, owner)
-        object.__setattr__(self, "display_color", self.display_color.upper())
-        for name in ("youngs_modulus_range_Pa", "shore_a_hardness", "loss_factor_range", "laminate_damping_ratio_range"):
-            value = getattr(self, name)
-            if value is not None and value[0] > value[1]:
-                raise InputError(f"{owner} {name} must be [low, high], got {list(value)}")
-        zr = self.laminate_damping_ratio_range
-        if zr is not None and not zr[1] < 1:
-            raise InputError(f"{owner} laminate_damping_ratio_range must lie in (0, 1), got {list(zr)}")
-        object.__setattr__(self, "sources", _check_sources(owner, self, self.sources))
+    def check(self):
+        super().check()
+        msgspec.structs.force_setattr(self, "display_color", self.display_color.upper())
 
 
-@dataclass(frozen=True)
-class Printer:
-    """A multi-material printer, SI.
+class Printer(_Sourced, kw_only=True):
+    """A multi-material printer, SI (a file ``materials/connex350.toml``).
 
     layer_pitch_m : layer thickness in Digital Material (multi-material) mode, m (30e-6).
     fine_layer_pitch_m : layer thickness in single-material high-quality mode, m (16e-6).
@@ -141,41 +125,36 @@ class Printer:
         gives the mechanics behind it.
     print_mode : the printer's multi-material mode that ``layer_pitch_m`` belongs to.
     dimension_step_m : in-plane grid every printed dimension is rounded to before meshing, m (a
-        choice finer than the printer resolves, so rounding removes float noise, not shape).
+        choice finer than the printer resolves, so rounding removes float noise, not shape; a
+        grid coarser than 0.1 mm changes the printed shape: 0.02 m made a 150 x 50 mm fin 140 x 40 mm).
     sources : field name -> where the number comes from.
     """
 
-    name: str
-    layer_pitch_m: float
-    fine_layer_pitch_m: float
-    tray_size_m: tuple[float, float, float]
-    min_feature_m: float
-    accuracy_m: float
-    min_skin_layers: int
-    skin_material: str
-    core_material: str
-    dimension_step_m: float
-    accuracy_range_m: tuple[float, float] | None = None
-    plane_accuracy_m: float | None = None
-    layer_accuracy_m: float | None = None
+    __owner__ = "printer"
+
+    name: _Name
+    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
+    fine_layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
+    tray_size_m: tuple[_Length, _Length, _Length]
+    min_feature_m: quantity("m", ge=1e-6, le=0.01)
+    accuracy_m: _Accuracy
+    min_skin_layers: count(ge=1, le=100, example=3)
+    skin_material: _MaterialName
+    core_material: _MaterialName
+    dimension_step_m: quantity("m", ge=1e-7, le=1e-4)
+    accuracy_range_m: tuple[_Accuracy, _Accuracy] | None = None
+    plane_accuracy_m: quantity("m", ge=0.0, le=0.01) | None = None  # tolerances (robustness)
+    layer_accuracy_m: quantity("m", ge=0.0, le=1e-4) | None = None
     print_mode: str = ""
     description: str = ""
     odd_cores: bool = False
-    sources: dict[str, str] = field(default_factory=dict, hash=False)
+    sources: dict[str, str] = {}
 
-    def __post_init__(self):
-        owner = f"printer {self.name!r}"
-        if not self.name:
-            raise InputError("printer name must not be empty")
-        _through_schema(self, PrinterFile, owner)
-        for name in ("skin_material", "core_material"):
-            value = getattr(self, name)
-            if not isinstance(value, str) or not value.strip():
-                raise InputError(f"{owner} {name} must name a material file in materials/, got {value!r}")
+    def check(self):
+        super().check()
         if self.skin_material == self.core_material:
-            raise InputError(f"{owner} skin_material and core_material are both {self.skin_material!r}; "
+            raise InputError(f"{self._owner()} skin_material and core_material are both {self.skin_material!r}; "
                              f"the laminate needs a flexible skin and a rigid core")
-        object.__setattr__(self, "sources", _check_sources(owner, self, self.sources))
 
     @property
     def materials(self) -> tuple[str, str]:
@@ -201,71 +180,13 @@ def _resolve(name_or_path: str | Path, what: str) -> Path:
     return path
 
 
-_Length = quantity("m", ge=1e-3, le=5.0)
-_Pair = tuple[quantity("", ge=1e-6, le=1e12), quantity("", ge=1e-6, le=1e12)]
-
-
-class PrinterFile(Section, kw_only=True):
-    """A printer file's format (``materials/connex350.toml``; :mod:`fin_designer.schema`)."""
-
-    schema: str
-    name: str | None = None
-    description: str = ""
-    print_mode: str = ""
-    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
-    fine_layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
-    tray_size_m: tuple[_Length, _Length, _Length]
-    min_feature_m: quantity("m", ge=1e-6, le=0.01)
-    accuracy_m: quantity("m", ge=1e-7, le=0.01)
-    accuracy_range_m: tuple[quantity("m", ge=1e-7, le=0.01), quantity("m", ge=1e-7, le=0.01)] | None = None
-    min_skin_layers: count(ge=1, le=100, example=3)
-    skin_material: str
-    core_material: str
-    # a grid coarser than 0.1 mm changes the printed shape (0.02 m made a 150 x 50 mm fin 140 x 40 mm)
-    dimension_step_m: quantity("m", ge=1e-7, le=1e-4)
-    odd_cores: bool = False  # cores of an odd layer count (skins one layer apart; docs/fabrication.md)
-    plane_accuracy_m: quantity("m", ge=0.0, le=0.01) | None = None  # tolerances (robustness)
-    layer_accuracy_m: quantity("m", ge=0.0, le=1e-4) | None = None
-    sources: dict[str, str] = {}
-
-
-class MaterialFile(Section, kw_only=True):
-    """A material file's format (``materials/VeroWhitePlus.toml``)."""
-
-    schema: str
-    name: str | None = None
-    trade_name: str = ""
-    description: str = ""
-    role: str
-    display_color: str
-    density_kg_m3: quantity("kg/m^3", ge=10.0, le=30000.0)
-    youngs_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
-    youngs_modulus_range_Pa: _Pair | None = None
-    shore_a_hardness: tuple[quantity("Shore A", ge=0.0, le=100.0), quantity("Shore A", ge=0.0, le=100.0)] | None = None
-    loss_factor: quantity("", ge=1e-6, le=10.0) | None = None
-    loss_factor_range: _Pair | None = None
-    laminate_damping_ratio_range: _Pair | None = None  # (0, 1): checked with the Material, as before
-    sources: dict[str, str] = {}
-
-
-_FILES = {"material": MaterialFile, "printer": PrinterFile}
-
-
 def _load(path: Path, schema: str, cls, what: str):
     data = read_toml(path, what)
     if data.get("schema") != schema:
-        raise DataFileError(path, f"schema must be \"{schema}\", got {data.get('schema')!r}; "
-                                  f"is this a {what} file?")
-    parsed = as_dict(load(path, data, _FILES[what], "copy the layout of a shipped file",
-                          missing=f"incomplete {what} ({{text}})"))
-    kw = {k: v for k, v in parsed.items() if k != "schema" and v is not None}
-    kw["name"] = kw.get("name") or path.stem
-    try:
-        return cls(**kw)
-    except TypeError as exc:
-        raise DataFileError(path, f"incomplete {what} ({exc}); copy the layout of a shipped file") from None
-    except InputError as exc:
-        raise DataFileError(path, str(exc)) from None
+        raise DataFileError(path, f"schema is {data.get('schema')!r}, not \"{schema}\"; is this a {what} file?")
+    data = {k: v for k, v in data.items() if k != "schema"}
+    data["name"] = data.get("name") or path.stem
+    return load(path, data, cls, "copy the layout of a shipped file", missing=f"incomplete {what} ({{text}})")
 
 
 def load_material(name: str | Path) -> Material:

@@ -17,7 +17,8 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.errors import DataFileError, InputError
 from fin_designer.fileio import read_toml
-from fin_designer.schema import Model, Section, at, count, extras, flag, load, quantity
+from fin_designer.schema import (Model, at, count, extras, file_keys, flag, from_nested, load, nested_format, quantity,
+                                 spelt_as_in_file, to_nested)
 
 #: The most fin segments a profile may ask for: a swim's cost grows with it (1,000 segments ran
 #: one simulate for 10 minutes); the paper's fin has 5.
@@ -99,7 +100,7 @@ class RobotProfile(Model, frozen=True, kw_only=True):
 
 _EXTRAS = extras(RobotProfile)
 #: "table.key" of the file -> field name (the file layout, read from the declaration).
-FILE_KEYS = {e["file"]: name for name, e in _EXTRAS.items() if "file" in e}
+FILE_KEYS = file_keys(RobotProfile)
 #: The fields the simulator packs, in the order of its vector.
 KERNEL_FIELDS = tuple(sorted((n for n, e in _EXTRAS.items() if "kernel" in e), key=lambda n: _EXTRAS[n]["kernel"]))
 #: Fields that only describe tolerances (what robustness samples), never the nominal swim: a study
@@ -172,26 +173,12 @@ class RobotRows:
         return np.array([getattr(r, name) for r in self.robots])[self.index]
 
 
-def _file_model() -> type[Section]:
-    """The profile file's format, built from :class:`RobotProfile`'s ``file=`` declarations: one
-    table per section (servo and fit may be left out), each key typed and ranged as its field."""
-    hints = typing.get_type_hints(RobotProfile, include_extras=True)
-    tables: dict[str, list] = {}
-    for key, name in FILE_KEYS.items():
-        table, key = key.split(".")
-        optional = _EXTRAS[name].get("optional")
-        tables.setdefault(table, []).append((key, hints[name] | None, None) if optional else (key, hints[name]))
-    sections = [(t, msgspec.defstruct(f"_{t.title()}", keys, bases=(Section,), kw_only=True, frozen=True,
-                                      forbid_unknown_fields=True)) for t, keys in tables.items()]
-    return msgspec.defstruct("RobotFile", [
-        ("schema", Literal["fin-designer/robot@1"], "fin-designer/robot@1"), ("name", str | None, None),
-        ("description", str, ""), ("provenance", dict[str, Any] | None, None),  # written by `validate --fit`
-        *((t, cls | None, None) if t in ("servo", "fit") else (t, cls) for t, cls in sections)],
-        bases=(Section,), kw_only=True, frozen=True, forbid_unknown_fields=True)
-
-
-#: The robot profile's file format (``profiles/robot-14cm.toml``; :mod:`fin_designer.schema`).
-RobotFile = _file_model()
+#: The robot profile's file format (``profiles/robot-14cm.toml``; :mod:`fin_designer.schema`): one
+#: table per ``file=`` prefix of :class:`RobotProfile`; servo (older profiles) and fit may be left out.
+RobotFile = nested_format(RobotProfile, "RobotFile", [
+    ("schema", Literal["fin-designer/robot@1"], "fin-designer/robot@1"), ("name", str | None, None),
+    ("description", str, ""), ("provenance", dict[str, Any] | None, None)],  # written by `validate --fit`
+    optional_tables=("servo", "fit"))
 
 
 def _check_nominal_water(self: RobotProfile) -> None:
@@ -212,32 +199,16 @@ def load_robot(path: str | Path | None = None) -> RobotProfile:
     path = Path(path) if path is not None else paths.default_robot_path()
     data = read_toml(path, "robot profile")
     parsed = load(path, data, RobotFile, "copy it from profiles/robot-14cm.toml")
-    kw = {}
-    for where, field_name in FILE_KEYS.items():
-        table, key = where.split(".")
-        value = getattr(getattr(parsed, table), key) if getattr(parsed, table) is not None else None
-        if value is not None:  # a key added later, or the servo section left out: its default
-            kw[field_name] = value
-    kw["name"] = parsed.name if parsed.name is not None else path.stem
     try:
-        robot = RobotProfile(**kw)
+        name = parsed.name if parsed.name is not None else path.stem
+        robot = RobotProfile(**from_nested(parsed, RobotProfile), name=name)
         _check_nominal_water(robot)
         return robot
     except InputError as exc:
-        message = str(exc)
-        for where, field_name in FILE_KEYS.items():  # name the key as the file spells it
-            table, key = where.split(".")
-            message = message.replace(f"robot {field_name} ", f"[{table}] {key} ")
-        raise DataFileError(path, message) from None
+        raise DataFileError(path, spelt_as_in_file(str(exc), "robot", RobotProfile)) from None
 
 
 def robot_to_toml_dict(robot: RobotProfile) -> dict:
     """The profile in the file layout of :func:`load_robot` (for writing a copy)."""
-    out: dict = {"schema": "fin-designer/robot@1", "name": robot.name}
-    for where, field_name in FILE_KEYS.items():
-        table, key = where.split(".")
-        if table != "fit" or robot.fit_coefficients:
-            value = getattr(robot, field_name)
-            out.setdefault(table, {})[key] = [list(v) if isinstance(v, tuple) else v for v in value] \
-                if isinstance(value, tuple) else value
-    return out
+    return {"schema": "fin-designer/robot@1", "name": robot.name,
+            **to_nested(robot, skip=lambda table, r: table == "fit" and not r.fit_coefficients)}

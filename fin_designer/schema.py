@@ -25,7 +25,7 @@ from typing import Annotated, Any, TypeVar
 
 import msgspec
 
-from fin_designer.errors import DataFileError, InputError
+from fin_designer.errors import DataFileError, FinDesignerError, InputError
 
 T = TypeVar("T")
 
@@ -78,6 +78,60 @@ def extras(model) -> dict[str, dict]:
     return out
 
 
+def file_keys(model) -> dict[str, str]:
+    """``"table.key"`` of a nested file -> the flat field of ``model`` declared with that ``file=``."""
+    return {e["file"]: name for name, e in extras(model).items() if "file" in e}
+
+
+def nested_format(model, name: str, head: list, optional_tables=()) -> type[Section]:
+    """The nested file format of the flat runtime ``model``, built from its fields' ``file=``
+    declarations: a table per ``table.`` prefix (those of ``optional_tables`` may be left out),
+    each key typed and ranged as its field, ``optional=True`` keys may be left out (then
+    :func:`from_nested` leaves the field its default). ``head``: the file's own top-level keys,
+    as :func:`msgspec.defstruct` fields (``schema``, ``name`` ...)."""
+    hints, marks = typing.get_type_hints(model, include_extras=True), extras(model)
+    tables: dict[str, list] = {}
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        tp = hints[field]
+        tables.setdefault(table, []).append((key, tp | None, None) if marks[field].get("optional") else (key, tp))
+    config = dict(bases=(Section,), kw_only=True, frozen=True, forbid_unknown_fields=True)
+    sections = [(t, msgspec.defstruct(f"_{t.title()}", keys, **config)) for t, keys in tables.items()]
+    return msgspec.defstruct(name, [*head, *((t, cls | None, None) if t in optional_tables else (t, cls)
+                                             for t, cls in sections)], **config)
+
+
+def from_nested(parsed, model) -> dict:
+    """The flat fields of ``model`` a parsed :func:`nested_format` file sets (a key or table left
+    out is not among them)."""
+    out = {}
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        value = getattr(getattr(parsed, table), key) if getattr(parsed, table) is not None else None
+        if value is not None:
+            out[field] = value
+    return out
+
+
+def to_nested(obj, skip=lambda table, obj: False) -> dict:
+    """The flat model ``obj`` in its nested file layout (tuples as lists); tables for which
+    ``skip(table, obj)`` is true are left out."""
+    out: dict = {}
+    for where, field in file_keys(type(obj)).items():
+        table, key = where.split(".")
+        if not skip(table, obj):
+            out.setdefault(table, {})[key] = msgspec.to_builtins(getattr(obj, field))
+    return out
+
+
+def spelt_as_in_file(message: str, owner: str, model) -> str:
+    """``message`` with each ``"{owner} {field} "`` named as the nested file spells it (``[body] mass_kg``)."""
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        message = message.replace(f"{owner} {field} ", f"[{table}] {key} ")
+    return message
+
+
 def _optional(tp):
     """``X | None`` -> ``X`` (anything else unchanged)."""
     args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -107,19 +161,23 @@ class Model(Section):
     __error__: typing.ClassVar[type[Exception]] = InputError
 
     def __post_init__(self):
-        if not _CHECKING.get():
-            token = _CHECKING.set(True)
-            try:
-                data = msgspec.structs.asdict(self)
-                checked = msgspec.convert(msgspec.to_builtins(data, enc_hook=_plain), type(self), strict=True)
-            except msgspec.ValidationError as exc:
-                owner = self.__owner__ or type(self).__name__
-                raise self.__error__(f"{owner} {describe(str(exc), type(self), data)}") from None
-            finally:
-                _CHECKING.reset(token)
-            for name in self.__struct_fields__:
-                msgspec.structs.force_setattr(self, name, getattr(checked, name))
-        self.check()
+        if _CHECKING.get():  # being converted: the outermost model checks the whole tree after
+            return
+        token = _CHECKING.set(True)
+        try:
+            data = msgspec.structs.asdict(self)
+            checked = msgspec.convert(msgspec.to_builtins(data, enc_hook=_plain), type(self), strict=True)
+        except msgspec.ValidationError as exc:
+            raise self.__error__(f"{self._owner()} {describe(str(exc), type(self), data)}") from None
+        finally:
+            _CHECKING.reset(token)
+        for name in self.__struct_fields__:
+            msgspec.structs.force_setattr(self, name, getattr(checked, name))
+        _check_tree(self)
+
+    def _owner(self) -> str:
+        """How a message names this model (``robot``, ``printer 'j750'``)."""
+        return self.__owner__ or type(self).__name__
 
     def check(self) -> None:
         """Cross-field checks (a subclass's); the fields are already checked one by one."""
@@ -129,6 +187,7 @@ _AT = re.compile(r" - at `\$(?P<path>[^`]*)`$")
 _UNKNOWN = re.compile(r"^Object contains unknown field `(?P<name>[^`]+)`")
 _MISSING = re.compile(r"^Object missing required field `(?P<name>[^`]+)`")
 _EXPECTED = re.compile(r"^Expected `(?P<type>[^`]+)`(?P<rest>.*)$")
+_ENUM = re.compile(r"^Invalid enum value (?P<value>.*)$")
 _TYPES = {"float": "a number", "int": "a whole number", "bool": "true or false", "str": "text",
           "object": "a table", "array": "a list", "null": "null"}
 
@@ -250,6 +309,12 @@ def describe(message: str, model, data) -> str:
     m = _MISSING.match(head)
     if m:
         return f"missing {_spell([*parts, m.group('name')])}"
+    m = _ENUM.match(head)
+    if m:
+        owner = _model_at(model, parts[:-1])
+        tp = _unwrap(typing.get_type_hints(owner).get(parts[-1])) if owner is not None and parts else None
+        choices = ", ".join(map(str, typing.get_args(tp))) if typing.get_origin(tp) is typing.Literal else ""
+        return f"{_spell(parts)} must be one of {choices or 'the declared values'}, got {m.group('value')}"
     m = _EXPECTED.match(head)
     if m:
         kind = m.group("type")
@@ -259,6 +324,8 @@ def describe(message: str, model, data) -> str:
         value = _value_at(data, parts)
         meta = _meta_of(model, parts)
         rest = m.group("rest").strip()
+        if meta is not None and (meta.extra or {}).get("want") and not rest.startswith(","):
+            return f"{_spell(parts)} must be {meta.extra['want']}, got {value!r}"
         if rest.startswith(","):  # a wrong type ("got `bool`"): the type, a whole number's least value
             extra = (meta.extra or {}) if meta is not None else {}
             least = f" >= {meta.ge:g}" if kind == "int" and meta is not None and meta.ge is not None else ""
@@ -282,17 +349,37 @@ def describe(message: str, model, data) -> str:
     return f"{_spell(parts)}: {head}"
 
 
+def _check_tree(obj) -> None:
+    """:meth:`Model.check` of ``obj`` and of every model inside it (fields, tuples of them)."""
+    if isinstance(obj, Model):
+        obj.check()
+        for name in obj.__struct_fields__:
+            _check_tree(getattr(obj, name))
+    elif isinstance(obj, (tuple, list)):
+        for item in obj:
+            _check_tree(item)
+
+
 def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}") -> T:
-    """``data`` (a parsed file) as ``model``; any mismatch is one :class:`DataFileError` on ``path``
-    (``fix``: what to do about a missing key, after a semicolon; ``missing``: how to frame that
-    message, e.g. ``"incomplete printer ({text})"``; ``{name}`` is the key alone)."""
+    """``data`` (a parsed file) as ``model``; any mismatch, or a :class:`Model`'s cross-field check
+    failing, is one :class:`DataFileError` on ``path`` (``fix``: what to do about a missing key,
+    after a semicolon; ``missing``: how to frame that message, e.g. ``"incomplete printer
+    ({text})"``; ``{name}`` is the key alone)."""
+    token = _CHECKING.set(True)
     try:
-        return msgspec.convert(data, model, strict=True)
+        out = msgspec.convert(data, model, strict=True)
     except msgspec.ValidationError as exc:
         text = describe(str(exc), model, data)
         if text.startswith("missing "):
             text = missing.format(text=text, name=text[len("missing "):]) + (f"; {fix}" if fix else "")
         raise DataFileError(path, text) from None
+    finally:
+        _CHECKING.reset(token)
+    try:
+        _check_tree(out)
+    except FinDesignerError as exc:
+        raise DataFileError(path, str(exc)) from None
+    return out
 
 
 def as_dict(obj) -> dict:

@@ -258,7 +258,7 @@ def test_odd_core_layup_has_whole_layer_skins_one_layer_apart():
 
 
 def test_layup_from_calibration_follows_the_printers_odd_core_setting():
-    from dataclasses import replace
+    from msgspec.structs import replace
 
     from fin_designer.materials import load_printer
 

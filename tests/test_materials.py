@@ -65,7 +65,7 @@ def test_bad_values_are_refused(in_tmp_root):
         Printer(**{**good, "tray_size_m": (0.3, 0.3)})
     with pytest.raises(ValueError, match="flexible skin and a rigid core"):
         Printer(**{**good, "core_material": "S"})
-    with pytest.raises(ValueError, match="core_material must name a material"):
+    with pytest.raises(ValueError, match="core_material must be the name of a material file"):
         Printer(**{**good, "core_material": ""})
     for bad in (0, 2.5, True, "3"):
         with pytest.raises(ValueError, match="min_skin_layers must be (a whole number|at least 1)"):

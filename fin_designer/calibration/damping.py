@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from fin_designer.errors import CalibrationError, OutOfRangeError
+from fin_designer.errors import CalibrationError, OutOfRangeError, positive
 from fin_designer.fileio import sha256_file
 
 KINDS = ("strain-energy", "linear")
@@ -105,13 +105,7 @@ class DampingCalibration:
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown damping model {self.kind!r}; use one of {', '.join(KINDS)}")
         for name in ("total_thickness_m", "t_inner_min_m", "t_inner_max_m"):
-            try:
-                value = float(getattr(self, name))
-            except (TypeError, ValueError):
-                raise CalibrationError(f"damping {name} must be a number, got {getattr(self, name)!r}") from None
-            if not math.isfinite(value) or value <= 0:
-                raise CalibrationError(f"damping {name} must be positive and finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, positive(getattr(self, name), f"damping {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError("damping calibration needs t_inner_min < t_inner_max <= total thickness; "
                                    "re-run `fin-designer calibrate --ringdown`")

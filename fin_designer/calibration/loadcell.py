@@ -103,36 +103,50 @@ def check_specimen(path, rec: dict, row: int, col: dict[str, str], specimen_t: d
                                   f"use one t_inner per specimen (or rename the specimen)", row=row, column=col["t_inner"])
 
 
-def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
-    """Read and validate a load-cell CSV; replicates in order of first appearance."""
-    path = Path(path)
-    names, columns, col, body = open_table(path, "load-cell CSV", CANONICAL, _parse_header,
-                                           "add one row per load/displacement point")
+def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
+                meaning: str, disorder) -> dict[tuple[str, str], dict]:
+    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
+    ring-down files share: every row's specimen checks, one length/width/thickness per group
+    (``group``, ``meaning`` word that error), and each quantity of ``increasing`` strictly
+    increasing within a group (``disorder(key, rec)``: what to say when one is not). -> (specimen,
+    replicate) -> {"dims", "rows", "t_inner", and a list per quantity of ``series``}."""
+    names, columns, col, body = open_table(path, what, canonical, parse, no_rows_hint)
     groups: dict[tuple[str, str], dict] = {}
     specimen_t: dict[str, tuple[float, int]] = {}
     for row, line in body:
         rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
         check_specimen(path, rec, row, col, specimen_t)
         g = groups.setdefault((rec["specimen"], rec["replicate"]),
-                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "w": [], "P": [], "rows": []})
+                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "rows": [],
+                               **{k: [] for k in series}})
         if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, "replicate",
-                            "one replicate is one specimen measurement")
-        for key, store in (("displacement", g["w"]), ("load", g["P"])):
-            if store and rec[key] <= store[-1]:
-                raise DataFileError(path, f"{key} does not increase within replicate {rec['replicate']!r} of specimen "
-                                          f"{rec['specimen']!r}; list each loading ramp in increasing order",
-                                    row=row, column=col[key])
-        g["w"].append(rec["displacement"])
-        g["P"].append(rec["load"])
+            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, group, meaning)
+        for key in increasing:
+            if g[key] and rec[key] <= g[key][-1]:
+                raise DataFileError(path, disorder(key, rec), row=row, column=col[key])
+        for key in series:
+            g[key].append(rec[key])
         g["rows"].append(row)
+    for (specimen, _), g in groups.items():
+        g["t_inner"] = specimen_t[specimen][0]
+    return groups
+
+
+def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
+    """Read and validate a load-cell CSV; replicates in order of first appearance."""
+    path = Path(path)
+    groups = read_groups(path, "load-cell CSV", CANONICAL, _parse_header, "add one row per load/displacement point",
+                         series=("displacement", "load"), increasing=("displacement", "load"), group="replicate",
+                         meaning="one replicate is one specimen measurement",
+                         disorder=lambda key, rec: f"{key} does not increase within replicate {rec['replicate']!r} of "
+                                                   f"specimen {rec['specimen']!r}; list each loading ramp in increasing order")
     out = []
     for (specimen, replicate), g in groups.items():
         if len(g["rows"]) < 2:
             raise DataFileError(path, f"replicate {replicate!r} of specimen {specimen!r} has {len(g['rows'])} point; "
                                       f"a stiffness fit needs >= 2 (use about 5)", row=g["rows"][0])
-        out.append(Replicate(specimen=specimen, replicate=replicate, t_inner_m=specimen_t[specimen][0],
+        out.append(Replicate(specimen=specimen, replicate=replicate, t_inner_m=g["t_inner"],
                              length_m=g["dims"]["length"], width_m=g["dims"]["width"],
-                             thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["w"]),
-                             load_N=np.array(g["P"]), rows=tuple(g["rows"])))
+                             thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["displacement"]),
+                             load_N=np.array(g["load"]), rows=tuple(g["rows"])))
     return tuple(out)

@@ -39,7 +39,7 @@ from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve
 from fin_designer.calibration.damping import (DampingCalibration, damping_from_toml_dict, damping_to_toml_dict,
                                               first_outside)
 from fin_designer.calibration.prediction_error import PredictionError
-from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, warn_stale
+from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, warn_stale
 from fin_designer.fileio import read_toml, sha256_file, write_toml
 from fin_designer.schema import Section, count, load, quantity
 
@@ -155,14 +155,7 @@ class Calibration:
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown calibration kind {self.kind!r}; use one of {', '.join(KINDS)}")
         for name in ("total_thickness_m", "layer_pitch_m", "t_inner_min_m", "t_inner_max_m"):
-            value = getattr(self, name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise CalibrationError(f"calibration {name} must be a number, got {value!r}") from None
-            if not math.isfinite(value) or value <= 0:
-                raise CalibrationError(f"calibration {name} must be positive and finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, positive(getattr(self, name), f"calibration {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError(
                 f"calibration needs t_inner_min < t_inner_max <= total thickness, got "

@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from fin_designer.calibration.loadcell import check_same_dims, check_specimen, open_table
-from fin_designer.csvunits import LENGTH_UNITS, convert_row, parse_header, split_row
+from fin_designer.calibration.loadcell import read_groups
+from fin_designer.csvunits import LENGTH_UNITS, parse_header
 from fin_designer.errors import CalibrationError, DataFileError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
@@ -99,33 +99,22 @@ def read_ringdown(path: str | Path) -> tuple[Record, ...]:
     >= 20 samples per record. Whether a record oscillates enough is checked by :func:`fit_record`.
     """
     path = Path(path)
-    names, columns, col, body = open_table(path, "ring-down CSV", CANONICAL, _parse_header,
-                                           "add one row per displacement sample")
-    groups: dict[tuple[str, str], dict] = {}
-    specimen_t: dict[str, tuple[float, int]] = {}
-    for row, line in body:
-        rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
-        check_specimen(path, rec, row, col, specimen_t)
-        g = groups.setdefault((rec["specimen"], rec["replicate"]),
-                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "t": [], "x": [], "rows": []})
-        if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, "record", "one record is one specimen")
-        if g["t"] and rec["t"] <= g["t"][-1]:
-            raise DataFileError(path, f"time does not increase within record {rec['replicate']!r} of specimen "
-                                      f"{rec['specimen']!r}; list each record's samples in time order, without repeats",
-                                row=row, column=col["t"])
-        g["t"].append(rec["t"])
-        g["x"].append(rec["tip_displacement"])
-        g["rows"].append(row)
+    groups = read_groups(path, "ring-down CSV", CANONICAL, _parse_header, "add one row per displacement sample",
+                         series=("t", "tip_displacement"), increasing=("t",), group="record",
+                         meaning="one record is one specimen",
+                         disorder=lambda key, rec: f"time does not increase within record {rec['replicate']!r} of "
+                                                   f"specimen {rec['specimen']!r}; list each record's samples in time "
+                                                   "order, without repeats")
     out = []
     for (specimen, replicate), g in groups.items():
         if len(g["rows"]) < 20:
             raise DataFileError(path, f"record {replicate!r} of specimen {specimen!r} has {len(g['rows'])} samples; "
                                       f"a ring-down fit needs >= 20 (sample at >= 10 per cycle for >= 5 cycles)",
                                 row=g["rows"][0])
-        out.append(Record(specimen=specimen, replicate=replicate, t_inner_m=specimen_t[specimen][0],
+        out.append(Record(specimen=specimen, replicate=replicate, t_inner_m=g["t_inner"],
                           length_m=g["dims"]["length"], width_m=g["dims"]["width"], thickness_m=g["dims"]["thickness"],
-                          t_s=np.array(g["t"]), x_m=np.array(g["x"]), rows=tuple(g["rows"]), path=str(path)))
+                          t_s=np.array(g["t"]), x_m=np.array(g["tip_displacement"]), rows=tuple(g["rows"]),
+                          path=str(path)))
     return tuple(out)
 
 

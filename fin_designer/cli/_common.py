@@ -28,6 +28,12 @@ def _fmt(value: float) -> str:
     return f"{value:,}" if isinstance(value, int) else f"{value:g}"
 
 
+def _within(ok: bool, text: str, want: str) -> None:
+    """A flag's value outside its range: argparse's one line, ``'TEXT' must be WANT``."""
+    if not ok:
+        raise argparse.ArgumentTypeError(f"{text!r} must be {want}")
+
+
 def number(kind: str = "any", *, at_most: float, at_least: float | None = None, unit: str = ""):
     """An argparse ``type`` that parses a finite float within its flag's range: ``kind`` is
     'any', 'positive' (> 0) or 'nonnegative' (>= 0); ``at_most`` (and ``at_least``) are the
@@ -43,14 +49,10 @@ def number(kind: str = "any", *, at_most: float, at_least: float | None = None, 
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-        if kind == "positive" and value <= 0:
-            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-        if kind == "nonnegative" and value < 0:
-            raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-        if value > at_most:
-            raise argparse.ArgumentTypeError(f"{text!r} must be at most {_fmt(at_most)}{suffix}")
-        if value < at_least:
-            raise argparse.ArgumentTypeError(f"{text!r} must be at least {_fmt(at_least)}{suffix}")
+        _within(kind != "positive" or value > 0, text, "> 0")
+        _within(kind != "nonnegative" or value >= 0, text, ">= 0")
+        _within(value <= at_most, text, f"at most {_fmt(at_most)}{suffix}")
+        _within(value >= at_least, text, f"at least {_fmt(at_least)}{suffix}")
         return value
 
     parse.bounds = (at_least, at_most)
@@ -70,10 +72,8 @@ def integer(at_least: int, at_most: int):
             value = int(t)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-        if value < at_least:
-            raise argparse.ArgumentTypeError(f"{text!r} must be >= {_fmt(at_least)}")
-        if value > at_most:
-            raise argparse.ArgumentTypeError(f"{text!r} must be at most {_fmt(at_most)}")
+        _within(value >= at_least, text, f">= {_fmt(at_least)}")
+        _within(value <= at_most, text, f"at most {_fmt(at_most)}")
         return value
 
     parse.bounds = (at_least, at_most)

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from fin_designer.errors import InputError
+from fin_designer.errors import InputError, positive, require
 
 # Settings vector layout read by the numba kernels.
 S_DURATION = 0
@@ -52,17 +52,11 @@ class SwimSettings:
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "steps_per_period":
-                if isinstance(value, bool) or int(value) != value or value < 4:
-                    raise InputError(f"steps_per_period must be a whole number >= 4, got {value!r}")
+                require(not isinstance(value, bool) and int(value) == value and value >= 4, f.name,
+                        "a whole number >= 4", value)
                 object.__setattr__(self, f.name, int(value))
                 continue
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"{f.name} must be a number, got {value!r}") from None
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"{f.name} must be a positive finite number, got {value}")
-            object.__setattr__(self, f.name, value)
+            object.__setattr__(self, f.name, positive(value, f.name))
         if self.duration_s > MAX_DURATION_S:
             raise InputError(f"duration_s {self.duration_s:g} s is longer than the {MAX_DURATION_S:g} s a swim may "
                              "last; the robot reaches steady speed within seconds, use 10 s (the paper's)")
