@@ -99,7 +99,7 @@ def test_allowed_cores_are_the_whole_layer_counts_inside_the_range():
     # a bare number of skin layers keeps the symmetric rule unless told otherwise
     assert [c.layers for c in cal.allowed_cores(5)] == list(range(10, 31, 2))
     assert [c.layers for c in cal.allowed_cores(5, odd_cores=True)] == list(range(10, 31))
-    from dataclasses import replace
+    from msgspec.structs import replace
 
     from fin_designer.materials import load_printer
 

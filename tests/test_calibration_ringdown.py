@@ -423,7 +423,7 @@ def test_missing_or_unsourced_damping_range_is_one_clear_error(in_tmp_root):
     with pytest.raises(DataFileError, match="no laminate_damping_ratio_range; add one"):
         uncalibrated_damping_range()
     path.write_text(text.replace("laminate_damping_ratio_range = [0.015, 0.06]", "laminate_damping_ratio_range = [0.1, 1.5]"))
-    with pytest.raises(DataFileError, match=r"must lie in \(0, 1\)"):
+    with pytest.raises(DataFileError, match=r"\[laminate_damping_ratio_range #2\] must be less than 1.0, got 1.5"):
         uncalibrated_damping_range()
 
 

@@ -2,7 +2,7 @@
 
 Each kind is a small frozen class built from the ``params`` table of a calibration file, with
 ``modulus(t_inner_m) -> E_Pa`` and ``thickness(E_Pa) -> t_inner_m`` on floats or arrays (SI).
-Both must be strictly increasing over the calibrated range; :func:`build_curve` checks that.
+Both increase strictly over the calibrated range; :func:`build_curve` checks that.
 
 - "three-layer": E = E_s + (E_c - E_s)(t_i/t)^3 (docs/fabrication.md), params E_skin_Pa, E_core_Pa;
   t is the calibration's total thickness.
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fin_designer.calibration.beam import three_layer_modulus_Pa, three_layer_thickness_m
-from fin_designer.errors import CalibrationError
+from fin_designer.errors import CalibrationError, require
 
 KINDS = ("three-layer", "linear", "monotone")
 
@@ -95,6 +95,21 @@ class MonotoneCurve:
         return _out(out.reshape(E.shape))
 
 
+def checked_params(kind: str, keys: dict, params, what: str) -> dict:
+    """A curve's parameters, exactly ``keys[kind]``, as finite floats (a ``monotone`` curve's as
+    lists of them); one :class:`CalibrationError` otherwise (``what``: "calibration", "damping")."""
+    names = keys[kind]
+    require(set(params) == set(names), f"{kind} {what} params", f"exactly {', '.join(names)}", sorted(params),
+            error=CalibrationError)
+    try:
+        out = {k: [float(v) for v in params[k]] if kind == "monotone" else float(params[k]) for k in names}
+    except (TypeError, ValueError):
+        out = None
+    require(out is not None and all(np.all(np.isfinite(v)) for v in out.values()), f"{kind} {what} params",
+            "finite numbers", dict(params), error=CalibrationError)
+    return out
+
+
 def build_curve(kind: str, params: dict, total_thickness_m: float):
     """The curve object of ``kind`` from ``params``; :class:`CalibrationError` on bad parameters."""
     if kind not in KINDS:
@@ -108,18 +123,11 @@ def build_curve(kind: str, params: dict, total_thickness_m: float):
         if t.ndim != 1 or t.shape != E.shape or t.size < 2:
             raise CalibrationError("monotone calibration needs matching lists t_inner_m and modulus_Pa of >= 2 knots")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(E))):
-            raise CalibrationError("monotone calibration knots must be finite numbers")
+            raise CalibrationError("monotone calibration knots are not all finite numbers; re-run `fin-designer calibrate`")
         if np.any(np.diff(t) <= 0) or np.any(np.diff(E) <= 0):
             raise CalibrationError("monotone calibration knots must strictly increase in t_inner_m and modulus_Pa")
         return MonotoneCurve(t, E)
-    values = {}
-    for key in PARAM_KEYS[kind]:
-        try:
-            values[key] = float(params[key])
-        except (TypeError, ValueError):
-            raise CalibrationError(f"calibration parameter {key} must be a number, got {params[key]!r}") from None
-        if not math.isfinite(values[key]):
-            raise CalibrationError(f"calibration parameter {key} must be finite, got {values[key]}")
+    values = checked_params(kind, PARAM_KEYS, params, "calibration")
     if kind == "three-layer":
         if values["E_skin_Pa"] < 0 or values["E_core_Pa"] <= values["E_skin_Pa"]:
             raise CalibrationError(
@@ -127,6 +135,6 @@ def build_curve(kind: str, params: dict, total_thickness_m: float):
                 f"E_core {values['E_core_Pa']:.4g} Pa; check the specimen data or use --model monotone")
         return ThreeLayerCurve(total_thickness_m, values["E_skin_Pa"], values["E_core_Pa"])
     if values["slope_Pa_per_m"] <= 0:
-        raise CalibrationError("linear calibration slope must be positive (modulus must grow with t_inner); "
+        raise CalibrationError("linear calibration slope is not positive (the modulus grows with t_inner); "
                                "check the specimen data or use --model three-layer")
     return LinearCurve(values["intercept_Pa"], values["slope_Pa_per_m"])

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from fin_designer.calibration.curves import checked_params
 from fin_designer.errors import CalibrationError, OutOfRangeError, positive
 from fin_designer.fileio import sha256_file
 
@@ -109,15 +110,7 @@ class DampingCalibration:
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError("damping calibration needs t_inner_min < t_inner_max <= total thickness; "
                                    "re-run `fin-designer calibrate --ringdown`")
-        if set(self.params) != set(PARAM_KEYS[self.kind]):
-            raise CalibrationError(f"{self.kind} damping params must be exactly {', '.join(PARAM_KEYS[self.kind])}, "
-                                   f"got {', '.join(sorted(self.params)) or 'none'}")
-        try:
-            params = {k: float(self.params[k]) for k in PARAM_KEYS[self.kind]}
-        except (TypeError, ValueError):
-            raise CalibrationError(f"{self.kind} damping params must be numbers, got {self.params!r}") from None
-        if not all(math.isfinite(v) for v in params.values()):
-            raise CalibrationError(f"{self.kind} damping params must be finite, got {params!r}")
+        params = checked_params(self.kind, PARAM_KEYS, self.params, "damping")
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "specimens", tuple(self.specimens))
         z = np.asarray(evaluate(self.kind, params, self.total_thickness_m,

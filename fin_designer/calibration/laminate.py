@@ -44,18 +44,16 @@ from __future__ import annotations
 
 import math
 
-from fin_designer.errors import CalibrationError
+from fin_designer.errors import CalibrationError, require
 
 
 def _check(skin_bottom_m: float, core_m: float, skin_top_m: float, E_skin_Pa: float, E_core_Pa: float):
     for name, value in (("skin_bottom_m", skin_bottom_m), ("core_m", core_m), ("skin_top_m", skin_top_m)):
-        if not math.isfinite(value) or value < 0:
-            raise CalibrationError(f"laminate {name} must be finite and >= 0, got {value!r}")
+        require(math.isfinite(value) and value >= 0, f"laminate {name}", "finite and >= 0", value, error=CalibrationError)
     if skin_bottom_m + core_m + skin_top_m <= 0:
         raise CalibrationError("laminate has no thickness; give at least one layer a positive thickness")
     for name, value in (("E_skin_Pa", E_skin_Pa), ("E_core_Pa", E_core_Pa)):
-        if not math.isfinite(value) or value < 0:
-            raise CalibrationError(f"laminate {name} must be finite and >= 0, got {value!r}")
+        require(math.isfinite(value) and value >= 0, f"laminate {name}", "finite and >= 0", value, error=CalibrationError)
     if E_skin_Pa * (skin_bottom_m + skin_top_m) + E_core_Pa * core_m <= 0:
         raise CalibrationError("laminate has no stiffness; give a layer a positive modulus")
 

@@ -70,7 +70,7 @@ def open_table(path: Path, what: str, canonical, parse, no_rows_hint: str):
     -> (header names, parsed columns, quantity -> column name, [(file row, line), ...])."""
     text = read_text(path, what)
     header_row, names, body = data_lines(
-        path, text, f"no header and no data; the first non-comment line must be: {','.join(canonical)}")
+        path, text, f"no header and no data; the first non-comment line is the header: {','.join(canonical)}")
     columns = parse(path, names, header_row)
     if not body:
         raise DataFileError(path, f"header but no data rows; {no_rows_hint}")

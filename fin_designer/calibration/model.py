@@ -35,11 +35,12 @@ import msgspec
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve
+from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve, checked_params
 from fin_designer.calibration.damping import (DampingCalibration, damping_from_toml_dict, damping_to_toml_dict,
                                               first_outside)
 from fin_designer.calibration.prediction_error import PredictionError
-from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, warn_stale
+from fin_designer.errors import (CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, require,
+                                 warn_stale)
 from fin_designer.fileio import read_toml, sha256_file, write_toml
 from fin_designer.schema import Section, count, load, quantity
 
@@ -92,7 +93,7 @@ class CoreChoice:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, self.skin_layers)
         if min(self.skin_layers_bottom, self.skin_layers_top) != self.skin_layers:
-            raise CalibrationError(f"core choice skin_layers {self.skin_layers} must be the thinner of the two skins "
+            raise CalibrationError(f"core choice skin_layers {self.skin_layers} is not the thinner of the two skins "
                                    f"({self.skin_layers_bottom} bottom, {self.skin_layers_top} top)")
 
     @property
@@ -150,8 +151,8 @@ class Calibration:
     prediction_error: PredictionError | None = None
 
     def __post_init__(self):
-        if self.damping is not None and not isinstance(self.damping, DampingCalibration):
-            raise CalibrationError(f"calibration damping must be a DampingCalibration or None, got {self.damping!r}")
+        require(self.damping is None or isinstance(self.damping, DampingCalibration), "calibration damping",
+                "a DampingCalibration or None", self.damping, error=CalibrationError)
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown calibration kind {self.kind!r}; use one of {', '.join(KINDS)}")
         for name in ("total_thickness_m", "layer_pitch_m", "t_inner_min_m", "t_inner_max_m"):
@@ -160,18 +161,7 @@ class Calibration:
             raise CalibrationError(
                 f"calibration needs t_inner_min < t_inner_max <= total thickness, got "
                 f"{self.t_inner_min_m * 1e3:.4g}, {self.t_inner_max_m * 1e3:.4g}, {self.total_thickness_m * 1e3:.4g} mm")
-        params = dict(self.params)
-        if set(params) != set(PARAM_KEYS[self.kind]):
-            raise CalibrationError(f"{self.kind} calibration params must be exactly {', '.join(PARAM_KEYS[self.kind])}, "
-                                   f"got {', '.join(sorted(params)) or 'none'}")
-        try:
-            if self.kind == "monotone":
-                params = {k: [float(v) for v in params[k]] for k in PARAM_KEYS[self.kind]}
-            else:
-                params = {k: float(params[k]) for k in PARAM_KEYS[self.kind]}
-        except (TypeError, ValueError):
-            raise CalibrationError(f"{self.kind} calibration params must be numbers, got {params!r}") from None
-        object.__setattr__(self, "params", params)
+        object.__setattr__(self, "params", checked_params(self.kind, PARAM_KEYS, dict(self.params), "calibration"))
         object.__setattr__(self, "specimens", tuple(self.specimens))
         lo_layers, hi_layers = self._layer_bounds()
         if lo_layers > hi_layers:
@@ -263,11 +253,10 @@ class Calibration:
             from fin_designer.materials import load_printer
 
             printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
-        if isinstance(printer, bool):
-            raise CalibrationError(f"minimum skin must be a printer or a number of layers, got {printer!r}")
+        require(not isinstance(printer, bool), "minimum skin", "a printer or a number of layers", printer,
+                error=CalibrationError)
         if isinstance(printer, int):
-            if printer < 1:
-                raise CalibrationError(f"minimum skin must be at least 1 layer, got {printer}")
+            require(printer >= 1, "minimum skin", "at least 1 layer", printer, error=CalibrationError)
             return printer * self.layer_pitch_m
         return float(printer.min_skin_m)
 
@@ -416,18 +405,6 @@ class _Damping(Section, kw_only=True):
     specimens: list[dict[str, Any]] = []  # checked by DampingSpecimen
 
 
-class _PredictionError(Section, kw_only=True):
-    """``[prediction_error]``: sd(E)/E and sd(zeta) of a printed part about the curve (at most 1:
-    a 5000 % error is not a calibration). Cross-checks (equal lengths, increasing cores) stay in
-    :class:`~fin_designer.calibration.prediction_error.PredictionError`."""
-
-    source: str = ""
-    modulus_t_inner_m: list[_Thickness]
-    modulus_relative_sd: list[quantity("", ge=0.0, le=1.0)]
-    damping_t_inner_m: list[_Thickness] = []
-    damping_sd: list[quantity("", ge=0.0, le=1.0)] = []
-
-
 class CalibrationFile(Section, kw_only=True):
     """The calibration file's format (``calibration/calibration.toml``; :mod:`fin_designer.schema`).
     A new entry (a tolerance) is one line here and one in :func:`calibration_to_toml_dict`."""
@@ -452,7 +429,7 @@ class CalibrationFile(Section, kw_only=True):
     fit: dict[str, Any] = {}
     specimens: list[_Specimen] = []
     damping: _Damping | None = None
-    prediction_error: _PredictionError | None = None
+    prediction_error: PredictionError | None = None
 
 
 def load_calibration(path: str | Path | None = None) -> Calibration:
@@ -466,7 +443,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
                             f"(or pass --out/--calibration to choose another file)")
     data = read_toml(path, "calibration")
     if data.get("schema") != SCHEMA:
-        raise DataFileError(path, f"schema must be \"{SCHEMA}\", got {data.get('schema')!r}; "
+        raise DataFileError(path, f"schema is {data.get('schema')!r}, not \"{SCHEMA}\"; "
                                   f"re-run `fin-designer calibrate` to rewrite it")
     load(path, data, CalibrationFile, "re-run `fin-designer calibrate`", missing="missing key {name}")
     cal = _calibration_from(path, data)

@@ -24,49 +24,44 @@ calibration file as ``[prediction_error]``; :mod:`fin_designer.robustness` sampl
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from fin_designer.errors import CalibrationError
+from fin_designer.schema import Model, load_as, quantity
 
 SOURCE = ("fin-designer calibrate: root sum of squares of the chosen curve's leave-one-out error and each "
           "specimen's replicate scatter (fin_designer/calibration/prediction_error.py)")
 
 
-def _floats(name: str, values) -> tuple[float, ...]:
-    try:
-        out = tuple(float(v) for v in values)
-    except (TypeError, ValueError):
-        raise CalibrationError(f"prediction_error {name} must be a list of numbers, got {values!r}") from None
-    if not all(math.isfinite(v) and v >= 0 for v in out):
-        raise CalibrationError(f"prediction_error {name} must be finite and >= 0, got {list(out)}")
-    return out
+_Core = quantity("m", ge=0.0, le=0.1)
+_Sd = quantity("", ge=0.0, le=1.0)  # at most 1: a 5000 % error is not a calibration
 
 
-@dataclass(frozen=True)
-class PredictionError:
-    """Standard deviation of a printed part about the calibration's prediction, at the specimens' cores (SI).
+class PredictionError(Model, kw_only=False):
+    """Standard deviation of a printed part about the calibration's prediction, at the specimens' cores (SI);
+    also the ``[prediction_error]`` table of the calibration file.
 
     modulus_t_inner_m, modulus_relative_sd : cores (increasing) and sd(E) / E there.
     damping_t_inner_m, damping_sd : cores and sd(zeta) there (empty without a damping calibration).
     source : how the numbers were made.
     """
 
-    modulus_t_inner_m: tuple[float, ...]
-    modulus_relative_sd: tuple[float, ...]
-    damping_t_inner_m: tuple[float, ...] = ()
-    damping_sd: tuple[float, ...] = ()
+    __owner__ = "[prediction_error]"
+    __error__ = CalibrationError
+
+    modulus_t_inner_m: tuple[_Core, ...]
+    modulus_relative_sd: tuple[_Sd, ...]
+    damping_t_inner_m: tuple[_Core, ...] = ()
+    damping_sd: tuple[_Sd, ...] = ()
     source: str = SOURCE
 
-    def __post_init__(self):
+    def check(self):
         for grid, values in (("modulus_t_inner_m", "modulus_relative_sd"), ("damping_t_inner_m", "damping_sd")):
-            t, v = _floats(grid, getattr(self, grid)), _floats(values, getattr(self, values))
+            t, v = getattr(self, grid), getattr(self, values)
             if len(t) != len(v) or (grid.startswith("modulus") and not t) or np.any(np.diff(t) <= 0):
-                raise CalibrationError(f"prediction_error {grid} and {values} must be lists of equal length "
+                raise CalibrationError(f"prediction_error {grid} and {values} are not lists of equal length "
                                        f"with {grid} increasing; re-run `fin-designer calibrate`")
-            object.__setattr__(self, grid, t)
-            object.__setattr__(self, values, v)
 
     @property
     def has_damping(self) -> bool:
@@ -90,17 +85,7 @@ class PredictionError:
 
     @classmethod
     def from_toml_dict(cls, d: dict) -> PredictionError:
-        if not isinstance(d, dict):
-            raise CalibrationError("[prediction_error] must be a table; re-run `fin-designer calibrate`")
-        unknown = sorted(set(d) - {"source", "modulus_t_inner_m", "modulus_relative_sd", "damping_t_inner_m",
-                                   "damping_sd"})
-        if unknown:
-            raise CalibrationError(f"[prediction_error] has unknown key {unknown[0]!r}; re-run `fin-designer calibrate`")
-        try:
-            return cls(d["modulus_t_inner_m"], d["modulus_relative_sd"], d.get("damping_t_inner_m", ()),
-                       d.get("damping_sd", ()), str(d.get("source", SOURCE)))
-        except KeyError as exc:
-            raise CalibrationError(f"[prediction_error] lacks {exc.args[0]!r}; re-run `fin-designer calibrate`") from None
+        return load_as(d, cls, ("prediction_error",), "re-run `fin-designer calibrate`")
 
 
 def prediction_error_of(specimens, loo_relative_rmse: float, damping=None) -> PredictionError:

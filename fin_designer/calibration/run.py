@@ -3,7 +3,7 @@
 Everything that can fail (reading, fitting, plotting to memory) happens before anything is
 written, and files are written atomically, so bad input never leaves a half-written output.
 
-The specimens must be the robot's laminate: their mean measured thickness may differ from the
+The specimens are the robot's laminate: their mean measured thickness may differ from the
 robot profile's ``fin.thickness_m`` by at most :data:`THICKNESS_TOLERANCE` (calipers read a
 little off the printed thickness), else the calibration is refused; the laminate the calibration
 describes is then the fin's as the printer builds it, its thickness in whole layers
@@ -16,9 +16,9 @@ already holds this calibration, it is kept as it is (:func:`_kept_unchanged`), s
 calibrate on unchanged inputs leaves the file, its hash and the build sheets that cite it
 byte-identical. "Holds this calibration" is judged by value, not by bytes: a fit's last digits
 differ from one machine's BLAS and libm to another's (rmse_Pa 13404659.691118902 against
-...965), so every float must agree within :data:`fin_designer.fileio.VALUE_RTOL` (1e-9 relative;
+...965), so every float agrees within :data:`fin_designer.fileio.VALUE_RTOL` (1e-9 relative;
 round-off-sized values within the absolute floor of their unit) and every string, integer and
-flag exactly (the source's sha256, the model, the allowed core layers), and the file must be
+flag exactly (the source's sha256, the model, the allowed core layers), and the file is
 the one fin-designer writes for its own values (schema, header and layout: not edited by hand).
 """
 
@@ -37,7 +37,7 @@ from fin_designer.calibration.damping import DampingResult, damping_json, exampl
 from fin_designer.calibration.fit import CurveFit, ReplicateFit, choose, fit_curve, fit_replicate, summarize
 from fin_designer.calibration.loadcell import read_loadcell
 from fin_designer.calibration.model import Calibration, save_calibration
-from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError
+from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
 from fin_designer.fileio import atomic_write_bytes, sha256_file
 from fin_designer.ownership import CALIBRATION, CALIBRATION_FIGURE, Outputs
 from fin_designer.materials import load_printer
@@ -149,7 +149,7 @@ def _check_thickness(path, measured: float, robot) -> None:
     if abs(measured - h) > THICKNESS_TOLERANCE * h:
         raise CalibrationError(
             f"{path}: the specimens average {measured * 1e3:.3f} mm thick but the robot's fin ({robot.name}) is "
-            f"{h * 1e3:.3f} mm; a calibration must be measured on the fin's laminate: check the thickness column "
+            f"{h * 1e3:.3f} mm; a calibration is measured on the fin's laminate: check the thickness column "
             f"and its unit, or pass --robot FILE for a robot whose fin is {measured * 1e3:.3f} mm")
 
 
@@ -224,8 +224,8 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     """
     if model not in MODELS:
         raise InputError(f"unknown --model {model!r}; use one of {', '.join(MODELS)}")
-    if pitch_m is not None and not (math.isfinite(pitch_m) and pitch_m > 0):
-        raise InputError(f"layer pitch must be a positive number of um, got {pitch_m * 1e6:g}")
+    if pitch_m is not None:
+        require(math.isfinite(pitch_m) and pitch_m > 0, "layer pitch", "a positive number of um", pitch_m * 1e6)
     path = Path(path)
     prn = load_printer(printer)
     pitch = float(f"{prn.layer_pitch_m if pitch_m is None else pitch_m:.12g}")  # 30 * 1e-6 -> 3e-05

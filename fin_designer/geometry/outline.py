@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.errors import DataFileError, InputError
+from fin_designer.errors import DataFileError, InputError, require
 from fin_designer.fileio import read_toml
-from fin_designer.schema import Section, count, load, quantity
+from fin_designer.schema import Model, count, from_nested, load, nested_format, quantity, spelt_as_in_file
 
 MOUNT_SCHEMA = "fin-designer/mount@1"
 
@@ -62,13 +62,12 @@ class Planform:
     corner_segments: int = 16
 
     def __post_init__(self):
-        if not (self.length_m > 0 and self.height_m > 0):
-            raise InputError("fin length and height must be positive")
+        require(self.length_m > 0 and self.height_m > 0, "fin length and height", "positive",
+                (self.length_m, self.height_m))
         if not 0 <= self.corner_radius_m <= min(self.length_m, self.height_m / 2):
-            raise InputError(f"trailing-edge corner radius {self.corner_radius_m * 1e3:.2f} mm must be between 0 and "
-                             f"min(L, d/2) = {min(self.length_m, self.height_m / 2) * 1e3:.2f} mm")
-        if self.corner_segments < 1:
-            raise InputError("corner_segments must be >= 1")
+            raise InputError(f"trailing-edge corner radius {self.corner_radius_m * 1e3:.2f} mm is not between 0 and "
+                             f"min(L, d/2) = {min(self.length_m, self.height_m / 2) * 1e3:.2f} mm; round less")
+        require(self.corner_segments >= 1, "corner_segments", ">= 1", self.corner_segments)
 
     def polygon_m(self, x0_m: float = 0.0, y0_m: float = 0.0) -> np.ndarray:
         """Counter-clockwise outline (n, 2) with its root edge on x = x0 and its bottom on y = y0."""
@@ -104,43 +103,42 @@ class Planform:
         return self.length_m * self.height_m - (2.0 - math.pi / 2.0) * self.corner_radius_m**2
 
 
-@dataclass(frozen=True)
-class MountProfile:
-    """The root tab clamped to the servo horn, SI (profiles/mount-*.toml).
+#: Bounds of the mount's cost: export meshes and checks every hole edge (2,000,000 sides hung it).
+MAX_HOLES = 64
+MAX_HOLE_SIDES = 1024
+
+
+class MountProfile(Model, kw_only=False):
+    """The root tab clamped to the servo horn, SI: the runtime model and, through each field's
+    ``file=`` (its ``table.key``), the format of the files ``profiles/mount-*.toml`` (:func:`load_mount`).
 
     tab_length_m : along x, from the tab's free end to the fin's root face, m.
     tab_width_m : along y (centred on the fin's mid-height), m.
     hole_diameter_m, hole_count, hole_pitch_m : bolt holes through z on the tab's centre line,
         centre-to-centre pitch along x, m.
-    hole_sides : polygon sides of each printed hole.
+    hole_sides : polygon sides of each printed hole (the mesh and its checks grow with them).
     """
 
+    __owner__ = "mount"
+
     name: str
-    tab_length_m: float
-    tab_width_m: float
-    hole_diameter_m: float
-    hole_count: int
-    hole_pitch_m: float
-    hole_sides: int = 32
+    tab_length_m: quantity("m", ge=1e-4, le=0.2, file="tab.length_m")
+    tab_width_m: quantity("m", ge=1e-4, le=0.2, file="tab.width_m")
+    hole_diameter_m: quantity("m", ge=1e-4, le=0.05, file="holes.diameter_m")
+    hole_count: count(ge=0, le=MAX_HOLES, example=2, file="holes.count")
+    hole_pitch_m: quantity("m", ge=0.0, le=0.2, file="holes.pitch_m", optional=True) = 0.0
+    hole_sides: count(ge=6, le=MAX_HOLE_SIDES, example=32, file="holes.sides", optional=True) = 32
     source: str = ""
 
-    def __post_init__(self):
-        for f in ("tab_length_m", "tab_width_m", "hole_diameter_m"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InputError(f"mount {f} must be a positive number, got {v!r}")
-        if self.hole_count < 0 or self.hole_sides < 6:
-            raise InputError("mount hole count must be >= 0 and hole sides >= 6")
-        if self.hole_count > MAX_HOLES or self.hole_sides > MAX_HOLE_SIDES:
-            raise InputError(f"mount hole count must be at most {MAX_HOLES} and hole sides at most {MAX_HOLE_SIDES} "
-                             f"(the mesh and its checks grow with them), got {self.hole_count} and {self.hole_sides}")
+    def check(self):
         span = (self.hole_count - 1) * self.hole_pitch_m + self.hole_diameter_m if self.hole_count else 0.0
         if self.hole_count and (span >= self.tab_length_m or self.hole_diameter_m >= self.tab_width_m):
             raise InputError(f"mount holes ({self.hole_count} x {self.hole_diameter_m * 1e3:.2f} mm at "
                              f"{self.hole_pitch_m * 1e3:.2f} mm pitch) do not fit a {self.tab_length_m * 1e3:.1f} x "
                              f"{self.tab_width_m * 1e3:.1f} mm tab; enlarge the tab or use fewer/smaller holes")
         if self.hole_count > 1 and self.hole_pitch_m <= self.hole_diameter_m:
-            raise InputError("mount hole pitch must exceed the hole diameter (holes would merge)")
+            raise InputError("mount hole pitch does not exceed the hole diameter (holes would merge); "
+                             "widen the pitch or shrink the holes")
 
     def hole_centres_m(self, x0_m: float, y_mid_m: float) -> np.ndarray:
         """Hole centres (n, 2) for a tab whose free end is at x0, centred on y_mid."""
@@ -158,31 +156,9 @@ class MountProfile:
         return self.tab_length_m * self.tab_width_m - self.hole_count * math.pi * (self.hole_diameter_m / 2) ** 2
 
 
-#: Bounds of the mount's cost: export meshes and checks every hole edge (2,000,000 sides hung it).
-MAX_HOLES = 64
-MAX_HOLE_SIDES = 1024
-
-
-class _Tab(Section):
-    length_m: quantity("m", ge=1e-4, le=0.2)
-    width_m: quantity("m", ge=1e-4, le=0.2)
-
-
-class _Holes(Section):
-    count: count(ge=0, le=MAX_HOLES, example=2)
-    diameter_m: quantity("m", ge=1e-4, le=0.05)
-    pitch_m: quantity("m", ge=0.0, le=0.2) = 0.0
-    sides: count(ge=6, le=MAX_HOLE_SIDES, example=32) = 32
-
-
-class MountFile(Section, kw_only=True):
-    """The mount profile's file format (``profiles/mount-servo-horn.toml``; :mod:`fin_designer.schema`)."""
-
-    schema: str
-    name: str | None = None
-    description: str = ""
-    tab: _Tab
-    holes: _Holes
+#: The mount profile's file format (``profiles/mount-servo-horn.toml``; :mod:`fin_designer.schema`).
+MountFile = nested_format(MountProfile, "MountFile", [("schema", str), ("name", str | None, None),
+                                                      ("description", str, "")])
 
 
 def default_mount_path() -> Path:
@@ -194,15 +170,14 @@ def load_mount(path: str | Path | None = None) -> MountProfile:
     path = Path(path) if path is not None else default_mount_path()
     data = read_toml(path, "mount profile")
     if data.get("schema") != MOUNT_SCHEMA:
-        raise DataFileError(path, f"schema must be {MOUNT_SCHEMA!r}; copy profiles/mount-servo-horn.toml")
+        raise DataFileError(path, f"schema is {data.get('schema')!r}, not {MOUNT_SCHEMA!r}; "
+                                  "copy profiles/mount-servo-horn.toml")
     m = load(path, data, MountFile, "copy it from profiles/mount-servo-horn.toml")
-    try:
-        return MountProfile(name=m.name if m.name is not None else path.stem, tab_length_m=m.tab.length_m,
-                            tab_width_m=m.tab.width_m, hole_diameter_m=m.holes.diameter_m,
-                            hole_count=m.holes.count, hole_pitch_m=m.holes.pitch_m, hole_sides=m.holes.sides,
-                            source=str(path))
-    except InputError as exc:  # the tab and its holes checked together (do they fit?)
-        raise DataFileError(path, str(exc)) from None
+    try:  # the tab and its holes checked together (do they fit?)
+        return MountProfile(name=m.name if m.name is not None else path.stem, source=str(path),
+                            **from_nested(m, MountProfile))
+    except InputError as exc:
+        raise DataFileError(path, spelt_as_in_file(str(exc), "mount", MountProfile)) from None
 
 
 @dataclass(frozen=True)
