@@ -131,7 +131,7 @@ def parse_header(path, names: Sequence[str], row: int, *, quantities: Mapping[st
     expected : the names an unknown column is compared with for a "did you mean" hint;
         ``unknown_hint`` is said instead when none is close.
     repeat : the message when two columns give one quantity (see :data:`REPEAT`).
-    required : quantities and labels that must be present; a missing one is refused with the
+    required : quantities and labels the file has to have; a missing one is refused with the
         closest present name or ``header_hint`` (the full header, for "add it").
     short : quantities whose names are so short that a misspelt column may start with them
         (``t`` in ``t_iner_mm``): for them a unit containing ``_`` marks the column unknown.

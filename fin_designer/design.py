@@ -154,15 +154,15 @@ class FinDesign:
             try:
                 value = float(value)
             except (TypeError, ValueError):
-                raise InputError(f"{f.name} must be a number, got {value!r}") from None
+                raise InputError(f"{f.name} {value!r} is not a number; give a plain decimal number") from None
             if not math.isfinite(value):
-                raise InputError(f"{f.name} must be finite, got {value}")
+                raise InputError(f"{f.name} {value} is not finite; give a finite number")
             object.__setattr__(self, f.name, value)
         for name in ("frequency_Hz", "length_m", "height_m", "modulus_Pa"):
             if getattr(self, name) <= 0:
-                raise InputError(f"{name} must be positive, got {getattr(self, name)}")
+                raise InputError(f"{name} {getattr(self, name)} is not positive; give a value > 0")
         if self.damping_ratio < 0:
-            raise InputError(f"damping_ratio must be >= 0, got {self.damping_ratio}")
+            raise InputError(f"damping_ratio {self.damping_ratio} is negative; give a value >= 0")
         self._check_segments()
 
     def _check_segments(self):
@@ -175,12 +175,12 @@ class FinDesign:
             e = tuple(float(v) for v in e)
             z = tuple(float(v) for v in z)
         except (TypeError, ValueError):
-            raise InputError("segment moduli and damping ratios must be numbers") from None
+            raise InputError("segment moduli and damping ratios are not all numbers; give one number per segment") from None
         if len(e) != len(z) or len(e) < 2:
             raise InputError(f"a graded fin needs one modulus and one damping ratio per segment (>= 2), "
                              f"got {len(e)} and {len(z)}")
         if not all(math.isfinite(v) and v > 0 for v in e) or not all(math.isfinite(v) and v >= 0 for v in z):
-            raise InputError("segment moduli must be finite and positive, damping ratios finite and >= 0")
+            raise InputError("segment moduli are not all finite and > 0, or damping ratios not all finite and >= 0; fix them")
         if e[0] != self.modulus_Pa or z[0] != self.damping_ratio:
             raise InputError("segment 1's modulus and damping must equal modulus_Pa and damping_ratio")
         object.__setattr__(self, "segment_moduli_Pa", e)

@@ -131,7 +131,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                    or (value < 0 and gene == "damping_ratio"))
             if bad:
                 need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
-                raise DataFileError(path, f"{value} is not allowed; the value must be {need}", row=row_no, column=col)
+                raise DataFileError(path, f"{value} is not allowed (not {need}); fix the value", row=row_no, column=col)
             values.append(to_si(value))
         if graded:
             values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)
@@ -158,7 +158,7 @@ def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[floa
             raise not_a_number(path, cell, row_no, col) from None
         modulus = col.startswith("modulus")
         if not math.isfinite(value) or (value <= 0 if modulus else value < 0):
-            raise DataFileError(path, f"{value} is not allowed; the value must be {'> 0' if modulus else '>= 0'}",
+            raise DataFileError(path, f"{value} is not allowed (not {'> 0' if modulus else '>= 0'}); fix the value",
                                 row=row_no, column=col)
         out.append(e_si(value) if modulus else value)
     return out

@@ -95,7 +95,7 @@ def warn_stale(message: str) -> None:
 
 def require(ok: bool, what: str, want: str, got, fix: str = "", error: type[Exception] = None) -> None:
     """Raise ``error`` (default :class:`InputError`) with the one line every check of a value says,
-    ``"{what} must be {want}, got {got!r}; {fix}"``, unless ``ok``. Checks that a schema
+    (``what``, ``want``, ``got``, then the ``fix``) unless ``ok``. Checks that a schema
     (:mod:`fin_designer.schema`) cannot declare use it, so the wording stays one."""
     if not ok:
         raise (error or InputError)(f"{what} must be {want}, got {got!r}" + (f"; {fix}" if fix else ""))

@@ -52,7 +52,7 @@ def evaluator_path(evaluate: str | Callable | None) -> str:
     module = getattr(evaluate, "__module__", None)
     name = getattr(evaluate, "__qualname__", "")
     if not module or "<" in name:
-        raise StudyError("the evaluator must be a module-level function (lambdas and closures cannot "
+        raise StudyError("the evaluator is not a module-level function (lambdas and closures cannot "
                          "be sent to workers or recorded); define it in a module")
     return f"{module}:{name}"
 
@@ -135,7 +135,7 @@ def to_evaluation(result, n: int) -> Evaluation:
     bad = ~np.isfinite(values["violation"])
     values["violation"][bad] = 1.0
     if np.any(values["violation"] < 0):
-        raise StudyError("the evaluator returned a negative violation; violations must be >= 0")
+        raise StudyError("the evaluator returned a negative violation; return violations >= 0 (0: feasible)")
     return Evaluation(**values)
 
 

@@ -509,7 +509,7 @@ def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol
     The one rule every keep-if-unchanged writer uses: floats agree when
     ``|a - b| <= max(rel_tol * max(|a|, |b|), abs_tol)`` (NaN agrees with NaN, an infinity only with
     itself); ``abs_tol`` is a number or a function of the key (default :func:`si_abs_floor`).
-    Everything else must be equal exactly and of the same type: strings, ints (layer counts),
+    Everything else is compared exactly and of the same type: strings, ints (layer counts),
     bools, the keys of a table, the length of an array. So a file written on another machine from
     the same inputs, its fit differing in the last digits, agrees; a changed input does not."""
     label = where or "(top level)"

@@ -372,19 +372,7 @@ def _same_bytes(path: Path, content: bytes) -> bool:
         return False
 
 
-def _fitted_robot(path: Path) -> bool:
-    """A robot profile written by ``validate --fit`` (its ``[provenance] fitted_by``)."""
-    if not toml_schema("fin-designer/robot@")(path):
-        return False
-    try:
-        data = tomllib.loads(_read_str(path, "utf-8-sig") or "")
-    except (OSError, ValueError):
-        return False
-    prov = data.get("provenance")
-    return isinstance(prov, dict) and isinstance(prov.get("fitted_by"), str)
-
-
-def _figure(name: str, what: str) -> Kind:
+def figure_kind(name: str, what: str) -> Kind:
     """A figure kind, recognised by its tag only: an untagged PNG of the same name (a user's own
     plot, matplotlib's or not) is never replaced without --force."""
     return Kind(name, what, tagged(f"{FIGURE_TAG}: {name}", whole=True))
@@ -402,10 +390,10 @@ def _compare_figure(path: Path) -> bool:
         Path(path).name not in FRONT_FIGURE_NAMES and tagged(f"{FIGURE_TAG}: study-figure", whole=True)(path))
 
 
-# The kinds of every output; each writer names its own. A new output kind is one line here.
-CALIBRATION = Kind("calibration", "a calibration file", toml_schema("fin-designer/calibration@"))
+# The kinds of the outputs of modules above this one; each writer names its own. A new output kind
+# is one line here, or beside its file format's reader and writer (calibration.model.CALIBRATION,
+# calibration.plot.CALIBRATION_FIGURE, robot.FITTED_ROBOT).
 SOLUTIONS = Kind("solutions", "a solutions file", toml_schema("fin-designer/solutions@"))
-FITTED_ROBOT = Kind("fitted-robot", "a robot profile fitted by `validate --fit`", _fitted_robot)
 FRONT_CSV = Kind("front-csv", "a front.csv", csv_header(required=("speed_m_s",), first=("id", "replicate", "generation")))
 GUIDELINES = Kind("guidelines", "a guidelines.json", json_keys("n_front"))
 SIMULATED_TABLE = Kind("simulated-table", "a table of simulated designs",
@@ -413,13 +401,12 @@ SIMULATED_TABLE = Kind("simulated-table", "a table of simulated designs",
 REPORT = Kind("report", "a design report", tagged("<title>fin-designer report: "))
 PIPELINE_SUMMARY = Kind("pipeline-summary", "a pipeline summary.json", json_keys("run_dir", "study_dir", "fins"))
 STUDY = Kind("study", "a study store", study_store)
-CALIBRATION_FIGURE = _figure("calibration-fig6", "a calibration figure")
-SWIM_PLOT = _figure("swim-plot", "a swim plot")
-VALIDATION_PLOT = _figure("validation-plot", "a validation plot")
+SWIM_PLOT = figure_kind("swim-plot", "a swim plot")
+VALIDATION_PLOT = figure_kind("validation-plot", "a validation plot")
 TRIALS_PLAN = Kind("trials-plan", "a trials plan written by `plan`", tagged("# fin-designer plan:"))
-STUDY_FIGURE = _figure("study-figure", "a study figure")
+STUDY_FIGURE = figure_kind("study-figure", "a study figure")
 COMPARE_FIGURE = Kind("compare-figure", "a comparison figure of `fin-designer compare`", _compare_figure)
-SCREENSHOT = _figure("report-screenshot", "a report screenshot")
+SCREENSHOT = figure_kind("report-screenshot", "a report screenshot")
 EXPORT = Kind("export", "an export directory")
 
 

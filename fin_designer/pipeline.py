@@ -31,8 +31,8 @@ from pathlib import Path
 from fin_designer import paths
 from fin_designer.errors import ExportError, StudyError
 from fin_designer.fileio import atomic_write_text, transaction
-from fin_designer.ownership import (CALIBRATION, CALIBRATION_FIGURE, EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY,
-                                    REPORT, SOLUTIONS, STUDY, STUDY_FIGURE, Outputs, legacy_export)
+from fin_designer.ownership import (EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY, REPORT, SOLUTIONS, STUDY,
+                                    STUDY_FIGURE, Outputs, legacy_export)
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
 
 #: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
@@ -200,6 +200,9 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     from fin_designer.optimize.solutions import check_latest_record
 
     check_latest_record()  # written last, after the study: checked before anything
+    from fin_designer.calibration.model import CALIBRATION
+    from fin_designer.calibration.plot import CALIBRATION_FIGURE
+
     outputs = Outputs((loadcell, cal.ringdown_path), force)
     outputs.file(cal_path, CALIBRATION)
     outputs.file(fig6, CALIBRATION_FIGURE, "--out")
@@ -220,7 +223,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         outputs.directory(run_dir / "exports" / export_dir_name(f"Fin{k}", printer), EXPORT, "--out",
                           legacy=legacy_export(f"Fin{k}"))
     if stiffness not in ("uniform", "graded"):
-        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
+        raise StudyError(f"unknown stiffness {stiffness!r}; use 'uniform' or 'graded'")
     with transaction():
         return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
                     fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness,

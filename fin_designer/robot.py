@@ -15,8 +15,9 @@ import msgspec
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.errors import DataFileError, InputError
+from fin_designer.errors import DataFileError, FinDesignerError, InputError
 from fin_designer.fileio import read_toml
+from fin_designer.ownership import Kind, toml_schema
 from fin_designer.schema import (Model, at, count, extras, file_keys, flag, from_nested, load, nested_format, quantity,
                                  spelt_as_in_file, to_nested)
 
@@ -206,6 +207,21 @@ def load_robot(path: str | Path | None = None) -> RobotProfile:
         return robot
     except InputError as exc:
         raise DataFileError(path, spelt_as_in_file(str(exc), "robot", RobotProfile)) from None
+
+
+def _fitted(path: Path) -> bool:
+    """A robot profile written by ``validate --fit`` (its ``[provenance] fitted_by``)."""
+    if not toml_schema("fin-designer/robot@")(path):
+        return False
+    try:
+        prov = read_toml(path, "robot profile").get("provenance")
+    except (OSError, FinDesignerError):
+        return False
+    return isinstance(prov, dict) and isinstance(prov.get("fitted_by"), str)
+
+
+#: The output kind of a profile ``validate --fit --out`` writes (:mod:`fin_designer.ownership`).
+FITTED_ROBOT = Kind("fitted-robot", "a robot profile fitted by `validate --fit`", _fitted)
 
 
 def robot_to_toml_dict(robot: RobotProfile) -> dict:

@@ -190,7 +190,7 @@ def draw(n: int, seed: int | tuple = DEFAULT_SEED, n_fit: int = 0) -> Draws:
     """``n`` samples of standard draws from ``seed`` (an int or a tuple of ints, e.g. (seed,
     replicate, generation)); the same whatever designs they are applied to."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES:
-        raise InputError(f"robustness samples must be a whole number 1-{MAX_SAMPLES}, got {n!r}")
+        raise InputError(f"robustness samples {n!r} is not a whole number 1-{MAX_SAMPLES}; give e.g. 32")
     rng = np.random.default_rng(list(np.atleast_1d(seed)) if not isinstance(seed, int) else seed)
     uniform = rng.random((int(n), _N_UNIFORM))
     normal = rng.standard_normal((int(n), _N_NORMAL + n_fit))

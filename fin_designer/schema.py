@@ -6,7 +6,7 @@ refused (``forbid_unknown_fields``), and types are strict (no ``true`` for a flo
 for a number, no string for a table; an integer beyond 64 bits is refused by
 :func:`fin_designer.fileio.read_toml` first). :func:`load` converts a parsed file and turns
 msgspec's first error into one :class:`~fin_designer.errors.DataFileError` that names the key as
-the file spells it (``[body] mass_kg``), what it must be (type, unit, range), what it is, and,
+the file spells it (``[body] mass_kg``), what it should be (type, unit, range), what it is, and,
 for an unknown key or section, the closest declared one.
 
 Why msgspec rather than pydantic v2: it reports the first error only, which is exactly the one

@@ -26,7 +26,7 @@ key; see docs/calibration.md::
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
@@ -42,23 +42,32 @@ from fin_designer.calibration.prediction_error import PredictionError
 from fin_designer.errors import (CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, require,
                                  warn_stale)
 from fin_designer.fileio import read_toml, sha256_file, write_toml
-from fin_designer.schema import Section, count, load, quantity
+from fin_designer.ownership import Kind, toml_schema
+from fin_designer.schema import Model, Section, count, load, quantity
 
 SCHEMA = "fin-designer/calibration@1"
+#: The output kind of a calibration file (:mod:`fin_designer.ownership`): its schema key.
+CALIBRATION = Kind("calibration", "a calibration file", toml_schema("fin-designer/calibration@"))
 _SLACK = 1e-9  # relative float slack on range checks, so values read back from files stay inside
 _LAYER_TOL = 1e-6  # a thickness within this fraction of a layer of a whole layer count is that count
 
 
-@dataclass(frozen=True)
-class SpecimenSummary:
-    """One specimen of the calibration set: replicate moduli reduced to mean and spread (SI)."""
+_Thickness = quantity("m", ge=0.0, le=0.1)
+
+
+class SpecimenSummary(Model):
+    """One specimen of the calibration set: replicate moduli reduced to mean and spread (SI); also
+    a ``[[specimens]]`` table of the calibration file."""
+
+    __owner__ = "calibration specimen"
+    __error__ = CalibrationError
 
     specimen: str
-    t_inner_m: float
-    thickness_m: float
-    E_Pa: float
-    E_std_Pa: float
-    replicates: int
+    t_inner_m: _Thickness
+    thickness_m: quantity("m", ge=1e-5, le=0.1)
+    E_Pa: quantity("Pa", ge=0.0, le=1e12)
+    E_std_Pa: quantity("Pa", ge=0.0, le=1e12)
+    replicates: count(ge=1, le=100_000, example=3)
     r2_min: float
 
 
@@ -363,7 +372,7 @@ def calibration_to_toml_dict(cal: Calibration) -> dict:
         "source": {"path": cal.source_path, "sha256": cal.source_sha256},
         "params": dict(cal.params),
         "fit": dict(cal.fit_quality),
-        "specimens": [asdict(s) for s in cal.specimens],
+        "specimens": [msgspec.structs.asdict(s) for s in cal.specimens],
         **({"damping": damping_to_toml_dict(cal.damping)} if cal.damping is not None else {}),
         **({"prediction_error": cal.prediction_error.as_toml_dict()} if cal.prediction_error is not None else {}),
     }
@@ -374,22 +383,9 @@ def save_calibration(path: str | Path, cal: Calibration, header: str = "") -> Pa
     return write_toml(path, calibration_to_toml_dict(cal), header=header)
 
 
-_Thickness = quantity("m", ge=0.0, le=0.1)
-
-
 class _Source(Section):
     path: str = ""
     sha256: str = ""
-
-
-class _Specimen(Section):
-    specimen: str
-    t_inner_m: _Thickness
-    thickness_m: quantity("m", ge=1e-5, le=0.1)
-    E_Pa: quantity("Pa", ge=0.0, le=1e12)
-    E_std_Pa: quantity("Pa", ge=0.0, le=1e12)
-    replicates: count(ge=1, le=100_000, example=3)
-    r2_min: float
 
 
 class _Damping(Section, kw_only=True):
@@ -427,7 +423,7 @@ class CalibrationFile(Section, kw_only=True):
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
-    specimens: list[_Specimen] = []
+    specimens: list[SpecimenSummary] = []
     damping: _Damping | None = None
     prediction_error: PredictionError | None = None
 

@@ -12,8 +12,11 @@ import numpy as np
 
 from fin_designer.calibration.curves import build_curve
 from fin_designer.errors import InputError
+from fin_designer.ownership import figure_kind, figure_metadata
 
 FORMATS = (".png", ".pdf", ".svg")
+#: The output kind of the figure (:mod:`fin_designer.ownership`): recognised by its tag.
+CALIBRATION_FIGURE = figure_kind("calibration-fig6", "a calibration figure")
 _STYLE = {"three-layer": "-", "linear": "--", "monotone": ":"}
 
 
@@ -28,8 +31,6 @@ def render_fig6(cal, candidates: dict, suffix: str, damping_candidates: dict | N
         raise InputError(f"--plot file must end in {', '.join(FORMATS)}, got {suffix or 'no extension'!r}")
     fig = draw_fig6(cal, candidates, damping_candidates)
     buf = io.BytesIO()
-    from fin_designer.ownership import CALIBRATION_FIGURE, figure_metadata
-
     meta = figure_metadata(CALIBRATION_FIGURE, suffix) | ({"Date": None} if suffix == ".pdf" else {})
     fig.savefig(buf, format=suffix[1:], bbox_inches="tight", metadata=meta)
     return buf.getvalue()

@@ -36,10 +36,10 @@ from fin_designer.calibration.curves import KINDS
 from fin_designer.calibration.damping import DampingResult, damping_json, example_ringdown, fit_damping_file
 from fin_designer.calibration.fit import CurveFit, ReplicateFit, choose, fit_curve, fit_replicate, summarize
 from fin_designer.calibration.loadcell import read_loadcell
-from fin_designer.calibration.model import Calibration, save_calibration
+from fin_designer.calibration.model import CALIBRATION, Calibration, save_calibration
 from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
 from fin_designer.fileio import atomic_write_bytes, sha256_file
-from fin_designer.ownership import CALIBRATION, CALIBRATION_FIGURE, Outputs
+from fin_designer.ownership import Outputs
 from fin_designer.materials import load_printer
 
 MODELS = ("auto", *KINDS)
@@ -271,7 +271,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
                         f"of your printer (the file records synthetic = true)")
     image = None
     if plot is not None:
-        from fin_designer.calibration.plot import render_fig6
+        from fin_designer.calibration.plot import CALIBRATION_FIGURE, render_fig6
 
         image = render_fig6(cal, candidates, Path(plot).suffix, damping.candidates if damping is not None else None)
     written = plot_written = None

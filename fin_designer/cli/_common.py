@@ -29,7 +29,7 @@ def _fmt(value: float) -> str:
 
 
 def _within(ok: bool, text: str, want: str) -> None:
-    """A flag's value outside its range: argparse's one line, ``'TEXT' must be WANT``."""
+    """A flag's value outside its range: argparse's one line naming the value and its range."""
     if not ok:
         raise argparse.ArgumentTypeError(f"{text!r} must be {want}")
 

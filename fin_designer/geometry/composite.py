@@ -89,7 +89,7 @@ class Layup:
             if not getattr(self, name):
                 object.__setattr__(self, name, self.skin_m)
         if abs(min(self.skin_bottom_m, self.skin_top_m) - self.skin_m) > LAYER_TOL * self.layer_pitch_m:
-            raise GeometryError(f"layup skin_m {self.skin_m * 1e3:.4f} mm must be the thinner of its skins "
+            raise GeometryError(f"layup skin_m {self.skin_m * 1e3:.4f} mm is not the thinner of its skins "
                                 f"({self.skin_bottom_m * 1e3:.4f}, {self.skin_top_m * 1e3:.4f} mm)")
         if not 0 < self.t_inner_m < self.total_thickness_m:
             raise GeometryError(
@@ -154,7 +154,7 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
     accepted; further off it is refused, since the calibration would describe another laminate.
 
     Warnings follow the printer's one rule for skins, compared in layers with a tolerance of
-    :data:`LAYER_TOL` of a layer: each skin must be a whole number of layers (else the skin/core
+    :data:`LAYER_TOL` of a layer: each skin is a whole number of layers (else the skin/core
     interfaces fall between print layers) and at least ``min_skin_layers`` layers
     (``Printer.min_skin_layers``). A skin is a stack of print layers, so the printer's in-plane
     ``min_feature_m`` does not apply to its thickness.
@@ -177,7 +177,7 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
         skin_bottom_m = skin_top_m = (h_m - t_inner_m) / 2.0
     else:
         if isinstance(skin_bottom_layers, bool) or not isinstance(skin_bottom_layers, int) or skin_bottom_layers < 1:
-            raise GeometryError(f"the bottom skin must be a whole number of layers >= 1, got {skin_bottom_layers!r}")
+            raise GeometryError(f"the bottom skin {skin_bottom_layers!r} is not a whole number of layers >= 1; give one")
         skin_bottom_m = skin_bottom_layers * layer_pitch_m
         skin_top_m = h_m - t_inner_m - skin_bottom_m
         if skin_top_m <= 0:
@@ -337,7 +337,7 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
     Each segment's core is chosen by the uniform fin's rule (:func:`layup_from_calibration`: the
     allowed core whose calibrated modulus is nearest that segment's E_i), or, when
     ``segment_core_layers`` (N whole layer counts, root first; a solutions file's
-    ``[solutions.part] segment_core_layers``) is given, that core, which must be one the printer
+    ``[solutions.part] segment_core_layers``) is given, that core, which has to be one the printer
     allows (whole layers, both skins at least the printer's minimum). Refuses (GeometryError, one
     line) any step whose skins fall below the printer's minimum skin.
     """

@@ -284,7 +284,7 @@ def make_executor(workers: int | None = None, scheduler=None):
     if workers is None:
         workers = os.cpu_count() or 1
     if workers < 1:
-        raise StudyError(f"workers must be >= 1, got {workers}")
+        raise StudyError(f"workers {workers} is fewer than 1; give 1 or more")
     return SerialExecutor() if workers == 1 else PoolExecutor(workers)
 
 

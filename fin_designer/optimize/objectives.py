@@ -22,7 +22,7 @@ from fin_designer.simulate.evaluate import METRIC_DISPLAY, metric_label
 class Objective:
     """One registered objective: the evaluator ``field`` it reads (SI), its ``sense`` ("max" or
     "min"), the ``fallback`` value (SI) an invalid design gets, also the hypervolume's reference
-    (it must be worse than any working fin), and how it is shown (``display``, ``unit``,
+    (worse than any working fin), and how it is shown (``display``, ``unit``,
     ``scale`` from SI; from :data:`fin_designer.simulate.evaluate.METRIC_DISPLAY`)."""
 
     name: str
@@ -33,7 +33,7 @@ class Objective:
 
     def __post_init__(self):
         if self.sense not in ("max", "min") or self.field not in METRIC_DISPLAY:
-            raise ValueError(f"objective {self.name}: sense must be max or min and field a metric")
+            raise ValueError(f"objective {self.name}: give sense max or min and a metric as its field")
 
     @property
     def sign(self) -> float:

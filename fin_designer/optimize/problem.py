@@ -111,16 +111,16 @@ class ProblemSpec:
         if lo.shape != (N_GENES,) or hi.shape != (N_GENES,):
             raise InputError(f"bounds must have {N_GENES} entries, one per gene {GENE_NAMES}")
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise InputError("every lower bound must be finite and below its upper bound")
+            raise InputError("a lower bound is not finite or not below its upper bound; fix the bounds")
         object.__setattr__(self, "lower", tuple(lo.tolist()))
         object.__setattr__(self, "upper", tuple(hi.tolist()))
         if self.max_power_W is not None and not (np.isfinite(self.max_power_W) and self.max_power_W > 0):
-            raise InputError(f"max power must be a positive number of watts, got {self.max_power_W}")
+            raise InputError(f"max power {self.max_power_W} is not a positive number of watts; give one")
         if self.damping_table is not None:
             table = np.asarray(self.damping_table, dtype=float)
             if table.ndim != 2 or table.shape[1] != 2 or len(table) < 1 or not np.all(np.isfinite(table)) \
                     or np.any(table <= 0) or np.any(np.diff(table[:, 0]) <= 0):
-                raise InputError("damping_table must be (modulus_Pa, damping_ratio) pairs, positive, "
+                raise InputError("damping_table is not (modulus_Pa, damping_ratio) pairs, positive, "
                                  "in increasing modulus")
             object.__setattr__(self, "damping_table", tuple(map(tuple, table.tolist())))
         if self.cores is not None:
@@ -128,16 +128,16 @@ class ProblemSpec:
         graded = self.graded_segments
         if isinstance(graded, bool) or not isinstance(graded, (int, np.integer)) or graded < 0 or graded == 1 \
                 or graded > MAX_GRADED_SEGMENTS:
-            raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, got {graded!r}")
+            raise InputError(f"graded_segments {graded!r} is neither 0 (uniform) nor 2-{MAX_GRADED_SEGMENTS} segments; give one")
         object.__setattr__(self, "graded_segments", int(graded))
         if self.graded and self.cores is None:
             raise InputError("a graded fin's steps are printable cores: --stiffness graded needs a calibration "
                              "(drop --no-calibration, or use --stiffness uniform)")
         if self.max_speed_change is not None and not (np.isfinite(self.max_speed_change) and self.max_speed_change > 0):
-            raise InputError(f"max_speed_change must be a positive fraction, got {self.max_speed_change}")
+            raise InputError(f"max_speed_change {self.max_speed_change} is not a positive fraction; give e.g. 0.05")
         if self.max_joint_angle_rad is not None and not (np.isfinite(self.max_joint_angle_rad)
                                                          and 0 < self.max_joint_angle_rad < np.pi):
-            raise InputError(f"the joint-angle margin must be in (0, pi) rad, got {self.max_joint_angle_rad}")
+            raise InputError(f"the joint-angle margin {self.max_joint_angle_rad} rad is outside (0, pi); give e.g. 1.2")
         object.__setattr__(self, "objectives", tuple(self.objectives))
         _check_objectives(self.objectives)
         if self.robust_samples:
@@ -389,15 +389,15 @@ def _check_cores(cores) -> tuple[tuple[int, float, float | None], ...]:
     try:
         rows = tuple((int(n), float(e), None if z is None else float(z)) for n, e, z in cores)
     except (TypeError, ValueError):
-        raise InputError("cores must be (layers, modulus_Pa, damping_ratio or None) rows") from None
+        raise InputError("cores are not (layers, modulus_Pa, damping_ratio or None) rows; give one row per core") from None
     if not rows or any(n < 1 or not (np.isfinite(e) and e > 0) for n, e, _ in rows) \
             or any(a[0] >= b[0] or a[1] >= b[1] for a, b in zip(rows, rows[1:])):
-        raise InputError("cores must be positive, in increasing layers and increasing modulus")
+        raise InputError("cores are not positive, in increasing layers and increasing modulus; sort and fix them")
     zetas = [z for _, _, z in rows]
     if any(z is None for z in zetas) and not all(z is None for z in zetas):
         raise InputError("cores must give a damping ratio for every core or for none")
     if any(z is not None and not (np.isfinite(z) and z > 0) for z in zetas):
-        raise InputError("a core's damping ratio must be positive")
+        raise InputError("a core's damping ratio is not positive; give a ratio > 0 or none")
     return rows
 
 

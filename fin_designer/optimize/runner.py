@@ -384,7 +384,7 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
 
 def _stiffness(stiffness):
     if stiffness not in (None, "uniform", "graded"):
-        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
+        raise StudyError(f"unknown stiffness {stiffness!r}; use 'uniform' or 'graded'")
     return stiffness
 
 

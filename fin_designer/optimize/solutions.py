@@ -70,7 +70,7 @@ class NamedSolution:
 
     def __post_init__(self):
         if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
-            raise InputError(f"solution name {self.name!r} must be letters, digits, '-' or '_'")
+            raise InputError(f"solution name {self.name!r} is not a name; use letters, digits, '-' or '_'")
 
 
 @dataclass(frozen=True)
@@ -227,7 +227,7 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     path, why = resolve_solutions(path)
     data = read_toml(path, "solutions file")
     if data.get("schema") != SCHEMA:
-        raise DataFileError(path, f"schema must be {SCHEMA!r}; write it with `fin-designer select`")
+        raise DataFileError(path, f"schema is {data.get('schema')!r}, not {SCHEMA!r}; write it with `fin-designer select`")
     parsed = load(path, data, SolutionsFile, "write it with `fin-designer select`")
     if not parsed.solutions:
         raise DataFileError(path, "no [[solutions]] entries; run `fin-designer select` to write some")
@@ -243,7 +243,7 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
         except (InputError, TypeError, ValueError) as exc:
             raise DataFileError(path, f"solution #{i}: {exc}") from None
         if sol.name.lower() in seen:
-            raise DataFileError(path, f"solution name {sol.name!r} appears twice; names must be unique")
+            raise DataFileError(path, f"solution name {sol.name!r} appears twice; rename one (names are unique, case aside)")
         seen.add(sol.name.lower())
         out.append(sol)
     result = SolutionSet(tuple(out), str(data.get("source", "")), path, why)

@@ -56,11 +56,11 @@ class StudySettings:
         for name, low in (("population", 2), ("generations", 0), ("replicates", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < low:
-                raise StudyError(f"{name} must be a whole number >= {low}, got {value!r}")
+                raise StudyError(f"{name} {value!r} is not a whole number >= {low}; give one")
             object.__setattr__(self, name, int(value))
         check_scale(self.population, self.generations, self.replicates)
         if not 0 <= int(self.seed) < 2**63:
-            raise StudyError(f"seed must be a whole number in [0, 2^63), got {self.seed}")
+            raise StudyError(f"seed {self.seed} is outside [0, 2^63); give a smaller whole number")
         object.__setattr__(self, "seed", int(self.seed))
 
     def as_dict(self) -> dict:

@@ -35,7 +35,7 @@ SQLite REAL is IEEE binary64, so genes and objectives round-trip bit for bit.
 
 Failures: every :class:`sqlite3.Error` (disk full, read-only, locked, damaged) becomes one
 :class:`~fin_designer.errors.StudyError` naming the file and the fix. A resume first runs
-``PRAGMA integrity_check``; every read checks that the values are finite where they must be and
+``PRAGMA integrity_check``; every read checks that the values are finite where they have to be and
 inside their range (genes in the stored bounds, replicate and generation in the study's), so a
 damaged store is reported with how to recover instead of being continued. Only one process may
 write a study: :class:`StudyLock` holds ``STUDY/study.lock`` (an ``flock``, released by the

@@ -137,7 +137,7 @@ def front_model(n_segments: int = 1, printable: bool = False):
         fields.append((name, list[_gene_type(name)]))
     n = int(n_segments)
     if not 1 <= n <= MAX_SEGMENTS:
-        raise ValueError(f"n_segments must be 1-{MAX_SEGMENTS}")
+        raise ValueError(f"n_segments {n} is outside 1-{MAX_SEGMENTS}")
     for name in graded_columns(n) if n >= 2 else ():
         if name.startswith("core_layers_"):
             if printable:

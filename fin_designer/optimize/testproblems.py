@@ -1,7 +1,7 @@
 """Cheap analytic evaluators with known Pareto fronts, for checking the study tooling.
 
 They stand in for the simulator when testing the optimiser wiring, the store, resume and the
-executors (which must be exercised with thousands of evaluations in seconds). They are NOT fish
+executors (which need exercising with thousands of evaluations in seconds). They are NOT fish
 physics. They follow the evaluator contract of :mod:`fin_designer.evaluation`.
 
 :func:`zdt1` is ZDT1 (Zitzler, Deb & Thiele, Evolutionary Computation 8(2), 2000) on the genes

@@ -88,7 +88,7 @@ def _fitted_range(values, margin: float = 0.05) -> list[float] | None:
 
 
 #: The plot area Fig. 7's labels are placed for, px: its height, and the narrowest and widest
-#: widths the page gives it (the chart is responsive); a label must be clear at both widths.
+#: widths the page gives it (the chart is responsive); a label has to be clear at both widths.
 FRONT_PLOT_PX = {"height": 400, "widths": (420, 1000)}
 LABEL_CHAR_PX, LABEL_HEIGHT_PX = 7.2, 22.0
 _DIRS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]

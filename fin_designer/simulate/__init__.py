@@ -48,7 +48,7 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
     if bad.any():
         i, j = map(int, np.argwhere(bad)[0])
         raise InputError(f"design {i}: {names[j]} = {arr[i, j]} is not allowed; "
-                         "frequency, length, height and (every segment's) modulus must be > 0, damping >= 0, "
+                         "give frequency, length, height and (every segment's) modulus > 0, damping >= 0, "
                          "all finite")
     return arr
 
@@ -113,7 +113,7 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     if initial_state is not None:
         given = np.asarray(initial_state, dtype=np.float64).reshape(-1)
         if given.shape != y0.shape or not np.all(np.isfinite(given)):
-            raise InputError(f"initial_state must be {y0.size} finite numbers (X, Y, psi, q, u, v, w, dq)")
+            raise InputError(f"initial_state is not {y0.size} finite numbers; give X, Y, psi, q, u, v, w, dq")
         y0 = given.copy()
     genes = np.ascontiguousarray(design.to_genes(), dtype=np.float64)
     rv = params.robot_vector(robot)

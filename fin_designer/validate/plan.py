@@ -316,7 +316,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if prints is None or prints < 0:
         raise PlanError(f"--prints {prints}: give the number of new fins you can print (>= 0)")
     if not (speed_sd > 0 and power_sd > 0 and prior_sd > 0):
-        raise PlanError("--speed-sd, --power-sd and --prior-sd must be positive (relative standard deviations)")
+        raise PlanError("--speed-sd, --power-sd and --prior-sd are relative standard deviations; give each > 0")
     if solutions is None and trials is None and candidates is None:
         raise PlanError("no fins to plan with: give the printed fins (--solutions FILE and/or --trials FILE) "
                         "and/or candidates for new prints (--candidates front.csv or a solutions file)")

@@ -151,7 +151,7 @@ def _rows(path, text: str):
     """(header row number, header names, [(row number, cells)]); every row's field count is checked
     before the header's names."""
     header_row, names, lines = data_lines(
-        path, text, f"no header and no data; the first non-comment line must be {SPEEDS_HEADER} or {TRACKS_HEADER}")
+        path, text, f"no header and no data; the first non-comment line is the header, {SPEEDS_HEADER} or {TRACKS_HEADER}")
     body = [(row, split_row(path, line, row, len(names))) for row, line in lines]
     if not body:
         raise DataFileError(path, "header but no data rows; add one row per trial (speeds) or per frame (tracks)")
