@@ -29,30 +29,41 @@ from fin_designer.errors import DataFileError
 from fin_designer.fileio import read_text
 
 FORCE_UNITS = {"N": 1.0, "mN": 1e-3, "kN": 1e3, "lbf": 4.4482216152605}
-#: quantity -> (unit table, canonical column name)
-QUANTITIES = {
+LABELS = ("specimen", "replicate")
+#: The quantities of every specimen CSV (load-cell and ring-down: the same coupons):
+#: quantity -> (unit table, canonical column name).
+SPECIMEN_QUANTITIES = {
     "t_inner": (LENGTH_UNITS, "t_inner_mm"),
     "length": (LENGTH_UNITS, "length_mm"),
     "width": (LENGTH_UNITS, "width_mm"),
     "thickness": (LENGTH_UNITS, "thickness_mm"),
-    "displacement": (LENGTH_UNITS, "displacement_mm"),
-    "load": (FORCE_UNITS, "load_N"),
 }
-LABELS = ("specimen", "replicate")
-CANONICAL = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm", "displacement_mm", "load_N")
-REQUIRED = ("specimen", "t_inner", "replicate", "length", "width", "thickness", "displacement", "load")
 
 
-def _parse_header(path, names: list[str], row: int):
-    """Map quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, ...)."""
-    return parse_header(path, names, row, quantities=QUANTITIES, labels=LABELS, expected=CANONICAL,
-                        unknown_hint=f"expected columns: {', '.join(CANONICAL)}", required=REQUIRED,
-                        header_hint=", ".join(CANONICAL))
+def specimen_format(extra: dict, order=None, short=()):
+    """A specimen CSV with its own quantities ``extra`` (as :data:`SPECIMEN_QUANTITIES`; their
+    columns in ``order``, default as given) -> (canonical column names, header parser: names ->
+    quantity or label -> :class:`fin_designer.csvunits.Column`)."""
+    quantities = {**SPECIMEN_QUANTITIES, **extra}
+    own = tuple(order or extra)
+    canonical = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm",
+                 *(extra[q][1] for q in own))
+    required = ("specimen", "t_inner", "replicate", "length", "width", "thickness", *own)
+
+    def parse(path, names: list[str], row: int):
+        return parse_header(path, names, row, quantities=quantities, labels=LABELS, expected=canonical,
+                            unknown_hint=f"expected columns: {', '.join(canonical)}", required=required,
+                            header_hint=", ".join(canonical), short=short)
+    return canonical, parse
+
+
+CANONICAL, _parse_header = specimen_format({"displacement": (LENGTH_UNITS, "displacement_mm"),
+                                            "load": (FORCE_UNITS, "load_N")})
 
 
 @dataclass(frozen=True, eq=False)
-class Replicate:
-    """One loading ramp of one specimen, SI. ``rows`` are the file lines of its points."""
+class Coupon:
+    """One group of rows of a specimen CSV (a replicate, a record) and its specimen's size, SI."""
 
     specimen: str
     replicate: str
@@ -60,6 +71,12 @@ class Replicate:
     length_m: float
     width_m: float
     thickness_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class Replicate(Coupon):
+    """One loading ramp of one specimen, SI. ``rows`` are the file lines of its points."""
+
     displacement_m: np.ndarray
     load_N: np.ndarray
     rows: tuple[int, ...]

@@ -36,25 +36,15 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from fin_designer.calibration.loadcell import read_groups
-from fin_designer.csvunits import LENGTH_UNITS, parse_header
+from fin_designer.calibration.loadcell import Coupon, read_groups, specimen_format
+from fin_designer.csvunits import LENGTH_UNITS
 from fin_designer.errors import CalibrationError, DataFileError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 #: quantity -> (unit table, canonical column name); longest prefix wins ("tip_displacement" before "t"),
 #: and "t" with a unit holding "_" ("t_iner_mm") is a misspelt column, not a time with an odd unit
-QUANTITIES = {
-    "t_inner": (LENGTH_UNITS, "t_inner_mm"),
-    "length": (LENGTH_UNITS, "length_mm"),
-    "width": (LENGTH_UNITS, "width_mm"),
-    "thickness": (LENGTH_UNITS, "thickness_mm"),
-    "tip_displacement": (LENGTH_UNITS, "tip_displacement_mm"),
-    "t": (TIME_UNITS, "t_s"),
-}
-LABELS = ("specimen", "replicate")
-CANONICAL = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm", "t_s",
-             "tip_displacement_mm")
-REQUIRED = ("specimen", "t_inner", "replicate", "length", "width", "thickness", "t", "tip_displacement")
+CANONICAL, _parse_header = specimen_format({"tip_displacement": (LENGTH_UNITS, "tip_displacement_mm"),
+                                            "t": (TIME_UNITS, "t_s")}, order=("t", "tip_displacement"), short=("t",))
 
 BETA1_L = 1.8751040687119611  # first root of cos(x) cosh(x) = -1 (clamped-free beam)
 MIN_CYCLES = 3  # cycles above the noise, after the first, a record must keep
@@ -65,15 +55,9 @@ LOGDEC_NOISE_FACTOR = 10.0  # the log-decrement cross-check uses peaks above thi
 
 
 @dataclass(frozen=True, eq=False)
-class Record:
+class Record(Coupon):
     """One ring-down record of one specimen, SI. ``rows`` are the file lines of its samples."""
 
-    specimen: str
-    replicate: str
-    t_inner_m: float
-    length_m: float
-    width_m: float
-    thickness_m: float
     t_s: np.ndarray
     x_m: np.ndarray
     rows: tuple[int, ...]
@@ -82,13 +66,6 @@ class Record:
     @property
     def where(self) -> str:
         return f"{self.path}, row {self.rows[0]}: record {self.replicate!r} of specimen {self.specimen!r}"
-
-
-def _parse_header(path, names: list[str], row: int):
-    """Map quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, ...)."""
-    return parse_header(path, names, row, quantities=QUANTITIES, labels=LABELS, expected=CANONICAL,
-                        unknown_hint=f"expected columns: {', '.join(CANONICAL)}", required=REQUIRED,
-                        header_hint=", ".join(CANONICAL), short=("t",))
 
 
 def read_ringdown(path: str | Path) -> tuple[Record, ...]:
