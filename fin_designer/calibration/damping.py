@@ -20,12 +20,14 @@ tested cores.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
+import msgspec
 import numpy as np
 
 from fin_designer.calibration.curves import checked_params
 from fin_designer.errors import CalibrationError, OutOfRangeError, positive
+from fin_designer.schema import Model
 from fin_designer.fileio import sha256_file
 
 KINDS = ("strain-energy", "linear")
@@ -62,9 +64,12 @@ def evaluate(kind: str, params: dict, total_thickness_m: float, t_inner_m):
     return float(z) if np.ndim(z) == 0 else z
 
 
-@dataclass(frozen=True)
-class DampingSpecimen:
-    """One specimen's ring-down records reduced to means (SI; frequencies in Hz, damping ratios dimensionless)."""
+class DampingSpecimen(Model, kw_only=False):
+    """One specimen's ring-down records reduced to means (SI; frequencies in Hz, damping ratios
+    dimensionless); also a ``[[damping.specimens]]`` table of the calibration file."""
+
+    __owner__ = "damping specimen"
+    __error__ = CalibrationError
 
     specimen: str
     t_inner_m: float
@@ -143,7 +148,7 @@ def damping_to_toml_dict(d: DampingCalibration) -> dict:
     return {"kind": d.kind, "t_inner_min_m": d.t_inner_min_m, "t_inner_max_m": d.t_inner_max_m,
             "total_thickness_m": d.total_thickness_m, "extrapolation": False, "ratio_range": [lo, hi],
             "source": {"path": d.source_path, "sha256": d.source_sha256}, "params": dict(d.params),
-            "fit": dict(d.fit_quality), "specimens": [asdict(s) for s in d.specimens]}
+            "fit": dict(d.fit_quality), "specimens": [msgspec.structs.asdict(s) for s in d.specimens]}
 
 
 def damping_from_toml_dict(data: dict) -> DampingCalibration:
@@ -393,7 +398,7 @@ def damping_json(result: DampingResult | None) -> dict | None:
             "t_inner_range_mm": [d.t_inner_min_m * 1e3, d.t_inner_max_m * 1e3], "ratio_range": list(d.ratio_range),
             "source": {"path": d.source_path, "sha256": d.source_sha256},
             "candidates": {k: f.as_dict() for k, f in result.candidates.items()},
-            "specimens": [asdict(s) for s in d.specimens],
+            "specimens": [msgspec.structs.asdict(s) for s in d.specimens],
             "records": [{"specimen": f.specimen, "replicate": f.replicate, "zeta": f.zeta, "zeta_logdec": f.zeta_logdec,
                          "damped_frequency_Hz": f.damped_frequency_Hz, "natural_frequency_Hz": f.natural_frequency_Hz,
                          "r2": f.r2, "rms_residual_m": f.rms_residual_m, "amplitude_m": f.amplitude_m,

@@ -36,8 +36,8 @@ import numpy as np
 
 from fin_designer import paths
 from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve, checked_params
-from fin_designer.calibration.damping import (DampingCalibration, damping_from_toml_dict, damping_to_toml_dict,
-                                              first_outside)
+from fin_designer.calibration.damping import (DampingCalibration, DampingSpecimen, damping_from_toml_dict,
+                                              damping_to_toml_dict, first_outside)
 from fin_designer.calibration.prediction_error import PredictionError
 from fin_designer.errors import (CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, require,
                                  warn_stale)
@@ -398,7 +398,7 @@ class _Damping(Section, kw_only=True):
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
-    specimens: list[dict[str, Any]] = []  # checked by DampingSpecimen
+    specimens: list[DampingSpecimen] = []
 
 
 class CalibrationFile(Section, kw_only=True):
