@@ -100,3 +100,26 @@ def test_a_printer_file_without_its_materials_is_refused(in_tmp_root):
     path.write_text(path.read_text().replace('core_material = "VeroWhitePlus"\n', ""))
     with pytest.raises(DataFileError, match="incomplete printer"):
         load_printer("connex350")
+
+
+def test_printer_and_material_names_come_from_the_printer_file():
+    """The default printer is named once (paths.DEFAULT_PRINTER) and the plots name the printer
+    file's materials: a J750 calibration's Fig. 6 says VeroPureWhite/Agilus30, never Connex's."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    import fin_designer
+    from fin_designer.calibration import load_calibration
+    from fin_designer.calibration.plot import draw_fig6
+    from fin_designer.report.figures import fig6_calibration
+
+    package = Path(fin_designer.__file__).parent
+    assert [p.relative_to(package).as_posix() for p in sorted(package.rglob("*.py"))
+            if '"connex350"' in p.read_text()] == ["paths.py"]
+    cal = replace(load_calibration(), printer="j750")
+    fig = draw_fig6(cal, {}, {})
+    text = " ".join(ax.get_xlabel() + " " + ax.get_title() for ax in fig.axes)
+    assert len(fig.axes) == 2 and text.count("VeroPureWhite") == 3 and "Agilus30" in text
+    assert "VeroWhitePlus" not in text and "TangoBlackPlus" not in text
+    core = load_printer("j750").core_material
+    assert "VeroPureWhite" in fig6_calibration(cal, {}, core).layout.xaxis.title.text
