@@ -76,10 +76,12 @@ class RobotProfile(Model, frozen=True, kw_only=True):
     name: str = "robot-14cm"
 
     def check(self):
-        _check_water_range(self)
+        if self.water_density_min_kg_m3 > self.water_density_max_kg_m3:
+            raise InputError(f"robot water density range is reversed, {self.water_density_min_kg_m3} > "
+                             f"{self.water_density_max_kg_m3}; write [min, max]")
         n = len(self.fit_coefficients)
         cov = np.array(self.fit_covariance, dtype=float)
-        if cov.shape != (n, n) if n else cov.size:
+        if (cov.shape != (n, n)) if n else cov.size:
             raise InputError(f"robot [fit] covariance is not a {n} x {n} matrix; write one row of {n} numbers "
                              "per coefficient")
         if not np.all(np.isfinite(cov)) or not np.allclose(cov, cov.T, rtol=1e-9, atol=0) \
@@ -114,12 +116,6 @@ _NUMBER_FIELDS = frozenset(n for n, tp in typing.get_type_hints(RobotProfile).it
 def swim_fields(robot: RobotProfile) -> dict:
     """The profile without its :data:`TOLERANCE_FIELDS`: what a nominal swim depends on."""
     return {k: v for k, v in robot.as_dict().items() if k not in TOLERANCE_FIELDS}
-
-
-def _check_water_range(robot: RobotProfile) -> None:
-    if robot.water_density_min_kg_m3 > robot.water_density_max_kg_m3:
-        raise InputError(f"robot water density range is reversed, {robot.water_density_min_kg_m3} > "
-                         f"{robot.water_density_max_kg_m3}; write [min, max]")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,12 @@ msgspec's first error into one :class:`~fin_designer.errors.DataFileError` that 
 the file spells it (``[body] mass_kg``), what it should be (type, unit, range), what it is, and,
 for an unknown key or section, the closest declared one.
 
+A file that is a model of its own (the robot, the mount, a printer, a material) has one struct,
+a :class:`Model`: the runtime object and the file format at once, checked the same way when
+built in code. A flat model of a nested file (``[body] mass_kg`` is ``RobotProfile.body_mass_kg``)
+declares each field's ``file="table.key"``; :func:`nested_format` builds the file's tables from
+those declarations, :func:`from_nested` and :func:`to_nested` convert.
+
 Why msgspec rather than pydantic v2: it reports the first error only, which is exactly the one
 line the CLI prints; its structs are frozen like the rest of the code; its constraints
 (``Meta(ge=..., le=..., extra={"unit": ...})``) declare the range and unit beside the type; and it
