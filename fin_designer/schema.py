@@ -367,41 +367,44 @@ def _check_tree(obj) -> None:
             _check_tree(item)
 
 
+def _converted(data, model: type[T], within: tuple = ()) -> T | str:
+    """``data`` as ``model``, each :class:`Model` in it checked after (never half-checked while
+    msgspec builds it); or, on a mismatch, the one line :func:`describe` makes of it."""
+    token = _CHECKING.set(True)
+    try:
+        out = msgspec.convert(data, model, strict=True)
+    except msgspec.ValidationError as exc:
+        return describe(str(exc), model, data, within)
+    finally:
+        _CHECKING.reset(token)
+    _check_tree(out)
+    return out
+
+
 def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}") -> T:
     """``data`` (a parsed file) as ``model``; any mismatch, or a :class:`Model`'s cross-field check
     failing, is one :class:`DataFileError` on ``path`` (``fix``: what to do about a missing key,
     after a semicolon; ``missing``: how to frame that message, e.g. ``"incomplete printer
     ({text})"``; ``{name}`` is the key alone)."""
-    token = _CHECKING.set(True)
     try:
-        out = msgspec.convert(data, model, strict=True)
-    except msgspec.ValidationError as exc:
-        text = describe(str(exc), model, data)
-        if text.startswith("missing "):
-            text = missing.format(text=text, name=text[len("missing "):]) + (f"; {fix}" if fix else "")
-        raise DataFileError(path, text) from None
-    finally:
-        _CHECKING.reset(token)
-    try:
-        _check_tree(out)
+        out = _converted(data, model)
     except FinDesignerError as exc:
         raise DataFileError(path, str(exc)) from None
+    if isinstance(out, str):
+        if out.startswith("missing "):
+            out = missing.format(text=out, name=out[len("missing "):]) + (f"; {fix}" if fix else "")
+        raise DataFileError(path, out)
     return out
 
 
-def load_as(data, model: type[T], at: tuple, fix: str = "") -> T:
-    """``data`` (table ``at`` of a file, e.g. ``("prediction_error",)``) as the :class:`Model`
+def load_as(data, model: type[T], within: tuple, fix: str = "") -> T:
+    """``data`` (table ``within`` of a file, e.g. ``("prediction_error",)``) as the :class:`Model`
     ``model``, checked as a file is; one ``model.__error__`` naming the key as the file spells it
     otherwise (``fix``: what to do, after a semicolon). For a table read inside a larger file's
     own reader."""
-    token = _CHECKING.set(True)
-    try:
-        out = msgspec.convert(data, model, strict=True)
-    except msgspec.ValidationError as exc:
-        raise model.__error__(describe(str(exc), model, data, at) + (f"; {fix}" if fix else "")) from None
-    finally:
-        _CHECKING.reset(token)
-    _check_tree(out)
+    out = _converted(data, model, within)
+    if isinstance(out, str):
+        raise model.__error__(out + (f"; {fix}" if fix else ""))
     return out
 
 
