@@ -23,7 +23,6 @@ from fin_designer.schema import Model, count, load, quantity
 
 MATERIAL_SCHEMA = "fin-designer/material@1"
 PRINTER_SCHEMA = "fin-designer/printer@1"
-ROLES = ("core", "skin")
 
 _Name = Annotated[str, msgspec.Meta(min_length=1, extra={"want": "a name, not empty"})]
 _MaterialName = Annotated[str, msgspec.Meta(pattern=r"\S", extra={"want": "the name of a material file in materials/"})]
@@ -49,10 +48,7 @@ class _Sourced(Model, kw_only=True):
             numeric = numeric or (isinstance(value, tuple) and value and isinstance(value[0], float))
             if numeric and not str(self.sources.get(name, "")).strip():
                 raise InputError(f"{self._owner()} {name} has no source; add `{name} = \"...\"` to its [sources] table")
-        for name in self.__struct_fields__:
-            value = getattr(self, name)
-            if name.endswith(("_range_Pa", "_range", "_hardness", "_range_m")) and value is not None \
-                    and value[0] > value[1]:
+            if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:  # every pair is (low, high)
                 raise InputError(f"{self._owner()} {name} is [{value[0]:g}, {value[1]:g}]; write [low, high]")
 
 
