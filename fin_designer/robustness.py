@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fin_designer import paths
 from fin_designer.design import N_GENES, check_genes, gene_index
 from fin_designer.errors import InputError
 
@@ -122,12 +123,13 @@ class Tolerances:
 
 def tolerances_for(robot, printer=None, calibration=None) -> Tolerances:
     """The tolerances of ``robot`` (RobotProfile), ``printer`` (a Printer, a name, or ``None`` for
-    the calibration's printer or connex350) and ``calibration`` (a Calibration or ``None``)."""
+    the calibration's printer, else :data:`fin_designer.paths.DEFAULT_PRINTER`) and ``calibration``
+    (a Calibration or ``None``)."""
     from fin_designer.materials import Printer, load_printer
 
     if not isinstance(printer, Printer):
         printer = load_printer(printer or (calibration.printer if calibration is not None and calibration.printer
-                                           else "connex350"))
+                                           else paths.DEFAULT_PRINTER))
     sources = {
         "amplitude": f"robot {robot.name} [servo] amplitude_resolution_rad",
         "frequency": f"robot {robot.name} [servo] frequency_resolution_Hz",
@@ -188,7 +190,7 @@ def draw(n: int, seed: int | tuple = DEFAULT_SEED, n_fit: int = 0) -> Draws:
     """``n`` samples of standard draws from ``seed`` (an int or a tuple of ints, e.g. (seed,
     replicate, generation)); the same whatever designs they are applied to."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES:
-        raise InputError(f"robustness samples must be a whole number 1-{MAX_SAMPLES}, got {n!r}")
+        raise InputError(f"robustness samples {n!r} is not a whole number 1-{MAX_SAMPLES}; give e.g. 32")
     rng = np.random.default_rng(list(np.atleast_1d(seed)) if not isinstance(seed, int) else seed)
     uniform = rng.random((int(n), _N_UNIFORM))
     normal = rng.standard_normal((int(n), _N_NORMAL + n_fit))

@@ -6,8 +6,14 @@ refused (``forbid_unknown_fields``), and types are strict (no ``true`` for a flo
 for a number, no string for a table; an integer beyond 64 bits is refused by
 :func:`fin_designer.fileio.read_toml` first). :func:`load` converts a parsed file and turns
 msgspec's first error into one :class:`~fin_designer.errors.DataFileError` that names the key as
-the file spells it (``[body] mass_kg``), what it must be (type, unit, range), what it is, and,
+the file spells it (``[body] mass_kg``), what it should be (type, unit, range), what it is, and,
 for an unknown key or section, the closest declared one.
+
+A file that is a model of its own (the robot, the mount, a printer, a material) has one struct,
+a :class:`Model`: the runtime object and the file format at once, checked the same way when
+built in code. A flat model of a nested file (``[body] mass_kg`` is ``RobotProfile.body_mass_kg``)
+declares each field's ``file="table.key"``; :func:`nested_format` builds the file's tables from
+those declarations, :func:`from_nested` and :func:`to_nested` convert.
 
 Why msgspec rather than pydantic v2: it reports the first error only, which is exactly the one
 line the CLI prints; its structs are frozen like the rest of the code; its constraints
@@ -17,6 +23,7 @@ is one small compiled package without further dependencies. A new key is one lin
 
 from __future__ import annotations
 
+import contextvars
 import difflib
 import re
 import typing
@@ -24,7 +31,7 @@ from typing import Annotated, Any, TypeVar
 
 import msgspec
 
-from fin_designer.errors import DataFileError
+from fin_designer.errors import DataFileError, FinDesignerError, InputError
 
 T = TypeVar("T")
 
@@ -34,11 +41,13 @@ class Section(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=T
 
 
 def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
-             lt: float | None = None, description: str = "") -> Any:
+             lt: float | None = None, description: str = "", **where) -> Any:
     """A float key in ``unit`` (SI; "" for a ratio) with its plausible range: both ends declared,
     a ceiling (``le``/``lt``) always, and a strictly positive quantity its plausible floor
     (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
-    a key any other way fails at import, so no key can be added without its range."""
+    a key any other way fails at import, so no key can be added without its range. ``where``:
+    what else the key's model reads from its declaration (e.g. ``file="body.mass_kg"``, where a
+    flat runtime field sits in its nested file; see :func:`flag`)."""
     if le is None and lt is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
     if ge is None and gt is None:
@@ -46,19 +55,145 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
     if gt is not None:
         raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
     return Annotated[float, msgspec.Meta(ge=ge, gt=gt, le=le, lt=lt, description=description or None,
-                                         extra={"unit": unit})]
+                                         extra={"unit": unit, **where})]
 
 
-def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "") -> Any:
+def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "", **where) -> Any:
     """A whole-number key with its range (``example``: said in the message, e.g. 5 segments)."""
-    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None,
-                                       extra={"example": example} if example is not None else None)]
+    extra = ({"example": example} if example is not None else {}) | where
+    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None, extra=extra or None)]
+
+
+def at(tp, **where) -> Any:
+    """A key of type ``tp`` with ``where`` in its declaration (as for :func:`quantity`)."""
+    return Annotated[tp, msgspec.Meta(extra=where or None)]
+
+
+def flag(**where) -> Any:
+    """A true/false key (``where`` as for :func:`quantity`)."""
+    return at(bool, **where)
+
+
+def extras(model) -> dict[str, dict]:
+    """Field name -> the ``extra`` of its declaration (unit, file location, ...), in field order."""
+    out = {}
+    for name, tp in typing.get_type_hints(model, include_extras=True).items():
+        metas = [a for a in typing.get_args(_optional(tp))[1:] if isinstance(a, msgspec.Meta)] \
+            if typing.get_origin(_optional(tp)) is Annotated else []
+        out[name] = dict(metas[0].extra or {}) if metas else {}
+    return out
+
+
+def file_keys(model) -> dict[str, str]:
+    """``"table.key"`` of a nested file -> the flat field of ``model`` declared with that ``file=``."""
+    return {e["file"]: name for name, e in extras(model).items() if "file" in e}
+
+
+def nested_format(model, name: str, head: list, optional_tables=()) -> type[Section]:
+    """The nested file format of the flat runtime ``model``, built from its fields' ``file=``
+    declarations: a table per ``table.`` prefix (those of ``optional_tables`` may be left out),
+    each key typed and ranged as its field, ``optional=True`` keys may be left out (then
+    :func:`from_nested` leaves the field its default). ``head``: the file's own top-level keys,
+    as :func:`msgspec.defstruct` fields (``schema``, ``name`` ...)."""
+    hints, marks = typing.get_type_hints(model, include_extras=True), extras(model)
+    tables: dict[str, list] = {}
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        tp = hints[field]
+        tables.setdefault(table, []).append((key, tp | None, None) if marks[field].get("optional") else (key, tp))
+    config = dict(bases=(Section,), kw_only=True, frozen=True, forbid_unknown_fields=True)
+    sections = [(t, msgspec.defstruct(f"_{t.title()}", keys, **config)) for t, keys in tables.items()]
+    return msgspec.defstruct(name, [*head, *((t, cls | None, None) if t in optional_tables else (t, cls)
+                                             for t, cls in sections)], **config)
+
+
+def from_nested(parsed, model) -> dict:
+    """The flat fields of ``model`` a parsed :func:`nested_format` file sets (a key or table left
+    out is not among them)."""
+    out = {}
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        value = getattr(getattr(parsed, table), key) if getattr(parsed, table) is not None else None
+        if value is not None:
+            out[field] = value
+    return out
+
+
+def to_nested(obj, skip=lambda table, obj: False) -> dict:
+    """The flat model ``obj`` in its nested file layout (tuples as lists); tables for which
+    ``skip(table, obj)`` is true are left out."""
+    out: dict = {}
+    for where, field in file_keys(type(obj)).items():
+        table, key = where.split(".")
+        if not skip(table, obj):
+            out.setdefault(table, {})[key] = msgspec.to_builtins(getattr(obj, field))
+    return out
+
+
+def spelt_as_in_file(message: str, owner: str, model) -> str:
+    """``message`` with each ``"{owner} {field} "`` named as the nested file spells it (``[body] mass_kg``)."""
+    for where, field in file_keys(model).items():
+        table, key = where.split(".")
+        message = message.replace(f"{owner} {field} ", f"[{table}] {key} ")
+    return message
+
+
+def _optional(tp):
+    """``X | None`` -> ``X`` (anything else unchanged)."""
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    return args[0] if typing.get_origin(tp) in (typing.Union, getattr(__import__("types"), "UnionType", None)) \
+        and len(args) == 1 else tp
+
+
+def _plain(value):
+    """A numpy scalar as the Python number it holds (anything else is refused)."""
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not a value of a file")
+
+
+_CHECKING = contextvars.ContextVar("fin_designer_schema_checking", default=False)
+
+
+class Model(Section):
+    """A runtime model that is its own file format: built from code (``Model(a=1.0)``,
+    ``msgspec.structs.replace``) it is checked exactly as a file is, against the same declared
+    types and ranges, with the same one-line message (prefixed by ``__owner__``), and its
+    numbers are normalised (an int for a float field becomes a float, a list a tuple). A
+    subclass's cross-field checks go in :meth:`check`; its errors are ``__error__``
+    (:class:`~fin_designer.errors.InputError`)."""
+
+    __owner__: typing.ClassVar[str] = ""
+    __error__: typing.ClassVar[type[Exception]] = InputError
+
+    def __post_init__(self):
+        if _CHECKING.get():  # being converted: the outermost model checks the whole tree after
+            return
+        token = _CHECKING.set(True)
+        try:
+            data = msgspec.structs.asdict(self)
+            checked = msgspec.convert(msgspec.to_builtins(data, enc_hook=_plain), type(self), strict=True)
+        except msgspec.ValidationError as exc:
+            raise self.__error__(f"{self._owner()} {describe(str(exc), type(self), data)}") from None
+        finally:
+            _CHECKING.reset(token)
+        for name in self.__struct_fields__:
+            msgspec.structs.force_setattr(self, name, getattr(checked, name))
+        _check_tree(self)
+
+    def _owner(self) -> str:
+        """How a message names this model (``robot``, ``printer 'j750'``)."""
+        return self.__owner__ or type(self).__name__
+
+    def check(self) -> None:
+        """Cross-field checks (a subclass's); the fields are already checked one by one."""
 
 
 _AT = re.compile(r" - at `\$(?P<path>[^`]*)`$")
 _UNKNOWN = re.compile(r"^Object contains unknown field `(?P<name>[^`]+)`")
 _MISSING = re.compile(r"^Object missing required field `(?P<name>[^`]+)`")
 _EXPECTED = re.compile(r"^Expected `(?P<type>[^`]+)`(?P<rest>.*)$")
+_ENUM = re.compile(r"^Invalid enum value (?P<value>.*)$")
 _TYPES = {"float": "a number", "int": "a whole number", "bool": "true or false", "str": "text",
           "object": "a table", "array": "a list", "null": "null"}
 
@@ -158,8 +293,9 @@ def _value_at(data, parts):
     return data
 
 
-def describe(message: str, model, data) -> str:
-    """msgspec's error -> the one line a user reads (see the module docstring)."""
+def describe(message: str, model, data, within: tuple = ()) -> str:
+    """msgspec's error -> the one line a user reads (see the module docstring); ``within``: where
+    ``data`` sits in its file (``("prediction_error",)``), for the names the line spells."""
     at = _AT.search(message)
     parts = _parts(at.group("path")) if at else []
     head = message[:at.start()] if at else message
@@ -171,15 +307,21 @@ def describe(message: str, model, data) -> str:
         close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
         section = isinstance(_value_at(data, [*parts, name]), dict)
         if section:
-            what = f"unknown section [{_table([*parts, name])}]"
+            what = f"unknown section [{_table([*within, *parts, name])}]"
         else:
-            what = f"unknown key {name}" + (f" in [{_table(parts)}]" if parts else "")
-        spelt = [f"[{_table([*parts, k])}]" if section else repr(k) for k in close or known]
+            what = f"unknown key {name}" + (f" in [{_table([*within, *parts])}]" if within or parts else "")
+        spelt = [f"[{_table([*within, *parts, k])}]" if section else repr(k) for k in close or known]
         hint = f"did you mean {spelt[0]}?" if close else f"known: {', '.join(spelt) or 'none'}"
         return f"{what}; {hint} (a misspelt key would be ignored, so it is refused)"
     m = _MISSING.match(head)
     if m:
-        return f"missing {_spell([*parts, m.group('name')])}"
+        return f"missing {_spell([*within, *parts, m.group('name')])}"
+    m = _ENUM.match(head)
+    if m:
+        owner = _model_at(model, parts[:-1])
+        tp = _unwrap(typing.get_type_hints(owner).get(parts[-1])) if owner is not None and parts else None
+        choices = ", ".join(map(str, typing.get_args(tp))) if typing.get_origin(tp) is typing.Literal else ""
+        return f"{_spell([*within, *parts])} must be one of {choices or 'the declared values'}, got {m.group('value')}"
     m = _EXPECTED.match(head)
     if m:
         kind = m.group("type")
@@ -189,40 +331,81 @@ def describe(message: str, model, data) -> str:
         value = _value_at(data, parts)
         meta = _meta_of(model, parts)
         rest = m.group("rest").strip()
+        if meta is not None and (meta.extra or {}).get("want") and not rest.startswith(","):
+            return f"{_spell([*within, *parts])} must be {meta.extra['want']}, got {value!r}"
         if rest.startswith(","):  # a wrong type ("got `bool`"): the type, a whole number's least value
             extra = (meta.extra or {}) if meta is not None else {}
             least = f" >= {meta.ge:g}" if kind == "int" and meta is not None and meta.ge is not None else ""
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
-            return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
+            return f"{_spell([*within, *parts])} must be {want}{least}{example}, got {value!r}{plain}"
         if rest.startswith("of length >= "):  # a list that may not be empty (allowed_core_layers)
             n = rest.split()[3].rstrip(",")
-            return f"{_spell(parts)} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
+            return f"{_spell([*within, *parts])} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
         if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
             n = rest.split()[2].rstrip(",")
-            return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"
+            return f"{_spell([*within, *parts])} must be a list of {n} numbers, got {value!r}"
         bound = rest.split(" ", 1)  # a broken constraint ("<= 50"): the plausible range and its unit
         limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound[0], bound[0])
         unit = (meta.extra or {}).get("unit", "") if meta is not None else ""
         number = bound[1] if len(bound) > 1 else ""
         if limit == "more than" and number in ("0", "0.0"):
             limit, number = "positive", ""
-        text = f"{_spell(parts)} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
+        text = f"{_spell([*within, *parts])} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
         return f"{text}, got {value!r}"
-    return f"{_spell(parts)}: {head}"
+    return f"{_spell([*within, *parts])}: {head}"
+
+
+def _check_tree(obj) -> None:
+    """:meth:`Model.check` of ``obj`` and of every model inside it (fields, tuples of them)."""
+    if isinstance(obj, Model):
+        obj.check()
+        for name in obj.__struct_fields__:
+            _check_tree(getattr(obj, name))
+    elif isinstance(obj, (tuple, list)):
+        for item in obj:
+            _check_tree(item)
+
+
+def _converted(data, model: type[T], within: tuple = ()) -> T | str:
+    """``data`` as ``model``, each :class:`Model` in it checked after (never half-checked while
+    msgspec builds it); or, on a mismatch, the one line :func:`describe` makes of it."""
+    token = _CHECKING.set(True)
+    try:
+        out = msgspec.convert(data, model, strict=True)
+    except msgspec.ValidationError as exc:
+        return describe(str(exc), model, data, within)
+    finally:
+        _CHECKING.reset(token)
+    _check_tree(out)
+    return out
 
 
 def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}") -> T:
-    """``data`` (a parsed file) as ``model``; any mismatch is one :class:`DataFileError` on ``path``
-    (``fix``: what to do about a missing key, after a semicolon; ``missing``: how to frame that
-    message, e.g. ``"incomplete printer ({text})"``; ``{name}`` is the key alone)."""
+    """``data`` (a parsed file) as ``model``; any mismatch, or a :class:`Model`'s cross-field check
+    failing, is one :class:`DataFileError` on ``path`` (``fix``: what to do about a missing key,
+    after a semicolon; ``missing``: how to frame that message, e.g. ``"incomplete printer
+    ({text})"``; ``{name}`` is the key alone)."""
     try:
-        return msgspec.convert(data, model, strict=True)
-    except msgspec.ValidationError as exc:
-        text = describe(str(exc), model, data)
-        if text.startswith("missing "):
-            text = missing.format(text=text, name=text[len("missing "):]) + (f"; {fix}" if fix else "")
-        raise DataFileError(path, text) from None
+        out = _converted(data, model)
+    except FinDesignerError as exc:
+        raise DataFileError(path, str(exc)) from None
+    if isinstance(out, str):
+        if out.startswith("missing "):
+            out = missing.format(text=out, name=out[len("missing "):]) + (f"; {fix}" if fix else "")
+        raise DataFileError(path, out)
+    return out
+
+
+def load_as(data, model: type[T], within: tuple, fix: str = "") -> T:
+    """``data`` (table ``within`` of a file, e.g. ``("prediction_error",)``) as the :class:`Model`
+    ``model``, checked as a file is; one ``model.__error__`` naming the key as the file spells it
+    otherwise (``fix``: what to do, after a semicolon). For a table read inside a larger file's
+    own reader."""
+    out = _converted(data, model, within)
+    if isinstance(out, str):
+        raise model.__error__(out + (f"; {fix}" if fix else ""))
+    return out
 
 
 def as_dict(obj) -> dict:

@@ -20,11 +20,14 @@ tested cores.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
+import msgspec
 import numpy as np
 
-from fin_designer.errors import CalibrationError, OutOfRangeError
+from fin_designer.calibration.curves import checked_params
+from fin_designer.errors import CalibrationError, OutOfRangeError, positive
+from fin_designer.schema import Model
 from fin_designer.fileio import sha256_file
 
 KINDS = ("strain-energy", "linear")
@@ -61,9 +64,12 @@ def evaluate(kind: str, params: dict, total_thickness_m: float, t_inner_m):
     return float(z) if np.ndim(z) == 0 else z
 
 
-@dataclass(frozen=True)
-class DampingSpecimen:
-    """One specimen's ring-down records reduced to means (SI; frequencies in Hz, damping ratios dimensionless)."""
+class DampingSpecimen(Model, kw_only=False):
+    """One specimen's ring-down records reduced to means (SI; frequencies in Hz, damping ratios
+    dimensionless); also a ``[[damping.specimens]]`` table of the calibration file."""
+
+    __owner__ = "damping specimen"
+    __error__ = CalibrationError
 
     specimen: str
     t_inner_m: float
@@ -105,25 +111,11 @@ class DampingCalibration:
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown damping model {self.kind!r}; use one of {', '.join(KINDS)}")
         for name in ("total_thickness_m", "t_inner_min_m", "t_inner_max_m"):
-            try:
-                value = float(getattr(self, name))
-            except (TypeError, ValueError):
-                raise CalibrationError(f"damping {name} must be a number, got {getattr(self, name)!r}") from None
-            if not math.isfinite(value) or value <= 0:
-                raise CalibrationError(f"damping {name} must be positive and finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, positive(getattr(self, name), f"damping {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError("damping calibration needs t_inner_min < t_inner_max <= total thickness; "
                                    "re-run `fin-designer calibrate --ringdown`")
-        if set(self.params) != set(PARAM_KEYS[self.kind]):
-            raise CalibrationError(f"{self.kind} damping params must be exactly {', '.join(PARAM_KEYS[self.kind])}, "
-                                   f"got {', '.join(sorted(self.params)) or 'none'}")
-        try:
-            params = {k: float(self.params[k]) for k in PARAM_KEYS[self.kind]}
-        except (TypeError, ValueError):
-            raise CalibrationError(f"{self.kind} damping params must be numbers, got {self.params!r}") from None
-        if not all(math.isfinite(v) for v in params.values()):
-            raise CalibrationError(f"{self.kind} damping params must be finite, got {params!r}")
+        params = checked_params(self.kind, PARAM_KEYS, self.params, "damping")
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "specimens", tuple(self.specimens))
         z = np.asarray(evaluate(self.kind, params, self.total_thickness_m,
@@ -156,7 +148,7 @@ def damping_to_toml_dict(d: DampingCalibration) -> dict:
     return {"kind": d.kind, "t_inner_min_m": d.t_inner_min_m, "t_inner_max_m": d.t_inner_max_m,
             "total_thickness_m": d.total_thickness_m, "extrapolation": False, "ratio_range": [lo, hi],
             "source": {"path": d.source_path, "sha256": d.source_sha256}, "params": dict(d.params),
-            "fit": dict(d.fit_quality), "specimens": [asdict(s) for s in d.specimens]}
+            "fit": dict(d.fit_quality), "specimens": [msgspec.structs.asdict(s) for s in d.specimens]}
 
 
 def damping_from_toml_dict(data: dict) -> DampingCalibration:
@@ -406,7 +398,7 @@ def damping_json(result: DampingResult | None) -> dict | None:
             "t_inner_range_mm": [d.t_inner_min_m * 1e3, d.t_inner_max_m * 1e3], "ratio_range": list(d.ratio_range),
             "source": {"path": d.source_path, "sha256": d.source_sha256},
             "candidates": {k: f.as_dict() for k, f in result.candidates.items()},
-            "specimens": [asdict(s) for s in d.specimens],
+            "specimens": [msgspec.structs.asdict(s) for s in d.specimens],
             "records": [{"specimen": f.specimen, "replicate": f.replicate, "zeta": f.zeta, "zeta_logdec": f.zeta_logdec,
                          "damped_frequency_Hz": f.damped_frequency_Hz, "natural_frequency_Hz": f.natural_frequency_Hz,
                          "r2": f.r2, "rms_residual_m": f.rms_residual_m, "amplitude_m": f.amplitude_m,

@@ -29,30 +29,41 @@ from fin_designer.errors import DataFileError
 from fin_designer.fileio import read_text
 
 FORCE_UNITS = {"N": 1.0, "mN": 1e-3, "kN": 1e3, "lbf": 4.4482216152605}
-#: quantity -> (unit table, canonical column name)
-QUANTITIES = {
+LABELS = ("specimen", "replicate")
+#: The quantities of every specimen CSV (load-cell and ring-down: the same coupons):
+#: quantity -> (unit table, canonical column name).
+SPECIMEN_QUANTITIES = {
     "t_inner": (LENGTH_UNITS, "t_inner_mm"),
     "length": (LENGTH_UNITS, "length_mm"),
     "width": (LENGTH_UNITS, "width_mm"),
     "thickness": (LENGTH_UNITS, "thickness_mm"),
-    "displacement": (LENGTH_UNITS, "displacement_mm"),
-    "load": (FORCE_UNITS, "load_N"),
 }
-LABELS = ("specimen", "replicate")
-CANONICAL = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm", "displacement_mm", "load_N")
-REQUIRED = ("specimen", "t_inner", "replicate", "length", "width", "thickness", "displacement", "load")
 
 
-def _parse_header(path, names: list[str], row: int):
-    """Map quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, ...)."""
-    return parse_header(path, names, row, quantities=QUANTITIES, labels=LABELS, expected=CANONICAL,
-                        unknown_hint=f"expected columns: {', '.join(CANONICAL)}", required=REQUIRED,
-                        header_hint=", ".join(CANONICAL))
+def specimen_format(extra: dict, order=None, short=()):
+    """A specimen CSV with its own quantities ``extra`` (as :data:`SPECIMEN_QUANTITIES`; their
+    columns in ``order``, default as given) -> (canonical column names, header parser: names ->
+    quantity or label -> :class:`fin_designer.csvunits.Column`)."""
+    quantities = {**SPECIMEN_QUANTITIES, **extra}
+    own = tuple(order or extra)
+    canonical = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm",
+                 *(extra[q][1] for q in own))
+    required = ("specimen", "t_inner", "replicate", "length", "width", "thickness", *own)
+
+    def parse(path, names: list[str], row: int):
+        return parse_header(path, names, row, quantities=quantities, labels=LABELS, expected=canonical,
+                            unknown_hint=f"expected columns: {', '.join(canonical)}", required=required,
+                            header_hint=", ".join(canonical), short=short)
+    return canonical, parse
+
+
+CANONICAL, _parse_header = specimen_format({"displacement": (LENGTH_UNITS, "displacement_mm"),
+                                            "load": (FORCE_UNITS, "load_N")})
 
 
 @dataclass(frozen=True, eq=False)
-class Replicate:
-    """One loading ramp of one specimen, SI. ``rows`` are the file lines of its points."""
+class Coupon:
+    """One group of rows of a specimen CSV (a replicate, a record) and its specimen's size, SI."""
 
     specimen: str
     replicate: str
@@ -60,6 +71,12 @@ class Replicate:
     length_m: float
     width_m: float
     thickness_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class Replicate(Coupon):
+    """One loading ramp of one specimen, SI. ``rows`` are the file lines of its points."""
+
     displacement_m: np.ndarray
     load_N: np.ndarray
     rows: tuple[int, ...]
@@ -70,7 +87,7 @@ def open_table(path: Path, what: str, canonical, parse, no_rows_hint: str):
     -> (header names, parsed columns, quantity -> column name, [(file row, line), ...])."""
     text = read_text(path, what)
     header_row, names, body = data_lines(
-        path, text, f"no header and no data; the first non-comment line must be: {','.join(canonical)}")
+        path, text, f"no header and no data; the first non-comment line is the header: {','.join(canonical)}")
     columns = parse(path, names, header_row)
     if not body:
         raise DataFileError(path, f"header but no data rows; {no_rows_hint}")
@@ -103,36 +120,50 @@ def check_specimen(path, rec: dict, row: int, col: dict[str, str], specimen_t: d
                                   f"use one t_inner per specimen (or rename the specimen)", row=row, column=col["t_inner"])
 
 
-def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
-    """Read and validate a load-cell CSV; replicates in order of first appearance."""
-    path = Path(path)
-    names, columns, col, body = open_table(path, "load-cell CSV", CANONICAL, _parse_header,
-                                           "add one row per load/displacement point")
+def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
+                meaning: str, disorder) -> dict[tuple[str, str], dict]:
+    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
+    ring-down files share: every row's specimen checks, one length/width/thickness per group
+    (``group``, ``meaning`` word that error), and each quantity of ``increasing`` strictly
+    increasing within a group (``disorder(key, rec)``: what to say when one is not). -> (specimen,
+    replicate) -> {"dims", "rows", "t_inner", and a list per quantity of ``series``}."""
+    names, columns, col, body = open_table(path, what, canonical, parse, no_rows_hint)
     groups: dict[tuple[str, str], dict] = {}
     specimen_t: dict[str, tuple[float, int]] = {}
     for row, line in body:
         rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
         check_specimen(path, rec, row, col, specimen_t)
         g = groups.setdefault((rec["specimen"], rec["replicate"]),
-                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "w": [], "P": [], "rows": []})
+                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "rows": [],
+                               **{k: [] for k in series}})
         if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, "replicate",
-                            "one replicate is one specimen measurement")
-        for key, store in (("displacement", g["w"]), ("load", g["P"])):
-            if store and rec[key] <= store[-1]:
-                raise DataFileError(path, f"{key} does not increase within replicate {rec['replicate']!r} of specimen "
-                                          f"{rec['specimen']!r}; list each loading ramp in increasing order",
-                                    row=row, column=col[key])
-        g["w"].append(rec["displacement"])
-        g["P"].append(rec["load"])
+            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, group, meaning)
+        for key in increasing:
+            if g[key] and rec[key] <= g[key][-1]:
+                raise DataFileError(path, disorder(key, rec), row=row, column=col[key])
+        for key in series:
+            g[key].append(rec[key])
         g["rows"].append(row)
+    for (specimen, _), g in groups.items():
+        g["t_inner"] = specimen_t[specimen][0]
+    return groups
+
+
+def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
+    """Read and validate a load-cell CSV; replicates in order of first appearance."""
+    path = Path(path)
+    groups = read_groups(path, "load-cell CSV", CANONICAL, _parse_header, "add one row per load/displacement point",
+                         series=("displacement", "load"), increasing=("displacement", "load"), group="replicate",
+                         meaning="one replicate is one specimen measurement",
+                         disorder=lambda key, rec: f"{key} does not increase within replicate {rec['replicate']!r} of "
+                                                   f"specimen {rec['specimen']!r}; list each loading ramp in increasing order")
     out = []
     for (specimen, replicate), g in groups.items():
         if len(g["rows"]) < 2:
             raise DataFileError(path, f"replicate {replicate!r} of specimen {specimen!r} has {len(g['rows'])} point; "
                                       f"a stiffness fit needs >= 2 (use about 5)", row=g["rows"][0])
-        out.append(Replicate(specimen=specimen, replicate=replicate, t_inner_m=specimen_t[specimen][0],
+        out.append(Replicate(specimen=specimen, replicate=replicate, t_inner_m=g["t_inner"],
                              length_m=g["dims"]["length"], width_m=g["dims"]["width"],
-                             thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["w"]),
-                             load_N=np.array(g["P"]), rows=tuple(g["rows"])))
+                             thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["displacement"]),
+                             load_N=np.array(g["load"]), rows=tuple(g["rows"])))
     return tuple(out)

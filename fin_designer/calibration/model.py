@@ -26,7 +26,7 @@ key; see docs/calibration.md::
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
@@ -35,29 +35,39 @@ import msgspec
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve
-from fin_designer.calibration.damping import (DampingCalibration, damping_from_toml_dict, damping_to_toml_dict,
-                                              first_outside)
+from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve, checked_params
+from fin_designer.calibration.damping import (DampingCalibration, DampingSpecimen, damping_from_toml_dict,
+                                              damping_to_toml_dict, first_outside)
 from fin_designer.calibration.prediction_error import PredictionError
-from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, warn_stale
+from fin_designer.errors import (CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, require,
+                                 warn_stale)
 from fin_designer.fileio import read_toml, sha256_file, write_toml
-from fin_designer.schema import Section, count, load, quantity
+from fin_designer.ownership import Kind, toml_schema
+from fin_designer.schema import Model, Section, count, load, quantity
 
 SCHEMA = "fin-designer/calibration@1"
+#: The output kind of a calibration file (:mod:`fin_designer.ownership`): its schema key.
+CALIBRATION = Kind("calibration", "a calibration file", toml_schema("fin-designer/calibration@"))
 _SLACK = 1e-9  # relative float slack on range checks, so values read back from files stay inside
 _LAYER_TOL = 1e-6  # a thickness within this fraction of a layer of a whole layer count is that count
 
 
-@dataclass(frozen=True)
-class SpecimenSummary:
-    """One specimen of the calibration set: replicate moduli reduced to mean and spread (SI)."""
+_Thickness = quantity("m", ge=0.0, le=0.1)
+
+
+class SpecimenSummary(Model):
+    """One specimen of the calibration set: replicate moduli reduced to mean and spread (SI); also
+    a ``[[specimens]]`` table of the calibration file."""
+
+    __owner__ = "calibration specimen"
+    __error__ = CalibrationError
 
     specimen: str
-    t_inner_m: float
-    thickness_m: float
-    E_Pa: float
-    E_std_Pa: float
-    replicates: int
+    t_inner_m: _Thickness
+    thickness_m: quantity("m", ge=1e-5, le=0.1)
+    E_Pa: quantity("Pa", ge=0.0, le=1e12)
+    E_std_Pa: quantity("Pa", ge=0.0, le=1e12)
+    replicates: count(ge=1, le=100_000, example=3)
     r2_min: float
 
 
@@ -92,7 +102,7 @@ class CoreChoice:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, self.skin_layers)
         if min(self.skin_layers_bottom, self.skin_layers_top) != self.skin_layers:
-            raise CalibrationError(f"core choice skin_layers {self.skin_layers} must be the thinner of the two skins "
+            raise CalibrationError(f"core choice skin_layers {self.skin_layers} is not the thinner of the two skins "
                                    f"({self.skin_layers_bottom} bottom, {self.skin_layers_top} top)")
 
     @property
@@ -150,35 +160,17 @@ class Calibration:
     prediction_error: PredictionError | None = None
 
     def __post_init__(self):
-        if self.damping is not None and not isinstance(self.damping, DampingCalibration):
-            raise CalibrationError(f"calibration damping must be a DampingCalibration or None, got {self.damping!r}")
+        require(self.damping is None or isinstance(self.damping, DampingCalibration), "calibration damping",
+                "a DampingCalibration or None", self.damping, error=CalibrationError)
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown calibration kind {self.kind!r}; use one of {', '.join(KINDS)}")
         for name in ("total_thickness_m", "layer_pitch_m", "t_inner_min_m", "t_inner_max_m"):
-            value = getattr(self, name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise CalibrationError(f"calibration {name} must be a number, got {value!r}") from None
-            if not math.isfinite(value) or value <= 0:
-                raise CalibrationError(f"calibration {name} must be positive and finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, positive(getattr(self, name), f"calibration {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError(
                 f"calibration needs t_inner_min < t_inner_max <= total thickness, got "
                 f"{self.t_inner_min_m * 1e3:.4g}, {self.t_inner_max_m * 1e3:.4g}, {self.total_thickness_m * 1e3:.4g} mm")
-        params = dict(self.params)
-        if set(params) != set(PARAM_KEYS[self.kind]):
-            raise CalibrationError(f"{self.kind} calibration params must be exactly {', '.join(PARAM_KEYS[self.kind])}, "
-                                   f"got {', '.join(sorted(params)) or 'none'}")
-        try:
-            if self.kind == "monotone":
-                params = {k: [float(v) for v in params[k]] for k in PARAM_KEYS[self.kind]}
-            else:
-                params = {k: float(params[k]) for k in PARAM_KEYS[self.kind]}
-        except (TypeError, ValueError):
-            raise CalibrationError(f"{self.kind} calibration params must be numbers, got {params!r}") from None
-        object.__setattr__(self, "params", params)
+        object.__setattr__(self, "params", checked_params(self.kind, PARAM_KEYS, dict(self.params), "calibration"))
         object.__setattr__(self, "specimens", tuple(self.specimens))
         lo_layers, hi_layers = self._layer_bounds()
         if lo_layers > hi_layers:
@@ -269,12 +261,11 @@ class Calibration:
         if printer is None:
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
-        if isinstance(printer, bool):
-            raise CalibrationError(f"minimum skin must be a printer or a number of layers, got {printer!r}")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
+        require(not isinstance(printer, bool), "minimum skin", "a printer or a number of layers", printer,
+                error=CalibrationError)
         if isinstance(printer, int):
-            if printer < 1:
-                raise CalibrationError(f"minimum skin must be at least 1 layer, got {printer}")
+            require(printer >= 1, "minimum skin", "at least 1 layer", printer, error=CalibrationError)
             return printer * self.layer_pitch_m
         return float(printer.min_skin_m)
 
@@ -292,7 +283,7 @@ class Calibration:
         if printer is None:
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
         if isinstance(printer, (bool, int)):
             return False
         return bool(getattr(printer, "odd_cores", False))
@@ -315,7 +306,7 @@ class Calibration:
         if printer is None:  # read the printer file once for both settings
             from fin_designer.materials import load_printer
 
-            printer = load_printer(self.printer or "connex350")
+            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
         min_skin = self.min_skin_m(printer)
         if odd_cores is None:
             odd_cores = self.odd_cores_allowed(printer)
@@ -381,7 +372,7 @@ def calibration_to_toml_dict(cal: Calibration) -> dict:
         "source": {"path": cal.source_path, "sha256": cal.source_sha256},
         "params": dict(cal.params),
         "fit": dict(cal.fit_quality),
-        "specimens": [asdict(s) for s in cal.specimens],
+        "specimens": [msgspec.structs.asdict(s) for s in cal.specimens],
         **({"damping": damping_to_toml_dict(cal.damping)} if cal.damping is not None else {}),
         **({"prediction_error": cal.prediction_error.as_toml_dict()} if cal.prediction_error is not None else {}),
     }
@@ -392,22 +383,9 @@ def save_calibration(path: str | Path, cal: Calibration, header: str = "") -> Pa
     return write_toml(path, calibration_to_toml_dict(cal), header=header)
 
 
-_Thickness = quantity("m", ge=0.0, le=0.1)
-
-
 class _Source(Section):
     path: str = ""
     sha256: str = ""
-
-
-class _Specimen(Section):
-    specimen: str
-    t_inner_m: _Thickness
-    thickness_m: quantity("m", ge=1e-5, le=0.1)
-    E_Pa: quantity("Pa", ge=0.0, le=1e12)
-    E_std_Pa: quantity("Pa", ge=0.0, le=1e12)
-    replicates: count(ge=1, le=100_000, example=3)
-    r2_min: float
 
 
 class _Damping(Section, kw_only=True):
@@ -420,19 +398,7 @@ class _Damping(Section, kw_only=True):
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
-    specimens: list[dict[str, Any]] = []  # checked by DampingSpecimen
-
-
-class _PredictionError(Section, kw_only=True):
-    """``[prediction_error]``: sd(E)/E and sd(zeta) of a printed part about the curve (at most 1:
-    a 5000 % error is not a calibration). Cross-checks (equal lengths, increasing cores) stay in
-    :class:`~fin_designer.calibration.prediction_error.PredictionError`."""
-
-    source: str = ""
-    modulus_t_inner_m: list[_Thickness]
-    modulus_relative_sd: list[quantity("", ge=0.0, le=1.0)]
-    damping_t_inner_m: list[_Thickness] = []
-    damping_sd: list[quantity("", ge=0.0, le=1.0)] = []
+    specimens: list[DampingSpecimen] = []
 
 
 class CalibrationFile(Section, kw_only=True):
@@ -457,9 +423,9 @@ class CalibrationFile(Section, kw_only=True):
     source: _Source = _Source()
     params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
     fit: dict[str, Any] = {}
-    specimens: list[_Specimen] = []
+    specimens: list[SpecimenSummary] = []
     damping: _Damping | None = None
-    prediction_error: _PredictionError | None = None
+    prediction_error: PredictionError | None = None
 
 
 def load_calibration(path: str | Path | None = None) -> Calibration:
@@ -473,7 +439,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
                             f"(or pass --out/--calibration to choose another file)")
     data = read_toml(path, "calibration")
     if data.get("schema") != SCHEMA:
-        raise DataFileError(path, f"schema must be \"{SCHEMA}\", got {data.get('schema')!r}; "
+        raise DataFileError(path, f"schema is {data.get('schema')!r}, not \"{SCHEMA}\"; "
                                   f"re-run `fin-designer calibrate` to rewrite it")
     load(path, data, CalibrationFile, "re-run `fin-designer calibrate`", missing="missing key {name}")
     cal = _calibration_from(path, data)

@@ -12,8 +12,11 @@ import numpy as np
 
 from fin_designer.calibration.curves import build_curve
 from fin_designer.errors import InputError
+from fin_designer.ownership import figure_kind, figure_metadata
 
 FORMATS = (".png", ".pdf", ".svg")
+#: The output kind of the figure (:mod:`fin_designer.ownership`): recognised by its tag.
+CALIBRATION_FIGURE = figure_kind("calibration-fig6", "a calibration figure")
 _STYLE = {"three-layer": "-", "linear": "--", "monotone": ":"}
 
 
@@ -28,8 +31,6 @@ def render_fig6(cal, candidates: dict, suffix: str, damping_candidates: dict | N
         raise InputError(f"--plot file must end in {', '.join(FORMATS)}, got {suffix or 'no extension'!r}")
     fig = draw_fig6(cal, candidates, damping_candidates)
     buf = io.BytesIO()
-    from fin_designer.ownership import CALIBRATION_FIGURE, figure_metadata
-
     meta = figure_metadata(CALIBRATION_FIGURE, suffix) | ({"Date": None} if suffix == ".pdf" else {})
     fig.savefig(buf, format=suffix[1:], bbox_inches="tight", metadata=meta)
     return buf.getvalue()
@@ -67,7 +68,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if two:
-        _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {})
+        _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {}, core)
         fig.tight_layout()
     return fig
 
@@ -75,7 +76,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
 _DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
 
 
-def _damping_panel(ax, damping, candidates: dict) -> None:
+def _damping_panel(ax, damping, candidates: dict, core: str) -> None:
     from fin_designer.calibration.damping import evaluate
 
     t = np.array([s.t_inner_m for s in damping.specimens]) * 1e3
@@ -95,7 +96,7 @@ def _damping_panel(ax, damping, candidates: dict) -> None:
         ax.plot(grid * 1e3, np.asarray(evaluate(kind, params, damping.total_thickness_m, grid)),
                 _DAMPING_STYLE.get(kind, "-"), lw=2.0 if chosen else 1.0,
                 label=f"{kind}{rmse}" + (" [chosen]" if chosen else ""))
-    ax.set_xlabel("inner (VeroWhitePlus) layer thickness t_inner [mm]")
+    ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")
     ax.set_ylabel("damping ratio zeta (ring-down, in air)")
     ax.set_title("Structural damping of the printed fin")
     ax.grid(alpha=0.3)

@@ -36,25 +36,15 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from fin_designer.calibration.loadcell import check_same_dims, check_specimen, open_table
-from fin_designer.csvunits import LENGTH_UNITS, convert_row, parse_header, split_row
+from fin_designer.calibration.loadcell import Coupon, read_groups, specimen_format
+from fin_designer.csvunits import LENGTH_UNITS
 from fin_designer.errors import CalibrationError, DataFileError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 #: quantity -> (unit table, canonical column name); longest prefix wins ("tip_displacement" before "t"),
 #: and "t" with a unit holding "_" ("t_iner_mm") is a misspelt column, not a time with an odd unit
-QUANTITIES = {
-    "t_inner": (LENGTH_UNITS, "t_inner_mm"),
-    "length": (LENGTH_UNITS, "length_mm"),
-    "width": (LENGTH_UNITS, "width_mm"),
-    "thickness": (LENGTH_UNITS, "thickness_mm"),
-    "tip_displacement": (LENGTH_UNITS, "tip_displacement_mm"),
-    "t": (TIME_UNITS, "t_s"),
-}
-LABELS = ("specimen", "replicate")
-CANONICAL = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm", "t_s",
-             "tip_displacement_mm")
-REQUIRED = ("specimen", "t_inner", "replicate", "length", "width", "thickness", "t", "tip_displacement")
+CANONICAL, _parse_header = specimen_format({"tip_displacement": (LENGTH_UNITS, "tip_displacement_mm"),
+                                            "t": (TIME_UNITS, "t_s")}, order=("t", "tip_displacement"), short=("t",))
 
 BETA1_L = 1.8751040687119611  # first root of cos(x) cosh(x) = -1 (clamped-free beam)
 MIN_CYCLES = 3  # cycles above the noise, after the first, a record must keep
@@ -65,15 +55,9 @@ LOGDEC_NOISE_FACTOR = 10.0  # the log-decrement cross-check uses peaks above thi
 
 
 @dataclass(frozen=True, eq=False)
-class Record:
+class Record(Coupon):
     """One ring-down record of one specimen, SI. ``rows`` are the file lines of its samples."""
 
-    specimen: str
-    replicate: str
-    t_inner_m: float
-    length_m: float
-    width_m: float
-    thickness_m: float
     t_s: np.ndarray
     x_m: np.ndarray
     rows: tuple[int, ...]
@@ -84,13 +68,6 @@ class Record:
         return f"{self.path}, row {self.rows[0]}: record {self.replicate!r} of specimen {self.specimen!r}"
 
 
-def _parse_header(path, names: list[str], row: int):
-    """Map quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, ...)."""
-    return parse_header(path, names, row, quantities=QUANTITIES, labels=LABELS, expected=CANONICAL,
-                        unknown_hint=f"expected columns: {', '.join(CANONICAL)}", required=REQUIRED,
-                        header_hint=", ".join(CANONICAL), short=("t",))
-
-
 def read_ringdown(path: str | Path) -> tuple[Record, ...]:
     """Read and validate a ring-down CSV; records in order of first appearance.
 
@@ -99,33 +76,22 @@ def read_ringdown(path: str | Path) -> tuple[Record, ...]:
     >= 20 samples per record. Whether a record oscillates enough is checked by :func:`fit_record`.
     """
     path = Path(path)
-    names, columns, col, body = open_table(path, "ring-down CSV", CANONICAL, _parse_header,
-                                           "add one row per displacement sample")
-    groups: dict[tuple[str, str], dict] = {}
-    specimen_t: dict[str, tuple[float, int]] = {}
-    for row, line in body:
-        rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
-        check_specimen(path, rec, row, col, specimen_t)
-        g = groups.setdefault((rec["specimen"], rec["replicate"]),
-                              {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "t": [], "x": [], "rows": []})
-        if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, "record", "one record is one specimen")
-        if g["t"] and rec["t"] <= g["t"][-1]:
-            raise DataFileError(path, f"time does not increase within record {rec['replicate']!r} of specimen "
-                                      f"{rec['specimen']!r}; list each record's samples in time order, without repeats",
-                                row=row, column=col["t"])
-        g["t"].append(rec["t"])
-        g["x"].append(rec["tip_displacement"])
-        g["rows"].append(row)
+    groups = read_groups(path, "ring-down CSV", CANONICAL, _parse_header, "add one row per displacement sample",
+                         series=("t", "tip_displacement"), increasing=("t",), group="record",
+                         meaning="one record is one specimen",
+                         disorder=lambda key, rec: f"time does not increase within record {rec['replicate']!r} of "
+                                                   f"specimen {rec['specimen']!r}; list each record's samples in time "
+                                                   "order, without repeats")
     out = []
     for (specimen, replicate), g in groups.items():
         if len(g["rows"]) < 20:
             raise DataFileError(path, f"record {replicate!r} of specimen {specimen!r} has {len(g['rows'])} samples; "
                                       f"a ring-down fit needs >= 20 (sample at >= 10 per cycle for >= 5 cycles)",
                                 row=g["rows"][0])
-        out.append(Record(specimen=specimen, replicate=replicate, t_inner_m=specimen_t[specimen][0],
+        out.append(Record(specimen=specimen, replicate=replicate, t_inner_m=g["t_inner"],
                           length_m=g["dims"]["length"], width_m=g["dims"]["width"], thickness_m=g["dims"]["thickness"],
-                          t_s=np.array(g["t"]), x_m=np.array(g["x"]), rows=tuple(g["rows"]), path=str(path)))
+                          t_s=np.array(g["t"]), x_m=np.array(g["tip_displacement"]), rows=tuple(g["rows"]),
+                          path=str(path)))
     return tuple(out)
 
 
