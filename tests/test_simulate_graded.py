@@ -142,7 +142,9 @@ def _static_residual(row, a_sway, q):
     y[3:3 + N] = q
     M, G = np.zeros((nz, nz)), np.zeros(nz)
     AF, F0, aP = np.zeros((2, nz)), np.zeros(2), np.zeros(nz)
-    dy.assemble_body(0.0, 0.0, 0.0, y, p, N, M, G, AF, F0, aP, False, np.zeros(0), dy.workspace(N))
+    d = dy.constants(p, np.empty(dy.N_D))
+    dy.equations(0.0, 0.0, 0.0, y, p, d, N, M.reshape(-1), G, dy.workspace(N), np.zeros(0), False, AF.reshape(-1),
+                 F0, aP, False)
     zd = np.zeros(nz)
     zd[1] = a_sway
     return (M @ zd - G)[3:], G[3:], p

@@ -1,5 +1,8 @@
 """Equations of motion of the fish: pure numba functions on SI float arrays (model.md sections 1-2).
 
+Each piece of physics is written once, on the :mod:`.simd` helpers, and compiled per argument
+type: on floats and 1-D arrays for the scalar kernel, on lane vectors and (n, W) arrays for the
+lane kernel (the same operations in the same order, so a lane is bitwise the scalar kernel).
 Nothing here knows about dataclasses; :mod:`fin_designer.simulate.params` packs a design and a
 robot into the flat parameter vector ``p`` these functions read.
 
@@ -28,6 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
+from fin_designer.simulate import simd as v
 from fin_designer.simulate.trig import sincos
 
 # Parameter vector layout (one design on one robot). Built by params.design_params.
@@ -55,10 +59,17 @@ N_PARAMS = 17  # the fixed part; p has N_PARAMS + 2 N entries (params_size)
 I_KJ = N_PARAMS  # K_1..K_N, N m/rad, then c_1..c_N, N m s/rad
 
 
+# Per-design constants of the equations (the entries of ``d``), computed once per design by
+# :func:`constants` so every use is bitwise the same.
+(D_L2, D_L3, D_CGG, D_CSS, D_CTT, D_HALF, D_MT, D_HRS, D_SEG3) = range(9)
+N_D = 9
+
+
 @njit(cache=True, error_model="numpy")
 def params_size(n_seg):
     """Length of the parameter vector of a robot with ``n_seg`` segments: N_PARAMS + 2 N."""
     return N_PARAMS + 2 * n_seg
+
 
 # Layout of wake_quantities' output.
 WQ_EA = 0  # added-mass energy 1/2 int m v_perp^2 ds, J
@@ -71,12 +82,53 @@ N_WQ = 6
 
 
 @njit(cache=True, error_model="numpy")
+def constants(p, d):
+    """Fill and return ``d`` (N_D,), the per-design constants of :func:`equations`, from ``p``."""
+    seg = p[I_L]
+    mt = p[I_MU] + p[I_MV]
+    d[D_L2] = seg * seg / 2.0
+    d[D_L3] = seg**3 / 3.0
+    d[D_CGG] = mt * seg
+    d[D_CSS] = mt * seg**3 / 12.0
+    d[D_CTT] = p[I_MU] * seg
+    d[D_HALF] = 0.5 * seg
+    d[D_MT] = mt
+    d[D_HRS] = 0.5 * p[I_RHO] * p[I_S]
+    d[D_SEG3] = seg**3
+    return d
+
+
+@njit(cache=True, error_model="numpy")
 def servo(t, p):
     """Servo angle theta0 = A sin(Omega t) and its first two derivatives (rad, rad/s, rad/s^2)."""
-    amp = p[I_AMP]
-    om = p[I_OM]
+    amp = v.load(p, I_AMP)
+    om = v.load(p, I_OM)
     s, c = sincos(om * t)
     return amp * s, amp * om * c, -amp * om * om * s
+
+
+@njit(cache=True, error_model="numpy")
+def joint_torque(stiffness, damping, q, dq):
+    """The joint law: torque of a joint's spring and damper on the segment after it, N m."""
+    return -stiffness * q - damping * dq
+
+
+@njit(cache=True, error_model="numpy")
+def joint_jacobian(gdt, stiffness, damping):
+    """The joint law's share of the stiff step's matrix, M + gamma dt C + (gamma dt)^2 K (fast.py),
+    with gdt = gamma dt: -d(torque)/d(dq) gdt - d(torque)/d(q) gdt^2."""
+    return gdt * damping + gdt * gdt * stiffness
+
+
+@njit(cache=True, error_model="numpy")
+def shaft_torque(y, p, n_seg):
+    """Torque the servo shaft applies to the fin root, N m (model.md section 3, servo power).
+
+    The servo turns a massless horn to theta0(t); joint 1's spring and damper connect the horn to
+    segment 1 and apply tau_1 = -K_1 q_1 - c_1 dq_1 to the segment and -tau_1 to the horn, so the
+    shaft must supply tau = tau_1. Its shaft power is tau * dtheta0/dt (relative to the hull, on
+    which the servo's housing reacts)."""
+    return joint_torque(v.load(p, I_KJ), v.load(p, I_KJ + n_seg), v.load(y, 3), v.load(y, 6 + n_seg))
 
 
 @njit(cache=True, error_model="numpy")
@@ -85,7 +137,7 @@ def _one_sign_integrals(g0, g1, lo, hi):
     g0, g1 and one sign on the interval. Endpoint forms (exact for linear g, no 1/slope):
     int g^2 = d (g0^2 + g0 g1 + g1^2) / 3, int g^3 = d (g0 + g1)(g0^2 + g1^2) / 4,
     int sigma g^2 = lo int g^2 + d^2 (g0^2 + 2 g0 g1 + 3 g1^2) / 12, d = hi - lo."""
-    sg = 1.0 if g0 + g1 >= 0.0 else -1.0
+    sg = v.select(g0 + g1 >= 0.0, 1.0, -1.0)
     d = hi - lo
     sq = d * (g0 * g0 + g0 * g1 + g1 * g1) / 3.0
     i1 = lo * sq + d * d * (g0 * g0 + 2.0 * g0 * g1 + 3.0 * g1 * g1) / 12.0
@@ -98,151 +150,148 @@ def resistive_integrals(alpha, beta, length):
     """Exact integrals over [0, length] of |g| g, sigma |g| g and |g|^3, g = alpha + beta sigma.
 
     Used for the cross-flow drag -1/2 rho C_f d |v_perp| v_perp (model.md section 2), whose
-    integrand is not a polynomial: the segment is split where v_perp changes sign.
+    integrand is not a polynomial: the segment is split where v_perp changes sign (both cases
+    are computed and each lane keeps its own).
     """
+    zero = v.fill(alpha, 0.0)
     g_end = alpha + beta * length
-    if (alpha > 0.0 and g_end < 0.0) or (alpha < 0.0 and g_end > 0.0):
-        root = -alpha / beta
-        a0, a1, a3 = _one_sign_integrals(alpha, 0.0, 0.0, root)
-        b0, b1, b3 = _one_sign_integrals(0.0, g_end, root, length)
-        return a0 + b0, a1 + b1, a3 + b3
-    return _one_sign_integrals(alpha, g_end, 0.0, length)
+    split = ((alpha > 0.0) & (g_end < 0.0)) | ((alpha < 0.0) & (g_end > 0.0))
+    root = -alpha / beta
+    a0, a1, a3 = _one_sign_integrals(alpha, zero, zero, root)
+    b0, b1, b3 = _one_sign_integrals(zero, g_end, root, length)
+    c0, c1, c3 = _one_sign_integrals(alpha, g_end, zero, length)
+    return v.select(split, a0 + b0, c0), v.select(split, a1 + b1, c1), v.select(split, a3 + b3, c3)
 
 
 @njit(cache=True, error_model="numpy")
-def workspace(n_seg):
-    """Scratch array for :func:`assemble`."""
-    return np.zeros((5, 3 + n_seg))
+def wake_segment(wq, mv, kr, seg, seg3, vn, vt, om, nx, ny, r0, r3):
+    """Add segment i's share of the wake quantities (layout WQ_*, :func:`wake_quantities`):
+    v_perp = vn + om sigma, v_par = vt, normal (nx, ny), resistive integrals r0, r3, seg3 = l^3."""
+    i_vn = vn * seg + om * seg * seg / 2.0
+    v.store(wq, WQ_EA, v.load(wq, WQ_EA) + 0.5 * mv * (vn * vn * seg + vn * om * seg * seg + om * om * seg3 / 3.0))
+    v.store(wq, WQ_PIX, v.load(wq, WQ_PIX) + mv * i_vn * nx)
+    v.store(wq, WQ_PIY, v.load(wq, WQ_PIY) + mv * i_vn * ny)
+    v.store(wq, WQ_PV, v.load(wq, WQ_PV) + (-mv * om * vt * i_vn + kr * r3))
+    v.store(wq, WQ_FX, v.load(wq, WQ_FX) + -kr * r0 * nx)
+    v.store(wq, WQ_FY, v.load(wq, WQ_FY) + -kr * r0 * ny)
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
-    """Fill the mass matrix and generalized forces at time ``t`` (s) and state ``y``.
+def wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty):
+    """Add the trailing edge's share (paper Eq. 2) to the wake quantities."""
+    fl_t = -0.5 * mv * vtip * vtip
+    fl_n = mv * vtip * vt
+    v.store(wq, WQ_FX, v.load(wq, WQ_FX) + (fl_n * nx + fl_t * tx))
+    v.store(wq, WQ_FY, v.load(wq, WQ_FY) + (fl_n * ny + fl_t * ty))
+    v.store(wq, WQ_PV, v.load(wq, WQ_PV) + -0.5 * mv * vtip * vtip * vt)
 
-    M : (nz, nz) out, kg / kg m / kg m^2 blocks, symmetric positive definite.
+
+@njit(cache=True, error_model="numpy")
+def rotate(c, s, a, kx, ky):
+    """Turn the vector (a[kx], a[ky]) by the heading psi (c = cos psi, s = sin psi), in place."""
+    x = v.load(a, kx)
+    y = v.load(a, ky)
+    v.store(a, kx, c * x - s * y)
+    v.store(a, ky, s * x + c * y)
+
+
+@njit(cache=True, error_model="numpy")
+def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, outputs):
+    """The mass matrix and generalized forces at servo angle th, rate dth, acceleration ddth
+    (rad, rad/s, rad/s^2) and state ``y``; parameters ``p``, constants ``d`` (:func:`constants`).
+
+    M : (nz * nz,) out, row-major, kg / kg m / kg m^2 blocks, symmetric positive definite.
     G : (nz,) out, generalized forces (body-frame N, N m; joint N m), incl. springs and dampers.
-    AF : (2, nz) out and F0 : (2,) out, fin hydrodynamic force F_T = F0 + AF zdot (world, N).
-    aP : (nz,) out; returns P0 with fin power P = P0 + aP . zdot (W, into the water).
-    outputs : when False, AF, F0, aP are left untouched and 0 is returned (the time stepper needs
-        only M and G).
-    wq : (N_WQ,) out, or shape (0,) to skip: the velocity-only quantities of
-        :func:`wake_quantities`, computed here from the same trigonometry when asked.
-    wk : (5, nz) scratch from :func:`workspace` (passed in so the hot loop allocates nothing).
-    Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
-    This is :func:`assemble_body` at the servo state of ``t``, its vectors turned to the world.
-    """
-    th, dth, ddth = servo(t, p)
-    p0 = assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
-    if outputs or wq.shape[0] > 0:
-        s, c = sincos(y[2])
-        to_world(c, s, AF, F0, wq, outputs)
-    return p0
-
-
-@njit(cache=True, error_model="numpy")
-def to_world(c, s, AF, F0, wq, outputs):
-    """Rotate assemble_body's body-frame fin vectors (F0, AF rows, wake Pi and F) by the heading
-    psi (c = cos psi, s = sin psi) into the world frame, in place."""
-    if outputs:
-        x, yy = F0[0], F0[1]
-        F0[0] = c * x - s * yy
-        F0[1] = s * x + c * yy
-        for r in range(AF.shape[1]):
-            x, yy = AF[0, r], AF[1, r]
-            AF[0, r] = c * x - s * yy
-            AF[1, r] = s * x + c * yy
-    if wq.shape[0] > 0:
-        x, yy = wq[WQ_PIX], wq[WQ_PIY]
-        wq[WQ_PIX] = c * x - s * yy
-        wq[WQ_PIY] = s * x + c * yy
-        x, yy = wq[WQ_FX], wq[WQ_FY]
-        wq[WQ_FX] = c * x - s * yy
-        wq[WQ_FY] = s * x + c * yy
-
-
-@njit(cache=True, error_model="numpy")
-def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
-    """:func:`assemble` at servo angle th, rate dth, acceleration ddth (rad, rad/s, rad/s^2),
-    with F0, AF and the wake vectors left in the BODY frame (turn them with :func:`to_world`).
+    wk : (5 nz,) scratch (passed in so the hot loop allocates nothing).
+    wq : (N_WQ,) out when ``wake``: the velocity-only quantities of :func:`wake_quantities`, from
+        the same trigonometry, with Pi and F in the BODY frame (turn them with :func:`rotate`).
+    AF : (2 nz,) out, rows x then y, and F0 : (2,) out when ``outputs``: the fin hydrodynamic
+        force F_T = F0 + AF zdot, BODY frame, N; aP : (nz,) out; returns P0 with the fin power
+        P = P0 + aP . zdot (W, into the water; 0 unless ``outputs``).
+    Every argument is a float / 1-D array (one design) or a lane vector / (n, W) array (:mod:`.simd`).
 
     M, G and the powers are scalars of the generalized speeds, which are body-frame, so they do
     not depend on the heading: computing in the body frame (e1 = (1, 0), e2 = (0, 1)) needs no
     trigonometry of psi, and segment i's angle to the body axis is th + q_1 + ... + q_i.
     Per segment, M gains (m + mu) l g g^T + (m + mu) l^3/12 s s^T + mu l jt jt^T with
     g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma.
+    Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
     """
     nz = 3 + n_seg
-    u = y[3 + n_seg]
-    v = y[4 + n_seg]
-    w = y[5 + n_seg]
-    rho = p[I_RHO]
-    a = p[I_A]
-    m1 = p[I_M1]
-    m2 = p[I_M2]
-    mu = p[I_MU]
-    mv = p[I_MV]
-    kr = p[I_KR]
-    seg = p[I_L]
-    mt = mu + mv
+    u = v.load(y, 3 + n_seg)
+    vv = v.load(y, 4 + n_seg)
+    w = v.load(y, 5 + n_seg)
+    a = v.load(p, I_A)
+    m1 = v.load(p, I_M1)
+    m2 = v.load(p, I_M2)
+    mu = v.load(p, I_MU)
+    mv = v.load(p, I_MV)
+    kr = v.load(p, I_KR)
+    seg = v.load(p, I_L)
+    mt = v.load(d, D_MT)
     l1 = seg
-    l2 = seg * seg / 2.0
-    l3 = seg**3 / 3.0
-    c_gg = mt * l1
-    c_ss = mt * seg**3 / 12.0
-    c_tt = mu * l1
-    half_seg = 0.5 * seg
-
-    # Explicit loops, no slices: a slice is a view whose reference counting costs more than
-    # these few stores (measured ~10 % of this function).
-    for r in range(nz):
-        G[r] = 0.0
-        for q in range(nz):
-            M[r, q] = 0.0
-    if outputs:
-        for r in range(nz):
-            AF[0, r] = 0.0
-            AF[1, r] = 0.0
-            aP[r] = 0.0
-        F0[0] = 0.0
-        F0[1] = 0.0
+    l2 = v.load(d, D_L2)
+    l3 = v.load(d, D_L3)
+    c_gg = v.load(d, D_CGG)
+    c_ss = v.load(d, D_CSS)
+    c_tt = v.load(d, D_CTT)
+    half_seg = v.load(d, D_HALF)
+    seg3 = v.load(d, D_SEG3)
+    zero = v.fill(u, 0.0)
 
     # Rigid body in its own frame (Wang-Tan): Kirchhoff terms, drag, lift, yaw drag.
-    M[0, 0] = m1
-    M[1, 1] = m2
-    M[2, 2] = p[I_J3]
-    speed = math.sqrt(u * u + v * v)
-    alpha = math.atan2(v, u) if speed > 0.0 else 0.0
-    half_rho_s = 0.5 * rho * p[I_S]
-    G[0] = m2 * v * w - half_rho_s * p[I_CD] * speed * u + half_rho_s * p[I_CL] * speed * alpha * v
-    G[1] = -m1 * u * w - half_rho_s * p[I_CD] * speed * v - half_rho_s * p[I_CL] * speed * alpha * u
-    G[2] = (m1 - m2) * u * v - p[I_CM] * w * abs(w)
+    for r in range(nz * nz):
+        v.store(M, r, zero)
+    v.store(M, 0, m1)
+    v.store(M, nz + 1, m2)
+    v.store(M, 2 * nz + 2, v.load(p, I_J3))
+    speed = v.sqrt(u * u + vv * vv)
+    alpha = zero
+    for l in range(v.width(speed)):  # libm's atan2, lane by lane
+        if v.lane(speed, l) > 0.0:
+            alpha = v.put(alpha, l, math.atan2(v.lane(vv, l), v.lane(u, l)))
+    half_rho_s = v.load(d, D_HRS)
+    cd = v.load(p, I_CD)
+    cl = v.load(p, I_CL)
+    v.store(G, 0, m2 * vv * w - half_rho_s * cd * speed * u + half_rho_s * cl * speed * alpha * vv)
+    v.store(G, 1, -m1 * u * w - half_rho_s * cd * speed * vv - half_rho_s * cl * speed * alpha * u)
+    v.store(G, 2, (m1 - m2) * u * vv - v.load(p, I_CM) * w * v.fabs(w))
+    for r in range(3, nz):
+        v.store(G, r, zero)
+    if outputs:
+        for r in range(2 * nz):
+            v.store(AF, r, zero)
+        for r in range(nz):
+            v.store(aP, r, zero)
+        v.store(F0, 0, zero)
+        v.store(F0, 1, zero)
+    if wake:
+        for k in range(N_WQ):
+            v.store(wq, k, zero)
 
-    # Root of segment 1 (the peduncle, at -a e1): partial velocities jx/jy = wk[0], wk[1] (body
-    # x/y rows), velocity vr, velocity-only acceleration br, carried from root to root; per
-    # segment jn = wk[2], jt = wk[3], g = wk[4] (model.md section 1).
+    # Root of segment 1 (the peduncle, at -a e1): partial velocities jx, jy (wk rows k, nz + k:
+    # body x/y), velocity vr, velocity-only acceleration br, carried from root to root; per
+    # segment jn, jt, g (wk rows 2 nz + k, 3 nz + k, 4 nz + k; model.md section 1).
     for k in range(nz):
-        wk[0, k] = 0.0
-        wk[1, k] = 0.0
-    wk[0, 0] = 1.0
-    wk[1, 1] = 1.0
-    wk[1, 2] = -a
+        v.store(wk, k, zero)
+        v.store(wk, nz + k, zero)
+    v.store(wk, 0, v.fill(u, 1.0))
+    v.store(wk, nz + 1, v.fill(u, 1.0))
+    v.store(wk, nz + 2, -a)
     vrx = u
-    vry = v - a * w
-    brx = -v * w + a * w * w
+    vry = vv - a * w
+    brx = -vv * w + a * w * w
     bry = u * w
 
     phi = th
     om = w + dth
-    p0 = 0.0
-    vtip = 0.0
-    fl_t = 0.0
-    fl_n = 0.0
-    wake = wq.shape[0] > 0
-    for k in range(wq.shape[0]):
-        wq[k] = 0.0
+    p0 = zero
+    vtip = zero
+    fl_t = zero
+    fl_n = zero
     for i in range(n_seg):
-        phi += y[3 + i]
-        om += y[6 + n_seg + i]
+        phi = phi + v.load(y, 3 + i)
+        om = om + v.load(y, 6 + n_seg + i)
         # Tangent root -> tip points backwards (the fin trails the body); n = k x t.
         sphi, cphi = sincos(phi)
         tx = -cphi
@@ -251,9 +300,12 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
         ny = -cphi
         na = 4 + i  # speeds u, v, w, dq_1..dq_{i+1} move this segment
         for k in range(na):
-            wk[2, k] = wk[0, k] * nx + wk[1, k] * ny
-            wk[3, k] = wk[0, k] * tx + wk[1, k] * ty
-            wk[4, k] = wk[2, k] + (half_seg if k >= 2 else 0.0)
+            jx = v.load(wk, k)
+            jy = v.load(wk, nz + k)
+            jn = jx * nx + jy * ny
+            v.store(wk, 2 * nz + k, jn)
+            v.store(wk, 3 * nz + k, jx * tx + jy * ty)
+            v.store(wk, 4 * nz + k, jn + (half_seg if k >= 2 else zero))
         vn = vrx * nx + vry * ny  # v_perp at the root; v_perp(sigma) = vn + om sigma
         vt = vrx * tx + vry * ty  # v_par, constant along a rigid segment
         nb = brx * nx + bry * ny  # (b.n)(sigma) = nb + ddth sigma
@@ -261,11 +313,12 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
 
         # Mass matrix (upper triangle; mirrored below).
         for r in range(na):
-            gr = c_gg * wk[4, r]
-            tr = c_tt * wk[3, r]
-            extra = c_ss if r >= 2 else 0.0
+            gr = c_gg * v.load(wk, 4 * nz + r)
+            tr = c_tt * v.load(wk, 3 * nz + r)
+            extra = c_ss if r >= 2 else zero
             for q in range(r, na):
-                M[r, q] += gr * wk[4, q] + tr * wk[3, q] + extra
+                idx = r * nz + q
+                v.store(M, idx, v.load(M, idx) + (gr * v.load(wk, 4 * nz + q) + tr * v.load(wk, 3 * nz + q) + extra))
 
         i_nb = nb * l1 + ddth * l2
         i_snb = nb * l2 + ddth * l3
@@ -282,118 +335,132 @@ def assemble_body(th, dth, ddth, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk)
             vtip = vn + om * seg
             fl_t = -0.5 * mv * vtip * vtip
             fl_n = mv * vtip * vt
-            cn += fl_n
-            ct += fl_t
-            cs += seg * fl_n
+            cn = cn + fl_n
+            ct = ct + fl_t
+            cs = cs + seg * fl_n
         for r in range(2):
-            G[r] += cn * wk[2, r] + ct * wk[3, r]
+            v.store(G, r, v.load(G, r) + (cn * v.load(wk, 2 * nz + r) + ct * v.load(wk, 3 * nz + r)))
         for r in range(2, na):
-            G[r] += cn * wk[2, r] + ct * wk[3, r] + cs
+            v.store(G, r, v.load(G, r) + (cn * v.load(wk, 2 * nz + r) + ct * v.load(wk, 3 * nz + r) + cs))
 
         if outputs:
             # Fin force on the water side: f = -m (a.n) n + m om v_par n + m v_perp om t + f_res.
             i_svn = vn * l2 + om * l3
             fn = -mv * i_nb + mv * om * vt * l1 - kr * r0
             ft = mv * om * i_vn
-            F0[0] += fn * nx + ft * tx
-            F0[1] += fn * ny + ft * ty
+            v.store(F0, 0, v.load(F0, 0) + (fn * nx + ft * tx))
+            v.store(F0, 1, v.load(F0, 1) + (fn * ny + ft * ty))
             for r in range(na):
                 sr = 1.0 if r >= 2 else 0.0
-                g = l1 * wk[2, r] + l2 * sr
-                AF[0, r] -= mv * nx * g
-                AF[1, r] -= mv * ny * g
-                aP[r] += mv * (wk[2, r] * i_vn + sr * i_svn)
+                g = l1 * v.load(wk, 2 * nz + r) + l2 * sr
+                v.store(AF, r, v.load(AF, r) - mv * nx * g)
+                v.store(AF, nz + r, v.load(AF, nz + r) - mv * ny * g)
+                v.store(aP, r, v.load(aP, r) + mv * (v.load(wk, 2 * nz + r) * i_vn + sr * i_svn))
             # P = -int f.v = int m (a.n) v_perp - 2 m om v_par v_perp + k_r |v_perp|^3.
-            p0 += mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
-            p0 += -2.0 * mv * om * vt * i_vn + kr * r3
+            p0 = p0 + mv * (nb * vn * l1 + (nb * om + ddth * vn) * l2 + ddth * om * l3)
+            p0 = p0 + (-2.0 * mv * om * vt * i_vn + kr * r3)
             if i == n_seg - 1:
-                F0[0] += fl_n * nx + fl_t * tx
-                F0[1] += fl_n * ny + fl_t * ty
-                p0 += -0.5 * mv * vtip * vtip * vt
+                v.store(F0, 0, v.load(F0, 0) + (fl_n * nx + fl_t * tx))
+                v.store(F0, 1, v.load(F0, 1) + (fl_n * ny + fl_t * ty))
+                p0 = p0 + -0.5 * mv * vtip * vtip * vt
 
         if wake:
-            _wake_segment(wq, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
+            wake_segment(wq, mv, kr, seg, seg3, vn, vt, om, nx, ny, r0, r3)
             if i == n_seg - 1:
-                _wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
+                wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
 
         # Carry the root quantities to the next joint.
+        snx = seg * nx
+        sny = seg * ny
         for k in range(2, na):
-            wk[0, k] += seg * nx
-            wk[1, k] += seg * ny
-        vrx += seg * om * nx
-        vry += seg * om * ny
-        brx += seg * (ddth * nx - om * om * tx)
-        bry += seg * (ddth * ny - om * om * ty)
+            v.store(wk, k, v.load(wk, k) + snx)
+            v.store(wk, nz + k, v.load(wk, nz + k) + sny)
+        vrx = vrx + seg * om * nx
+        vry = vry + seg * om * ny
+        brx = brx + seg * (ddth * nx - om * om * tx)
+        bry = bry + seg * (ddth * ny - om * om * ty)
 
     for r in range(nz):
         for q in range(r + 1, nz):
-            M[q, r] = M[r, q]
+            v.store(M, q * nz + r, v.load(M, r * nz + q))
     for k in range(n_seg):
-        G[3 + k] += -p[I_KJ + k] * y[3 + k] - p[I_KJ + n_seg + k] * y[6 + n_seg + k]
+        tau = joint_torque(v.load(p, I_KJ + k), v.load(p, I_KJ + n_seg + k), v.load(y, 3 + k), v.load(y, 6 + n_seg + k))
+        v.store(G, 3 + k, v.load(G, 3 + k) + tau)
+    return p0
+
+
+@njit(cache=True, error_model="numpy")
+def workspace(n_seg):
+    """Scratch array for :func:`assemble` and :func:`equations`."""
+    return np.zeros(5 * (3 + n_seg))
+
+
+@njit(cache=True, error_model="numpy")
+def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
+    """:func:`equations` of one design at time ``t`` (s), its fin and wake vectors turned to the
+    world frame: M (nz, nz), AF (2, nz), wq (N_WQ,) or shape (0,) to skip; returns P0."""
+    nz = 3 + n_seg
+    th, dth, ddth = servo(t, p)
+    d = constants(p, np.empty(N_D))
+    af = AF.reshape(2 * nz)
+    wake = wq.shape[0] > 0
+    p0 = equations(th, dth, ddth, y, p, d, n_seg, M.reshape(nz * nz), G, wk, wq, wake, af, F0, aP, outputs)
+    s, c = sincos(y[2])
+    if outputs:
+        rotate(c, s, F0, 0, 1)
+        for r in range(nz):
+            rotate(c, s, af, r, nz + r)
+    if wake:
+        rotate(c, s, wq, WQ_PIX, WQ_PIY)
+        rotate(c, s, wq, WQ_FX, WQ_FY)
     return p0
 
 
 @njit(cache=True, error_model="numpy")
 def cholesky(A, n):
-    """In-place LDL^T factorisation of the leading n x n block of an SPD matrix (lower triangle).
+    """In-place LDL^T factorisation of the n x n SPD matrix A stored row-major (A[i n + j]).
 
     L (unit diagonal) is stored below the diagonal and 1/D on it, so the solve multiplies
     instead of dividing and no square root is taken; the upper triangle is overwritten with
     L D (row j of L times D, kept so each inner product costs one multiplication, not two).
-    Returns False if A is not positive definite (a pivot <= 0 or NaN).
+    Returns whether it failed (a pivot <= 0 or NaN; per lane on vectors): the factor is then garbage.
     """
+    zero = v.fill(v.load(A, 0), 0.0)
+    fail = zero != zero
     for j in range(n):
-        d = A[j, j]
+        d = v.load(A, j * n + j)
         for k in range(j):
-            d -= A[j, k] * A[k, j]
-        if not d > 0.0:
-            return False
+            d = d - v.load(A, j * n + k) * v.load(A, k * n + j)
+        fail = fail | v.not_(d > 0.0)
         inv = 1.0 / d
         for i in range(j + 1, n):
-            x = A[i, j]
+            x = v.load(A, i * n + j)
             for k in range(j):
-                x -= A[i, k] * A[k, j]
-            A[j, i] = x  # (L D)[i, j], read by later columns
-            A[i, j] = x * inv
-        A[j, j] = d
+                x = x - v.load(A, i * n + k) * v.load(A, k * n + j)
+            v.store(A, j * n + i, x)  # (L D)[i, j], read by later columns
+            v.store(A, i * n + j, x * inv)
+        v.store(A, j * n + j, d)
     for j in range(n):
-        A[j, j] = 1.0 / A[j, j]
-    return True
-
-
-@njit(cache=True, error_model="numpy")
-def cholesky_solve(L, n, b, x):
-    """Solve A x = b with the factor from :func:`cholesky` (x may alias b)."""
-    cholesky_solve_at(L, n, b, x, 0)
+        v.store(A, j * n + j, 1.0 / v.load(A, j * n + j))
+    return fail
 
 
 @njit(cache=True, error_model="numpy")
 def cholesky_solve_at(L, n, b, x, off):
-    """:func:`cholesky_solve` into x[off:off + n] (an offset instead of a view: a view's
-    reference counting costs more than an 8 x 8 solve's bookkeeping in the hot loop)."""
+    """Solve A x = b with the factor from :func:`cholesky` into x[off:off + n] (an offset instead
+    of a view: a view's reference counting costs more than an 8 x 8 solve's bookkeeping)."""
     for i in range(n):
-        s = b[i]
+        s = v.load(b, i)
         for k in range(i):
-            s -= L[i, k] * x[off + k]
-        x[off + i] = s
+            s = s - v.load(L, i * n + k) * v.load(x, off + k)
+        v.store(x, off + i, s)
     for i in range(n):
-        x[off + i] *= L[i, i]
+        v.store(x, off + i, v.load(x, off + i) * v.load(L, i * n + i))
     for i in range(n - 1, -1, -1):
-        s = x[off + i]
+        s = v.load(x, off + i)
         for k in range(i + 1, n):
-            s -= L[k, i] * x[off + k]
-        x[off + i] = s
-
-
-@njit(cache=True, error_model="numpy")
-def shaft_torque(y, p, n_seg):
-    """Torque the servo shaft applies to the fin root, N m (model.md section 3, servo power).
-
-    The servo turns a massless horn to theta0(t); joint 1's spring and damper connect the horn to
-    segment 1 and apply tau_1 = -K_1 q_1 - c_1 dq_1 to the segment and -tau_1 to the horn, so the
-    shaft must supply tau = tau_1. Its shaft power is tau * dtheta0/dt (relative to the hull, on
-    which the servo's housing reacts)."""
-    return -p[I_KJ] * y[3] - p[I_KJ + n_seg] * y[6 + n_seg]
+            s = s - v.load(L, k * n + i) * v.load(x, off + k)
+        v.store(x, off + i, s)
 
 
 @njit(cache=True, error_model="numpy")
@@ -408,14 +475,14 @@ def stored_energy(t, y, p, n_seg):
         D_hull = 1/2 rho S C_D V^3 + C_M |w|^3   (lift is normal to the velocity: no work).
     """
     u = y[3 + n_seg]
-    v = y[4 + n_seg]
+    vv = y[4 + n_seg]
     w = y[5 + n_seg]
     th, dth, ddth = servo(t, p)
-    e = 0.5 * (p[I_M1] * u * u + p[I_M2] * v * v + p[I_J3] * w * w)
+    e = 0.5 * (p[I_M1] * u * u + p[I_M2] * vv * vv + p[I_J3] * w * w)
     seg = p[I_L]
     mu = p[I_MU]
     vrx = u
-    vry = v - p[I_A] * w
+    vry = vv - p[I_A] * w
     phi = th
     om = w + dth
     for i in range(n_seg):
@@ -436,9 +503,9 @@ def stored_energy(t, y, p, n_seg):
 def dissipation(y, p, n_seg):
     """(D_hull, D_damp), W: power the hull's drag and yaw drag and the joint dampers dissipate."""
     u = y[3 + n_seg]
-    v = y[4 + n_seg]
+    vv = y[4 + n_seg]
     w = y[5 + n_seg]
-    speed = math.sqrt(u * u + v * v)
+    speed = math.sqrt(u * u + vv * vv)
     d_hull = 0.5 * p[I_RHO] * p[I_S] * p[I_CD] * speed**3 + p[I_CM] * abs(w) ** 3
     d_damp = 0.0
     for k in range(n_seg):
@@ -451,8 +518,8 @@ def body_world_velocity(y, n_seg):
     """World velocity (m/s) of the centre of mass C from the body-frame speeds u, v."""
     s, c = sincos(y[2])
     u = y[3 + n_seg]
-    v = y[4 + n_seg]
-    return u * c - v * s, u * s + v * c
+    vv = y[4 + n_seg]
+    return u * c - vv * s, u * s + vv * c
 
 
 @njit(cache=True, error_model="numpy")
@@ -475,27 +542,6 @@ def kinetic_energy(t, y, p, n_seg):
     return e
 
 
-
-@njit(cache=True, error_model="numpy")
-def _wake_segment(out, mv, kr, seg, vn, vt, om, nx, ny, r0, r3):
-    i_vn = vn * seg + om * seg * seg / 2.0
-    out[WQ_EA] += 0.5 * mv * (vn * vn * seg + vn * om * seg * seg + om * om * seg**3 / 3.0)
-    out[WQ_PIX] += mv * i_vn * nx
-    out[WQ_PIY] += mv * i_vn * ny
-    out[WQ_PV] += -mv * om * vt * i_vn + kr * r3
-    out[WQ_FX] += -kr * r0 * nx
-    out[WQ_FY] += -kr * r0 * ny
-
-
-@njit(cache=True, error_model="numpy")
-def _wake_tip(out, mv, vtip, vt, nx, ny, tx, ty):
-    fl_t = -0.5 * mv * vtip * vtip
-    fl_n = mv * vtip * vt
-    out[WQ_FX] += fl_n * nx + fl_t * tx
-    out[WQ_FY] += fl_n * ny + fl_t * ty
-    out[WQ_PV] += -0.5 * mv * vtip * vtip * vt
-
-
 @njit(cache=True, error_model="numpy")
 def wake_quantities(t, y, p, n_seg, out):
     """Velocity-only form of the fin power and force (used by the fast path's window integrals).
@@ -508,12 +554,13 @@ def wake_quantities(t, y, p, n_seg, out):
     with E_a = 1/2 int m v_perp^2 ds and Pi = int m v_perp n ds, written into ``out`` (layout
     WQ_*). Their window integrals need no accelerations, whose stiff part a step much longer than
     the fin's natural period cannot resolve pointwise (it would amplify position errors by
-    omega^2). :func:`assemble` computes the same quantities on request; this standalone version
-    is the readable one and is tested against it.
+    omega^2). :func:`equations` computes the same quantities on request in the body frame, with
+    the same per-segment terms (:func:`wake_segment`, :func:`wake_tip`); this world-frame version
+    gives the window's last sample (fast.finish) and is tested against it.
     """
     psi = y[2]
     u = y[3 + n_seg]
-    v = y[4 + n_seg]
+    vv = y[4 + n_seg]
     w = y[5 + n_seg]
     a = p[I_A]
     mv = p[I_MV]
@@ -522,8 +569,8 @@ def wake_quantities(t, y, p, n_seg, out):
     th, dth, ddth = servo(t, p)
     c = math.cos(psi)
     s = math.sin(psi)
-    vrx = u * c - v * s + a * w * s
-    vry = u * s + v * c - a * w * c
+    vrx = u * c - vv * s + a * w * s
+    vry = u * s + vv * c - a * w * c
     phi = psi + th
     om = w + dth
     out[:] = 0.0
@@ -537,8 +584,8 @@ def wake_quantities(t, y, p, n_seg, out):
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
         r0, r1, r3 = resistive_integrals(vn, om, seg)
-        _wake_segment(out, mv, kr, seg, vn, vt, om, nx, ny, r0, r3)
+        wake_segment(out, mv, kr, seg, seg**3, vn, vt, om, nx, ny, r0, r3)
         if i == n_seg - 1:
-            _wake_tip(out, mv, vn + om * seg, vt, nx, ny, tx, ty)
+            wake_tip(out, mv, vn + om * seg, vt, nx, ny, tx, ty)
         vrx += seg * om * nx
         vry += seg * om * ny

@@ -1,38 +1,45 @@
 """Explicit SIMD lanes for numba: a vector of ``W`` float64 values that compiles to LLVM ``<W x double>``.
 
-The lane kernel (:mod:`.lanes`) integrates ``W`` designs in lockstep, one design per lane. numba
-itself has no vector type, and LLVM's auto-vectoriser does not help with the kernel's short
-loops over lanes (it fully unrolls a constant trip count first, and numba keeps the SLP
-vectoriser off), so this module adds one, with the low-level extension API:
+The step (:mod:`.fast`) and the equations (:mod:`.dynamics`) are written once on the helpers
+below, and numba compiles them twice, per argument type: on floats and 1-D arrays for the scalar
+kernel (one design), and on ``vec`` and (n, W) arrays for the lane kernel (:mod:`.lanes`, ``W``
+designs in lockstep, one a lane). numba itself has no vector type, and LLVM's auto-vectoriser does
+not help with the kernel's short loops over lanes (it fully unrolls a constant trip count first,
+and numba keeps the SLP vectoriser off), so this module adds one, with the low-level extension API:
 
     vec             the numba type; ``+ - * /``, unary ``-``, ``< <= > >= == !=`` with vectors or
                     scalars (a scalar is broadcast to every lane); comparisons give a ``mask``
-    mask            lane-wise booleans: ``&``, ``|``, ``~``
-    splat(x)        x in every lane
-    load(a, i)      row ``a[i, :W]`` of a C-contiguous float64 array ``a`` of shape (n, W)
-    store(a, i, v)  ``a[i, :W] = v``
-    select(m, a, b) lane-wise ``a if m else b``
+    mask            lane-wise booleans: ``&``, ``|``, ``not_``
+    splat(x)        x in every lane;  fill(like, x): x as a vec if ``like`` is one, else a float
+    load(a, i)      row ``a[i, :W]`` of a C-contiguous float64 array ``a`` of shape (n, W); a[i] of a 1-D one
+    store(a, i, v)  ``a[i, :W] = v``; a[i] = v on a 1-D array
+    select(m, a, b) lane-wise ``a if m else b`` (m a mask, or a bool with floats)
     sqrt, fabs, floor
-    lane(v, k)      lane k as a float;  put(v, k, x): v with lane k set to x
+    width(v)        W for a vec, 1 for a float
+    lane(v, k)      lane k as a float;  put(v, k, x): v with lane k set to x (a float: x itself)
     any_(m), all_(m)
 
-Every operation is the lane-wise IEEE operation of the scalar one: no fused multiply-add, no
-reassociation (no fast-math flags are set), so a lane computes bit for bit what the same scalar
-code computes, whatever the other lanes hold. LLVM legalises ``<8 x double>`` to two AVX2 or one
-AVX-512 register (four SSE2 ones on an old x86-64), with the same results.
+On floats every helper is the plain scalar operation, and on vectors the lane-wise IEEE operation
+of it: no fused multiply-add, no reassociation (no fast-math flags are set), so a lane computes
+bit for bit what the same code computes on floats, whatever the other lanes hold. Branches of a
+generic function are selects: both sides are computed and each lane keeps its own. LLVM
+legalises ``<8 x double>`` to two AVX2 or one AVX-512 register (four SSE2 ones on an old x86-64),
+with the same results.
 
-With ``NUMBA_DISABLE_JIT=1`` the same functions run on numpy arrays of shape (W,): the kernel
-then runs as plain Python (slowly) with the same semantics.
+With ``NUMBA_DISABLE_JIT=1`` the same functions run on numpy arrays of shape (W,) and on floats:
+the kernels then run as plain Python (slowly) with the same semantics.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import operator
 
 import numpy as np
 from llvmlite import ir
 from numba.core import cgutils, types
-from numba.core.extending import lower_builtin, models, register_model, type_callable
+from numba.core.extending import lower_builtin, models, overload, register_model, type_callable
 from numba.core.typing.templates import AbstractTemplate, infer_global, signature
 
 W = 8  # lanes per vector
@@ -45,16 +52,23 @@ def splat(x):
     return np.full(W, float(x))
 
 
+def fill(like, x):
+    return np.full(W, float(x)) if np.ndim(like) else float(x)
+
+
 def load(a, i):
-    return a[i, :W].copy()
+    return a[i, :W].copy() if a.ndim == 2 else float(a[i])
 
 
 def store(a, i, v):
-    a[i, :W] = v
+    if a.ndim == 2:
+        a[i, :W] = v
+    else:
+        a[i] = v
 
 
 def select(m, a, b):
-    return np.where(m, a, b)
+    return np.where(m, a, b) if np.ndim(m) else (a if m else b)
 
 
 def sqrt(v):
@@ -69,11 +83,21 @@ def floor(v):
     return np.floor(v)
 
 
+def not_(m):
+    return np.logical_not(m)
+
+
+def width(v):
+    return W if np.ndim(v) else 1
+
+
 def lane(v, k):
-    return float(v[k])
+    return float(v[k]) if np.ndim(v) else float(v)
 
 
 def put(v, k, x):
+    if not np.ndim(v):
+        return float(x)
     out = np.array(v, dtype=np.float64)
     out[k] = x
     return out
@@ -131,6 +155,12 @@ def _as_vec(context, builder, ty, val):
     return _splat_ir(builder, context.cast(builder, val, ty, types.float64))
 
 
+def _typer(fn, rule):
+    @type_callable(fn)
+    def _t(context):
+        return rule
+
+
 # ---------------------------------------------------------------------------- arithmetic
 _ARITH = {operator.add: "fadd", operator.sub: "fsub", operator.mul: "fmul", operator.truediv: "fdiv",
           operator.iadd: "fadd", operator.isub: "fsub", operator.imul: "fmul", operator.itruediv: "fdiv"}
@@ -138,23 +168,10 @@ _CMP = {operator.lt: "<", operator.le: "<=", operator.gt: ">", operator.ge: ">="
         operator.ne: "!="}
 
 
-def _arith_template(op):
-    class _T(AbstractTemplate):
-        key = op
+def _binary(op, result, emit, operand_types):
+    """Type ``op`` on a vec and a vec or scalar (either side) as ``result``; lower it with ``emit``
+    on the two operands broadcast to vectors."""
 
-        def generic(self, args, kws):
-            if len(args) != 2 or kws:
-                return None
-            a, b = args
-            if a == vec and (b == vec or _is_scalar(b)):
-                return signature(vec, a, b)
-            if b == vec and _is_scalar(a):
-                return signature(vec, a, b)
-            return None
-    return _T
-
-
-def _cmp_template(op):
     class _T(AbstractTemplate):
         key = op
 
@@ -163,40 +180,28 @@ def _cmp_template(op):
                 return None
             a, b = args
             if (a == vec and (b == vec or _is_scalar(b))) or (b == vec and _is_scalar(a)):
-                return signature(mask, a, b)
+                return signature(result, a, b)
             return None
-    return _T
 
-
-def _register_arith(op, instr):
-    infer_global(op)(_arith_template(op))
+    infer_global(op)(_T)
 
     def impl(context, builder, sig, args):
-        a = _as_vec(context, builder, sig.args[0], args[0])
-        b = _as_vec(context, builder, sig.args[1], args[1])
-        return getattr(builder, instr)(a, b)
+        return emit(builder, _as_vec(context, builder, sig.args[0], args[0]),
+                    _as_vec(context, builder, sig.args[1], args[1]))
 
-    for ta, tb in ((VecType, VecType), (VecType, types.Number), (types.Number, VecType),
-                   (VecType, types.Boolean), (types.Boolean, VecType)):
+    for ta, tb in operand_types:
         lower_builtin(op, ta, tb)(impl)
 
 
-def _register_cmp(op, sym):
-    infer_global(op)(_cmp_template(op))
-
-    def impl(context, builder, sig, args):
-        a = _as_vec(context, builder, sig.args[0], args[0])
-        b = _as_vec(context, builder, sig.args[1], args[1])
-        return builder.fcmp_ordered(sym, a, b) if sym != "!=" else builder.fcmp_unordered(sym, a, b)
-
-    for ta, tb in ((VecType, VecType), (VecType, types.Number), (types.Number, VecType)):
-        lower_builtin(op, ta, tb)(impl)
+_NUMERIC = ((VecType, VecType), (VecType, types.Number), (types.Number, VecType))
+_ARITH_TYPES = _NUMERIC + ((VecType, types.Boolean), (types.Boolean, VecType))
 
 
 for _op, _instr in _ARITH.items():
-    _register_arith(_op, _instr)
+    _binary(_op, vec, (lambda instr: lambda builder, a, b: getattr(builder, instr)(a, b))(_instr), _ARITH_TYPES)
 for _op, _sym in _CMP.items():
-    _register_cmp(_op, _sym)
+    _binary(_op, mask, (lambda sym: lambda builder, a, b: (builder.fcmp_ordered(sym, a, b) if sym != "!="
+                                                            else builder.fcmp_unordered(sym, a, b)))(_sym), _NUMERIC)
 
 
 @infer_global(operator.neg)
@@ -228,21 +233,16 @@ for _op, _instr in ((operator.and_, "and_"), (operator.or_, "or_"), (operator.ia
     infer_global(_op)(_mask_template(_op, 2))
     lower_builtin(_op, MaskType, MaskType)(
         (lambda instr: lambda context, builder, sig, args: getattr(builder, instr)(args[0], args[1]))(_instr))
-infer_global(operator.invert)(_mask_template(operator.invert, 1))
+_typer(not_, lambda m: mask if m == mask else None)
 
 
-@lower_builtin(operator.invert, MaskType)
-def _invert(context, builder, sig, args):
+@lower_builtin(not_, MaskType)
+def _not(context, builder, sig, args):
     return builder.not_(args[0])
 
 
+
 # ---------------------------------------------------------------------------- named functions
-def _typer(fn, rule):
-    @type_callable(fn)
-    def _t(context):
-        return rule
-
-
 _typer(splat, lambda x: vec if _is_scalar(x) else None)
 
 
@@ -339,3 +339,99 @@ def _any(context, builder, sig, args):
 def _all(context, builder, sig, args):
     bits = builder.bitcast(args[0], ir.IntType(W))
     return builder.icmp_unsigned("==", bits, ir.Constant(ir.IntType(W), (1 << W) - 1))
+
+
+# ---------------------------------------------------------------------------- on floats
+# The same helpers on floats and 1-D arrays (the scalar kernel): numba picks these overloads by
+# argument type; on vectors the lowerings above apply.
+def _on_floats(fn, accepts):
+    def register(impl):
+        @functools.wraps(impl)  # numba checks the typing function's signature against impl's
+        def typing(*args):
+            return impl if accepts(*args) else None
+
+        overload(fn)(typing)
+        return impl
+    return register
+
+
+def _float(x):
+    return isinstance(x, types.Float)
+
+
+def _flat(a):
+    return isinstance(a, types.Array) and a.ndim == 1
+
+
+@_on_floats(fill, lambda like, x: not like == vec)
+def _fill_float(like, x):
+    return float(x)
+
+
+@_on_floats(load, lambda a, i: _flat(a))
+def _load_float(a, i):
+    return a[i]
+
+
+@_on_floats(store, lambda a, i, v: _flat(a))
+def _store_float(a, i, v):
+    a[i] = v
+
+
+@_on_floats(select, lambda m, a, b: isinstance(m, types.Boolean))
+def _select_float(m, a, b):
+    return float(a) if m else float(b)
+
+
+@_on_floats(sqrt, _float)
+def _sqrt_float(v):
+    return math.sqrt(v)
+
+
+@_on_floats(fabs, _float)
+def _fabs_float(v):
+    return abs(v)
+
+
+@_on_floats(floor, _float)
+def _floor_float(v):
+    return np.floor(v)
+
+
+@_on_floats(not_, lambda m: isinstance(m, types.Boolean))
+def _not_float(m):
+    return not m
+
+
+@_on_floats(width, lambda v: v != vec)
+def _width_float(v):
+    return 1
+
+
+@_on_floats(lane, lambda v, k: _float(v))
+def _lane_float(v, k):
+    return v
+
+
+@_on_floats(put, lambda v, k, x: _float(v))
+def _put_float(v, k, x):
+    return float(x)
+
+
+@_on_floats(any_, lambda m: isinstance(m, types.Boolean))
+def _any_float(m):
+    return m
+
+
+_typer(fill, lambda like, x: vec if like == vec and _is_scalar(x) else None)
+_typer(width, lambda v: types.intp if v == vec else None)
+
+
+@lower_builtin(fill, VecType, types.Number)
+def _fill(context, builder, sig, args):
+    return _splat_ir(builder, context.cast(builder, args[1], sig.args[1], types.float64))
+
+
+@lower_builtin(width, VecType)
+def _width(context, builder, sig, args):
+    return ir.Constant(ir.IntType(64), W)
