@@ -24,7 +24,7 @@ import importlib
 import os
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 
 import numpy as np
 
@@ -71,29 +71,7 @@ def resolve(path: str) -> Callable:
     return obj
 
 
-@dataclass(frozen=True)
-class Evaluation:
-    """Per-design results of one batch: each field a float array of shape (n,); NaN = unknown."""
-
-    speed_m_s: np.ndarray
-    efficiency: np.ndarray
-    power_W: np.ndarray
-    violation: np.ndarray
-    effective_power_W: np.ndarray
-    froude_efficiency: np.ndarray
-    fin_power_W: np.ndarray
-    wake_power_W: np.ndarray
-    shaft_power_positive_W: np.ndarray
-    shaft_power_signed_W: np.ndarray
-    peak_torque_N_m: np.ndarray
-    peak_shaft_speed_rad_s: np.ndarray
-    window_speed_change: np.ndarray
-    cost_of_transport: np.ndarray
-    servo_envelope_use: np.ndarray
-    thrust_N: np.ndarray
-    heading_drift_rad: np.ndarray
-    max_joint_angle_rad: np.ndarray
-
+class _EvaluationMethods:
     def __len__(self) -> int:
         return len(self.speed_m_s)
 
@@ -111,6 +89,13 @@ class Evaluation:
     @staticmethod
     def concat(parts: list[Evaluation]) -> Evaluation:
         return Evaluation(**{f: np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS})
+
+
+#: Per-design results of one batch: a frozen dataclass with one float array of shape (n,) per
+#: name of :data:`FIELDS`, in that order (the one declaration of its fields); NaN = unknown.
+Evaluation = make_dataclass("Evaluation", [(f, np.ndarray) for f in FIELDS], bases=(_EvaluationMethods,),
+                            frozen=True, namespace={"__module__": __name__})
+Evaluation.__doc__ = "Per-design results of one batch: each field (FIELDS) a float array of shape (n,); NaN = unknown."
 
 
 def to_evaluation(result, n: int) -> Evaluation:

@@ -164,7 +164,10 @@ def test_simd_vectors_in_pure_python_mode_follow_numpy():
     a = np.arange(simd.W, dtype=float) - 3.0
     assert np.array_equal(simd.select(a > 0.0, a, -a), np.abs(a))
     assert simd.lane(simd.put(a, 2, 7.0), 2) == 7.0 and a[2] == -1.0
-    assert simd.any_(a > 3.5) and not simd.all_(a > -2.5)
+    assert simd.any_(a > 3.5) and not simd.any_(a > 4.5)
+    # on floats the same helpers are the scalar operations (the scalar kernel's build of the step)
+    assert simd.select(False, 1.0, 2.0) == 2.0 and simd.lane(simd.put(1.5, 0, 7.0), 0) == 7.0
+    assert simd.width(a) == simd.W and simd.width(1.5) == 1 and simd.fill(1.5, 0.0) == 0.0
 
 
 class _Terminal(io.StringIO):

@@ -221,25 +221,11 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
     u = v.load(y, 3 + n_seg)
     vv = v.load(y, 4 + n_seg)
     w = v.load(y, 5 + n_seg)
-    a = v.load(p, I_A)
-    m1 = v.load(p, I_M1)
-    m2 = v.load(p, I_M2)
-    mu = v.load(p, I_MU)
-    mv = v.load(p, I_MV)
-    kr = v.load(p, I_KR)
-    seg = v.load(p, I_L)
-    mt = v.load(d, D_MT)
-    l1 = seg
-    l2 = v.load(d, D_L2)
-    l3 = v.load(d, D_L3)
-    c_gg = v.load(d, D_CGG)
-    c_ss = v.load(d, D_CSS)
-    c_tt = v.load(d, D_CTT)
-    half_seg = v.load(d, D_HALF)
-    seg3 = v.load(d, D_SEG3)
     zero = v.fill(u, 0.0)
 
     # Rigid body in its own frame (Wang-Tan): Kirchhoff terms, drag, lift, yaw drag.
+    m1 = v.load(p, I_M1)
+    m2 = v.load(p, I_M2)
     for r in range(nz * nz):
         v.store(M, r, zero)
     v.store(M, 0, m1)
@@ -269,6 +255,18 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
         for k in range(N_WQ):
             v.store(wq, k, zero)
 
+    # The fin: per-length masses and drag, segment length and the constants of its integrals.
+    mu = v.load(p, I_MU)
+    mv = v.load(p, I_MV)
+    kr = v.load(p, I_KR)
+    seg = v.load(p, I_L)
+    l1 = seg
+    l2 = v.load(d, D_L2)
+    l3 = v.load(d, D_L3)
+    mt = v.load(d, D_MT)
+    half_seg = v.load(d, D_HALF)
+    seg3 = v.load(d, D_SEG3)
+
     # Root of segment 1 (the peduncle, at -a e1): partial velocities jx, jy (wk rows k, nz + k:
     # body x/y), velocity vr, velocity-only acceleration br, carried from root to root; per
     # segment jn, jt, g (wk rows 2 nz + k, 3 nz + k, 4 nz + k; model.md section 1).
@@ -277,12 +275,16 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
         v.store(wk, nz + k, zero)
     v.store(wk, 0, v.fill(u, 1.0))
     v.store(wk, nz + 1, v.fill(u, 1.0))
+    a = v.load(p, I_A)
     v.store(wk, nz + 2, -a)
     vrx = u
     vry = vv - a * w
     brx = -vv * w + a * w * w
     bry = u * w
 
+    c_gg = v.load(d, D_CGG)  # the mass matrix's per-segment constants
+    c_ss = v.load(d, D_CSS)
+    c_tt = v.load(d, D_CTT)
     phi = th
     om = w + dth
     p0 = zero
@@ -393,6 +395,13 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
 def workspace(n_seg):
     """Scratch array for :func:`assemble` and :func:`equations`."""
     return np.zeros(5 * (3 + n_seg))
+
+
+@njit(cache=True, error_model="numpy")
+def outputs_arrays(n_seg):
+    """(M, G, AF, F0, aP) for :func:`assemble` (uninitialised: it fills them)."""
+    nz = 3 + n_seg
+    return np.empty((nz, nz)), np.empty(nz), np.empty((2, nz)), np.empty(2), np.empty(nz)
 
 
 @njit(cache=True, error_model="numpy")
@@ -526,11 +535,7 @@ def body_world_velocity(y, n_seg):
 def kinetic_energy(t, y, p, n_seg):
     """1/2 z^T M z + 1/2 sum K_i q_i^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
     nz = 3 + n_seg
-    M = np.zeros((nz, nz))
-    G = np.zeros(nz)
-    AF = np.zeros((2, nz))
-    F0 = np.zeros(2)
-    aP = np.zeros(nz)
+    M, G, AF, F0, aP = outputs_arrays(n_seg)
     assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, np.zeros(0), workspace(n_seg))
     z = y[3 + n_seg:]
     e = 0.0

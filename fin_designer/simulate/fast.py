@@ -344,11 +344,7 @@ def _record(rec, n, t, y, p, n_seg):
     if n >= rec.shape[0]:
         return
     nz = 3 + n_seg
-    M = np.empty((nz, nz))
-    G = np.empty(nz)
-    AF = np.empty((2, nz))
-    F0 = np.empty(2)
-    aP = np.empty(nz)
+    M, G, AF, F0, aP = dy.outputs_arrays(n_seg)
     power = dy.assemble(t, y, p, n_seg, M, G, AF, F0, aP, True, np.zeros(0), dy.workspace(n_seg))
     fx = F0[0]
     fy = F0[1]

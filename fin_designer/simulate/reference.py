@@ -28,13 +28,8 @@ class _System:
     def __init__(self, genes, rv):
         self.n_seg = int(rv[pa.R_N])
         self.p = pa.design_params(np.asarray(genes, dtype=np.float64), rv)
-        nz = 3 + self.n_seg
         self.ny = 6 + 2 * self.n_seg
-        self.M = np.zeros((nz, nz))
-        self.G = np.zeros(nz)
-        self.AF = np.zeros((2, nz))
-        self.F0 = np.zeros(2)
-        self.aP = np.zeros(nz)
+        self.M, self.G, self.AF, self.F0, self.aP = dy.outputs_arrays(self.n_seg)
         self.no_wake = np.zeros(0)
         self.work = dy.workspace(self.n_seg)
 

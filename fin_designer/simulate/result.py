@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
@@ -38,8 +38,7 @@ class SwimSeries:
         return {f.name: getattr(self, f.name).tolist() for f in fields(self)}
 
 
-@dataclass(frozen=True)
-class SwimResult:
+class _SwimResult:
     """One design's evaluation (model.md section 3), SI.
 
     speed_m_s : net displacement over the final window / window length.
@@ -76,35 +75,6 @@ class SwimResult:
     method, n_steps : which integrator ran and how many steps it took.
     """
 
-    speed_m_s: float
-    efficiency: float
-    power_W: float
-    effective_power_W: float
-    froude_efficiency: float
-    fin_power_W: float
-    wake_power_W: float
-    shaft_power_positive_W: float
-    shaft_power_signed_W: float
-    peak_torque_N_m: float
-    peak_shaft_speed_rad_s: float
-    window_speed_change: float
-    cost_of_transport: float
-    servo_envelope_use: float
-    thrust_N: float
-    heading_drift_rad: float
-    max_joint_angle_rad: float
-    path_direction_rad: float
-    path_turn_rad: float
-    valid: bool
-    violation: float
-    failure: str | None
-    design: FinDesign
-    robot: RobotProfile
-    settings: SwimSettings
-    method: str = "fast"
-    n_steps: int = 0
-    series: SwimSeries | None = None
-
     def to_dict(self, *, series: bool = True) -> dict:
         """Everything needed to reproduce and read the run, SI, JSON-able (NaN stays float)."""
         out = {name: (bool(v) if name == "valid" else float(v)) for name in SCALARS for v in [getattr(self, name)]}
@@ -115,38 +85,13 @@ class SwimResult:
         return out
 
 
-@dataclass(frozen=True)
-class BatchResult:
+class _BatchResult:
     """Evaluations of n designs: every field an array of shape (n,) (``valid`` bool, rest float).
 
     Objective fields are NaN where ``valid`` is False; ``violation`` is 0 exactly where valid.
     ``failure_code`` is 0 valid, 1 folded, 2 non-finite, 3 power balance outside the model
     (efficiency >= 1 or power <= 0); ``t_end_s`` where integration stopped.
     """
-
-    speed_m_s: np.ndarray
-    efficiency: np.ndarray
-    power_W: np.ndarray
-    effective_power_W: np.ndarray
-    froude_efficiency: np.ndarray
-    fin_power_W: np.ndarray
-    wake_power_W: np.ndarray
-    shaft_power_positive_W: np.ndarray
-    shaft_power_signed_W: np.ndarray
-    peak_torque_N_m: np.ndarray
-    peak_shaft_speed_rad_s: np.ndarray
-    window_speed_change: np.ndarray
-    cost_of_transport: np.ndarray
-    servo_envelope_use: np.ndarray
-    thrust_N: np.ndarray
-    heading_drift_rad: np.ndarray
-    max_joint_angle_rad: np.ndarray
-    path_direction_rad: np.ndarray
-    path_turn_rad: np.ndarray
-    valid: np.ndarray
-    violation: np.ndarray
-    failure_code: np.ndarray
-    t_end_s: np.ndarray
 
     def __len__(self) -> int:
         return int(self.speed_m_s.shape[0])
@@ -157,3 +102,25 @@ class BatchResult:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+# The scalar fields in declaration order: SCALARS with servo_envelope_use beside the cost of
+# transport (the order they were written out in, which as_dict and row keep).
+_I = METRIC_NAMES.index("cost_of_transport") + 1
+_FIELD_ORDER = (*METRIC_NAMES[:_I], "servo_envelope_use", *METRIC_NAMES[_I:], *PATH_NAMES, "valid", "violation")
+
+
+def _declare(name: str, methods: type, scalar, extra: list) -> type:
+    """The frozen dataclass ``name``: a ``scalar`` field per name of :data:`SCALARS` (``valid`` a
+    bool), then ``extra`` (make_dataclass specs), with the methods and docstring of ``methods``."""
+    specs = [(f, bool if f == "valid" and scalar is float else scalar) for f in _FIELD_ORDER] + extra
+    cls = make_dataclass(name, specs, bases=(methods,), frozen=True, namespace={"__module__": __name__})
+    cls.__doc__ = methods.__doc__
+    return cls
+
+
+SwimResult = _declare("SwimResult", _SwimResult, float, [
+    ("failure", "str | None"), ("design", FinDesign), ("robot", RobotProfile), ("settings", SwimSettings),
+    ("method", str, field(default="fast")), ("n_steps", int, field(default=0)),
+    ("series", "SwimSeries | None", field(default=None))])
+BatchResult = _declare("BatchResult", _BatchResult, np.ndarray, [("failure_code", np.ndarray), ("t_end_s", np.ndarray)])

@@ -10,14 +10,14 @@ and numba keeps the SLP vectoriser off), so this module adds one, with the low-l
     vec             the numba type; ``+ - * /``, unary ``-``, ``< <= > >= == !=`` with vectors or
                     scalars (a scalar is broadcast to every lane); comparisons give a ``mask``
     mask            lane-wise booleans: ``&``, ``|``, ``not_``
-    splat(x)        x in every lane;  fill(like, x): x as a vec if ``like`` is one, else a float
+    fill(like, x)   x in every lane if ``like`` is a vec, else the float x
     load(a, i)      row ``a[i, :W]`` of a C-contiguous float64 array ``a`` of shape (n, W); a[i] of a 1-D one
     store(a, i, v)  ``a[i, :W] = v``; a[i] = v on a 1-D array
     select(m, a, b) lane-wise ``a if m else b`` (m a mask, or a bool with floats)
     sqrt, fabs, floor
     width(v)        W for a vec, 1 for a float
     lane(v, k)      lane k as a float;  put(v, k, x): v with lane k set to x (a float: x itself)
-    any_(m), all_(m)
+    any_(m)         whether any lane is set
 
 On floats every helper is the plain scalar operation, and on vectors the lane-wise IEEE operation
 of it: no fused multiply-add, no reassociation (no fast-math flags are set), so a lane computes
@@ -47,10 +47,6 @@ W = 8  # lanes per vector
 
 # ---------------------------------------------------------------------------- Python semantics
 # (used as they are under NUMBA_DISABLE_JIT; jitted code gets the lowerings below)
-
-def splat(x):
-    return np.full(W, float(x))
-
 
 def fill(like, x):
     return np.full(W, float(x)) if np.ndim(like) else float(x)
@@ -105,10 +101,6 @@ def put(v, k, x):
 
 def any_(m):
     return bool(np.any(m))
-
-
-def all_(m):
-    return bool(np.all(m))
 
 
 # ---------------------------------------------------------------------------- numba types
@@ -217,12 +209,12 @@ def _neg(context, builder, sig, args):
     return builder.fneg(args[0])
 
 
-def _mask_template(op, arity):
+def _mask_template(op):
     class _T(AbstractTemplate):
         key = op
 
         def generic(self, args, kws):
-            if len(args) == arity and all(a == mask for a in args):
+            if len(args) == 2 and args[0] == mask and args[1] == mask:
                 return signature(mask, *args)
             return None
     return _T
@@ -230,7 +222,7 @@ def _mask_template(op, arity):
 
 for _op, _instr in ((operator.and_, "and_"), (operator.or_, "or_"), (operator.iand, "and_"),
                     (operator.ior, "or_")):
-    infer_global(_op)(_mask_template(_op, 2))
+    infer_global(_op)(_mask_template(_op))
     lower_builtin(_op, MaskType, MaskType)(
         (lambda instr: lambda context, builder, sig, args: getattr(builder, instr)(args[0], args[1]))(_instr))
 _typer(not_, lambda m: mask if m == mask else None)
@@ -241,15 +233,7 @@ def _not(context, builder, sig, args):
     return builder.not_(args[0])
 
 
-
 # ---------------------------------------------------------------------------- named functions
-_typer(splat, lambda x: vec if _is_scalar(x) else None)
-
-
-@lower_builtin(splat, types.Number)
-def _splat(context, builder, sig, args):
-    return _splat_ir(builder, context.cast(builder, args[0], sig.args[0], types.float64))
-
 
 def _row_pointer(context, builder, aryty, ary, idx, idxty):
     arr = context.make_array(aryty)(context, builder, ary)
@@ -326,19 +310,12 @@ def _put(context, builder, sig, args):
 
 
 _typer(any_, lambda m: types.boolean if m == mask else None)
-_typer(all_, lambda m: types.boolean if m == mask else None)
 
 
 @lower_builtin(any_, MaskType)
 def _any(context, builder, sig, args):
     bits = builder.bitcast(args[0], ir.IntType(W))
     return builder.icmp_unsigned("!=", bits, ir.Constant(ir.IntType(W), 0))
-
-
-@lower_builtin(all_, MaskType)
-def _all(context, builder, sig, args):
-    bits = builder.bitcast(args[0], ir.IntType(W))
-    return builder.icmp_unsigned("==", bits, ir.Constant(ir.IntType(W), (1 << W) - 1))
 
 
 # ---------------------------------------------------------------------------- on floats
