@@ -19,6 +19,7 @@ import pytest
 from fin_designer.design import GENE_LOWER, GENE_UPPER, FinDesign
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import BatchResult, SwimSettings, compiling, fast, lanes, params, simd, swim, swim_batch
+from fin_designer.simulate import evaluate as ev
 
 ROBOT = RobotProfile()
 SHORT = SwimSettings(duration_s=2.0, window_s=1.0)
@@ -53,6 +54,21 @@ def scalar_rows(genes, rv, sv) -> np.ndarray:
         rows.append(fast.integrate_one(np.ascontiguousarray(g), r, sv, np.zeros(6 + 2 * n_seg),
                                        np.zeros((0, fast.N_REC_FIXED + n_seg))))
     return np.array(rows)
+
+
+def test_recording_a_series_leaves_the_scalar_kernels_row_as_it_is():
+    # the scalar kernel runs the step written for both kernels; its time series is read beside it
+    rv, sv = params.robot_vector(ROBOT), SHORT.vector()
+    n_seg = ROBOT.n_segments
+    genes = _genes(2, seed=4)
+    plain = scalar_rows(genes, rv, sv)
+    for g, want in zip(genes, plain):
+        rec = np.zeros((fast.n_steps(g[1], sv) + 1, fast.N_REC_FIXED + n_seg))
+        got = fast.integrate_one(np.ascontiguousarray(g), rv, sv, np.zeros(6 + 2 * n_seg), rec)
+        assert np.array_equal(got, want, equal_nan=True)
+        # a row before every step taken, and the end state's row after a swim that ran to the end
+        filled = int(got[ev.RAW_NSTEPS]) + (got[ev.RAW_STATUS] == ev.STATUS_OK)
+        assert rec[0, 0] == 0.0 and np.all(np.diff(rec[:filled, 0]) > 0) and not rec[filled:].any()
 
 
 def _graded(genes, n_segments: int, seed: int) -> np.ndarray:

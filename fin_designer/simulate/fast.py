@@ -92,6 +92,26 @@ def grid_time(n, s, sv):
 
 
 @njit(cache=True, error_model="numpy")
+def _add_where(m, a, k, x):
+    """a[k] += x where m (a lane mask, or a bool)."""
+    e = v.load(a, k)
+    v.store(a, k, v.select(m, e + x, e))
+
+
+@njit(cache=True, error_model="numpy")
+def _set_where(m, a, k, x):
+    """a[k] = x where m."""
+    v.store(a, k, v.select(m, x, v.load(a, k)))
+
+
+@njit(cache=True, error_model="numpy")
+def _max_where(m, a, k, x):
+    """a[k] = x where m and x > a[k]."""
+    e = v.load(a, k)
+    v.store(a, k, v.select(m & (x > e), x, e))
+
+
+@njit(cache=True, error_model="numpy")
 def accumulate(raw, s, wq0, wq1, vx1, vy1, tau, dth, dt, in_win, inc):
     """The window's bookkeeping at an accepted state, where ``in_win``: the peaks of |tau| and
     |dtheta0/dt|, and, where ``inc``, one step's share of the window integrals between the previous
@@ -100,12 +120,8 @@ def accumulate(raw, s, wq0, wq1, vx1, vy1, tau, dth, dt, in_win, inc):
     exact differences of E_a and Pi, second order), int P_s dt and int max(P_s, 0) dt, the positive
     part of the linear interpolant integrated exactly where the power changes sign within the step.
     This sample then becomes the previous one."""
-    atau = v.fabs(tau)
-    tpk = v.load(raw, ev.RAW_TAU_PEAK)
-    v.store(raw, ev.RAW_TAU_PEAK, v.select(in_win & (atau > tpk), atau, tpk))
-    adth = v.fabs(dth)
-    opk = v.load(raw, ev.RAW_OM_PEAK)
-    v.store(raw, ev.RAW_OM_PEAK, v.select(in_win & (adth > opk), adth, opk))
+    _max_where(in_win, raw, ev.RAW_TAU_PEAK, v.fabs(tau))
+    _max_where(in_win, raw, ev.RAW_OM_PEAK, v.fabs(dth))
     ps1 = tau * dth
     if v.any_(inc):
         vx0 = v.load(s, S_VX0)
@@ -119,36 +135,28 @@ def accumulate(raw, s, wq0, wq1, vx1, vy1, tau, dth, dt, in_win, inc):
         fx1 = v.load(wq1, dy.WQ_FX)
         fy0 = v.load(wq0, dy.WQ_FY)
         fy1 = v.load(wq1, dy.WQ_FY)
-        e = v.load(raw, ev.RAW_EP)
-        v.store(raw, ev.RAW_EP, v.select(inc, e + (v.load(wq1, dy.WQ_EA) - v.load(wq0, dy.WQ_EA)
-                                                  + h * (v.load(wq0, dy.WQ_PV) + v.load(wq1, dy.WQ_PV))), e))
-        e = v.load(raw, ev.RAW_TXX)
-        v.store(raw, ev.RAW_TXX, v.select(inc, e + (-dpx * mvx + h * (fx0 * vx0 + fx1 * vx1)), e))
-        e = v.load(raw, ev.RAW_TXY)
-        v.store(raw, ev.RAW_TXY, v.select(inc, e + (-dpx * mvy + h * (fx0 * vy0 + fx1 * vy1)), e))
-        e = v.load(raw, ev.RAW_TYX)
-        v.store(raw, ev.RAW_TYX, v.select(inc, e + (-dpy * mvx + h * (fy0 * vx0 + fy1 * vx1)), e))
-        e = v.load(raw, ev.RAW_TYY)
-        v.store(raw, ev.RAW_TYY, v.select(inc, e + (-dpy * mvy + h * (fy0 * vy0 + fy1 * vy1)), e))
-        e = v.load(raw, ev.RAW_FX)
-        v.store(raw, ev.RAW_FX, v.select(inc, e + (-dpx + h * (fx0 + fx1)), e))
-        e = v.load(raw, ev.RAW_FY)
-        v.store(raw, ev.RAW_FY, v.select(inc, e + (-dpy + h * (fy0 + fy1)), e))
+        _add_where(inc, raw, ev.RAW_EP, v.load(wq1, dy.WQ_EA) - v.load(wq0, dy.WQ_EA)
+                   + h * (v.load(wq0, dy.WQ_PV) + v.load(wq1, dy.WQ_PV)))
+        _add_where(inc, raw, ev.RAW_TXX, -dpx * mvx + h * (fx0 * vx0 + fx1 * vx1))
+        _add_where(inc, raw, ev.RAW_TXY, -dpx * mvy + h * (fx0 * vy0 + fx1 * vy1))
+        _add_where(inc, raw, ev.RAW_TYX, -dpy * mvx + h * (fy0 * vx0 + fy1 * vx1))
+        _add_where(inc, raw, ev.RAW_TYY, -dpy * mvy + h * (fy0 * vy0 + fy1 * vy1))
+        _add_where(inc, raw, ev.RAW_FX, -dpx + h * (fx0 + fx1))
+        _add_where(inc, raw, ev.RAW_FY, -dpy + h * (fy0 + fy1))
         ps0 = v.load(s, S_PS0)
         both = (ps0 >= 0.0) & (ps1 >= 0.0)
         some = v.not_(both) & ((ps0 > 0.0) | (ps1 > 0.0))
         trap = 0.5 * dt * (ps0 + ps1)
-        e = v.load(raw, ev.RAW_SHAFT)
-        v.store(raw, ev.RAW_SHAFT, v.select(inc, e + trap, e))
+        _add_where(inc, raw, ev.RAW_SHAFT, trap)
         hi = v.select(ps1 > ps0, ps1, ps0)  # max(ps0, ps1) as numba computes it
         e = v.load(raw, ev.RAW_SHAFT_POS)
         pos = v.select(both, e + trap, v.select(some, e + 0.5 * dt * hi * hi / (v.fabs(ps0) + v.fabs(ps1)), e))
         v.store(raw, ev.RAW_SHAFT_POS, v.select(inc, pos, e))
-    v.store(s, S_PS0, v.select(in_win, ps1, v.load(s, S_PS0)))
+    _set_where(in_win, s, S_PS0, ps1)
     for k in range(dy.N_WQ):
-        v.store(wq0, k, v.select(in_win, v.load(wq1, k), v.load(wq0, k)))
-    v.store(s, S_VX0, v.select(in_win, vx1, v.load(s, S_VX0)))
-    v.store(s, S_VY0, v.select(in_win, vy1, v.load(s, S_VY0)))
+        _set_where(in_win, wq0, k, v.load(wq1, k))
+    _set_where(in_win, s, S_VX0, vx1)
+    _set_where(in_win, s, S_VY0, vy1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -170,14 +178,14 @@ def step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZDS
     y0 = v.load(Y, 0)
     y1 = v.load(Y, 1)
     y2 = v.load(Y, 2)
-    at_start = nf == npre
-    v.store(RAW, ev.RAW_X0, v.select(at_start, y0, v.load(RAW, ev.RAW_X0)))
-    v.store(RAW, ev.RAW_Y0, v.select(at_start, y1, v.load(RAW, ev.RAW_Y0)))
-    v.store(RAW, ev.RAW_PSI0, v.select(at_start, y2, v.load(RAW, ev.RAW_PSI0)))
+    at_start = nf == npre  # the window's first state
+    _set_where(at_start, RAW, ev.RAW_X0, y0)
+    _set_where(at_start, RAW, ev.RAW_Y0, y1)
+    _set_where(at_start, RAW, ev.RAW_PSI0, y2)
     at_mid = nf == v.load(S, S_NMID)
-    v.store(RAW, ev.RAW_XM, v.select(at_mid, y0, v.load(RAW, ev.RAW_XM)))
-    v.store(RAW, ev.RAW_YM, v.select(at_mid, y1, v.load(RAW, ev.RAW_YM)))
-    v.store(RAW, ev.RAW_TMID, v.select(at_mid, t, v.load(RAW, ev.RAW_TMID)))
+    _set_where(at_mid, RAW, ev.RAW_XM, y0)
+    _set_where(at_mid, RAW, ev.RAW_YM, y1)
+    _set_where(at_mid, RAW, ev.RAW_TMID, t)
 
     # Stage 1 at (t, y): M and G, and, in the window, the wake quantities at this accepted state
     # from the same trigonometry (the fin outputs are not needed: G stands in for their arrays).
@@ -256,8 +264,7 @@ def step(sv, n_seg, P, D, S, Y, RAW, WQ0, M, Ms, Wm, G, Gs, RHS, K1, K2, YS, ZDS
         yn = yi + dt * (1.5 * v.load(K1, i) + 0.5 * v.load(K2, i))
         finite = finite & (v.fabs(yn) < math.inf)
         v.store(Y, i, v.select(ok, yn, yi))
-    steps = v.load(S, S_STEPS)
-    v.store(S, S_STEPS, v.select(ok, steps + 1.0, steps))
+    _add_where(ok, S, S_STEPS, 1.0)
     v.store(S, S_TEND, v.select(ok, t_next, t))
     status = v.select(ok & v.not_(finite), float(ev.STATUS_NONFINITE),
                       v.select(fail, float(ev.STATUS_NONFINITE), 0.0))
