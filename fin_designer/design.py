@@ -1,119 +1,41 @@
-"""The fin genome and the fin design it encodes (paper section II-B, Table I).
+"""The fin design a genome encodes (paper section II-B, Table I).
 
-Genes are six floats in SI, in the order of :data:`GENE_NAMES`. Arrays of genes have shape
-``(n_designs, 6)``; the optimiser, the batched simulator and the study store all use this order.
-User-facing units (cm, GPa) appear only in :data:`DISPLAY_UNITS` and at the CLI.
-
-Graded fins (docs/model.md "Graded fins"): a fin whose core changes along its length has one
-modulus and one damping ratio per segment. Its genes are the six above, with ``modulus_Pa`` and
-``damping_ratio`` those of segment 1 (the root), followed by :func:`graded_gene_names`:
-``modulus_2_Pa .. modulus_N_Pa, damping_ratio_2 .. damping_ratio_N`` (N = the robot's
-``n_segments``), width ``6 + 2 (N - 1)``. A uniform fin is the six genes alone; a graded row whose
-segments are all equal simulates bit-identically to it.
+Genes are six floats in SI, in the order of :data:`GENE_NAMES`; a graded fin (docs/model.md
+"Graded fins") has one modulus and one damping ratio per segment, its row the six genes (segment
+1's in ``modulus_Pa`` and ``damping_ratio``) followed by ``modulus_2_Pa .. modulus_N_Pa,
+damping_ratio_2 .. damping_ratio_N``. Which column is which, the bounds, units and display
+columns are the genome layout's (:mod:`fin_designer.genome`); this module is the design object on
+it. A graded row whose segments are all equal simulates bit-identically to its six genes.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
-from typing import NamedTuple
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from fin_designer.errors import InputError
-
-GENE_NAMES: tuple[str, ...] = (
-    "amplitude_rad",
-    "frequency_Hz",
-    "length_m",
-    "height_m",
-    "modulus_Pa",
-    "damping_ratio",
-)
-N_GENES = len(GENE_NAMES)
-_GENE_INDEX = {name: i for i, name in enumerate(GENE_NAMES)}
+from fin_designer.genome import (DAMPING, DISPLAY_UNITS, GENE_LABELS, GENE_LOWER, GENE_NAMES,  # noqa: F401
+                                 GENE_UPPER, MODULUS, N_GENES, GeneUnit, Layout, gene_index)
 
 
 def graded_gene_names(n_segments: int) -> tuple[str, ...]:
-    """Names of the genes a graded fin adds to :data:`GENE_NAMES`: the moduli of segments 2..N,
-    then their damping ratios (segment 1's are ``modulus_Pa`` and ``damping_ratio``)."""
-    n = int(n_segments)
-    return (tuple(f"modulus_{i}_Pa" for i in range(2, n + 1))
-            + tuple(f"damping_ratio_{i}" for i in range(2, n + 1)))
+    """The genes a graded fin of ``n_segments`` adds to :data:`GENE_NAMES` (:attr:`Layout.extra_names`)."""
+    return Layout(int(n_segments)).extra_names
 
 
 def graded_width(n_segments: int) -> int:
     """Width of a graded genes row: 6 + 2 (N - 1)."""
-    return N_GENES + 2 * (int(n_segments) - 1)
+    return Layout(int(n_segments)).width
 
 
 def segment_values(genes, n_segments: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-segment modulus (Pa) and damping ratio of genes rows, each of shape (n_designs, N).
-
-    Works for uniform rows (width 6: every segment has the row's modulus and damping) and graded
-    rows (width :func:`graded_width`)."""
+    """Per-segment modulus (Pa) and damping ratio of genes rows (six genes, or the graded layout
+    of ``n_segments``), each of shape (n_designs, N)."""
     arr = np.asarray(genes, dtype=float)
-    if arr.ndim == 1:
-        arr = arr[None, :]
-    n = int(n_segments)
-    if arr.shape[1] == N_GENES:
-        return np.repeat(arr[:, 4:5], n, axis=1), np.repeat(arr[:, 5:6], n, axis=1)
-    if arr.shape[1] != graded_width(n):
-        raise InputError(f"genes must have {N_GENES} (uniform) or {graded_width(n)} (graded, {n} segments) "
-                         f"columns, got {arr.shape[1]}")
-    e = np.concatenate([arr[:, 4:5], arr[:, 6:6 + n - 1]], axis=1)
-    z = np.concatenate([arr[:, 5:6], arr[:, 6 + n - 1:]], axis=1)
-    return e, z
-
-
-def gene_index(name: str) -> int:
-    """The column of gene ``name`` in every genes array (the one way to index a gene by name)."""
-    try:
-        return _GENE_INDEX[name]
-    except KeyError:
-        raise InputError(f"unknown gene {name!r}; genes are {', '.join(GENE_NAMES)}") from None
-
-
-#: Table I of the paper, in SI. The damping-ratio range is a project choice (the paper evolves a
-#: damping coefficient with no stated range); see docs/model.md section 2.
-GENE_LOWER = np.array([0.08, 0.5, 0.03, 0.01, 0.1e9, 0.02])
-GENE_UPPER = np.array([0.50, 3.0, 0.15, 0.05, 3.0e9, 0.50])
-
-class GeneUnit(NamedTuple):
-    """How a gene is shown to people: the one place a gene's display unit is written."""
-
-    column: str   #: display name with its unit, e.g. ``length_cm`` (tables, flags, JSON)
-    factor: float  #: SI value * factor = display value (1, 100 or 1e-9)
-    unit: str     #: unit text, e.g. ``cm`` ("" when dimensionless)
-    symbol: str   #: the paper's symbol, e.g. ``L``
-
-    def si(self, display_value: float) -> float:
-        """The SI value of a display value, with one correctly rounded operation by an exact
-        integer: 7 cm / 100 is the float nearest 0.07 and 1.94 GPa * 1e9 the one nearest 1.94e9
-        (7 * 0.01 and 1.94 / 1e-9 are not, as 0.01 and 1e-9 are inexact in binary)."""
-        if self.factor >= 1:
-            return display_value / self.factor
-        return display_value * round(1.0 / self.factor)
-
-    @property
-    def label(self) -> str:
-        """Axis label, e.g. ``L (cm)``; the bare symbol when dimensionless."""
-        return f"{self.symbol} ({self.unit})" if self.unit else self.symbol
-
-    def show(self, si_value: float) -> float:
-        return si_value * self.factor
-
-
-#: How each gene is shown to people (GeneUnit: column, factor, unit, symbol).
-DISPLAY_UNITS: dict[str, GeneUnit] = {
-    "amplitude_rad": GeneUnit("amplitude_rad", 1.0, "rad", "A"),
-    "frequency_Hz": GeneUnit("frequency_Hz", 1.0, "Hz", "F"),
-    "length_m": GeneUnit("length_cm", 100.0, "cm", "L"),
-    "height_m": GeneUnit("height_cm", 100.0, "cm", "d"),
-    "modulus_Pa": GeneUnit("modulus_GPa", 1e-9, "GPa", "E"),
-    "damping_ratio": GeneUnit("damping_ratio", 1.0, "", "zeta"),
-}
-GENE_LABELS: tuple[str, ...] = tuple(DISPLAY_UNITS[g].label for g in GENE_NAMES)
+    layout = Layout.of_width(arr.shape[-1])
+    return layout.segment_values(arr, MODULUS, n_segments), layout.segment_values(arr, DAMPING, n_segments)
 
 
 def gene_range_text(name: str, lower=None, upper=None) -> str:
@@ -187,41 +109,47 @@ class FinDesign:
         object.__setattr__(self, "segment_damping_ratios", z)
 
     @property
+    def layout(self) -> Layout:
+        """The genome layout of :meth:`to_genes` (its segments: 1 for a uniform fin)."""
+        return Layout(len(self.segment_moduli_Pa or (None,)))
+
+    @property
     def graded(self) -> bool:
         """True for a fin whose core changes along its length."""
-        return self.segment_moduli_Pa is not None
+        return self.layout.n_segments > 1
 
     @property
     def gene_names(self) -> tuple[str, ...]:
         """The names of :meth:`to_genes`'s entries."""
-        if not self.graded:
-            return GENE_NAMES
-        return GENE_NAMES + graded_gene_names(len(self.segment_moduli_Pa))
+        return self.layout.names
 
     def segments(self, n_segments: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Modulus (Pa) and damping ratio of each of ``n_segments`` segments, root first."""
-        if not self.graded:
-            return (self.modulus_Pa,) * n_segments, (self.damping_ratio,) * n_segments
-        if len(self.segment_moduli_Pa) != n_segments:
-            raise InputError(f"this graded fin has {len(self.segment_moduli_Pa)} segments; the robot has "
-                             f"{n_segments} (set [fin] segments = {len(self.segment_moduli_Pa)})")
-        return self.segment_moduli_Pa, self.segment_damping_ratios
+        layout = self.layout
+        if layout.n_segments not in (1, n_segments):
+            raise InputError(f"this graded fin has {layout.n_segments} segments; the robot has "
+                             f"{n_segments} (set [fin] segments = {layout.n_segments})")
+        genes = self.to_genes()
+        return tuple(tuple(layout.segment_values(genes, f, n_segments)[0].tolist()) for f in (MODULUS, DAMPING))
+
+    def segments_text(self) -> str:
+        """A line per-segment genes add to a design's summary ("" when every segment shares them)."""
+        if self.layout.n_segments == 1:
+            return ""
+        e, z = self.segments(self.layout.n_segments)
+        return ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
+                + ", ".join(f"{v:.3g}" for v in z))
 
     @classmethod
     def from_genes(cls, genes) -> FinDesign:
-        """Build a design from one row of SI genes: six (order :data:`GENE_NAMES`), or a graded row
-        of ``6 + 2 (N - 1)`` (:func:`graded_gene_names`)."""
+        """Build a design from one row of SI genes of any :class:`~fin_designer.genome.Layout`
+        (six genes, or a graded row of ``6 + 2 (N - 1)``)."""
         genes = np.asarray(genes, dtype=float).reshape(-1)
-        if genes.shape == (N_GENES,):
+        layout = Layout.of_width(genes.size)
+        if layout.n_segments == 1:
             return cls(*genes.tolist())
-        extra = genes.size - N_GENES
-        if extra < 2 or extra % 2:
-            raise InputError(f"a genome has {N_GENES} genes {GENE_NAMES} (or 6 + 2 (N - 1) for a graded fin "
-                             f"of N segments), got {genes.size} values")
-        n = extra // 2 + 1
-        e, z = segment_values(genes, n)
-        return cls(*genes[:N_GENES].tolist(), segment_moduli_Pa=tuple(e[0].tolist()),
-                   segment_damping_ratios=tuple(z[0].tolist()))
+        e, z = (tuple(layout.segment_values(genes, f)[0].tolist()) for f in (MODULUS, DAMPING))
+        return cls(*genes[:N_GENES].tolist(), segment_moduli_Pa=e, segment_damping_ratios=z)
 
     @classmethod
     def from_dict(cls, values: dict) -> FinDesign:
@@ -229,21 +157,17 @@ class FinDesign:
         missing = [g for g in GENE_NAMES if g not in values]
         if missing:
             raise InputError(f"missing gene(s) {', '.join(missing)}")
-        n_extra = sum(1 for k in values if k.startswith("modulus_") and k[8:-3].isdigit() and k.endswith("_Pa"))
-        if not n_extra:
+        names = Layout.of_names(values).names
+        if len(names) == N_GENES:
             return cls(**{g: values[g] for g in GENE_NAMES})
-        names = GENE_NAMES + graded_gene_names(n_extra + 1)
-        absent = [g for g in names if g not in values]
-        if absent:
-            raise InputError(f"a graded fin of {n_extra + 1} segments needs {', '.join(absent)}")
         return cls.from_genes([float(values[g]) for g in names])
 
     def to_genes(self) -> np.ndarray:
-        """The SI genes: shape (6,) for a uniform fin, (6 + 2 (N - 1),) for a graded one."""
-        base = [getattr(self, n) for n in GENE_NAMES]
-        if self.graded:
-            base += list(self.segment_moduli_Pa[1:]) + list(self.segment_damping_ratios[1:])
-        return np.array(base, dtype=float)
+        """The SI genes in the order of :attr:`gene_names`."""
+        base = np.array([[getattr(self, n) for n in GENE_NAMES]], dtype=float)
+        per_segment = {MODULUS: [self.segment_moduli_Pa or (self.modulus_Pa,)],
+                       DAMPING: [self.segment_damping_ratios or (self.damping_ratio,)]}
+        return self.layout.pack(base, per_segment)[0]
 
     def as_dict(self) -> dict[str, float]:
         """Flat SI dict keyed by :attr:`gene_names` (a graded fin's per-segment genes included)."""
@@ -251,13 +175,7 @@ class FinDesign:
 
     def display(self) -> dict[str, float]:
         """The genes in user units (cm, GPa), keyed by display names."""
-        out = {DISPLAY_UNITS[n].column: DISPLAY_UNITS[n].show(getattr(self, n)) for n in GENE_NAMES}
-        if self.graded:
-            for i, (e, z) in enumerate(zip(self.segment_moduli_Pa, self.segment_damping_ratios), 1):
-                if i > 1:
-                    out[f"modulus_{i}_GPa"] = e * 1e-9
-                    out[f"damping_ratio_{i}"] = z
-        return out
+        return self.layout.display(self.to_genes())
 
     @classmethod
     def from_display(cls, **values: float) -> FinDesign:
@@ -273,26 +191,16 @@ class FinDesign:
 
     def out_of_bounds(self, lower=GENE_LOWER, upper=GENE_UPPER) -> list[str]:
         """Names of genes outside [lower, upper] (empty when inside the genome box)."""
-        g = self.to_genes()
-        out = [n for n, v, lo, hi in zip(GENE_NAMES, g, lower, upper) if not lo <= v <= hi]
-        if self.graded:
-            n = len(self.segment_moduli_Pa)
-            for name, v in zip(graded_gene_names(n), g[N_GENES:]):
-                j = 4 if name.startswith("modulus") else 5
-                if not lower[j] <= v <= upper[j]:
-                    out.append(name)
-        return out
+        return self.layout.out_of_bounds(self.to_genes(), lower, upper)
 
 
 def stack_genes(designs) -> np.ndarray:
-    """Genes rows of several :class:`FinDesign` in one array: (n, 6) when all are uniform, else
-    (n, 6 + 2 (N - 1)) with each uniform fin's one core repeated in every segment (which
-    simulates bitwise like its six genes)."""
+    """Genes rows of several :class:`FinDesign` in one array of the widest layout among them, a
+    narrower fin's one core repeated in every segment (:meth:`Layout.widen`, which simulates
+    bitwise like its six genes)."""
     rows = [d.to_genes() for d in designs]
-    width = max((len(r) for r in rows), default=N_GENES)
-    n1 = (width - N_GENES) // 2
-    return np.array([r if len(r) == width else np.concatenate([r, np.repeat(r[4], n1), np.repeat(r[5], n1)])
-                     for r in rows], dtype=float).reshape(len(rows), width)
+    layout = max((Layout.of_width(len(r)) for r in rows), key=lambda lay: lay.width, default=Layout())
+    return np.array([layout.widen(r)[0] for r in rows], dtype=float).reshape(len(rows), layout.width)
 
 
 def check_genes(genes, n_segments: int | None = None) -> np.ndarray:
@@ -301,8 +209,8 @@ def check_genes(genes, n_segments: int | None = None) -> np.ndarray:
     arr = np.asarray(genes, dtype=float)
     if arr.ndim == 1:
         arr = arr[None, :]
-    widths = (N_GENES,) if n_segments is None else (N_GENES, graded_width(n_segments))
+    widths = dict.fromkeys((N_GENES, Layout(n_segments or 1).width))
     if arr.ndim != 2 or arr.shape[1] not in widths:
-        want = " or ".join(f"(n_designs, {w})" for w in dict.fromkeys(widths))
+        want = " or ".join(f"(n_designs, {w})" for w in widths)
         raise InputError(f"genes must have shape {want}, got {arr.shape}")
     return arr

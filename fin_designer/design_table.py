@@ -32,6 +32,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.csvunits import not_a_number
 from fin_designer.errors import DataFileError
 from fin_designer.fileio import atomic_write_text, read_text
+from fin_designer.genome import Layout
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate.result import SCALARS
 from fin_designer.simulate.settings import SwimSettings
@@ -56,9 +57,7 @@ _GRADED = re.compile(r"^(modulus_(\d+)_GPa|damping_ratio_(\d+))$")
 def graded_columns(n_segments: int) -> tuple[str, ...]:
     """A graded table's extra columns for ``n_segments`` segments (display units, as
     ``FinDesign.display()``): modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N."""
-    n = int(n_segments)
-    return (tuple(f"modulus_{i}_GPa" for i in range(2, n + 1))
-            + tuple(f"damping_ratio_{i}" for i in range(2, n + 1)))
+    return Layout(int(n_segments)).extra_display_names
 
 
 def _graded_header(path, header) -> tuple[str, ...]:
@@ -133,8 +132,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                 need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
                 raise DataFileError(path, f"{value} is not allowed; the value must be {need}", row=row_no, column=col)
             values.append(to_si(value))
-        if graded:
-            values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)
+        values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)  # none for six genes
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
         genes.append(values)
     if not genes:
@@ -185,8 +183,8 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
 
     header, rows, genes = read_designs(designs_csv)
     n_robot = (robot if robot is not None else _default_robot()).n_segments
-    if genes.shape[1] > len(GENE_NAMES) and genes.shape[1] != len(GENE_NAMES) + 2 * (n_robot - 1):
-        n_table = (genes.shape[1] - len(GENE_NAMES)) // 2 + 1
+    n_table = Layout.of_width(genes.shape[1]).n_segments
+    if n_table not in (1, n_robot):
         raise DataFileError(Path(designs_csv), f"the table's graded columns are for {n_table} segments; the robot "
                             f"has {n_robot} (give {', '.join(graded_columns(n_robot))})", row=1)
     if out_csv is not None:  # say so before simulating a long table (the name's length first)

@@ -34,6 +34,7 @@ from fin_designer.fileio import atomic_write_text, transaction
 from fin_designer.ownership import (CALIBRATION, CALIBRATION_FIGURE, EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY,
                                     REPORT, SOLUTIONS, STUDY, STUDY_FIGURE, Outputs, legacy_export)
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
+from fin_designer.stiffness import KINDS
 
 #: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
 #: about 3.5 min on 2 cores and finds a front from 3.5 to 5.7 cm/s (a population of 100 converges
@@ -219,8 +220,8 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     for k in range(1, count + 1):
         outputs.directory(run_dir / "exports" / export_dir_name(f"Fin{k}", printer), EXPORT, "--out",
                           legacy=legacy_export(f"Fin{k}"))
-    if stiffness not in ("uniform", "graded"):
-        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
+    if stiffness not in KINDS:
+        raise StudyError(f"stiffness must be {' or '.join(map(repr, KINDS))}, got {stiffness!r}")
     with transaction():
         return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
                     fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness,

@@ -41,14 +41,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fin_designer.design import N_GENES, check_genes, gene_index
+from fin_designer.genome import DAMPING, MODULUS, Layout
 from fin_designer.errors import InputError
 
 FALLBACK_RELATIVE_SD = 0.01  #: relative sd of a gene with no stated tolerance (issue 18's 1 %)
 DEFAULT_SAMPLES = 100
 DEFAULT_SEED = 18
 MAX_SAMPLES = 100_000
-_A, _F, _L, _D, _E, _Z = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "length_m", "height_m",
-                                                    "modulus_Pa", "damping_ratio"))
+_A, _F, _L, _D = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "length_m", "height_m"))
 _N_UNIFORM = 5  # amplitude, frequency, length, height, water density
 _N_NORMAL = 3   # modulus, damping, thickness (the fitted coefficients follow)
 
@@ -202,15 +202,11 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
     common draw: the calibration's error is systematic (one material batch, one curve), so every
     step of one print errs the same way; the draw layout stays that of a uniform fin."""
     g = check_genes(genes, robot.n_segments)
-    E, zeta = g[:, _E], g[:, _Z]
-    sd_E = tol.modulus_relative_sd(E) * E
-    sd_z = tol.damping_sd(E, zeta)
-    graded = g.shape[1] > N_GENES
-    if graded:
-        n1 = robot.n_segments - 1
-        Es, zs = g[:, N_GENES:N_GENES + n1], g[:, N_GENES + n1:]
-        sd_Es = tol.modulus_relative_sd(Es.reshape(-1)).reshape(Es.shape) * Es
-        sd_zs = tol.damping_sd(Es.reshape(-1), zs.reshape(-1)).reshape(zs.shape)
+    layout = Layout.of_width(g.shape[1])
+    e_cols, z_cols = layout.family_columns(MODULUS), layout.family_columns(DAMPING)
+    E, zeta = g[:, e_cols], g[:, z_cols]  # every stored segment's core (one column for six genes)
+    sd_E = tol.modulus_relative_sd(E.reshape(-1)).reshape(E.shape) * E
+    sd_z = tol.damping_sd(E.reshape(-1), zeta.reshape(-1)).reshape(zeta.shape)
     chol = None
     if tol.fit_fields:
         cov = np.asarray(tol.fit_covariance, float)
@@ -226,11 +222,8 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
                 out[:, col] += (2 * uu - 1) * tol.plane_accuracy_m
             else:  # the normal draw of the uniform's quantile: no extra draw, so the layout stays fixed
                 out[:, col] *= 1 + FALLBACK_RELATIVE_SD * _quantile(uu)
-        out[:, _E] = np.maximum(E + sd_E * z[0], 1e-3 * E)
-        out[:, _Z] = np.maximum(zeta + sd_z * z[1], 0.0)
-        if graded:
-            out[:, N_GENES:N_GENES + n1] = np.maximum(Es + sd_Es * z[0], 1e-3 * Es)
-            out[:, N_GENES + n1:] = np.maximum(zs + sd_zs * z[1], 0.0)
+        out[:, e_cols] = np.maximum(E + sd_E * z[0], 1e-3 * E)
+        out[:, z_cols] = np.maximum(zeta + sd_z * z[1], 0.0)
         lo, hi = tol.water_density_range_kg_m3
         h_sd = tol.thickness_sd_m if tol.thickness_sd_m is not None else FALLBACK_RELATIVE_SD * robot.fin_thickness_m
         changes = {"water_density_kg_m3": lo + u[4] * (hi - lo),

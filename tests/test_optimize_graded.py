@@ -36,14 +36,14 @@ def stored(study_dir):
 
 def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
     s = spec()
-    assert s.n_var == 7 and s.gene_width == graded_width(N) == 14
+    assert s.n_var == 7 and s.layout.width == graded_width(N) == 14
     xl, xu = s.variable_bounds()
     assert (xl[6], xu[6]) == (-(len(CORES) - 1) - 0.5, len(CORES) - 1 + 0.5)  # the root-to-tip step
     X = np.tile([0.2, 1.0, 0.1, 0.03, 0.0, 0.03, 0.0], (3, 1))
     X[:, 4], X[:, 6] = [0, 10, 3], [10, -10, 0]  # soft root to stiff tip, the reverse, uniform
     genes = s.to_genes(X)
     E, Z = segment_values(genes, N)
-    layers = s.segment_core_layers(genes)
+    layers = s.layers(genes)
     # index k_i = round(k_root + (k_tip - k_root) (i - 1) / (N - 1)), half up: 0, 2.5 -> 3, 5, 7.5 -> 8, 10
     np.testing.assert_array_equal(layers[0], [14, 17, 19, 22, 24])
     np.testing.assert_array_equal(layers[1], [24, 22, 19, 17, 14])  # 7.5 -> 8, 2.5 -> 3 (half up)
@@ -78,7 +78,7 @@ def test_a_mutation_of_the_root_alone_keeps_a_fin_uniform():
     X = np.array([[0.2, 1.0, 0.1, 0.03, 3.0, 0.03, 0.0]])
     for root in (0.0, 4.2, 9.7):
         X[0, 4] = root
-        layers = s.segment_core_layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
+        layers = s.layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
         assert len(set(layers)) == 1
 
 
@@ -163,7 +163,7 @@ def test_graded_polish_swims_every_root_tip_pair_of_each_design():
     genes, pairs = mod.graded_variants(genes6, s)
     n = len(CORES)
     assert genes.shape == (2 * n * n, graded_width(N))
-    layers = s.segment_core_layers(genes)
+    layers = s.layers(genes)
     lay = np.array([c[0] for c in CORES])
     np.testing.assert_array_equal(layers[:, 0], lay[pairs[:, 0]])
     np.testing.assert_array_equal(layers[:, -1], lay[pairs[:, 1]])

@@ -167,7 +167,7 @@ def run(args) -> int:
                     "hypervolume": info.hypervolume, "hypervolume_unit": hv_unit,
                     "executor": info.executor, "elapsed_s": info.elapsed_s,
                     "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
-                    "stiffness": "graded" if s.problem.graded else "uniform"})
+                    "stiffness": s.problem.stiffness.kind})
         return 0
     E, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("damping_ratio")
     lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]

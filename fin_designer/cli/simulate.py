@@ -310,10 +310,7 @@ def _summary(r, extra=None) -> str:
                       for g, u in DISPLAY_UNITS.items())
     head = (f"{genes} on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of "
             f"{r.settings.duration_s:g} s)")
-    if d.graded:  # the six genes above show segment 1's E and zeta
-        e, z = d.segments(len(d.segment_moduli_Pa))
-        head += ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
-                 + ", ".join(f"{v:.3g}" for v in z))
+    head += d.segments_text()  # a graded fin: every segment's E and zeta (the six genes show segment 1's)
     if not r.valid:
         return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
     from fin_designer.simulate.evaluate import shown

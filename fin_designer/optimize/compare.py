@@ -11,7 +11,7 @@ must optimise speed and efficiency. For each:
   speed at the limit;
 * the best efficiency at or above ``min_speed_m_s`` (5 cm/s by default);
 * the power limit (they must agree, or the comparison says so);
-* a graded study's gradient (:func:`fin_designer.optimize.front.gradient_summary`).
+* a graded study's gradient (:meth:`fin_designer.stiffness.GradedCores.front_summary`).
 
 The figure draws both fronts on one pair of axes.
 """
@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import StudyError
+from fin_designer.genome import Layout
+from fin_designer.stiffness import strategy_class
 
 #: the speed above which the best efficiency is compared, m/s (the issue's 5 cm/s)
 DEFAULT_COMPARE_SPEED_M_S = 0.05
@@ -54,8 +56,8 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     fast = speed >= min_speed_m_s
     limit, _ = max_power_W(study, None)
     stiffness = study.guidelines.get("stiffness") or {}
-    graded = "core_layers_2" in f
-    out = {"study": str(study.study_dir), "stiffness": "graded" if graded else "uniform",
+    kind = strategy_class(Layout.of_names(f).n_segments)
+    out = {"study": str(study.study_dir), "stiffness": kind.kind,
            "description": stiffness.get("description"), "n_front": int(len(speed)),
            "hypervolume_m_s": front_hypervolume(speed, eff),
            "top_speed_m_s": float(np.nanmax(speed)),
@@ -64,8 +66,7 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
            "min_speed_m_s": min_speed_m_s,
            "best_efficiency_above_min_speed": float(np.nanmax(eff[fast])) if fast.any() else None,
            "max_power_W": limit, "generations_done": study.guidelines.get("generations_done")}
-    if graded:
-        out["gradient"] = stiffness.get("gradient")
+    out.update({k: stiffness.get(k) for k in kind.compared})  # a graded study's gradient
     return out
 
 

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES
+from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES, N_GENES
 from fin_designer.fileio import atomic_write_bytes
+from fin_designer.stiffness import GradedCores
 
 
 def _figure(ncols: int = 1):
@@ -192,15 +193,7 @@ def fig10_parallel(front, path: Path) -> Path:
     coloured by the study's first objective."""
     plt, fig, (ax,) = _figure()
     p = front.settings.problem
-    lo, hi = np.array(p.lower), np.array(p.upper)
-    genes, labels = front.genes[:, :len(GENE_NAMES)], list(GENE_LABELS)
-    if p.graded:  # the root's E in the modulus axis, the tip's beside it
-        E = GENE_NAMES.index("modulus_Pa")
-        tip = front.genes[:, len(GENE_NAMES) + p.graded_segments - 2]
-        genes = np.column_stack([genes, tip])
-        lo, hi = np.append(lo, lo[E]), np.append(hi, hi[E])
-        labels[E] = "E root (GPa)"
-        labels.append("E tip (GPa)")
+    genes, lo, hi, labels = p.stiffness.gene_axes(front.genes, p.lower, p.upper)
     u = (genes - lo) / (hi - lo)
     first = front.objectives[0]
     speed = front.columns[first.field]
@@ -218,7 +211,7 @@ def fig10_parallel(front, path: Path) -> Path:
         if len(v_cm) else Normalize(0, 1)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=first.label)
     # the unit on a line of its own, so seven axes' labels (a graded front) stay clear of each other
-    ax.set_xticks(x, [label.replace(" (", "\n(") for label in labels], fontsize=8 if p.graded else None)
+    ax.set_xticks(x, [label.replace(" (", "\n(") for label in labels], fontsize=8 if len(labels) > N_GENES else None)
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel("scaled gene (0 = lower bound, 1 = upper)")
     ax.set_title("Front genes within their bounds")
@@ -230,9 +223,9 @@ def fig_gradient(front, path: Path) -> Path:
     its root against its tip core coloured by the first objective (right; on the diagonal, uniform)."""
     plt, fig, (left, right) = _figure(2)
     p = front.settings.problem
-    n = p.graded_segments
     c = front.columns
-    layers = np.column_stack([c["core_layers"]] + [c[f"core_layers_{i}"] for i in range(2, n + 1)])
+    layers = np.column_stack([c[name] for name in p.stiffness.layer_columns])
+    n = layers.shape[1]
     first = front.objectives[0]
     v = c[first.field] * first.scale
     span = np.ptp(v) if len(v) else 0.0
@@ -261,12 +254,12 @@ def fig_gradient(front, path: Path) -> Path:
 #: The file of each figure :func:`write_figures` writes (a graded study adds :data:`GRADED_FIGURE`).
 FIGURE_FILES = {"fig7": "fig7_front.png", "fig8": "fig8_all_feasible.png", "fig9": "fig9_length.png",
                 "fig10": "fig10_parallel.png"}
-GRADED_FIGURE = {"gradient": "gradient.png"}
+GRADED_FIGURE = GradedCores.figures
 
 
 def figure_files(front) -> dict[str, str]:
-    """The figures :func:`write_figures` writes for ``front``'s study."""
-    return {**FIGURE_FILES, **(GRADED_FIGURE if front.settings.problem.graded else {})}
+    """The figures :func:`write_figures` writes for ``front``'s study (its strategy's own too)."""
+    return {**FIGURE_FILES, **front.settings.problem.stiffness.figures}
 
 
 def write_figures(front, figures_dir: Path, solutions=None, min_speed_m_s: float | None = None) -> dict[str, Path]:

@@ -49,10 +49,8 @@ class Front:
 
     @property
     def gene_names(self) -> tuple[str, ...]:
-        """The study's genes: the six, and a graded study's per-segment genes."""
-        from fin_designer.optimize.store import gene_columns
-
-        return gene_columns(self.settings.problem.graded_segments)
+        """The study's genes: the columns of its genome layout."""
+        return self.settings.problem.layout.names
 
     @property
     def genes(self) -> np.ndarray:
@@ -134,48 +132,13 @@ def guidelines(front: Front) -> dict:
                              "min": float(ratio.min()), "max": float(ratio.max())},
     }
     out.update({DISPLAY_UNITS[g].column: spread(g) for g in GENE_NAMES})
-    out["stiffness"] = {"mode": "printable_cores" if p.printable else "continuous_modulus", "description": p.mode}
-    if p.printable:
-        layers, counts = np.unique(c["core_layers"].astype(int), return_counts=True)
-        out["stiffness"]["front_core_layers"] = {str(int(n)): int(k) for n, k in zip(layers, counts)}
-    if p.graded:
-        out["stiffness"]["gradient"] = gradient_summary(front)
+    out["stiffness"] = p.stiffness.front_summary(c, front.genes)
     if p.max_power_W is not None:
         frac = c["power_W"] / p.max_power_W
         out["power"] = {"max_power_mW": p.max_power_W * 1e3, "fraction_of_limit_median": float(np.median(frac)),
                         "fraction_of_limit_min": float(frac.min()),
                         f"share_above_{NEAR_LIMIT:g}_of_limit": float(np.mean(frac > NEAR_LIMIT))}
     return out
-
-
-def gradient_summary(front: Front) -> dict:
-    """How a graded study's front grades its cores: root and tip layer counts, the share of fins
-    stiffer at the root than at the tip (and the reverse, and uniform), and the median root-to-tip
-    ratio of the bending stiffness K_1 / K_N (the modulus ratio: d, h and l are shared)."""
-    from fin_designer.design import segment_values
-
-    p = front.settings.problem
-    c = front.columns
-    n = p.graded_segments
-    root = c["core_layers"].astype(int)
-    tip = c[f"core_layers_{n}"].astype(int)
-    E, _ = segment_values(front.genes, n)
-    ratio = E[:, 0] / E[:, -1]
-    diff = root - tip
-
-    def share(mask):
-        return float(np.mean(mask)) if len(mask) else 0.0
-
-    def stats(values):
-        q1, med, q3 = np.percentile(values, [25, 50, 75])
-        return {"min": float(np.min(values)), "q1": float(q1), "median": float(med), "q3": float(q3),
-                "max": float(np.max(values))}
-
-    return {"segments": n, "root_core_layers": stats(root), "tip_core_layers": stats(tip),
-            "root_minus_tip_layers": stats(diff),
-            "share_stiffer_root": share(diff > 0), "share_uniform": share(diff == 0),
-            "share_stiffer_tip": share(diff < 0),
-            "stiffness_ratio_root_to_tip": stats(ratio)}
 
 
 def guidelines_si(front: Front) -> dict:
@@ -208,10 +171,7 @@ def front_csv_text(front: Front) -> str:
     """front.csv: one row per front design, SI columns with units in their names; a printable-cores
     study adds ``core_layers`` (the printed core's layer count) after the genes; a graded study
     also its per-segment genes (``modulus_2_Pa`` ..) and ``core_layers_2`` .. ``core_layers_N``."""
-    from fin_designer.optimize.store import layer_columns
-
-    p = front.settings.problem
-    cores = layer_columns(p.graded_segments) if p.printable else ()
+    cores = front.settings.problem.stiffness.csv_layer_columns
     names = ("id", "replicate", "generation", *front.gene_names, *cores, *FIELDS)
     whole = {"id", "replicate", "generation", *cores}
     buf = io.StringIO()

@@ -21,37 +21,19 @@ Constraints, g <= 0, each made dimensionless because pymoo's constraint violatio
   tolerance samples that is invalid; the objectives are then robust statistics
   (:mod:`fin_designer.optimize.robust`, which fills this column in).
 
-Printable cores (``cores``, the default with a calibration, docs/study.md "Printable cores"): the
-stiffness variable is the core itself, one of the calibration's allowed cores for the printer
-(:meth:`fin_designer.calibration.Calibration.allowed_cores`, those inside Table I's E range), so
-every evaluated design is a part the printer can make. ``cores`` lists (layers, achieved modulus Pa,
-calibrated damping ratio or ``None``) thinnest first. pymoo searches the core *index* in the
-modulus column, over [-0.5, n - 0.5] so that every core has the same share of the random initial
-population; the paper's SBX and polynomial mutation act on it as on the real genes and
-:class:`CoreRounding` (a pymoo repair, applied after every operator and before duplicates are
-removed) rounds it to a whole core. :meth:`ProblemSpec.to_genes` turns pymoo's variables into the
-six SI genes (modulus = the core's calibrated E, damping = its calibrated zeta when the
-calibration has ring-down data); the genes are what is evaluated and stored, with the core's
-layer count. :meth:`ProblemSpec.to_variables` is the exact inverse (a resume rebuilds pymoo's
-population from the stored genes).
-
-Graded fins (``graded_segments`` N >= 2, ``optimize --stiffness graded``, docs/study.md "Graded
-fins"): the fin's core changes along its length. Segment i of N (root first) takes the core of
-index ``round(k_root + (k_tip - k_root) (i - 1) / (N - 1))`` (round half up), a straight line in
-core index (in layers when the allowed cores are evenly spaced), and that core's calibrated E and
-zeta. pymoo searches the root core's index in the modulus column and, as a seventh variable, the
-*step* ``k_tip - k_root`` over [-(n - 1) - 0.5, n - 1 + 0.5]; :class:`CoreRounding` rounds it and
-clips it to the cores that exist (``-k_root .. n - 1 - k_root``). A step of 0 is the uniform fin,
-so the graded space holds every uniform design, and a mutation of the root alone keeps a fin's
-gradient (a uniform fin stays uniform), which root and tip coordinates would not.
-:meth:`ProblemSpec.to_genes` gives the graded genes rows of
-:func:`fin_designer.design.graded_width` (segment 1 in the classic columns). A graded study needs
-printable cores: its steps are cores the printer makes.
+Stiffness (docs/study.md "Printable cores", "Graded fins"): how E is searched is the study's
+strategy (:mod:`fin_designer.stiffness`, built from ``cores`` and ``graded_segments`` by
+:attr:`ProblemSpec.stiffness`): a continuous modulus, a printable core (its index, rounded by
+:class:`CoreRounding`), or graded cores (a root core and a root-to-tip step). The strategy maps
+pymoo's variables to the SI genes that are evaluated and stored (:meth:`ProblemSpec.to_genes`) and
+back (:meth:`ProblemSpec.to_variables`, exact, so a resume rebuilds pymoo's population from the
+stored genes). A graded study needs printable cores: its steps are cores the printer makes.
 
 Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
 for every core the printer may make, its achieved modulus and its measured damping ratio; each
 design's damping is that of the core its modulus snaps to (the nearest achieved modulus, the
-rule of the export), written into the damping column before evaluation (:func:`derive_damping`).
+rule of the export), written into the damping column before evaluation
+(:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`).
 The search space is then the other five genes.
 
 Invalid designs have NaN objectives; NaN would poison non-dominated sorting and crowding, so
@@ -63,6 +45,7 @@ infeasible designs by constraint violation alone.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -72,16 +55,14 @@ import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
-from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index, graded_width
+from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index
 from fin_designer.errors import InputError
 from fin_designer.evaluation import Evaluation
 from fin_designer.optimize.objectives import (DEFAULT_OBJECTIVES, OBJECTIVES, Objective, _check_objectives,  # noqa: F401
                                               hypervolume_unit, objectives_of, parse_objectives)
 from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES
 from fin_designer.schema import Section, count, load, quantity
-
-#: The most segments a graded study may have (the robot's ``[fin] segments`` bound).
-MAX_GRADED_SEGMENTS = 50
+from fin_designer.stiffness import MAX_GRADED_SEGMENTS, ContinuousModulus, stiffness_for
 
 _L, _D, _E, _Z = (gene_index(n) for n in ("length_m", "height_m", "modulus_Pa", "damping_ratio"))
 
@@ -125,14 +106,8 @@ class ProblemSpec:
             object.__setattr__(self, "damping_table", tuple(map(tuple, table.tolist())))
         if self.cores is not None:
             object.__setattr__(self, "cores", _check_cores(self.cores))
-        graded = self.graded_segments
-        if isinstance(graded, bool) or not isinstance(graded, (int, np.integer)) or graded < 0 or graded == 1 \
-                or graded > MAX_GRADED_SEGMENTS:
-            raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, got {graded!r}")
-        object.__setattr__(self, "graded_segments", int(graded))
-        if self.graded and self.cores is None:
-            raise InputError("a graded fin's steps are printable cores: --stiffness graded needs a calibration "
-                             "(drop --no-calibration, or use --stiffness uniform)")
+        stiffness_for(self.cores, self.graded_segments)  # InputError on a bad combination
+        object.__setattr__(self, "graded_segments", int(self.graded_segments))
         if self.max_speed_change is not None and not (np.isfinite(self.max_speed_change) and self.max_speed_change > 0):
             raise InputError(f"max_speed_change must be a positive fraction, got {self.max_speed_change}")
         if self.max_joint_angle_rad is not None and not (np.isfinite(self.max_joint_angle_rad)
@@ -203,20 +178,20 @@ class ProblemSpec:
         """True when the damping ratio follows from the modulus (a damping calibration)."""
         return self.damping_table is not None or (self.cores is not None and self.cores[0][2] is not None)
 
+    @functools.cached_property
+    def stiffness(self) -> ContinuousModulus:
+        """How this study searches the stiffness (:mod:`fin_designer.stiffness`)."""
+        return stiffness_for(self.cores, self.graded_segments, self.damping_table)
+
     @property
-    def graded(self) -> bool:
-        """True when the core changes along the fin (root and tip cores, see the module doc)."""
-        return self.graded_segments >= 2
+    def layout(self):
+        """The genome layout of the genes this problem evaluates and stores."""
+        return self.stiffness.layout
 
     @property
     def n_var(self) -> int:
-        """pymoo's number of variables: the six genes, and the root-to-tip core step when graded."""
-        return N_GENES + (1 if self.graded else 0)
-
-    @property
-    def gene_width(self) -> int:
-        """Width of the genes rows this problem evaluates and stores."""
-        return graded_width(self.graded_segments) if self.graded else N_GENES
+        """pymoo's number of variables (the six genes and the strategy's own)."""
+        return self.stiffness.n_var
 
     @property
     def printable(self) -> bool:
@@ -226,96 +201,23 @@ class ProblemSpec:
     @property
     def mode(self) -> str:
         """One line for the output: which stiffness search ran."""
-        if self.cores is None:
-            return "continuous E (Table I, the paper's setting; no calibration)"
-        lay = [c[0] for c in self.cores]
-        graded = f"graded ({self.graded_segments} segments, root core and root-to-tip step), " if self.graded else ""
-        return (f"{graded}printable cores ({len(lay)} cores of {lay[0]}-{lay[-1]} layers, E "
-                f"{self.cores[0][1] / 1e9:.4g}-{self.cores[-1][1] / 1e9:.4g} GPa)")
+        return self.stiffness.mode
 
     def variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """pymoo's (xl, xu): the gene bounds, with the core index's [-0.5, n - 0.5] in the modulus
-        column when the cores are searched."""
-        xl, xu = np.array(self.lower), np.array(self.upper)
-        if self.cores is not None:
-            xl[_E], xu[_E] = -0.5, len(self.cores) - 0.5
-        if self.graded:
-            n = len(self.cores)
-            xl, xu = np.append(xl, -(n - 1) - 0.5), np.append(xu, n - 1 + 0.5)
-        return xl, xu
-
-    def core_step(self, k_root, x) -> np.ndarray:
-        """Whole root-to-tip core steps of pymoo's step values ``x`` (round half up), clipped so the
-        tip is a core that exists (``-k_root .. n - 1 - k_root``)."""
-        k_root = np.asarray(k_root, int)
-        step = np.floor(np.asarray(x, float) + 0.5).astype(int)
-        return np.clip(step, -k_root, len(self.cores) - 1 - k_root)
-
-    def core_index(self, x) -> np.ndarray:
-        """Whole core indices of pymoo's modulus-column values ``x`` (round half up, clipped)."""
-        return np.clip(np.floor(np.asarray(x, float) + 0.5), 0, len(self.cores) - 1).astype(int)
-
-    def segment_core_index(self, k_root, k_tip) -> np.ndarray:
-        """(n, N) core index of each segment of graded fins with root and tip core indices
-        (the straight line of the module doc, rounded half up)."""
-        n = self.graded_segments
-        frac = np.arange(n) / (n - 1)
-        k0 = np.asarray(k_root, float)[:, None]
-        k1 = np.asarray(k_tip, float)[:, None]
-        return np.floor(k0 + (k1 - k0) * frac[None, :] + 0.5).astype(int)
+        """pymoo's (xl, xu): the gene bounds, and the strategy's variables' bounds."""
+        return self.stiffness.variable_bounds(self.lower, self.upper)
 
     def to_genes(self, X: np.ndarray) -> np.ndarray:
-        """The SI genes of pymoo's variables ``X``: with cores, E and (when calibrated) zeta of
-        the core (each segment's core when graded, rows of :attr:`gene_width`); with a damping
-        table, zeta of the core E snaps to; else a copy."""
-        genes = np.array(X, dtype=float, copy=True)
-        if self.cores is None:
-            return derive_damping(self, genes)
-        k = self.core_index(genes[:, _E])
-        E_cores = np.array([c[1] for c in self.cores])
-        Z_cores = None if self.cores[0][2] is None else np.array([c[2] for c in self.cores])
-        genes[:, _E] = E_cores[k]
-        if Z_cores is not None:
-            genes[:, _Z] = Z_cores[k]
-        if not self.graded:
-            return genes
-        seg = self.segment_core_index(k, k + self.core_step(k, genes[:, N_GENES]))
-        zeta = Z_cores[seg[:, 1:]] if Z_cores is not None else np.repeat(genes[:, _Z:_Z + 1], seg.shape[1] - 1, axis=1)
-        return np.column_stack([genes[:, :N_GENES], E_cores[seg[:, 1:]], zeta])
+        """The SI genes of pymoo's variables ``X`` (rows of :attr:`layout`)."""
+        return self.stiffness.to_genes(X)
 
     def to_variables(self, genes: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`to_genes` for stored genes: the modulus column back to the index of
-        the core with that modulus (nearest, so a value read back from a file maps exactly); when
-        graded, the last segment's modulus back to the root-to-tip core step."""
-        genes = np.asarray(genes, dtype=float)
-        X = np.array(genes[:, :N_GENES], dtype=float, copy=True)
-        if self.cores is not None:
-            X[:, _E] = self._nearest_core(X[:, _E])
-        if self.graded:
-            tip = self._nearest_core(genes[:, N_GENES + self.graded_segments - 2])
-            X = np.column_stack([X, tip - X[:, _E]])
-        return X
+        """Inverse of :meth:`to_genes` for stored genes."""
+        return self.stiffness.to_variables(genes)
 
-    def _nearest_core(self, E) -> np.ndarray:
-        cores_E = np.array([c[1] for c in self.cores])
-        return np.argmin(np.abs(np.asarray(E, float)[:, None] - cores_E[None, :]), axis=1).astype(float)
-
-    def core_layers(self, genes: np.ndarray) -> np.ndarray:
-        """Layer count of each stored design's (root) core (float array; NaN without cores)."""
-        genes = np.asarray(genes, float)
-        if self.cores is None:
-            return np.full(len(genes), np.nan)
-        k = self._nearest_core(genes[:, _E]).astype(int)
-        return np.array([float(c[0]) for c in self.cores])[k]
-
-    def segment_core_layers(self, genes: np.ndarray) -> np.ndarray:
-        """(n, N) layer count of each segment's core of a graded study's stored genes."""
-        from fin_designer.design import segment_values
-
-        genes = np.asarray(genes, float)
-        E, _ = segment_values(genes, self.graded_segments)
-        k = self._nearest_core(E.reshape(-1)).astype(int)
-        return np.array([float(c[0]) for c in self.cores])[k].reshape(E.shape)
+    def layers(self, genes: np.ndarray) -> np.ndarray:
+        """(n, k) core layers of stored genes in the strategy's ``layer_columns`` (NaN without cores)."""
+        return self.stiffness.layers(genes)
 
     def as_dict(self) -> dict:
         return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
@@ -325,9 +227,7 @@ class ProblemSpec:
                 **({"max_joint_angle_rad": self.max_joint_angle_rad} if self.max_joint_angle_rad is not None else {}),
                 **({"robust_samples": self.robust_samples, "robust_tolerances": self.robust_tolerances}
                    if self.robust_samples else {}),
-                **({} if self.cores is None else {"cores": [{"layers": n, "modulus_Pa": e, "damping_ratio": z}
-                                                            for n, e, z in self.cores]}),
-                **({"graded_segments": self.graded_segments} if self.graded else {})}
+                **self.stiffness.settings()}
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "the study settings") -> ProblemSpec:
@@ -401,22 +301,6 @@ def _check_cores(cores) -> tuple[tuple[int, float, float | None], ...]:
     return rows
 
 
-def derive_damping(spec: ProblemSpec, genes: np.ndarray) -> np.ndarray:
-    """``genes`` (n, 6) with the damping column set from each modulus's snapped core when the
-    damping is calibrated (see the module doc); unchanged (a copy) otherwise."""
-    out = np.array(genes, dtype=float, copy=True)
-    if spec.damping_table is None:
-        return out
-    table = np.asarray(spec.damping_table)
-    E = out[:, _E]
-    k = np.clip(np.searchsorted(table[:, 0], E), 1, max(len(table) - 1, 1))
-    below = np.maximum(k - 1, 0)
-    above = np.minimum(k, len(table) - 1)
-    nearest = np.where(np.abs(E - table[below, 0]) <= np.abs(table[above, 0] - E), below, above)
-    out[:, _Z] = table[nearest, 1]
-    return out
-
-
 def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
     """pymoo's ``F`` (n, n_obj) and ``G`` (n, n_constr) for evaluated designs; see the module doc."""
     genes = np.asarray(genes, dtype=float)
@@ -459,16 +343,7 @@ class CoreRounding(Repair):
 
     def _do(self, problem, X, **kwargs):
         spec = getattr(problem, "spec", None)
-        if spec is None or spec.cores is None:
-            return X
-        X = np.array(X, dtype=float, copy=True)
-        k = spec.core_index(X[:, _E])
-        X[:, _E] = k
-        if spec.graded:
-            X[:, N_GENES] = spec.core_step(k, X[:, N_GENES])
-        if spec.cores[0][2] is not None:  # the calibrated damping is the core's: pymoo's copy says so too
-            X[:, _Z] = np.array([c[2] for c in spec.cores])[k]
-        return X
+        return X if spec is None else spec.stiffness.repair(X)
 
 
 class FinProblem(Problem):

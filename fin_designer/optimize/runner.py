@@ -35,11 +35,12 @@ from fin_designer.optimize import pymoo_adapter
 from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.scale import PAPER_SCALE
-from fin_designer.optimize.problem import (ProblemSpec, derive_damping, hypervolume_unit, objectives_and_constraints,
+from fin_designer.optimize.problem import (ProblemSpec, hypervolume_unit, objectives_and_constraints,
                                            objectives_of)
 from fin_designer.optimize.state import (StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)
 from fin_designer.robot import RobotProfile
+from fin_designer.stiffness import KINDS
 
 DEFAULTS = PAPER_SCALE  # the paper's scale (fin_designer.optimize.scale)
 
@@ -90,9 +91,9 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     ``generations`` may grow; any other differing setting is an error.
     ``cores``: (layers, modulus_Pa, damping_ratio or None) of every printable core
     (:func:`fin_designer.optimize.damping.study_cores`): the stiffness variable is then the core
-    (:mod:`fin_designer.optimize.problem`, "Printable cores"); without it E is continuous.
+    (:mod:`fin_designer.stiffness`); without it E is continuous.
     ``damping_table`` (studies before the printable cores): (modulus_Pa, damping_ratio) of every printable core (a damping calibration):
-    each design's damping then follows from its modulus (:func:`problem.derive_damping`);
+    each design's damping then follows from its modulus (:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`);
     ``damping_bounds``: the damping gene's range when it is searched. ``max_speed_change``: the
     settled-swim constraint's limit on |window speed change| (``None``: not constrained).
     ``joint_margin_rad``: the margin from the fold cliff, the largest joint angle a design may reach
@@ -383,8 +384,8 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
 
 
 def _stiffness(stiffness):
-    if stiffness not in (None, "uniform", "graded"):
-        raise StudyError(f"stiffness must be 'uniform' or 'graded', got {stiffness!r}")
+    if stiffness not in (None, *KINDS):
+        raise StudyError(f"stiffness must be {' or '.join(map(repr, KINDS))}, got {stiffness!r}")
     return stiffness
 
 
@@ -398,7 +399,7 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
         pymoo_adapter.set_generation_rng(alg, generation_rng(settings.seed, r, gen))
         off = alg.ask()
         if settings.problem.damping_derived and not settings.problem.printable:
-            off.set("X", derive_damping(settings.problem, off.get("X")))
+            off.set("X", settings.problem.to_genes(off.get("X")))  # the damping of the core E snaps to
         offspring.append(off)
     # pymoo's variables -> the SI genes that are evaluated and stored (the core's E and zeta)
     genes = settings.problem.to_genes(np.concatenate([off.get("X") for off in offspring]).astype(float))
@@ -433,8 +434,7 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
 
 def _record(settings: StudySettings, r: int, off, pop, genes) -> dict:
     cv = off.get("CV")[:, 0]
-    return {"replicate": r, "genes": genes, "core_layers": settings.problem.core_layers(genes),
-            **({"segment_core_layers": settings.problem.segment_core_layers(genes)} if settings.problem.graded else {}),
+    return {"replicate": r, "genes": genes, "layers": settings.problem.layers(genes),
             "evaluation": evaluation_of(off),
             "F": off.get("F"), "G": off.get("G"),
         "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,

@@ -226,8 +226,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     pg = printed["genes"]
     parts = np.column_stack([pg[:, GENE_NAMES.index(p)] for p in _PART])
     spec = front.settings.problem
-    if spec.graded:  # a graded part is also told apart by its tip's core
-        parts = np.column_stack([parts, pg[:, len(GENE_NAMES) + spec.graded_segments - 2]])
+    parts = np.column_stack([parts, spec.stiffness.part_axes(pg)])  # a graded part: its tip's core too
     if printed["mode"] == "none":
         parts[:, 2] = printed_modulus(parts[:, 2], front.settings.problem)
     pred = printed["values"]
@@ -247,8 +246,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         part = {}
         if np.isfinite(printed["layers"][i]):
             part["core_layers"] = int(printed["layers"][i])
-        if spec.graded:
-            part["segment_core_layers"] = [int(v) for v in spec.segment_core_layers(pg[i:i + 1])[0]]
+        part.update(spec.stiffness.part_cores(pg[i]))
         for g in ("modulus_Pa", "damping_ratio"):
             j = GENE_NAMES.index(g)
             if genes[i, j] != pg[i, j]:
@@ -291,7 +289,7 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
     spec = front.settings.problem
     n = len(genes)
     if spec.printable:
-        return {"genes": genes, "layers": spec.core_layers(genes), "values": cand, "usable": np.ones(n, bool),
+        return {"genes": genes, "layers": spec.layers(genes)[:, 0], "values": cand, "usable": np.ones(n, bool),
                 "mode": "study", "note": "the printed parts, as the printable-cores study evaluated them"}
     from fin_designer.optimize.damping import default_or_given_calibration
 

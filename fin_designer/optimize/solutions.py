@@ -42,7 +42,8 @@ from pathlib import Path
 from fin_designer import paths
 import msgspec
 
-from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign, graded_gene_names
+from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
+from fin_designer.genome import Layout
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
@@ -195,7 +196,7 @@ def _gene(i: int):
 #: The most segments a graded fin in a solutions file may have (the robot's limit).
 MAX_FILE_SEGMENTS = 50
 #: The graded genes a solutions file may carry (segments 2..MAX_FILE_SEGMENTS), SI.
-_GRADED_KEYS = graded_gene_names(MAX_FILE_SEGMENTS)
+_GRADED_KEYS = Layout(MAX_FILE_SEGMENTS).extra_names
 
 
 def _graded_field(name: str):
@@ -260,23 +261,18 @@ def _design_of(row) -> FinDesign:
     """A ``[[solutions]]`` entry's design: uniform, or graded when it carries the graded genes,
     all of them for one N (else one line naming what is missing or extra)."""
     base = {g: getattr(row, g) for g in GENE_NAMES}
-    graded = {k: getattr(row, k) for k in _GRADED_KEYS if getattr(row, k) is not None}
-    if not graded:
-        return FinDesign(**base)
-    moduli = sorted(_segment_of(k) for k in graded if k.startswith("modulus_"))
-    zetas = sorted(_segment_of(k) for k in graded if k.startswith("damping_"))
-    n = max(moduli + zetas)
-    need = graded_gene_names(n)
-    missing = [k for k in need if k not in graded]
+    extra = {k: getattr(row, k) for k in _GRADED_KEYS if getattr(row, k) is not None}
+    n = max(map(_segment_of, extra), default=1)
+    missing = [k for k in Layout(n).extra_names if k not in extra]
     if missing:
         # a stray key of one segment more than the complete set: say which fin the rest describe
         hint = ""
-        if n > 2 and set(graded_gene_names(n - 1)) <= set(graded):
-            stray = [k for k in graded if _segment_of(k) == n]
+        if n > 2 and set(Layout(n - 1).extra_names) <= set(extra):
+            stray = [k for k in extra if _segment_of(k) == n]
             hint = f"; did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
         raise InputError(f"a graded fin of {n} segments needs modulus_2_Pa..modulus_{n}_Pa and "
                          f"damping_ratio_2..damping_ratio_{n} (all or none); missing {', '.join(missing)}{hint}")
-    return FinDesign.from_dict({**base, **graded})
+    return FinDesign.from_dict({**base, **extra})
 
 
 def _check_part(design: FinDesign, part: dict) -> None:
@@ -285,10 +281,10 @@ def _check_part(design: FinDesign, part: dict) -> None:
     cores = part.get("segment_core_layers")
     if cores is None:
         return
-    if not design.graded:
+    n = design.layout.n_segments
+    if n == 1:
         raise InputError("[solutions.part] segment_core_layers is for a graded fin; this fin has no modulus_2_Pa.. "
                          "(did you mean core_layers?)")
-    n = len(design.segment_moduli_Pa)
     if len(cores) != n:
         raise InputError(f"[solutions.part] segment_core_layers has {len(cores)} entries; the fin has {n} segments")
     if "core_layers" in part and part["core_layers"] != cores[0]:
@@ -318,13 +314,7 @@ def study_genes(sol) -> dict[str, float]:
     """Every gene of a named fin as its study stores it, by the store's column names: the six of
     :data:`GENE_NAMES` and, for a graded fin, ``modulus_i_Pa`` and ``damping_ratio_i`` of segments
     2..N; the study's design genes where the printed part differs (``[solutions.part] designed_*``)."""
-    d = sol.design
-    genes = {g: float(sol.part.get(f"designed_{g}", getattr(d, g))) for g in GENE_NAMES}
-    if d.graded:
-        n = len(d.segment_moduli_Pa)
-        extra = dict(zip(graded_gene_names(n), (*d.segment_moduli_Pa[1:], *d.segment_damping_ratios[1:])))
-        genes.update({g: float(sol.part.get(f"designed_{g}", v)) for g, v in extra.items()})
-    return genes
+    return {g: float(sol.part.get(f"designed_{g}", v)) for g, v in sol.design.as_dict().items()}
 
 
 def belongs_to(solutions: SolutionSet, study_dir) -> bool:
@@ -378,11 +368,10 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
         return []
     missing = []
     try:
-        n_store = store.graded_segments()
+        stored = list(store.gene_names())
         for sol in solutions.solutions:
             genes = study_genes(sol)  # every gene: a graded fin's segments 2..N too
-            if (len(genes) > len(GENE_NAMES)) != bool(n_store) or (n_store and len(genes) != len(GENE_NAMES)
-                                                                   + len(graded_gene_names(n_store))):
+            if list(genes) != stored:
                 missing.append(sol.name)  # a graded fin of a uniform study, or the other way round
                 continue
             where = " AND ".join(f"abs({g} - ?) <= ?" for g in genes)

@@ -20,6 +20,7 @@ from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objec
 from fin_designer.optimize.store import StudyStore, damaged_advice, db_path, utc_now
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.schema import Section, count, load
+from fin_designer.stiffness import segments_of_kind
 
 
 #: Upper bounds of the settings that set a study's cost (the paper: 200 x 500 x 20). Above them a
@@ -124,7 +125,7 @@ def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettin
                                  max_joint_angle_rad=req.get("max_joint_angle_rad"),
                                  robust_samples=req.get("robust_samples") or 0,
                                  robust_tolerances=req.get("robust_tolerances"),
-                                 graded_segments=robot.n_segments if req.get("stiffness") == "graded" else 0)
+                                 graded_segments=segments_of_kind(req.get("stiffness"), robot.n_segments))
     seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
     settings = StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
@@ -217,8 +218,8 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict)
         if not _same_table(e.cores, p.cores):
             differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
                     "this calibration's")
-    if req.get("stiffness") is not None and (req["stiffness"] == "graded") != p.graded:
-        differs("stiffness", "graded" if p.graded else "uniform", req["stiffness"])
+    if req.get("stiffness") is not None and req["stiffness"] != p.stiffness.kind:
+        differs("stiffness", p.stiffness.kind, req["stiffness"])
     if req.get("robust_samples") and req["robust_samples"] != p.robust_samples:
         differs("robust samples", p.robust_samples or "none (a nominal study)", req["robust_samples"])
     if req["objectives"] is not None and tuple(req["objectives"]) != p.objectives:

@@ -58,12 +58,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.design import GENE_NAMES, graded_gene_names
 from fin_designer.errors import StudyError
 from fin_designer.evaluation import FIELDS, Evaluation
+from fin_designer.genome import GENE_NAMES, Layout, gene_index
+from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
+from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
+from fin_designer.stiffness import strategy_class
 
-SCHEMA = "fin-designer/study@4"  # @4: core_layers (printable cores); @3: one column per objective
-GRADED_SCHEMA = "fin-designer/study@5"  # a graded study: per-segment genes and core layers
 #: Older schemas this version still reads and continues (missing columns are derived on read).
 READABLE_SCHEMAS = (GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
 DB_NAME = "study.sqlite"
@@ -78,8 +79,8 @@ def objective_columns(n_objectives: int) -> tuple[str, ...]:
 
 
 def gene_columns(graded_segments: int = 0) -> tuple[str, ...]:
-    """The stored genes: the six, and a graded study's per-segment genes."""
-    return GENE_NAMES + (graded_gene_names(graded_segments) if graded_segments >= 2 else ())
+    """The stored genes: the columns of the study's genome layout."""
+    return Layout(max(graded_segments, 1)).names
 
 
 def layer_columns(graded_segments: int = 0) -> tuple[str, ...]:
@@ -398,11 +399,11 @@ class StudyStore:
             raise StudyError(f"{study_dir} is a file, not a directory; choose another --out")
         try:
             n_obj = _n_objectives(meta)
-            graded = _graded_segments(meta)
+            n_seg = _graded_segments(meta)
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(n_obj, graded))
-                schema = GRADED_SCHEMA if graded else SCHEMA
+                store.conn.executescript(_ddl(n_obj, n_seg))
+                schema = strategy_class(n_seg).schema
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
                                        [(k, json.dumps(v)) for k, v in {"schema": schema, **meta}.items()])
         except sqlite3.Error as exc:
@@ -530,8 +531,7 @@ class StudyStore:
         for j, name in enumerate(names):
             col = a[:, j]
             if name in GENE_NAMES or name.startswith(("modulus_", "damping_ratio_")):
-                g = GENE_NAMES.index(name) if name in GENE_NAMES else GENE_NAMES.index(
-                    "modulus_Pa" if name.startswith("modulus_") else "damping_ratio")
+                g = gene_index(Layout().base_of(name))  # a segment's gene has its base gene's bounds
                 slack = 1e-9 * (hi[g] - lo[g])
                 if not np.all(np.isfinite(col) & (col >= lo[g] - slack) & (col <= hi[g] + slack)):
                     raise self._damaged(f"a stored {name} lies outside the study's bounds or is not a number")
@@ -714,10 +714,8 @@ def _individual_rows(rec: dict, generation: int, n_columns: int) -> list[tuple]:
     n = len(genes)
     cols = [np.full(n, rec["replicate"]), np.full(n, generation)]
     cols += [genes[:, j] for j in range(genes.shape[1])]
-    cols.append(np.asarray(rec.get("core_layers", np.full(n, np.nan)), float))
-    segment_layers = rec.get("segment_core_layers")
-    if segment_layers is not None:
-        cols += [np.asarray(segment_layers, float)[:, j] for j in range(1, np.shape(segment_layers)[1])]
+    layers = np.asarray(rec.get("layers", np.full((n, 1), np.nan)), float)
+    cols += [layers[:, j] for j in range(layers.shape[1])]
     cols += [getattr(ev, f) for f in FIELDS]
     cols += [F[:, j] for j in range(F.shape[1])]
     cols += [G[:, g_names.index(c[2:])] if c[2:] in g_names else np.full(n, np.nan) for c in CONSTRAINT_COLUMNS]

@@ -28,6 +28,7 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, StudyError
 from fin_designer.fileio import read_text, sha256_file
+from fin_designer.genome import Layout
 from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
 from fin_designer.schema import Section, count, describe, quantity
 
@@ -109,13 +110,11 @@ def _gene_type(name: str):
     return quantity(unit, ge=0.0, le=top)
 
 
-def graded_columns(n_segments: int) -> tuple[str, ...]:
-    """The columns a graded study's front.csv adds for segments 2..N: the genes of
-    :func:`fin_designer.design.graded_gene_names` and, for a printable-cores study, ``core_layers_2 ..
-    core_layers_N``."""
-    from fin_designer.design import graded_gene_names
-
-    return (*graded_gene_names(n_segments), *(f"core_layers_{i}" for i in range(2, int(n_segments) + 1)))
+def segment_columns(n_segments: int, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The genes a front.csv of ``n_segments`` adds after the six (its genome layout's) and, for a
+    printable-cores study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
+    return (Layout(n_segments).extra_names,
+            tuple(f"core_layers_{i}" for i in range(2, int(n_segments) + 1)) if printable else ())
 
 
 @functools.lru_cache(maxsize=None)
@@ -138,14 +137,11 @@ def front_model(n_segments: int = 1, printable: bool = False):
     n = int(n_segments)
     if not 1 <= n <= MAX_SEGMENTS:
         raise ValueError(f"n_segments must be 1-{MAX_SEGMENTS}")
-    for name in graded_columns(n) if n >= 2 else ():
-        if name.startswith("core_layers_"):
-            if printable:
-                fields.append((name, list[whole["core_layers"]]))
-        else:
-            fields.append((name, list[_gene_type("modulus_Pa" if name.startswith("modulus_") else "damping_ratio")]))
-    fields.append(("core_layers", list[whole["core_layers"]], None) if not (printable and n >= 2)
-                  else ("core_layers", list[whole["core_layers"]]))
+    genes, layers = segment_columns(n, printable)
+    fields += [(name, list[_gene_type(Layout().base_of(name))]) for name in genes]
+    fields += [(name, list[whole["core_layers"]]) for name in layers]
+    # core_layers is required when the per-segment layers are (segments 2..N are written together)
+    fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
     for name in FIELDS:
         fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
                       else (name, list[_result_type(name)]))
@@ -155,7 +151,7 @@ def front_model(n_segments: int = 1, printable: bool = False):
 
 def _graded_shape(path, header: list[str]) -> tuple[int, bool]:
     """(N, printable) of a header: N = 1 for a uniform fin; a graded header must carry the columns
-    of segments 2..N, every one of them (:func:`graded_columns`)."""
+    of segments 2..N, every one of them (:func:`segment_columns`)."""
     from fin_designer.robot import MAX_SEGMENTS
 
     seg = [int(next(g for g in m.groups() if g)) for h in header if (m := _GRADED.match(h))]
@@ -166,7 +162,7 @@ def _graded_shape(path, header: list[str]) -> tuple[int, bool]:
         raise DataFileError(path, f"graded columns name segment {n if n > MAX_SEGMENTS else min(seg)}: segments "
                                   f"are 2-{MAX_SEGMENTS}; rewrite it with `fin-designer front STUDY`")
     printable = any(h.startswith("core_layers_") for h in header)
-    expected = [c for c in graded_columns(n) if printable or not c.startswith("core_layers_")]
+    expected = [c for group in segment_columns(n, printable) for c in group]
     absent = [c for c in expected if c not in header]
     if absent:
         raise DataFileError(path, f"a graded front of {n} segments lacks column(s) {', '.join(absent)} (segments "
@@ -317,7 +313,7 @@ class _Stats(Section):
 
 
 class _Gradient(Section):
-    """A graded study's cores over its front (:func:`fin_designer.optimize.front.gradient_summary`)."""
+    """A graded study's cores over its front (:meth:`fin_designer.stiffness.GradedCores.front_summary`)."""
 
     segments: count(ge=2, le=50)
     root_core_layers: _Stats

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import GENE_NAMES, FinDesign, check_genes, graded_gene_names
+from fin_designer.design import FinDesign, check_genes
+from fin_designer.genome import Layout
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, RobotRows, load_robot
 from fin_designer.simulate import evaluate as ev
@@ -37,14 +38,8 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
     """Genes as a C-contiguous float array, (n, 6) or, given the robot's ``n_segments``, also graded
     rows (n, 6 + 2 (N - 1)); one InputError line naming the first bad design and column."""
     arr = np.ascontiguousarray(check_genes(genes, n_segments), dtype=np.float64)
-    names = GENE_NAMES if arr.shape[1] == len(GENE_NAMES) else GENE_NAMES + graded_gene_names(n_segments)
-    bad = ~np.isfinite(arr)
-    bad[:, 1:5] |= arr[:, 1:5] <= 0
-    bad[:, 5] |= arr[:, 5] < 0
-    if arr.shape[1] > len(GENE_NAMES):
-        n_e = (arr.shape[1] - len(GENE_NAMES)) // 2  # segment moduli 2..N, then damping ratios 2..N
-        bad[:, 6:6 + n_e] |= arr[:, 6:6 + n_e] <= 0
-        bad[:, 6 + n_e:] |= arr[:, 6 + n_e:] < 0
+    layout = Layout.of_width(arr.shape[1])
+    names, bad = layout.names, layout.invalid(arr)
     if bad.any():
         i, j = map(int, np.argwhere(bad)[0])
         raise InputError(f"design {i}: {names[j]} = {arr[i, j]} is not allowed; "

@@ -493,9 +493,11 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
             or (cand_sols and cand_set is None) \
             or (sols is not None and cand_set is not None and Path(candidates).resolve() != Path(solutions).resolve()):
         columns = "genes"
-        graded = [f for f in dict.fromkeys(t.fin for t in [*planned, *(c[0] for c in carried)]) if design_of[f].graded]
-        if graded:
-            raise PlanError(f"{', '.join(graded)} is graded and its name is not in one solutions file with the other "
+        # a trials file's genes columns are the six: a fin with more genes needs its name in one solutions file
+        wide = [f for f in dict.fromkeys(t.fin for t in [*planned, *(c[0] for c in carried)])
+                if len(design_of[f].gene_names) > len(GENE_NAMES)]
+        if wide:
+            raise PlanError(f"{', '.join(wide)} is graded and its name is not in one solutions file with the other "
                             f"fins; put the printed fins and candidates in one solutions file (`fin-designer select`)")
     exports = tuple(_export_command(f, design_of[f], lookup if columns == "gait" else None,
                                     candidates if cand_set is not None else None) for f in new_prints)

@@ -1,0 +1,253 @@
+"""The genome layout: the one place that says which column of a genes row is which gene.
+
+A genes row is the six base genes of :data:`GENE_NAMES` (paper Table I, SI) followed by the
+columns of its *segment families*: a family is a base gene that may change from segment to
+segment (``modulus_Pa`` and ``damping_ratio`` for a graded core), stored for segments 2..N after
+the base genes, family by family (segment 1's value is the base gene). A :class:`Layout` is the
+number N of segments that carry their own values and the families that do; ``Layout()`` (N = 1)
+is the paper's uniform fin, six columns. Everything that names, bounds, shows, stores or slices
+the genes asks the layout: width, names, index, per-segment values, bounds, display columns and
+the store's and front.csv's gene columns. A new gene family (e.g. a planform's per-segment
+heights) is a new :class:`SegmentFamily` here, the stiffness or planform strategy that fills it,
+and the simulator's parameter packing (:func:`fin_designer.simulate.params.design_params`).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from fin_designer.errors import InputError
+
+GENE_NAMES: tuple[str, ...] = (
+    "amplitude_rad",
+    "frequency_Hz",
+    "length_m",
+    "height_m",
+    "modulus_Pa",
+    "damping_ratio",
+)
+N_GENES = len(GENE_NAMES)
+_GENE_INDEX = {name: i for i, name in enumerate(GENE_NAMES)}
+
+#: Table I of the paper, in SI. The damping-ratio range is a project choice (the paper evolves a
+#: damping coefficient with no stated range); see docs/model.md section 2.
+GENE_LOWER = np.array([0.08, 0.5, 0.03, 0.01, 0.1e9, 0.02])
+GENE_UPPER = np.array([0.50, 3.0, 0.15, 0.05, 3.0e9, 0.50])
+
+
+def gene_index(name: str) -> int:
+    """The column of base gene ``name`` in every genes array (the one way to index a gene by name)."""
+    try:
+        return _GENE_INDEX[name]
+    except KeyError:
+        raise InputError(f"unknown gene {name!r}; genes are {', '.join(GENE_NAMES)}") from None
+
+
+class GeneUnit(NamedTuple):
+    """How a gene is shown to people: the one place a gene's display unit is written."""
+
+    column: str   #: display name with its unit, e.g. ``length_cm`` (tables, flags, JSON)
+    factor: float  #: SI value * factor = display value (1, 100 or 1e-9)
+    unit: str     #: unit text, e.g. ``cm`` ("" when dimensionless)
+    symbol: str   #: the paper's symbol, e.g. ``L``
+
+    def si(self, display_value: float) -> float:
+        """The SI value of a display value, with one correctly rounded operation by an exact
+        integer: 7 cm / 100 is the float nearest 0.07 and 1.94 GPa * 1e9 the one nearest 1.94e9
+        (7 * 0.01 and 1.94 / 1e-9 are not, as 0.01 and 1e-9 are inexact in binary)."""
+        if self.factor >= 1:
+            return display_value / self.factor
+        return display_value * round(1.0 / self.factor)
+
+    @property
+    def label(self) -> str:
+        """Axis label, e.g. ``L (cm)``; the bare symbol when dimensionless."""
+        return f"{self.symbol} ({self.unit})" if self.unit else self.symbol
+
+    def show(self, si_value: float) -> float:
+        return si_value * self.factor
+
+
+#: How each gene is shown to people (GeneUnit: column, factor, unit, symbol).
+DISPLAY_UNITS: dict[str, GeneUnit] = {
+    "amplitude_rad": GeneUnit("amplitude_rad", 1.0, "rad", "A"),
+    "frequency_Hz": GeneUnit("frequency_Hz", 1.0, "Hz", "F"),
+    "length_m": GeneUnit("length_cm", 100.0, "cm", "L"),
+    "height_m": GeneUnit("height_cm", 100.0, "cm", "d"),
+    "modulus_Pa": GeneUnit("modulus_GPa", 1e-9, "GPa", "E"),
+    "damping_ratio": GeneUnit("damping_ratio", 1.0, "", "zeta"),
+}
+GENE_LABELS: tuple[str, ...] = tuple(DISPLAY_UNITS[g].label for g in GENE_NAMES)
+
+
+@dataclass(frozen=True)
+class SegmentFamily:
+    """A base gene that may take one value per segment; segment i >= 2 is stored as
+    ``column.format(i=i)`` (SI) and shown as ``display.format(i=i)``."""
+
+    gene: str      #: the base gene that holds segment 1's value
+    column: str    #: SI column of segment i, e.g. ``modulus_{i}_Pa``
+    display: str   #: display column of segment i, e.g. ``modulus_{i}_GPa``
+    positive: bool  #: every value > 0 (else >= 0)
+
+    def names(self, n_segments: int) -> tuple[str, ...]:
+        return tuple(self.column.format(i=i) for i in range(2, int(n_segments) + 1))
+
+    @property
+    def pattern(self) -> re.Pattern:
+        """Matches a segment column of this family; group 1 is the segment number."""
+        return re.compile(re.escape(self.column).replace(r"\{i\}", r"(\d+)") + "$")
+
+
+MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True)
+DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False)
+#: The families a graded core fills, in their column order.
+CORE_FAMILIES = (MODULUS, DAMPING)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The columns of genes rows: the base genes, then each family's segments 2..N.
+
+    ``n_segments`` = 1 (the default) is the paper's six genes: every segment shares the base
+    genes. A row of this layout is ``width`` floats in the order of ``names``."""
+
+    n_segments: int = 1
+    families: tuple[SegmentFamily, ...] = CORE_FAMILIES
+
+    def __post_init__(self):
+        if isinstance(self.n_segments, bool) or not isinstance(self.n_segments, (int, np.integer)) \
+                or self.n_segments < 1:
+            raise InputError(f"a genome's segments must be a whole number >= 1, got {self.n_segments!r}")
+        object.__setattr__(self, "n_segments", int(self.n_segments))
+
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """The columns after the base genes (empty for the six-gene layout)."""
+        return tuple(name for f in self.families for name in f.names(self.n_segments))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return GENE_NAMES + self.extra_names
+
+    @property
+    def extra_display_names(self) -> tuple[str, ...]:
+        """:attr:`extra_names` in display units (``modulus_2_GPa`` ..), family by family."""
+        return tuple(f.display.format(i=i) for f in self.families for i in range(2, self.n_segments + 1))
+
+    @property
+    def width(self) -> int:
+        return N_GENES + len(self.families) * (self.n_segments - 1)
+
+    def index(self, name: str) -> int:
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise InputError(f"unknown gene {name!r}; genes are {', '.join(self.names)}") from None
+
+    def family_slice(self, family: SegmentFamily) -> slice:
+        """The columns of ``family``'s segments 2..N."""
+        start = N_GENES + self.families.index(family) * (self.n_segments - 1)
+        return slice(start, start + self.n_segments - 1)
+
+    def family_columns(self, family: SegmentFamily) -> list[int]:
+        """The columns holding ``family``'s values: its base gene's (segment 1), then segments 2..N."""
+        return [gene_index(family.gene), *range(self.width)[self.family_slice(family)]]
+
+    def base_of(self, name: str) -> str:
+        """The base gene whose bounds and unit column ``name`` shares."""
+        for f in self.families:
+            if f.pattern.match(name):
+                return f.gene
+        return name
+
+    def check(self, genes) -> np.ndarray:
+        """``genes`` as a float (n, width) array (one row allowed); InputError otherwise."""
+        arr = np.asarray(genes, dtype=float)
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != self.width:
+            raise InputError(f"genes must have shape (n_designs, {self.width}), got {arr.shape}")
+        return arr
+
+    def segment_values(self, genes, family: SegmentFamily, n_segments: int | None = None) -> np.ndarray:
+        """(n, N) value of ``family`` in each segment of genes rows of this layout (N =
+        ``n_segments``, default this layout's; a six-gene row repeats its one value)."""
+        arr = self.check(genes)
+        n = self.n_segments if n_segments is None else int(n_segments)
+        base = arr[:, gene_index(family.gene)][:, None]
+        if family not in self.families or self.n_segments == 1:
+            return np.repeat(base, n, axis=1)
+        if n != self.n_segments:
+            raise InputError(f"genes of {self.n_segments} segments on a fin of {n}")
+        return np.concatenate([base, arr[:, self.family_slice(family)]], axis=1)
+
+    def pack(self, base, segments: dict[SegmentFamily, np.ndarray]) -> np.ndarray:
+        """Rows of this layout from (n, 6) base genes and each family's (n, N) segment values
+        (segment 1's is the base column, so only columns 2..N are read)."""
+        base = np.asarray(base, dtype=float)
+        parts = [base] + [np.asarray(segments[f], dtype=float)[:, 1:self.n_segments] for f in self.families]
+        return np.column_stack(parts).reshape(len(base), self.width)
+
+    def widen(self, genes) -> np.ndarray:
+        """Rows of any narrower layout (e.g. six genes) as rows of this one, each family's base
+        value repeated in every segment (which simulates bitwise like the narrow row)."""
+        rows = np.atleast_2d(np.asarray(genes, dtype=float))
+        narrow = Layout.of_width(rows.shape[-1], self.families)
+        return self.pack(rows[:, :N_GENES], {f: narrow.segment_values(rows, f, self.n_segments)
+                                             for f in self.families})
+
+    def bounds(self, lower=GENE_LOWER, upper=GENE_UPPER) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of every column: a segment column has its base gene's bounds."""
+        j = [gene_index(self.base_of(n)) for n in self.names]
+        return np.asarray(lower, float)[j], np.asarray(upper, float)[j]
+
+    def out_of_bounds(self, row, lower=GENE_LOWER, upper=GENE_UPPER) -> list[str]:
+        lo, hi = self.bounds(lower, upper)
+        return [n for n, v, a, b in zip(self.names, np.asarray(row, float).reshape(-1), lo, hi) if not a <= v <= b]
+
+    def invalid(self, genes) -> np.ndarray:
+        """(n, width) mask of values the simulator refuses: non-finite, a frequency, length,
+        height or (any segment's) modulus <= 0, a damping ratio < 0."""
+        arr = self.check(genes)
+        bad = ~np.isfinite(arr)
+        bad[:, 1:5] |= arr[:, 1:5] <= 0
+        bad[:, 5] |= arr[:, 5] < 0
+        for f in self.families:
+            s = arr[:, self.family_slice(f)]
+            bad[:, self.family_slice(f)] |= (s <= 0) if f.positive else (s < 0)
+        return bad
+
+    def display(self, row) -> dict[str, float]:
+        """One row in user units (cm, GPa), keyed by display columns."""
+        values = dict(zip(self.names, np.asarray(row, float).reshape(-1).tolist()))
+        out = {DISPLAY_UNITS[g].column: DISPLAY_UNITS[g].show(values[g]) for g in GENE_NAMES}
+        for i in range(2, self.n_segments + 1):  # segment by segment, each family's value
+            for f in self.families:
+                out[f.display.format(i=i)] = DISPLAY_UNITS[f.gene].show(values[f.column.format(i=i)])
+        return out
+
+    @classmethod
+    def of_width(cls, width: int, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
+        """The layout whose rows have ``width`` columns (InputError when none has)."""
+        extra = int(width) - N_GENES
+        if extra < 0 or extra % len(families):
+            raise InputError(f"a genome has {N_GENES} genes {GENE_NAMES} (or 6 + 2 (N - 1) for a graded fin "
+                             f"of N segments), got {width} values")
+        return cls(extra // len(families) + 1, families)
+
+    @classmethod
+    def of_names(cls, names, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
+        """The layout of a set of column names: N is the highest segment any family names
+        (1 when none); InputError naming what is missing for that N."""
+        seg = [int(m.group(1)) for name in names for f in families if (m := f.pattern.match(name))]
+        layout = cls(max(seg, default=1), families)
+        absent = [g for g in layout.names if g not in names]
+        if absent:
+            raise InputError(f"a graded fin of {layout.n_segments} segments needs {', '.join(absent)}"
+                             if layout.n_segments > 1 else f"missing gene(s) {', '.join(absent)}")
+        return layout
