@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import DISPLAY_UNITS, GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, segment_values
+from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
+from fin_designer.genome import MODULUS, Layout
 
 _L, _D, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("height_m"), GENE_NAMES.index("modulus_Pa")
 #: L >= 3 d is tested with this relative slack, so the genome's own corner (15 cm x 5 cm, where
@@ -23,35 +24,16 @@ def _shown(name: str, value: float) -> str:
     return f"{u.show(value):.4g} {u.unit}" if u.unit else f"{u.show(value):.4g}"
 
 
-def _segments(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-segment moduli and damping ratios of one genes row (uniform: the row's one pair)."""
-    if g.size == N_GENES:
-        return g[4:5], g[5:6]
-    e, z = segment_values(g, (g.size - N_GENES) // 2 + 1)
-    return e[0], z[0]
-
-
 def genome_problems(genes) -> list[str]:
     """One line per gene outside the genome box of Table I (display units); a graded row's
     segments 2..N are held to the modulus and damping bounds too (columns modulus_i_GPa,
     damping_ratio_i)."""
     g = np.asarray(genes, dtype=float).reshape(-1)
-    out = []
-    for j, name in enumerate(GENE_NAMES):
-        if not GENE_LOWER[j] <= g[j] <= GENE_UPPER[j]:
-            unit = DISPLAY_UNITS[name].column
-            out.append(f"{unit} = {_shown(name, g[j])} lies outside the genome "
-                       f"{_shown(name, GENE_LOWER[j])} to {_shown(name, GENE_UPPER[j])} (Table I); "
-                       "the model was not checked there")
-    e, z = _segments(g)
-    for name, values, column in (("modulus_Pa", e, "modulus_{}_GPa"), ("damping_ratio", z, "damping_ratio_{}")):
-        j = GENE_NAMES.index(name)
-        for i, value in enumerate(values[1:], start=2):
-            if not GENE_LOWER[j] <= value <= GENE_UPPER[j]:
-                out.append(f"{column.format(i)} = {_shown(name, value)} lies outside the genome "
-                           f"{_shown(name, GENE_LOWER[j])} to {_shown(name, GENE_UPPER[j])} (Table I); "
-                           "the model was not checked there")
-    return out
+    layout = Layout.of_width(g.size)
+    return [f"{layout.display_name(name)} = {_shown(base, v)} lies outside the genome {_shown(base, lo)} to "
+            f"{_shown(base, hi)} (Table I); the model was not checked there"
+            for name, v, lo, hi in zip(layout.names, g, *layout.bounds())
+            if not lo <= v <= hi and (base := layout.base_of(name))]
 
 
 def slender_problem(genes) -> str | None:
@@ -66,7 +48,8 @@ def slender_problem(genes) -> str | None:
 def printable_problem(genes, printable_range_Pa, source: str = "the calibration") -> str | None:
     """The line for a modulus outside the printable range (Pa), else ``None`` (a graded row: the
     first segment whose modulus is outside, named E_i)."""
-    moduli, _ = _segments(np.asarray(genes, dtype=float).reshape(-1))
+    g = np.asarray(genes, dtype=float).reshape(-1)
+    moduli = Layout.of_width(g.size).segment_values(g, MODULUS)[0]  # the stored segments' moduli
     lo, hi = printable_range_Pa
     for i, e in enumerate(moduli.tolist(), start=1):
         if lo <= e <= hi:

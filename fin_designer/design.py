@@ -20,24 +20,6 @@ from fin_designer.genome import (DAMPING, DISPLAY_UNITS, GENE_LABELS, GENE_LOWER
                                  GENE_UPPER, MODULUS, N_GENES, GeneUnit, Layout, gene_index)
 
 
-def graded_gene_names(n_segments: int) -> tuple[str, ...]:
-    """The genes a graded fin of ``n_segments`` adds to :data:`GENE_NAMES` (:attr:`Layout.extra_names`)."""
-    return Layout(int(n_segments)).extra_names
-
-
-def graded_width(n_segments: int) -> int:
-    """Width of a graded genes row: 6 + 2 (N - 1)."""
-    return Layout(int(n_segments)).width
-
-
-def segment_values(genes, n_segments: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-segment modulus (Pa) and damping ratio of genes rows (six genes, or the graded layout
-    of ``n_segments``), each of shape (n_designs, N)."""
-    arr = np.asarray(genes, dtype=float)
-    layout = Layout.of_width(arr.shape[-1])
-    return layout.segment_values(arr, MODULUS, n_segments), layout.segment_values(arr, DAMPING, n_segments)
-
-
 def gene_range_text(name: str, lower=None, upper=None) -> str:
     """A gene's bounds in display units, e.g. ``3-15`` for length_m (Table I by default)."""
     j, u = gene_index(name), DISPLAY_UNITS[name]
@@ -131,6 +113,22 @@ class FinDesign:
                              f"{n_segments} (set [fin] segments = {layout.n_segments})")
         genes = self.to_genes()
         return tuple(tuple(layout.segment_values(genes, f, n_segments)[0].tolist()) for f in (MODULUS, DAMPING))
+
+    def segment_fields(self) -> dict[str, list[float]]:
+        """The per-segment fields that are set (a graded fin's), as lists."""
+        return {k: list(v) for k in ("segment_moduli_Pa", "segment_damping_ratios") if (v := getattr(self, k))}
+
+    def with_segments(self, moduli, zetas) -> FinDesign:
+        """This fin with each stored segment's modulus and damping ratio replaced (root first)."""
+        genes = self.layout.pack(self.to_genes()[None, :N_GENES], {MODULUS: [moduli], DAMPING: [zetas]})[0]
+        genes[[gene_index("modulus_Pa"), gene_index("damping_ratio")]] = moduli[0], zetas[0]
+        return FinDesign.from_genes(genes)
+
+    def core_text(self) -> str:
+        """E and damping for a line of text, every segment's for a graded fin."""
+        e, z = self.segments(self.layout.n_segments)
+        return ("graded, " if len(e) > 1 else "") + (f"E {'/'.join(f'{v / 1e9:.4g}' for v in e)} GPa, damping "
+                                                     f"{'/'.join(f'{v:.4g}' for v in z)}")
 
     def segments_text(self) -> str:
         """A line per-segment genes add to a design's summary ("" when every segment shares them)."""

@@ -79,7 +79,7 @@ def _graded_header(path, header) -> tuple[str, ...]:
 
 def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray]:
     """Read a design table; returns (header, rows as read, genes SI): (n, 6), or for a table with
-    graded columns (n, 6 + 2 (N - 1)) in design.graded_gene_names order (a uniform row among them
+    graded columns (n, 6 + 2 (N - 1)) in the genome layout's order (:class:`fin_designer.genome.Layout`) (a uniform row among them
     written with every segment equal, which simulates bitwise as the six genes).
 
     Every problem is one :class:`DataFileError` naming the row (as a text editor numbers it,

@@ -143,12 +143,6 @@ class Layout:
     def width(self) -> int:
         return N_GENES + len(self.families) * (self.n_segments - 1)
 
-    def index(self, name: str) -> int:
-        try:
-            return self.names.index(name)
-        except ValueError:
-            raise InputError(f"unknown gene {name!r}; genes are {', '.join(self.names)}") from None
-
     def family_slice(self, family: SegmentFamily) -> slice:
         """The columns of ``family``'s segments 2..N."""
         start = N_GENES + self.families.index(family) * (self.n_segments - 1)
@@ -164,6 +158,11 @@ class Layout:
             if f.pattern.match(name):
                 return f.gene
         return name
+
+    def display_name(self, name: str) -> str:
+        """The display column of column ``name`` (``modulus_3_Pa`` -> ``modulus_3_GPa``)."""
+        m = next(((f, m) for f in self.families if (m := f.pattern.match(name))), None)
+        return m[0].display.format(i=int(m[1].group(1))) if m else DISPLAY_UNITS[name].column
 
     def check(self, genes) -> np.ndarray:
         """``genes`` as a float (n, width) array (one row allowed); InputError otherwise."""

@@ -35,27 +35,19 @@ STUDY_SCHEMA, GRADED_STUDY_SCHEMA = "fin-designer/study@4", "fin-designer/study@
 class ContinuousModulus:
     """E a real gene; the damping searched, or derived from a damping table (module doc)."""
 
-    kind = "uniform"
-    schema = STUDY_SCHEMA
-    layout = Layout()
-    #: names of pymoo's variables after the six genes
-    extra_variables: tuple[str, ...] = ()
+    kind, schema, layout = "uniform", STUDY_SCHEMA, Layout()
+    n_var = N_GENES  #: pymoo's variables: the six genes (and a strategy's own after them)
+    csv_layer_columns: tuple[str, ...] = ()  #: front.csv's core-layer columns (none: no cores)
+    compared: tuple[str, ...] = ()  #: guidelines.json ``stiffness`` keys ``optimize compare`` reports
+    figures: dict[str, str] = {}  #: figures a study of this strategy adds to Figs. 7-10 (name: file)
 
     def __init__(self, damping_table=None):
         self.damping_table = damping_table
 
     @property
-    def n_var(self) -> int:
-        return N_GENES + len(self.extra_variables)
-
-    @property
     def layer_columns(self) -> tuple[str, ...]:
         """The stored core-layer columns of this strategy's rows."""
         return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, self.layout.n_segments + 1))
-
-    @property
-    def damping_derived(self) -> bool:
-        return self.damping_table is not None
 
     @property
     def mode(self) -> str:
@@ -64,9 +56,6 @@ class ContinuousModulus:
     def settings(self) -> dict:
         """This strategy's keys in a study's stored ``settings.problem``."""
         return {}
-
-    #: the core-layer columns of front.csv (none: no cores)
-    csv_layer_columns: tuple[str, ...] = ()
 
     def front_summary(self, columns: dict, genes) -> dict:
         """guidelines.json's ``stiffness`` section for a front's columns and genes."""
@@ -90,10 +79,6 @@ class ContinuousModulus:
         out[:, _Z] = table[nearest, 1]
         return out
 
-    def ask(self, X) -> np.ndarray:
-        """pymoo's offspring variables as the study asks them: a derived damping written in."""
-        return self.to_genes(X)
-
     def to_variables(self, genes) -> np.ndarray:
         return np.array(np.asarray(genes, float)[:, :N_GENES], dtype=float, copy=True)
 
@@ -104,12 +89,8 @@ class ContinuousModulus:
         """(n, len(:attr:`layer_columns`)) core layers of stored genes (NaN without cores)."""
         return np.full((len(genes), len(self.layer_columns)), np.nan)
 
-    #: guidelines.json ``stiffness`` keys ``optimize compare`` reports
-    compared: tuple[str, ...] = ()
-    #: figures a study of this strategy adds to Figs. 7-10 (name: file)
-    figures: dict[str, str] = {}
-
-    def part_axes(self, genes) -> np.ndarray:
+    @classmethod
+    def part_axes(cls, genes) -> np.ndarray:
         """(n, k) columns beyond the six genes that tell two parts apart (a graded fin's tip E)."""
         return np.zeros((len(np.asarray(genes)), 0))
 
@@ -117,11 +98,12 @@ class ContinuousModulus:
         """The ``[solutions.part]`` keys of one stored genes row beyond ``core_layers``."""
         return {}
 
-    def gene_axes(self, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    @classmethod
+    def gene_axes(cls, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
         """Fig. 10's axes: (n, k) values, their lower and upper bounds and labels (the six genes
         and :meth:`part_axes`)."""
         genes = np.asarray(genes, float)
-        return (np.column_stack([genes[:, :N_GENES], self.part_axes(genes)]),
+        return (np.column_stack([genes[:, :N_GENES], cls.part_axes(genes)]),
                 np.array(lower, float), np.array(upper, float), list(GENE_LABELS))
 
 
@@ -138,10 +120,6 @@ class PrintableCores(ContinuousModulus):
         self.E = np.array([c[1] for c in cores])
         self.Z = None if cores[0][2] is None else np.array([c[2] for c in cores])
         self.layer_counts = np.array([float(c[0]) for c in cores])
-
-    @property
-    def damping_derived(self) -> bool:
-        return self.Z is not None
 
     @property
     def mode(self) -> str:
@@ -182,9 +160,6 @@ class PrintableCores(ContinuousModulus):
             genes[:, _Z] = self.Z[k]
         return genes
 
-    def ask(self, X):
-        return X
-
     def to_variables(self, genes):
         X = super().to_variables(genes)
         X[:, _E] = self.nearest_core(X[:, _E])
@@ -211,11 +186,8 @@ class GradedCores(PrintableCores):
     cores that exist. A step of 0 is the uniform fin, so the graded space holds every uniform
     design, and a mutation of the root alone keeps a fin's gradient."""
 
-    kind = "graded"
-    schema = GRADED_STUDY_SCHEMA
-    figures = {"gradient": "gradient.png"}
-    compared = ("gradient",)
-    extra_variables = ("core_step",)
+    kind, schema, n_var = "graded", GRADED_STUDY_SCHEMA, N_GENES + 1  # the seventh: the root-to-tip step
+    figures, compared = {"gradient": "gradient.png"}, ("gradient",)
 
     def __init__(self, cores, n_segments: int):
         super().__init__(cores)
@@ -294,16 +266,20 @@ class GradedCores(PrintableCores):
         X[:, N_GENES] = self.core_step(X[:, _E].astype(int), X[:, N_GENES])
         return X
 
-    def tip_modulus(self, genes) -> np.ndarray:
-        return self.layout.segment_values(genes, MODULUS)[:, -1]
+    @staticmethod
+    def tip_modulus(genes) -> np.ndarray:
+        genes = np.asarray(genes, float)
+        return Layout.of_width(genes.shape[-1]).segment_values(genes, MODULUS)[:, -1]
 
-    def part_axes(self, genes):
-        return self.tip_modulus(genes)[:, None]
+    @classmethod
+    def part_axes(cls, genes):
+        return cls.tip_modulus(genes)[:, None]
 
     def part_cores(self, row):
         return {"segment_core_layers": [int(v) for v in self.layers(np.atleast_2d(row))[0]]}
 
-    def gene_axes(self, genes, lower, upper):
+    @classmethod
+    def gene_axes(cls, genes, lower, upper):
         """The root's E in the modulus axis, the tip's beside it."""
         values, lo, hi, labels = super().gene_axes(genes, lower, upper)
         labels[_E] = "E root (GPa)"

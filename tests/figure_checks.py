@@ -84,18 +84,19 @@ def shipped_front(name: str):
     (the shipped studies have no study.sqlite): what Figs. 7, 9 and 10 read."""
     from fin_designer import paths
     from fin_designer.design import GENE_LOWER, GENE_UPPER
-    from fin_designer.optimize.store import gene_columns
+    from fin_designer.genome import Layout
+    from fin_designer.stiffness import strategy_class
     from fin_designer.optimize.problem import objectives_of
     from fin_designer.optimize.study_files import read_front_csv
     from fin_designer.optimize.solutions import load_solutions
 
     study = Path(paths.project_root()) / "studies" / name
     cols, _ = read_front_csv(study / "front.csv")
-    n_seg = 1 + sum(1 for k in cols if k.startswith("modulus_") and k[8:-3].isdigit())
-    graded = n_seg > 1
-    gene_names = gene_columns(n_seg if graded else 0)
-    problem = SimpleNamespace(lower=tuple(GENE_LOWER), upper=tuple(GENE_UPPER), graded=graded,
-                              graded_segments=n_seg if graded else 0)
+    layout = Layout.of_names(cols)
+    gene_names = layout.names
+    # the figures ask the study's stiffness strategy for their axes (a class: its axes need no cores)
+    problem = SimpleNamespace(lower=tuple(GENE_LOWER), upper=tuple(GENE_UPPER),
+                              stiffness=strategy_class(layout.n_segments))
     front = _ShippedFront(columns=cols, objectives=objectives_of(("speed", "efficiency")),
                             settings=SimpleNamespace(problem=problem),
                             genes=np.column_stack([cols[g] for g in gene_names]), feasible_all=cols)

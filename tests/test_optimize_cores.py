@@ -51,7 +51,7 @@ def test_core_index_is_rounded_and_uniform_over_the_cores_at_sampling():
     np.testing.assert_allclose(share, 1 / len(CORES), atol=0.01)  # each core an equal share
     genes = spec.to_genes(rounded)
     np.testing.assert_array_equal(spec.to_variables(genes)[:, _E], k)  # exact inverse
-    np.testing.assert_array_equal(spec.layers(genes)[:, 0], np.array([c[0] for c in CORES])[k.astype(int)])
+    np.testing.assert_array_equal(spec.stiffness.layers(genes)[:, 0], np.array([c[0] for c in CORES])[k.astype(int)])
 
 
 def test_rounding_is_a_no_op_without_cores():

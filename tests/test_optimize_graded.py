@@ -9,7 +9,13 @@ import csv
 import numpy as np
 import pytest
 
-from fin_designer.design import FinDesign, graded_gene_names, graded_width, segment_values
+from fin_designer.design import FinDesign
+from fin_designer.genome import DAMPING, MODULUS, Layout
+
+
+def segment_values(genes, n):
+    layout = Layout(n)
+    return layout.segment_values(genes, MODULUS), layout.segment_values(genes, DAMPING)
 from fin_designer.errors import InputError, StudyError
 from fin_designer.optimize.problem import CoreRounding, FinProblem, ProblemSpec
 from fin_designer.optimize.runner import run_study
@@ -36,14 +42,14 @@ def stored(study_dir):
 
 def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
     s = spec()
-    assert s.n_var == 7 and s.layout.width == graded_width(N) == 14
+    assert s.stiffness.n_var == 7 and s.stiffness.layout.width == Layout(N).width == 14
     xl, xu = s.variable_bounds()
     assert (xl[6], xu[6]) == (-(len(CORES) - 1) - 0.5, len(CORES) - 1 + 0.5)  # the root-to-tip step
     X = np.tile([0.2, 1.0, 0.1, 0.03, 0.0, 0.03, 0.0], (3, 1))
     X[:, 4], X[:, 6] = [0, 10, 3], [10, -10, 0]  # soft root to stiff tip, the reverse, uniform
     genes = s.to_genes(X)
     E, Z = segment_values(genes, N)
-    layers = s.layers(genes)
+    layers = s.stiffness.layers(genes)
     # index k_i = round(k_root + (k_tip - k_root) (i - 1) / (N - 1)), half up: 0, 2.5 -> 3, 5, 7.5 -> 8, 10
     np.testing.assert_array_equal(layers[0], [14, 17, 19, 22, 24])
     np.testing.assert_array_equal(layers[1], [24, 22, 19, 17, 14])  # 7.5 -> 8, 2.5 -> 3 (half up)
@@ -78,7 +84,7 @@ def test_a_mutation_of_the_root_alone_keeps_a_fin_uniform():
     X = np.array([[0.2, 1.0, 0.1, 0.03, 3.0, 0.03, 0.0]])
     for root in (0.0, 4.2, 9.7):
         X[0, 4] = root
-        layers = s.layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
+        layers = s.stiffness.layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
         assert len(set(layers)) == 1
 
 
@@ -96,12 +102,12 @@ def test_graded_study_stores_every_segment_and_resumes_exactly(in_tmp_root):
     a, meta, pops_a = stored(in_tmp_root / "long")
     b, _, pops_b = stored(in_tmp_root / "ext")
     assert meta["schema"] == GRADED_SCHEMA and meta["settings"]["problem"]["graded_segments"] == N
-    names = graded_gene_names(N)
+    names = Layout(N).extra_names
     for key in ("generation", "modulus_Pa", *names, "core_layers", *(f"core_layers_{i}" for i in range(2, N + 1)),
                 "f1", "f2", "cv"):
         np.testing.assert_array_equal(a[key], b[key])
     for pa, pb in zip(pops_a, pops_b):
-        assert pa["X"].shape[1] == graded_width(N)
+        assert pa["X"].shape[1] == Layout(N).width
         np.testing.assert_array_equal(pa["X"], pb["X"])
     layers = np.column_stack([a["core_layers"]] + [a[f"core_layers_{i}"] for i in range(2, N + 1)])
     line = layers[:, 0:1] + (layers[:, -1:] - layers[:, 0:1]) * np.arange(N) / (N - 1)
@@ -162,8 +168,8 @@ def test_graded_polish_swims_every_root_tip_pair_of_each_design():
     genes6 = np.array([[0.2, 1.0, 0.1, 0.03, CORES[3][1], CORES[3][2]], [0.3, 2.0, 0.12, 0.04, CORES[0][1], CORES[0][2]]])
     genes, pairs = mod.graded_variants(genes6, s)
     n = len(CORES)
-    assert genes.shape == (2 * n * n, graded_width(N))
-    layers = s.layers(genes)
+    assert genes.shape == (2 * n * n, Layout(N).width)
+    layers = s.stiffness.layers(genes)
     lay = np.array([c[0] for c in CORES])
     np.testing.assert_array_equal(layers[:, 0], lay[pairs[:, 0]])
     np.testing.assert_array_equal(layers[:, -1], lay[pairs[:, 1]])

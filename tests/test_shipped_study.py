@@ -77,8 +77,6 @@ GRADED = STUDY.parent / "graded"
 
 
 def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_line():
-    from fin_designer.design import segment_values
-
     cal = load_calibration()
     cores = {c.layers: c for c in cal.allowed_cores()}
     study_layers = sorted(n for n in cores if cores[n].modulus_achieved_Pa >= 0.1e9)
@@ -87,10 +85,10 @@ def test_every_graded_front_design_steps_through_allowed_cores_on_the_root_tip_l
     n = load_robot().n_segments
     for r in rows:
         layers = [int(r["core_layers"])] + [int(r[f"core_layers_{i}"]) for i in range(2, n + 1)]
-        E, Z = segment_values(FinDesign.from_dict({k: float(v) for k, v in r.items()
-                                                   if k.startswith(("amplitude", "frequency", "length", "height",
-                                                                    "modulus", "damping"))}).to_genes(), n)
-        for lay, e, z in zip(layers, E[0], Z[0]):
+        E, Z = FinDesign.from_dict({k: float(v) for k, v in r.items()
+                                    if k.startswith(("amplitude", "frequency", "length", "height",
+                                                     "modulus", "damping"))}).segments(n)
+        for lay, e, z in zip(layers, E, Z):
             assert e == pytest.approx(cores[lay].modulus_achieved_Pa, rel=1e-12)  # each step's core (ulps apart at most)
             assert z == pytest.approx(float(cal.damping_ratio_at(cores[lay].t_inner_m)), rel=1e-9)  # as above
         k0, k1 = study_layers.index(layers[0]), study_layers.index(layers[-1])

@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from fin_designer.design import FinDesign, graded_width
+from fin_designer.design import FinDesign
+from fin_designer.genome import Layout
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import SwimSettings, swim, swim_batch
@@ -194,8 +195,8 @@ def test_swim_batch_refuses_bad_segment_genes_naming_design_and_column(col, valu
 
 
 def test_swim_batch_refuses_a_width_that_is_not_the_robots():
-    with pytest.raises(InputError, match=rf"\(n_designs, 6\) or \(n_designs, {graded_width(N)}\)"):
-        swim_batch(np.zeros((1, graded_width(N + 1))) + 1.0, ROBOT)
+    with pytest.raises(InputError, match=rf"\(n_designs, 6\) or \(n_designs, {Layout(N).width}\)"):
+        swim_batch(np.zeros((1, Layout(N + 1).width)) + 1.0, ROBOT)
 
 
 def test_swim_refuses_a_graded_fin_with_another_number_of_segments():

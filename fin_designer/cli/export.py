@@ -104,7 +104,6 @@ def _check(chosen) -> None:
 
 
 def run(args) -> int:
-    from fin_designer.design import DISPLAY_UNITS
     from fin_designer.errors import InputError
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
     from fin_designer.optimize.solutions import load_solutions
@@ -138,22 +137,8 @@ def run(args) -> int:
     for r in reports:
         lay = r.layup
         print(f"{r.name}: wrote {r.directory}/")
-        E = DISPLAY_UNITS["modulus_Pa"]
-        if lay.graded:
-            steps = lay.segment_layups()
-            print(f"  graded: {len(steps)} steps at the segment joints; E "
-                  + "/".join(f"{E.show(s.modulus_target_Pa):.3f}" for s in steps) + f" {E.unit} -> cores "
-                  + "/".join(str(s.core_layers) for s in steps) + " layers -> E "
-                  + "/".join(f"{E.show(s.modulus_achieved_Pa):.3f}" for s in steps) + f" {E.unit}; thinnest skin "
-                  f"{min(min(s.skin_bottom_m, s.skin_top_m) for s in steps) * 1e3:.3f} mm")
-        else:
-            print(f"  E {E.show(lay.modulus_target_Pa):.3f} {E.unit} -> core {lay.t_inner_m * 1e3:.3f} mm "
-                  f"({lay.core_layers} layers) -> {E.show(lay.modulus_achieved_Pa):.3f} {E.unit} "
-                  f"({lay.relative_error * 100:+.1f} %); "
-                  + (f"skins {lay.skin_m * 1e3:.3f} mm" if lay.symmetric else
-                     f"skins {lay.skin_bottom_m * 1e3:.3f} mm (bottom) and {lay.skin_top_m * 1e3:.3f} mm (top)"))
-        if lay.damping_ratio is not None and not lay.graded:
-            print(f"  damping ratio of the print {lay.damping_ratio:.4f} (ring-down calibration of that core)")
+        for line in lay.summary_lines():
+            print(f"  {line}")
         print("  mass " + ", ".join(f"{m} {kg * 1e3:.2f} g" for m, kg in r.mass_kg.items()))
         for f in r.files.values():
             print(f"  {f.name}")

@@ -118,27 +118,11 @@ def _mount(mount) -> MountProfile | None:
 def _printed_design(solution: NamedSolution, layup):
     """The design that gets printed: the layup's achieved modulus and, when the calibration has
     ring-down data, the printed core's calibrated damping."""
-    from dataclasses import replace
-
     d = solution.design
-    zeta = d.damping_ratio if layup.damping_ratio is None else float(layup.damping_ratio)
-    if not d.graded:
-        return replace(d, modulus_Pa=float(layup.modulus_achieved_Pa), damping_ratio=zeta)
-    # a graded fin: every segment's calibrated E (and zeta, with ring-down data) of its own step
-    steps = layup.segment_layups()
-    moduli = tuple(float(s.modulus_achieved_Pa) for s in steps)
-    zetas = tuple(z if s.damping_ratio is None else float(s.damping_ratio)
-                  for s, z in zip(steps, d.segment_damping_ratios))
-    return replace(d, modulus_Pa=moduli[0], damping_ratio=zetas[0], segment_moduli_Pa=moduli,
-                   segment_damping_ratios=zetas)
-
-
-def _printed_text(d) -> str:
-    """E and damping of the printed part, per segment for a graded fin."""
-    if not d.graded:
-        return f"E {d.modulus_Pa / 1e9:.4g} GPa, damping {d.damping_ratio:.4g}"
-    return (f"graded, E {'/'.join(f'{e / 1e9:.4g}' for e in d.segment_moduli_Pa)} GPa, damping "
-            f"{'/'.join(f'{z:.4g}' for z in d.segment_damping_ratios)}")
+    n = d.layout.n_segments  # a graded fin: every segment's calibrated E (and zeta) of its own step
+    steps = layup.segment_layups()[:n]
+    zetas = tuple(z if s.damping_ratio is None else float(s.damping_ratio) for s, z in zip(steps, d.segments(n)[1]))
+    return d.with_segments(tuple(float(s.modulus_achieved_Pa) for s in steps), zetas)
 
 
 def _swim_numbers(design, robot) -> dict:
@@ -164,14 +148,12 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
     if not predict:
         return {"source": "motion genes not given; pass --amplitude and --frequency to predict the printed part"}
     out = {**_swim_numbers(printed, robot), "printed_part": True,
-           "source": f"fin_designer.simulate.swim of the printed part ({_printed_text(printed)}) with robot {robot.name}"}
+           "source": f"fin_designer.simulate.swim of the printed part ({printed.core_text()}) with robot {robot.name}"}
     asked = dict(solution.predicted) if solution.predicted else _swim_numbers(solution.design, robot)
     out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
     out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa
     out["as_designed"]["damping_ratio"] = solution.design.damping_ratio
-    if solution.design.graded:
-        out["as_designed"]["segment_moduli_Pa"] = list(solution.design.segment_moduli_Pa)
-        out["as_designed"]["segment_damping_ratios"] = list(solution.design.segment_damping_ratios)
+    out["as_designed"].update(solution.design.segment_fields())  # a graded fin's every segment
     return out
 
 
@@ -343,10 +325,7 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
             "modulus_achieved_GPa": f"{plan.layup.modulus_achieved_Pa / 1e9:.4f}", "printer": plan.printer.name,
             "calibration": plan.calibration_info["path"], "calibration_sha256": plan.calibration_info["sha256"],
             "calibration_synthetic": "true" if plan.calibration_info["synthetic"] else "false"}
-    if plan.layup.graded:  # the stepped core, root first
-        meta["segment_core_layers"] = ",".join(str(n) for n in plan.layup.segment_core_layers)
-        meta["segment_modulus_achieved_GPa"] = ",".join(f"{s.modulus_achieved_Pa / 1e9:.4f}"
-                                                        for s in plan.layup.segment_layups())
+    meta.update(plan.layup.meta_fields())  # a stepped core's, root first
     files["3mf"] = threemf.write_3mf(tmp / f"{name}.3mf", plan.solid, colors, name, meta)
     checks["3mf"] = _check_3mf(files["3mf"], plan)
     for material in plan.solid.materials():
@@ -369,9 +348,7 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
     files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, colors,
                                      f"{name}: {plan.solution.design.length_m * 100:.1f} x "
                                      f"{plan.solution.design.height_m * 100:.1f} cm, "
-                                     + (f"E {plan.layup.modulus_achieved_Pa / 1e9:.3f} GPa" if not plan.layup.graded else
-                                        "graded, E " + "/".join(f"{s.modulus_achieved_Pa / 1e9:.3f}"
-                                                                for s in plan.layup.segment_layups()) + " GPa"))
+                                     + plan.layup.modulus_text())
     sheet = build_sheet(solution=plan.solution, solution_source=solution_source, not_given=tuple(not_given),
                         predicted=plan.predicted, layup=plan.layup, outline=plan.outline, solid=plan.solid,
                         materials=plan.materials, roles=plan.roles, printer=plan.printer,

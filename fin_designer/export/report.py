@@ -9,7 +9,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fin_designer import __version__, paths
-from fin_designer.design import GENE_NAMES
 from fin_designer.geometry.bodies import MM_PER_M, FinSolid
 from fin_designer.geometry.composite import Layup
 from fin_designer.geometry.outline import FinOutline
@@ -74,7 +73,7 @@ def build_sheet(*, solution: NamedSolution, solution_source: str, not_given: tup
         "solution_source": paths.portable_name(solution_source) if Path(solution_source).is_absolute()
         else solution_source,
         "robot": robot_name,
-        "genes": {"si": d.as_dict() if d.graded else {n: getattr(d, n) for n in GENE_NAMES}, "display": d.display(), "not_given": list(not_given)},
+        "genes": {"si": d.as_dict(), "display": d.display(), "not_given": list(not_given)},
         "predicted": predicted,
         "robustness": dict(getattr(solution, "robustness", {}) or {}),
         "layup": layup.as_dict(),

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from fin_designer.design import FinDesign
+from fin_designer.design import DISPLAY_UNITS, FinDesign
 from fin_designer.errors import CalibrationError, GeometryError
 from fin_designer.robot import RobotProfile
 
@@ -125,6 +125,32 @@ class Layup:
     def segment_layups(self) -> tuple[Layup, ...]:
         """The laminate of each of the N segments, root first (N times this one for a uniform fin)."""
         return (self,) * self.n_segments
+
+    def meta_fields(self) -> dict[str, str]:
+        """What the 3MF's metadata adds for this laminate beyond segment 1's (a stepped core's)."""
+        return {}
+
+    def modulus_text(self) -> str:
+        """The printed modulus for a caption."""
+        return f"E {self.modulus_achieved_Pa / 1e9:.3f} GPa"
+
+    def summary_lines(self) -> list[str]:
+        """What ``export`` prints about this laminate."""
+        E = DISPLAY_UNITS["modulus_Pa"]
+        skins = (f"skins {self.skin_m * 1e3:.3f} mm" if self.symmetric else
+                 f"skins {self.skin_bottom_m * 1e3:.3f} mm (bottom) and {self.skin_top_m * 1e3:.3f} mm (top)")
+        return [f"E {E.show(self.modulus_target_Pa):.3f} {E.unit} -> core {self.t_inner_m * 1e3:.3f} mm "
+                f"({self.core_layers} layers) -> {E.show(self.modulus_achieved_Pa):.3f} {E.unit} "
+                f"({self.relative_error * 100:+.1f} %); {skins}",
+                *([f"damping ratio of the print {self.damping_ratio:.4f} (ring-down calibration of that core)"]
+                  if self.damping_ratio is not None else [])]
+
+    def card_fields(self) -> dict:
+        """The report card's per-segment columns of this laminate (a stepped core's, mm)."""
+        return {}
+
+    def card_checks(self) -> list[str]:
+        return []
 
     def as_dict(self) -> dict:
         out = asdict(self)
@@ -306,6 +332,33 @@ class GradedLayup(Layup):
     def segment_core_layers(self) -> tuple[int, ...]:
         """Each segment's core in whole print layers, root first."""
         return tuple(s.core_layers for s in self.steps)
+
+    def meta_fields(self):
+        return {"segment_core_layers": ",".join(str(n) for n in self.segment_core_layers),
+                "segment_modulus_achieved_GPa": ",".join(f"{s.modulus_achieved_Pa / 1e9:.4f}" for s in self.steps)}
+
+    def modulus_text(self):
+        return "graded, E " + "/".join(f"{s.modulus_achieved_Pa / 1e9:.3f}" for s in self.steps) + " GPa"
+
+    card_columns = ("segment_core_layers", "segment_skin_bottom_mm", "segment_t_inner_mm", "segment_length_mm")
+
+    def summary_lines(self):
+        E, steps = DISPLAY_UNITS["modulus_Pa"], self.steps
+        return [f"graded: {len(steps)} steps at the segment joints; E "
+                + "/".join(f"{E.show(s.modulus_target_Pa):.3f}" for s in steps) + f" {E.unit} -> cores "
+                + "/".join(str(s.core_layers) for s in steps) + " layers -> E "
+                + "/".join(f"{E.show(s.modulus_achieved_Pa):.3f}" for s in steps) + f" {E.unit}; thinnest skin "
+                f"{min(min(s.skin_bottom_m, s.skin_top_m) for s in steps) * 1e3:.3f} mm"]
+
+    def card_fields(self):
+        return dict(zip(self.card_columns, ([s.core_layers for s in self.steps],
+                                            [s.skin_bottom_m * 1e3 for s in self.steps],
+                                            [s.t_inner_m * 1e3 for s in self.steps], self.segment_length_m * 1e3)))
+
+    def card_checks(self):
+        return ["graded: cores " + "/".join(str(s.core_layers) for s in self.steps) + " layers -> E "
+                + "/".join(f"{s.modulus_achieved_Pa * 1e-9:.3f}" for s in self.steps) + " GPa, steps at "
+                "the segment joints"]
 
     def segment_x_m(self) -> tuple[tuple[float, float], ...]:
         """Each segment's x range from the fin root (the start of the hydrodynamic length), m."""

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES, N_GENES
+from fin_designer.design import DISPLAY_UNITS, N_GENES
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.stiffness import GradedCores
 

@@ -50,7 +50,7 @@ class Front:
     @property
     def gene_names(self) -> tuple[str, ...]:
         """The study's genes: the columns of its genome layout."""
-        return self.settings.problem.layout.names
+        return self.settings.problem.stiffness.layout.names
 
     @property
     def genes(self) -> np.ndarray:

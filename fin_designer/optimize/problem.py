@@ -184,16 +184,6 @@ class ProblemSpec:
         return stiffness_for(self.cores, self.graded_segments, self.damping_table)
 
     @property
-    def layout(self):
-        """The genome layout of the genes this problem evaluates and stores."""
-        return self.stiffness.layout
-
-    @property
-    def n_var(self) -> int:
-        """pymoo's number of variables (the six genes and the strategy's own)."""
-        return self.stiffness.n_var
-
-    @property
     def printable(self) -> bool:
         """True when the stiffness variable is a printable core (see the module doc)."""
         return self.cores is not None
@@ -214,10 +204,6 @@ class ProblemSpec:
     def to_variables(self, genes: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_genes` for stored genes."""
         return self.stiffness.to_variables(genes)
-
-    def layers(self, genes: np.ndarray) -> np.ndarray:
-        """(n, k) core layers of stored genes in the strategy's ``layer_columns`` (NaN without cores)."""
-        return self.stiffness.layers(genes)
 
     def as_dict(self) -> dict:
         return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
@@ -351,7 +337,7 @@ class FinProblem(Problem):
 
     def __init__(self, spec: ProblemSpec, evaluate: Callable[[np.ndarray], Evaluation]):
         xl, xu = spec.variable_bounds()
-        super().__init__(n_var=spec.n_var, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
+        super().__init__(n_var=spec.stiffness.n_var, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
                          xl=xl, xu=xu)
         self.spec = spec
         self._evaluate_genes = evaluate

@@ -434,7 +434,7 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
 
 def _record(settings: StudySettings, r: int, off, pop, genes) -> dict:
     cv = off.get("CV")[:, 0]
-    return {"replicate": r, "genes": genes, "layers": settings.problem.layers(genes),
+    return {"replicate": r, "genes": genes, "layers": settings.problem.stiffness.layers(genes),
             "evaluation": evaluation_of(off),
             "F": off.get("F"), "G": off.get("G"),
         "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,

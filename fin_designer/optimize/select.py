@@ -289,7 +289,7 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
     spec = front.settings.problem
     n = len(genes)
     if spec.printable:
-        return {"genes": genes, "layers": spec.layers(genes)[:, 0], "values": cand, "usable": np.ones(n, bool),
+        return {"genes": genes, "layers": spec.stiffness.layers(genes)[:, 0], "values": cand, "usable": np.ones(n, bool),
                 "mode": "study", "note": "the printed parts, as the printable-cores study evaluated them"}
     from fin_designer.optimize.damping import default_or_given_calibration
 

@@ -24,7 +24,7 @@ TOML, SI units in every key::
 
 A graded fin (docs/model.md "Graded fins") adds, beside the six genes, the moduli and damping
 ratios of segments 2..N (``modulus_2_Pa .. modulus_N_Pa, damping_ratio_2 .. damping_ratio_N``,
-:func:`fin_designer.design.graded_gene_names`): all of them or none.
+:attr:`fin_designer.genome.Layout.extra_names`): all of them or none.
     [solutions.robustness]             # optional: the fin over its tolerance samples (fin_designer/robustness.py)
     samples = 100
     invalid_fraction = 0.0

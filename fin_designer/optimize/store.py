@@ -7,7 +7,7 @@ the generation in flight. Schema ``fin-designer/study@4`` (@1 predates the servo
 its cost of transport derived on read from power, speed and the stored robot's body mass; @3
 has no ``core_layers`` column: it is read and continued as the continuous-E study it was, its
 core layers NULL; @5 is a graded study's, ``settings.problem.graded_segments`` N >= 2: its
-individuals also hold the genes of :func:`fin_designer.design.graded_gene_names` after the six and
+individuals also hold the genes of :attr:`fin_designer.genome.Layout.extra_names` after the six and
 ``core_layers_2`` .. ``core_layers_N`` after ``core_layers``, segment 1's; a uniform study is
 still written as @4):
 

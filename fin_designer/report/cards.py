@@ -61,12 +61,8 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
     the layup columns are None and the check says so.
     """
     n = len(genes["length_m"])
-    graded = any(is_graded_gene(k) for k in genes)
     out = {k: [None] * n for k in ("t_inner_mm", "core_layers", "skin_mm", "skin_layers", "skin_bottom_mm",
-                                   "skin_top_mm", "E_achieved_GPa",
-                                   "fin_y0_mm", "tab_y0_mm", "printable", "checks")
-           + (("segment_core_layers", "segment_skin_bottom_mm", "segment_t_inner_mm", "segment_length_mm")
-              if graded else ())}
+                                   "skin_top_mm", "E_achieved_GPa", "fin_y0_mm", "tab_y0_mm", "printable", "checks")}
     tray = np.asarray(printer.tray_size_m) if printer is not None else None
     for i in range(n):
         d = _design({k: float(v[i]) for k, v in genes.items()})
@@ -93,15 +89,9 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
             out["skin_bottom_mm"][i] = lay.skin_bottom_m * MM
             out["skin_top_mm"][i] = lay.skin_top_m * MM
             out["E_achieved_GPa"][i] = lay.modulus_achieved_Pa * 1e-9
-            if lay.graded:  # the stepped core, root first (the card draws its side section)
-                steps = lay.segment_layups()
-                out["segment_core_layers"][i] = [s.core_layers for s in steps]
-                out["segment_skin_bottom_mm"][i] = [s.skin_bottom_m * MM for s in steps]
-                out["segment_t_inner_mm"][i] = [s.t_inner_m * MM for s in steps]
-                out["segment_length_mm"][i] = lay.segment_length_m * MM
-                checks.append("graded: cores " + "/".join(str(s.core_layers) for s in steps) + " layers -> E "
-                              + "/".join(f"{s.modulus_achieved_Pa * 1e-9:.3f}" for s in steps) + " GPa, steps at "
-                              "the segment joints")
+            for k, v in lay.card_fields().items():  # a stepped core, root first (the card draws its side section)
+                out.setdefault(k, [None] * n)[i] = v
+            checks += lay.card_checks()
             checks.append(f"E {d.modulus_Pa * 1e-9:.3f} GPa is printable: core {lay.core_layers} layers = "
                           f"{lay.t_inner_m * MM:.3f} mm gives {lay.modulus_achieved_Pa * 1e-9:.3f} GPa "
                           f"({lay.relative_error * 100:+.2f} %)")

@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES
+from fin_designer.genome import Layout
 from fin_designer.simulate.evaluate import metric_label, shown
+from fin_designer.stiffness import strategy_class
 
 TEMPLATE = "plotly_white"
 _GENE_LABELS = GENE_LABELS
@@ -294,16 +296,9 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
     go = _go()
     from plotly.colors import sample_colorscale
 
-    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-    genes, labels = np.column_stack([front[g] for g in GENE_NAMES]), list(_GENE_LABELS)
-    tips = sorted((k for k in front if k.startswith("modulus_") and k[8:-3].isdigit() and k.endswith("_Pa")),
-                  key=lambda k: int(k[8:-3]))
-    if tips:  # a graded front: the root's E in the modulus axis, the tip's beside it
-        e = GENE_NAMES.index("modulus_Pa")
-        genes = np.column_stack([genes, front[tips[-1]]])
-        lo, hi = np.append(lo, lo[e]), np.append(hi, hi[e])
-        labels[e] = "E root (GPa)"
-        labels.append("E tip (GPa)")
+    layout = Layout.of_names(front)  # a graded front: the root's E in the modulus axis, the tip's beside it
+    genes, lo, hi, labels = strategy_class(layout.n_segments).gene_axes(
+        np.column_stack([front[g] for g in layout.names]), lower, upper)
     u = (genes - lo) / (hi - lo)
     speed = shown("speed_m_s", front["speed_m_s"])
     edges = np.linspace(speed.min(), speed.max(), bins + 1) if np.ptp(speed) > 0 else np.array([speed.min()] * 2)

@@ -4,7 +4,7 @@ Public API::
 
     swim(design, robot=None, settings=None, *, series=False, method="fast") -> SwimResult
     swim_batch(genes, robot=None, settings=None) -> BatchResult      # genes (n, 6) SI, or graded
-                                                                      # (n, design.graded_width(N));
+                                                                      # (n, genome.Layout(N).width);
                                                                       # robot: one, or RobotRows
 
 ``method="fast"`` is the numba Rosenbrock-W path (:mod:`.fast`, batches in SIMD lanes by
@@ -52,8 +52,8 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
                settings: SwimSettings | None = None) -> BatchResult:
     """Evaluate many designs with the fast path, in parallel over designs (numba prange).
 
-    genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, design.graded_width(N)) with
-        N = robot.n_segments (GENE_NAMES then design.graded_gene_names(N); docs/model.md "Graded
+    genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, Layout(N).width) with
+        N = robot.n_segments (:class:`fin_designer.genome.Layout`'s columns; docs/model.md "Graded
         fins"). A graded row whose segments are all equal gives bitwise the uniform row's results.
         Each design is integrated independently from rest, so results are bitwise identical
         whatever the batch size or chunking.

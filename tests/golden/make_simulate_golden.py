@@ -23,7 +23,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, graded_gene_names  # noqa: E402
+from fin_designer.design import GENE_LOWER, GENE_UPPER  # noqa: E402
+from fin_designer.genome import Layout  # noqa: E402
 from fin_designer.robot import load_robot  # noqa: E402
 from fin_designer.simulate import SwimSettings, swim_batch  # noqa: E402
 from fin_designer.optimize.solutions import load_solutions  # noqa: E402
@@ -46,7 +47,7 @@ def designs(n_segments: int) -> list[np.ndarray]:
 def main() -> int:
     robot = load_robot()
     settings = SwimSettings()
-    names = list(GENE_NAMES) + list(graded_gene_names(robot.n_segments))
+    names = list(Layout(robot.n_segments).names)
     out = []
     for g in designs(robot.n_segments):
         b = swim_batch(g[None, :], robot, settings)
