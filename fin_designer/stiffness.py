@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.errors import InputError
-from fin_designer.genome import GENE_LABELS, MODULUS, N_GENES, Layout, gene_index
+from fin_designer.genome import DAMPING, GENE_LABELS, MODULUS, N_GENES, Layout, gene_index
 
 _E, _Z = gene_index("modulus_Pa"), gene_index("damping_ratio")
 #: The most segments a graded study may have (the robot's ``[fin] segments`` bound).
@@ -254,7 +254,7 @@ class GradedCores(PrintableCores):
         k = self.core_index(np.asarray(X, float)[:, _E])
         seg = self.segment_core_index(k, k + self.core_step(k, genes[:, N_GENES]))
         zeta = self.Z[seg] if self.Z is not None else np.repeat(genes[:, _Z:_Z + 1], seg.shape[1], axis=1)
-        return self.layout.pack(genes[:, :N_GENES], {MODULUS: self.E[seg], self.layout.families[1]: zeta})
+        return self.layout.pack(genes[:, :N_GENES], {MODULUS: self.E[seg], DAMPING: zeta})
 
     def to_variables(self, genes):
         X = super().to_variables(genes)
