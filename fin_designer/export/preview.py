@@ -7,6 +7,7 @@ colours, so what is seen is what the files hold. Pillow draws it in milliseconds
 
 from __future__ import annotations
 
+import functools
 import io
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import numpy as np
 
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.geometry.bodies import MM_PER_M, FinSolid
-from fin_designer.geometry.composite import Layup
+from fin_designer.geometry.composite import GradedLayup, Layup
 
 WIDTH, HEIGHT, MARGIN = 1200, 760, 50
 EDGE, TEXT, BACKGROUND = "#777777", "#000000", "#FFFFFF"
@@ -79,26 +80,31 @@ def render_png(solid: FinSolid, layup: Layup, colors: dict[str, str], title: str
         return MARGIN + (x - b[0][0]) * scale, sec_bottom - zz * z_scale
 
     layers = [bd.material for bd in solid.bodies if bd.name != "mount_tab"]
-    if getattr(layup, "graded", False):
-        _stepped_section(draw, solid, layup, colors, layers, sec_px)
-    else:
-        for (lo, hi), material in zip(zip(z[:-1], z[1:]), layers):
-            draw.rectangle([sec_px(x0, hi), sec_px(x1, lo)], fill=colors[material], outline=EDGE)
+    caption = _section(layup, draw, solid, colors, layers, sec_px, (x0, x1), (skin, core), z_scale / scale)
     if outline.mount is not None:
         draw.rectangle([sec_px(float(b[0][0]), z[-1]), sec_px(x0, z[0])], fill=colors[core], outline=EDGE)
-    if getattr(layup, "graded", False):
-        caption = (f"side section, x to scale, z x{z_scale / scale:.0f}: {core} core of "
-                   f"{'/'.join(str(n) for n in layup.segment_core_layers)} layers, steps at the segment joints")
-    else:
-        caption = (f"section (z exaggerated): {skin} {layup.skin_top_m * 1e3:.3f} / {core} {layup.t_inner_m * 1e3:.3f} "
-                   f"({layup.core_layers} layers) / {skin} {layup.skin_bottom_m * 1e3:.3f} mm")
     draw.text((MARGIN, sec_top - FONT_PX - 8), caption, fill=TEXT, font=font)
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return buf.getvalue()
 
 
-def _stepped_section(draw, solid: FinSolid, layup: Layup, colors: dict[str, str], layers: list[str], sec_px) -> None:
+@functools.singledispatch
+def _section(layup: Layup, draw, solid: FinSolid, colors: dict[str, str], layers: list[str], sec_px, x_mm,
+             names, z_ratio: float) -> str:
+    """Draw a laminate's side section (skin / core / skin over the fin's length ``x_mm``); returns
+    its caption."""
+    z = np.array(layup.z_levels_m()) * MM_PER_M
+    for (lo, hi), material in zip(zip(z[:-1], z[1:]), layers):
+        draw.rectangle([sec_px(x_mm[0], hi), sec_px(x_mm[1], lo)], fill=colors[material], outline=EDGE)
+    skin, core = names
+    return (f"section (z exaggerated): {skin} {layup.skin_top_m * 1e3:.3f} / {core} {layup.t_inner_m * 1e3:.3f} "
+            f"({layup.core_layers} layers) / {skin} {layup.skin_bottom_m * 1e3:.3f} mm")
+
+
+@_section.register
+def _stepped_section(layup: GradedLayup, draw, solid: FinSolid, colors: dict[str, str], layers: list[str], sec_px,
+                     x_mm, names, z_ratio: float) -> str:
     """A graded fin's thickness profile: each segment's skin / core / skin between its joints, with
     a tick under every joint."""
     from fin_designer.geometry.bodies import segment_edges_mm, to_mm
@@ -111,6 +117,8 @@ def _stepped_section(draw, solid: FinSolid, layup: Layup, colors: dict[str, str]
     for x in edges[1:-1]:  # a tick under every joint
         px, py = sec_px(x, 0.0)
         draw.line([(px, py), (px, py + 10)], fill=TEXT, width=2)
+    return (f"side section, x to scale, z x{z_ratio:.0f}: {names[1]} core of "
+            f"{'/'.join(str(n) for n in layup.segment_core_layers)} layers, steps at the segment joints")
 
 
 def write_png(path: str | Path, solid: FinSolid, layup: Layup, colors: dict[str, str], title: str) -> Path:

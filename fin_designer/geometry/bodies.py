@@ -22,13 +22,14 @@ plate: at every x their z ranges are 0..s_b, s_b..s_b + t, s_b + t..h of that se
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import manifold3d as m3
 import numpy as np
 
 from fin_designer.errors import GeometryError
-from fin_designer.geometry.composite import Layup
+from fin_designer.geometry.composite import GradedLayup, Layup
 from fin_designer.geometry.outline import FinOutline
 
 MM_PER_M = 1000.0
@@ -171,7 +172,20 @@ def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     return polygon_area(clip_band(outline.fin_polygon_m * MM_PER_M, x_lo_mm, x_hi_mm))
 
 
-def _stepped_bodies(outline: FinOutline, layup: Layup, materials: dict[str, str]) -> list[Body]:
+@functools.singledispatch
+def _layer_bodies(layup: Layup, outline: FinOutline, materials: dict[str, str]) -> list[Body]:
+    """The skin, core and skin bodies of a laminate: slabs of the outline (a :class:`GradedLayup`'s
+    are stepped). Expected volumes come from the closed-form areas, not from the polygons, so
+    validation compares manifold3d's volume against an independent number."""
+    z = [to_mm(v) for v in layup.z_levels_m()]
+    fin_mm = to_mm(outline.fin_polygon_m)
+    area_mm2 = outline.planform.ideal_area_m2() * MM_PER_M**2
+    return [Body(name, materials[role], _slab([fin_mm], lo, hi), area_mm2 * (hi - lo), role)
+            for (name, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:])]
+
+
+@_layer_bodies.register
+def _stepped_bodies(layup: GradedLayup, outline: FinOutline, materials: dict[str, str]) -> list[Body]:
     steps = layup.segment_layups()
     edges = segment_edges_mm(outline, len(steps))
     fin_mm = to_mm(outline.fin_polygon_m)
@@ -202,16 +216,7 @@ def build_solid(outline: FinOutline, layup: Layup, materials: dict[str, str]) ->
     if missing:
         raise GeometryError(f"no {' or '.join(missing)} material given; the printer profile names both")
     z = [to_mm(v) for v in layup.z_levels_m()]
-    fin_mm = to_mm(outline.fin_polygon_m)
-    # expected volumes come from the closed-form areas, not from the polygons, so validation
-    # compares manifold3d's volume against an independent number
-    area_mm2 = outline.planform.ideal_area_m2() * MM_PER_M**2
-    if getattr(layup, "graded", False):
-        bodies = _stepped_bodies(outline, layup, materials)
-    else:
-        bodies = []
-        for (name, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:]):
-            bodies.append(Body(name, materials[role], _slab([fin_mm], lo, hi), area_mm2 * (hi - lo), role))
+    bodies = _layer_bodies(layup, outline, materials)
     if outline.mount is not None:
         tab_polys = [to_mm(outline.tab_polygon_m)] + [to_mm(h) for h in outline.hole_polygons_m]
         tab_area = outline.mount.ideal_area_m2() * MM_PER_M**2

@@ -7,12 +7,13 @@ same layup interface heights as the mesh bodies, in millimetres.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import cadquery as cq
 
 from fin_designer.geometry.bodies import LAYER_ROLES, MM_PER_M, TAB_ROLE, to_mm
-from fin_designer.geometry.composite import Layup
+from fin_designer.geometry.composite import GradedLayup, Layup
 from fin_designer.geometry.outline import FinOutline
 
 
@@ -86,10 +87,7 @@ def build_assembly(outline: FinOutline, layup: Layup, materials: dict[str, str],
     """
     z = [to_mm(v) for v in layup.z_levels_m()]
     assy = cq.Assembly(name=name)
-    if getattr(layup, "graded", False):
-        parts = [(part, role, _stepped(outline, layup, k)) for k, (part, role) in enumerate(LAYER_ROLES)]
-    else:
-        parts = [(part, role, _slab(outline, lo, hi)) for (part, role), lo, hi in zip(LAYER_ROLES, z[:-1], z[1:])]
+    parts = [(part, role, shape) for (part, role), shape in zip(LAYER_ROLES, _layer_shapes(layup, outline))]
     if outline.mount is not None:
         parts.append(("mount_tab", TAB_ROLE, _tab(outline, z[3])))
     for part, role, shape in parts:
@@ -99,27 +97,47 @@ def build_assembly(outline: FinOutline, layup: Layup, materials: dict[str, str],
     return assy
 
 
-def expected_volumes_mm3(outline: FinOutline, layup: Layup) -> dict[str, float]:
-    """Closed-form volume of each B-rep part (true arcs), mm^3."""
+@functools.singledispatch
+def _layer_shapes(layup: Layup, outline: FinOutline) -> list[cq.Shape]:
+    """The skin, core and skin solids of a laminate: slabs of the outline (a :class:`GradedLayup`'s
+    are stepped, :func:`_stepped`)."""
+    z = [to_mm(v) for v in layup.z_levels_m()]
+    return [_slab(outline, lo, hi) for lo, hi in zip(z[:-1], z[1:])]
+
+
+@_layer_shapes.register
+def _(layup: GradedLayup, outline: FinOutline) -> list[cq.Shape]:
+    return [_stepped(outline, layup, k) for k in range(len(LAYER_ROLES))]
+
+
+@functools.singledispatch
+def _layer_volumes_mm3(layup: Layup, outline: FinOutline) -> list[float]:
+    """Closed-form volume of each layer of a laminate (true arcs), mm^3."""
     z = [to_mm(v) for v in layup.z_levels_m()]
     a = outline.planform.smooth_area_m2() * MM_PER_M**2
-    if getattr(layup, "graded", False):
-        from fin_designer.geometry.bodies import segment_edges_mm
+    return [a * (hi - lo) for lo, hi in zip(z[:-1], z[1:])]
 
-        steps = layup.segment_layups()
-        edges = segment_edges_mm(outline, len(steps))
-        out = dict.fromkeys((part for part, _ in LAYER_ROLES), 0.0)
-        for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
-            zs = [to_mm(v) for v in step.z_levels_m()]
-            area = smooth_band_area_mm2(outline, lo, hi)
-            for k, (part, _) in enumerate(LAYER_ROLES):
-                out[part] += area * (zs[k + 1] - zs[k])
-        if outline.mount is not None:
-            out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * z[3]
-        return out
-    out = {"skin_bottom": a * (z[1] - z[0]), "core": a * (z[2] - z[1]), "skin_top": a * (z[3] - z[2])}
+
+@_layer_volumes_mm3.register
+def _(layup: GradedLayup, outline: FinOutline) -> list[float]:
+    from fin_designer.geometry.bodies import segment_edges_mm
+
+    steps = layup.segment_layups()
+    edges = segment_edges_mm(outline, len(steps))
+    out = [0.0] * len(LAYER_ROLES)
+    for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
+        zs = [to_mm(v) for v in step.z_levels_m()]
+        area = smooth_band_area_mm2(outline, lo, hi)
+        for k in range(len(LAYER_ROLES)):
+            out[k] += area * (zs[k + 1] - zs[k])
+    return out
+
+
+def expected_volumes_mm3(outline: FinOutline, layup: Layup) -> dict[str, float]:
+    """Closed-form volume of each B-rep part (true arcs), mm^3."""
+    out = {part: v for (part, _), v in zip(LAYER_ROLES, _layer_volumes_mm3(layup, outline))}
     if outline.mount is not None:
-        out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * z[3]
+        out["mount_tab"] = outline.mount.smooth_area_m2() * MM_PER_M**2 * to_mm(layup.z_levels_m()[3])
     return out
 
 

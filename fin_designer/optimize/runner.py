@@ -35,7 +35,7 @@ from fin_designer.optimize import pymoo_adapter
 from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.scale import PAPER_SCALE
-from fin_designer.optimize.problem import (ProblemSpec, hypervolume_unit, objectives_and_constraints,
+from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_constraints,
                                            objectives_of)
 from fin_designer.optimize.state import (StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)

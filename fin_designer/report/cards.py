@@ -9,7 +9,6 @@ Lengths are returned in mm, moduli in GPa: these dictionaries are a file format 
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -17,18 +16,16 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.design import FinDesign
 from fin_designer.errors import FinDesignerError
+from fin_designer.genome import Layout
 from fin_designer.geometry.composite import fin_layup
 from fin_designer.geometry.outline import Planform, layout
 
 MM = 1e3
 
 
-_GRADED_GENE = re.compile(r"^(modulus_\d+_Pa|damping_ratio_\d+)$")
-
-
 def is_graded_gene(name: str) -> bool:
     """True for a graded fin's per-segment gene (``modulus_3_Pa``, ``damping_ratio_3``)."""
-    return bool(_GRADED_GENE.match(name))
+    return Layout().base_of(name) != name
 
 
 def _design(genes: dict[str, float]) -> FinDesign | None:
