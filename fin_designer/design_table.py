@@ -60,21 +60,19 @@ def graded_columns(n_segments: int) -> tuple[str, ...]:
     return Layout(int(n_segments)).extra_display_names
 
 
-def _graded_header(path, header) -> tuple[str, ...]:
-    """The graded columns a header names (all of them for its N), or () for a uniform table."""
+def _graded_header(path, header) -> Layout:
+    """The genome layout a header names (all the graded columns of its N)."""
     found = [(h, int(m.group(2) or m.group(3))) for h in header if (m := _GRADED.match(h))]
-    if not found:
-        return ()
-    n = max(i for _, i in found)
+    n = max((i for _, i in found), default=1)
     want = graded_columns(n)
     missing = [c for c in want if c not in header]
     odd = [h for h, i in found if i < 2]
-    if missing or odd or n < 2:
+    if missing or odd or (found and n < 2):
         raise DataFileError(path, f"a graded fin of {n} segments needs the columns {', '.join(want)}"
                             + (f"; missing {', '.join(missing)}" if missing else "")
                             + (f"; {', '.join(odd)} is not one (segment 1 is modulus_GPa, damping_ratio)"
                                if odd else ""), row=1)
-    return want
+    return Layout(n)
 
 
 def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray]:
@@ -104,9 +102,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     if missing:
         raise DataFileError(path, f"missing column(s) {', '.join(missing)}; the header must name "
                             f"{', '.join(INPUT_COLUMNS)}", row=1)
-    graded = _graded_header(path, header)
-    n_seg = len(graded) // 2 + 1
-    e_si = DISPLAY_UNITS["modulus_Pa"].si
+    layout = _graded_header(path, header)
     rows, genes = [], []
     for row in reader:
         row_no = reader.line_num  # the file line (a blank line before it counts)
@@ -132,7 +128,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                 need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
                 raise DataFileError(path, f"{value} is not allowed; the value must be {need}", row=row_no, column=col)
             values.append(to_si(value))
-        values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)  # none for six genes
+        values += _graded_values(path, row, row_no, layout, values)  # none for six genes
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
         genes.append(values)
     if not genes:
@@ -140,11 +136,12 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     return header, rows, np.array(genes, dtype=float)
 
 
-def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[float]:
-    """A row's SI moduli of segments 2..N then damping ratios 2..N; all cells empty: the root's."""
+def _graded_values(path, row, row_no, layout: Layout, values) -> list[float]:
+    """A row's SI genes of segments 2..N (:attr:`Layout.extra_names`); all cells empty: the root's."""
+    columns = layout.extra_display_names
     cells = [(row.get(c) or "").strip() for c in columns]
     if not any(cells):
-        return [values[4]] * (n_seg - 1) + [values[5]] * (n_seg - 1)
+        return layout.widen(values)[0, len(values):].tolist()
     out = []
     for col, cell in zip(columns, cells):
         if not cell:
@@ -158,7 +155,7 @@ def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[floa
         if not math.isfinite(value) or (value <= 0 if modulus else value < 0):
             raise DataFileError(path, f"{value} is not allowed; the value must be {'> 0' if modulus else '>= 0'}",
                                 row=row_no, column=col)
-        out.append(e_si(value) if modulus else value)
+        out.append(DISPLAY_UNITS["modulus_Pa"].si(value) if modulus else value)
     return out
 
 

@@ -131,13 +131,11 @@ def test_the_runner_alone_decides_when_a_study_stops(in_tmp_root):
 
     from fin_designer.optimize.operators import make_algorithm
     from fin_designer.optimize.runner import _algorithms
-    from fin_designer.optimize.state import open_or_create
+    from fin_designer.optimize.state import StudyRequest, open_or_create
 
     assert isinstance(make_algorithm(10).termination, NoTermination)
     run_study(in_tmp_root / "s", workers=1, evaluate=zdt1, **SMALL)
-    req = dict.fromkeys(("population", "generations", "replicates", "seed", "evaluator", "robot",
-                         "max_power_W", "modulus_bounds_Pa", "objectives"))
-    store, settings, _, start = open_or_create(in_tmp_root / "s", dict(req, power_constraint=True), True, {})
+    store, settings, _, start = open_or_create(in_tmp_root / "s", StudyRequest(), True, {})
     try:
         for alg in _algorithms(settings, store, start):
             assert isinstance(alg.termination, NoTermination)

@@ -37,7 +37,7 @@ from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_constraints,
                                            objectives_of)
-from fin_designer.optimize.state import (StudySettings, combined_stats, evaluation_of, open_or_create,
+from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)
 from fin_designer.robot import RobotProfile
 from fin_designer.stiffness import KINDS
@@ -113,14 +113,14 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     study's lock is held, so a study another process is running is refused before anything is
     removed.
     """
-    requested = {"population": population, "generations": generations, "replicates": replicates, "seed": seed,
-                 "evaluator": None if evaluate is None else evaluator_path(evaluate), "robot": robot,
-                 "max_power_W": max_power_W, "power_constraint": power_constraint,
-                 "modulus_bounds_Pa": modulus_bounds_Pa, "objectives": objectives, "damping_table": damping_table,
-                 "cores": None if cores is None else tuple(map(tuple, cores)), "damping_bounds": damping_bounds, "max_speed_change": max_speed_change,
-                 "max_joint_angle_rad": joint_margin_rad, "robust_samples": robust_samples,
-                 "robust_tolerances": _tolerances(robust_samples, robust_tolerances, robot),
-                 "stiffness": _stiffness(stiffness)}
+    requested = StudyRequest(
+        population=population, generations=generations, replicates=replicates, seed=seed,
+        evaluator=None if evaluate is None else evaluator_path(evaluate), robot=robot, max_power_W=max_power_W,
+        power_constraint=power_constraint, modulus_bounds_Pa=modulus_bounds_Pa, objectives=objectives,
+        damping_table=damping_table, cores=None if cores is None else tuple(map(tuple, cores)),
+        damping_bounds=damping_bounds, max_speed_change=max_speed_change, max_joint_angle_rad=joint_margin_rad,
+        robust_samples=robust_samples, robust_tolerances=_tolerances(robust_samples, robust_tolerances, robot),
+        stiffness=_stiffness(stiffness))
     from fin_designer.optimize.store import StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
@@ -182,16 +182,16 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
                 lock.path.unlink()
 
 
-def _nothing_to_resume(out_dir: Path, requested: dict) -> str:
+def _nothing_to_resume(out_dir: Path, requested: StudyRequest) -> str:
     """--resume with no stored study: never start one silently (at the paper's scale, when the
     scale flags were left out); name the command that starts it, with the scale it would have."""
     flags = []
     for name in ("population", "generations", "replicates"):
-        value = requested[name] if requested[name] is not None else DEFAULTS[name]
+        value = getattr(requested, name) if getattr(requested, name) is not None else DEFAULTS[name]
         flags.append(f"--{name} {value}")
-    if requested["seed"] is not None:
-        flags.append(f"--seed {requested['seed']}")
-    left = [n for n in ("population", "generations", "replicates") if requested[n] is None]
+    if requested.seed is not None:
+        flags.append(f"--seed {requested.seed}")
+    left = [n for n in ("population", "generations", "replicates") if getattr(requested, n) is None]
     note = (f" ({', '.join(left)} as the defaults, the paper's scale; give smaller ones for a quick study)"
             if left else "")
     return (f"--resume: {out_dir} holds no study to continue (no study.sqlite; a study stopped "

@@ -114,22 +114,48 @@ def _versions() -> dict:
             "python": platform.python_version()}
 
 
-def _new_settings(req: dict, defaults: dict, robot: RobotProfile) -> StudySettings:
+@dataclass(frozen=True)
+class StudyRequest:
+    """What a run asks of its study (:func:`fin_designer.optimize.runner.run_study`'s settings):
+    ``None`` takes the stored value on resume, else the default; a resume refuses any that
+    differs from the stored study (:func:`_check_resume`)."""
+
+    population: int | None = None
+    generations: int | None = None
+    replicates: int | None = None
+    seed: int | None = None
+    evaluator: str | None = None  #: ``module:function`` path
+    robot: RobotProfile | None = None
+    max_power_W: float | None = None
+    power_constraint: bool = True
+    modulus_bounds_Pa: tuple[float, float] | None = None
+    objectives: tuple[str, ...] | None = None
+    damping_table: Any = None
+    cores: tuple | None = None
+    damping_bounds: tuple[float, float] | None = None
+    max_speed_change: float | None = None
+    max_joint_angle_rad: float | None = None
+    robust_samples: int = 0
+    robust_tolerances: dict | None = None
+    stiffness: str | None = None  #: a :data:`fin_designer.stiffness.KINDS` kind
+
+
+def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> StudySettings:
     limit = None
-    if req["power_constraint"]:
-        limit = req["max_power_W"] if req["max_power_W"] is not None else robot.max_power_W
-    spec = ProblemSpec.for_robot(robot, req["modulus_bounds_Pa"], max_power_W=limit,
-                                 objectives=req["objectives"] or DEFAULT_OBJECTIVES,
-                                 damping_table=req.get("damping_table"), damping_bounds=req.get("damping_bounds"),
-                                 max_speed_change=req.get("max_speed_change"), cores=req.get("cores"),
-                                 max_joint_angle_rad=req.get("max_joint_angle_rad"),
-                                 robust_samples=req.get("robust_samples") or 0,
-                                 robust_tolerances=req.get("robust_tolerances"),
-                                 graded_segments=segments_of_kind(req.get("stiffness"), robot.n_segments))
-    seed = req["seed"] if req["seed"] is not None else int(np.random.SeedSequence().entropy % 2**32)
-    settings = StudySettings(*(req[k] if req[k] is not None else defaults[k] for k in ("population", "generations",
+    if req.power_constraint:
+        limit = req.max_power_W if req.max_power_W is not None else robot.max_power_W
+    spec = ProblemSpec.for_robot(robot, req.modulus_bounds_Pa, max_power_W=limit,
+                                 objectives=req.objectives or DEFAULT_OBJECTIVES,
+                                 damping_table=req.damping_table, damping_bounds=req.damping_bounds,
+                                 max_speed_change=req.max_speed_change, cores=req.cores,
+                                 max_joint_angle_rad=req.max_joint_angle_rad,
+                                 robust_samples=req.robust_samples or 0,
+                                 robust_tolerances=req.robust_tolerances,
+                                 graded_segments=segments_of_kind(req.stiffness, robot.n_segments))
+    seed = req.seed if req.seed is not None else int(np.random.SeedSequence().entropy % 2**32)
+    settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
-                             seed, req["evaluator"] or DEFAULT_EVALUATOR, spec)
+                             seed, req.evaluator or DEFAULT_EVALUATOR, spec)
     check_storable(settings)
     return settings
 
@@ -147,7 +173,7 @@ def check_storable(settings: StudySettings) -> None:
         raise StudyError(f"the new study's settings: {exc}; nothing was written") from None
 
 
-def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
+def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dict):
     """Open the study in ``out_dir`` for resuming, or create it: -> (store, settings, robot, last gen)."""
     if db_path(out_dir).exists():
         if not resume:
@@ -162,7 +188,7 @@ def open_or_create(out_dir: Path, req: dict, resume: bool, defaults: dict):
         except BaseException:
             store.close()
             raise
-    robot = req["robot"] if req["robot"] is not None else load_robot()
+    robot = req.robot if req.robot is not None else load_robot()
     settings = _new_settings(req, defaults, robot)
     resolve(settings.evaluator)  # fail before creating anything
     store = StudyStore.create(out_dir, {"settings": settings.as_dict(), "robot": robot.as_dict(),
@@ -182,50 +208,50 @@ def _same_table(a, b) -> bool:
     return first_difference(rows(a), rows(b)) is None
 
 
-def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: dict) -> StudySettings:
+def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: StudyRequest) -> StudySettings:
     def differs(name, old, new):
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
                          "or start a new study with another --out")
 
     for name in ("population", "replicates", "seed", "evaluator"):
-        if req[name] is not None and req[name] != getattr(stored, name):
-            differs(name, getattr(stored, name), req[name])
-    if req["generations"] is not None and req["generations"] < stored.generations:
-        differs("generations", stored.generations, f"{req['generations']} (a study can only be extended)")
+        if getattr(req, name) is not None and getattr(req, name) != getattr(stored, name):
+            differs(name, getattr(stored, name), getattr(req, name))
+    if req.generations is not None and req.generations < stored.generations:
+        differs("generations", stored.generations, f"{req.generations} (a study can only be extended)")
     # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes;
     # tolerance fields are left out: they never enter a study's results (a robust study stores its own)
     from fin_designer.robot import swim_fields
 
-    if req["robot"] is not None and swim_fields(req["robot"]) != swim_fields(RobotProfile(**stored_robot)):
-        differs("robot", stored_robot.get("name"), f"a different profile ({req['robot'].name})")
+    if req.robot is not None and swim_fields(req.robot) != swim_fields(RobotProfile(**stored_robot)):
+        differs("robot", stored_robot.get("name"), f"a different profile ({req.robot.name})")
     p = stored.problem
-    if not req["power_constraint"] and p.max_power_W is not None:
+    if not req.power_constraint and p.max_power_W is not None:
         differs("max power", f"{p.max_power_W} W", "no power limit")
-    if req["max_power_W"] is not None and req["max_power_W"] != p.max_power_W:
-        differs("max power", f"{p.max_power_W} W", f"{req['max_power_W']} W")
-    if req["modulus_bounds_Pa"] is not None:
-        e = ProblemSpec.with_modulus_bounds(req["modulus_bounds_Pa"])
+    if req.max_power_W is not None and req.max_power_W != p.max_power_W:
+        differs("max power", f"{p.max_power_W} W", f"{req.max_power_W} W")
+    if req.modulus_bounds_Pa is not None:
+        e = ProblemSpec.with_modulus_bounds(req.modulus_bounds_Pa)
         i = gene_index("modulus_Pa")
         if (e.lower[i], e.upper[i]) != (p.lower[i], p.upper[i]):
             differs("modulus bounds", f"{p.lower[i]:.4g}-{p.upper[i]:.4g} Pa", f"{e.lower[i]:.4g}-{e.upper[i]:.4g} Pa")
-    if req.get("damping_table") is not None:
-        e = ProblemSpec.with_modulus_bounds(damping_table=req["damping_table"])
+    if req.damping_table is not None:
+        e = ProblemSpec.with_modulus_bounds(damping_table=req.damping_table)
         if not _same_table(e.damping_table, p.damping_table):
             differs("damping calibration", "another" if p.damping_table else "none (damping searched)",
                     "this one")
-    if req.get("cores") is not None:
-        e = ProblemSpec.with_modulus_bounds(cores=req["cores"])
+    if req.cores is not None:
+        e = ProblemSpec.with_modulus_bounds(cores=req.cores)
         if not _same_table(e.cores, p.cores):
             differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
                     "this calibration's")
-    if req.get("stiffness") is not None and req["stiffness"] != p.stiffness.kind:
-        differs("stiffness", p.stiffness.kind, req["stiffness"])
-    if req.get("robust_samples") and req["robust_samples"] != p.robust_samples:
-        differs("robust samples", p.robust_samples or "none (a nominal study)", req["robust_samples"])
-    if req["objectives"] is not None and tuple(req["objectives"]) != p.objectives:
-        differs("objectives", p.objectives, tuple(req["objectives"]))
-    if req["generations"] is not None:
-        return StudySettings(stored.population, req["generations"], stored.replicates, stored.seed,
+    if req.stiffness is not None and req.stiffness != p.stiffness.kind:
+        differs("stiffness", p.stiffness.kind, req.stiffness)
+    if req.robust_samples and req.robust_samples != p.robust_samples:
+        differs("robust samples", p.robust_samples or "none (a nominal study)", req.robust_samples)
+    if req.objectives is not None and tuple(req.objectives) != p.objectives:
+        differs("objectives", p.objectives, tuple(req.objectives))
+    if req.generations is not None:
+        return StudySettings(stored.population, req.generations, stored.replicates, stored.seed,
                              stored.evaluator, p)
     return stored
 
