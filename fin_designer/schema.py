@@ -171,8 +171,8 @@ class Model(Section):
             return
         token = _CHECKING.set(True)
         try:
-            data = msgspec.structs.asdict(self)
-            checked = msgspec.convert(msgspec.to_builtins(data, enc_hook=_plain), type(self), strict=True)
+            data = msgspec.to_builtins(self, enc_hook=_plain)  # as a file spells it (a renamed field too)
+            checked = msgspec.convert(data, type(self), strict=True)
         except msgspec.ValidationError as exc:
             raise self.__error__(f"{self._owner()} {describe(str(exc), type(self), data)}") from None
         finally:

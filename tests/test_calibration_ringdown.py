@@ -7,6 +7,7 @@ import re
 import tomllib
 from dataclasses import replace
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -180,7 +181,7 @@ def test_has_damping_and_vectorised_damping_ratio():
     assert not plain.has_damping
     with pytest.raises(CalibrationError, match="no damping part"):
         plain.damping_ratio_at(0.6e-3)
-    cal = replace(plain, damping=DAMP)
+    cal = msgspec.structs.replace(plain, damping=DAMP)
     assert cal.has_damping
     z = cal.damping_ratio_at(0.6e-3)
     assert isinstance(z, float)
@@ -196,7 +197,7 @@ def test_has_damping_and_vectorised_damping_ratio():
 
 
 def test_damping_round_trips_through_the_file(tmp_path):
-    cal = replace(Calibration(kind="three-layer", params={"E_skin_Pa": 1e6, "E_core_Pa": 2.5e9}, **COMMON), damping=DAMP)
+    cal = Calibration(kind="three-layer", params={"E_skin_Pa": 1e6, "E_core_Pa": 2.5e9}, **COMMON, damping=DAMP)
     path = save_calibration(tmp_path / "c.toml", cal)
     raw = tomllib.loads(path.read_text())  # an independent reader
     assert raw["damping"]["kind"] == "strain-energy" and raw["damping"]["params"]["zeta_core"] == 0.03
@@ -208,7 +209,7 @@ def test_damping_round_trips_through_the_file(tmp_path):
 
 def test_file_without_damping_loads_and_bad_damping_table_is_one_clear_error(tmp_path):
     cal = Calibration(kind="three-layer", params={"E_skin_Pa": 1e6, "E_core_Pa": 2.5e9}, **COMMON)
-    path = save_calibration(tmp_path / "c.toml", replace(cal, damping=DAMP))
+    path = save_calibration(tmp_path / "c.toml", msgspec.structs.replace(cal, damping=DAMP))
     assert not load_calibration(save_calibration(tmp_path / "p.toml", cal)).has_damping
     text = path.read_text()
     path.write_text(text.replace("zeta_core = 0.03", "zeta_core = 3.0"))

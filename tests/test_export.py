@@ -16,7 +16,7 @@ import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fin_designer.calibration import Calibration, save_calibration
+from fin_designer.calibration import Calibration, Source, save_calibration
 from fin_designer.fileio import sha256_file
 from fin_designer.design import FinDesign
 from fin_designer.errors import ExportError, OutOfRangeError
@@ -32,7 +32,7 @@ CORE_NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 MATS = {"skin": "TangoBlackPlus", "core": "VeroWhitePlus"}
 CAL = Calibration(kind="three-layer", params={"E_skin_Pa": 1.0e6, "E_core_Pa": 2.5e9}, total_thickness_m=1.2e-3,
                   layer_pitch_m=30e-6, t_inner_min_m=0.3e-3, t_inner_max_m=1.05e-3,
-                  source_path="data/loadcell.csv", source_sha256=LOADCELL_SHA256)
+                  source=Source(path="data/loadcell.csv", sha256=LOADCELL_SHA256))
 
 
 @pytest.fixture

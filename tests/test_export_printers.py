@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fin_designer.calibration import Calibration, calibrate_file, load_calibration, save_calibration
+from fin_designer.calibration import Calibration, Source, calibrate_file, load_calibration, save_calibration
 from fin_designer.design import FinDesign
 from fin_designer.fileio import sha256_file
 from fin_designer.optimize.solutions import NamedSolution, save_solutions
@@ -29,7 +29,7 @@ LOADCELL_SHA256 = sha256_file(CHECKOUT / "data" / "loadcell.csv")  # the copied 
 def cal_for(printer: str, pitch_m: float = 30e-6, total_m: float = 1.2e-3, synthetic: bool = False) -> Calibration:
     return Calibration(kind="three-layer", params={"E_skin_Pa": 1.0e6, "E_core_Pa": 2.5e9}, total_thickness_m=total_m,
                        layer_pitch_m=pitch_m, t_inner_min_m=0.3e-3, t_inner_max_m=1.05e-3, printer=printer,
-                       synthetic=synthetic, source_path="data/loadcell.csv", source_sha256=LOADCELL_SHA256)
+                       synthetic=synthetic, source=Source(path="data/loadcell.csv", sha256=LOADCELL_SHA256))
 
 
 @pytest.fixture

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fin_designer.calibration import Calibration, save_calibration
+from fin_designer.calibration import Calibration, Source, save_calibration
 from fin_designer.design import FinDesign
 from fin_designer.errors import DataFileError, GeometryError
 from fin_designer.fileio import sha256_file
@@ -41,7 +41,7 @@ LOADCELL_SHA256 = sha256_file(CHECKOUT / "data" / "loadcell.csv")
 #: a known three-layer law: E_eff = E_s + (E_c - E_s) (t / h)^3
 CAL = Calibration(kind="three-layer", params={"E_skin_Pa": 1.0e6, "E_core_Pa": 2.5e9}, total_thickness_m=1.2e-3,
                   layer_pitch_m=30e-6, t_inner_min_m=0.3e-3, t_inner_max_m=1.05e-3, printer="connex350",
-                  source_path="data/loadcell.csv", source_sha256=LOADCELL_SHA256)
+                  source=Source(path="data/loadcell.csv", sha256=LOADCELL_SHA256))
 ROBOT = RobotProfile()
 PITCH, H = 30e-6, 1.2e-3
 MATS = {"skin": "TangoBlackPlus", "core": "VeroWhitePlus"}

@@ -105,7 +105,7 @@ def test_a_printer_file_without_its_materials_is_refused(in_tmp_root):
 def test_printer_and_material_names_come_from_the_printer_file():
     """The default printer is named once (paths.DEFAULT_PRINTER) and the plots name the printer
     file's materials: a J750 calibration's Fig. 6 says VeroPureWhite/Agilus30, never Connex's."""
-    from dataclasses import replace
+    from msgspec.structs import replace
     from pathlib import Path
 
     import fin_designer

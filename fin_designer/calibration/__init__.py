@@ -21,6 +21,7 @@ damped-oscillation fit, dynamic modulus), damping (zeta(t_inner) curves and thei
 from fin_designer.calibration.model import (
     Calibration,
     CoreChoice,
+    Source,
     SpecimenSummary,
     calibration_to_toml_dict,
     load_calibration,
@@ -43,6 +44,7 @@ __all__ = [
     "CalibrationResult",
     "calibrate_file",
     "CoreChoice",
+    "Source",
     "SpecimenSummary",
     "calibration_to_toml_dict",
     "load_calibration",

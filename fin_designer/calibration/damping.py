@@ -20,14 +20,15 @@ tested cores.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 import msgspec
 import numpy as np
 
 from fin_designer.calibration.curves import checked_params
-from fin_designer.errors import CalibrationError, OutOfRangeError, positive
-from fin_designer.schema import Model
+from fin_designer.errors import CalibrationError, OutOfRangeError
+from fin_designer.schema import Model, Section, quantity
 from fin_designer.fileio import sha256_file
 
 KINDS = ("strain-energy", "linear")
@@ -87,37 +88,75 @@ class DampingSpecimen(Model, kw_only=False):
     r2_min: float
 
 
-@dataclass(frozen=True)
-class DampingCalibration:
-    """Structural damping ratio of the printed three-layer fin vs core thickness (SI).
+class Source(Section):
+    """The ``[source]`` table of a calibration: the data file it was fitted from and its sha256."""
+
+    path: str = ""
+    sha256: str = ""
+
+
+class FittedFrom:
+    """What a calibration and its damping part share: the data file they were fitted from."""
+
+    __slots__ = ()
+
+    @property
+    def source_path(self) -> str:
+        """The data file (``[source] path``, relative to the project root), "" when unknown."""
+        return self.source.path
+
+    @property
+    def source_sha256(self) -> str:
+        """Its sha256 when fitted (``[source] sha256``)."""
+        return self.source.sha256
+
+
+def equal_but_fit(a, b) -> bool:
+    """``a == b`` for two calibrations: every field but the informational ``fit_quality`` (which
+    may hold a NaN, equal to nothing, and does not change what the calibration predicts)."""
+    if type(a) is not type(b):
+        return NotImplemented
+    return all(getattr(a, f) == getattr(b, f) for f in a.__struct_fields__ if f != "fit_quality")
+
+
+_Core = quantity("m", ge=1e-6, le=0.1)
+_Total = quantity("m", ge=1e-5, le=0.1)
+
+
+class DampingCalibration(Model, FittedFrom, dict=True, kw_only=True):
+    """Structural damping ratio of the printed three-layer fin vs core thickness (SI); also the
+    ``[damping]`` table of the calibration file (with the informational keys of
+    :class:`~fin_designer.calibration.model.DampingFile`).
 
     kind, params : the curve (module docstring). total_thickness_m : t of the section law.
     t_inner_min_m, t_inner_max_m : the tested cores; nothing outside is calibrated.
-    source_path, source_sha256 : the ring-down CSV. specimens : per-specimen table.
-    fit_quality : RMSE etc. of the chosen curve and the candidates (informational).
+    source : the ring-down CSV. specimens : per-specimen table.
+    fit_quality : RMSE etc. of the chosen curve and the candidates (informational; the file's
+        ``[damping.fit]``; not compared by ``==``).
     """
 
-    kind: str
-    params: dict = field(hash=False)
-    total_thickness_m: float
-    t_inner_min_m: float
-    t_inner_max_m: float
-    source_path: str = ""
-    source_sha256: str = ""
-    specimens: tuple[DampingSpecimen, ...] = ()
-    fit_quality: dict = field(default_factory=dict, hash=False, compare=False)
+    __owner__ = "damping"
+    __error__ = CalibrationError
 
-    def __post_init__(self):
+    kind: str
+    t_inner_min_m: _Core
+    t_inner_max_m: _Core
+    total_thickness_m: _Total
+    source: Source = Source()
+    params: dict[str, float | list[float]]  # a curve kind's parameters
+    fit_quality: dict[str, Any] = msgspec.field(default_factory=dict, name="fit")
+    specimens: tuple[DampingSpecimen, ...] = ()
+
+    __eq__ = equal_but_fit
+
+    def check(self):
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown damping model {self.kind!r}; use one of {', '.join(KINDS)}")
-        for name in ("total_thickness_m", "t_inner_min_m", "t_inner_max_m"):
-            object.__setattr__(self, name, positive(getattr(self, name), f"damping {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError("damping calibration needs t_inner_min < t_inner_max <= total thickness; "
                                    "re-run `fin-designer calibrate --ringdown`")
         params = checked_params(self.kind, PARAM_KEYS, self.params, "damping")
-        object.__setattr__(self, "params", params)
-        object.__setattr__(self, "specimens", tuple(self.specimens))
+        msgspec.structs.force_setattr(self, "params", params)
         z = np.asarray(evaluate(self.kind, params, self.total_thickness_m,
                                 np.linspace(self.t_inner_min_m, self.t_inner_max_m, 257)))
         if not (np.all(z > 0) and np.all(z < 1)):
@@ -142,23 +181,9 @@ class DampingCalibration:
         z = np.asarray(self.ratio_at(np.linspace(self.t_inner_min_m, self.t_inner_max_m, 257)))
         return float(z.min()), float(z.max())
 
-
-def damping_to_toml_dict(d: DampingCalibration) -> dict:
-    lo, hi = d.ratio_range
-    return {"kind": d.kind, "t_inner_min_m": d.t_inner_min_m, "t_inner_max_m": d.t_inner_max_m,
-            "total_thickness_m": d.total_thickness_m, "extrapolation": False, "ratio_range": [lo, hi],
-            "source": {"path": d.source_path, "sha256": d.source_sha256}, "params": dict(d.params),
-            "fit": dict(d.fit_quality), "specimens": [msgspec.structs.asdict(s) for s in d.specimens]}
-
-
-def damping_from_toml_dict(data: dict) -> DampingCalibration:
-    """Inverse of :func:`damping_to_toml_dict`; KeyError/TypeError/CalibrationError on a bad table."""
-    source = data.get("source", {})
-    return DampingCalibration(kind=data["kind"], params=data["params"], total_thickness_m=data["total_thickness_m"],
-                              t_inner_min_m=data["t_inner_min_m"], t_inner_max_m=data["t_inner_max_m"],
-                              source_path=str(source.get("path", "")), source_sha256=str(source.get("sha256", "")),
-                              specimens=tuple(DampingSpecimen(**s) for s in data.get("specimens", [])),
-                              fit_quality=dict(data.get("fit", {})))
+    def as_toml_dict(self) -> dict:
+        """The ``[damping]`` table: the fields and the informational keys."""
+        return {**msgspec.to_builtins(self), "extrapolation": False, "ratio_range": list(self.ratio_range)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -336,8 +361,8 @@ def fit_damping_file(path, *, static_specimens, modulus_params: dict | None, tot
     kind, reason = choose(candidates, model)
     t = [s.t_inner_m for s in specimens]
     damping = DampingCalibration(kind=kind, params=candidates[kind].params, total_thickness_m=total_thickness_m,
-                                 t_inner_min_m=min(t), t_inner_max_m=max(t), source_path=source_path,
-                                 source_sha256=source_sha256, specimens=specimens,
+                                 t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=source_path, sha256=source_sha256),
+                                 specimens=specimens,
                                  fit_quality={"chosen": kind, "reason": reason, **candidates[kind].as_dict(),
                                               "candidates": {k: f.as_dict() for k, f in candidates.items()}})
     return DampingResult(damping, tuple(fits), candidates, reason, tuple(_warnings(path, fits, specimens, static_specimens)))

@@ -26,7 +26,7 @@ key; see docs/calibration.md::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
@@ -36,14 +36,12 @@ import numpy as np
 
 from fin_designer import paths
 from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve, checked_params
-from fin_designer.calibration.damping import (DampingCalibration, DampingSpecimen, damping_from_toml_dict,
-                                              damping_to_toml_dict, first_outside)
+from fin_designer.calibration.damping import DampingCalibration, FittedFrom, Source, equal_but_fit, first_outside
 from fin_designer.calibration.prediction_error import PredictionError
-from fin_designer.errors import (CalibrationError, DataFileError, NotFoundError, OutOfRangeError, positive, require,
-                                 warn_stale)
+from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, require, warn_stale
 from fin_designer.fileio import read_toml, sha256_file, write_toml
 from fin_designer.ownership import Kind, toml_schema
-from fin_designer.schema import Model, Section, count, load, quantity
+from fin_designer.schema import Model, count, load, quantity
 
 SCHEMA = "fin-designer/calibration@1"
 #: The output kind of a calibration file (:mod:`fin_designer.ownership`): its schema key.
@@ -53,6 +51,7 @@ _LAYER_TOL = 1e-6  # a thickness within this fraction of a layer of a whole laye
 
 
 _Thickness = quantity("m", ge=0.0, le=0.1)
+_Core = quantity("m", ge=1e-6, le=0.1)  # a calibrated core: thinner than a micrometre is none
 
 
 class SpecimenSummary(Model):
@@ -121,57 +120,59 @@ class CoreChoice:
         return self.skin_thickness_m * self.skin_layers_top / self.skin_layers
 
 
-@dataclass(frozen=True)
-class Calibration:
-    """Effective modulus of the printed three-layer fin as a function of core thickness (SI).
+class Calibration(Model, FittedFrom, dict=True, kw_only=True):
+    """Effective modulus of the printed three-layer fin as a function of core thickness (SI); also
+    the calibration file (with the informational keys of :class:`CalibrationFile`).
 
     kind : "three-layer" | "linear" | "monotone" (see :mod:`fin_designer.calibration.curves`).
     params : the kind's parameters (:data:`~fin_designer.calibration.curves.PARAM_KEYS`), SI.
     total_thickness_m : fin thickness t of the specimens (1.2e-3).
     layer_pitch_m : printer layer pitch t_inner is snapped to (30e-6, Digital Material mode).
     t_inner_min_m, t_inner_max_m : calibrated core range; nothing outside it is printable.
-    source_path, source_sha256 : the load-cell CSV the calibration was fitted from.
+    source : the load-cell CSV the calibration was fitted from (:attr:`source_path`, :attr:`source_sha256`).
     created : ISO date (YYYY-MM-DD).
     printer : name of the printer the specimens were printed on (export refuses a calibration
         from another printer unless told otherwise).
     synthetic : True when the load-cell data was marked SYNTHETIC (not a measurement).
     specimens : per-specimen table of the fit.
-    fit_quality : RMSE etc. of the chosen model and the candidates compared (informational).
+    fit_quality : RMSE etc. of the chosen model and the candidates compared (informational; the
+        file's ``[fit]``; not compared by ``==``, as it may hold NaN).
     damping : the damping ratio vs t_inner from ring-down tests, or ``None`` (then the damping
         ratio stays a design gene, bounded by :func:`fin_designer.materials.uncalibrated_damping_range`).
     prediction_error : sd of a printed part's E and zeta about this calibration's prediction, per core
         (:mod:`fin_designer.calibration.prediction_error`), or ``None`` (files written before it).
+
+    The fields are in the file's order (:func:`calibration_to_toml_dict` writes them so).
     """
 
-    kind: str
-    params: dict = field(hash=False)
-    total_thickness_m: float
-    layer_pitch_m: float
-    t_inner_min_m: float
-    t_inner_max_m: float
-    source_path: str = ""
-    source_sha256: str = ""
+    __owner__ = "calibration"
+    __error__ = CalibrationError
+
     created: str = ""
+    kind: str
     printer: str = ""
     synthetic: bool = False
+    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
+    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
+    t_inner_min_m: _Core
+    t_inner_max_m: _Core
+    source: Source = Source()
+    params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
+    fit_quality: dict[str, Any] = msgspec.field(default_factory=dict, name="fit")
     specimens: tuple[SpecimenSummary, ...] = ()
-    fit_quality: dict = field(default_factory=dict, hash=False, compare=False)
     damping: DampingCalibration | None = None
     prediction_error: PredictionError | None = None
 
-    def __post_init__(self):
-        require(self.damping is None or isinstance(self.damping, DampingCalibration), "calibration damping",
-                "a DampingCalibration or None", self.damping, error=CalibrationError)
+    __eq__ = equal_but_fit
+
+    def check(self):
         if self.kind not in KINDS:
             raise CalibrationError(f"unknown calibration kind {self.kind!r}; use one of {', '.join(KINDS)}")
-        for name in ("total_thickness_m", "layer_pitch_m", "t_inner_min_m", "t_inner_max_m"):
-            object.__setattr__(self, name, positive(getattr(self, name), f"calibration {name}", CalibrationError))
         if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
             raise CalibrationError(
                 f"calibration needs t_inner_min < t_inner_max <= total thickness, got "
                 f"{self.t_inner_min_m * 1e3:.4g}, {self.t_inner_max_m * 1e3:.4g}, {self.total_thickness_m * 1e3:.4g} mm")
-        object.__setattr__(self, "params", checked_params(self.kind, PARAM_KEYS, dict(self.params), "calibration"))
-        object.__setattr__(self, "specimens", tuple(self.specimens))
+        msgspec.structs.force_setattr(self, "params", checked_params(self.kind, PARAM_KEYS, self.params, "calibration"))
         lo_layers, hi_layers = self._layer_bounds()
         if lo_layers > hi_layers:
             raise CalibrationError(
@@ -351,81 +352,45 @@ class Calibration:
         return replace(best, modulus_target_Pa=E, relative_error=(best.modulus_achieved_Pa - E) / E)
 
 
+class DampingFile(DampingCalibration, kw_only=True):
+    """The ``[damping]`` table as the file holds it: the damping calibration and what the writer
+    adds for a reader (not read back: they follow from the curve)."""
+
+    extrapolation: bool = False
+    ratio_range: list[quantity("", ge=0.0, le=10.0)] = []
+
+
+class CalibrationFile(Calibration, kw_only=True):
+    """The calibration file (``calibration/calibration.toml``; :mod:`fin_designer.schema`): a
+    :class:`Calibration` and the keys its writer adds for a reader (not read back: they follow
+    from the curve). A new entry (a tolerance) is one field of :class:`Calibration`."""
+
+    schema: str
+    extrapolation: bool = False
+    printable_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []
+    # the allowed cores (printable range); written with at least one, so an empty list is damage
+    # (a calibration that allows no core prints nothing)
+    allowed_core_layers: Annotated[list[count(ge=1, le=10000)], msgspec.Meta(min_length=1)] | None = None
+    calibrated_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []  # the fitted curve's span
+    damping: DampingFile | None = None
+
+
 def calibration_to_toml_dict(cal: Calibration) -> dict:
-    """The file layout of a calibration (see the module docstring)."""
-    lo, hi = cal.printable_range_Pa
-    cores = cal.allowed_cores(None)
-    return {
-        "schema": SCHEMA,
-        "created": cal.created,
-        "kind": cal.kind,
-        "printer": cal.printer,
-        "synthetic": bool(cal.synthetic),
-        "total_thickness_m": cal.total_thickness_m,
-        "layer_pitch_m": cal.layer_pitch_m,
-        "t_inner_min_m": cal.t_inner_min_m,
-        "t_inner_max_m": cal.t_inner_max_m,
-        "extrapolation": False,
-        "printable_range_Pa": [lo, hi],
-        "allowed_core_layers": [c.layers for c in cores],
-        "calibrated_range_Pa": list(cal.calibrated_range_Pa),
-        "source": {"path": cal.source_path, "sha256": cal.source_sha256},
-        "params": dict(cal.params),
-        "fit": dict(cal.fit_quality),
-        "specimens": [msgspec.structs.asdict(s) for s in cal.specimens],
-        **({"damping": damping_to_toml_dict(cal.damping)} if cal.damping is not None else {}),
-        **({"prediction_error": cal.prediction_error.as_toml_dict()} if cal.prediction_error is not None else {}),
-    }
+    """The file layout of a calibration (see the module docstring): its fields, after the
+    informational keys of :class:`CalibrationFile` (TOML writes a table's plain keys first)."""
+    fields = {k: v for k, v in msgspec.to_builtins(cal).items() if v is not None}
+    if cal.damping is not None:
+        fields["damping"] = cal.damping.as_toml_dict()
+    if cal.prediction_error is not None:
+        fields["prediction_error"] = cal.prediction_error.as_toml_dict()
+    return {"schema": SCHEMA, **fields, "extrapolation": False, "printable_range_Pa": list(cal.printable_range_Pa),
+            "allowed_core_layers": [c.layers for c in cal.allowed_cores(None)],
+            "calibrated_range_Pa": list(cal.calibrated_range_Pa)}
 
 
 def save_calibration(path: str | Path, cal: Calibration, header: str = "") -> Path:
     """Write ``cal`` as TOML atomically; returns the path."""
     return write_toml(path, calibration_to_toml_dict(cal), header=header)
-
-
-class _Source(Section):
-    path: str = ""
-    sha256: str = ""
-
-
-class _Damping(Section, kw_only=True):
-    kind: str
-    t_inner_min_m: _Thickness
-    t_inner_max_m: _Thickness
-    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
-    extrapolation: bool = False
-    ratio_range: list[quantity("", ge=0.0, le=10.0)] = []
-    source: _Source = _Source()
-    params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
-    fit: dict[str, Any] = {}
-    specimens: list[DampingSpecimen] = []
-
-
-class CalibrationFile(Section, kw_only=True):
-    """The calibration file's format (``calibration/calibration.toml``; :mod:`fin_designer.schema`).
-    A new entry (a tolerance) is one line here and one in :func:`calibration_to_toml_dict`."""
-
-    schema: str
-    created: str = ""
-    kind: str
-    printer: str = ""
-    synthetic: bool = False
-    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
-    layer_pitch_m: quantity("m", ge=1e-6, le=1e-3)
-    t_inner_min_m: _Thickness
-    t_inner_max_m: _Thickness
-    extrapolation: bool = False
-    printable_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []
-    # informational: the allowed cores (printable range); written with at least one, so an empty
-    # list is damage (a calibration that allows no core prints nothing)
-    allowed_core_layers: Annotated[list[count(ge=1, le=10000)], msgspec.Meta(min_length=1)] | None = None
-    calibrated_range_Pa: list[quantity("Pa", ge=0.0, le=1e12)] = []  # informational: the fitted curve's span
-    source: _Source = _Source()
-    params: dict[str, float | list[float]]  # a curve kind's parameters (monotone: knots)
-    fit: dict[str, Any] = {}
-    specimens: list[SpecimenSummary] = []
-    damping: _Damping | None = None
-    prediction_error: PredictionError | None = None
 
 
 def load_calibration(path: str | Path | None = None) -> Calibration:
@@ -441,7 +406,6 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
     if data.get("schema") != SCHEMA:
         raise DataFileError(path, f"schema is {data.get('schema')!r}, not \"{SCHEMA}\"; "
                                   f"re-run `fin-designer calibrate` to rewrite it")
-    load(path, data, CalibrationFile, "re-run `fin-designer calibrate`", missing="missing key {name}")
     cal = _calibration_from(path, data)
     check_source(path, cal)
     return cal
@@ -475,22 +439,8 @@ def check_source(path: str | Path, cal: Calibration) -> bool:
 
 
 def _calibration_from(path: Path, data: dict) -> Calibration:
-    try:
-        source = data.get("source", {})
-        specimens = tuple(SpecimenSummary(**s) for s in data.get("specimens", []))
-        return Calibration(
-            kind=data["kind"], params=data["params"], total_thickness_m=data["total_thickness_m"],
-            layer_pitch_m=data["layer_pitch_m"], t_inner_min_m=data["t_inner_min_m"],
-            t_inner_max_m=data["t_inner_max_m"], source_path=str(source.get("path", "")),
-            source_sha256=str(source.get("sha256", "")), created=str(data.get("created", "")),
-            printer=str(data.get("printer", "")), synthetic=data.get("synthetic", False) is True, specimens=specimens,
-            fit_quality=dict(data.get("fit", {})),
-            damping=damping_from_toml_dict(data["damping"]) if "damping" in data else None,
-            prediction_error=PredictionError.from_toml_dict(data["prediction_error"])
-            if "prediction_error" in data else None)
-    except KeyError as exc:
-        raise DataFileError(path, f"missing key {exc.args[0]!r}; re-run `fin-designer calibrate`") from None
-    except TypeError as exc:
-        raise DataFileError(path, f"malformed [[specimens]] or [damping] table ({exc}); re-run `fin-designer calibrate`") from None
-    except CalibrationError as exc:
-        raise DataFileError(path, str(exc)) from None
+    """``data`` (the parsed calibration file at ``path``) as a :class:`Calibration`; one
+    :class:`DataFileError` when it is not one."""
+    file = load(path, data, CalibrationFile, "re-run `fin-designer calibrate`", missing="missing key {name}")
+    damping = file.damping and DampingCalibration(**{k: getattr(file.damping, k) for k in DampingCalibration.__struct_fields__})
+    return Calibration(**{k: getattr(file, k) for k in Calibration.__struct_fields__ if k != "damping"}, damping=damping)

@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import datetime
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from msgspec.structs import replace
 
 from fin_designer import paths
 from fin_designer.calibration.curves import KINDS
-from fin_designer.calibration.damping import DampingResult, damping_json, example_ringdown, fit_damping_file
+from fin_designer.calibration.damping import DampingResult, Source, damping_json, example_ringdown, fit_damping_file
 from fin_designer.calibration.fit import CurveFit, ReplicateFit, choose, fit_curve, fit_replicate, summarize
 from fin_designer.calibration.loadcell import read_loadcell
 from fin_designer.calibration.model import CALIBRATION, Calibration, save_calibration
@@ -245,8 +246,8 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     kind, reason = choose(candidates, model)
     t = [s.t_inner_m for s in specimens]
     cal = Calibration(kind=kind, params=candidates[kind].params, total_thickness_m=total, layer_pitch_m=pitch,
-                      t_inner_min_m=min(t), t_inner_max_m=max(t), source_path=_display_path(path),
-                      source_sha256=sha256_file(path), created=today or datetime.date.today().isoformat(),
+                      t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=_display_path(path), sha256=sha256_file(path)),
+                      created=today or datetime.date.today().isoformat(),
                       printer=prn.name, synthetic=_is_synthetic(path), specimens=specimens,
                       fit_quality={"chosen": kind, "reason": reason, **candidates[kind].as_dict(),
                                    "candidates": {k: f.as_dict() for k, f in candidates.items()}})
@@ -356,5 +357,5 @@ def _header(cal: Calibration, printer) -> str:
             f"{cal.printer}\nwith skins of at least {cores[-1].skin_layers} layers. See docs/calibration.md."
             + (f"\nDamping {cal.damping.kind}: zeta {cal.damping.ratio_range[0]:.4g}-{cal.damping.ratio_range[1]:.4g} for t_inner "
                f"{cal.damping.t_inner_min_m * 1e3:.4g}-{cal.damping.t_inner_max_m * 1e3:.4g} mm, from ring-down tests "
-               f"({cal.damping.source_path})." if cal.damping is not None else "")
+               f"({cal.damping.source.path})." if cal.damping is not None else "")
             + ("\nSYNTHETIC: fitted to synthetic example data, not to printed specimens." if cal.synthetic else ""))
