@@ -56,10 +56,6 @@ class OutOfRangeError(CalibrationError):
     """A requested modulus lies outside the printable range of the calibration."""
 
 
-class SimulationError(FinDesignerError, RuntimeError):
-    """The simulator was asked for something it cannot do (not: a design that blows up)."""
-
-
 class StudyError(FinDesignerError, RuntimeError):
     """A design study cannot be started, resumed or read."""
 

@@ -293,9 +293,8 @@ def _value_at(data, parts):
     return data
 
 
-def describe(message: str, model, data, within: tuple = ()) -> str:
-    """msgspec's error -> the one line a user reads (see the module docstring); ``within``: where
-    ``data`` sits in its file (``("prediction_error",)``), for the names the line spells."""
+def describe(message: str, model, data) -> str:
+    """msgspec's error -> the one line a user reads (see the module docstring)."""
     at = _AT.search(message)
     parts = _parts(at.group("path")) if at else []
     head = message[:at.start()] if at else message
@@ -307,21 +306,21 @@ def describe(message: str, model, data, within: tuple = ()) -> str:
         close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
         section = isinstance(_value_at(data, [*parts, name]), dict)
         if section:
-            what = f"unknown section [{_table([*within, *parts, name])}]"
+            what = f"unknown section [{_table([*parts, name])}]"
         else:
-            what = f"unknown key {name}" + (f" in [{_table([*within, *parts])}]" if within or parts else "")
-        spelt = [f"[{_table([*within, *parts, k])}]" if section else repr(k) for k in close or known]
+            what = f"unknown key {name}" + (f" in [{_table(parts)}]" if parts else "")
+        spelt = [f"[{_table([*parts, k])}]" if section else repr(k) for k in close or known]
         hint = f"did you mean {spelt[0]}?" if close else f"known: {', '.join(spelt) or 'none'}"
         return f"{what}; {hint} (a misspelt key would be ignored, so it is refused)"
     m = _MISSING.match(head)
     if m:
-        return f"missing {_spell([*within, *parts, m.group('name')])}"
+        return f"missing {_spell([*parts, m.group('name')])}"
     m = _ENUM.match(head)
     if m:
         owner = _model_at(model, parts[:-1])
         tp = _unwrap(typing.get_type_hints(owner).get(parts[-1])) if owner is not None and parts else None
         choices = ", ".join(map(str, typing.get_args(tp))) if typing.get_origin(tp) is typing.Literal else ""
-        return f"{_spell([*within, *parts])} must be one of {choices or 'the declared values'}, got {m.group('value')}"
+        return f"{_spell(parts)} must be one of {choices or 'the declared values'}, got {m.group('value')}"
     m = _EXPECTED.match(head)
     if m:
         kind = m.group("type")
@@ -332,28 +331,28 @@ def describe(message: str, model, data, within: tuple = ()) -> str:
         meta = _meta_of(model, parts)
         rest = m.group("rest").strip()
         if meta is not None and (meta.extra or {}).get("want") and not rest.startswith(","):
-            return f"{_spell([*within, *parts])} must be {meta.extra['want']}, got {value!r}"
+            return f"{_spell(parts)} must be {meta.extra['want']}, got {value!r}"
         if rest.startswith(","):  # a wrong type ("got `bool`"): the type, a whole number's least value
             extra = (meta.extra or {}) if meta is not None else {}
             least = f" >= {meta.ge:g}" if kind == "int" and meta is not None and meta.ge is not None else ""
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
-            return f"{_spell([*within, *parts])} must be {want}{least}{example}, got {value!r}{plain}"
+            return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
         if rest.startswith("of length >= "):  # a list that may not be empty (allowed_core_layers)
             n = rest.split()[3].rstrip(",")
-            return f"{_spell([*within, *parts])} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
+            return f"{_spell(parts)} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
         if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
             n = rest.split()[2].rstrip(",")
-            return f"{_spell([*within, *parts])} must be a list of {n} numbers, got {value!r}"
+            return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"
         bound = rest.split(" ", 1)  # a broken constraint ("<= 50"): the plausible range and its unit
         limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound[0], bound[0])
         unit = (meta.extra or {}).get("unit", "") if meta is not None else ""
         number = bound[1] if len(bound) > 1 else ""
         if limit == "more than" and number in ("0", "0.0"):
             limit, number = "positive", ""
-        text = f"{_spell([*within, *parts])} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
+        text = f"{_spell(parts)} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
         return f"{text}, got {value!r}"
-    return f"{_spell([*within, *parts])}: {head}"
+    return f"{_spell(parts)}: {head}"
 
 
 def _check_tree(obj) -> None:
@@ -367,14 +366,14 @@ def _check_tree(obj) -> None:
             _check_tree(item)
 
 
-def _converted(data, model: type[T], within: tuple = ()) -> T | str:
+def _converted(data, model: type[T]) -> T | str:
     """``data`` as ``model``, each :class:`Model` in it checked after (never half-checked while
     msgspec builds it); or, on a mismatch, the one line :func:`describe` makes of it."""
     token = _CHECKING.set(True)
     try:
         out = msgspec.convert(data, model, strict=True)
     except msgspec.ValidationError as exc:
-        return describe(str(exc), model, data, within)
+        return describe(str(exc), model, data)
     finally:
         _CHECKING.reset(token)
     _check_tree(out)
@@ -395,19 +394,3 @@ def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}
             out = missing.format(text=out, name=out[len("missing "):]) + (f"; {fix}" if fix else "")
         raise DataFileError(path, out)
     return out
-
-
-def load_as(data, model: type[T], within: tuple, fix: str = "") -> T:
-    """``data`` (table ``within`` of a file, e.g. ``("prediction_error",)``) as the :class:`Model`
-    ``model``, checked as a file is; one ``model.__error__`` naming the key as the file spells it
-    otherwise (``fix``: what to do, after a semicolon). For a table read inside a larger file's
-    own reader."""
-    out = _converted(data, model, within)
-    if isinstance(out, str):
-        raise model.__error__(out + (f"; {fix}" if fix else ""))
-    return out
-
-
-def as_dict(obj) -> dict:
-    """A struct back as plain builtins (for code that reads dicts)."""
-    return msgspec.to_builtins(obj)

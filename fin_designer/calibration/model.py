@@ -40,6 +40,7 @@ from fin_designer.calibration.damping import DampingCalibration, FittedFrom, Sou
 from fin_designer.calibration.prediction_error import PredictionError
 from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, require, warn_stale
 from fin_designer.fileio import read_toml, sha256_file, write_toml
+from fin_designer.materials import load_printer
 from fin_designer.ownership import Kind, toml_schema
 from fin_designer.schema import Model, count, load, quantity
 
@@ -82,8 +83,7 @@ class CoreChoice:
     skin_layers : the thinner skin in whole layers.
     skin_layers_bottom, skin_layers_top : the two skins in whole layers, bottom (tray side) and
         top; equal for an even core in an even laminate, one layer apart for an odd core (the
-        extra layer goes to the bottom skin). ``None`` (the default) means both are
-        ``skin_layers``.
+        extra layer goes to the bottom skin).
     """
 
     t_inner_m: float
@@ -93,16 +93,8 @@ class CoreChoice:
     relative_error: float
     skin_thickness_m: float
     skin_layers: int
-    skin_layers_bottom: int | None = None
-    skin_layers_top: int | None = None
-
-    def __post_init__(self):
-        for name in ("skin_layers_bottom", "skin_layers_top"):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, self.skin_layers)
-        if min(self.skin_layers_bottom, self.skin_layers_top) != self.skin_layers:
-            raise CalibrationError(f"core choice skin_layers {self.skin_layers} is not the thinner of the two skins "
-                                   f"({self.skin_layers_bottom} bottom, {self.skin_layers_top} top)")
+    skin_layers_bottom: int
+    skin_layers_top: int
 
     @property
     def symmetric(self) -> bool:
@@ -173,7 +165,7 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
                 f"calibration needs t_inner_min < t_inner_max <= total thickness, got "
                 f"{self.t_inner_min_m * 1e3:.4g}, {self.t_inner_max_m * 1e3:.4g}, {self.total_thickness_m * 1e3:.4g} mm")
         msgspec.structs.force_setattr(self, "params", checked_params(self.kind, PARAM_KEYS, self.params, "calibration"))
-        lo_layers, hi_layers = self._layer_bounds()
+        lo_layers, hi_layers = self.layer_range
         if lo_layers > hi_layers:
             raise CalibrationError(
                 f"no whole number of {self.layer_pitch_m * 1e6:.3g} um layers fits the calibrated range "
@@ -189,10 +181,9 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
     def _curve(self):
         return build_curve(self.kind, self.params, self.total_thickness_m)
 
-    def _layer_bounds(self) -> tuple[int, int]:
-        lo = math.ceil(self.t_inner_min_m / self.layer_pitch_m - 1e-6)
-        hi = math.floor(self.t_inner_max_m / self.layer_pitch_m + 1e-6)
-        return lo, hi
+    def _printer(self, printer):
+        """``printer``, or for ``None`` the printer the calibration was made on (its file)."""
+        return load_printer(self.printer or paths.DEFAULT_PRINTER) if printer is None else printer
 
     @property
     def calibrated_range_Pa(self) -> tuple[float, float]:
@@ -210,7 +201,8 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
     @property
     def layer_range(self) -> tuple[int, int]:
         """(fewest, most) whole core layers inside the calibrated range."""
-        return self._layer_bounds()
+        return (math.ceil(self.t_inner_min_m / self.layer_pitch_m - 1e-6),
+                math.floor(self.t_inner_max_m / self.layer_pitch_m + 1e-6))
 
     def modulus_at(self, t_inner_m):
         """Effective modulus E(t_inner), Pa (float for a float, array for an array).
@@ -259,10 +251,7 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
     def min_skin_m(self, printer=None) -> float:
         """The thinnest allowed skin, m, from ``printer``: a Printer, a whole number of this
         calibration's layers, or ``None`` for the printer the calibration was made on."""
-        if printer is None:
-            from fin_designer.materials import load_printer
-
-            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
+        printer = self._printer(printer)
         require(not isinstance(printer, bool), "minimum skin", "a printer or a number of layers", printer,
                 error=CalibrationError)
         if isinstance(printer, int):
@@ -281,10 +270,7 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         """Whether ``printer`` prints odd cores (skins one layer apart): its ``odd_cores`` setting.
 
         ``printer`` as in :meth:`min_skin_m`; a bare number of layers means no (the symmetric rule)."""
-        if printer is None:
-            from fin_designer.materials import load_printer
-
-            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
+        printer = self._printer(printer)
         if isinstance(printer, (bool, int)):
             return False
         return bool(getattr(printer, "odd_cores", False))
@@ -304,14 +290,11 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         allowed.
         """
         total = self.total_layers()
-        if printer is None:  # read the printer file once for both settings
-            from fin_designer.materials import load_printer
-
-            printer = load_printer(self.printer or paths.DEFAULT_PRINTER)
+        printer = self._printer(printer)  # the printer file read once for both settings
         min_skin = self.min_skin_m(printer)
         if odd_cores is None:
             odd_cores = self.odd_cores_allowed(printer)
-        lo, hi = self._layer_bounds()
+        lo, hi = self.layer_range
         out = []
         for n in range(lo, hi + 1):
             skin_layers, odd = divmod(total - n, 2)

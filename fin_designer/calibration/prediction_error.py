@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from fin_designer.errors import CalibrationError
-from fin_designer.schema import Model, load_as, quantity
+from fin_designer.schema import Model, quantity
 
 SOURCE = ("fin-designer calibrate: root sum of squares of the chosen curve's leave-one-out error and each "
           "specimen's replicate scatter (fin_designer/calibration/prediction_error.py)")
@@ -67,25 +67,11 @@ class PredictionError(Model, kw_only=False):
     def has_damping(self) -> bool:
         return bool(self.damping_t_inner_m)
 
-    def modulus_relative_sd_at(self, t_inner_m: float) -> float:
-        """sd(E)/E of a print with core ``t_inner_m`` (m)."""
-        return float(np.interp(t_inner_m, self.modulus_t_inner_m, self.modulus_relative_sd))
-
-    def damping_sd_at(self, t_inner_m: float) -> float | None:
-        """sd(zeta) of a print with core ``t_inner_m`` (m); ``None`` without a damping calibration."""
-        if not self.has_damping:
-            return None
-        return float(np.interp(t_inner_m, self.damping_t_inner_m, self.damping_sd))
-
     def as_toml_dict(self) -> dict:
         return {"source": self.source, "modulus_t_inner_m": list(self.modulus_t_inner_m),
                 "modulus_relative_sd": list(self.modulus_relative_sd),
                 **({"damping_t_inner_m": list(self.damping_t_inner_m), "damping_sd": list(self.damping_sd)}
                    if self.has_damping else {})}
-
-    @classmethod
-    def from_toml_dict(cls, d: dict) -> PredictionError:
-        return load_as(d, cls, ("prediction_error",), "re-run `fin-designer calibrate`")
 
 
 def prediction_error_of(specimens, loo_relative_rmse: float, damping=None) -> PredictionError:

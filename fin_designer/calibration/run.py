@@ -129,12 +129,6 @@ class CalibrationResult:
         }
 
 
-def _display_path(path: Path) -> str:
-    """Relative to the project root when inside it, else the bare file name (with the sha256
-    beside it): no written file embeds a machine's absolute path."""
-    return paths.portable_name(path)
-
-
 def _is_synthetic(path: Path) -> bool:
     """True when the CSV's leading comment lines mark it SYNTHETIC (as data/loadcell.csv is),
     whatever precedes them (a BOM, blank lines): :func:`fin_designer.csvunits.synthetic_mark`."""
@@ -246,7 +240,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     kind, reason = choose(candidates, model)
     t = [s.t_inner_m for s in specimens]
     cal = Calibration(kind=kind, params=candidates[kind].params, total_thickness_m=total, layer_pitch_m=pitch,
-                      t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=_display_path(path), sha256=sha256_file(path)),
+                      t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=paths.portable_name(path), sha256=sha256_file(path)),
                       created=today or datetime.date.today().isoformat(),
                       printer=prn.name, synthetic=_is_synthetic(path), specimens=specimens,
                       fit_quality={"chosen": kind, "reason": reason, **candidates[kind].as_dict(),
@@ -257,7 +251,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     if ringdown_path is not None:
         damping = fit_damping_file(ringdown_path, static_specimens=specimens, modulus_params=candidates["three-layer"].params,
                                    total_thickness_m=total, printer=prn, model=damping_model,
-                                   source_path=_display_path(ringdown_path))
+                                   source_path=paths.portable_name(ringdown_path))
         cal = replace(cal, damping=damping.damping)
         warnings += list(damping.warnings)
     from fin_designer.calibration.prediction_error import prediction_error_of
