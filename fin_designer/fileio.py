@@ -387,16 +387,28 @@ def check_regular(path: str | os.PathLike, what: str) -> Path:
     path = Path(path)
     try:
         mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        raise DataFileError(path, f"{what} not found; check the path") from None
     except OSError as exc:
-        raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
-                            f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
-    if not stat.S_ISREG(mode):
-        if stat.S_ISDIR(mode):
-            raise DataFileError(path, f"is a directory, not a {what}; give the file's path")
-        raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
+        raise _unreadable(path, exc, what) from None
+    _refuse_irregular(path, mode, what)
     return path
+
+
+def _unreadable(path: Path, exc: OSError, what: str) -> DataFileError:
+    """The one line for an input that cannot be opened or read."""
+    if isinstance(exc, FileNotFoundError):
+        return DataFileError(path, f"{what} not found; check the path")
+    if isinstance(exc, IsADirectoryError):
+        return DataFileError(path, f"is a directory, not a {what}; give the file's path")
+    return DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
+                         f"{_FIXES.get(exc.errno, 'check the path and its permissions')}")
+
+
+def _refuse_irregular(path: Path, mode: int, what: str) -> None:
+    """Refuse an input whose ``mode`` is not a regular file's (a directory, FIFO, socket, device)."""
+    if stat.S_ISDIR(mode):
+        raise DataFileError(path, f"is a directory, not a {what}; give the file's path")
+    if not stat.S_ISREG(mode):
+        raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
 
 
 def read_bytes(path: str | os.PathLike, what: str, limit: int | None = None) -> bytes:
@@ -406,27 +418,15 @@ def read_bytes(path: str | os.PathLike, what: str, limit: int | None = None) -> 
     socket or device is one :class:`DataFileError`, as is every :class:`OSError`. ``limit``: read
     at most that many bytes (the head of a file)."""
     path = check_regular(path, what)  # a socket cannot even be opened: named before the open
+    fd = None
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
-        raise DataFileError(path, f"{what} not found; check the path") from None
-    except IsADirectoryError:
-        raise DataFileError(path, f"is a directory, not a {what}; give the file's path") from None
-    except OSError as exc:
-        raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
-                            f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
-    try:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            if stat.S_ISDIR(mode):
-                raise DataFileError(path, f"is a directory, not a {what}; give the file's path")
-            raise DataFileError(path, f"is {file_kind(mode)}, not a {what}; give a regular file")
+        _refuse_irregular(path, os.fstat(fd).st_mode, what)
         with os.fdopen(fd, "rb", closefd=True) as fh:
             fd = None
             return fh.read() if limit is None else fh.read(limit)
     except OSError as exc:
-        raise DataFileError(path, f"cannot read the {what} ({exc.strerror or exc}); "
-                            f"{_FIXES.get(exc.errno, 'check the path and its permissions')}") from None
+        raise _unreadable(path, exc, what) from None
     finally:
         if fd is not None:
             os.close(fd)

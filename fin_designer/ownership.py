@@ -170,26 +170,23 @@ def figure_metadata(kind: Kind, suffix: str = ".png") -> dict:
     return {key: f"{FIGURE_TAG}: {kind.name}"}
 
 
+def _marker(directory: Path) -> dict:
+    """``directory``'s marker, parsed (empty when there is none or it cannot be read)."""
+    try:
+        return tomllib.loads(_read_str(Path(directory) / MARKER) or "")
+    except (OSError, ValueError):
+        return {}
+
+
 def marked_kind(directory: Path) -> str | None:
     """The kind named by ``directory``'s marker, or ``None``."""
-    try:
-        data = tomllib.loads(_read_str(Path(directory) / MARKER) or "")
-    except (OSError, ValueError):
-        return None
-    kind = data.get("kind")
+    kind = _marker(directory).get("kind")
     return kind if isinstance(kind, str) else None
 
 
 def is_reference(directory: Path) -> bool:
     """True when ``directory`` carries a marker with ``reference = true`` (a shipped study)."""
-    try:
-        marker = Path(directory) / MARKER
-        if not marker.is_file():
-            return False
-        data = tomllib.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return data.get("reference") is True
+    return _marker(directory).get("reference") is True
 
 
 def reference_study_of(path) -> Path | None:
@@ -295,6 +292,15 @@ class Outputs:
                 raise ExportError(f"{path} is an input of this command{alias}; writing there would replace it: "
                                   f"choose another {flag}")
 
+    def _prepare(self, path, flag: str) -> Path:
+        """The checks every output gets first: its name fits, it is no input and in no reference
+        study; a killed run's swap of it is finished."""
+        path = check_name_length(path, flag)
+        self._input_clash(path, flag)
+        check_not_reference(path, self.force, flag)
+        remove_stale_temporaries(path)
+        return path
+
     def _refuse(self, path: Path, kind: Kind, flag: str, directory: bool = False) -> None:
         what = "a directory fin-designer did not make" if directory else f"not {kind.what} written by fin-designer"
         raise ExportError(f"{path} exists and is {what}; choose another {flag}, or pass --force to replace it")
@@ -302,10 +308,7 @@ class Outputs:
     def file(self, path, kind: Kind, flag: str = "--out", content: bytes | None = None) -> Path:
         """Check that ``path`` may receive a file of ``kind`` (``content``: the bytes to be written,
         when known, for the byte-identical case). Returns the path."""
-        path = check_name_length(path, flag)
-        self._input_clash(path, flag)
-        check_not_reference(path, self.force, flag)
-        remove_stale_temporaries(path)  # a killed run's swap finished first
+        path = self._prepare(path, flag)
         try:
             exists = path.exists() or path.is_symlink()
         except OSError:
@@ -325,10 +328,7 @@ class Outputs:
     def directory(self, path, kind: Kind, flag: str = "--out", legacy: Callable[[Path], bool] | None = None) -> Path:
         """Check that ``path`` may be built or rebuilt as a directory of ``kind``: absent, empty, or
         marked as that kind (``legacy``: recognises one made by a version before the marker)."""
-        path = check_name_length(path, flag)
-        self._input_clash(path, flag)
-        check_not_reference(path, self.force, flag)
-        remove_stale_temporaries(path)  # a killed run's swap finished first
+        path = self._prepare(path, flag)
         try:
             is_dir = path.is_dir()
             exists = is_dir or path.exists()

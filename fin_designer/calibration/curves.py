@@ -114,20 +114,13 @@ def build_curve(kind: str, params: dict, total_thickness_m: float):
     """The curve object of ``kind`` from ``params``; :class:`CalibrationError` on bad parameters."""
     if kind not in KINDS:
         raise CalibrationError(f"unknown calibration model {kind!r}; use one of {', '.join(KINDS)}")
-    missing = [k for k in PARAM_KEYS[kind] if k not in params]
-    if missing:
-        raise CalibrationError(f"{kind} calibration needs parameter {missing[0]!r}; re-run `fin-designer calibrate`")
-    if kind == "monotone":
-        t = np.asarray(params["t_inner_m"], float)
-        E = np.asarray(params["modulus_Pa"], float)
-        if t.ndim != 1 or t.shape != E.shape or t.size < 2:
-            raise CalibrationError("monotone calibration needs matching lists t_inner_m and modulus_Pa of >= 2 knots")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(E))):
-            raise CalibrationError("monotone calibration knots are not all finite numbers; re-run `fin-designer calibrate`")
-        if np.any(np.diff(t) <= 0) or np.any(np.diff(E) <= 0):
-            raise CalibrationError("monotone calibration knots must strictly increase in t_inner_m and modulus_Pa")
-        return MonotoneCurve(t, E)
     values = checked_params(kind, PARAM_KEYS, params, "calibration")
+    if kind == "monotone":
+        t, E = np.asarray(values["t_inner_m"]), np.asarray(values["modulus_Pa"])
+        if t.shape != E.shape or t.size < 2 or np.any(np.diff(t) <= 0) or np.any(np.diff(E) <= 0):
+            raise CalibrationError("monotone calibration needs matching lists t_inner_m and modulus_Pa of >= 2 knots, "
+                                   "strictly increasing in both; re-run `fin-designer calibrate`")
+        return MonotoneCurve(t, E)
     if kind == "three-layer":
         if values["E_skin_Pa"] < 0 or values["E_core_Pa"] <= values["E_skin_Pa"]:
             raise CalibrationError(
