@@ -96,26 +96,24 @@ def default_robot_path() -> Path:
 def portable_name(path: str | Path) -> str:
     """How a written file names another file without a local absolute path: relative to the
     project root (POSIX slashes) when inside it, else just its file name (pair it with a hash)."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(project_root().resolve()).as_posix()
-    except (ValueError, OSError):
-        return p.name
+    return relative_name(path, None)
 
 
-def relative_name(path: str | Path, base_dir: str | Path) -> str:
+def relative_name(path: str | Path, base_dir: str | Path | None) -> str:
     """How a written file at ``base_dir`` names another file: relative to the project root (POSIX)
-    when the file is inside it, else relative to ``base_dir`` (``../other/solutions.toml``); never
-    a local absolute path."""
+    when the file is inside it, else relative to ``base_dir`` (``../other/solutions.toml``; with
+    no ``base_dir``, or on another drive, its file name); never a local absolute path."""
     p = Path(path)
     try:
         return p.resolve().relative_to(project_root().resolve()).as_posix()
     except (ValueError, OSError):
         pass
-    try:
-        return Path(os.path.relpath(p.resolve(), Path(base_dir).resolve())).as_posix()
-    except (ValueError, OSError):  # another drive on Windows
-        return p.name
+    if base_dir is not None:
+        try:
+            return Path(os.path.relpath(p.resolve(), Path(base_dir).resolve())).as_posix()
+        except (ValueError, OSError):  # another drive on Windows
+            pass
+    return p.name
 
 
 def shown(path: str | Path) -> str:

@@ -20,16 +20,19 @@ tested cores.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import msgspec
 import numpy as np
 
+from fin_designer import paths
 from fin_designer.calibration.curves import checked_params
 from fin_designer.errors import CalibrationError, OutOfRangeError
 from fin_designer.schema import Model, Section, quantity
 from fin_designer.fileio import sha256_file
+from fin_designer.materials import load_material
 
 KINDS = ("strain-energy", "linear")
 PARAM_KEYS = {"strain-energy": ("zeta_skin", "zeta_core", "E_skin_Pa", "E_core_Pa"),
@@ -334,10 +337,7 @@ def fit_damping_file(path, *, static_specimens, modulus_params: dict | None, tot
     modulus_params : the static three-layer fit (E_skin_Pa, E_core_Pa) weighting the strain-energy law.
     printer : a materials.Printer; its core and skin materials give the laminate density.
     """
-    from dataclasses import replace
-
     from fin_designer.calibration.ringdown import dynamic_modulus_Pa, fit_record, laminate_density_kg_m3, read_ringdown
-    from fin_designer.materials import load_material
 
     if model != "auto" and model not in KINDS:
         raise CalibrationError(f"unknown --damping-model {model!r}; use auto or one of {', '.join(KINDS)}")
@@ -401,10 +401,6 @@ def example_ringdown(loadcell_path):
     paired with the example ring-down (that would mix measured stiffness with made-up damping).
     Returns a Path or None.
     """
-    from pathlib import Path
-
-    from fin_designer import paths
-
     data = paths.project_root() / "data"
     shipped, partner = data / "loadcell.csv", data / "ringdown.csv"
     try:

@@ -26,6 +26,7 @@ import warnings
 
 from fin_designer import __version__
 from fin_designer.errors import FinDesignerError, StaleSourceWarning, Terminated
+from fin_designer.fileio import disk_full, io_error
 
 
 def _command_modules():
@@ -177,8 +178,6 @@ def main(argv: list[str] | None = None) -> int:
     except sqlite3.DatabaseError as exc:  # a read the store's own guards did not cover: still one line
         if debug:
             traceback.print_exc()
-        from fin_designer.fileio import disk_full
-
         if disk_full(exc):  # a full disk is not damage
             print(f"fin-designer: error: the disk is full ({exc}); free space, then continue ({hint})", file=sys.stderr)
             return 1
@@ -190,10 +189,6 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if debug:
             traceback.print_exc()
-        from fin_designer.fileio import io_error
-
-        from fin_designer.fileio import disk_full
-
         where = exc.filename if getattr(exc, "filename", None) is not None else "a file"
         more = f" ({hint})" if disk_full(exc) else ""
         print(f"fin-designer: error: {io_error(where, exc, 'use')}{more}", file=sys.stderr)

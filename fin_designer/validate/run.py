@@ -7,11 +7,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import tomli_w
 
 from fin_designer import paths
 from fin_designer.errors import InputError
-from fin_designer.fileio import atomic_write_bytes, atomic_write_text
+from fin_designer.fileio import atomic_write_bytes, atomic_write_text, toml_text
 from fin_designer.robot import RobotProfile, load_robot, robot_to_toml_dict
 from fin_designer.validate.compare import Comparison, compare
 from fin_designer.validate.fit import FitResult, fit_profile
@@ -139,5 +138,4 @@ def fitted_profile_text(fit: FitResult, trials: Trials, base_path: Path, command
     ]
     if trials.synthetic:
         header.append("SYNTHETIC: the trials were synthetic, not measurements; this profile describes no real robot.")
-    comment = "".join(f"# {line}\n" for line in header)
-    return comment + tomli_w.dumps(data)
+    return toml_text(data, "\n".join(header))
