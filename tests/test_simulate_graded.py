@@ -51,7 +51,7 @@ SOFT_ROOT = graded(UNIFORM[0], np.linspace(0.6e9, 3.0e9, N), np.linspace(0.1, 0.
 def test_design_params_give_each_joint_its_segments_laminate():
     rv = pa.robot_vector(ROBOT)
     p = pa.design_params(STIFF_ROOT, rv)
-    assert p.shape == (dy.params_size(N),) == (dy.N_PARAMS + 2 * N,)
+    assert p.shape == (dy.params_size(N),) == (dy.N_PARAMS + dy.N_J * N,)
     e = np.concatenate([[STIFF_ROOT[4]], STIFF_ROOT[6:6 + N - 1]])
     z = np.concatenate([[STIFF_ROOT[5]], STIFF_ROOT[6 + N - 1:]])
     length, height, h = STIFF_ROOT[2], STIFF_ROOT[3], ROBOT.fin_thickness_m
@@ -80,7 +80,7 @@ def test_uniform_row_gives_the_same_floats_in_every_joint():
         pg = pa.design_params(as_graded(row)[0], rv)
         np.testing.assert_array_equal(p6, pg)
         assert np.all(p6[dy.I_KJ:dy.I_KJ + N] == p6[dy.I_K])
-        assert np.all(p6[dy.I_KJ + N:] == p6[dy.I_C])
+        assert np.all(p6[dy.I_KJ + N:dy.I_KJ + 2 * N] == p6[dy.I_C])
 
 
 # ------------------------------------------------------------------ bit identity
@@ -142,7 +142,7 @@ def _static_residual(row, a_sway, q):
     y[3:3 + N] = q
     M, G = np.zeros((nz, nz)), np.zeros(nz)
     AF, F0, aP = np.zeros((2, nz)), np.zeros(2), np.zeros(nz)
-    d = dy.constants(p, np.empty(dy.N_D))
+    d = dy.constants(p, np.empty(dy.constants_size(N)))
     dy.equations(0.0, 0.0, 0.0, y, p, d, N, M.reshape(-1), G, dy.workspace(N), np.zeros(0), False, AF.reshape(-1),
                  F0, aP, False)
     zd = np.zeros(nz)

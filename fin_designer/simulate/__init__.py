@@ -54,7 +54,7 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
 
 
 def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
-               settings: SwimSettings | None = None) -> BatchResult:
+               settings: SwimSettings | None = None, *, heights_m=None) -> BatchResult:
     """Evaluate many designs with the fast path, in parallel over designs (numba prange).
 
     genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, design.graded_width(N)) with
@@ -65,19 +65,26 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
     robot : one RobotProfile for every row, or a :class:`~fin_designer.robot.RobotRows` (a robot
         per row: tolerance samples, perturbed coefficients). A row's result is bitwise the same
         whether its robot is the batch's only one or one row of a table.
+    heights_m : optional (n, N) segment heights, m, of planform fins (docs/model.md "Planforms"),
+        in place of the height gene; None swims the height gene's rectangles.
     """
     from fin_designer.simulate import params
 
     robot = load_robot() if robot is None else robot
     arr = _check_batch_genes(genes, robot.n_segments)
     settings = SwimSettings() if settings is None else settings
+    if heights_m is not None:
+        heights_m = np.ascontiguousarray(heights_m, dtype=np.float64)
+        if heights_m.shape != (len(arr), robot.n_segments) or not np.all(np.isfinite(heights_m) & (heights_m > 0)):
+            raise InputError(f"heights_m is not ({len(arr)}, {robot.n_segments}) finite heights > 0; "
+                             "give one height per segment per design, in m")
     if isinstance(robot, RobotRows):
         if len(robot) != len(arr):
             raise InputError(f"RobotRows has {len(robot)} rows for {len(arr)} designs; give one robot per design")
         table = np.array([params.robot_vector(r) for r in robot.robots]).reshape(-1, params.N_ROBOT)
-        raw = _integrate_batch(arr, table, settings.vector(), robot.index)
+        raw = _integrate_batch(arr, table, settings.vector(), robot.index, heights_m)
     else:
-        raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector())
+        raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector(), heights=heights_m)
     m = _metrics(raw, robot, settings)
     return BatchResult(
         **{k: m[k] for k in SCALARS},
@@ -167,13 +174,13 @@ def warm(*kernels: str) -> None:
                 raise InputError(f"unknown kernel {k!r}; use 'batch' or 'scalar'")
 
 
-def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray, robot_index=None) -> np.ndarray:
+def _integrate_batch(genes: np.ndarray, rv: np.ndarray, sv: np.ndarray, robot_index=None, heights=None) -> np.ndarray:
     """The lane kernel, announcing on stderr the one-off numba compilation of a fresh install.
-    rv: one robot vector, or a table of them with each row's ``robot_index``."""
+    rv: one robot vector, or a table of them with each row's ``robot_index``; heights: (n, N) or None."""
     from fin_designer.simulate import compiling, lanes
 
     with compiling.announced("batch"), np.errstate(all="ignore"):  # NaN lanes are normal (pure-Python mode)
-        return lanes.integrate_batch(genes, rv, sv, robot_index)
+        return lanes.integrate_batch(genes, rv, sv, robot_index, heights)
 
 
 def _robot_value(robot, name: str):

@@ -44,31 +44,44 @@ I_S = 5  # wetted area, m^2
 I_CD = 6  # body drag coefficient
 I_CL = 7  # body lift coefficient
 I_CM = 8  # yaw drag coefficient, kg m^2
-I_KR = 9  # 1/2 rho C_f d, resistive coefficient per unit length, kg/m^2
-I_MU = 10  # fin structural mass per length rho_fin h d, kg/m
-I_MV = 11  # virtual mass per length (pi/4) rho d^2 beta, kg/m
+I_KR = 9  # segment 1's 1/2 rho C_f d_1, resistive coefficient per unit length, kg/m^2
+I_MU = 10  # segment 1's structural mass per length rho_fin h d_1, kg/m
+I_MV = 11  # segment 1's virtual mass per length (pi/4) rho d_1^2 beta, kg/m
 I_L = 12  # segment length l = L/N, m
 I_K = 13  # joint 1's stiffness K_1, N m/rad (= p[I_KJ]; kept for code that reads one joint)
 I_C = 14  # joint 1's damping c_1, N m s/rad (= p[I_KJ + N])
 I_AMP = 15  # servo amplitude A, rad
 I_OM = 16  # servo angular frequency 2 pi F, rad/s
-N_PARAMS = 17  # the fixed part; p has N_PARAMS + 2 N entries (params_size)
-# Per-joint springs and dampers (docs/model.md "Graded fins"): joint i (1-based, at the root of
-# segment i) has stiffness p[I_KJ + i - 1] and damping p[I_KJ + N + i - 1], N = n_segments. For a
-# uniform fin every K_i is the same float (and every c_i), equal to p[I_K] (p[I_C]).
-I_KJ = N_PARAMS  # K_1..K_N, N m/rad, then c_1..c_N, N m s/rad
+N_PARAMS = 17  # the fixed part; p has N_PARAMS + 5 N entries (params_size)
+# Per-segment blocks of N entries from I_KJ, N = n_segments, segment/joint i (1-based) at
+# p[I_KJ + J_* N + i - 1]: joint i's stiffness K_i (N m/rad) and damping c_i (N m s/rad), at the
+# root of segment i (docs/model.md "Graded fins"), and segment i's structural and virtual mass per
+# length mu_i, m_i (kg/m) and resistive coefficient k_r,i (kg/m^2) from its height d_i
+# ("Planforms"). For a uniform fin every entry of a block is the same float, p[I_K], p[I_C], ...
+I_KJ = N_PARAMS
+(J_K, J_C, J_MU, J_MV, J_KR) = range(5)
+N_J = 5
 
 
 # Per-design constants of the equations (the entries of ``d``), computed once per design by
-# :func:`constants` so every use is bitwise the same.
-(D_L2, D_L3, D_CGG, D_CSS, D_CTT, D_HALF, D_MT, D_HRS, D_SEG3) = range(9)
-N_D = 9
+# :func:`constants` so every use is bitwise the same: N_D fixed ones, then per-segment blocks
+# E_* of N entries from N_D (segment i's mass matrix constants and mu_i + m_i).
+(D_L2, D_L3, D_HALF, D_HRS, D_SEG3) = range(5)
+N_D = 5
+(E_CGG, E_CSS, E_CTT, E_MT) = range(4)
+N_E = 4
 
 
 @njit(cache=True, error_model="numpy")
 def params_size(n_seg):
-    """Length of the parameter vector of a robot with ``n_seg`` segments: N_PARAMS + 2 N."""
-    return N_PARAMS + 2 * n_seg
+    """Length of the parameter vector of a robot with ``n_seg`` segments: N_PARAMS + 5 N."""
+    return N_PARAMS + N_J * n_seg
+
+
+@njit(cache=True, error_model="numpy")
+def constants_size(n_seg):
+    """Length of the constants vector ``d`` of :func:`constants`: N_D + 4 N."""
+    return N_D + N_E * n_seg
 
 
 # Layout of wake_quantities' output.
@@ -83,18 +96,21 @@ N_WQ = 6
 
 @njit(cache=True, error_model="numpy")
 def constants(p, d):
-    """Fill and return ``d`` (N_D,), the per-design constants of :func:`equations`, from ``p``."""
+    """Fill and return ``d`` (constants_size(N),), the per-design constants of :func:`equations`, from ``p``."""
+    n = (p.shape[0] - N_PARAMS) // N_J
     seg = p[I_L]
-    mt = p[I_MU] + p[I_MV]
     d[D_L2] = seg * seg / 2.0
     d[D_L3] = seg**3 / 3.0
-    d[D_CGG] = mt * seg
-    d[D_CSS] = mt * seg**3 / 12.0
-    d[D_CTT] = p[I_MU] * seg
     d[D_HALF] = 0.5 * seg
-    d[D_MT] = mt
     d[D_HRS] = 0.5 * p[I_RHO] * p[I_S]
     d[D_SEG3] = seg**3
+    for i in range(n):
+        mu = p[I_KJ + J_MU * n + i]
+        mt = mu + p[I_KJ + J_MV * n + i]
+        d[N_D + E_CGG * n + i] = mt * seg
+        d[N_D + E_CSS * n + i] = mt * seg**3 / 12.0
+        d[N_D + E_CTT * n + i] = mu * seg
+        d[N_D + E_MT * n + i] = mt
     return d
 
 
@@ -255,15 +271,11 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
         for k in range(N_WQ):
             v.store(wq, k, zero)
 
-    # The fin: per-length masses and drag, segment length and the constants of its integrals.
-    mu = v.load(p, I_MU)
-    mv = v.load(p, I_MV)
-    kr = v.load(p, I_KR)
+    # The fin: segment length and the constants of its integrals (per-length masses and drag per segment).
     seg = v.load(p, I_L)
     l1 = seg
     l2 = v.load(d, D_L2)
     l3 = v.load(d, D_L3)
-    mt = v.load(d, D_MT)
     half_seg = v.load(d, D_HALF)
     seg3 = v.load(d, D_SEG3)
 
@@ -282,16 +294,22 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
     brx = -vv * w + a * w * w
     bry = u * w
 
-    c_gg = v.load(d, D_CGG)  # the mass matrix's per-segment constants
-    c_ss = v.load(d, D_CSS)
-    c_tt = v.load(d, D_CTT)
     phi = th
     om = w + dth
     p0 = zero
     vtip = zero
     fl_t = zero
     fl_n = zero
+    shed = zero
+    steps = zero > zero
     for i in range(n_seg):
+        mu = v.load(p, I_KJ + J_MU * n_seg + i)
+        mv = v.load(p, I_KJ + J_MV * n_seg + i)
+        kr = v.load(p, I_KJ + J_KR * n_seg + i)
+        mt = v.load(d, N_D + E_MT * n_seg + i)
+        c_gg = v.load(d, N_D + E_CGG * n_seg + i)  # the mass matrix's constants of this segment
+        c_ss = v.load(d, N_D + E_CSS * n_seg + i)
+        c_tt = v.load(d, N_D + E_CTT * n_seg + i)
         phi = phi + v.load(y, 3 + i)
         om = om + v.load(y, 6 + n_seg + i)
         # Tangent root -> tip points backwards (the fin trails the body); n = k x t.
@@ -332,7 +350,8 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
         cn = -mt * i_nb + mv * om * vt * l1 - kr * r0
         cs = -mt * i_snb + mv * om * vt * l2 - kr * r1
         ct = -mu * i_tb + mv * om * i_vn
-        if i == n_seg - 1:
+        edge = i == n_seg - 1
+        if edge:
             # Tip force at the trailing edge (paper Eq. 2), in the same pass.
             vtip = vn + om * seg
             fl_t = -0.5 * mv * vtip * vtip
@@ -340,6 +359,21 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
             cn = cn + fl_n
             ct = ct + fl_t
             cs = cs + seg * fl_n
+        else:
+            # Where the height steps down at this segment's end, the span it loses sheds its added
+            # momentum as a trailing edge does: the tip force of m_i - m_{i+1} (model.md
+            # "Planforms"); a step up has no term. Lanes without a step keep their floats.
+            shed = mv - v.load(p, I_KJ + J_MV * n_seg + i + 1)
+            steps = shed > 0.0
+            edge = v.any_(steps)
+            if edge:
+                shed = v.select(steps, shed, zero)
+                vtip = vn + om * seg
+                fl_t = -0.5 * shed * vtip * vtip
+                fl_n = shed * vtip * vt
+                cn = v.select(steps, cn + fl_n, cn)
+                ct = v.select(steps, ct + fl_t, ct)
+                cs = v.select(steps, cs + seg * fl_n, cs)
         for r in range(2):
             v.store(G, r, v.load(G, r) + (cn * v.load(wk, 2 * nz + r) + ct * v.load(wk, 3 * nz + r)))
         for r in range(2, na):
@@ -365,11 +399,17 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
                 v.store(F0, 0, v.load(F0, 0) + (fl_n * nx + fl_t * tx))
                 v.store(F0, 1, v.load(F0, 1) + (fl_n * ny + fl_t * ty))
                 p0 = p0 + -0.5 * mv * vtip * vtip * vt
+            elif edge:
+                v.store(F0, 0, v.select(steps, v.load(F0, 0) + (fl_n * nx + fl_t * tx), v.load(F0, 0)))
+                v.store(F0, 1, v.select(steps, v.load(F0, 1) + (fl_n * ny + fl_t * ty), v.load(F0, 1)))
+                p0 = v.select(steps, p0 + -0.5 * shed * vtip * vtip * vt, p0)
 
         if wake:
             wake_segment(wq, mv, kr, seg, seg3, vn, vt, om, nx, ny, r0, r3)
             if i == n_seg - 1:
                 wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty)
+            elif edge:  # shed = 0 adds exact zeros in lanes without a step (wq is never -0.0)
+                wake_tip(wq, shed, vtip, vt, nx, ny, tx, ty)
 
         # Carry the root quantities to the next joint.
         snx = seg * nx
@@ -410,7 +450,7 @@ def assemble(t, y, p, n_seg, M, G, AF, F0, aP, outputs, wq, wk):
     world frame: M (nz, nz), AF (2, nz), wq (N_WQ,) or shape (0,) to skip; returns P0."""
     nz = 3 + n_seg
     th, dth, ddth = servo(t, p)
-    d = constants(p, np.empty(N_D))
+    d = constants(p, np.empty(constants_size(n_seg)))
     af = AF.reshape(2 * nz)
     wake = wq.shape[0] > 0
     p0 = equations(th, dth, ddth, y, p, d, n_seg, M.reshape(nz * nz), G, wk, wq, wake, af, F0, aP, outputs)
@@ -489,7 +529,6 @@ def stored_energy(t, y, p, n_seg):
     th, dth, ddth = servo(t, p)
     e = 0.5 * (p[I_M1] * u * u + p[I_M2] * vv * vv + p[I_J3] * w * w)
     seg = p[I_L]
-    mu = p[I_MU]
     vrx = u
     vry = vv - p[I_A] * w
     phi = th
@@ -500,6 +539,7 @@ def stored_energy(t, y, p, n_seg):
         nx = math.sin(phi)
         ny = -math.cos(phi)
         vn = vrx * nx + vry * ny
+        mu = p[I_KJ + J_MU * n_seg + i]
         e += 0.5 * mu * (seg * (vrx * vrx + vry * vry) + seg * seg * om * vn + seg**3 * om * om / 3.0)
         vrx += seg * om * nx
         vry += seg * om * ny
@@ -568,8 +608,6 @@ def wake_quantities(t, y, p, n_seg, out):
     vv = y[4 + n_seg]
     w = y[5 + n_seg]
     a = p[I_A]
-    mv = p[I_MV]
-    kr = p[I_KR]
     seg = p[I_L]
     th, dth, ddth = servo(t, p)
     c = math.cos(psi)
@@ -588,9 +626,12 @@ def wake_quantities(t, y, p, n_seg, out):
         ny = tx
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
+        mv = p[I_KJ + J_MV * n_seg + i]
         r0, r1, r3 = resistive_integrals(vn, om, seg)
-        wake_segment(out, mv, kr, seg, seg**3, vn, vt, om, nx, ny, r0, r3)
+        wake_segment(out, mv, p[I_KJ + J_KR * n_seg + i], seg, seg**3, vn, vt, om, nx, ny, r0, r3)
         if i == n_seg - 1:
             wake_tip(out, mv, vn + om * seg, vt, nx, ny, tx, ty)
+        elif mv > p[I_KJ + J_MV * n_seg + i + 1]:  # a step down sheds (as in equations)
+            wake_tip(out, mv - p[I_KJ + J_MV * n_seg + i + 1], vn + om * seg, vt, nx, ny, tx, ty)
         vrx += seg * om * nx
         vry += seg * om * ny

@@ -64,10 +64,10 @@ def step_plan(freq, sv):
 
 
 @njit(cache=True, error_model="numpy")
-def begin(genes, rv, sv, d, s):
-    """One design's parameter vector (returned), its constants ``d`` (dynamics.N_D,) and its
-    bookkeeping ``s`` (N_S,) at rest before the first step."""
-    p = pa.design_params(genes, rv)
+def begin(genes, heights, rv, sv, d, s):
+    """One design's parameter vector (returned; ``heights``: params.design_params), its constants
+    ``d`` (dynamics.constants_size(N),) and its bookkeeping ``s`` (N_S,) at rest before the first step."""
+    p = pa.design_params(genes, rv, heights)
     dy.constants(p, d)
     n_pre, dt_pre, n_win, dt_win = step_plan(genes[1], sv)
     s[:] = 0.0
@@ -307,10 +307,11 @@ def finish(p, sv, s, y, raw, wq0, n_seg):
 
 
 @njit(cache=True, error_model="numpy")
-def integrate_one(genes, rv, sv, y0, rec):
+def integrate_one(genes, rv, sv, y0, rec, heights=None):
     """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
 
     genes : (6,) SI genes, or a graded row (design.graded_width(N)); rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
+    heights : (N,) a planform's segment heights, m, or None (params.design_params).
     rec : (n_rec, 8 + N) series buffer filled with t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N at every
         step (n_rec = total steps + 1), or shape (0, 8 + N) for no series.
     The window integrals use the velocity-only form of dynamics.wake_quantities between
@@ -319,9 +320,9 @@ def integrate_one(genes, rv, sv, y0, rec):
     n_seg = int(rv[pa.R_N])
     nz = 3 + n_seg
     ny = 6 + 2 * n_seg
-    d = np.empty(dy.N_D)
+    d = np.empty(dy.constants_size(n_seg))
     s = np.empty(N_S)
-    p = begin(genes, rv, sv, d, s)
+    p = begin(genes, heights, rv, sv, d, s)
     y = y0.copy()
     for k in range(n_seg):
         s[S_QMAX] = max(s[S_QMAX], abs(y[3 + k]))

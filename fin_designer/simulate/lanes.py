@@ -41,11 +41,11 @@ W = v.W
 
 
 @njit(cache=True, error_model="numpy")
-def _start(l, genes, rv, sv, P, D, S, Y, RAW, WQ0):
+def _start(l, genes, heights, rv, sv, P, D, S, Y, RAW, WQ0):
     """Put a design into lane l: parameters, constants, step plan, rest state, empty accumulators."""
-    d = np.empty(dy.N_D)
+    d = np.empty(D.shape[0])
     s = np.empty(fast.N_S)
-    p = fast.begin(genes, rv, sv, d, s)
+    p = fast.begin(genes, heights, rv, sv, d, s)
     P[:, l] = p
     D[:, l] = d
     S[:, l] = s
@@ -55,15 +55,16 @@ def _start(l, genes, rv, sv, P, D, S, Y, RAW, WQ0):
 
 
 @njit(cache=True, error_model="numpy")
-def _finish(l, genes, rv, sv, S, Y, RAW, WQ0, n_seg, out):
+def _finish(l, genes, heights, rv, sv, S, Y, RAW, WQ0, n_seg, out):
     """A design's raw row from lane l (:func:`fast.finish` on the lane's copy)."""
     out[:] = RAW[:, l]
-    fast.finish(pa.design_params(genes, rv), sv, S[:, l].copy(), Y[:, l].copy(), out, WQ0[:, l].copy(), n_seg)
+    fast.finish(pa.design_params(genes, rv, heights), sv, S[:, l].copy(), Y[:, l].copy(), out, WQ0[:, l].copy(), n_seg)
 
 
 @njit(cache=True, error_model="numpy")
-def integrate_chunk(genes, order, rt, ri, sv, out):
-    """Raw rows out[order[j]] for designs genes[order[j]] on robots rt[ri[order[j]]], j = 0..,
+def integrate_chunk(genes, heights, order, rt, ri, sv, out):
+    """Raw rows out[order[j]] for designs genes[order[j]] (segment heights heights[order[j]], or
+    shape (n, 0): the height gene's rectangles) on robots rt[ri[order[j]]], j = 0..,
     W lanes at a time (rt: a table of robot vectors, one row per robot, all of one N)."""
     n = order.shape[0]
     if n == 0:
@@ -71,8 +72,8 @@ def integrate_chunk(genes, order, rt, ri, sv, out):
     n_seg = int(rt[0, pa.R_N])
     nz = 3 + n_seg
     ny = 6 + 2 * n_seg
-    P = np.zeros((dy.N_PARAMS + 2 * n_seg, W))  # design_params' layout, one design a column
-    D = np.zeros((dy.N_D, W))
+    P = np.zeros((dy.params_size(n_seg), W))  # design_params' layout, one design a column
+    D = np.zeros((dy.constants_size(n_seg), W))
     S = np.zeros((fast.N_S, W))
     Y = np.zeros((ny, W))
     RAW = np.zeros((ev.N_RAW, W))
@@ -93,7 +94,7 @@ def integrate_chunk(genes, order, rt, ri, sv, out):
     nxt = 0
     for l in range(W):
         j = order[min(nxt, n - 1)]
-        _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
+        _start(l, genes[j], heights[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
         if nxt < n:
             design[l] = order[nxt]
             nxt += 1
@@ -106,21 +107,21 @@ def integrate_chunk(genes, order, rt, ri, sv, out):
                     continue
                 d = design[l]
                 if d >= 0:
-                    _finish(l, genes[d], rt[ri[d]], sv, S, Y, RAW, WQ0, n_seg, out[d])
+                    _finish(l, genes[d], heights[d], rt[ri[d]], sv, S, Y, RAW, WQ0, n_seg, out[d])
                     busy -= 1
                     design[l] = -1
                 if nxt < n:
                     j = order[nxt]
                     design[l] = j
-                    _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
+                    _start(l, genes[j], heights[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
                     nxt += 1
                     busy += 1
                 else:
                     j = order[n - 1]
-                    _start(l, genes[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
+                    _start(l, genes[j], heights[j], rt[ri[j]], sv, P, D, S, Y, RAW, WQ0)
 
 
-def integrate_batch(genes, rv, sv, robot_index=None):
+def integrate_batch(genes, rv, sv, robot_index=None, heights=None):
     """Raw rows (n, N_RAW) for genes (n, 6) or graded rows (n, 6 + 2 (N - 1)), each design integrated independently from rest,
     W designs at a time in SIMD lanes, one chunk of the batch per numba thread; bitwise equal
     to :func:`fast.integrate_one` design by design (and independent of the batch and thread count).
@@ -128,8 +129,10 @@ def integrate_batch(genes, rv, sv, robot_index=None):
     rv : one robot vector (params.robot_vector), or a table of them (n_robots, N_ROBOT), one N;
     robot_index : (n,) the table row of each design (required with a table of more than one
     row). One robot is the table of one row: every design reads the same numbers either way,
-    so a design's result does not depend on which robots the other rows of its batch swim on."""
+    so a design's result does not depend on which robots the other rows of its batch swim on.
+    heights : (n, N) each design's segment heights, m (a planform; params.design_params), or None."""
     genes = np.ascontiguousarray(genes, dtype=np.float64)
+    heights = np.empty((len(genes), 0)) if heights is None else np.ascontiguousarray(heights, dtype=np.float64)
     rt = np.ascontiguousarray(np.atleast_2d(rv), dtype=np.float64)
     if robot_index is None:
         if rt.shape[0] != 1:
@@ -141,12 +144,14 @@ def integrate_batch(genes, rv, sv, robot_index=None):
             raise ValueError("robot_index must give a row of the robot table for every design")
     if rt.shape[0] > 1 and np.any(rt[:, pa.R_N] != rt[0, pa.R_N]):
         raise ValueError("every robot of one batch must have the same number of segments")
+    if heights.shape[1] not in (0, int(rt[0, pa.R_N])) or heights.shape[0] != len(genes):
+        raise ValueError("heights must have one row per design and one height per segment")
     with threads.launching():  # workqueue: one parallel launch at a time per process
-        return integrate_chunks(genes, rt, ri, sv, max(1, min(len(genes), get_num_threads())))
+        return integrate_chunks(genes, heights, rt, ri, sv, max(1, min(len(genes), get_num_threads())))
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def integrate_chunks(genes, rt, ri, sv, n_chunks):
+def integrate_chunks(genes, heights, rt, ri, sv, n_chunks):
     """:func:`integrate_batch` in ``n_chunks`` chunks, one per prange iteration (numba gives each
     thread one contiguous block of iterations, so one chunk per thread leaves one tail each)."""
     n = genes.shape[0]
@@ -161,5 +166,5 @@ def integrate_chunks(genes, rt, ri, sv, n_chunks):
     for c in prange(n_chunks):
         # chunk c takes every n_chunks-th design of the sorted list: the same mix in every chunk
         order = by_steps[c::n_chunks].copy()
-        integrate_chunk(genes, order, rt, ri, sv, out)
+        integrate_chunk(genes, heights, order, rt, ri, sv, out)
     return out

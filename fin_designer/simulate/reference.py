@@ -25,9 +25,10 @@ N_ACC = 9  # int P, int F_T V_C^T (xx, xy, yx, yy), int F_T (x, y), int P_shaft,
 class _System:
     """Right-hand side of state + window integrals for one design (SI)."""
 
-    def __init__(self, genes, rv):
+    def __init__(self, genes, rv, heights_m=None):
         self.n_seg = int(rv[pa.R_N])
-        self.p = pa.design_params(np.asarray(genes, dtype=np.float64), rv)
+        heights = None if heights_m is None else np.ascontiguousarray(heights_m, dtype=np.float64)
+        self.p = pa.design_params(np.asarray(genes, dtype=np.float64), rv, heights)
         self.ny = 6 + 2 * self.n_seg
         self.M, self.G, self.AF, self.F0, self.aP = dy.outputs_arrays(self.n_seg)
         self.no_wake = np.zeros(0)
@@ -68,14 +69,15 @@ class _System:
         return dy.shaft_torque(y, self.p, self.n_seg) * dy.servo(float(t), self.p)[1]
 
 
-def integrate_reference(genes, rv, settings, y0=None, series: bool = False):
+def integrate_reference(genes, rv, settings, y0=None, series: bool = False, heights_m=None):
     """Raw row (evaluate.RAW_* layout) for one design, and the series array or None.
 
     genes : (6,) SI, or a graded row (design.graded_width(N)); rv : robot vector (params.robot_vector); settings : SwimSettings.
-    y0 : optional initial state (6 + 2N,), default rest. The series has the fast path's columns
+    y0 : optional initial state (6 + 2N,), default rest. heights_m : (N,) a planform's segment
+    heights, m, or None (params.design_params). The series has the fast path's columns
     (t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N) at the solver's own steps.
     """
-    sysm = _System(genes, rv)
+    sysm = _System(genes, rv, heights_m)
     n, ny = sysm.n_seg, sysm.ny
     fold = settings.fold_limit_rad
     t_win = settings.duration_s - settings.window_s
@@ -142,12 +144,13 @@ def integrate_reference(genes, rv, settings, y0=None, series: bool = False):
     return raw, rec
 
 
-def trajectory(genes, rv, y0, t_end_s: float, *, rtol: float = 1e-10, atol: float = 1e-12, n_out: int = 50):
+def trajectory(genes, rv, y0, t_end_s: float, *, rtol: float = 1e-10, atol: float = 1e-12, n_out: int = 50,
+               heights_m=None):
     """The full state (n_out, 6 + 2N) at n_out times in [0, t_end_s] from ``y0`` (Radau).
 
     For invariant tests (energy) that need every state component, not just the metrics.
     """
-    sysm = _System(genes, rv)
+    sysm = _System(genes, rv, heights_m)
     ny = sysm.ny
 
     def rhs(t, y):
