@@ -32,6 +32,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.csvunits import not_a_number
 from fin_designer.errors import DataFileError
 from fin_designer.fileio import atomic_write_text, read_text
+from fin_designer.genome import Layout
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate.result import SCALARS
 from fin_designer.simulate.settings import SwimSettings
@@ -56,31 +57,27 @@ _GRADED = re.compile(r"^(modulus_(\d+)_GPa|damping_ratio_(\d+))$")
 def graded_columns(n_segments: int) -> tuple[str, ...]:
     """A graded table's extra columns for ``n_segments`` segments (display units, as
     ``FinDesign.display()``): modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N."""
-    n = int(n_segments)
-    return (tuple(f"modulus_{i}_GPa" for i in range(2, n + 1))
-            + tuple(f"damping_ratio_{i}" for i in range(2, n + 1)))
+    return Layout(int(n_segments)).extra_display_names
 
 
-def _graded_header(path, header) -> tuple[str, ...]:
-    """The graded columns a header names (all of them for its N), or () for a uniform table."""
+def _graded_header(path, header) -> Layout:
+    """The genome layout a header names (all the graded columns of its N)."""
     found = [(h, int(m.group(2) or m.group(3))) for h in header if (m := _GRADED.match(h))]
-    if not found:
-        return ()
-    n = max(i for _, i in found)
+    n = max((i for _, i in found), default=1)
     want = graded_columns(n)
     missing = [c for c in want if c not in header]
     odd = [h for h, i in found if i < 2]
-    if missing or odd or n < 2:
+    if missing or odd or (found and n < 2):
         raise DataFileError(path, f"a graded fin of {n} segments needs the columns {', '.join(want)}"
                             + (f"; missing {', '.join(missing)}" if missing else "")
                             + (f"; {', '.join(odd)} is not one (segment 1 is modulus_GPa, damping_ratio)"
                                if odd else ""), row=1)
-    return want
+    return Layout(n)
 
 
 def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray]:
     """Read a design table; returns (header, rows as read, genes SI): (n, 6), or for a table with
-    graded columns (n, 6 + 2 (N - 1)) in design.graded_gene_names order (a uniform row among them
+    graded columns (n, 6 + 2 (N - 1)) in the genome layout's order (:class:`fin_designer.genome.Layout`) (a uniform row among them
     written with every segment equal, which simulates bitwise as the six genes).
 
     Every problem is one :class:`DataFileError` naming the row (as a text editor numbers it,
@@ -105,9 +102,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     if missing:
         raise DataFileError(path, f"missing column(s) {', '.join(missing)}; the header must name "
                             f"{', '.join(INPUT_COLUMNS)}", row=1)
-    graded = _graded_header(path, header)
-    n_seg = len(graded) // 2 + 1
-    e_si = DISPLAY_UNITS["modulus_Pa"].si
+    layout = _graded_header(path, header)
     rows, genes = [], []
     for row in reader:
         row_no = reader.line_num  # the file line (a blank line before it counts)
@@ -133,8 +128,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                 need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
                 raise DataFileError(path, f"{value} is not allowed (not {need}); fix the value", row=row_no, column=col)
             values.append(to_si(value))
-        if graded:
-            values += _graded_values(path, row, row_no, graded, n_seg, values, e_si)
+        values += _graded_values(path, row, row_no, layout, values)  # none for six genes
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
         genes.append(values)
     if not genes:
@@ -142,11 +136,12 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     return header, rows, np.array(genes, dtype=float)
 
 
-def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[float]:
-    """A row's SI moduli of segments 2..N then damping ratios 2..N; all cells empty: the root's."""
+def _graded_values(path, row, row_no, layout: Layout, values) -> list[float]:
+    """A row's SI genes of segments 2..N (:attr:`Layout.extra_names`); all cells empty: the root's."""
+    columns = layout.extra_display_names
     cells = [(row.get(c) or "").strip() for c in columns]
     if not any(cells):
-        return [values[4]] * (n_seg - 1) + [values[5]] * (n_seg - 1)
+        return layout.widen(values)[0, len(values):].tolist()
     out = []
     for col, cell in zip(columns, cells):
         if not cell:
@@ -160,7 +155,7 @@ def _graded_values(path, row, row_no, columns, n_seg, values, e_si) -> list[floa
         if not math.isfinite(value) or (value <= 0 if modulus else value < 0):
             raise DataFileError(path, f"{value} is not allowed (not {'> 0' if modulus else '>= 0'}); fix the value",
                                 row=row_no, column=col)
-        out.append(e_si(value) if modulus else value)
+        out.append(DISPLAY_UNITS["modulus_Pa"].si(value) if modulus else value)
     return out
 
 
@@ -185,8 +180,8 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
 
     header, rows, genes = read_designs(designs_csv)
     n_robot = (robot if robot is not None else _default_robot()).n_segments
-    if genes.shape[1] > len(GENE_NAMES) and genes.shape[1] != len(GENE_NAMES) + 2 * (n_robot - 1):
-        n_table = (genes.shape[1] - len(GENE_NAMES)) // 2 + 1
+    n_table = Layout.of_width(genes.shape[1]).n_segments
+    if n_table not in (1, n_robot):
         raise DataFileError(Path(designs_csv), f"the table's graded columns are for {n_table} segments; the robot "
                             f"has {n_robot} (give {', '.join(graded_columns(n_robot))})", row=1)
     if out_csv is not None:  # say so before simulating a long table (the name's length first)

@@ -17,9 +17,9 @@ segment, or ``heights[i]``):
 Joint i sits at the root (proximal end) of segment i, joint 1 at the peduncle, and carries segment
 i's laminate: its spring is segment i's bending compliance l / (E_i I) lumped at the segment's
 root, so a stepped core's steps fall exactly where segments meet. E_i, zeta_i are the row's
-modulus and damping ratio for a uniform row (width 6), and the graded genes for a row of width
-``design.graded_width(N)`` (segment 1's in the classic columns). J_i depends on the height alone
-(the structural mass does not depend on the core's modulus): one value on a rectangle.
+modulus and damping ratio for a uniform row (width 6), and the per-segment genes of a row of the
+graded :class:`fin_designer.genome.Layout` (segment 1's in the classic columns). J_i depends on the
+height alone (the structural mass does not depend on the core's modulus): one value on a rectangle.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ def robot_vector(robot: RobotProfile) -> np.ndarray:
 @njit(cache=True, error_model="numpy")
 def design_params(genes, rv, heights=None):
     """Parameter vector of one design on robot vector ``rv``: genes (6,) in GENE_NAMES order or a
-    graded row (6 + 2 (N - 1),) (design.graded_gene_names), SI; ``heights`` (N,) the segments'
-    heights d_i (m) of a planform, in place of the height gene, or None / shape (0,): a rectangle."""
+    graded row (6 + 2 (N - 1),) (:class:`fin_designer.genome.Layout`), SI; ``heights`` (N,) the
+    segments' heights d_i (m) of a planform, in place of the height gene, or None / shape (0,): a rectangle."""
     if heights is None:
         return _design_params(genes, rv, np.empty(0))
     return _design_params(genes, rv, heights)
@@ -59,8 +59,10 @@ def _design_params(genes, rv, heights):
     amp, freq, length = genes[0], genes[1], genes[2]
     n_seg = rv[R_N]
     n = int(n_seg)
-    graded = genes.shape[0] != 6
-    if graded and genes.shape[0] != 6 + 2 * (n - 1):
+    # the genome layout (fin_designer.genome): the six genes, then each core family's segments 2..m+1;
+    # m = N - 1 for a graded row, 0 for six genes (every segment then reads the base genes)
+    m = (genes.shape[0] - 6) // 2
+    if genes.shape[0] != 6 + 2 * m or (m != 0 and m != n - 1):
         raise ValueError("genes must have 6 or 6 + 2 (N - 1) entries")
     if heights.shape[0] != 0 and heights.shape[0] != n:
         raise ValueError("heights must have N entries (or none)")
@@ -81,9 +83,10 @@ def _design_params(genes, rv, heights):
     p[dy.I_AMP] = amp
     p[dy.I_OM] = 2.0 * math.pi * freq
     for i in range(n):
-        # segment i + 1's modulus and damping ratio (the classic genes for segment 1)
-        modulus = genes[4] if i == 0 or not graded else genes[5 + i]
-        zeta = genes[5] if i == 0 or not graded else genes[4 + n + i]
+        # segment i + 1's modulus and damping ratio: column k of each family (k = 0: the base gene)
+        k = min(i, m)
+        modulus = genes[4] if k == 0 else genes[5 + k]
+        zeta = genes[5] if k == 0 else genes[5 + m + k]
         height = genes[3] if heights.shape[0] == 0 else heights[i]
         mv = 0.25 * math.pi * rho * height * height * rv[R_BETA]
         mu = rv[R_RHOF] * h * height

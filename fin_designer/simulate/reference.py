@@ -72,7 +72,7 @@ class _System:
 def integrate_reference(genes, rv, settings, y0=None, series: bool = False, heights_m=None):
     """Raw row (evaluate.RAW_* layout) for one design, and the series array or None.
 
-    genes : (6,) SI, or a graded row (design.graded_width(N)); rv : robot vector (params.robot_vector); settings : SwimSettings.
+    genes : (6,) SI, or a graded row (width genome.Layout(N).width); rv : robot vector (params.robot_vector); settings : SwimSettings.
     y0 : optional initial state (6 + 2N,), default rest. heights_m : (N,) a planform's segment
     heights, m, or None (params.design_params). The series has the fast path's columns
     (t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N) at the solver's own steps.
