@@ -194,7 +194,8 @@ def wake_segment(wq, mv, kr, seg, seg3, vn, vt, om, nx, ny, r0, r3):
 
 @njit(cache=True, error_model="numpy")
 def wake_tip(wq, mv, vtip, vt, nx, ny, tx, ty):
-    """Add the trailing edge's share (paper Eq. 2) to the wake quantities."""
+    """Add the trailing edge's share (paper Eq. 2) to the wake quantities, or a step down's with
+    ``mv`` = m_i - m_{i+1} (model.md "Planforms")."""
     fl_t = -0.5 * mv * vtip * vtip
     fl_n = mv * vtip * vt
     v.store(wq, WQ_FX, v.load(wq, WQ_FX) + (fl_n * nx + fl_t * tx))
@@ -229,9 +230,10 @@ def equations(th, dth, ddth, y, p, d, n_seg, M, G, wk, wq, wake, AF, F0, aP, out
     M, G and the powers are scalars of the generalized speeds, which are body-frame, so they do
     not depend on the heading: computing in the body frame (e1 = (1, 0), e2 = (0, 1)) needs no
     trigonometry of psi, and segment i's angle to the body axis is th + q_1 + ... + q_i.
-    Per segment, M gains (m + mu) l g g^T + (m + mu) l^3/12 s s^T + mu l jt jt^T with
-    g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma.
-    Equations: model.md section 2 (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
+    Per segment, M gains (m_i + mu_i) l g g^T + (m_i + mu_i) l^3/12 s s^T + mu_i l jt jt^T with
+    g = jn + (l/2) s, the closed form of int (m J^T n n^T J + mu J^T J) dsigma, with segment i's
+    own masses; where the height steps down at a segment's end, the tip force of m_i - m_{i+1}.
+    Equations: model.md sections 2, 2b (paper Eqs. 1, 2, 6; Wang-Tan body; resistive [choice]).
     """
     nz = 3 + n_seg
     u = v.load(y, 3 + n_seg)
