@@ -35,7 +35,7 @@ RECTANGLES = np.array([
 ])
 TAPER = np.linspace(0.045, 0.02, N)  # m, root to tip: every joint a step down
 EXPAND = TAPER[::-1].copy()  # every joint a step up
-NOTCHED = np.array([0.04, 0.02, 0.04, 0.03, 0.035])[:N]  # steps down and up
+WAISTED = np.array([0.04, 0.02, 0.04, 0.03, 0.035])  # a waist: steps down and up (one span at every station)
 
 
 def _rectangle(rows):
@@ -79,8 +79,8 @@ def test_planform_swims_differently_from_its_rectangle():
 def test_lanes_are_bitwise_the_scalar_kernel_on_planforms_mixed_with_rectangles():
     """A lane without a step beside lanes with one keeps its own floats (the step term is a select)."""
     genes = np.vstack([RECTANGLES, RECTANGLES, GRADED[None, :6]])
-    heights = np.vstack([_rectangle(RECTANGLES), np.vstack([TAPER, EXPAND, NOTCHED, TAPER]),
-                         NOTCHED[None, :]])
+    heights = np.vstack([_rectangle(RECTANGLES), np.vstack([TAPER, EXPAND, WAISTED, TAPER]),
+                         WAISTED[None, :]])
     sv = SHORT.vector()
     batch = lanes.integrate_batch(genes, RV, sv, heights=heights)
     for i in range(len(genes)):
@@ -93,7 +93,7 @@ def test_lanes_are_bitwise_the_scalar_kernel_on_planforms_mixed_with_rectangles(
 
 # ------------------------------------------------------------------ consistency of the step term
 
-@pytest.mark.parametrize("heights", [TAPER, NOTCHED], ids=["taper", "notched"])
+@pytest.mark.parametrize("heights", [TAPER, WAISTED], ids=["taper", "waisted"])
 def test_energy_balance_holds_on_a_planform(heights):
     """int tau dtheta0 = int P_abs + int D_hull + int D_damp + Delta E (as tests/test_simulate_servo.py):
     the step force is in the equations of motion (G) and in the fin power (P) alike."""
@@ -127,9 +127,9 @@ def test_velocity_form_of_force_and_power_matches_the_acceleration_form_on_a_pla
     """F_T = -dPi/dt + (tip + step + resistive forces) and P = dE_a/dt + P_v (dynamics.wake_quantities,
     its own loop) against F_T and P from the accelerations (dynamics.equations) along a trajectory,
     and the wake quantities of equations equal the standalone function's."""
-    p = pa.design_params(SANITY, RV, NOTCHED)
-    t, Y = reference.trajectory(SANITY, RV, np.zeros(6 + 2 * N), 1.0, n_out=1001, heights_m=NOTCHED)
-    sysm = reference._System(SANITY, RV, NOTCHED)
+    p = pa.design_params(SANITY, RV, WAISTED)
+    t, Y = reference.trajectory(SANITY, RV, np.zeros(6 + 2 * N), 1.0, n_out=1001, heights_m=WAISTED)
+    sysm = reference._System(SANITY, RV, WAISTED)
     M, G, AF, F0, aP = dy.outputs_arrays(N)
     for i in (300, 600, 900):
         h = t[1] - t[0]
@@ -222,7 +222,7 @@ def test_a_step_up_has_no_term_and_a_step_down_the_tip_term_of_the_lost_span():
 # ------------------------------------------------------------------ the reference path
 
 @pytest.mark.slow
-@pytest.mark.parametrize("heights", [TAPER, NOTCHED], ids=["taper", "notched"])
+@pytest.mark.parametrize("heights", [TAPER, WAISTED], ids=["taper", "waisted"])
 def test_planform_fast_path_matches_reference(heights):
     """Tolerances of tests/test_simulate_reference.py::assert_fast_matches_reference (the graded fins')."""
     ref_settings = SwimSettings(reference_rtol=1e-6, reference_atol=1e-9)
