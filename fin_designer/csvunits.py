@@ -31,9 +31,10 @@ from dataclasses import dataclass
 from collections.abc import Iterable, Mapping, Sequence
 
 from fin_designer.errors import DataFileError
+from fin_designer.quantities import factors
 
 #: Lengths as most formats accept them (factor to m).
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
+LENGTH_UNITS = factors("m", "cm", "mm", "um", "in")
 
 #: The message of a quantity given by two columns; ``{first}`` and ``{name}`` are the two column
 #: names, ``{key}`` the quantity.

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from fin_designer.errors import InputError
+from fin_designer.quantities import GENES, Quantity
 
 GENE_NAMES: tuple[str, ...] = (
     "amplitude_rad",
@@ -33,10 +33,9 @@ GENE_NAMES: tuple[str, ...] = (
 N_GENES = len(GENE_NAMES)
 _GENE_INDEX = {name: i for i, name in enumerate(GENE_NAMES)}
 
-#: Table I of the paper, in SI. The damping-ratio range is a project choice (the paper evolves a
-#: damping coefficient with no stated range); see docs/model.md section 2.
-GENE_LOWER = np.array([0.08, 0.5, 0.03, 0.01, 0.1e9, 0.02])
-GENE_UPPER = np.array([0.50, 3.0, 0.15, 0.05, 3.0e9, 0.50])
+#: Table I of the paper, in SI (the range of each gene in fin_designer.quantities.GENES).
+GENE_LOWER = np.array([GENES[g].low for g in GENE_NAMES])
+GENE_UPPER = np.array([GENES[g].high for g in GENE_NAMES])
 
 
 def gene_index(name: str) -> int:
@@ -47,40 +46,10 @@ def gene_index(name: str) -> int:
         raise InputError(f"unknown gene {name!r}; genes are {', '.join(GENE_NAMES)}") from None
 
 
-class GeneUnit(NamedTuple):
-    """How a gene is shown to people: the one place a gene's display unit is written."""
-
-    column: str   #: display name with its unit, e.g. ``length_cm`` (tables, flags, JSON)
-    factor: float  #: SI value * factor = display value (1, 100 or 1e-9)
-    unit: str     #: unit text, e.g. ``cm`` ("" when dimensionless)
-    symbol: str   #: the paper's symbol, e.g. ``L``
-
-    def si(self, display_value: float) -> float:
-        """The SI value of a display value, with one correctly rounded operation by an exact
-        integer: 7 cm / 100 is the float nearest 0.07 and 1.94 GPa * 1e9 the one nearest 1.94e9
-        (7 * 0.01 and 1.94 / 1e-9 are not, as 0.01 and 1e-9 are inexact in binary)."""
-        if self.factor >= 1:
-            return display_value / self.factor
-        return display_value * round(1.0 / self.factor)
-
-    @property
-    def label(self) -> str:
-        """Axis label, e.g. ``L (cm)``; the bare symbol when dimensionless."""
-        return f"{self.symbol} ({self.unit})" if self.unit else self.symbol
-
-    def show(self, si_value: float) -> float:
-        return si_value * self.factor
-
-
-#: How each gene is shown to people (GeneUnit: column, factor, unit, symbol).
-DISPLAY_UNITS: dict[str, GeneUnit] = {
-    "amplitude_rad": GeneUnit("amplitude_rad", 1.0, "rad", "A"),
-    "frequency_Hz": GeneUnit("frequency_Hz", 1.0, "Hz", "F"),
-    "length_m": GeneUnit("length_cm", 100.0, "cm", "L"),
-    "height_m": GeneUnit("height_cm", 100.0, "cm", "d"),
-    "modulus_Pa": GeneUnit("modulus_GPa", 1e-9, "GPa", "E"),
-    "damping_ratio": GeneUnit("damping_ratio", 1.0, "", "zeta"),
-}
+#: How a gene is shown to people (column, factor, unit, symbol): a quantity of the one table.
+GeneUnit = Quantity
+#: How each gene is shown to people: fin_designer.quantities.GENES, in GENE_NAMES order.
+DISPLAY_UNITS: dict[str, GeneUnit] = {g: GENES[g] for g in GENE_NAMES}
 GENE_LABELS: tuple[str, ...] = tuple(DISPLAY_UNITS[g].label for g in GENE_NAMES)
 
 

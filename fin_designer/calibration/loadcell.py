@@ -27,8 +27,9 @@ import numpy as np
 from fin_designer.csvunits import LENGTH_UNITS, convert_row, data_lines, parse_header, split_row
 from fin_designer.errors import DataFileError
 from fin_designer.fileio import read_text
+from fin_designer.quantities import factors
 
-FORCE_UNITS = {"N": 1.0, "mN": 1e-3, "kN": 1e3, "lbf": 4.4482216152605}
+FORCE_UNITS = factors("N", "mN", "kN", "lbf")
 LABELS = ("specimen", "replicate")
 #: The quantities of every specimen CSV (load-cell and ring-down: the same coupons):
 #: quantity -> (unit table, canonical column name).

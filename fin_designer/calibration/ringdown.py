@@ -39,8 +39,9 @@ from scipy.optimize import least_squares
 from fin_designer.calibration.loadcell import Coupon, read_groups, specimen_format
 from fin_designer.csvunits import LENGTH_UNITS
 from fin_designer.errors import CalibrationError, DataFileError
+from fin_designer.quantities import factors
 
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+TIME_UNITS = factors("s", "ms", "us")
 #: quantity -> (unit table, canonical column name); longest prefix wins ("tip_displacement" before "t"),
 #: and "t" with a unit holding "_" ("t_iner_mm") is a misspelt column, not a time with an odd unit
 CANONICAL, _parse_header = specimen_format({"tip_displacement": (LENGTH_UNITS, "tip_displacement_mm"),

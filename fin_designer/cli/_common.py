@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from fin_designer.quantities import UNITS
+
 #: PATH_MAX and NAME_MAX of Linux (the tightest of the systems fin-designer runs on), in bytes
 PATH_MAX_BYTES = 4095
 NAME_MAX_BYTES = 255
@@ -155,11 +157,9 @@ def _jsonable(obj: Any):
 
 #: Display-unit key suffixes and their SI replacement and factor: ``--json`` is SI with the unit in
 #: every key, so a number a library reports in a display unit (``volume_mm3``, ``t_inner_mm``) is
-#: converted on the way out. Longest suffix first.
-SI_SUFFIXES = (("_cm_s", "_m_s", 1e-2), ("_mm3", "_m3", 1e-9), ("_mm2", "_m2", 1e-6), ("_mm", "_m", 1e-3),
-               ("_um", "_m", 1e-6), ("_cm", "_m", 1e-2), ("_GPa", "_Pa", 1e9), ("_MPa", "_Pa", 1e6),
-               ("_mW", "_W", 1e-3), ("_mN", "_N", 1e-3), ("_deg", "_rad", math.pi / 180), ("_g", "_kg", 1e-3),
-               ("_pct", "_fraction", 1e-2), ("_percent", "_fraction", 1e-2))
+#: converted on the way out (units and factors from fin_designer.quantities.UNITS). Longest suffix first.
+SI_SUFFIXES = tuple((f"_{u}", f"_{UNITS[u].si}", UNITS[u].to_si) for u in (
+    "cm_s", "mm3", "mm2", "mm", "um", "cm", "GPa", "MPa", "mW", "mN", "deg", "g", "pct", "percent"))
 
 
 def _numeric(value) -> bool:

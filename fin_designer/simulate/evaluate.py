@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fin_designer.quantities import METRICS
+
 STATUS_OK = 0
 STATUS_FOLDED = 1
 STATUS_NONFINITE = 2
@@ -67,28 +69,8 @@ METRIC_NAMES: tuple[str, ...] = (
 STANDARD_GRAVITY_M_S2 = 9.80665
 
 #: How each metric is shown to people: name -> (display name, factor from SI, display unit; "" =
-#: dimensionless). The one place a metric's display unit is written (tables, figures, CLI, report).
-METRIC_DISPLAY: dict[str, tuple[str, float, str]] = {
-    "speed_m_s": ("speed", 100.0, "cm/s"),
-    "efficiency": ("efficiency", 100.0, "%"),
-    "power_W": ("power", 1e3, "mW"),
-    "effective_power_W": ("useful power", 1e3, "mW"),
-    "froude_efficiency": ("Froude efficiency", 100.0, "%"),
-    "fin_power_W": ("fin power", 1e3, "mW"),
-    "wake_power_W": ("wake power", 1e3, "mW"),
-    "shaft_power_positive_W": ("positive shaft power", 1e3, "mW"),
-    "shaft_power_signed_W": ("signed shaft power", 1e3, "mW"),
-    "peak_torque_N_m": ("peak torque", 1e3, "mN m"),
-    "peak_shaft_speed_rad_s": ("peak shaft speed", 1.0, "rad/s"),
-    "window_speed_change": ("window speed change", 100.0, "%"),
-    "cost_of_transport": ("cost of transport", 1.0, ""),
-    "thrust_N": ("thrust", 1e3, "mN"),
-    "heading_drift_rad": ("heading drift", 1.0, "rad"),
-    "max_joint_angle_rad": ("largest joint angle", 1.0, "rad"),
-    "servo_envelope_use": ("servo envelope use", 1.0, ""),
-    "path_direction_rad": ("path direction", 1.0, "rad"),
-    "path_turn_rad": ("path turn", 1.0, "rad"),
-}
+#: dimensionless): a view of fin_designer.quantities.METRICS, the one place it is written.
+METRIC_DISPLAY: dict[str, tuple[str, float, str]] = {q.name: (q.shown, q.factor, q.unit) for q in METRICS.values()}
 
 #: Window quantities reported beside METRIC_NAMES but not stored with a study (the store's
 #: columns follow METRIC_NAMES): the direction of the window's mean path and its turn.

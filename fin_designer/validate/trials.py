@@ -44,23 +44,24 @@ from fin_designer.csvunits import data_lines, label, parse_header, split_row, to
 from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import DataFileError, InputError, NotFoundError
 from fin_designer.fileio import read_text, sha256_file
+from fin_designer.quantities import factors
 
 #: Longest stretch of a track without a position, s (about 15 missed frames at 30 fps).
 MAX_GAP_S = 0.5
 
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+LENGTH_UNITS = factors("m", "cm", "mm")
 UNITS = {
-    "speed": ({"m_s": 1.0, "cm_s": 1e-2, "mm_s": 1e-3}, "speed_cm_s"),
-    "power": ({"W": 1.0, "mW": 1e-3}, "power_W"),
-    "t": ({"s": 1.0, "ms": 1e-3}, "t_s"),
+    "speed": (factors("m_s", "cm_s", "mm_s"), "speed_cm_s"),
+    "power": (factors("W", "mW"), "power_W"),
+    "t": (factors("s", "ms"), "t_s"),
     "x": (LENGTH_UNITS, "x_mm"),
     "y": (LENGTH_UNITS, "y_mm"),
-    "amplitude": ({"rad": 1.0}, "amplitude_rad"),
-    "frequency": ({"Hz": 1.0}, "frequency_Hz"),
+    "amplitude": (factors("rad"), "amplitude_rad"),
+    "frequency": (factors("Hz"), "frequency_Hz"),
     "length": (LENGTH_UNITS, "length_cm"),
     "height": (LENGTH_UNITS, "height_cm"),
-    "modulus": ({"GPa": 1e9, "MPa": 1e6, "Pa": 1.0}, "modulus_GPa"),
-    "damping": ({"ratio": 1.0}, "damping_ratio"),
+    "modulus": (factors("GPa", "MPa", "Pa"), "modulus_GPa"),
+    "damping": (factors("ratio"), "damping_ratio"),
 }
 GENE_QUANTITIES = ("amplitude", "frequency", "length", "height", "modulus", "damping")
 GAIT_QUANTITIES = ("amplitude", "frequency")

@@ -1,0 +1,143 @@
+"""The one table of quantities: every unit with its SI unit and exact factor, and every quantity
+shown to people (the genes, the metrics) with its display name, display unit, symbol and
+plausible range.
+
+Inside the package every number is SI with its unit in its name (``length_m``, ``speed_m_s``);
+people see display units (``length_cm``, cm/s). A unit is written once, in :data:`UNITS`, by its
+spelling in names and column headers (``cm_s``), as people read it (``cm/s``), the SI unit it
+converts to and its factor to SI, the exact definition (1 in = 0.0254 m, 1 deg = pi/180 rad).
+Everything that converts units derives from it: the SI keys of ``--json``
+(``fin_designer.cli._common.SI_SUFFIXES``), the unit tables of the CSV readers (:func:`factors`:
+``fin_designer.csvunits.LENGTH_UNITS``, load cell, ring-down, tank trials), and the display of
+:data:`GENES` and :data:`METRICS`, seen as ``genome.DISPLAY_UNITS`` and
+``simulate.evaluate.METRIC_DISPLAY``.
+
+Two conversion rules, both kept as they were (outputs are pinned bit for bit): a CSV cell or a
+``--json`` number is multiplied by ``to_si``; a display value a person types (a flag, a design
+table) goes to SI by one correctly rounded operation by an exact integer (:meth:`Quantity.si`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+
+class Unit(NamedTuple):
+    """A unit as people read it, the SI unit it converts to (as spelt in names) and the exact
+    factor: a value in this unit times ``to_si`` is the SI value."""
+
+    text: str
+    si: str
+    to_si: float = 1.0
+
+
+#: Every unit a name, a column header or a display carries, keyed by its spelling in names.
+UNITS: dict[str, Unit] = {
+    "m": Unit("m", "m"), "cm": Unit("cm", "m", 1e-2), "mm": Unit("mm", "m", 1e-3),
+    "um": Unit("um", "m", 1e-6), "in": Unit("in", "m", 0.0254),
+    "m2": Unit("m^2", "m2"), "mm2": Unit("mm^2", "m2", 1e-6), "m3": Unit("m^3", "m3"), "mm3": Unit("mm^3", "m3", 1e-9),
+    "m_s": Unit("m/s", "m_s"), "cm_s": Unit("cm/s", "m_s", 1e-2), "mm_s": Unit("mm/s", "m_s", 1e-3),
+    "s": Unit("s", "s"), "ms": Unit("ms", "s", 1e-3), "us": Unit("us", "s", 1e-6), "Hz": Unit("Hz", "Hz"),
+    "Pa": Unit("Pa", "Pa"), "MPa": Unit("MPa", "Pa", 1e6), "GPa": Unit("GPa", "Pa", 1e9),
+    "W": Unit("W", "W"), "mW": Unit("mW", "W", 1e-3),
+    "N": Unit("N", "N"), "mN": Unit("mN", "N", 1e-3), "kN": Unit("kN", "N", 1e3),
+    "lbf": Unit("lbf", "N", 4.4482216152605),  # 1 lbf = 0.45359237 kg * 9.80665 m/s^2, exactly
+    "N_m": Unit("N m", "N_m"), "mN_m": Unit("mN m", "N_m", 1e-3),
+    "rad": Unit("rad", "rad"), "deg": Unit("deg", "rad", math.pi / 180), "rad_s": Unit("rad/s", "rad_s"),
+    "kg": Unit("kg", "kg"), "g": Unit("g", "kg", 1e-3),
+    "": Unit("", ""), "ratio": Unit("", "ratio"), "fraction": Unit("", "fraction"),
+    "pct": Unit("%", "fraction", 1e-2), "percent": Unit("%", "fraction", 1e-2),
+}
+
+
+def factors(*units: str) -> dict[str, float]:
+    """A CSV reader's unit table: each unit as written in a column name -> its factor to SI."""
+    return {u: UNITS[u].to_si for u in units}
+
+
+class Quantity(NamedTuple):
+    """A quantity shown to people: its SI ``name`` (unit in the name), display name, display unit
+    (a key of :data:`UNITS`; "" when dimensionless), the paper's symbol ("" when none) and its
+    plausible range in SI (None where none is declared)."""
+
+    name: str
+    shown: str
+    display: str
+    symbol: str = ""
+    low: float | None = None
+    high: float | None = None
+
+    @property
+    def column(self) -> str:
+        """The display name with its unit, e.g. ``length_cm`` (tables, flags, JSON)."""
+        if not self.display:
+            return self.name
+        return f"{self.name.removesuffix('_' + UNITS[self.display].si)}_{self.display}"
+
+    @property
+    def factor(self) -> float:
+        """SI value * factor = display value (100 for cm, 1e-9 for GPa)."""
+        return 1.0 / UNITS[self.display].to_si
+
+    @property
+    def unit(self) -> str:
+        """The display unit as people read it, e.g. ``cm/s`` ("" when dimensionless)."""
+        return UNITS[self.display].text
+
+    def si(self, display_value: float) -> float:
+        """The SI value of a display value, with one correctly rounded operation by an exact
+        integer: 7 cm / 100 is the float nearest 0.07 and 1.94 GPa * 1e9 the one nearest 1.94e9
+        (7 * 0.01 and 1.94 / 1e-9 are not, as 0.01 and 1e-9 are inexact in binary)."""
+        if self.factor >= 1:
+            return display_value / self.factor
+        return display_value * round(1.0 / self.factor)
+
+    @property
+    def label(self) -> str:
+        """Axis label, e.g. ``L (cm)``; the bare symbol when dimensionless."""
+        return f"{self.symbol} ({self.unit})" if self.unit else self.symbol
+
+    def show(self, si_value: float) -> float:
+        return si_value * self.factor
+
+
+def _table(*quantities: Quantity) -> dict[str, Quantity]:
+    return {q.name: q for q in quantities}
+
+
+#: The six base genes, with Table I of the paper as their range. The damping-ratio range is a
+#: project choice (the paper evolves a damping coefficient with no stated range); see
+#: docs/model.md section 2.
+GENES = _table(
+    Quantity("amplitude_rad", "amplitude", "rad", "A", 0.08, 0.50),
+    Quantity("frequency_Hz", "frequency", "Hz", "F", 0.5, 3.0),
+    Quantity("length_m", "length", "cm", "L", 0.03, 0.15),
+    Quantity("height_m", "height", "cm", "d", 0.01, 0.05),
+    Quantity("modulus_Pa", "modulus", "GPa", "E", 0.1e9, 3.0e9),
+    Quantity("damping_ratio", "damping ratio", "", "zeta", 0.02, 0.50),
+)
+
+#: The metrics of one evaluation (``simulate.evaluate.METRIC_NAMES``, the servo envelope and the
+#: path's direction), as tables, figures, the CLI and the report show them.
+METRICS = _table(
+    Quantity("speed_m_s", "speed", "cm_s"),
+    Quantity("efficiency", "efficiency", "pct"),
+    Quantity("power_W", "power", "mW"),
+    Quantity("effective_power_W", "useful power", "mW"),
+    Quantity("froude_efficiency", "Froude efficiency", "pct"),
+    Quantity("fin_power_W", "fin power", "mW"),
+    Quantity("wake_power_W", "wake power", "mW"),
+    Quantity("shaft_power_positive_W", "positive shaft power", "mW"),
+    Quantity("shaft_power_signed_W", "signed shaft power", "mW"),
+    Quantity("peak_torque_N_m", "peak torque", "mN_m"),
+    Quantity("peak_shaft_speed_rad_s", "peak shaft speed", "rad_s"),
+    Quantity("window_speed_change", "window speed change", "pct"),
+    Quantity("cost_of_transport", "cost of transport", ""),
+    Quantity("thrust_N", "thrust", "mN"),
+    Quantity("heading_drift_rad", "heading drift", "rad"),
+    Quantity("max_joint_angle_rad", "largest joint angle", "rad"),
+    Quantity("servo_envelope_use", "servo envelope use", ""),
+    Quantity("path_direction_rad", "path direction", "rad"),
+    Quantity("path_turn_rad", "path turn", "rad"),
+)
