@@ -59,7 +59,9 @@ def factors(*units: str) -> dict[str, float]:
 class Quantity(NamedTuple):
     """A quantity shown to people: its SI ``name`` (unit in the name), display name, display unit
     (a key of :data:`UNITS`; "" when dimensionless), the paper's symbol ("" when none) and its
-    plausible range in SI (None where none is declared)."""
+    ranges in SI, None where none is declared: ``low``-``high`` the designs' range (a gene's Table
+    I bounds), ``most`` the plausible magnitude: a stored or typed value beyond it is damage or a
+    unit mistake, not physics (no fin swims 100 m/s; a gene is also never negative)."""
 
     name: str
     shown: str
@@ -67,6 +69,7 @@ class Quantity(NamedTuple):
     symbol: str = ""
     low: float | None = None
     high: float | None = None
+    most: float | None = None
 
     @property
     def column(self) -> str:
@@ -79,6 +82,11 @@ class Quantity(NamedTuple):
     def factor(self) -> float:
         """SI value * factor = display value (100 for cm, 1e-9 for GPa)."""
         return 1.0 / UNITS[self.display].to_si
+
+    @property
+    def si_unit(self) -> str:
+        """The SI unit as people read it, e.g. ``m/s`` ("" when dimensionless)."""
+        return UNITS[UNITS[self.display].si].text
 
     @property
     def unit(self) -> str:
@@ -106,37 +114,39 @@ def _table(*quantities: Quantity) -> dict[str, Quantity]:
     return {q.name: q for q in quantities}
 
 
-#: The six base genes, with Table I of the paper as their range. The damping-ratio range is a
-#: project choice (the paper evolves a damping coefficient with no stated range); see
-#: docs/model.md section 2.
+#: The six base genes, with Table I of the paper as their range (the damping-ratio range is a
+#: project choice: the paper evolves a damping coefficient with no stated range; docs/model.md
+#: section 2) and, as ``most``, the widest a design can be and still be a fin this model describes
+#: (the calibration's modulus range is 1 kPa-1 TPa).
 GENES = _table(
-    Quantity("amplitude_rad", "amplitude", "rad", "A", 0.08, 0.50),
-    Quantity("frequency_Hz", "frequency", "Hz", "F", 0.5, 3.0),
-    Quantity("length_m", "length", "cm", "L", 0.03, 0.15),
-    Quantity("height_m", "height", "cm", "d", 0.01, 0.05),
-    Quantity("modulus_Pa", "modulus", "GPa", "E", 0.1e9, 3.0e9),
-    Quantity("damping_ratio", "damping ratio", "", "zeta", 0.02, 0.50),
+    Quantity("amplitude_rad", "amplitude", "rad", "A", 0.08, 0.50, math.pi),
+    Quantity("frequency_Hz", "frequency", "Hz", "F", 0.5, 3.0, 100.0),
+    Quantity("length_m", "length", "cm", "L", 0.03, 0.15, 10.0),
+    Quantity("height_m", "height", "cm", "d", 0.01, 0.05, 10.0),
+    Quantity("modulus_Pa", "modulus", "GPa", "E", 0.1e9, 3.0e9, 1e12),
+    Quantity("damping_ratio", "damping ratio", "", "zeta", 0.02, 0.50, 10.0),
 )
 
 #: The metrics of one evaluation (``simulate.evaluate.METRIC_NAMES``, the servo envelope and the
-#: path's direction), as tables, figures, the CLI and the report show them.
+#: path's direction), as tables, figures, the CLI and the report show them. Without a ``most``
+#: only infinities are damage (a cost of transport grows without bound as the speed goes to 0).
 METRICS = _table(
-    Quantity("speed_m_s", "speed", "cm_s"),
-    Quantity("efficiency", "efficiency", "pct"),
-    Quantity("power_W", "power", "mW"),
-    Quantity("effective_power_W", "useful power", "mW"),
+    Quantity("speed_m_s", "speed", "cm_s", most=100.0),
+    Quantity("efficiency", "efficiency", "pct", most=1e3),
+    Quantity("power_W", "power", "mW", most=1e3),
+    Quantity("effective_power_W", "useful power", "mW", most=1e3),
     Quantity("froude_efficiency", "Froude efficiency", "pct"),
     Quantity("fin_power_W", "fin power", "mW"),
-    Quantity("wake_power_W", "wake power", "mW"),
+    Quantity("wake_power_W", "wake power", "mW", most=1e3),
     Quantity("shaft_power_positive_W", "positive shaft power", "mW"),
     Quantity("shaft_power_signed_W", "signed shaft power", "mW"),
     Quantity("peak_torque_N_m", "peak torque", "mN_m"),
     Quantity("peak_shaft_speed_rad_s", "peak shaft speed", "rad_s"),
     Quantity("window_speed_change", "window speed change", "pct"),
     Quantity("cost_of_transport", "cost of transport", ""),
-    Quantity("thrust_N", "thrust", "mN"),
-    Quantity("heading_drift_rad", "heading drift", "rad"),
-    Quantity("max_joint_angle_rad", "largest joint angle", "rad"),
+    Quantity("thrust_N", "thrust", "mN", most=1e4),
+    Quantity("heading_drift_rad", "heading drift", "rad", most=1e4),
+    Quantity("max_joint_angle_rad", "largest joint angle", "rad", most=1e4),
     Quantity("servo_envelope_use", "servo envelope use", ""),
     Quantity("path_direction_rad", "path direction", "rad"),
     Quantity("path_turn_rad", "path turn", "rad"),

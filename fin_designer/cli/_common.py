@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from fin_designer.quantities import UNITS
+from fin_designer.quantities import GENES, UNITS
 
 #: PATH_MAX and NAME_MAX of Linux (the tightest of the systems fin-designer runs on), in bytes
 PATH_MAX_BYTES = 4095
@@ -91,10 +91,9 @@ INT64_MAX = 2**63 - 1
 #: semaphore count); far beyond any machine's cores
 MAX_WORKERS = 4096
 
-#: each gene flag's upper bound in its display unit (rad, Hz, cm, cm, GPa, ratio): the widest a
-#: design can be and still be a fin this model describes (front.csv's plausible ranges)
-GENE_AT_MOST = {"amplitude": math.pi, "frequency": 100.0, "length": 1000.0, "height": 1000.0, "modulus": 1000.0,
-                "damping": 10.0}
+#: each gene flag (the gene's first word) -> its upper bound in its display unit (rad, Hz, cm, cm,
+#: GPa, ratio): the gene's plausible magnitude (fin_designer.quantities.GENES ``most``)
+GENE_AT_MOST = {g.split("_")[0]: q.most / UNITS[q.display].to_si for g, q in GENES.items()}
 
 
 def count(at_most: int = INT64_MAX):

@@ -61,6 +61,7 @@ import numpy as np
 from fin_designer.errors import StudyError
 from fin_designer.evaluation import FIELDS, Evaluation
 from fin_designer.genome import GENE_NAMES, Layout, gene_index
+from fin_designer.quantities import METRICS
 from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
 from fin_designer.stiffness import strategy_class
@@ -122,10 +123,9 @@ CREATE TABLE IF NOT EXISTS generations (
 
 
 LOCK_NAME = "study.lock"
-#: Stored magnitudes beyond these are damage, not physics (SI): no fin swims 100 m/s.
-_PLAUSIBLE = {"speed_m_s": 100.0, "efficiency": 1e3, "power_W": 1e3, "effective_power_W": 1e3,
-              "wake_power_W": 1e3, "thrust_N": 1e4, "heading_drift_rad": 1e4, "max_joint_angle_rad": 1e4,
-              "violation": 1e300, "cv": 1e300}
+#: Stored magnitudes beyond these are damage, not physics (SI): the metrics' plausible magnitudes
+#: (fin_designer.quantities.METRICS, ``most``: no fin swims 100 m/s) and the constraint violations.
+_PLAUSIBLE = {**{q.name: q.most for q in METRICS.values() if q.most is not None}, "violation": 1e300, "cv": 1e300}
 #: |f_j| is checked against its objective's field's bound above (none: only infinities are damage;
 #: a cost of transport grows without bound as the speed goes to 0).
 

@@ -30,6 +30,7 @@ from fin_designer.errors import DataFileError, StudyError
 from fin_designer.fileio import read_text, sha256_file
 from fin_designer.genome import Layout
 from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
+from fin_designer.quantities import GENES, METRICS
 from fin_designer.schema import Section, count, describe, quantity
 
 SOLUTIONS_TOML = "solutions.toml"
@@ -87,11 +88,6 @@ REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
 NOTE_PREFIXES = ("note_", "comment_")
 #: Integer columns: whole numbers, never empty.
 _WHOLE = ("id", "replicate", "generation", "core_layers")
-#: The genes' plausible ranges (SI): wider than any study's bounds, narrow enough that a flipped
-#: exponent or a unit mistake is damage (the calibration's modulus range is 1 kPa-1 TPa).
-_GENE_RANGE = {"amplitude_rad": ("rad", math.pi), "frequency_Hz": ("Hz", 100.0), "length_m": ("m", 10.0),
-               "height_m": ("m", 10.0), "modulus_Pa": ("Pa", 1e12), "damping_ratio": ("", 10.0)}
-_UNIT_SUFFIX = (("_rad_s", "rad/s"), ("_N_m", "N m"), ("_m_s", "m/s"), ("_W", "W"), ("_N", "N"), ("_rad", "rad"))
 _GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+))$")
 
 
@@ -100,14 +96,15 @@ def _result_type(name: str):
     plausible magnitude (:data:`fin_designer.optimize.store._PLAUSIBLE`; none: within 1e300)."""
     from fin_designer.optimize.store import _PLAUSIBLE
 
-    unit = next((u for s, u in _UNIT_SUFFIX if name.endswith(s)), "")
+    unit = METRICS[name].si_unit if name in METRICS else ""
     bound = _PLAUSIBLE.get(name, 1e300)
     return quantity(unit, ge=-bound, le=bound) | None
 
 
 def _gene_type(name: str):
-    unit, top = _GENE_RANGE[name]
-    return quantity(unit, ge=0.0, le=top)
+    """A gene: from 0 to its plausible magnitude (fin_designer.quantities.GENES ``most``): wider
+    than any study's bounds, narrow enough that a flipped exponent or a unit mistake is damage."""
+    return quantity(GENES[name].si_unit, ge=0.0, le=GENES[name].most)
 
 
 def segment_columns(n_segments: int, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
