@@ -1,20 +1,14 @@
-"""The one table of quantities: every unit with its SI unit and exact factor, and every quantity
-shown to people (the genes, the metrics) with its display name, display unit, symbol and
-plausible range.
+"""The one table of quantities: each unit with its SI unit and exact factor (:data:`UNITS`), and
+each quantity shown to people with its display name, display unit, symbol and plausible range
+(:data:`GENES`, :data:`METRICS`).
 
-Inside the package every number is SI with its unit in its name (``length_m``, ``speed_m_s``);
-people see display units (``length_cm``, cm/s). A unit is written once, in :data:`UNITS`, by its
-spelling in names and column headers (``cm_s``), as people read it (``cm/s``), the SI unit it
-converts to and its factor to SI, the exact definition (1 in = 0.0254 m, 1 deg = pi/180 rad).
-Everything that converts units derives from it: the SI keys of ``--json``
-(``fin_designer.cli._common.SI_SUFFIXES``), the unit tables of the CSV readers (:func:`factors`:
-``fin_designer.csvunits.LENGTH_UNITS``, load cell, ring-down, tank trials), and the display of
-:data:`GENES` and :data:`METRICS`, seen as ``genome.DISPLAY_UNITS`` and
-``simulate.evaluate.METRIC_DISPLAY``.
-
-Two conversion rules, both kept as they were (outputs are pinned bit for bit): a CSV cell or a
-``--json`` number is multiplied by ``to_si``; a display value a person types (a flag, a design
-table) goes to SI by one correctly rounded operation by an exact integer (:meth:`Quantity.si`).
+Inside the package a number is SI with its unit in its name (``length_m``); people see display
+units (``length_cm``, cm/s). A unit is written once, by its spelling in names and column headers
+(``cm_s``), as people read it (``cm/s``), its SI unit and its factor to SI, the exact definition
+(1 in = 0.0254 m). The SI keys of ``--json`` (``cli._common.SI_SUFFIXES``), the CSV readers' unit
+tables (:func:`factors`), ``genome.DISPLAY_UNITS`` and ``simulate.evaluate.METRIC_DISPLAY`` are
+views of it. A CSV cell or a ``--json`` number is multiplied by ``to_si``; a value a person types
+goes to SI by one correctly rounded operation by an exact integer (:meth:`Quantity.si`).
 """
 
 from __future__ import annotations
@@ -58,10 +52,9 @@ def factors(*units: str) -> dict[str, float]:
 
 class Quantity(NamedTuple):
     """A quantity shown to people: its SI ``name`` (unit in the name), display name, display unit
-    (a key of :data:`UNITS`; "" when dimensionless), the paper's symbol ("" when none) and its
-    ranges in SI, None where none is declared: ``low``-``high`` the designs' range (a gene's Table
-    I bounds), ``most`` the plausible magnitude: a stored or typed value beyond it is damage or a
-    unit mistake, not physics (no fin swims 100 m/s; a gene is also never negative)."""
+    (a key of :data:`UNITS`), the paper's symbol and its ranges in SI (None: none declared):
+    ``low``-``high`` the designs' range (a gene's Table I bounds), ``most`` the plausible
+    magnitude, beyond which a value is damage or a unit mistake, not physics."""
 
     name: str
     shown: str
@@ -73,10 +66,8 @@ class Quantity(NamedTuple):
 
     @property
     def column(self) -> str:
-        """The display name with its unit, e.g. ``length_cm`` (tables, flags, JSON)."""
-        if not self.display:
-            return self.name
-        return f"{self.name.removesuffix('_' + UNITS[self.display].si)}_{self.display}"
+        """The name with its display unit, e.g. ``length_cm`` (tables, flags, JSON)."""
+        return f"{self.name.removesuffix('_' + UNITS[self.display].si)}_{self.display}" if self.display else self.name
 
     @property
     def factor(self) -> float:
@@ -110,27 +101,23 @@ class Quantity(NamedTuple):
         return si_value * self.factor
 
 
-def _table(*quantities: Quantity) -> dict[str, Quantity]:
-    return {q.name: q for q in quantities}
-
-
 #: The six base genes, with Table I of the paper as their range (the damping-ratio range is a
 #: project choice: the paper evolves a damping coefficient with no stated range; docs/model.md
 #: section 2) and, as ``most``, the widest a design can be and still be a fin this model describes
 #: (the calibration's modulus range is 1 kPa-1 TPa).
-GENES = _table(
+GENES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("amplitude_rad", "amplitude", "rad", "A", 0.08, 0.50, math.pi),
     Quantity("frequency_Hz", "frequency", "Hz", "F", 0.5, 3.0, 100.0),
     Quantity("length_m", "length", "cm", "L", 0.03, 0.15, 10.0),
     Quantity("height_m", "height", "cm", "d", 0.01, 0.05, 10.0),
     Quantity("modulus_Pa", "modulus", "GPa", "E", 0.1e9, 3.0e9, 1e12),
     Quantity("damping_ratio", "damping ratio", "", "zeta", 0.02, 0.50, 10.0),
-)
+)}
 
 #: The metrics of one evaluation (``simulate.evaluate.METRIC_NAMES``, the servo envelope and the
 #: path's direction), as tables, figures, the CLI and the report show them. Without a ``most``
 #: only infinities are damage (a cost of transport grows without bound as the speed goes to 0).
-METRICS = _table(
+METRICS: dict[str, Quantity] = {q.name: q for q in (
     Quantity("speed_m_s", "speed", "cm_s", most=100.0),
     Quantity("efficiency", "efficiency", "pct", most=1e3),
     Quantity("power_W", "power", "mW", most=1e3),
@@ -150,4 +137,4 @@ METRICS = _table(
     Quantity("servo_envelope_use", "servo envelope use", ""),
     Quantity("path_direction_rad", "path direction", "rad"),
     Quantity("path_turn_rad", "path turn", "rad"),
-)
+)}
