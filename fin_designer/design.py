@@ -124,20 +124,6 @@ class FinDesign:
         genes[[gene_index("modulus_Pa"), gene_index("damping_ratio")]] = moduli[0], zetas[0]
         return FinDesign.from_genes(genes)
 
-    def core_text(self) -> str:
-        """E and damping for a line of text, every segment's for a graded fin."""
-        e, z = self.segments(self.layout.n_segments)
-        return ("graded, " if len(e) > 1 else "") + (f"E {'/'.join(f'{v / 1e9:.4g}' for v in e)} GPa, damping "
-                                                     f"{'/'.join(f'{v:.4g}' for v in z)}")
-
-    def segments_text(self) -> str:
-        """A line per-segment genes add to a design's summary ("" when every segment shares them)."""
-        if self.layout.n_segments == 1:
-            return ""
-        e, z = self.segments(self.layout.n_segments)
-        return ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
-                + ", ".join(f"{v:.3g}" for v in z))
-
     @classmethod
     def from_genes(cls, genes) -> FinDesign:
         """Build a design from one row of SI genes of any :class:`~fin_designer.genome.Layout`

@@ -14,6 +14,7 @@ and the simulator's parameter packing (:func:`fin_designer.simulate.params.desig
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -93,6 +94,7 @@ class SegmentFamily:
     column: str    #: SI column of segment i, e.g. ``modulus_{i}_Pa``
     display: str   #: display column of segment i, e.g. ``modulus_{i}_GPa``
     positive: bool  #: every value > 0 (else >= 0)
+    card: str | None = None  #: the report card's key for its per-segment list in display units (None: none)
 
     def names(self, n_segments: int) -> tuple[str, ...]:
         return tuple(self.column.format(i=i) for i in range(2, int(n_segments) + 1))
@@ -103,7 +105,7 @@ class SegmentFamily:
         return re.compile(re.escape(self.column).replace(r"\{i\}", r"(\d+)") + "$")
 
 
-MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True)
+MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True, "segment_modulus_GPa")
 DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False)
 #: The families a graded core fills, in their column order.
 CORE_FAMILIES = (MODULUS, DAMPING)
@@ -124,6 +126,10 @@ class Layout:
                 or self.n_segments < 1:
             raise InputError(f"a genome's segments must be a whole number >= 1, got {self.n_segments!r}")
         object.__setattr__(self, "n_segments", int(self.n_segments))
+
+    def varies(self, family: SegmentFamily) -> bool:
+        """True when ``family`` takes its own value in each segment of this layout's rows."""
+        return self.n_segments > 1 and family in self.families
 
     @property
     def extra_names(self) -> tuple[str, ...]:
@@ -179,7 +185,7 @@ class Layout:
         arr = self.check(genes)
         n = self.n_segments if n_segments is None else int(n_segments)
         base = arr[:, gene_index(family.gene)][:, None]
-        if family not in self.families or self.n_segments == 1:
+        if not self.varies(family):
             return np.repeat(base, n, axis=1)
         if n != self.n_segments:
             raise InputError(f"genes of {self.n_segments} segments on a fin of {n}")
@@ -230,6 +236,32 @@ class Layout:
                 out[f.display.format(i=i)] = DISPLAY_UNITS[f.gene].show(values[f.column.format(i=i)])
         return out
 
+    def core_text(self, row) -> str:
+        """E and damping for a line of text, every segment's ("graded, " first) when the core varies."""
+        e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
+        return ("graded, " if self.varies(MODULUS) else "") + (f"E {'/'.join(f'{v / 1e9:.4g}' for v in e)} GPa, "
+                                                             f"damping {'/'.join(f'{v:.4g}' for v in z)}")
+
+    def segments_text(self, row) -> str:
+        """A line the per-segment genes of ``row`` add to a design's summary ("" when every
+        segment shares them)."""
+        if not self.varies(MODULUS):
+            return ""
+        e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
+        return ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
+                + ", ".join(f"{v:.3g}" for v in z))
+
+    def card_lists(self, columns: dict) -> dict[str, list]:
+        """The report card's per-segment lists of table ``columns`` (display units, root first; None
+        for a row without them), one per family with a :attr:`SegmentFamily.card` key that varies."""
+        out = {}
+        for f in self.families:
+            if f.card and self.varies(f):
+                rows = np.column_stack([columns[self.names[j]] for j in self.family_columns(f)])
+                factor = DISPLAY_UNITS[f.gene].factor
+                out[f.card] = [[float(v) * factor for v in r] if np.all(np.isfinite(r)) else None for r in rows]
+        return out
+
     @classmethod
     def of_width(cls, width: int, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
         """The layout whose rows have ``width`` columns (InputError when none has)."""
@@ -240,11 +272,22 @@ class Layout:
         return cls(extra // len(families) + 1, families)
 
     @classmethod
+    def of_table(cls, columns, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
+        """The layout of a table's gene columns: N is the highest segment any family names (1 when none)."""
+        return cls(max((int(m.group(1)) for name in columns for f in families if (m := f.pattern.match(name))),
+                       default=1), families)
+
+    @staticmethod
+    def given(values: dict) -> dict:
+        """A row's values without the segment columns it leaves empty (NaN: a uniform row in a
+        table of graded ones)."""
+        return {k: v for k, v in values.items() if Layout().base_of(k) == k or not math.isnan(v)}
+
+    @classmethod
     def of_names(cls, names, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
         """The layout of a set of column names: N is the highest segment any family names
         (1 when none); InputError naming what is missing for that N."""
-        seg = [int(m.group(1)) for name in names for f in families if (m := f.pattern.match(name))]
-        layout = cls(max(seg, default=1), families)
+        layout = cls.of_table(names, families)
         absent = [g for g in layout.names if g not in names]
         if absent:
             raise InputError(f"a graded fin of {layout.n_segments} segments needs {', '.join(absent)}"

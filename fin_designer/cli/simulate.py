@@ -310,7 +310,7 @@ def _summary(r, extra=None) -> str:
                       for g, u in DISPLAY_UNITS.items())
     head = (f"{genes} on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of "
             f"{r.settings.duration_s:g} s)")
-    head += d.segments_text()  # a graded fin: every segment's E and zeta (the six genes show segment 1's)
+    head += d.layout.segments_text(d.to_genes())  # a graded fin: every segment's E and zeta (the six genes show segment 1's)
     if not r.valid:
         return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
     from fin_designer.simulate.evaluate import shown

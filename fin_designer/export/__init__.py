@@ -150,7 +150,7 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
     if not predict:
         return {"source": "motion genes not given; pass --amplitude and --frequency to predict the printed part"}
     out = {**_swim_numbers(printed, robot), "printed_part": True,
-           "source": f"fin_designer.simulate.swim of the printed part ({printed.core_text()}) with robot {robot.name}"}
+           "source": f"fin_designer.simulate.swim of the printed part ({printed.layout.core_text(printed.to_genes())}) with robot {robot.name}"}
     asked = dict(solution.predicted) if solution.predicted else _swim_numbers(solution.design, robot)
     out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
     out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa

@@ -8,9 +8,11 @@ one dictionary so they cannot disagree.
 from __future__ import annotations
 
 import json
+from functools import singledispatch
 from pathlib import Path
 
 from fin_designer.fileio import atomic_write_text
+from fin_designer.geometry.composite import GradedLayup, layup_kind
 
 def write_json(path: str | Path, sheet: dict) -> Path:
     return atomic_write_text(path, json.dumps(sheet, indent=2, sort_keys=False, allow_nan=False) + "\n")
@@ -38,6 +40,7 @@ def _skin_rows(lay: dict, material: str) -> list[str]:
 def to_markdown(sheet: dict) -> str:
     """A human-readable rendering of the build-sheet dictionary."""
     g, lay, pred, prn = sheet["genes"], sheet["layup"], sheet["predicted"], sheet["printer"]
+    kind = layup_kind(lay)  # what the sheet says of a laminate dispatches on its kind
     out = [f"# Build sheet: {sheet['name']}", "",
            f"Solution from `{sheet['solution_source'] or 'explicit genes'}`, exported {sheet['created_utc']} "
            f"by fin-designer {sheet['software']['fin-designer']}.", ""]
@@ -58,19 +61,10 @@ def to_markdown(sheet: dict) -> str:
                     f"{_fmt(p.get('power_W') and p['power_W'] * 1e3, '.3f')} mW")
 
         out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
-                _row(f"printed (E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core)"
-                     if not lay.get("graded") else
-                     f"printed (graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers)",
-                     *cells(pred))]
+                _row(f"printed ({_printed_text.dispatch(kind)(lay)})", *cells(pred))]
         asked = pred.get("as_designed")
         if asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W"):
-            if asked.get("segment_moduli_Pa"):  # a graded fin
-                what = (f"as designed (graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
-                        f"damping {'/'.join(f'{z:.4g}' for z in asked['segment_damping_ratios'])}; not printable)")
-            else:
-                what = (f"as designed (E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping "
-                        f"{asked['damping_ratio']:.4g}; not printable)")
-            out.append(_row(what, *cells(asked)))
+            out.append(_row(f"as designed ({_designed_text.dispatch(kind)(asked)}; not printable)", *cells(asked)))
             out += ["", f"The printed part swims {(pred['speed_m_s'] / asked['speed_m_s'] - 1) * 100:+.1f} % in speed "
                         f"and draws {(pred['power_W'] / asked['power_W'] - 1) * 100:+.1f} % power against the "
                         "design as asked."]
@@ -90,14 +84,58 @@ def to_markdown(sheet: dict) -> str:
                      _fmt(rob.get("efficiency_p10"), ".3f"))]
     else:
         out.append(f"No prediction: {pred.get('source', '')}.")
-    if lay.get("graded"):
-        out += _graded_rows(lay, prn)
-    else:
-        out += _uniform_rows(lay, prn)
+    out += _layup_rows.dispatch(kind)(lay, prn)
     out += _geometry_rows(sheet)
     return "\n".join(out)
 
 
+# What the sheet says about each laminate kind (composite.LAYUP_KINDS), registered by kind.
+@singledispatch
+def _printed_text(lay: dict) -> str:
+    return f"E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core"
+
+
+@_printed_text.register(GradedLayup)
+def _(lay: dict) -> str:
+    return f"graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers"
+
+
+@singledispatch
+def _designed_text(asked: dict) -> str:
+    """The design as asked (the prediction's ``as_designed``) beside the printed part."""
+    return f"E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping {asked['damping_ratio']:.4g}"
+
+
+@_designed_text.register(GradedLayup)
+def _(asked: dict) -> str:
+    return (f"graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
+            f"damping {'/'.join(f'{z:.4g}' for z in asked['segment_damping_ratios'])}")
+
+
+@singledispatch
+def _layup_rows(lay: dict, prn: dict) -> list[str]:
+    """The layup section of the sheet: one laminate (a stepped core registers its own)."""
+    out = []
+    out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
+            _row("quantity", "value"), _row("---", "---:"),
+            _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
+            _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
+                                     f"({lay['relative_error'] * 100:+.2f} %)"),
+            _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
+                                                          f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
+            *_skin_rows(lay, prn['skin_material']),
+            _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
+            _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
+                 else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
+            _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
+            "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
+            _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
+    for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
+        out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
+    return out
+
+
+@_layup_rows.register(GradedLayup)
 def _graded_rows(lay: dict, prn: dict) -> list[str]:
     """A graded fin's stepped layup: one row per segment (docs/fabrication.md "Graded fins")."""
     pitch = lay["layer_pitch_m"]
@@ -122,27 +160,6 @@ def _graded_rows(lay: dict, prn: dict) -> list[str]:
                         f"{seg['stiffness_achieved_N_m_rad'] * 1e3:.4f}"))
     out += ["", "zeta: the ring-down calibration's damping of each step's core"
             + ("" if lay.get("damping_ratio") is not None else " (not calibrated: -)") + "."]
-    return out
-
-
-def _uniform_rows(lay: dict, prn: dict) -> list[str]:
-    out = []
-    out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
-            _row("quantity", "value"), _row("---", "---:"),
-            _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
-            _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
-                                     f"({lay['relative_error'] * 100:+.2f} %)"),
-            _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
-                                                          f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
-            *_skin_rows(lay, prn['skin_material']),
-            _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
-            _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
-                 else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
-            _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
-            "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
-            _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
-    for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
-        out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
     return out
 
 

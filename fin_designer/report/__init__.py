@@ -28,6 +28,7 @@ import numpy as np
 
 from fin_designer import __version__, paths
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, DISPLAY_UNITS
+from fin_designer.genome import Layout
 from fin_designer.errors import InputError
 from fin_designer.fileio import atomic_write_text, sha256_file
 from fin_designer.report import cards, figures, page
@@ -313,16 +314,14 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
 
     cols, named, notes = _match_named(study, sols)
     n_front = len(study)
-    genes = {g: cols[g] for g in GENE_NAMES + tuple(k for k in cols if cards.is_graded_gene(k))}
+    gene_layout = Layout.of_table(cols)
+    genes = {g: cols[g] for g in gene_layout.names}
     card = cards.card_columns(genes, robot, cal, printer_obj, mount_profile)
     messages: dict[str, int] = {}
     check_idx = [[messages.setdefault(m, len(messages)) for m in checks] for checks in card.pop("checks")]
 
     display = {DISPLAY_UNITS[g].column: cards.finite_or_none(DISPLAY_UNITS[g].show(cols[g])) for g in GENE_NAMES}
-    seg = sorted((k for k in cols if cards.is_graded_gene(k) and k.startswith("modulus_")), key=lambda k: int(k[8:-3]))
-    if seg:  # a graded fin's card lists every segment's modulus, root first (None: a uniform row)
-        E = np.column_stack([cols["modulus_Pa"]] + [cols[k] for k in seg])
-        display["segment_modulus_GPa"] = [[float(v) * 1e-9 for v in r] if np.all(np.isfinite(r)) else None for r in E]
+    display.update(gene_layout.card_lists(cols))  # a graded fin's card: every segment's modulus, root first
     display.update(speed_cm_s=cards.finite_or_none(cols["speed_m_s"] * 100),
                    efficiency_pct=cards.finite_or_none(cols["efficiency"] * 100),
                    power_mW=cards.finite_or_none(cols["power_W"] * 1e3),

@@ -23,16 +23,10 @@ from fin_designer.geometry.outline import Planform, layout
 MM = 1e3
 
 
-def is_graded_gene(name: str) -> bool:
-    """True for a graded fin's per-segment gene (``modulus_3_Pa``, ``damping_ratio_3``)."""
-    return Layout().base_of(name) != name
-
-
 def _design(genes: dict[str, float]) -> FinDesign | None:
     """The design of one row: graded when the row has graded genes (NaN: a row without them)."""
-    genes = {k: v for k, v in genes.items() if not (is_graded_gene(k) and math.isnan(v))}
     try:
-        return FinDesign.from_dict(genes)
+        return FinDesign.from_dict(Layout.given(genes))
     except (FinDesignerError, TypeError, ValueError):
         return None
 
