@@ -61,7 +61,7 @@ def test_solutions_file_warns_when_a_fin_is_not_a_design_of_its_study(study, tmp
     fin = sols.solutions[0]
     edited = NamedSolution(fin.name, fin.design.__class__(**{**fin.design.as_dict(),
                                                              "length_m": fin.design.length_m * 1.01}),
-                           dict(fin.predicted), part=dict(fin.part))
+                           dict(fin.predicted), part=fin.part)
     save_solutions(written, [edited, *sols.solutions[1:]], source=sols.source)
     back, found = _stale(load_solutions, written)
     assert back.names() == sols.names() and len(found) == 1

@@ -33,7 +33,7 @@ from fin_designer.geometry.composite import (
     layup_from_calibration,
 )
 from fin_designer.robot import RobotProfile
-from fin_designer.optimize.solutions import NamedSolution, load_solutions, save_solutions
+from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions, save_solutions
 
 CHECKOUT = Path(__file__).resolve().parents[1]
 CORE_NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
@@ -104,15 +104,15 @@ def test_equal_segments_give_the_uniform_layup_in_every_step():
 
 
 def test_stated_segment_cores_are_honoured_and_unprintable_ones_refused():
-    lay = fin_layup(graded(), ROBOT, CAL, part={"segment_core_layers": [30, 30, 24, 20, 16]})
+    lay = fin_layup(graded(), ROBOT, CAL, part=Part(segment_core_layers=[30, 30, 24, 20, 16]))
     assert lay.segment_core_layers == (30, 30, 24, 20, 16)
     assert lay.steps[0].modulus_target_Pa == MODULI[0]
     assert lay.steps[0].relative_error == pytest.approx(e_of_layers(30) / MODULI[0] - 1)
     with pytest.raises(GeometryError, match=r"a 36-layer core is not one the printer allows") as exc:
-        fin_layup(graded(), ROBOT, CAL, part={"segment_core_layers": [36, 30, 24, 20, 16]})  # 2-layer skins
+        fin_layup(graded(), ROBOT, CAL, part=Part(segment_core_layers=[36, 30, 24, 20, 16]))  # 2-layer skins
     assert "\n" not in str(exc.value)
     with pytest.raises(GeometryError, match="has 3 entries; the fin has 5 segments"):
-        fin_layup(graded(), ROBOT, CAL, part={"segment_core_layers": [30, 30, 24]})
+        fin_layup(graded(), ROBOT, CAL, part=Part(segment_core_layers=[30, 30, 24]))
 
 
 # --- the bodies ---------------------------------------------------------------------------------
@@ -174,7 +174,7 @@ def _allowed_graded(cores=(30, 28, 24, 19, 14)) -> FinDesign:
 def root(in_tmp_root):
     save_calibration(in_tmp_root / "calibration" / "calibration.toml", CAL)
     g1 = NamedSolution("G1", _allowed_graded(), {"speed_m_s": 0.04, "efficiency": 0.45, "power_W": 6e-4},
-                       part={"core_layers": 30, "segment_core_layers": [30, 28, 24, 19, 14]})
+                       part=Part(core_layers=30, segment_core_layers=[30, 28, 24, 19, 14]))
     u1 = NamedSolution("U1", FinDesign(0.37, 1.28, 0.13, 0.042, 0.5e9, 0.05),
                        {"speed_m_s": 0.048, "efficiency": 0.5, "power_W": 7e-4})
     save_solutions(in_tmp_root / "studies" / "paper" / "solutions.toml", [g1, u1])
@@ -298,7 +298,7 @@ def test_graded_export_writes_checked_files_a_segment_table_and_a_stepped_previe
 
 def test_a_bad_segment_core_in_a_batch_writes_nothing(root, run_cli):
     sols = load_solutions(root / "studies" / "paper" / "solutions.toml")
-    bad = replace(sols.get("G1"), name="G2", part={"segment_core_layers": [30, 28, 24, 19, 37]})
+    bad = replace(sols.get("G1"), name="G2", part=Part(segment_core_layers=[30, 28, 24, 19, 37]))
     save_solutions(root / "mine.toml", [sols.get("U1"), bad])
     code, _, err = run_cli("export", "--solutions", str(root / "mine.toml"), "--all", "--no-step")
     assert code != 0 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
@@ -321,7 +321,7 @@ def test_uniform_export_is_unchanged_by_graded_support(root, run_cli):
 
 def test_graded_solutions_round_trip_and_old_files_read_unchanged(tmp_path):
     g = NamedSolution("G1", graded(zetas=(0.05, 0.06, 0.07, 0.08, 0.09)), {"speed_m_s": 0.05},
-                      part={"core_layers": 32, "segment_core_layers": [32, 30, 25, 20, 14]})
+                      part=Part(core_layers=32, segment_core_layers=[32, 30, 25, 20, 14]))
     save_solutions(tmp_path / "s.toml", [g])
     text = (tmp_path / "s.toml").read_text()
     assert "modulus_5_Pa = 100000000.0" in text and "damping_ratio_2 = 0.06" in text
@@ -345,7 +345,7 @@ def test_graded_solutions_round_trip_and_old_files_read_unchanged(tmp_path):
 ])
 def test_bad_graded_entries_are_refused_in_one_line(tmp_path, edit, message):
     g = NamedSolution("G1", graded(zetas=(0.05, 0.06, 0.07, 0.08, 0.09)), {"speed_m_s": 0.05},
-                      part={"core_layers": 32, "segment_core_layers": [32, 30, 25, 20, 14]})
+                      part=Part(core_layers=32, segment_core_layers=[32, 30, 25, 20, 14]))
     save_solutions(tmp_path / "s.toml", [g])
     path = tmp_path / "s.toml"
     path.write_text(edit(path.read_text()))
@@ -356,7 +356,7 @@ def test_bad_graded_entries_are_refused_in_one_line(tmp_path, edit, message):
 
 def test_segment_cores_on_a_uniform_fin_are_refused(tmp_path):
     save_solutions(tmp_path / "s.toml", [NamedSolution("U", FinDesign(0.3, 1.2, 0.13, 0.04, 0.5e9, 0.05),
-                                                       part={"segment_core_layers": [20, 20]})])
+                                                       part=Part(segment_core_layers=[20, 20]))])
     with pytest.raises(DataFileError, match="segment_core_layers is for a graded fin"):
         load_solutions(tmp_path / "s.toml")
 

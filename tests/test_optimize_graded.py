@@ -151,8 +151,8 @@ def test_front_and_select_carry_the_segments(in_tmp_root):
     back = load_solutions(path)
     for s, r in zip(sols.solutions, back.solutions):
         assert r.design.graded and r.design == s.design
-        layers = s.part["segment_core_layers"]
-        assert len(layers) == N and layers[0] == s.part["core_layers"]
+        layers = s.part.segment_core_layers
+        assert len(layers) == N and layers[0] == s.part.core_layers
         E, _ = segment_values(s.design.to_genes(), N)
         by_layers = {n: e for n, e, _ in CORES}
         assert list(E[0]) == [by_layers[n] for n in layers]

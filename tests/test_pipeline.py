@@ -98,7 +98,7 @@ def test_pipeline_end_to_end(in_tmp_root, run_cli):
 
         assert sheet["layup"]["modulus_achieved_Pa"] == chosen.modulus_Pa
         assert sheet["layup"]["damping_ratio"] == pytest.approx(chosen.damping_ratio, rel=1e-12)
-        assert sols.get(fin["name"]).part["core_layers"] == sheet["layup"]["core_layers"]
+        assert sols.get(fin["name"]).part.core_layers == sheet["layup"]["core_layers"]
         printed = {**sheet["genes"]["si"], "modulus_Pa": sheet["layup"]["modulus_achieved_Pa"],
                    "damping_ratio": sheet["layup"]["damping_ratio"]}
         from fin_designer.design import FinDesign
@@ -178,7 +178,7 @@ def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, 
     assert sols.solutions and all(s.design.graded for s in sols.solutions)
     assert (out / "figures" / "gradient.png").is_file()
     for s in sols.solutions:
-        layers = s.part["segment_core_layers"]
+        layers = s.part.segment_core_layers
         sheet = json.loads((out / "exports" / s.name / f"{s.name}-build.json").read_text())
         steps = sheet["layup"]["segments"]
         assert [st["core_layers"] for st in steps] == layers

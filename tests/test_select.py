@@ -118,11 +118,11 @@ def test_a_continuous_study_names_printed_parts_with_their_own_prediction(study,
     assert "printed parts" in report["prediction"]
     for s in load_solutions(path).solutions:
         core = cores[s.design.modulus_Pa]  # exactly an allowed core's modulus
-        assert s.part["core_layers"] == core.layers
+        assert s.part.core_layers == core.layers
         assert s.design.damping_ratio == pytest.approx(float(cal.damping_ratio_at(core.t_inner_m)), rel=1e-15)
         again = evaluate(s.design.to_genes()[None, :])
         assert s.predicted["speed_m_s"] == again["speed_m_s"][0]  # the prediction is the printed part's
-        assert "designed_modulus_Pa" in s.part
+        assert s.part.designed_modulus_Pa is not None
 
 
 def test_fins_whose_printed_parts_swim_alike_count_as_one():

@@ -64,7 +64,7 @@ def test_each_named_fin_is_its_printed_part_and_the_export_reproduces_its_predic
         sheet = json.loads((rep.directory / f"{s.name}-build.json").read_text())
         lay = sheet["layup"]
         assert lay["modulus_achieved_Pa"] == pytest.approx(s.design.modulus_Pa, rel=1e-12)  # computed here, written there
-        assert lay["core_layers"] == s.part["core_layers"]
+        assert lay["core_layers"] == s.part.core_layers
         printed = FinDesign(**{**sheet["genes"]["si"], "modulus_Pa": lay["modulus_achieved_Pa"],
                                "damping_ratio": lay["damping_ratio"]})
         _assert_predicted_and_robust(s, swim(printed, robot))
@@ -110,7 +110,7 @@ def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_predictio
         rep = export_solution(s, tmp_path, step=False)
         sheet = json.loads((rep.directory / f"{s.name}-build.json").read_text())
         steps = sheet["layup"]["segments"]
-        assert [st["core_layers"] for st in steps] == s.part["segment_core_layers"]
+        assert [st["core_layers"] for st in steps] == s.part.segment_core_layers
         printed = FinDesign.from_dict({**sheet["genes"]["si"]})
         # the genes are the solutions file's (written on another machine), the layup's E and damping
         # computed here from the calibration: E a few ulps apart at most (cores are percent apart),

@@ -206,7 +206,7 @@ def _with_graded_fin(in_tmp_root):
     root to 14 at the tip, each step the calibration's core (the part a lab would print)."""
     from fin_designer.calibration import load_calibration
     from fin_designer.design import FinDesign
-    from fin_designer.optimize.solutions import NamedSolution, SolutionSet, save_solutions
+    from fin_designer.optimize.solutions import NamedSolution, Part, SolutionSet, save_solutions
 
     sols = load_solutions()
     cal = load_calibration()
@@ -216,7 +216,7 @@ def _with_graded_fin(in_tmp_root):
     Z = tuple(float(cal.damping_ratio_at(by_layers[n].t_inner_m)) for n in layers)
     base = sols.get("Fin2").design
     g1 = FinDesign(base.amplitude_rad, base.frequency_Hz, base.length_m, base.height_m, E[0], Z[0], E, Z)
-    graded = NamedSolution("G1", g1, {}, part={"core_layers": 20, "segment_core_layers": layers})
+    graded = NamedSolution("G1", g1, {}, part=Part(core_layers=20, segment_core_layers=layers))
     path = save_solutions(in_tmp_root / "with_graded.toml", SolutionSet((*sols.solutions, graded)))
     return load_solutions(path), path, g1
 

@@ -71,7 +71,7 @@ def run(args) -> int:
                                           robust=robust, force=args.force)
     if args.json:
         print_json({"path": str(path), "selection": report,
-                    "solutions": [{"name": s.name, **s.design.as_dict(), "predicted": s.predicted, "part": s.part,
+                    "solutions": [{"name": s.name, **s.design.as_dict(), "predicted": s.predicted, "part": s.part.as_dict(),
                                    "robustness": s.robustness}
                                   for s in sols.solutions]})
         return 0
@@ -119,9 +119,9 @@ def run(args) -> int:
     return 0
 
 
-def _core_text(part: dict) -> str:
+def _core_text(part) -> str:
     """The printed core: its layers, or a graded fin's root-to-tip layers (e.g. ``17>33``)."""
-    seg = part.get("segment_core_layers")
+    seg = part.segment_core_layers
     if seg:
         return f"{seg[0]}>{seg[-1]}"
-    return str(part.get("core_layers", "-"))
+    return "-" if part.core_layers is None else str(part.core_layers)

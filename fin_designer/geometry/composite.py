@@ -355,9 +355,9 @@ class GradedLayup(Layup):
 
     @classmethod
     def from_calibration(cls, design, robot, calibration, printer=None, part=None):
-        """:func:`graded_layup_from_calibration`, honouring ``part["segment_core_layers"]``."""
+        """:func:`graded_layup_from_calibration`, honouring ``part.segment_core_layers``."""
         return graded_layup_from_calibration(design, robot, calibration, printer,
-                                             (part or {}).get("segment_core_layers"))
+                                             None if part is None else part.segment_core_layers)
 
     @property
     def segment_core_layers(self) -> tuple[int, ...]:
@@ -504,7 +504,8 @@ def layup_kind(record: dict) -> type[Layup]:
     return next(k for k in LAYUP_KINDS if k.describes(record))
 
 
-def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part: dict | None = None) -> Layup:
-    """The layup of any fin: that of the first of :data:`LAYUP_KINDS` that prints it."""
+def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
+    """The layup of any fin: that of the first of :data:`LAYUP_KINDS` that prints it (``part``: the
+    named fin's :class:`~fin_designer.optimize.solutions.Part`, whose cores it honours, or None)."""
     kind = next(k for k in LAYUP_KINDS if k.prints(design))
     return kind.from_calibration(design, robot, calibration, printer, part)

@@ -59,7 +59,7 @@ def printed_design(solution, calibration=None, printer=None):
     the genes unchanged when there is none)."""
     from fin_designer.design import FinDesign
 
-    if solution.part.get("core_layers") is not None or solution.part.get("segment_core_layers") is not None:
+    if solution.part.names_core:
         return solution.design
     if calibration is None:
         from fin_designer.optimize.damping import default_or_given_calibration

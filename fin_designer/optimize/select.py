@@ -43,7 +43,7 @@ from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import InputError, StudyError
 from fin_designer.optimize.front import combined_front
 from fin_designer.optimize.store import study_inputs
-from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution,
+from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution, Part,
                                     SolutionSet, record_latest, save_solutions)
 
 #: The metrics (simulate.evaluate.METRIC_NAMES) a named fin carries as its prediction.
@@ -243,15 +243,14 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     for k, i in enumerate(picked, 1):
         predicted = {p: float(pred[p][i]) for p in PREDICTED if p in pred and np.isfinite(pred[p][i])}
         predicted["front_distance"] = float(cand_dist[i])
-        part = {}
+        part = spec.stiffness.part_cores(pg[i])
         if np.isfinite(printed["layers"][i]):
             part["core_layers"] = int(printed["layers"][i])
-        part.update(spec.stiffness.part_cores(pg[i]))
         for g in ("modulus_Pa", "damping_ratio"):
             j = GENE_NAMES.index(g)
             if genes[i, j] != pg[i, j]:
                 part[f"designed_{g}"] = float(genes[i, j])
-        sols.append(NamedSolution(f"Fin{k}", FinDesign.from_genes(pg[i]), predicted, part=part,
+        sols.append(NamedSolution(f"Fin{k}", FinDesign.from_genes(pg[i]), predicted, part=Part(**part),
                                   robustness=check.robustness_of(i) if check is not None else {}))
     report = {"asked": count, "named": len(sols), "objectives": [o.name for o in objectives],
               "separation": separation, "tolerance": tolerance,

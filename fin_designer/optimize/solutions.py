@@ -59,6 +59,26 @@ DEFAULT_SEPARATION = 0.10
 #: Default largest distance from the front of a fin taken from near it (5 % in each objective).
 DEFAULT_TOLERANCE = 0.05
 
+class Part(Section):
+    """The printed part of a named fin, ``[solutions.part]`` (a printable-cores study, or select's
+    printed parts): its core, and what the design asked for where the print differs. Every key
+    may be absent (``None``); ``Part()`` is a fin with no part named."""
+
+    core_layers: count(ge=1, le=10000) | None = None
+    segment_core_layers: list[count(ge=1, le=10000)] | None = None  #: a graded fin's cores, root first
+    designed_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
+    designed_damping_ratio: quantity("", ge=1e-6, le=10.0) | None = None
+
+    def as_dict(self) -> dict:
+        """The keys that are set, in file order (the solutions file's table, select's JSON)."""
+        return {k: v for k, v in msgspec.structs.asdict(self).items() if v is not None}
+
+    @property
+    def names_core(self) -> bool:
+        """True when the part names its core(s): its genes are the printed part's."""
+        return self.core_layers is not None or self.segment_core_layers is not None
+
+
 @dataclass(frozen=True)
 class NamedSolution:
     """A design with a name and what the simulator predicted for it (SI)."""
@@ -67,7 +87,7 @@ class NamedSolution:
     design: FinDesign
     predicted: dict[str, float] = field(default_factory=dict)
     robustness: dict[str, float] = field(default_factory=dict)
-    part: dict = field(default_factory=dict)  #: the printed part: ``core_layers`` and what the design asked for
+    part: Part = field(default_factory=Part)  #: the printed part: its core and what the design asked for
 
     def __post_init__(self):
         if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
@@ -178,15 +198,6 @@ def resolve_solutions(path: str | Path | None = None) -> tuple[Path, str]:
                     "--solutions FILE for another"
 
 
-class _Part(Section):
-    """``[solutions.part]``: the printed part (a printable-cores study, or select's printed parts)."""
-
-    core_layers: count(ge=1, le=10000) | None = None
-    designed_modulus_Pa: quantity("Pa", ge=1e3, le=1e12) | None = None
-    designed_damping_ratio: quantity("", ge=1e-6, le=10.0) | None = None
-    segment_core_layers: list[count(ge=1, le=10000)] | None = None  #: a graded fin's cores, root first
-
-
 def _gene(i: int):
     """A gene as a solutions file holds it: SI, from 0 to ten times the genome's upper bound (a
     design off the genome is warned about where it is used, not refused here)."""
@@ -206,11 +217,11 @@ def _graded_field(name: str):
 
 #: One ``[[solutions]]`` entry (:mod:`fin_designer.schema`): its name, the six genes, and the open
 #: table of what was predicted (metric name -> SI number; metrics may be added freely). A new
-#: per-fin table is one more field here (e.g. ``part: _Part | None = None``).
+#: per-fin table is one more field here (as ``part``, a :class:`Part`).
 SolutionEntry = msgspec.defstruct(
     "SolutionEntry", [("name", str), *[(g, _gene(i)) for i, g in enumerate(GENE_NAMES)],
                       *[_graded_field(k) for k in _GRADED_KEYS],
-                      ("predicted", dict[str, float], {}), ("part", _Part | None, None),
+                      ("predicted", dict[str, float], {}), ("part", Part | None, None),
                       ("robustness", dict[str, float], {})], bases=(Section,), kw_only=True)
 
 
@@ -237,7 +248,7 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     for i, row in enumerate(parsed.solutions, 1):
         try:
             design = _design_of(row)
-            part = {} if row.part is None else {k: v for k, v in msgspec.structs.asdict(row.part).items() if v is not None}
+            part = Part() if row.part is None else row.part
             _check_part(design, part)
             rob = {k: (int(v) if k in ("samples", "seed") else float(v)) for k, v in row.robustness.items()}
             sol = NamedSolution(row.name, design, dict(row.predicted), part=part, robustness=rob)
@@ -275,10 +286,10 @@ def _design_of(row) -> FinDesign:
     return FinDesign.from_dict({**base, **extra})
 
 
-def _check_part(design: FinDesign, part: dict) -> None:
+def _check_part(design: FinDesign, part: Part) -> None:
     """``segment_core_layers``: one whole layer count per segment of a graded fin, the first one
     ``core_layers`` when both are given."""
-    cores = part.get("segment_core_layers")
+    cores = part.segment_core_layers
     if cores is None:
         return
     n = design.layout.n_segments
@@ -287,8 +298,8 @@ def _check_part(design: FinDesign, part: dict) -> None:
                          "(did you mean core_layers?)")
     if len(cores) != n:
         raise InputError(f"[solutions.part] segment_core_layers has {len(cores)} entries; the fin has {n} segments")
-    if "core_layers" in part and part["core_layers"] != cores[0]:
-        raise InputError(f"[solutions.part] core_layers {part['core_layers']} must be segment 1's core, "
+    if part.core_layers is not None and part.core_layers != cores[0]:
+        raise InputError(f"[solutions.part] core_layers {part.core_layers} must be segment 1's core, "
                          f"segment_core_layers[0] = {cores[0]}")
 
 
@@ -314,7 +325,8 @@ def study_genes(sol) -> dict[str, float]:
     """Every gene of a named fin as its study stores it, by the store's column names: the six of
     :data:`GENE_NAMES` and, for a graded fin, ``modulus_i_Pa`` and ``damping_ratio_i`` of segments
     2..N; the study's design genes where the printed part differs (``[solutions.part] designed_*``)."""
-    return {g: float(sol.part.get(f"designed_{g}", v)) for g, v in sol.design.as_dict().items()}
+    asked = sol.part.as_dict()
+    return {g: float(asked.get(f"designed_{g}", v)) for g, v in sol.design.as_dict().items()}
 
 
 def belongs_to(solutions: SolutionSet, study_dir) -> bool:
@@ -402,8 +414,8 @@ def save_solutions(path: str | Path, solutions: SolutionSet | list[NamedSolution
         row = {"name": s.name, **s.design.as_dict()}
         if s.predicted:
             row["predicted"] = dict(s.predicted)
-        if s.part:
-            row["part"] = dict(s.part)
+        if s.part.as_dict():
+            row["part"] = s.part.as_dict()
         if s.robustness:
             row["robustness"] = dict(s.robustness)
         rows.append(row)

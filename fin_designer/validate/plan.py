@@ -172,7 +172,7 @@ def gait_grid(robot: RobotProfile, spec: str = "4x4") -> list[tuple[float, float
 
 def _candidates(path) -> tuple[list, object]:
     """(NamedSolution list, the SolutionSet they came from or None) from a front.csv or a solutions file."""
-    from fin_designer.optimize.solutions import NamedSolution, load_solutions
+    from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions
 
     path = Path(path)
     if path.suffix.lower() == ".csv":
@@ -186,7 +186,7 @@ def _candidates(path) -> tuple[list, object]:
         out = []
         for i in range(n):
             design = FinDesign(**{g: float(cols[g][i]) for g in GENE_NAMES})
-            part = {"core_layers": int(cols["core_layers"][i])} if "core_layers" in cols else {}
+            part = Part(core_layers=int(cols["core_layers"][i])) if "core_layers" in cols else Part()
             rid = int(cols["id"][i]) if "id" in cols else i + 1
             out.append(NamedSolution(f"F{rid}", design, {"speed_m_s": float(cols["speed_m_s"][i])}, part=part))
         return out, None
