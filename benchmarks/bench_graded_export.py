@@ -40,8 +40,8 @@ def main(argv=None) -> int:
 
     uniform = NamedSolution("U", FinDesign(0.37, 1.28, 0.13, 0.042, 1.0e9, 0.03))
     graded = NamedSolution("G", FinDesign(0.37, 1.28, 0.13, 0.042, 1.0e9, 0.03,
-                                          segment_moduli_Pa=(1.0e9, 0.8e9, 0.5e9, 0.3e9, 0.1e9),
-                                          segment_damping_ratios=(0.03,) * 5))
+                                          per_segment={"modulus_Pa": (1.0e9, 0.8e9, 0.5e9, 0.3e9, 0.1e9),
+                                                       "damping_ratio": (0.03,) * 5}))
     with tempfile.TemporaryDirectory() as tmp:
         def run(sol):
             return lambda: export_solution(sol, Path(tmp), step=args.step, predict=False, force=True)

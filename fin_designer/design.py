@@ -11,6 +11,7 @@ it. A graded row whose segments are all equal simulates bit-identically to its s
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -38,9 +39,11 @@ class FinDesign:
     height_m : fin height d (vertical span), m.
     modulus_Pa : effective Young's modulus E of the fin plate, Pa.
     damping_ratio : zeta, joint damping as a fraction of critical (docs/model.md section 2).
-    segment_moduli_Pa, segment_damping_ratios : a graded fin's modulus and damping ratio of each
-        segment, root first (``None`` for the paper's uniform fin). Segment 1's must equal
-        ``modulus_Pa`` and ``damping_ratio``.
+    per_segment : the values of each segment family that varies along the fin (a graded fin's
+        ``modulus_Pa`` and ``damping_ratio``: :data:`fin_designer.genome.CORE_FAMILIES`), a mapping
+        of the family's base gene to one value per segment, root first; empty for the paper's
+        uniform fin. Segment 1's must equal the base gene. Held as ``(gene, values)`` pairs in the
+        layout's family order; :attr:`segment_moduli_Pa` and :attr:`segment_damping_ratios` read it.
     """
 
     amplitude_rad: float
@@ -49,8 +52,7 @@ class FinDesign:
     height_m: float
     modulus_Pa: float
     damping_ratio: float
-    segment_moduli_Pa: tuple[float, ...] | None = None
-    segment_damping_ratios: tuple[float, ...] | None = None
+    per_segment: Mapping[str, Sequence[float]] | tuple[tuple[str, tuple[float, ...]], ...] = ()
 
     def __post_init__(self):
         for f in fields(self)[:N_GENES]:
@@ -70,30 +72,41 @@ class FinDesign:
         self._check_segments()
 
     def _check_segments(self):
-        e, z = self.segment_moduli_Pa, self.segment_damping_ratios
-        if e is None and z is None:
+        given = dict(self.per_segment)
+        if not given:
+            object.__setattr__(self, "per_segment", ())
             return
-        if e is None or z is None:
+        families = Layout().families
+        if set(given) != {f.gene for f in families}:
             raise InputError("a graded fin needs both segment_moduli_Pa and segment_damping_ratios")
         try:
-            e = tuple(float(v) for v in e)
-            z = tuple(float(v) for v in z)
+            values = {f: tuple(float(v) for v in given[f.gene]) for f in families}
         except (TypeError, ValueError):
             raise InputError("segment moduli and damping ratios are not all numbers; give one number per segment") from None
-        if len(e) != len(z) or len(e) < 2:
+        counts = [len(v) for v in values.values()]
+        if len(set(counts)) != 1 or counts[0] < 2:
             raise InputError(f"a graded fin needs one modulus and one damping ratio per segment (>= 2), "
-                             f"got {len(e)} and {len(z)}")
-        if not all(math.isfinite(v) and v > 0 for v in e) or not all(math.isfinite(v) and v >= 0 for v in z):
+                             f"got {' and '.join(map(str, counts))}")
+        if not all(math.isfinite(v) and (v > 0 if f.positive else v >= 0) for f in families for v in values[f]):
             raise InputError("segment moduli are not all finite and > 0, or damping ratios not all finite and >= 0; fix them")
-        if e[0] != self.modulus_Pa or z[0] != self.damping_ratio:
+        if any(values[f][0] != getattr(self, f.gene) for f in families):
             raise InputError("segment 1's modulus and damping must equal modulus_Pa and damping_ratio")
-        object.__setattr__(self, "segment_moduli_Pa", e)
-        object.__setattr__(self, "segment_damping_ratios", z)
+        object.__setattr__(self, "per_segment", tuple((f.gene, values[f]) for f in families))
+
+    @property
+    def segment_moduli_Pa(self) -> tuple[float, ...] | None:
+        """Each segment's modulus, root first (None for a uniform fin)."""
+        return dict(self.per_segment).get(MODULUS.gene)
+
+    @property
+    def segment_damping_ratios(self) -> tuple[float, ...] | None:
+        """Each segment's damping ratio, root first (None for a uniform fin)."""
+        return dict(self.per_segment).get(DAMPING.gene)
 
     @property
     def layout(self) -> Layout:
         """The genome layout of :meth:`to_genes` (its segments: 1 for a uniform fin)."""
-        return Layout(len(self.segment_moduli_Pa or (None,)))
+        return Layout(max((len(v) for _, v in self.per_segment), default=1))
 
     @property
     def graded(self) -> bool:
@@ -115,13 +128,16 @@ class FinDesign:
         return tuple(tuple(layout.segment_values(genes, f, n_segments)[0].tolist()) for f in (MODULUS, DAMPING))
 
     def segment_fields(self) -> dict[str, list[float]]:
-        """The per-segment fields that are set (a graded fin's), as lists."""
-        return {k: list(v) for k in ("segment_moduli_Pa", "segment_damping_ratios") if (v := getattr(self, k))}
+        """The per-segment values that are set (a graded fin's), as lists keyed by each family's
+        :attr:`~fin_designer.genome.SegmentFamily.field` (``segment_moduli_Pa``, ..)."""
+        return {f.field: list(v) for f in self.layout.families for g, v in self.per_segment if g == f.gene}
 
-    def with_segments(self, moduli, zetas) -> FinDesign:
-        """This fin with each stored segment's modulus and damping ratio replaced (root first)."""
-        genes = self.layout.pack(self.to_genes()[None, :N_GENES], {MODULUS: [moduli], DAMPING: [zetas]})[0]
-        genes[[gene_index("modulus_Pa"), gene_index("damping_ratio")]] = moduli[0], zetas[0]
+    def with_segments(self, values) -> FinDesign:
+        """This fin with each stored segment's value of the families in ``values`` (a mapping of
+        :class:`~fin_designer.genome.SegmentFamily` to values, root first) replaced."""
+        genes = self.to_genes()
+        for f, v in values.items():
+            genes[self.layout.family_columns(f)] = np.asarray(v, float)[:self.layout.n_segments]
         return FinDesign.from_genes(genes)
 
     @classmethod
@@ -130,10 +146,8 @@ class FinDesign:
         (six genes, or a graded row of ``6 + 2 (N - 1)``)."""
         genes = np.asarray(genes, dtype=float).reshape(-1)
         layout = Layout.of_width(genes.size)
-        if layout.n_segments == 1:
-            return cls(*genes.tolist())
-        e, z = (tuple(layout.segment_values(genes, f)[0].tolist()) for f in (MODULUS, DAMPING))
-        return cls(*genes[:N_GENES].tolist(), segment_moduli_Pa=e, segment_damping_ratios=z)
+        return cls(*genes[:N_GENES].tolist(), per_segment={f.gene: tuple(layout.segment_values(genes, f)[0].tolist())
+                                                           for f in layout.families if layout.varies(f)})
 
     @classmethod
     def from_dict(cls, values: dict) -> FinDesign:
@@ -149,9 +163,8 @@ class FinDesign:
     def to_genes(self) -> np.ndarray:
         """The SI genes in the order of :attr:`gene_names`."""
         base = np.array([[getattr(self, n) for n in GENE_NAMES]], dtype=float)
-        per_segment = {MODULUS: [self.segment_moduli_Pa or (self.modulus_Pa,)],
-                       DAMPING: [self.segment_damping_ratios or (self.damping_ratio,)]}
-        return self.layout.pack(base, per_segment)[0]
+        given = dict(self.per_segment)
+        return self.layout.pack(base, {f: [given.get(f.gene, ())] for f in self.layout.families})[0]
 
     def as_dict(self) -> dict[str, float]:
         """Flat SI dict keyed by :attr:`gene_names` (a graded fin's per-segment genes included)."""

@@ -94,6 +94,7 @@ class SegmentFamily:
     column: str    #: SI column of segment i, e.g. ``modulus_{i}_Pa``
     display: str   #: display column of segment i, e.g. ``modulus_{i}_GPa``
     positive: bool  #: every value > 0 (else >= 0)
+    field: str     #: its per-segment list's key in a design's JSON, e.g. ``segment_moduli_Pa``
     card: str | None = None  #: the report card's key for its per-segment list in display units (None: none)
 
     def names(self, n_segments: int) -> tuple[str, ...]:
@@ -105,8 +106,8 @@ class SegmentFamily:
         return re.compile(re.escape(self.column).replace(r"\{i\}", r"(\d+)") + "$")
 
 
-MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True, "segment_modulus_GPa")
-DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False)
+MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True, "segment_moduli_Pa", "segment_modulus_GPa")
+DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False, "segment_damping_ratios")
 #: The families a graded core fills, in their column order.
 CORE_FAMILIES = (MODULUS, DAMPING)
 
@@ -144,6 +145,13 @@ class Layout:
     def extra_display_names(self) -> tuple[str, ...]:
         """:attr:`extra_names` in display units (``modulus_2_GPa`` ..), family by family."""
         return tuple(f.display.format(i=i) for f in self.families for i in range(2, self.n_segments + 1))
+
+    @property
+    def layer_columns(self) -> tuple[str, ...]:
+        """The stored core layers of rows of this layout: ``core_layers`` (segment 1's), and
+        ``core_layers_2`` .. ``_N`` when the core varies along the fin."""
+        return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, self.n_segments + 1)
+                                        if self.varies(MODULUS))
 
     @property
     def width(self) -> int:

@@ -45,11 +45,6 @@ class ContinuousModulus:
         self.damping_table = damping_table
 
     @property
-    def layer_columns(self) -> tuple[str, ...]:
-        """The stored core-layer columns of this strategy's rows."""
-        return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, self.layout.n_segments + 1))
-
-    @property
     def mode(self) -> str:
         return "continuous E (Table I, the paper's setting; no calibration)"
 
@@ -87,7 +82,7 @@ class ContinuousModulus:
 
     def layers(self, genes) -> np.ndarray:
         """(n, len(:attr:`layer_columns`)) core layers of stored genes (NaN without cores)."""
-        return np.full((len(genes), len(self.layer_columns)), np.nan)
+        return np.full((len(genes), len(self.layout.layer_columns)), np.nan)
 
     @classmethod
     def part_axes(cls, genes) -> np.ndarray:
@@ -132,7 +127,7 @@ class PrintableCores(ContinuousModulus):
 
     @property
     def csv_layer_columns(self):
-        return self.layer_columns
+        return self.layout.layer_columns
 
     def front_summary(self, columns, genes):
         layers, counts = np.unique(columns["core_layers"].astype(int), return_counts=True)
@@ -210,7 +205,7 @@ class GradedCores(PrintableCores):
         root-to-tip ratio of the bending stiffness K_1 / K_N (the modulus ratio: d, h and l are
         shared)."""
         root = columns["core_layers"].astype(int)
-        tip = columns[self.layer_columns[-1]].astype(int)
+        tip = columns[self.layout.layer_columns[-1]].astype(int)
         E = self.layout.segment_values(genes, MODULUS)
         ratio = E[:, 0] / E[:, -1]
         diff = root - tip
@@ -301,10 +296,18 @@ def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None) -> C
     return ContinuousModulus(damping_table) if cores is None else PrintableCores(cores)
 
 
-def strategy_class(n_segments: int) -> type[ContinuousModulus]:
-    """The kind of strategy whose rows have ``n_segments`` (0 or 1: one core; the store reads its
-    columns and schema from it before any settings are checked)."""
-    return GradedCores if n_segments >= 2 else ContinuousModulus
+def strategy_class(layout: Layout) -> type[ContinuousModulus]:
+    """The kind of strategy whose rows have ``layout`` (the store reads its schema from it before
+    any settings are checked)."""
+    return GradedCores if layout.varies(MODULUS) else ContinuousModulus
+
+
+def stored_layout(problem: dict) -> Layout:
+    """The genome layout of a study's stored ``settings.problem`` (what :meth:`GradedCores.settings`
+    wrote; a uniform study's, or settings that name no valid segments, the six genes): the store
+    reads its gene and core-layer columns from it."""
+    n = problem.get("graded_segments", 0)
+    return Layout(n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 1)
 
 
 def segments_of_kind(kind: str | None, robot_segments: int) -> int:

@@ -50,8 +50,7 @@ MODULI = (1.2e9, 1.0e9, 0.6e9, 0.3e9, 0.1e9)
 
 def graded(moduli=MODULI, zetas=None, L=0.13, d=0.04) -> FinDesign:
     zetas = zetas or (0.05,) * len(moduli)
-    return FinDesign(0.3, 1.2, L, d, moduli[0], zetas[0], segment_moduli_Pa=tuple(moduli),
-                     segment_damping_ratios=tuple(zetas))
+    return FinDesign(0.3, 1.2, L, d, moduli[0], zetas[0], per_segment={"modulus_Pa": moduli, "damping_ratio": zetas})
 
 
 def e_of_layers(n: int) -> float:

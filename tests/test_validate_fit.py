@@ -215,7 +215,8 @@ def _with_graded_fin(in_tmp_root):
     E = tuple(by_layers[n].modulus_achieved_Pa for n in layers)
     Z = tuple(float(cal.damping_ratio_at(by_layers[n].t_inner_m)) for n in layers)
     base = sols.get("Fin2").design
-    g1 = FinDesign(base.amplitude_rad, base.frequency_Hz, base.length_m, base.height_m, E[0], Z[0], E, Z)
+    g1 = FinDesign(base.amplitude_rad, base.frequency_Hz, base.length_m, base.height_m, E[0], Z[0],
+                   per_segment={"modulus_Pa": E, "damping_ratio": Z})
     graded = NamedSolution("G1", g1, {}, part=Part(core_layers=20, segment_core_layers=layers))
     path = save_solutions(in_tmp_root / "with_graded.toml", SolutionSet((*sols.solutions, graded)))
     return load_solutions(path), path, g1
@@ -232,7 +233,7 @@ def test_validate_and_fit_take_a_graded_fin_named_in_a_solutions_file(run_cli, i
     assert code == 0, err
     rows = {f["name"]: f for f in json.loads(out)["trials"]["fins"]}
     assert rows["G1"]["simulated_m_s"] == swim(g1, load_robot()).speed_m_s  # the stepped part, not segment 1's
-    uniform = dataclasses.replace(g1, segment_moduli_Pa=None, segment_damping_ratios=None)
+    uniform = dataclasses.replace(g1, per_segment=())
     assert rows["G1"]["simulated_m_s"] != swim(uniform, load_robot()).speed_m_s
     robot = load_robot()
     fit = fit_profile(read_trials(trials, solutions=sols), robot, parse_names(robot, BOTH))

@@ -157,7 +157,7 @@ def _design(args, n_segments: int):
     e_si = DISPLAY_UNITS["modulus_Pa"].si
     moduli = tuple(e_si(v) for v in lists.get("modulus", (args.modulus,) * n_segments))
     dampings = tuple(float(v) for v in lists.get("damping", (args.damping,) * n_segments))
-    return FinDesign(*genes, segment_moduli_Pa=moduli, segment_damping_ratios=dampings), None
+    return FinDesign(*genes, per_segment={"modulus_Pa": moduli, "damping_ratio": dampings}), None
 
 
 def run(args) -> int:

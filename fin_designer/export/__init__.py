@@ -23,6 +23,7 @@ from fin_designer import paths
 from fin_designer.errors import CalibrationError, GeometryError, InputError
 from fin_designer.export.report import ExportReport, build_sheet
 from fin_designer.fileio import atomic_directory, sha256_file, transaction
+from fin_designer.genome import DAMPING, MODULUS
 from fin_designer.geometry import (
     MountProfile,
     Planform,
@@ -124,7 +125,7 @@ def _printed_design(solution: NamedSolution, layup):
     n = d.layout.n_segments  # a graded fin: every segment's calibrated E (and zeta) of its own step
     steps = layup.segment_layups()[:n]
     zetas = tuple(z if s.damping_ratio is None else float(s.damping_ratio) for s, z in zip(steps, d.segments(n)[1]))
-    return d.with_segments(tuple(float(s.modulus_achieved_Pa) for s in steps), zetas)
+    return d.with_segments({MODULUS: tuple(float(s.modulus_achieved_Pa) for s in steps), DAMPING: zetas})
 
 
 def _swim_numbers(design, robot) -> dict:

@@ -56,7 +56,7 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     fast = speed >= min_speed_m_s
     limit, _ = max_power_W(study, None)
     stiffness = study.guidelines.get("stiffness") or {}
-    kind = strategy_class(Layout.of_names(f).n_segments)
+    kind = strategy_class(Layout.of_names(f))
     out = {"study": str(study.study_dir), "stiffness": kind.kind,
            "description": stiffness.get("description"), "n_front": int(len(speed)),
            "hypervolume_m_s": front_hypervolume(speed, eff),

@@ -224,7 +224,7 @@ def fig_gradient(front, path: Path) -> Path:
     plt, fig, (left, right) = _figure(2)
     p = front.settings.problem
     c = front.columns
-    layers = np.column_stack([c[name] for name in p.stiffness.layer_columns])
+    layers = np.column_stack([c[name] for name in p.stiffness.layout.layer_columns])
     n = layers.shape[1]
     first = front.objectives[0]
     v = c[first.field] * first.scale

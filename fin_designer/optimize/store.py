@@ -63,7 +63,7 @@ from fin_designer.evaluation import FIELDS, Evaluation
 from fin_designer.genome import GENE_NAMES, Layout, gene_index
 from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
-from fin_designer.stiffness import strategy_class
+from fin_designer.stiffness import stored_layout, strategy_class
 
 #: Older schemas this version still reads and continues (missing columns are derived on read).
 READABLE_SCHEMAS = (GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
@@ -78,30 +78,19 @@ def objective_columns(n_objectives: int) -> tuple[str, ...]:
     return tuple(f"f{j + 1}" for j in range(n_objectives))
 
 
-def gene_columns(graded_segments: int = 0) -> tuple[str, ...]:
-    """The stored genes: the columns of the study's genome layout."""
-    return Layout(max(graded_segments, 1)).names
-
-
-def layer_columns(graded_segments: int = 0) -> tuple[str, ...]:
-    """``core_layers`` (segment 1's core), and a graded study's ``core_layers_2`` .. ``_N``."""
-    return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, graded_segments + 1))
-
-
-def individual_columns(n_objectives: int, graded_segments: int = 0) -> tuple[str, ...]:
-    """The individuals table's columns (besides ``id``) of a study with ``n_objectives``."""
-    return ("replicate", "generation", *gene_columns(graded_segments), *layer_columns(graded_segments), *FIELDS,
+def individual_columns(n_objectives: int, layout: Layout = Layout()) -> tuple[str, ...]:
+    """The individuals table's columns (besides ``id``) of a study with ``n_objectives`` whose rows
+    have ``layout`` (its genes, then its core layers)."""
+    return ("replicate", "generation", *layout.names, *layout.layer_columns, *FIELDS,
             *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv", "feasible")
 
 
-def _graded_segments(meta: dict) -> int:
-    problem = (meta.get("settings") or {}).get("problem") or {}
-    n = problem.get("graded_segments", 0)
-    return n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 0
+def _layout(meta: dict) -> Layout:
+    return stored_layout((meta.get("settings") or {}).get("problem") or {})
 
 
-def _ddl(n_objectives: int, graded_segments: int = 0) -> str:
-    real = (*gene_columns(graded_segments), *layer_columns(graded_segments), *FIELDS,
+def _ddl(n_objectives: int, layout: Layout) -> str:
+    real = (*layout.names, *layout.layer_columns, *FIELDS,
             *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv")
     return f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -360,13 +349,13 @@ class StudyStore:
     def n_objectives(self) -> int:
         return _n_objectives(self.meta())
 
-    def graded_segments(self) -> int:
-        """N of a graded study (its segments), 0 for a uniform one."""
-        return _graded_segments(self.meta())
+    def layout(self) -> Layout:
+        """The genome layout of this study's rows, read from its stored settings."""
+        return _layout(self.meta())
 
     def gene_names(self) -> tuple[str, ...]:
         """The stored genes of this study (the graded ones included)."""
-        return gene_columns(self.graded_segments())
+        return self.layout().names
 
     def _stored(self, names) -> list[str]:
         """SQL select expressions for ``names``: the column, or NULL where this file has none."""
@@ -399,11 +388,11 @@ class StudyStore:
             raise StudyError(f"{study_dir} is a file, not a directory; choose another --out")
         try:
             n_obj = _n_objectives(meta)
-            n_seg = _graded_segments(meta)
+            layout = _layout(meta)
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(n_obj, n_seg))
-                schema = strategy_class(n_seg).schema
+                store.conn.executescript(_ddl(n_obj, layout))
+                schema = strategy_class(layout).schema
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
                                        [(k, json.dumps(v)) for k, v in {"schema": schema, **meta}.items()])
         except sqlite3.Error as exc:
@@ -476,7 +465,8 @@ class StudyStore:
         a graded store (schema @5, per-segment columns) whose settings lost ``graded_segments``
         is damage, not a uniform study; so is a graded store missing one of its columns
         (``core_layers_N``), which every later read would trip over."""
-        n = _graded_segments(meta)
+        layout = _layout(meta)
+        n = layout.n_segments if layout.n_segments > 1 else 0
         have = set(self.table_columns())
         segment_cols = sorted(c for c in have if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+)", c))
         if not n and (segment_cols or schema == GRADED_SCHEMA):
@@ -487,7 +477,7 @@ class StudyStore:
             if schema != GRADED_SCHEMA:
                 raise self._damaged(f"its settings have graded_segments = {n} but its schema is {schema!r}, not "
                                     f"{GRADED_SCHEMA}")
-            want = [*gene_columns(n), *layer_columns(n)]
+            want = [*layout.names, *layout.layer_columns]
             lost = [c for c in want if c not in have]
             if lost:
                 raise self._damaged(f"the graded study's individuals table lacks column{'s' if len(lost) > 1 else ''} "
@@ -583,7 +573,7 @@ class StudyStore:
         ``crowding``; and ``stats`` for the generations row. Fills ``record["new_ids"]``.
         """
         now = utc_now()
-        names = individual_columns(self.n_objectives(), self.graded_segments())
+        names = individual_columns(self.n_objectives(), self.layout())
         have = set(self.table_columns())
         keep = [j for j, n in enumerate(names) if n in have]  # a @2 file: no cost_of_transport column
         sql = (f"INSERT INTO individuals ({', '.join(names[j] for j in keep)}) "
@@ -642,7 +632,7 @@ class StudyStore:
     def individuals(self, where: str = "", params: tuple = ()) -> dict[str, np.ndarray]:
         """Columns of the individuals table (float arrays; ``id``, ``replicate``, ``generation``,
         ``feasible`` as int), optionally filtered by an SQL ``where`` clause."""
-        names = ("id", *individual_columns(self.n_objectives(), self.graded_segments()))
+        names = ("id", *individual_columns(self.n_objectives(), self.layout()))
         rows = self.conn.execute(f"SELECT {', '.join(self._stored(names))} FROM individuals {where} ORDER BY id",
                                  params).fetchall()
         try:

@@ -297,7 +297,7 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
     from plotly.colors import sample_colorscale
 
     layout = Layout.of_names(front)  # a graded front: the root's E in the modulus axis, the tip's beside it
-    genes, lo, hi, labels = strategy_class(layout.n_segments).gene_axes(
+    genes, lo, hi, labels = strategy_class(layout).gene_axes(
         np.column_stack([front[g] for g in layout.names]), lower, upper)
     u = (genes - lo) / (hi - lo)
     speed = shown("speed_m_s", front["speed_m_s"])
