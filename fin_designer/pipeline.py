@@ -299,7 +299,7 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
              "seed": info.settings.seed, "elapsed_s": info.elapsed_s, "executor": info.executor,
              "reused": bool(reused), "stored": _stored_span(study_dir) if reused else None,
              "front_size": stats.get("n_front"), "guidelines": guidelines_si(front),
-             "selection": selection, "stiffness": info.settings.problem.mode}
+             "selection": selection, "stiffness": info.settings.problem.stiffness.mode}
     if "note" in selection:
         warnings.append(f"select: {selection['note']}")
     page = build_report(study_dir, run_dir / "report.html", calibration=cal_path, solutions=solutions_path,

@@ -48,7 +48,7 @@ def graded_variants(genes6: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray]:
     P = np.tile(pairs, (len(genes6), 1))
     X[:, 4] = P[:, 0]
     X = np.column_stack([X, P[:, 1] - P[:, 0]])  # pymoo's seventh variable: the root-to-tip step
-    return spec.to_genes(X), P.astype(int)
+    return spec.stiffness.to_genes(X), P.astype(int)
 
 
 def main(argv=None) -> int:

@@ -57,7 +57,7 @@ def run(out: Path, population: int, generations: int, replicates: int, seed: int
                          workers=workers, resume=db_path(d).exists(), progress=True, **stiffness)
         front = combined_front(d)
         fronts[name] = {"columns": front.columns, "hypervolume": info.hypervolume, "elapsed_s": info.elapsed_s,
-                        "max_power_W": info.settings.problem.max_power_W, "mode": info.settings.problem.mode}
+                        "max_power_W": info.settings.problem.max_power_W, "mode": info.settings.problem.stiffness.mode}
     return fronts
 
 

@@ -41,7 +41,7 @@ def test_every_evaluated_design_is_an_allowed_core_with_its_damping_and_layers(i
 
 def test_core_index_is_rounded_and_uniform_over_the_cores_at_sampling():
     spec = ProblemSpec.with_modulus_bounds(cores=CORES)
-    xl, xu = spec.variable_bounds()
+    xl, xu = spec.stiffness.variable_bounds(spec.lower, spec.upper)
     assert (xl[_E], xu[_E]) == (-0.5, len(CORES) - 0.5)
     x = np.random.default_rng(0).uniform(xl, xu, size=(40000, 6))
     rounded = CoreRounding()._do(FinProblem(spec, None), x)
@@ -49,8 +49,8 @@ def test_core_index_is_rounded_and_uniform_over_the_cores_at_sampling():
     assert np.all(k == np.round(k)) and set(k) == set(range(len(CORES)))
     share = np.bincount(k.astype(int)) / len(k)
     np.testing.assert_allclose(share, 1 / len(CORES), atol=0.01)  # each core an equal share
-    genes = spec.to_genes(rounded)
-    np.testing.assert_array_equal(spec.to_variables(genes)[:, _E], k)  # exact inverse
+    genes = spec.stiffness.to_genes(rounded)
+    np.testing.assert_array_equal(spec.stiffness.to_variables(genes)[:, _E], k)  # exact inverse
     np.testing.assert_array_equal(spec.stiffness.layers(genes)[:, 0], np.array([c[0] for c in CORES])[k.astype(int)])
 
 
@@ -58,7 +58,7 @@ def test_rounding_is_a_no_op_without_cores():
     spec = ProblemSpec()
     x = np.random.default_rng(1).uniform(spec.lower, spec.upper, size=(50, 6))
     np.testing.assert_array_equal(CoreRounding()._do(FinProblem(spec, None), x), x)
-    np.testing.assert_array_equal(spec.to_genes(x), x)
+    np.testing.assert_array_equal(spec.stiffness.to_genes(x), x)
 
 
 # Bit for bit: both sides computed in this test, on this machine (legitimate; never against another machine's numbers)

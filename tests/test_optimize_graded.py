@@ -43,11 +43,11 @@ def stored(study_dir):
 def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
     s = spec()
     assert s.stiffness.n_var == 7 and s.stiffness.layout.width == Layout(N).width == 14
-    xl, xu = s.variable_bounds()
+    xl, xu = s.stiffness.variable_bounds(s.lower, s.upper)
     assert (xl[6], xu[6]) == (-(len(CORES) - 1) - 0.5, len(CORES) - 1 + 0.5)  # the root-to-tip step
     X = np.tile([0.2, 1.0, 0.1, 0.03, 0.0, 0.03, 0.0], (3, 1))
     X[:, 4], X[:, 6] = [0, 10, 3], [10, -10, 0]  # soft root to stiff tip, the reverse, uniform
-    genes = s.to_genes(X)
+    genes = s.stiffness.to_genes(X)
     E, Z = segment_values(genes, N)
     layers = s.stiffness.layers(genes)
     # index k_i = round(k_root + (k_tip - k_root) (i - 1) / (N - 1)), half up: 0, 2.5 -> 3, 5, 7.5 -> 8, 10
@@ -61,12 +61,12 @@ def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
     # root = tip is the uniform fin: every segment equal, segment 1 in the classic columns
     uniform = FinDesign.from_genes(genes[2])
     assert uniform.segment_moduli_Pa == (uniform.modulus_Pa,) * N
-    np.testing.assert_array_equal(s.to_variables(genes), CoreRounding()._do(FinProblem(s, None), X))  # exact inverse
+    np.testing.assert_array_equal(s.stiffness.to_variables(genes), CoreRounding()._do(FinProblem(s, None), X))  # exact inverse
 
 
 def test_rounding_makes_both_core_variables_whole_and_the_inverse_exact():
     s = spec()
-    xl, xu = s.variable_bounds()
+    xl, xu = s.stiffness.variable_bounds(s.lower, s.upper)
     x = np.random.default_rng(0).uniform(xl, xu, size=(5000, 7))
     r = CoreRounding()._do(FinProblem(s, None), x)
     n = len(CORES)
@@ -74,7 +74,7 @@ def test_rounding_makes_both_core_variables_whole_and_the_inverse_exact():
     assert np.all(r[:, 6] == np.round(r[:, 6])) and set(r[:, 6]) == set(range(-(n - 1), n))
     tip = r[:, 4] + r[:, 6]
     assert set(tip) == set(range(n))  # the step is clipped to a tip core that exists
-    np.testing.assert_array_equal(s.to_variables(s.to_genes(r)), r)
+    np.testing.assert_array_equal(s.stiffness.to_variables(s.stiffness.to_genes(r)), r)
 
 
 def test_a_mutation_of_the_root_alone_keeps_a_fin_uniform():
@@ -84,7 +84,7 @@ def test_a_mutation_of_the_root_alone_keeps_a_fin_uniform():
     X = np.array([[0.2, 1.0, 0.1, 0.03, 3.0, 0.03, 0.0]])
     for root in (0.0, 4.2, 9.7):
         X[0, 4] = root
-        layers = s.stiffness.layers(s.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
+        layers = s.stiffness.layers(s.stiffness.to_genes(CoreRounding()._do(FinProblem(s, None), X)))[0]
         assert len(set(layers)) == 1
 
 

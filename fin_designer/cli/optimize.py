@@ -179,7 +179,7 @@ def run(args) -> int:
             else f"damping {zlo:.3g}-{zhi:.3g} (searched)")
     print(f"problem      E {E.show(lo):.4g}-{E.show(hi):.4g} {E.unit}, {zeta}, MAX_POWER {limit}, evaluator {s.evaluator}")
     margin = s.problem.max_joint_angle_rad
-    print(f"stiffness    {s.problem.mode}")
+    print(f"stiffness    {s.problem.stiffness.mode}")
     print("objectives   " + ", ".join(f"{o.sense} {o.label}" for o in objectives)
           + (f" (robust: 10th percentile speed and mean efficiency over {s.problem.robust_samples} tolerance samples, "
              f"every sample valid)" if s.problem.robust_samples else ""))

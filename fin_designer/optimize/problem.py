@@ -188,23 +188,6 @@ class ProblemSpec:
         """True when the stiffness variable is a printable core (see the module doc)."""
         return self.cores is not None
 
-    @property
-    def mode(self) -> str:
-        """One line for the output: which stiffness search ran."""
-        return self.stiffness.mode
-
-    def variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """pymoo's (xl, xu): the gene bounds, and the strategy's variables' bounds."""
-        return self.stiffness.variable_bounds(self.lower, self.upper)
-
-    def to_genes(self, X: np.ndarray) -> np.ndarray:
-        """The SI genes of pymoo's variables ``X`` (rows of :attr:`layout`)."""
-        return self.stiffness.to_genes(X)
-
-    def to_variables(self, genes: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`to_genes` for stored genes."""
-        return self.stiffness.to_variables(genes)
-
     def as_dict(self) -> dict:
         return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
                 "objectives": list(self.objectives),
@@ -336,13 +319,13 @@ class FinProblem(Problem):
     """pymoo adapter: ``_evaluate`` sends the whole population to ``evaluate`` (genes -> Evaluation)."""
 
     def __init__(self, spec: ProblemSpec, evaluate: Callable[[np.ndarray], Evaluation]):
-        xl, xu = spec.variable_bounds()
+        xl, xu = spec.stiffness.variable_bounds(spec.lower, spec.upper)
         super().__init__(n_var=spec.stiffness.n_var, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
                          xl=xl, xu=xu)
         self.spec = spec
         self._evaluate_genes = evaluate
 
     def _evaluate(self, x, out, *args, **kwargs):
-        genes = self.spec.to_genes(x)
+        genes = self.spec.stiffness.to_genes(x)
         ev = self._evaluate_genes(genes)
         out["F"], out["G"] = objectives_and_constraints(self.spec, genes, ev)

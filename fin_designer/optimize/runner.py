@@ -377,7 +377,7 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
         pymoo_adapter.setup(alg, problem, settings.seed)
         if start >= 0:
             stored = store.population(r)
-            stored["X"] = settings.problem.to_variables(stored["X"])  # stored genes -> pymoo's variables
+            stored["X"] = settings.problem.stiffness.to_variables(stored["X"])  # stored genes -> pymoo's variables
             pymoo_adapter.restore(alg, rebuild_population(stored), start)
         algs.append(alg)
     return algs
@@ -399,10 +399,10 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
         pymoo_adapter.set_generation_rng(alg, generation_rng(settings.seed, r, gen))
         off = alg.ask()
         if settings.problem.damping_derived and not settings.problem.printable:
-            off.set("X", settings.problem.to_genes(off.get("X")))  # the damping of the core E snaps to
+            off.set("X", settings.problem.stiffness.to_genes(off.get("X")))  # the damping of the core E snaps to
         offspring.append(off)
     # pymoo's variables -> the SI genes that are evaluated and stored (the core's E and zeta)
-    genes = settings.problem.to_genes(np.concatenate([off.get("X") for off in offspring]).astype(float))
+    genes = settings.problem.stiffness.to_genes(np.concatenate([off.get("X") for off in offspring]).astype(float))
     try:
         ev = Evaluation.concat(executor.map(settings.evaluator, robot, split_batches(genes, n_batches)))
     except FinDesignerError:
