@@ -54,17 +54,11 @@ CHUNK = 256  # designs per swim_batch call between progress updates (results do 
 _GRADED = re.compile(r"^(modulus_(\d+)_GPa|damping_ratio_(\d+))$")
 
 
-def graded_columns(n_segments: int) -> tuple[str, ...]:
-    """A graded table's extra columns for ``n_segments`` segments (display units, as
-    ``FinDesign.display()``): modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N."""
-    return Layout(int(n_segments)).extra_display_names
-
-
 def _graded_header(path, header) -> Layout:
     """The genome layout a header names (all the graded columns of its N)."""
     found = [(h, int(m.group(2) or m.group(3))) for h in header if (m := _GRADED.match(h))]
     n = max((i for _, i in found), default=1)
-    want = graded_columns(n)
+    want = Layout(n).extra_display_names
     missing = [c for c in want if c not in header]
     odd = [h for h, i in found if i < 2]
     if missing or odd or (found and n < 2):
@@ -183,7 +177,7 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     n_table = Layout.of_width(genes.shape[1]).n_segments
     if n_table not in (1, n_robot):
         raise DataFileError(Path(designs_csv), f"the table's graded columns are for {n_table} segments; the robot "
-                            f"has {n_robot} (give {', '.join(graded_columns(n_robot))})", row=1)
+                            f"has {n_robot} (give {', '.join(Layout(n_robot).extra_display_names)})", row=1)
     if out_csv is not None:  # say so before simulating a long table (the name's length first)
         from fin_designer.errors import ExportError
         from fin_designer.ownership import SIMULATED_TABLE, Outputs

@@ -61,7 +61,7 @@ def e_of_layers(n: int) -> float:
 
 def test_each_segment_gets_the_core_the_uniform_rule_gives_its_modulus():
     lay = graded_layup_from_calibration(graded(), ROBOT, CAL)
-    assert isinstance(lay, GradedLayup) and lay.graded and len(lay.steps) == 5
+    assert isinstance(lay, GradedLayup) and len(lay.steps) == 5
     for step, e in zip(lay.steps, MODULI):
         alone = layup_from_calibration(FinDesign(0.3, 1.2, 0.13, 0.04, e, 0.05), ROBOT, CAL)
         assert step.core_layers == alone.core_layers and step.modulus_achieved_Pa == alone.modulus_achieved_Pa

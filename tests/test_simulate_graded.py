@@ -265,10 +265,10 @@ def test_cli_bad_graded_flags_are_one_line_errors(run_cli, in_tmp_root, extra, n
 def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
     import csv
 
-    from fin_designer.design_table import graded_columns
+    from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *graded_columns(N), "label"]
+              *Layout(N).extra_display_names, "label"]
     rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:], "graded"],
             [0.36, 1.68, 9.8, 3.1, 1.94, 0.29, *[""] * (2 * N - 2), "uniform"]]
     (in_tmp_root / "in.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
@@ -290,10 +290,10 @@ def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
     (lambda h, r: (h, [r[0][:11] + [-0.1] + r[0][12:]]), "column 'damping_ratio_3'"),
 ])
 def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
-    from fin_designer.design_table import graded_columns
+    from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *graded_columns(N)]
+              *Layout(N).extra_display_names]
     rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:]]]
     header, rows = edit(header, rows)
     (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
@@ -303,10 +303,10 @@ def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
 
 
 def test_graded_table_for_another_segment_count_is_refused(run_cli, in_tmp_root):
-    from fin_designer.design_table import graded_columns
+    from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *graded_columns(3)]
+              *Layout(3).extra_display_names]
     rows = [[0.36, 1.68, 9.8, 3.1, 1.4, 0.29, 1.0, 0.5, 0.2, 0.1]]
     (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
     code, out, err = run_cli("simulate", "--designs", "bad.csv", "--out", "out.csv", *QUICK)

@@ -82,9 +82,6 @@ class Layup:
     skin_bottom_m: float = 0.0
     skin_top_m: float = 0.0
 
-    #: A uniform laminate (:class:`GradedLayup` overrides it).
-    graded = False
-
     def __post_init__(self):
         for name in ("skin_bottom_m", "skin_top_m"):
             if not getattr(self, name):
@@ -331,8 +328,6 @@ class GradedLayup(Layup):
     """
 
     steps: tuple[Layup, ...] = ()
-
-    graded = True
 
     def __post_init__(self):
         super().__post_init__()

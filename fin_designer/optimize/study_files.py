@@ -113,8 +113,8 @@ def _gene_type(name: str):
 def segment_columns(n_segments: int, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The genes a front.csv of ``n_segments`` adds after the six (its genome layout's) and, for a
     printable-cores study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
-    return (Layout(n_segments).extra_names,
-            tuple(f"core_layers_{i}" for i in range(2, int(n_segments) + 1)) if printable else ())
+    layout = Layout(n_segments)
+    return layout.extra_names, layout.layer_columns[1:] if printable else ()
 
 
 @functools.lru_cache(maxsize=None)
