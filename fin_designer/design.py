@@ -111,7 +111,7 @@ class FinDesign:
     @property
     def graded(self) -> bool:
         """True for a fin whose core changes along its length."""
-        return self.layout.n_segments > 1
+        return self.layout.varies(MODULUS)
 
     @property
     def gene_names(self) -> tuple[str, ...]:
@@ -185,10 +185,6 @@ class FinDesign:
                 raise InputError(f"missing {unit.column}")
             kw[name] = unit.si(float(values[unit.column]))
         return cls(**kw)
-
-    def out_of_bounds(self, lower=GENE_LOWER, upper=GENE_UPPER) -> list[str]:
-        """Names of genes outside [lower, upper] (empty when inside the genome box)."""
-        return self.layout.out_of_bounds(self.to_genes(), lower, upper)
 
 
 def stack_genes(designs) -> np.ndarray:

@@ -219,10 +219,6 @@ class Layout:
         j = [gene_index(self.base_of(n)) for n in self.names]
         return np.asarray(lower, float)[j], np.asarray(upper, float)[j]
 
-    def out_of_bounds(self, row, lower=GENE_LOWER, upper=GENE_UPPER) -> list[str]:
-        lo, hi = self.bounds(lower, upper)
-        return [n for n, v, a, b in zip(self.names, np.asarray(row, float).reshape(-1), lo, hi) if not a <= v <= b]
-
     def invalid(self, genes) -> np.ndarray:
         """(n, width) mask of values the simulator refuses: non-finite, a frequency, length,
         height or (any segment's) modulus <= 0, a damping ratio < 0."""

@@ -96,7 +96,7 @@ def shipped_front(name: str):
     gene_names = layout.names
     # the figures ask the study's stiffness strategy for their axes (a class: its axes need no cores)
     problem = SimpleNamespace(lower=tuple(GENE_LOWER), upper=tuple(GENE_UPPER),
-                              stiffness=strategy_class(layout.n_segments))
+                              stiffness=strategy_class(layout))
     front = _ShippedFront(columns=cols, objectives=objectives_of(("speed", "efficiency")),
                             settings=SimpleNamespace(problem=problem),
                             genes=np.column_stack([cols[g] for g in gene_names]), feasible_all=cols)

@@ -4,6 +4,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, FinDesign, check_genes, gene_index
+from fin_designer.checks import genome_problems
 from fin_designer.errors import InputError
 
 
@@ -12,7 +13,7 @@ def test_genes_round_trip(u):
     genes = GENE_LOWER + np.array(u) * (GENE_UPPER - GENE_LOWER)
     d = FinDesign.from_genes(genes)
     np.testing.assert_array_equal(d.to_genes(), genes)
-    assert d.out_of_bounds() == []
+    assert genome_problems(genes) == []  # inside the genome box
     back = FinDesign.from_display(**d.display())
     np.testing.assert_allclose(back.to_genes(), genes, rtol=1e-12)
 

@@ -255,6 +255,8 @@ def fig_gradient(front, path: Path) -> Path:
 FIGURE_FILES = {"fig7": "fig7_front.png", "fig8": "fig8_all_feasible.png", "fig9": "fig9_length.png",
                 "fig10": "fig10_parallel.png"}
 GRADED_FIGURE = GradedCores.figures
+#: The function that draws each figure a strategy adds (its ``figures``' names).
+STRATEGY_FIGURES = {"gradient": fig_gradient}
 
 
 def figure_files(front) -> dict[str, str]:
@@ -271,6 +273,5 @@ def write_figures(front, figures_dir: Path, solutions=None, min_speed_m_s: float
            "fig8": fig8_all_feasible(front, f["fig8"]),
            "fig9": fig9_length(front, f["fig9"]),
            "fig10": fig10_parallel(front, f["fig10"])}
-    if "gradient" in f:
-        out["gradient"] = fig_gradient(front, f["gradient"])
+    out.update({name: STRATEGY_FIGURES[name](front, f[name]) for name in front.settings.problem.stiffness.figures})
     return out

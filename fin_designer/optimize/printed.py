@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import N_GENES, gene_index
-
-_E, _Z = gene_index("modulus_Pa"), gene_index("damping_ratio")
+from fin_designer.genome import DAMPING, MODULUS, Layout
 
 
 def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndarray, np.ndarray]:
@@ -29,8 +27,8 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
     E = np.array([c.modulus_achieved_Pa for c in cores])
     Z = (np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])
          if getattr(calibration, "has_damping", False) else None)
-    n1 = (genes.shape[1] - N_GENES) // 2  # graded: segments 2..N
-    pairs = [(_E, _Z)] + [(N_GENES + j, N_GENES + n1 + j) for j in range(n1)]
+    layout = Layout.of_width(genes.shape[1])  # each segment's modulus and damping columns, root first
+    pairs = zip(layout.family_columns(MODULUS), layout.family_columns(DAMPING))
     root = None
     for e_col, z_col in pairs:
         k = np.argmin(np.abs(genes[:, e_col, None] - E[None, :]), axis=1)
