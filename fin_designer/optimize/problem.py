@@ -25,8 +25,8 @@ Stiffness (docs/study.md "Printable cores", "Graded fins"): how E is searched is
 strategy (:mod:`fin_designer.stiffness`, built from ``cores`` and ``graded_segments`` by
 :attr:`ProblemSpec.stiffness`): a continuous modulus, a printable core (its index, rounded by
 :class:`CoreRounding`), or graded cores (a root core and a root-to-tip step). The strategy maps
-pymoo's variables to the SI genes that are evaluated and stored (:meth:`ProblemSpec.to_genes`) and
-back (:meth:`ProblemSpec.to_variables`, exact, so a resume rebuilds pymoo's population from the
+pymoo's variables to the SI genes that are evaluated and stored (its `stiffness.to_genes`) and
+back (`stiffness.to_variables`, exact, so a resume rebuilds pymoo's population from the
 stored genes). A graded study needs printable cores: its steps are cores the printer makes.
 
 Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
@@ -306,7 +306,7 @@ def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluat
 class CoreRounding(Repair):
     """pymoo repair: the core variable of a printable-cores problem rounded to a whole core, and
     with calibrated damping the damping variable set to that core's, so pymoo's variables and the
-    stored genes map onto each other exactly (:meth:`ProblemSpec.to_variables`; a resume rebuilds
+    stored genes map onto each other exactly (`stiffness.to_variables`; a resume rebuilds
     the population from the store). A no-op for other problems, so the studies before the
     printable cores evolve as before."""
 

@@ -90,8 +90,7 @@ def _layout(meta: dict) -> Layout:
 
 
 def _ddl(n_objectives: int, layout: Layout) -> str:
-    real = (*layout.names, *layout.layer_columns, *FIELDS,
-            *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv")
+    real = individual_columns(n_objectives, layout)[2:-1]  # the REAL columns: not replicate, generation, feasible
     return f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS individuals (
