@@ -32,6 +32,11 @@ KINDS = ("uniform", "graded")
 STUDY_SCHEMA, GRADED_STUDY_SCHEMA = "fin-designer/study@4", "fin-designer/study@5"
 
 
+def nearest(moduli, E) -> np.ndarray:
+    """Index of the entry of increasing ``moduli`` nearest each E (the lower one of a tie)."""
+    return np.argmin(np.abs(np.asarray(E, float)[:, None] - np.asarray(moduli, float)[None, :]), axis=1)
+
+
 class ContinuousModulus:
     """E a real gene; the damping searched, or derived from a damping table (module doc)."""
 
@@ -63,15 +68,9 @@ class ContinuousModulus:
         """The damping column set from each modulus's snapped core when the damping is calibrated
         (the nearest achieved modulus, the rule of the export); a copy otherwise."""
         out = np.array(X, dtype=float, copy=True)
-        if self.damping_table is None:
-            return out
-        table = np.asarray(self.damping_table)
-        E = out[:, _E]
-        k = np.clip(np.searchsorted(table[:, 0], E), 1, max(len(table) - 1, 1))
-        below = np.maximum(k - 1, 0)
-        above = np.minimum(k, len(table) - 1)
-        nearest = np.where(np.abs(E - table[below, 0]) <= np.abs(table[above, 0] - E), below, above)
-        out[:, _Z] = table[nearest, 1]
+        if self.damping_table is not None:
+            table = np.asarray(self.damping_table)
+            out[:, _Z] = table[nearest(table[:, 0], out[:, _E]), 1]
         return out
 
     def to_variables(self, genes) -> np.ndarray:
@@ -145,7 +144,7 @@ class PrintableCores(ContinuousModulus):
 
     def nearest_core(self, E) -> np.ndarray:
         """Index of the core whose modulus is nearest each E (a value read back maps exactly)."""
-        return np.argmin(np.abs(np.asarray(E, float)[:, None] - self.E[None, :]), axis=1).astype(float)
+        return nearest(self.E, E).astype(float)
 
     def to_genes(self, X):
         genes = np.array(X, dtype=float, copy=True)

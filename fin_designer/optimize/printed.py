@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.genome import DAMPING, MODULUS, Layout
+from fin_designer.stiffness import nearest
 
 
 def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndarray, np.ndarray]:
@@ -31,7 +32,7 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
     pairs = zip(layout.family_columns(MODULUS), layout.family_columns(DAMPING))
     root = None
     for e_col, z_col in pairs:
-        k = np.argmin(np.abs(genes[:, e_col, None] - E[None, :]), axis=1)
+        k = nearest(E, genes[:, e_col])
         root = k if root is None else root
         genes[:, e_col] = E[k]
         if Z is not None:

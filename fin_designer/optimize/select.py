@@ -43,6 +43,7 @@ from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import InputError, StudyError
 from fin_designer.optimize.front import combined_front
 from fin_designer.optimize.store import study_inputs
+from fin_designer.stiffness import nearest
 from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution, Part,
                                     SolutionSet, record_latest, save_solutions)
 
@@ -70,7 +71,7 @@ def printed_modulus(modulus_Pa: np.ndarray, spec) -> np.ndarray:
     if not table:
         return E.copy()
     cores = np.array([row[0] for row in table])
-    return cores[np.argmin(np.abs(E[:, None] - cores[None, :]), axis=1)]
+    return cores[nearest(cores, E)]
 
 
 def front_distance(points: np.ndarray, front: np.ndarray, signs=None, chunk: int = 4096) -> np.ndarray:
