@@ -14,6 +14,7 @@ and the simulator's parameter packing (:func:`fin_designer.simulate.params.desig
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -62,6 +63,8 @@ class SegmentFamily:
     column: str    #: SI column of segment i, e.g. ``modulus_{i}_Pa``
     display: str   #: display column of segment i, e.g. ``modulus_{i}_GPa``
     positive: bool  #: every value > 0 (else >= 0)
+    field: str     #: its per-segment list's key in a design's JSON, e.g. ``segment_moduli_Pa``
+    card: str | None = None  #: the report card's key for its per-segment list in display units (None: none)
 
     def names(self, n_segments: int) -> tuple[str, ...]:
         return tuple(self.column.format(i=i) for i in range(2, int(n_segments) + 1))
@@ -72,8 +75,8 @@ class SegmentFamily:
         return re.compile(re.escape(self.column).replace(r"\{i\}", r"(\d+)") + "$")
 
 
-MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True)
-DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False)
+MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True, "segment_moduli_Pa", "segment_modulus_GPa")
+DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False, "segment_damping_ratios")
 #: The families a graded core fills, in their column order.
 CORE_FAMILIES = (MODULUS, DAMPING)
 
@@ -94,6 +97,10 @@ class Layout:
             raise InputError(f"a genome's segments must be a whole number >= 1, got {self.n_segments!r}")
         object.__setattr__(self, "n_segments", int(self.n_segments))
 
+    def varies(self, family: SegmentFamily) -> bool:
+        """True when ``family`` takes its own value in each segment of this layout's rows."""
+        return self.n_segments > 1 and family in self.families
+
     @property
     def extra_names(self) -> tuple[str, ...]:
         """The columns after the base genes (empty for the six-gene layout)."""
@@ -107,6 +114,13 @@ class Layout:
     def extra_display_names(self) -> tuple[str, ...]:
         """:attr:`extra_names` in display units (``modulus_2_GPa`` ..), family by family."""
         return tuple(f.display.format(i=i) for f in self.families for i in range(2, self.n_segments + 1))
+
+    @property
+    def layer_columns(self) -> tuple[str, ...]:
+        """The stored core layers of rows of this layout: ``core_layers`` (segment 1's), and
+        ``core_layers_2`` .. ``_N`` when the core varies along the fin."""
+        return ("core_layers",) + tuple(f"core_layers_{i}" for i in range(2, self.n_segments + 1)
+                                        if self.varies(MODULUS))
 
     @property
     def width(self) -> int:
@@ -148,7 +162,7 @@ class Layout:
         arr = self.check(genes)
         n = self.n_segments if n_segments is None else int(n_segments)
         base = arr[:, gene_index(family.gene)][:, None]
-        if family not in self.families or self.n_segments == 1:
+        if not self.varies(family):
             return np.repeat(base, n, axis=1)
         if n != self.n_segments:
             raise InputError(f"genes of {self.n_segments} segments on a fin of {n}")
@@ -174,10 +188,6 @@ class Layout:
         j = [gene_index(self.base_of(n)) for n in self.names]
         return np.asarray(lower, float)[j], np.asarray(upper, float)[j]
 
-    def out_of_bounds(self, row, lower=GENE_LOWER, upper=GENE_UPPER) -> list[str]:
-        lo, hi = self.bounds(lower, upper)
-        return [n for n, v, a, b in zip(self.names, np.asarray(row, float).reshape(-1), lo, hi) if not a <= v <= b]
-
     def invalid(self, genes) -> np.ndarray:
         """(n, width) mask of values the simulator refuses: non-finite, a frequency, length,
         height or (any segment's) modulus <= 0, a damping ratio < 0."""
@@ -199,6 +209,32 @@ class Layout:
                 out[f.display.format(i=i)] = DISPLAY_UNITS[f.gene].show(values[f.column.format(i=i)])
         return out
 
+    def core_text(self, row) -> str:
+        """E and damping for a line of text, every segment's ("graded, " first) when the core varies."""
+        e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
+        return ("graded, " if self.varies(MODULUS) else "") + (f"E {'/'.join(f'{v / 1e9:.4g}' for v in e)} GPa, "
+                                                             f"damping {'/'.join(f'{v:.4g}' for v in z)}")
+
+    def segments_text(self, row) -> str:
+        """A line the per-segment genes of ``row`` add to a design's summary ("" when every
+        segment shares them)."""
+        if not self.varies(MODULUS):
+            return ""
+        e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
+        return ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
+                + ", ".join(f"{v:.3g}" for v in z))
+
+    def card_lists(self, columns: dict) -> dict[str, list]:
+        """The report card's per-segment lists of table ``columns`` (display units, root first; None
+        for a row without them), one per family with a :attr:`SegmentFamily.card` key that varies."""
+        out = {}
+        for f in self.families:
+            if f.card and self.varies(f):
+                rows = np.column_stack([columns[self.names[j]] for j in self.family_columns(f)])
+                factor = DISPLAY_UNITS[f.gene].factor
+                out[f.card] = [[float(v) * factor for v in r] if np.all(np.isfinite(r)) else None for r in rows]
+        return out
+
     @classmethod
     def of_width(cls, width: int, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
         """The layout whose rows have ``width`` columns (InputError when none has)."""
@@ -209,11 +245,22 @@ class Layout:
         return cls(extra // len(families) + 1, families)
 
     @classmethod
+    def of_table(cls, columns, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
+        """The layout of a table's gene columns: N is the highest segment any family names (1 when none)."""
+        return cls(max((int(m.group(1)) for name in columns for f in families if (m := f.pattern.match(name))),
+                       default=1), families)
+
+    @staticmethod
+    def given(values: dict) -> dict:
+        """A row's values without the segment columns it leaves empty (NaN: a uniform row in a
+        table of graded ones)."""
+        return {k: v for k, v in values.items() if Layout().base_of(k) == k or not math.isnan(v)}
+
+    @classmethod
     def of_names(cls, names, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
         """The layout of a set of column names: N is the highest segment any family names
         (1 when none); InputError naming what is missing for that N."""
-        seg = [int(m.group(1)) for name in names for f in families if (m := f.pattern.match(name))]
-        layout = cls(max(seg, default=1), families)
+        layout = cls.of_table(names, families)
         absent = [g for g in layout.names if g not in names]
         if absent:
             raise InputError(f"a graded fin of {layout.n_segments} segments needs {', '.join(absent)}"

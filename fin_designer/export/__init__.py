@@ -23,6 +23,7 @@ from fin_designer import paths
 from fin_designer.errors import CalibrationError, GeometryError, InputError
 from fin_designer.export.report import ExportReport, build_sheet
 from fin_designer.fileio import atomic_directory, sha256_file, transaction
+from fin_designer.genome import DAMPING, MODULUS
 from fin_designer.geometry import (
     MountProfile,
     Planform,
@@ -124,7 +125,7 @@ def _printed_design(solution: NamedSolution, layup):
     n = d.layout.n_segments  # a graded fin: every segment's calibrated E (and zeta) of its own step
     steps = layup.segment_layups()[:n]
     zetas = tuple(z if s.damping_ratio is None else float(s.damping_ratio) for s, z in zip(steps, d.segments(n)[1]))
-    return d.with_segments(tuple(float(s.modulus_achieved_Pa) for s in steps), zetas)
+    return d.with_segments({MODULUS: tuple(float(s.modulus_achieved_Pa) for s in steps), DAMPING: zetas})
 
 
 def _swim_numbers(design, robot) -> dict:
@@ -150,7 +151,7 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
     if not predict:
         return {"source": "motion genes not given; pass --amplitude and --frequency to predict the printed part"}
     out = {**_swim_numbers(printed, robot), "printed_part": True,
-           "source": f"fin_designer.simulate.swim of the printed part ({printed.core_text()}) with robot {robot.name}"}
+           "source": f"fin_designer.simulate.swim of the printed part ({printed.layout.core_text(printed.to_genes())}) with robot {robot.name}"}
     asked = dict(solution.predicted) if solution.predicted else _swim_numbers(solution.design, robot)
     out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
     out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa

@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.design import N_GENES, gene_index
-
-_E, _Z = gene_index("modulus_Pa"), gene_index("damping_ratio")
+from fin_designer.genome import DAMPING, MODULUS, Layout
+from fin_designer.stiffness import nearest
 
 
 def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndarray, np.ndarray]:
@@ -29,11 +28,11 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
     E = np.array([c.modulus_achieved_Pa for c in cores])
     Z = (np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])
          if getattr(calibration, "has_damping", False) else None)
-    n1 = (genes.shape[1] - N_GENES) // 2  # graded: segments 2..N
-    pairs = [(_E, _Z)] + [(N_GENES + j, N_GENES + n1 + j) for j in range(n1)]
+    layout = Layout.of_width(genes.shape[1])  # each segment's modulus and damping columns, root first
+    pairs = zip(layout.family_columns(MODULUS), layout.family_columns(DAMPING))
     root = None
     for e_col, z_col in pairs:
-        k = np.argmin(np.abs(genes[:, e_col, None] - E[None, :]), axis=1)
+        k = nearest(E, genes[:, e_col])
         root = k if root is None else root
         genes[:, e_col] = E[k]
         if Z is not None:
@@ -59,7 +58,7 @@ def printed_design(solution, calibration=None, printer=None):
     the genes unchanged when there is none)."""
     from fin_designer.design import FinDesign
 
-    if solution.part.get("core_layers") is not None or solution.part.get("segment_core_layers") is not None:
+    if solution.part.names_core:
         return solution.design
     if calibration is None:
         from fin_designer.optimize.damping import default_or_given_calibration

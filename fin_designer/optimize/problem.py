@@ -25,8 +25,8 @@ Stiffness (docs/study.md "Printable cores", "Graded fins"): how E is searched is
 strategy (:mod:`fin_designer.stiffness`, built from ``cores`` and ``graded_segments`` by
 :attr:`ProblemSpec.stiffness`): a continuous modulus, a printable core (its index, rounded by
 :class:`CoreRounding`), or graded cores (a root core and a root-to-tip step). The strategy maps
-pymoo's variables to the SI genes that are evaluated and stored (:meth:`ProblemSpec.to_genes`) and
-back (:meth:`ProblemSpec.to_variables`, exact, so a resume rebuilds pymoo's population from the
+pymoo's variables to the SI genes that are evaluated and stored (its `stiffness.to_genes`) and
+back (`stiffness.to_variables`, exact, so a resume rebuilds pymoo's population from the
 stored genes). A graded study needs printable cores: its steps are cores the printer makes.
 
 Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
@@ -188,23 +188,6 @@ class ProblemSpec:
         """True when the stiffness variable is a printable core (see the module doc)."""
         return self.cores is not None
 
-    @property
-    def mode(self) -> str:
-        """One line for the output: which stiffness search ran."""
-        return self.stiffness.mode
-
-    def variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """pymoo's (xl, xu): the gene bounds, and the strategy's variables' bounds."""
-        return self.stiffness.variable_bounds(self.lower, self.upper)
-
-    def to_genes(self, X: np.ndarray) -> np.ndarray:
-        """The SI genes of pymoo's variables ``X`` (rows of :attr:`layout`)."""
-        return self.stiffness.to_genes(X)
-
-    def to_variables(self, genes: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`to_genes` for stored genes."""
-        return self.stiffness.to_variables(genes)
-
     def as_dict(self) -> dict:
         return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
                 "objectives": list(self.objectives),
@@ -323,7 +306,7 @@ def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluat
 class CoreRounding(Repair):
     """pymoo repair: the core variable of a printable-cores problem rounded to a whole core, and
     with calibrated damping the damping variable set to that core's, so pymoo's variables and the
-    stored genes map onto each other exactly (:meth:`ProblemSpec.to_variables`; a resume rebuilds
+    stored genes map onto each other exactly (`stiffness.to_variables`; a resume rebuilds
     the population from the store). A no-op for other problems, so the studies before the
     printable cores evolve as before."""
 
@@ -336,13 +319,13 @@ class FinProblem(Problem):
     """pymoo adapter: ``_evaluate`` sends the whole population to ``evaluate`` (genes -> Evaluation)."""
 
     def __init__(self, spec: ProblemSpec, evaluate: Callable[[np.ndarray], Evaluation]):
-        xl, xu = spec.variable_bounds()
+        xl, xu = spec.stiffness.variable_bounds(spec.lower, spec.upper)
         super().__init__(n_var=spec.stiffness.n_var, n_obj=len(spec.objectives), n_ieq_constr=len(spec.constraint_names),
                          xl=xl, xu=xu)
         self.spec = spec
         self._evaluate_genes = evaluate
 
     def _evaluate(self, x, out, *args, **kwargs):
-        genes = self.spec.to_genes(x)
+        genes = self.spec.stiffness.to_genes(x)
         ev = self._evaluate_genes(genes)
         out["F"], out["G"] = objectives_and_constraints(self.spec, genes, ev)
