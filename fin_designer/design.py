@@ -17,8 +17,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from fin_designer.errors import InputError
-from fin_designer.genome import (DAMPING, DISPLAY_UNITS, GENE_LABELS, GENE_LOWER, GENE_NAMES,  # noqa: F401
-                                 GENE_UPPER, MODULUS, N_GENES, GeneUnit, Layout, gene_index)
+from fin_designer.genome import (DAMPING, DISPLAY_UNITS, FAMILIES, GENE_LABELS, GENE_LOWER,  # noqa: F401
+                                 GENE_NAMES, GENE_UPPER, HEIGHT, MODULUS, N_GENES, GeneUnit, Layout,
+                                 families_of, gene_index)
 
 
 def gene_range_text(name: str, lower=None, upper=None) -> str:
@@ -76,21 +77,26 @@ class FinDesign:
         if not given:
             object.__setattr__(self, "per_segment", ())
             return
-        families = Layout().families
-        if set(given) != {f.gene for f in families}:
-            raise InputError("a graded fin needs both segment_moduli_Pa and segment_damping_ratios")
+        unknown = sorted(set(given) - {f.gene for f in FAMILIES})
+        if unknown:
+            raise InputError(f"{', '.join(map(str, unknown))} cannot vary along the fin; per-segment genes are "
+                             f"{', '.join(f.gene for f in FAMILIES)}")
+        families = families_of([f for f in FAMILIES if f.gene in given])
+        missing = [f.field for f in families if f.gene not in given]
+        if missing:
+            raise InputError(f"this fin's per-segment genes need {', '.join(missing)} too (one value per segment)")
         try:
             values = {f: tuple(float(v) for v in given[f.gene]) for f in families}
         except (TypeError, ValueError):
-            raise InputError("segment moduli and damping ratios are not all numbers; give one number per segment") from None
+            raise InputError("per-segment values are not all numbers; give one number per segment") from None
         counts = [len(v) for v in values.values()]
         if len(set(counts)) != 1 or counts[0] < 2:
-            raise InputError(f"a graded fin needs one modulus and one damping ratio per segment (>= 2), "
+            raise InputError(f"a fin's per-segment genes need one value per segment (>= 2 segments) each, "
                              f"got {' and '.join(map(str, counts))}")
         if not all(math.isfinite(v) and (v > 0 if f.positive else v >= 0) for f in families for v in values[f]):
-            raise InputError("segment moduli are not all finite and > 0, or damping ratios not all finite and >= 0; fix them")
+            raise InputError("per-segment values are not all finite and > 0 (damping ratios >= 0); fix them")
         if any(values[f][0] != getattr(self, f.gene) for f in families):
-            raise InputError("segment 1's modulus and damping must equal modulus_Pa and damping_ratio")
+            raise InputError(f"segment 1's {', '.join(f.gene for f in families)} must equal the base gene(s)")
         object.__setattr__(self, "per_segment", tuple((f.gene, values[f]) for f in families))
 
     @property
@@ -106,7 +112,9 @@ class FinDesign:
     @property
     def layout(self) -> Layout:
         """The genome layout of :meth:`to_genes` (its segments: 1 for a uniform fin)."""
-        return Layout(max((len(v) for _, v in self.per_segment), default=1))
+        present = [f for f in FAMILIES if f.gene in dict(self.per_segment)]
+        n = max((len(v) for _, v in self.per_segment), default=1)
+        return Layout(n, tuple(present)) if present else Layout()
 
     @property
     def graded(self) -> bool:
@@ -138,14 +146,19 @@ class FinDesign:
         genes = self.to_genes()
         for f, v in values.items():
             genes[self.layout.family_columns(f)] = np.asarray(v, float)[:self.layout.n_segments]
-        return FinDesign.from_genes(genes)
+        return FinDesign.from_genes(genes, self.layout)
+
+    @property
+    def segment_heights_m(self) -> tuple[float, ...] | None:
+        """Each segment's height, root first (None for a rectangle)."""
+        return dict(self.per_segment).get(HEIGHT.gene)
 
     @classmethod
-    def from_genes(cls, genes) -> FinDesign:
-        """Build a design from one row of SI genes of any :class:`~fin_designer.genome.Layout`
-        (six genes, or a graded row of ``6 + 2 (N - 1)``)."""
+    def from_genes(cls, genes, layout: Layout | None = None) -> FinDesign:
+        """Build a design from one row of SI genes of ``layout`` (default: six genes, or a graded
+        row of ``6 + 2 (N - 1)``, told apart by width)."""
         genes = np.asarray(genes, dtype=float).reshape(-1)
-        layout = Layout.of_width(genes.size)
+        layout = Layout.of_width(genes.size) if layout is None else layout
         return cls(*genes[:N_GENES].tolist(), per_segment={f.gene: tuple(layout.segment_values(genes, f)[0].tolist())
                                                            for f in layout.families if layout.varies(f)})
 
@@ -155,10 +168,10 @@ class FinDesign:
         missing = [g for g in GENE_NAMES if g not in values]
         if missing:
             raise InputError(f"missing gene(s) {', '.join(missing)}")
-        names = Layout.of_names(values).names
-        if len(names) == N_GENES:
+        layout = Layout.of_names(values)
+        if layout.width == N_GENES:
             return cls(**{g: values[g] for g in GENE_NAMES})
-        return cls.from_genes([float(values[g]) for g in names])
+        return cls.from_genes([float(values[g]) for g in layout.names], layout)
 
     def to_genes(self) -> np.ndarray:
         """The SI genes in the order of :attr:`gene_names`."""
@@ -191,18 +204,20 @@ def stack_genes(designs) -> np.ndarray:
     """Genes rows of several :class:`FinDesign` in one array of the widest layout among them, a
     narrower fin's one core repeated in every segment (:meth:`Layout.widen`, which simulates
     bitwise like its six genes)."""
-    rows = [d.to_genes() for d in designs]
-    layout = max((Layout.of_width(len(r)) for r in rows), key=lambda lay: lay.width, default=Layout())
-    return np.array([layout.widen(r)[0] for r in rows], dtype=float).reshape(len(rows), layout.width)
+    designs = list(designs)
+    n = max((d.layout.n_segments for d in designs), default=1)
+    families = families_of({f for d in designs for f in d.layout.families if d.layout.varies(f)})
+    layout = Layout(n, families) if families else Layout()
+    return np.array([layout.widen(d.to_genes())[0] for d in designs], dtype=float).reshape(len(designs), layout.width)
 
 
 def check_genes(genes, n_segments: int | None = None) -> np.ndarray:
     """Validate and return a float array of genes with shape (n_designs, 6), or, given the robot's
-    ``n_segments``, also (n_designs, 6 + 2 (N - 1)) for graded fins."""
+    ``n_segments``, also the width of any other layout on it (graded, planform: ``Layout.on``)."""
     arr = np.asarray(genes, dtype=float)
     if arr.ndim == 1:
         arr = arr[None, :]
-    widths = dict.fromkeys((N_GENES, Layout(n_segments or 1).width))
+    widths = dict.fromkeys(lay.width for lay in Layout.on(n_segments or 1))
     if arr.ndim != 2 or arr.shape[1] not in widths:
         want = " or ".join(f"(n_designs, {w})" for w in widths)
         raise InputError(f"genes must have shape {want}, got {arr.shape}")

@@ -79,6 +79,18 @@ MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True,
 DAMPING = SegmentFamily("damping_ratio", "damping_ratio_{i}", "damping_ratio_{i}", False, "segment_damping_ratios")
 #: The families a graded core fills, in their column order.
 CORE_FAMILIES = (MODULUS, DAMPING)
+#: A planform's per-segment heights (docs/model.md "Planforms"): segment 1's is the height gene.
+HEIGHT = SegmentFamily("height_m", "height_{i}_m", "height_{i}_cm", True, "segment_heights_m")
+#: The families that vary together (a graded core's two, a planform's heights), in column order.
+FAMILY_GROUPS = (CORE_FAMILIES, (HEIGHT,))
+#: Every family, in column order.
+FAMILIES = tuple(f for group in FAMILY_GROUPS for f in group)
+
+
+def families_of(present) -> tuple[SegmentFamily, ...]:
+    """The families of every group that holds one of ``present``, in column order (a graded core
+    brings both its families)."""
+    return tuple(f for group in FAMILY_GROUPS if any(f in present for f in group) for f in group)
 
 
 @dataclass(frozen=True)
@@ -179,9 +191,23 @@ class Layout:
         """Rows of any narrower layout (e.g. six genes) as rows of this one, each family's base
         value repeated in every segment (which simulates bitwise like the narrow row)."""
         rows = np.atleast_2d(np.asarray(genes, dtype=float))
-        narrow = Layout.of_width(rows.shape[-1], self.families)
+        narrow = Layout.of_row(rows.shape[-1], self.n_segments)
         return self.pack(rows[:, :N_GENES], {f: narrow.segment_values(rows, f, self.n_segments)
                                              for f in self.families})
+
+    def without(self, family: SegmentFamily) -> Layout:
+        """This layout without ``family``'s columns (the six genes when no family is left)."""
+        rest = tuple(f for f in self.families if f != family)
+        return Layout(self.n_segments, rest) if rest and self.n_segments > 1 else Layout()
+
+    def split(self, genes, family: SegmentFamily) -> tuple[np.ndarray, np.ndarray | None]:
+        """Rows of :meth:`without` ``family`` and its (n, N) values (None when it does not vary)."""
+        arr = self.check(genes)
+        if not self.varies(family):
+            return arr, None
+        rest = self.without(family)
+        return rest.pack(arr[:, :N_GENES], {f: self.segment_values(arr, f) for f in rest.families}), \
+            self.segment_values(arr, family)
 
     def bounds(self, lower=GENE_LOWER, upper=GENE_UPPER) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of every column: a segment column has its base gene's bounds."""
@@ -245,24 +271,48 @@ class Layout:
         return cls(extra // len(families) + 1, families)
 
     @classmethod
-    def of_table(cls, columns, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
-        """The layout of a table's gene columns: N is the highest segment any family names (1 when none)."""
-        return cls(max((int(m.group(1)) for name in columns for f in families if (m := f.pattern.match(name))),
-                       default=1), families)
+    def on(cls, n_segments: int) -> list[Layout]:
+        """Every layout of rows on a fin of ``n_segments`` (each combination of the family groups;
+        the six genes first): their widths differ, so a row's width on a known fin names its layout."""
+        if n_segments < 2:
+            return [cls()]
+        combos = [sum((g for j, g in enumerate(FAMILY_GROUPS) if k >> j & 1), ())
+                  for k in range(1, 2 ** len(FAMILY_GROUPS))]
+        return [cls()] + [cls(n_segments, fams) for fams in combos]
+
+    @classmethod
+    def of_row(cls, width: int, n_segments: int) -> Layout:
+        """The layout of rows of ``width`` columns on a fin of ``n_segments`` (InputError when none)."""
+        for layout in cls.on(n_segments):
+            if layout.width == int(width):
+                return layout
+        raise InputError(f"a genes row of {width} values fits no genome on a fin of {n_segments} segments; "
+                         f"give one of {', '.join(str(lay.width) for lay in cls.on(n_segments))} values")
+
+    @classmethod
+    def of_table(cls, columns, families: tuple[SegmentFamily, ...] | None = None) -> Layout:
+        """The layout of a table's gene columns: N is the highest segment any family names (1 when
+        none); the families are those its columns name (``families`` given: those)."""
+        columns = list(columns)
+        if families is None:
+            families = families_of([f for f in FAMILIES if any(f.pattern.match(c) for c in columns)]) \
+                or CORE_FAMILIES
+        n = max((int(m.group(1)) for name in columns for f in families if (m := f.pattern.match(name))), default=1)
+        return cls(n, families) if n > 1 else cls()
 
     @staticmethod
     def given(values: dict) -> dict:
         """A row's values without the segment columns it leaves empty (NaN: a uniform row in a
         table of graded ones)."""
-        return {k: v for k, v in values.items() if Layout().base_of(k) == k or not math.isnan(v)}
+        return {k: v for k, v in values.items() if Layout(1, FAMILIES).base_of(k) == k or not math.isnan(v)}
 
     @classmethod
-    def of_names(cls, names, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
+    def of_names(cls, names, families: tuple[SegmentFamily, ...] | None = None) -> Layout:
         """The layout of a set of column names: N is the highest segment any family names
         (1 when none); InputError naming what is missing for that N."""
         layout = cls.of_table(names, families)
         absent = [g for g in layout.names if g not in names]
         if absent:
-            raise InputError(f"a graded fin of {layout.n_segments} segments needs {', '.join(absent)}"
+            raise InputError(f"a fin of {layout.n_segments} segments needs {', '.join(absent)}"
                              if layout.n_segments > 1 else f"missing gene(s) {', '.join(absent)}")
         return layout

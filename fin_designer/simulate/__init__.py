@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.design import FinDesign, check_genes
-from fin_designer.genome import Layout
+from fin_designer.genome import HEIGHT, Layout
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, RobotRows, load_robot
 from fin_designer.simulate import evaluate as ev
@@ -38,7 +38,7 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
     """Genes as a C-contiguous float array, (n, 6) or, given the robot's ``n_segments``, also graded
     rows (n, 6 + 2 (N - 1)); one InputError line naming the first bad design and column."""
     arr = np.ascontiguousarray(check_genes(genes, n_segments), dtype=np.float64)
-    layout = Layout.of_width(arr.shape[1])
+    layout = Layout.of_row(arr.shape[1], n_segments or 1)
     names, bad = layout.names, layout.invalid(arr)
     if bad.any():
         i, j = map(int, np.argwhere(bad)[0])
@@ -60,14 +60,20 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
     robot : one RobotProfile for every row, or a :class:`~fin_designer.robot.RobotRows` (a robot
         per row: tolerance samples, perturbed coefficients). A row's result is bitwise the same
         whether its robot is the batch's only one or one row of a table.
+        Rows of a layout with the planform family (``genome.HEIGHT``) carry their heights.
     heights_m : optional (n, N) segment heights, m, of planform fins (docs/model.md "Planforms"),
-        in place of the height gene; None swims the height gene's rectangles.
+        in place of the height gene; None swims the rows' own (the height gene's rectangles).
     """
     from fin_designer.simulate import params
 
     robot = load_robot() if robot is None else robot
     arr = _check_batch_genes(genes, robot.n_segments)
     settings = SwimSettings() if settings is None else settings
+    arr, heights = Layout.of_row(arr.shape[1], robot.n_segments).split(arr, HEIGHT)
+    if heights is not None:
+        if heights_m is not None:
+            raise InputError("these genes rows carry their heights; drop heights_m")
+        heights_m = heights
     if heights_m is not None:
         heights_m = np.ascontiguousarray(heights_m, dtype=np.float64)
         if heights_m.shape != (len(arr), robot.n_segments) or not np.all(np.isfinite(heights_m) & (heights_m > 0)):
@@ -117,12 +123,14 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         if given.shape != y0.shape or not np.all(np.isfinite(given)):
             raise InputError(f"initial_state is not {y0.size} finite numbers; give X, Y, psi, q, u, v, w, dq")
         y0 = given.copy()
-    genes = np.ascontiguousarray(design.to_genes(), dtype=np.float64)
+    rows, heights = design.layout.split(design.to_genes(), HEIGHT)  # a planform's heights: the kernel's own argument
+    genes = np.ascontiguousarray(rows[0], dtype=np.float64)
+    heights = None if heights is None else np.ascontiguousarray(heights, dtype=np.float64)
     rv = params.robot_vector(robot)
     if method == "fast" and not series and initial_state is None:
         # The batch kernel itself, so swim() and swim_batch() agree bitwise (the standalone
         # kernel may round differently in the last bit when compiled outside the parallel loop).
-        raw = _integrate_batch(genes[None, :], rv, settings.vector())[0]
+        raw = _integrate_batch(genes[None, :], rv, settings.vector(), heights=heights)[0]
         rec = None
     elif method == "fast":
         sv = settings.vector()
@@ -131,11 +139,12 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         from fin_designer.simulate import compiling
 
         with compiling.announced("scalar"):
-            raw = fast.integrate_one(genes, rv, sv, y0, rec)
+            raw = fast.integrate_one(genes, rv, sv, y0, rec, None if heights is None else heights[0])
         if series:
             rec = rec[: int(raw[ev.RAW_NSTEPS]) + (1 if raw[ev.RAW_STATUS] == ev.STATUS_OK else 0)]
     else:
-        raw, rec = reference.integrate_reference(genes, rv, settings, y0, series=series)
+        raw, rec = reference.integrate_reference(genes, rv, settings, y0, series=series,
+                                                 heights_m=None if heights is None else heights[0])
     m = _metrics(raw[None, :], robot, settings)
     scalars = {k: (bool(m[k][0]) if k == "valid" else float(m[k][0])) for k in SCALARS}
     failure = ev.failure_text(int(m["status"][0]), float(raw[ev.RAW_T_END]), int(raw[ev.RAW_JOINT]),
