@@ -11,12 +11,24 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
-from fin_designer.genome import MODULUS, Layout
+from fin_designer.genome import HEIGHT, MODULUS, Layout
 
-_L, _D, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("height_m"), GENE_NAMES.index("modulus_Pa")
+_L, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("modulus_Pa")
 #: L >= 3 d is tested with this relative slack, so the genome's own corner (15 cm x 5 cm, where
 #: 3 * 0.05 is 0.15000000000000002 in binary) counts as slender.
 SLENDER_RTOL = 1e-12
+
+
+def _layout(g: np.ndarray, layout: Layout | None) -> Layout:
+    """The layout of genes row(s) ``g``: ``layout``, or the one their width names (six genes, graded)."""
+    return Layout.of_width(g.shape[-1]) if layout is None else layout
+
+
+def largest_height_m(genes, layout: Layout | None = None) -> np.ndarray:
+    """(n,) the largest segment height of each row (the height gene on a rectangle): L >= 3 x it
+    keeps the elongated-body assumption at every station of a planform (docs/study.md)."""
+    g = np.atleast_2d(np.asarray(genes, dtype=float))
+    return _layout(g, layout).segment_values(g, HEIGHT).max(axis=1)
 
 
 def _shown(name: str, value: float) -> str:
@@ -24,32 +36,34 @@ def _shown(name: str, value: float) -> str:
     return f"{u.show(value):.4g} {u.unit}" if u.unit else f"{u.show(value):.4g}"
 
 
-def genome_problems(genes) -> list[str]:
+def genome_problems(genes, layout: Layout | None = None) -> list[str]:
     """One line per gene outside the genome box of Table I (display units); a graded row's
     segments 2..N are held to the modulus and damping bounds too (columns modulus_i_GPa,
     damping_ratio_i)."""
     g = np.asarray(genes, dtype=float).reshape(-1)
-    layout = Layout.of_width(g.size)
+    layout = _layout(g, layout)
     return [f"{layout.display_name(name)} = {_shown(base, v)} lies outside the genome {_shown(base, lo)} to "
             f"{_shown(base, hi)} (Table I); the model was not checked there"
             for name, v, lo, hi in zip(layout.names, g, *layout.bounds())
             if not lo <= v <= hi and (base := layout.base_of(name))]
 
 
-def slender_problem(genes) -> str | None:
-    """The line for a fin shorter than three times its height (paper Eq. 3), else ``None``."""
+def slender_problem(genes, layout: Layout | None = None) -> str | None:
+    """The line for a fin shorter than three times its (largest) height (paper Eq. 3), else ``None``."""
     g = np.asarray(genes, dtype=float).reshape(-1)
-    if g[_L] < 3 * g[_D] * (1 - SLENDER_RTOL):
-        return (f"L = {g[_L] * 100:.4g} cm is below 3 d = {3 * g[_D] * 100:.4g} cm: the elongated-body "
+    d = largest_height_m(g, layout)[0]
+    if g[_L] < 3 * d * (1 - SLENDER_RTOL):
+        return (f"L = {g[_L] * 100:.4g} cm is below 3 d = {3 * d * 100:.4g} cm: the elongated-body "
                 "model assumes a slender fin (paper Eq. 3, L >= 3 d)")
     return None
 
 
-def printable_problem(genes, printable_range_Pa, source: str = "the calibration") -> str | None:
+def printable_problem(genes, printable_range_Pa, source: str = "the calibration",
+                      layout: Layout | None = None) -> str | None:
     """The line for a modulus outside the printable range (Pa), else ``None`` (a graded row: the
     first segment whose modulus is outside, named E_i)."""
     g = np.asarray(genes, dtype=float).reshape(-1)
-    moduli = Layout.of_width(g.size).segment_values(g, MODULUS)[0]  # the stored segments' moduli
+    moduli = _layout(g, layout).segment_values(g, MODULUS)[0]  # the stored segments' moduli
     lo, hi = printable_range_Pa
     for i, e in enumerate(moduli.tolist(), start=1):
         if lo <= e <= hi:
@@ -60,36 +74,40 @@ def printable_problem(genes, printable_range_Pa, source: str = "the calibration"
     return None
 
 
-def design_problems(genes, printable_range_Pa=None, source: str = "the calibration") -> list[str]:
+def design_problems(genes, printable_range_Pa=None, source: str = "the calibration",
+                    layout: Layout | None = None) -> list[str]:
     """Every problem of one design: genome box, slenderness, printability (when a range is given)."""
-    out = genome_problems(genes)
-    for p in (slender_problem(genes),
-              None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source)):
+    out = genome_problems(genes, layout)
+    for p in (slender_problem(genes, layout),
+              None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source, layout)):
         if p:
             out.append(p)
     return out
 
 
-def feasible(genes: np.ndarray, valid: np.ndarray, power_W: np.ndarray, max_power_W: float | None) -> np.ndarray:
-    """The optimiser's feasibility for many designs: valid, L >= 3 d and power <= the limit."""
+def feasible(genes: np.ndarray, valid: np.ndarray, power_W: np.ndarray, max_power_W: float | None,
+             layout: Layout | None = None) -> np.ndarray:
+    """The optimiser's feasibility for many designs: valid, L >= 3 d (the largest d) and power <= the limit."""
     genes = np.atleast_2d(np.asarray(genes, dtype=float))
-    ok = np.asarray(valid, dtype=bool) & (genes[:, _L] >= 3 * genes[:, _D] * (1 - SLENDER_RTOL))
+    ok = np.asarray(valid, dtype=bool) & (genes[:, _L] >= 3 * largest_height_m(genes, layout) * (1 - SLENDER_RTOL))
     if max_power_W is not None:
         with np.errstate(invalid="ignore"):
             ok &= np.asarray(power_W, dtype=float) <= max_power_W
     return ok
 
 
-def infeasibility(genes, valid: bool, power_W: float, max_power_W: float | None, failure: str = "") -> list[str]:
+def infeasibility(genes, valid: bool, power_W: float, max_power_W: float | None, failure: str = "",
+                  layout: Layout | None = None) -> list[str]:
     """Why one design fails :func:`feasible`, one short line per failed constraint, with by how much
     (display units); empty when it is feasible."""
     g = np.asarray(genes, dtype=float).reshape(-1)
     out = []
     if not valid:
         out.append(f"invalid swim ({failure or 'outside the model'})")
-    if g[_L] < 3 * g[_D] * (1 - SLENDER_RTOL):
-        short = 3 * g[_D] - g[_L]
-        out.append(f"L < 3 d: L {g[_L] * 100:.4g} cm is {short * 100:.3g} cm short of 3 d = {3 * g[_D] * 100:.4g} cm")
+    d = largest_height_m(g, layout)[0]
+    if g[_L] < 3 * d * (1 - SLENDER_RTOL):
+        short = 3 * d - g[_L]
+        out.append(f"L < 3 d: L {g[_L] * 100:.4g} cm is {short * 100:.3g} cm short of 3 d = {3 * d * 100:.4g} cm")
     if max_power_W is not None and valid and np.isfinite(power_W) and power_W > max_power_W:
         over = power_W - max_power_W
         out.append(f"power {power_W * 1e3:.4g} mW is {over * 1e3:.3g} mW ({over / max_power_W:.0%}) above the "

@@ -242,13 +242,16 @@ class Layout:
                                                              f"damping {'/'.join(f'{v:.4g}' for v in z)}")
 
     def segments_text(self, row) -> str:
-        """A line the per-segment genes of ``row`` add to a design's summary ("" when every
+        """The lines the per-segment genes of ``row`` add to a design's summary ("" when every
         segment shares them)."""
-        if not self.varies(MODULUS):
-            return ""
-        e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
-        return ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
-                + ", ".join(f"{v:.3g}" for v in z))
+        out = ""
+        if self.varies(MODULUS):
+            e, z = (self.segment_values(row, f)[0] for f in (MODULUS, DAMPING))
+            out += ("\n  graded fin, root to tip: E " + ", ".join(f"{v * 1e-9:.3g}" for v in e) + " GPa; zeta "
+                    + ", ".join(f"{v:.3g}" for v in z))
+        if self.varies(HEIGHT):
+            out += "\n  planform, root to tip: d " + ", ".join(f"{v * 100:.3g}" for v in self.segment_values(row, HEIGHT)[0]) + " cm"
+        return out
 
     def card_lists(self, columns: dict) -> dict[str, list]:
         """The report card's per-segment lists of table ``columns`` (display units, root first; None

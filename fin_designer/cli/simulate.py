@@ -66,6 +66,12 @@ def add_arguments(parser):
                         metavar="GPA,...", help="Young's modulus E_1..E_N of each segment, GPa")
     graded.add_argument("--segment-damping", dest="segment_damping", type=_number_list("nonnegative", GENE_AT_MOST["damping"]),
                         metavar="RATIO,...", help="joint damping ratio zeta_1..zeta_N of each segment")
+    planform = parser.add_argument_group(
+        "a planform (a height changing along the fin, docs/model.md 'Planforms')",
+        "One height per segment, root first, comma-separated, like --segment-modulus; --height may then "
+        "be left out, and if given must equal the first value. Swims with --reference too.")
+    planform.add_argument("--segment-height", dest="segment_height", type=_number_list("positive", GENE_AT_MOST["height"]),
+                          metavar="CM,...", help="height d_1..d_N of each segment, cm")
     named = parser.add_argument_group("or a named solution")
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
     named.add_argument("--solutions", type=path, metavar="FILE",
@@ -109,7 +115,8 @@ def _number_list(kind: str, at_most: float):
 
 
 _SEGMENT_FLAGS = (("segment_modulus", "--segment-modulus", "modulus", "--modulus"),
-                  ("segment_damping", "--segment-damping", "damping", "--damping"))
+                  ("segment_damping", "--segment-damping", "damping", "--damping"),
+                  ("segment_height", "--segment-height", "height", "--height"))
 
 
 def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
@@ -152,12 +159,14 @@ def _design(args, n_segments: int):
                          "--segment-damping may stand for --modulus / --damping), or --solution NAME, "
                          "or --designs IN.csv")
     genes = [to_si(getattr(args, dest)) for _, dest, _, _, to_si in _GENE_FLAGS]
-    if not lists:
-        return FinDesign(*genes), None
-    e_si = DISPLAY_UNITS["modulus_Pa"].si
-    moduli = tuple(e_si(v) for v in lists.get("modulus", (args.modulus,) * n_segments))
-    dampings = tuple(float(v) for v in lists.get("damping", (args.damping,) * n_segments))
-    return FinDesign(*genes, per_segment={"modulus_Pa": moduli, "damping_ratio": dampings}), None
+    per_segment = {}
+    if "modulus" in lists or "damping" in lists:
+        e_si = DISPLAY_UNITS["modulus_Pa"].si
+        per_segment["modulus_Pa"] = tuple(e_si(v) for v in lists.get("modulus", (args.modulus,) * n_segments))
+        per_segment["damping_ratio"] = tuple(float(v) for v in lists.get("damping", (args.damping,) * n_segments))
+    if "height" in lists:
+        per_segment["height_m"] = tuple(DISPLAY_UNITS["height_m"].si(v) for v in lists["height"])
+    return FinDesign(*genes, per_segment=per_segment), None
 
 
 def run(args) -> int:
@@ -177,7 +186,7 @@ def run(args) -> int:
     design, sols = _design(args, robot.n_segments)
     if sols is not None and not args.json:  # first line: whose fin this is
         print(sols.banner(), flush=True)
-    _warn(design.to_genes())
+    _warn(design.to_genes(), design.layout)
     inputs = (args.robot, args.solutions)
     if args.plot:  # before the swim: a refused plot path costs nothing
         from fin_designer.simulate.plot import check_plot
@@ -265,12 +274,12 @@ def _printable():
         return None
 
 
-def _warn(genes) -> None:
+def _warn(genes, layout=None) -> None:
     """Warn (stderr) about a design outside the genome, not slender, or not printable."""
     from fin_designer.checks import design_problems
 
     printable = _printable()
-    for line in design_problems(genes, *(printable or (None,))):
+    for line in design_problems(genes, *(printable or (None,)), layout=layout):
         print(f"fin-designer: warning: {line}", file=sys.stderr)
 
 

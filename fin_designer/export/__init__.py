@@ -186,6 +186,9 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     """
     from fin_designer.materials import Printer, load_printer, load_printer_materials
 
+    if solution.design.segment_heights_m is not None:  # the outline is still the height gene's rectangle
+        raise InputError(f"{solution.name} is a planform fin (one height per segment), and the export draws "
+                         "rectangles only so far: export a rectangle, or simulate this one (issue 27, geometry)")
     robot = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     cal, cal_info = _calibration(calibration)
     printer = printer if isinstance(printer, Printer) else load_printer(printer)
