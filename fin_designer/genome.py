@@ -144,7 +144,10 @@ class Layout:
         return slice(start, start + self.n_segments - 1)
 
     def family_columns(self, family: SegmentFamily) -> list[int]:
-        """The columns holding ``family``'s values: its base gene's (segment 1), then segments 2..N."""
+        """The columns holding ``family``'s values: its base gene's (segment 1), then segments 2..N
+        (the base gene's alone when it does not vary)."""
+        if not self.varies(family):
+            return [gene_index(family.gene)]
         return [gene_index(family.gene), *range(self.width)[self.family_slice(family)]]
 
     def base_of(self, name: str) -> str:

@@ -204,7 +204,7 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
     common draw: the calibration's error is systematic (one material batch, one curve), so every
     step of one print errs the same way; the draw layout stays that of a uniform fin."""
     g = check_genes(genes, robot.n_segments)
-    layout = Layout.of_width(g.shape[1])
+    layout = Layout.of_row(g.shape[1], robot.n_segments)
     e_cols, z_cols = layout.family_columns(MODULUS), layout.family_columns(DAMPING)
     E, zeta = g[:, e_cols], g[:, z_cols]  # every stored segment's core (one column for six genes)
     sd_E = tol.modulus_relative_sd(E.reshape(-1)).reshape(E.shape) * E

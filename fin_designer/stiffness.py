@@ -20,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from fin_designer.errors import InputError
-from fin_designer.genome import DAMPING, GENE_LABELS, MODULUS, N_GENES, Layout, gene_index
+from fin_designer.genome import DAMPING, GENE_LABELS, HEIGHT, MODULUS, N_GENES, Layout, gene_index
 
-_E, _Z = gene_index("modulus_Pa"), gene_index("damping_ratio")
+_D, _E, _Z = gene_index("height_m"), gene_index("modulus_Pa"), gene_index("damping_ratio")
 #: The most segments a graded study may have (the robot's ``[fin] segments`` bound).
 MAX_GRADED_SEGMENTS = 50
 #: The ``--stiffness`` kinds.
@@ -30,6 +30,8 @@ KINDS = ("uniform", "graded")
 #: The study store's schema of a uniform study (@4: core layers) and of a graded one (@5:
 #: per-segment genes and core layers).
 STUDY_SCHEMA, GRADED_STUDY_SCHEMA = "fin-designer/study@4", "fin-designer/study@5"
+#: The ``--planform`` kinds, and the store's schema of a planform study (@6: per-segment heights).
+PLANFORMS, PLANFORM_STUDY_SCHEMA = ("rectangle", "taper"), "fin-designer/study@6"
 
 
 def nearest(moduli, E) -> np.ndarray:
@@ -280,9 +282,101 @@ class GradedCores(PrintableCores):
         return values, np.append(lo, lo[_E]), np.append(hi, hi[_E]), labels + ["E tip (GPa)"]
 
 
-def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None) -> ContinuousModulus:
+class TaperedPlanform:
+    """A planform axis composed with any stiffness strategy ``inner`` (docs/study.md "Planforms"):
+    the height gene is the root segment's height and one more pymoo variable, after the inner
+    strategy's, is the tip segment's height (Table I's height bounds); segment i (root first)
+    takes ``d_root + (d_tip - d_root) (i - 1) / (N - 1)``, a straight span through the segments'
+    heights (each segment one height, stepping at the joints as a graded core does). A tip equal
+    to the root is the rectangle, bitwise. Everything else is the inner strategy's, on the rows
+    without the heights."""
+
+    schema = PLANFORM_STUDY_SCHEMA
+
+    def __init__(self, inner: ContinuousModulus, n_segments: int):
+        self.inner, self.n_segments = inner, int(n_segments)
+        core = inner.layout.families if inner.layout.n_segments > 1 else ()
+        self.layout = Layout(self.n_segments, (*core, HEIGHT))
+        self.n_var = inner.n_var + 1
+
+    def __getattr__(self, name):  # kind, figures, compared, csv_layer_columns, cores ...: the inner strategy's
+        return getattr(self.__dict__["inner"], name) if "inner" in self.__dict__ else super().__getattribute__(name)
+
+    @property
+    def mode(self) -> str:
+        return f"{self.inner.mode}; tapered planform ({self.n_segments} segments, root and tip heights)"
+
+    def settings(self):
+        return {**self.inner.settings(), "planform": "taper", "planform_segments": self.n_segments}
+
+    def _split(self, genes):
+        return self.layout.split(np.atleast_2d(np.asarray(genes, float)), HEIGHT)
+
+    def front_summary(self, columns, genes):
+        rows, d = self._split(genes)
+        ratio = d[:, -1] / d[:, 0]
+        return {**self.inner.front_summary(columns, rows),
+                "planform": {"kind": "taper", "segments": self.n_segments,
+                             "median_tip_to_root_height": float(np.median(ratio)) if len(ratio) else None,
+                             "share_expanding": float(np.mean(ratio > 1)) if len(ratio) else 0.0}}
+
+    def variable_bounds(self, lower, upper):
+        xl, xu = self.inner.variable_bounds(lower, upper)
+        return np.append(xl, lower[_D]), np.append(xu, upper[_D])
+
+    def heights(self, root, tip) -> np.ndarray:
+        """(n, N) segment heights of fins with root and tip heights (m); the ends are exact."""
+        frac = np.arange(self.n_segments) / (self.n_segments - 1)
+        root, tip = np.asarray(root, float)[:, None], np.asarray(tip, float)[:, None]
+        d = root + (tip - root) * frac[None, :]
+        d[:, :1], d[:, -1:] = root, tip
+        return d
+
+    def to_genes(self, X):
+        X = np.asarray(X, float)
+        rows = self.inner.to_genes(X[:, :-1])
+        inner = self.inner.layout
+        return self.layout.pack(rows[:, :N_GENES], {**{f: inner.segment_values(rows, f, self.n_segments)
+                                                       for f in self.layout.families if f is not HEIGHT},
+                                                    HEIGHT: self.heights(rows[:, _D], X[:, -1])})
+
+    def to_variables(self, genes):
+        rows, d = self._split(genes)
+        return np.column_stack([self.inner.to_variables(rows), d[:, -1]])
+
+    def repair(self, X):
+        X = np.asarray(X, float)
+        return np.column_stack([self.inner.repair(X[:, :-1].copy()), X[:, -1]])
+
+    def layers(self, genes):
+        return self.inner.layers(self._split(genes)[0])
+
+    def part_axes(self, genes):
+        rows, d = self._split(genes)
+        return np.column_stack([self.inner.part_axes(rows), d[:, -1]])
+
+    def part_cores(self, row):
+        return self.inner.part_cores(self._split(row)[0][0])
+
+    def gene_axes(self, genes, lower, upper):
+        """The root's height in the height axis, the tip's after the inner strategy's axes."""
+        rows, d = self._split(genes)
+        values, lo, hi, labels = self.inner.gene_axes(rows, lower, upper)
+        labels[_D] = "d root (cm)"
+        return (np.column_stack([values, d[:, -1]]), np.append(lo, lo[_D]), np.append(hi, hi[_D]),
+                labels + ["d tip (cm)"])
+
+
+def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None,
+                  planform_segments: int = 0) -> ContinuousModulus | TaperedPlanform:
     """The strategy a study's settings describe (``cores`` checked rows or ``None``;
-    ``graded_segments`` N >= 2 for a graded study, 0 otherwise)."""
+    ``graded_segments`` N >= 2 for a graded study, 0 otherwise; ``planform_segments`` N >= 2 for
+    a tapered planform, composed with the stiffness strategy, 0 for the rectangle)."""
+    if planform_segments:
+        if graded_segments and graded_segments != planform_segments or not 2 <= planform_segments <= MAX_GRADED_SEGMENTS:
+            raise InputError(f"planform_segments must be 2-{MAX_GRADED_SEGMENTS} and equal graded_segments, got "
+                             f"{planform_segments!r}")
+        return TaperedPlanform(stiffness_for(cores, graded_segments, damping_table), planform_segments)
     if isinstance(graded_segments, bool) or not isinstance(graded_segments, (int, np.integer)) \
             or graded_segments < 0 or graded_segments == 1 or graded_segments > MAX_GRADED_SEGMENTS:
         raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, "
@@ -295,20 +389,25 @@ def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None) -> C
     return ContinuousModulus(damping_table) if cores is None else PrintableCores(cores)
 
 
-def strategy_class(layout: Layout) -> type[ContinuousModulus]:
+def strategy_class(layout: Layout) -> type[ContinuousModulus] | type[TaperedPlanform]:
     """The kind of strategy whose rows have ``layout`` (the store reads its schema from it before
     any settings are checked)."""
-    return GradedCores if layout.varies(MODULUS) else ContinuousModulus
+    return TaperedPlanform if layout.varies(HEIGHT) else GradedCores if layout.varies(MODULUS) else ContinuousModulus
 
 
 def stored_layout(problem: dict) -> Layout:
     """The genome layout of a study's stored ``settings.problem`` (what :meth:`GradedCores.settings`
     wrote; a uniform study's, or settings that name no valid segments, the six genes): the store
     reads its gene and core-layer columns from it."""
-    n = problem.get("graded_segments", 0)
-    return Layout(n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 1)
+    def segments(key):
+        n = problem.get(key, 0)
+        return n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 0
+
+    graded, planform = segments("graded_segments"), segments("planform_segments")
+    families = (*(Layout(graded).families if graded else ()), *((HEIGHT,) if planform else ()))
+    return Layout(max(graded, planform), families) if families else Layout()
 
 
 def segments_of_kind(kind: str | None, robot_segments: int) -> int:
     """A new study's ``graded_segments`` for ``--stiffness kind`` on a robot of ``robot_segments``."""
-    return robot_segments if kind == GradedCores.kind else 0
+    return robot_segments if kind in (GradedCores.kind, "taper") else 0

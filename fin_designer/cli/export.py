@@ -94,10 +94,10 @@ def _check(chosen) -> None:
         if bad:
             raise InputError(bad)
         genes = sol.design.to_genes()
-        bad = slender_problem(genes)
+        bad = slender_problem(genes, sol.design.layout)
         if bad:
             raise InputError(f"{sol.name}: {bad}; make the length at least 3 x the height")
-        for line in genome_problems(genes):  # genes not given sit mid-box, so never appear here
+        for line in genome_problems(genes, sol.design.layout):  # genes not given sit mid-box, so never appear here
             print(f"fin-designer: warning: {sol.name}: {line}", file=sys.stderr)
 
 

@@ -51,6 +51,10 @@ def add_arguments(parser):
                         help="uniform: one core for the whole fin (the paper's; the default of a new study); "
                              "graded: root and tip cores, each segment's core on the straight line between them "
                              "(docs/study.md \"Graded fins\"; needs a calibration); fixed for a study")
+    parser.add_argument("--planform", choices=("rectangle", "taper"), default=None,
+                        help="rectangle: one height (the paper's; the default of a new study); taper: a root and a "
+                             "tip height, each segment's on the straight line between them, with any --stiffness "
+                             "(docs/study.md \"Planforms\"; L >= 3 x the largest height); fixed for a study")
     parser.add_argument("--evaluator", metavar="MODULE:FUNCTION",
                         help="evaluate designs with this function instead of the simulator "
                              "(e.g. fin_designer.optimize.testproblems:zdt1, to check the tooling)")
@@ -153,7 +157,7 @@ def run(args) -> int:
         robot=robot,
         max_power_W=None if args.max_power is None else metric_si("power_W", args.max_power),
         evaluate=args.evaluator, objectives=args.objectives, progress=True,
-        joint_margin_rad=margin, stiffness=args.stiffness, force=args.force, **robust, **stiffness)
+        joint_margin_rad=margin, stiffness=args.stiffness, planform=args.planform, force=args.force, **robust, **stiffness)
     s = info.settings
     objectives = objectives_of(s.problem.objectives)
     hv_unit = hypervolume_unit(s.problem.objectives)

@@ -306,9 +306,9 @@ def _feasibility(r) -> dict:
 
     limit = r.robot.max_power_W
     genes = r.design.to_genes()
-    ok = bool(feasible(genes[None, :], [r.valid], [r.power_W], limit)[0])
+    ok = bool(feasible(genes[None, :], [r.valid], [r.power_W], limit, r.design.layout)[0])
     return {"feasible": ok, "power_fraction_of_limit": r.power_W / limit,
-            "infeasible_because": infeasibility(genes, r.valid, r.power_W, limit, r.failure or "")}
+            "infeasible_because": infeasibility(genes, r.valid, r.power_W, limit, r.failure or "", r.design.layout)}
 
 
 def _summary(r, extra=None) -> str:

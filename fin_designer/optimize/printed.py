@@ -17,7 +17,7 @@ from fin_designer.genome import DAMPING, MODULUS, Layout
 from fin_designer.stiffness import nearest
 
 
-def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndarray, np.ndarray]:
+def printed_genes(genes: np.ndarray, calibration, printer=None, layout=None) -> tuple[np.ndarray, np.ndarray]:
     """(the printed parts' genes, their (root) core layer counts (n,)) for design ``genes`` (n, 6),
     SI: E the nearest allowed core's calibrated modulus, zeta that core's calibrated damping (the
     design's own without ring-down data). Graded rows (n, 6 + 2 (N - 1)) have every segment
@@ -28,7 +28,7 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
     E = np.array([c.modulus_achieved_Pa for c in cores])
     Z = (np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])
          if getattr(calibration, "has_damping", False) else None)
-    layout = Layout.of_width(genes.shape[1])  # each segment's modulus and damping columns, root first
+    layout = Layout.of_width(genes.shape[1]) if layout is None else layout  # each segment's modulus and damping columns, root first
     pairs = zip(layout.family_columns(MODULUS), layout.family_columns(DAMPING))
     root = None
     for e_col, z_col in pairs:
@@ -40,12 +40,12 @@ def printed_genes(genes: np.ndarray, calibration, printer=None) -> tuple[np.ndar
     return genes, np.array([c.layers for c in cores])[root]
 
 
-def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None):
+def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None, layout=None):
     """(printed genes, core layers, :class:`~fin_designer.evaluation.Evaluation` of the
     printed parts) for design ``genes`` (n, 6); each distinct printed part is simulated once."""
     from fin_designer.evaluation import DEFAULT_EVALUATOR, evaluate_batch
 
-    printed, layers = printed_genes(genes, calibration, printer)
+    printed, layers = printed_genes(genes, calibration, printer, layout)
     unique, inverse = np.unique(printed, axis=0, return_inverse=True)
     ev = evaluate_batch(evaluator or DEFAULT_EVALUATOR, robot, unique)
     return printed, layers, ev.take(np.asarray(inverse).reshape(-1))
@@ -66,5 +66,5 @@ def printed_design(solution, calibration=None, printer=None):
         calibration = default_or_given_calibration(None)
         if calibration is None:
             return solution.design
-    genes, _ = printed_genes(solution.design.to_genes()[None, :], calibration, printer)
-    return FinDesign.from_genes(genes[0])
+    genes, _ = printed_genes(solution.design.to_genes()[None, :], calibration, printer, solution.design.layout)
+    return FinDesign.from_genes(genes[0], solution.design.layout)

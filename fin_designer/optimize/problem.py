@@ -49,12 +49,13 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
+from fin_designer.checks import largest_height_m
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index
 from fin_designer.errors import InputError
 from fin_designer.evaluation import Evaluation
@@ -86,6 +87,7 @@ class ProblemSpec:
     robust_tolerances: dict | None = field(default=None, hash=False)
     cores: tuple[tuple[int, float, float | None], ...] | None = None
     graded_segments: int = 0
+    planform_segments: int = 0  #: N >= 2: a tapered planform over N segments (stiffness.TaperedPlanform); 0: rectangle
 
     def __post_init__(self):
         lo, hi = np.asarray(self.lower, float), np.asarray(self.upper, float)
@@ -106,8 +108,9 @@ class ProblemSpec:
             object.__setattr__(self, "damping_table", tuple(map(tuple, table.tolist())))
         if self.cores is not None:
             object.__setattr__(self, "cores", _check_cores(self.cores))
-        stiffness_for(self.cores, self.graded_segments)  # InputError on a bad combination
+        stiffness_for(self.cores, self.graded_segments, None, self.planform_segments)  # InputError on a bad combination
         object.__setattr__(self, "graded_segments", int(self.graded_segments))
+        object.__setattr__(self, "planform_segments", int(self.planform_segments))
         if self.max_speed_change is not None and not (np.isfinite(self.max_speed_change) and self.max_speed_change > 0):
             raise InputError(f"max_speed_change {self.max_speed_change} is not a positive fraction; give e.g. 0.05")
         if self.max_joint_angle_rad is not None and not (np.isfinite(self.max_joint_angle_rad)
@@ -181,7 +184,7 @@ class ProblemSpec:
     @functools.cached_property
     def stiffness(self) -> ContinuousModulus:
         """How this study searches the stiffness (:mod:`fin_designer.stiffness`)."""
-        return stiffness_for(self.cores, self.graded_segments, self.damping_table)
+        return stiffness_for(self.cores, self.graded_segments, self.damping_table, self.planform_segments)
 
     @property
     def printable(self) -> bool:
@@ -207,7 +210,8 @@ class ProblemSpec:
         return cls(tuple(r.lower), tuple(r.upper), r.max_power_W, tuple(r.objectives),
                    None if r.damping_table is None else tuple(map(tuple, r.damping_table)), r.servo_envelope,
                    r.max_speed_change, r.max_joint_angle_rad, r.robust_samples, r.robust_tolerances,
-                   None if r.cores is None else tuple(_core_row(c) for c in r.cores), r.graded_segments)
+                   None if r.cores is None else tuple(_core_row(c) for c in r.cores), r.graded_segments,
+                   r.planform_segments)
 
 
 class StoredCore(Section):
@@ -237,6 +241,8 @@ class ProblemRecord(Section, kw_only=True):
     robust_tolerances: dict[str, Any] | None = None
     cores: list[StoredCore | list[float | None]] | None = None
     graded_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
+    planform: Literal["rectangle", "taper"] = "rectangle"
+    planform_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
 
 
 class _ProblemInSettings(Section):
@@ -281,7 +287,7 @@ def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluat
     F = np.empty((len(ev), len(objectives)))
     for j, o in enumerate(objectives):
         F[:, j] = np.where(ok, o.sign * getattr(ev, o.field), o.sign * o.fallback)
-    columns = [3.0 * genes[:, _D] / genes[:, _L] - 1.0]
+    columns = [3.0 * largest_height_m(genes, spec.stiffness.layout) / genes[:, _L] - 1.0]
     if spec.max_power_W is not None:
         ratio = ev.power_W / spec.max_power_W - 1.0
         # Unknown power: leave it to the validity constraint rather than invent a number.

@@ -40,7 +40,7 @@ from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_cons
 from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)
 from fin_designer.robot import RobotProfile
-from fin_designer.stiffness import KINDS
+from fin_designer.stiffness import KINDS, PLANFORMS
 
 DEFAULTS = PAPER_SCALE  # the paper's scale (fin_designer.optimize.scale)
 
@@ -79,7 +79,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
               modulus_bounds_Pa: tuple[float, float] | None = None, damping_table=None, cores=None,
               damping_bounds: tuple[float, float] | None = None, max_speed_change: float | None = None,
               joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD, robust_samples: int = 0,
-              robust_tolerances=None, stiffness: str | None = None, evaluate=None,
+              robust_tolerances=None, stiffness: str | None = None, planform: str | None = None, evaluate=None,
               objectives: tuple[str, ...] | None = None, progress: bool | None = True,
               batches_per_worker: int = 4, force: bool = False, fresh: bool = False) -> StudyInfo:
     """Run (or with ``resume=True`` continue) the study stored in ``out_dir``.
@@ -105,6 +105,8 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     ``stiffness``: ``"uniform"`` (the paper's one core, the default of a new study) or ``"graded"``
     (root and tip cores, one core per segment between them; needs ``cores``); ``None`` keeps a
     resumed study's.
+    ``planform``: ``"rectangle"`` (the default of a new study) or ``"taper"`` (a root and a tip height,
+    :class:`fin_designer.stiffness.TaperedPlanform`, with any stiffness); ``None`` keeps a resumed study's.
     ``workers``/``scheduler`` choose where batches run and never change the results.
     ``progress``: ``True`` shows a bar on a terminal, ``None``/``False`` never.
     ``force``: write into a shipped reference study (``studies/paper``, ``studies/graded``; refused
@@ -120,7 +122,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
         damping_table=damping_table, cores=None if cores is None else tuple(map(tuple, cores)),
         damping_bounds=damping_bounds, max_speed_change=max_speed_change, max_joint_angle_rad=joint_margin_rad,
         robust_samples=robust_samples, robust_tolerances=_tolerances(robust_samples, robust_tolerances, robot),
-        stiffness=_stiffness(stiffness))
+        stiffness=_stiffness(stiffness), planform=_planform(planform))
     from fin_designer.optimize.store import StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
@@ -381,6 +383,12 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
             pymoo_adapter.restore(alg, rebuild_population(stored), start)
         algs.append(alg)
     return algs
+
+
+def _planform(planform):
+    if planform not in (None, *PLANFORMS):
+        raise StudyError(f"unknown planform {planform!r}; use {' or '.join(map(repr, PLANFORMS))}")
+    return planform
 
 
 def _stiffness(stiffness):

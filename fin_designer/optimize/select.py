@@ -251,7 +251,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
             j = GENE_NAMES.index(g)
             if genes[i, j] != pg[i, j]:
                 part[f"designed_{g}"] = float(genes[i, j])
-        sols.append(NamedSolution(f"Fin{k}", FinDesign.from_genes(pg[i]), predicted, part=Part(**part),
+        sols.append(NamedSolution(f"Fin{k}", FinDesign.from_genes(pg[i], spec.stiffness.layout), predicted, part=Part(**part),
                                   robustness=check.robustness_of(i) if check is not None else {}))
     report = {"asked": count, "named": len(sols), "objectives": [o.name for o in objectives],
               "separation": separation, "tolerance": tolerance,
@@ -313,7 +313,8 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
         robot = RobotProfile(**store.meta()["robot"])
     finally:
         store.close()
-    pg, layers, ev = predict_printed(genes, robot, cal, evaluator=front.settings.evaluator)
+    pg, layers, ev = predict_printed(genes, robot, cal, evaluator=front.settings.evaluator,
+                                     layout=front.settings.problem.stiffness.layout)
     _, G = objectives_and_constraints(spec, pg, ev)
     values = dict(ev.as_dict())
     return {"genes": pg, "layers": layers.astype(float), "values": values,

@@ -43,7 +43,7 @@ from fin_designer import paths
 import msgspec
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
-from fin_designer.genome import Layout, gene_index
+from fin_designer.genome import FAMILIES, Layout, gene_index
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
@@ -207,7 +207,7 @@ def _gene(i: int):
 #: The most segments a graded fin in a solutions file may have (the robot's limit).
 MAX_FILE_SEGMENTS = 50
 #: The graded genes a solutions file may carry (segments 2..MAX_FILE_SEGMENTS), SI.
-_GRADED_KEYS = Layout(MAX_FILE_SEGMENTS).extra_names
+_GRADED_KEYS = Layout(MAX_FILE_SEGMENTS, FAMILIES).extra_names
 
 
 #: One ``[[solutions]]`` entry (:mod:`fin_designer.schema`): its name, the six genes, and the open
@@ -215,7 +215,7 @@ _GRADED_KEYS = Layout(MAX_FILE_SEGMENTS).extra_names
 #: per-fin table is one more field here (as ``part``, a :class:`Part`).
 SolutionEntry = msgspec.defstruct(
     "SolutionEntry", [("name", str), *[(g, _gene(i)) for i, g in enumerate(GENE_NAMES)],
-                      *[(k, _gene(gene_index(Layout().base_of(k))) | None, None) for k in _GRADED_KEYS],
+                      *[(k, _gene(gene_index(Layout(1, FAMILIES).base_of(k))) | None, None) for k in _GRADED_KEYS],
                       ("predicted", dict[str, float], {}), ("part", Part | None, None),
                       ("robustness", dict[str, float], {})], bases=(Section,), kw_only=True)
 
@@ -263,13 +263,14 @@ def _design_of(row) -> FinDesign:
     all of them for one N (else one line naming what is missing or extra)."""
     base = {g: getattr(row, g) for g in GENE_NAMES}
     extra = {k: getattr(row, k) for k in _GRADED_KEYS if getattr(row, k) is not None}
-    n = Layout.of_table(extra).n_segments
-    missing = [k for k in Layout(n).extra_names if k not in extra]
+    layout = Layout.of_table(extra)
+    n, fams = layout.n_segments, layout.families
+    missing = [k for k in layout.extra_names if k not in extra]
     if missing:
         # a stray key of one segment more than the complete set: say which fin the rest describe
         hint = ""
-        if n > 2 and set(Layout(n - 1).extra_names) <= set(extra):
-            stray = [k for k in extra if k not in Layout(n - 1).extra_names]
+        if n > 2 and set(Layout(n - 1, fams).extra_names) <= set(extra):
+            stray = [k for k in extra if k not in Layout(n - 1, fams).extra_names]
             hint = f"; did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
         raise InputError(f"a graded fin of {n} segments needs modulus_2_Pa..modulus_{n}_Pa and "
                          f"damping_ratio_2..damping_ratio_{n} (all or none); missing {', '.join(missing)}{hint}")

@@ -138,6 +138,7 @@ class StudyRequest:
     robust_samples: int = 0
     robust_tolerances: dict | None = None
     stiffness: str | None = None  #: a :data:`fin_designer.stiffness.KINDS` kind
+    planform: str | None = None  #: a :data:`fin_designer.stiffness.PLANFORMS` kind
 
 
 def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> StudySettings:
@@ -151,7 +152,8 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
                                  max_joint_angle_rad=req.max_joint_angle_rad,
                                  robust_samples=req.robust_samples or 0,
                                  robust_tolerances=req.robust_tolerances,
-                                 graded_segments=segments_of_kind(req.stiffness, robot.n_segments))
+                                 graded_segments=segments_of_kind(req.stiffness, robot.n_segments),
+                                 planform_segments=segments_of_kind(req.planform, robot.n_segments))
     seed = req.seed if req.seed is not None else int(np.random.SeedSequence().entropy % 2**32)
     settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
@@ -246,6 +248,8 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
                     "this calibration's")
     if req.stiffness is not None and req.stiffness != p.stiffness.kind:
         differs("stiffness", p.stiffness.kind, req.stiffness)
+    if req.planform is not None and req.planform != ("taper" if p.planform_segments else "rectangle"):
+        differs("planform", "taper" if p.planform_segments else "rectangle", req.planform)
     if req.robust_samples and req.robust_samples != p.robust_samples:
         differs("robust samples", p.robust_samples or "none (a nominal study)", req.robust_samples)
     if req.objectives is not None and tuple(req.objectives) != p.objectives:

@@ -60,14 +60,14 @@ import numpy as np
 
 from fin_designer.errors import StudyError
 from fin_designer.evaluation import FIELDS, Evaluation
-from fin_designer.genome import GENE_NAMES, Layout, gene_index
+from fin_designer.genome import FAMILIES, GENE_NAMES, Layout, gene_index
 from fin_designer.quantities import METRICS
 from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
-from fin_designer.stiffness import stored_layout, strategy_class
+from fin_designer.stiffness import PLANFORM_STUDY_SCHEMA, stored_layout, strategy_class
 
 #: Older schemas this version still reads and continues (missing columns are derived on read).
-READABLE_SCHEMAS = (GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
+READABLE_SCHEMAS = (PLANFORM_STUDY_SCHEMA, GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
 DB_NAME = "study.sqlite"
 # g_margin (the fold-cliff margin) and g_robust (optimize --robust) were appended later: a file made
 # before them lacks the columns, and its studies have neither constraint (inserts keep the file's columns).
@@ -467,15 +467,16 @@ class StudyStore:
         layout = _layout(meta)
         n = layout.n_segments if layout.n_segments > 1 else 0
         have = set(self.table_columns())
-        segment_cols = sorted(c for c in have if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+)", c))
-        if not n and (segment_cols or schema == GRADED_SCHEMA):
-            what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {GRADED_SCHEMA}"
+        segment_cols = sorted(c for c in have
+                              if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+|height_\d+_m)", c))
+        if not n and (segment_cols or schema in (GRADED_SCHEMA, PLANFORM_STUDY_SCHEMA)):
+            what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {schema}"
             raise self._damaged(f"it is a graded study ({what}) whose settings lack graded_segments, so it would "
                                 "read as a uniform one")
         if n:
-            if schema != GRADED_SCHEMA:
-                raise self._damaged(f"its settings have graded_segments = {n} but its schema is {schema!r}, not "
-                                    f"{GRADED_SCHEMA}")
+            if schema != strategy_class(layout).schema:
+                raise self._damaged(f"its settings have {n} segments but its schema is {schema!r}, not "
+                                    f"{strategy_class(layout).schema}")
             want = [*layout.names, *layout.layer_columns]
             lost = [c for c in want if c not in have]
             if lost:
@@ -519,8 +520,8 @@ class StudyStore:
         lo, hi = np.asarray(problem["lower"], float), np.asarray(problem["upper"], float)
         for j, name in enumerate(names):
             col = a[:, j]
-            if name in GENE_NAMES or name.startswith(("modulus_", "damping_ratio_")):
-                g = gene_index(Layout().base_of(name))  # a segment's gene has its base gene's bounds
+            if name in GENE_NAMES or name.startswith(("modulus_", "damping_ratio_", "height_")):
+                g = gene_index(Layout(1, FAMILIES).base_of(name))  # a segment's gene has its base gene's bounds
                 slack = 1e-9 * (hi[g] - lo[g])
                 if not np.all(np.isfinite(col) & (col >= lo[g] - slack) & (col <= hi[g] + slack)):
                     raise self._damaged(f"a stored {name} lies outside the study's bounds or is not a number")
