@@ -99,3 +99,76 @@ def test_export_refuses_a_planform(tmp_path):
 
     with pytest.raises(InputError, match="planform fin.*export a rectangle"):
         export_solution(NamedSolution("Taper1", _planform()), tmp_path)
+
+
+CORES = tuple((n, 0.1e9 * (1.2 ** (n - 14)), 0.035 - 0.0002 * n) for n in range(14, 25))
+TINY = dict(population=8, replicates=1, seed=7, progress=False, workers=1, planform="taper")
+
+
+def _stored(study_dir):
+    from fin_designer.optimize.store import StudyStore
+
+    store = StudyStore.open(study_dir)
+    try:
+        return store.individuals(), store.meta(), store.population(0)
+    finally:
+        store.close()
+
+
+def test_taper_strategy_maps_variables_and_genes_both_ways_exactly():
+    from fin_designer.optimize.problem import ProblemSpec
+
+    for kw in ({}, {"cores": CORES}, {"cores": CORES, "graded_segments": 5}):
+        s = ProblemSpec.with_modulus_bounds(planform_segments=5, **kw).stiffness
+        assert s.layout.varies(HEIGHT) and s.n_var == s.inner.n_var + 1
+        spec = ProblemSpec.with_modulus_bounds(**kw)
+        xl, xu = s.variable_bounds(spec.lower, spec.upper)
+        rng = np.random.default_rng(1)
+        X = s.repair(xl + (xu - xl) * rng.random((6, len(xl))))
+        genes = s.to_genes(X)
+        d = s.layout.segment_values(genes, HEIGHT)
+        assert np.array_equal(d[:, 0], genes[:, 3]) and np.array_equal(d[:, -1], X[:, -1])
+        assert np.all(np.diff(np.sign(np.diff(d, axis=1)), axis=1) == 0)  # a straight span: monotone
+        np.testing.assert_array_equal(s.to_genes(s.to_variables(genes)), genes)
+        X[:, -1] = X[:, 3]  # tip = root: the rectangle, bitwise
+        assert np.all(s.layout.segment_values(s.to_genes(X), HEIGHT) == s.to_genes(X)[:, 3:4])
+
+
+def test_taper_study_resumes_exactly_and_front_and_select_read_it(in_tmp_root):
+    from fin_designer.optimize.front import write_front_outputs
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.optimize.select import select_solutions
+    from fin_designer.optimize.solutions import load_solutions
+    from fin_designer.stiffness import PLANFORM_STUDY_SCHEMA
+
+    kw = dict(TINY, cores=CORES, stiffness="graded")
+    run_study(in_tmp_root / "straight", generations=2, **kw)
+    run_study(in_tmp_root / "resumed", generations=1, **kw)
+    run_study(in_tmp_root / "resumed", resume=True, generations=2, workers=1, progress=False)
+    a, meta, pop_a = _stored(in_tmp_root / "straight")
+    b, _, pop_b = _stored(in_tmp_root / "resumed")
+    assert meta["schema"] == PLANFORM_STUDY_SCHEMA and meta["settings"]["problem"]["planform_segments"] == 5
+    for key in ("generation", "height_m", "height_5_m", "modulus_5_Pa", "core_layers_5", "f1", "f2", "cv"):
+        np.testing.assert_array_equal(a[key], b[key])
+    np.testing.assert_array_equal(pop_a["X"], pop_b["X"])
+    assert np.any(a["height_5_m"] != a["height_m"])  # the search does taper
+    with pytest.raises(Exception, match="planform = taper"):
+        run_study(in_tmp_root / "resumed", resume=True, workers=1, progress=False, planform="rectangle")
+    front, stats, written = write_front_outputs(in_tmp_root / "straight", None)
+    assert "height_5_m" in written["front_csv"].read_text().splitlines()[0].split(",")
+    assert stats["stiffness"]["planform"]["segments"] == 5
+    sols, path, _ = select_solutions(in_tmp_root / "straight", count=2, min_speed_m_s=None, robust=False,
+                                     record_as=None)
+    back = load_solutions(path)
+    assert sols.solutions and [s.design for s in back.solutions] == [s.design for s in sols.solutions]
+    assert all(s.design.segment_heights_m is not None for s in back.solutions)
+
+
+def test_a_rectangle_study_keeps_its_settings_and_schema():
+    from fin_designer.optimize.problem import ProblemSpec
+    from fin_designer.stiffness import STUDY_SCHEMA, stored_layout, strategy_class
+
+    d = ProblemSpec.with_modulus_bounds(cores=CORES).as_dict()
+    assert "planform" not in d and "planform_segments" not in d
+    assert stored_layout(d) == Layout() and strategy_class(Layout()).schema == STUDY_SCHEMA
+    assert ProblemSpec.from_dict(d) == ProblemSpec.with_modulus_bounds(cores=CORES)
