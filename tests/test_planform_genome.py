@@ -154,7 +154,8 @@ def test_taper_study_resumes_exactly_and_front_and_select_read_it(in_tmp_root):
     assert np.any(a["height_5_m"] != a["height_m"])  # the search does taper
     with pytest.raises(Exception, match="planform = taper"):
         run_study(in_tmp_root / "resumed", resume=True, workers=1, progress=False, planform="rectangle")
-    front, stats, written = write_front_outputs(in_tmp_root / "straight", None)
+    front, stats, written = write_front_outputs(in_tmp_root / "straight", in_tmp_root / "figs")
+    assert written["fig10"].stat().st_size > 0 and written["gradient"].stat().st_size > 0
     assert "height_5_m" in written["front_csv"].read_text().splitlines()[0].split(",")
     assert stats["stiffness"]["planform"]["segments"] == 5
     sols, path, _ = select_solutions(in_tmp_root / "straight", count=2, min_speed_m_s=None, robust=False,
@@ -172,3 +173,15 @@ def test_a_rectangle_study_keeps_its_settings_and_schema():
     assert "planform" not in d and "planform_segments" not in d
     assert stored_layout(d) == Layout() and strategy_class(Layout()).schema == STUDY_SCHEMA
     assert ProblemSpec.from_dict(d) == ProblemSpec.with_modulus_bounds(cores=CORES)
+
+
+# Bit for bit: both sides computed in this test, on this machine
+def test_taper_study_is_identical_in_process_and_on_dask(in_tmp_root, dask_client):
+    from fin_designer.optimize.runner import run_study
+
+    run_study(in_tmp_root / "serial", generations=2, **TINY)
+    run_study(in_tmp_root / "dask", generations=2, **dict(TINY, workers=None), scheduler=dask_client)
+    a, _, _ = _stored(in_tmp_root / "serial")
+    b, _, _ = _stored(in_tmp_root / "dask")
+    for key in ("height_m", "height_5_m", "modulus_Pa", "f1", "f2"):
+        np.testing.assert_array_equal(a[key], b[key])
