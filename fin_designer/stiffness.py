@@ -282,6 +282,17 @@ class GradedCores(PrintableCores):
         return values, np.append(lo, lo[_E]), np.append(hi, hi[_E]), labels + ["E tip (GPa)"]
 
 
+class _KindOf:
+    """A planform's ``kind``: its stiffness strategy's on an instance (what a resume compares with
+    ``--stiffness``), ``taper`` on the class (what ``compare`` names a study by, from its layout)."""
+
+    def __init__(self, cls_kind: str):
+        self.cls_kind = cls_kind
+
+    def __get__(self, obj, owner=None):
+        return self.cls_kind if obj is None else obj.inner.kind
+
+
 class TaperedPlanform:
     """A planform axis composed with any stiffness strategy ``inner`` (docs/study.md "Planforms"):
     the height gene is the root segment's height and one more pymoo variable, after the inner
@@ -291,7 +302,8 @@ class TaperedPlanform:
     to the root is the rectangle, bitwise. Everything else is the inner strategy's, on the rows
     without the heights."""
 
-    schema = PLANFORM_STUDY_SCHEMA
+    schema, compared = PLANFORM_STUDY_SCHEMA, ("planform",)  # compared: what `compare` reads of a study's guidelines
+    kind = _KindOf("taper")
 
     def __init__(self, inner: ContinuousModulus, n_segments: int):
         self.inner, self.n_segments = inner, int(n_segments)
@@ -359,12 +371,18 @@ class TaperedPlanform:
         return self.inner.part_cores(self._split(row)[0][0])
 
     def gene_axes(self, genes, lower, upper):
-        """The root's height in the height axis, the tip's after the inner strategy's axes."""
-        rows, d = self._split(genes)
-        values, lo, hi, labels = self.inner.gene_axes(rows, lower, upper)
-        labels[_D] = "d root (cm)"
-        return (np.column_stack([values, d[:, -1]]), np.append(lo, lo[_D]), np.append(hi, hi[_D]),
-                labels + ["d tip (cm)"])
+        return gene_axes(self.layout, genes, lower, upper)
+
+
+def gene_axes(layout: Layout, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """Fig. 10's axes of genes rows of ``layout``: its stiffness strategy's (:meth:`ContinuousModulus.gene_axes`),
+    and a planform's tip height after them (the height axis then the root's)."""
+    if not layout.varies(HEIGHT):
+        return strategy_class(layout).gene_axes(genes, lower, upper)
+    rows, d = layout.split(genes, HEIGHT)
+    values, lo, hi, labels = gene_axes(layout.without(HEIGHT), rows, lower, upper)
+    labels[_D] = "d root (cm)"
+    return np.column_stack([values, d[:, -1]]), np.append(lo, lo[_D]), np.append(hi, hi[_D]), labels + ["d tip (cm)"]
 
 
 def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None,

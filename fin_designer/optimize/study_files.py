@@ -88,7 +88,7 @@ REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
 NOTE_PREFIXES = ("note_", "comment_")
 #: Integer columns: whole numbers, never empty.
 _WHOLE = ("id", "replicate", "generation", "core_layers")
-_GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+))$")
+_GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+)|height_(\d+)_m)$")
 
 
 def _result_type(name: str):
@@ -107,15 +107,14 @@ def _gene_type(name: str):
     return quantity(GENES[name].si_unit, ge=0.0, le=GENES[name].most)
 
 
-def segment_columns(n_segments: int, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The genes a front.csv of ``n_segments`` adds after the six (its genome layout's) and, for a
-    printable-cores study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
-    layout = Layout(n_segments)
+def segment_columns(layout: Layout, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The genes a front.csv of genome ``layout`` adds after the six and, for a printable-cores
+    study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
     return layout.extra_names, layout.layer_columns[1:] if printable else ()
 
 
 @functools.lru_cache(maxsize=None)
-def front_model(n_segments: int = 1, printable: bool = False):
+def front_model(layout: Layout = Layout(), printable: bool = False):
     """front.csv as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.front_csv_text`),
     one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
     graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
@@ -131,11 +130,11 @@ def front_model(n_segments: int = 1, printable: bool = False):
         fields.append((name, list[whole[name]], None))
     for name in GENE_NAMES:
         fields.append((name, list[_gene_type(name)]))
-    n = int(n_segments)
+    n = layout.n_segments
     if not 1 <= n <= MAX_SEGMENTS:
         raise ValueError(f"n_segments {n} is outside 1-{MAX_SEGMENTS}")
-    genes, layers = segment_columns(n, printable)
-    fields += [(name, list[_gene_type(Layout().base_of(name))]) for name in genes]
+    genes, layers = segment_columns(layout, printable)
+    fields += [(name, list[_gene_type(layout.base_of(name))]) for name in genes]
     fields += [(name, list[whole["core_layers"]]) for name in layers]
     # core_layers is required when the per-segment layers are (segments 2..N are written together)
     fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
@@ -143,28 +142,29 @@ def front_model(n_segments: int = 1, printable: bool = False):
         fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
                       else (name, list[_result_type(name)]))
     fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
-    return msgspec.defstruct(f"FrontCsv{n}{'p' if printable else ''}", fields, bases=(Section,))
+    return msgspec.defstruct(f"FrontCsv{layout.width}x{n}{'p' if printable else ''}", fields, bases=(Section,))
 
 
-def _graded_shape(path, header: list[str]) -> tuple[int, bool]:
-    """(N, printable) of a header: N = 1 for a uniform fin; a graded header must carry the columns
-    of segments 2..N, every one of them (:func:`segment_columns`)."""
+def _graded_shape(path, header: list[str]) -> tuple[Layout, bool]:
+    """(genome layout, printable) of a header: ``Layout()`` for a uniform rectangle; a graded or
+    planform header must carry the columns of segments 2..N, every one of them (:func:`segment_columns`)."""
     from fin_designer.robot import MAX_SEGMENTS
 
     seg = [int(next(g for g in m.groups() if g)) for h in header if (m := _GRADED.match(h))]
     if not seg:
-        return 1, False
+        return Layout(), False
     n = max(seg)
     if not 2 <= n <= MAX_SEGMENTS or min(seg) < 2:
         raise DataFileError(path, f"graded columns name segment {n if n > MAX_SEGMENTS else min(seg)}: segments "
                                   f"are 2-{MAX_SEGMENTS}; rewrite it with `fin-designer front STUDY`")
     printable = any(h.startswith("core_layers_") for h in header)
-    expected = [c for group in segment_columns(n, printable) for c in group]
+    layout = Layout(n, Layout.of_table(header).families)
+    expected = [c for group in segment_columns(layout, printable) for c in group]
     absent = [c for c in expected if c not in header]
     if absent:
         raise DataFileError(path, f"a graded front of {n} segments lacks column(s) {', '.join(absent)} (segments "
                                   "2..N are written together); rewrite it with `fin-designer front STUDY`")
-    return n, printable
+    return layout, printable
 
 
 def _cell_problem(model, name: str, value) -> str:
@@ -194,8 +194,8 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     header = [h.strip() for h in rows[0]]
     if len(set(header)) != len(header):
         raise DataFileError(path, f"a column name appears twice; {fix}")
-    n_seg, printable = _graded_shape(path, header)
-    model = front_model(n_seg, printable)
+    layout, printable = _graded_shape(path, header)
+    model = front_model(layout, printable)
     declared = list(model.__struct_fields__)
     notes = {h for h in header if h.startswith(NOTE_PREFIXES)}
     unknown = [h for h in header if h not in declared and h not in notes]
@@ -322,11 +322,21 @@ class _Gradient(Section):
     stiffness_ratio_root_to_tip: _Stats
 
 
+class _Planform(Section):
+    """A planform study's heights over its front (:meth:`fin_designer.stiffness.TaperedPlanform.front_summary`)."""
+
+    kind: str
+    segments: count(ge=2, le=50)
+    median_tip_to_root_height: quantity("", ge=0.0, le=1e3) | None
+    share_expanding: quantity("", ge=0.0, le=1.0)
+
+
 class _Stiffness(Section):
     mode: str
     description: str
     front_core_layers: dict[str, count(ge=0, le=10**9)] | None = None
     gradient: _Gradient | None = None
+    planform: _Planform | None = None
 
 
 class _Power(Section):

@@ -11,7 +11,7 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES
 from fin_designer.genome import Layout
 from fin_designer.simulate.evaluate import metric_label, shown
-from fin_designer.stiffness import strategy_class
+from fin_designer.stiffness import gene_axes
 
 TEMPLATE = "plotly_white"
 _GENE_LABELS = GENE_LABELS
@@ -297,8 +297,7 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
     from plotly.colors import sample_colorscale
 
     layout = Layout.of_names(front)  # a graded front: the root's E in the modulus axis, the tip's beside it
-    genes, lo, hi, labels = strategy_class(layout).gene_axes(
-        np.column_stack([front[g] for g in layout.names]), lower, upper)
+    genes, lo, hi, labels = gene_axes(layout, np.column_stack([front[g] for g in layout.names]), lower, upper)
     u = (genes - lo) / (hi - lo)
     speed = shown("speed_m_s", front["speed_m_s"])
     edges = np.linspace(speed.min(), speed.max(), bins + 1) if np.ptp(speed) > 0 else np.array([speed.min()] * 2)
