@@ -415,7 +415,8 @@ def strategy_class(layout: Layout) -> type[ContinuousModulus] | type[TaperedPlan
 
 def stored_layout(problem: dict) -> Layout:
     """The genome layout of a study's stored ``settings.problem`` (what :meth:`GradedCores.settings`
-    wrote; a uniform study's, or settings that name no valid segments, the six genes): the store
+    and :meth:`TaperedPlanform.settings` wrote; a uniform rectangle's, or settings that name no
+    valid segments, the six genes): the store
     reads its gene and core-layer columns from it."""
     def segments(key):
         n = problem.get(key, 0)
@@ -427,5 +428,6 @@ def stored_layout(problem: dict) -> Layout:
 
 
 def segments_of_kind(kind: str | None, robot_segments: int) -> int:
-    """A new study's ``graded_segments`` for ``--stiffness kind`` on a robot of ``robot_segments``."""
+    """A new study's ``graded_segments`` for ``--stiffness kind`` (or ``planform_segments`` for
+    ``--planform kind``) on a robot of ``robot_segments``."""
     return robot_segments if kind in (GradedCores.kind, "taper") else 0

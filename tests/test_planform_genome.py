@@ -53,6 +53,7 @@ def test_equal_heights_swim_bitwise_like_the_rectangle():
     explicit = swim_batch(np.array([BASE]), heights_m=np.array([HEIGHTS]))
     assert b.speed_m_s[2] == explicit.speed_m_s[0] != b.speed_m_s[0]
     assert swim(_planform()).speed_m_s == explicit.speed_m_s[0]
+    assert swim(_planform(), series=True).speed_m_s == pytest.approx(explicit.speed_m_s[0], rel=1e-12)  # scalar kernel
 
 
 def _cli(*args):

@@ -19,7 +19,8 @@ DESCRIPTION = (
     "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio; graded fins add "
     "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N). A graded fin, whose core changes along "
     "its length, is one flag of N comma-separated values root first: --segment-modulus and/or "
-    "--segment-damping (docs/model.md, Graded fins)."
+    "--segment-damping (docs/model.md, Graded fins); a planform, whose height changes along it, is "
+    "--segment-height (docs/model.md, Planforms)."
 )
 
 #: gene -> (flag, what it is); the unit, the conversion to SI and the genome's range in the help come
