@@ -93,7 +93,7 @@ def _one_line(exc: ArgumentError, parser: argparse.ArgumentParser, argv: list[st
             hints.append(f"did you mean {options[close[0]]}?"
                          + (" (flags are never abbreviated)" if close[0].startswith(stem) else ""))
         elif longer:
-            hints.append(f"did you mean {' or '.join(options[o] for o in longer[:3])}? (flags are never abbreviated)")
+            hints.append(f"did you mean {' or '.join(options[o] for o in longer[:5])}? (flags are never abbreviated)")
     m = re.search(r"invalid choice: '([^']*)'", message)
     if m and target is parser:
         close = difflib.get_close_matches(m.group(1), list(commands), n=1, cutoff=0.5)

@@ -139,7 +139,8 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         from fin_designer.simulate import compiling
 
         with compiling.announced("scalar"):
-            raw = fast.integrate_one(genes, rv, sv, y0, rec, None if heights is None else heights[0])
+            # heights left out for a rectangle: the specialisation simulate.warm compiles
+            raw = fast.integrate_one(genes, rv, sv, y0, rec, *(() if heights is None else (heights[0],)))
         if series:
             rec = rec[: int(raw[ev.RAW_NSTEPS]) + (1 if raw[ev.RAW_STATUS] == ev.STATUS_OK else 0)]
     else:
