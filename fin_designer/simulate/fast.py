@@ -310,12 +310,8 @@ def finish(p, sv, s, y, raw, wq0, n_seg):
 def integrate_one(genes, rv, sv, y0, rec, heights=None):
     """Swim one design from state ``y0``; returns the raw row (evaluate.RAW_* layout).
 
-<<<<<<< HEAD
-    genes : (6,) SI genes, or a graded row (design.graded_width(N)); rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
-    heights : (N,) a planform's segment heights, m, or None (params.design_params).
-=======
     genes : (6,) SI genes, or a graded row (width genome.Layout(N).width); rv : robot vector; sv : settings vector; y0 : (6 + 2N,) initial state.
->>>>>>> f28719e
+    heights : (N,) a planform's segment heights, m, or None (params.design_params).
     rec : (n_rec, 8 + N) series buffer filled with t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N at every
         step (n_rec = total steps + 1), or shape (0, 8 + N) for no series.
     The window integrals use the velocity-only form of dynamics.wake_quantities between
