@@ -153,3 +153,17 @@ def test_cli_percent_flags_are_checked_in_percent_and_min_speed_0_gets_no_lower_
             cf.return_value = mock.Mock(columns=empty, feasible_all=empty, __len__=lambda self: 0)
             select_solutions(study, count=2, min_speed_m_s=None, out=tmp_path / "x.toml")
     assert "lower --min-speed" not in str(info.value) and "nothing in the study is feasible" in str(info.value)
+
+
+def test_a_select_that_names_no_fin_is_one_line_and_writes_nothing(run_cli, tmp_path):
+    """When every candidate fails the robustness rule, select says so and how to get fins, exits
+    non-zero and writes no (empty) solutions file; it used to write one and then crash."""
+    out = tmp_path / "swim"
+    run_study(out, population=8, generations=2, replicates=1, seed=3, workers=1, progress=False)
+    # a 0 % allowed drop: a 10th percentile at or above the prediction itself, which tolerance
+    # samples of a printed part never reach
+    code, stdout, err = run_cli("select", out, "--robust-speed-drop", "0", "--robust-samples", "20",
+                                "--no-calibration")
+    assert code == 1 and "Traceback" not in err
+    assert "select named no fin" in err and "failed the robustness rule" in err and "--robust-speed-drop" in err
+    assert not (out / "solutions.toml").exists()

@@ -265,6 +265,12 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         report["note"] = (f"only {len(sols)} distinct part(s) (length, height or modulus {separation:.0%} apart, "
                           f"printed performance {perf_separation:.0%} apart) "
                           f"on or within {tolerance:.0%} of the front, fewer than the {count} asked for")
+    if not sols:  # nothing to name: say why, and write no empty solutions file
+        skipped = len(report.get("skipped", ()))
+        raise StudyError(f"select named no fin: {report['note']}"
+                         + (f"; {skipped} candidate(s) failed the robustness rule" if skipped else "")
+                         + "; lower --separation, raise --tolerance"
+                         + (" or --robust-speed-drop" if skipped else "") + ", or run a larger study")
     out = target
     # relative to the project root (inside it) or to the solutions file: no local absolute path
     source = paths.relative_name(front.study_dir, out.parent)
