@@ -265,7 +265,11 @@ def test_a_study_at_schema_1_is_refused_in_one_line(in_tmp_root, run_cli):
     code, out, err = run_cli("front", "s")
     assert code == 1 and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
-    assert "'fin-designer/study@1'" in err and "reads fin-designer/study@5, fin-designer/study@4, fin-designer/study@3, fin-designer/study@2" in err
+    from fin_designer.optimize.store import READABLE_SCHEMAS
+
+    # the message names the file's schema and every schema this version reads (@2 and newer)
+    assert "'fin-designer/study@1'" in err and f"reads {', '.join(READABLE_SCHEMAS)}" in err
+    assert "fin-designer/study@1" not in READABLE_SCHEMAS and "fin-designer/study@2" in READABLE_SCHEMAS
 
 
 # -- one source for each fact -------------------------------------------------------------------
