@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import quad, solve_ivp
+from scipy.integrate import quad
 
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import SwimSettings, _metrics, fast, lanes, reference, swim_batch
@@ -20,6 +20,8 @@ from fin_designer.simulate import dynamics as dy
 from fin_designer.simulate import evaluate as ev
 from fin_designer.simulate import params as pa
 from fin_designer.simulate.result import SCALARS
+
+from energy_checks import check_velocity_form, energy_budget
 
 ROBOT = RobotProfile()
 N = ROBOT.n_segments
@@ -97,28 +99,7 @@ def test_lanes_are_bitwise_the_scalar_kernel_on_planforms_mixed_with_rectangles(
 def test_energy_balance_holds_on_a_planform(heights):
     """int tau dtheta0 = int P_abs + int D_hull + int D_damp + Delta E (as tests/test_simulate_servo.py):
     the step force is in the equations of motion (G) and in the fin power (P) alike."""
-    sysm = reference._System(SANITY, RV, heights)
-    n, ny, p = sysm.n_seg, sysm.ny, sysm.p
-
-    def rhs(t, s):
-        y = np.ascontiguousarray(s[:ny])
-        zd, p_abs, _, vel = sysm.outputs(t, y)
-        d_hull, d_damp = dy.dissipation(y, p, n)
-        out = np.empty(ny + 4)
-        out[0:2] = vel
-        out[2] = y[5 + n]
-        out[3:3 + n] = y[6 + n:ny]
-        out[3 + n:ny] = zd
-        out[ny:] = sysm.shaft_power(t, y), p_abs, d_hull, d_damp
-        return out
-
-    t0, t1 = 2.0, 3.5
-    s0 = solve_ivp(rhs, (0.0, t0), np.zeros(ny + 4), method="Radau", rtol=1e-10, atol=1e-12).y[:, -1]
-    s0[ny:] = 0.0
-    s1 = solve_ivp(rhs, (t0, t1), s0, method="Radau", rtol=1e-10, atol=1e-12).y[:, -1]
-    shaft, wake, hull, damp = s1[ny:]
-    d_e = dy.stored_energy(t1, np.ascontiguousarray(s1[:ny]), p, n) - dy.stored_energy(
-        t0, np.ascontiguousarray(s0[:ny]), p, n)
+    shaft, wake, hull, damp, d_e = energy_budget(SANITY, RV, heights)
     assert shaft > 0 and hull > 0 and damp > 0
     assert shaft == pytest.approx(wake + hull + damp + d_e, rel=1e-6)
 
@@ -127,21 +108,11 @@ def test_velocity_form_of_force_and_power_matches_the_acceleration_form_on_a_pla
     """F_T = -dPi/dt + (tip + step + resistive forces) and P = dE_a/dt + P_v (dynamics.wake_quantities,
     its own loop) against F_T and P from the accelerations (dynamics.equations) along a trajectory,
     and the wake quantities of equations equal the standalone function's."""
-    p = pa.design_params(SANITY, RV, WAISTED)
-    t, Y = reference.trajectory(SANITY, RV, np.zeros(6 + 2 * N), 1.0, n_out=1001, heights_m=WAISTED)
-    sysm = reference._System(SANITY, RV, WAISTED)
+    t, Y, p, samples = check_velocity_form(SANITY, RV, WAISTED)
     M, G, AF, F0, aP = dy.outputs_arrays(N)
-    for i in (300, 600, 900):
-        h = t[1] - t[0]
-        before, after, here = np.zeros(dy.N_WQ), np.zeros(dy.N_WQ), np.zeros(dy.N_WQ)
-        dy.wake_quantities(t[i - 1], Y[i - 1], p, N, before)
-        dy.wake_quantities(t[i + 1], Y[i + 1], p, N, after)
+    for i in samples:
+        here = np.zeros(dy.N_WQ)
         dy.wake_quantities(t[i], Y[i], p, N, here)
-        _, power, force, _ = sysm.outputs(t[i], Y[i])
-        d = (after - before) / (2 * h)
-        assert d[dy.WQ_EA] + here[dy.WQ_PV] == pytest.approx(power, rel=2e-3, abs=1e-7)
-        np.testing.assert_allclose(-d[[dy.WQ_PIX, dy.WQ_PIY]] + here[[dy.WQ_FX, dy.WQ_FY]], force,
-                                   rtol=2e-3, atol=2e-6)
         wq = np.zeros(dy.N_WQ)
         dy.assemble(t[i], np.ascontiguousarray(Y[i]), p, N, M, G, AF, F0, aP, False, wq, dy.workspace(N))
         np.testing.assert_allclose(wq, here, rtol=1e-12, atol=1e-18)

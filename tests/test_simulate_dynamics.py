@@ -17,6 +17,8 @@ from fin_designer.simulate import dynamics as dy
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import reference
 
+from energy_checks import check_velocity_form
+
 N = 5
 NZ = 3 + N
 
@@ -90,22 +92,7 @@ def test_wake_quantities_inside_assemble_equal_the_standalone_function():
 def test_velocity_form_of_power_and_force_matches_the_acceleration_form():
     # P = dE_a/dt + P_v and F_T = -dPi/dt + F_rest (wake_quantities), checked by a central
     # difference of E_a and Pi along the exact trajectory against P and F_T from accelerations.
-    genes = np.array([0.36, 1.68, 0.098, 0.031, 0.2e9, 0.29])
-    rv = pa.robot_vector(RobotProfile())
-    p = pa.design_params(genes, rv)
-    t, Y = reference.trajectory(genes, rv, np.zeros(6 + 2 * N), 1.0, n_out=1001)
-    sysm = reference._System(genes, rv)
-    for i in (300, 600, 900):
-        h = t[1] - t[0]
-        before, after, here = np.zeros(dy.N_WQ), np.zeros(dy.N_WQ), np.zeros(dy.N_WQ)
-        dy.wake_quantities(t[i - 1], Y[i - 1], p, N, before)
-        dy.wake_quantities(t[i + 1], Y[i + 1], p, N, after)
-        dy.wake_quantities(t[i], Y[i], p, N, here)
-        _, power, force, _ = sysm.outputs(t[i], Y[i])
-        d = (after - before) / (2 * h)
-        assert d[dy.WQ_EA] + here[dy.WQ_PV] == pytest.approx(power, rel=2e-3, abs=1e-7)
-        np.testing.assert_allclose(-d[[dy.WQ_PIX, dy.WQ_PIY]] + here[[dy.WQ_FX, dy.WQ_FY]], force,
-                                   rtol=2e-3, atol=2e-6)
+    check_velocity_form([0.36, 1.68, 0.098, 0.031, 0.2e9, 0.29], pa.robot_vector(RobotProfile()))
 
 
 def test_energy_is_conserved_without_water_damping_or_servo():

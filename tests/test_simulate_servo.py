@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from fin_designer.design import FinDesign
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import dynamics as dy
 from fin_designer.simulate import params as pa
 from fin_designer.simulate import swim, swim_batch
-from fin_designer.simulate.reference import _System
+
+from energy_checks import energy_budget
 
 SANITY = [0.36, 1.68, 0.098, 0.031, 1.94e9, 0.29]
 SOFT = [0.45, 1.0, 0.12, 0.04, 0.15e9, 0.05]
@@ -24,29 +24,7 @@ GRADED = [0.36, 1.68, 0.098, 0.031, 2.5e9, 0.05, 1.5e9, 0.8e9, 0.4e9, 0.2e9, 0.1
 def test_mean_shaft_power_is_wake_plus_dissipation_plus_stored_energy_change(genes):
     """int tau dtheta0 = int P_abs + int D_hull + int D_damp + Delta E over any interval (with each
     joint's own K_i in E and c_i in D_damp for the graded fin)."""
-    robot = RobotProfile()
-    sysm = _System(np.array(genes, float), pa.robot_vector(robot))
-    n, ny, p = sysm.n_seg, sysm.ny, sysm.p
-
-    def rhs(t, s):
-        y = np.ascontiguousarray(s[:ny])
-        zd, p_abs, _, vel = sysm.outputs(t, y)
-        d_hull, d_damp = dy.dissipation(y, p, n)
-        out = np.empty(ny + 4)
-        out[0:2] = vel
-        out[2] = y[5 + n]
-        out[3:3 + n] = y[6 + n:ny]
-        out[3 + n:ny] = zd
-        out[ny:] = sysm.shaft_power(t, y), p_abs, d_hull, d_damp
-        return out
-
-    t0, t1 = 2.0, 3.5  # from an arbitrary state mid-swim, over 1.5 beats and more
-    s0 = solve_ivp(rhs, (0.0, t0), np.zeros(ny + 4), method="Radau", rtol=1e-10, atol=1e-12).y[:, -1]
-    s0[ny:] = 0.0
-    s1 = solve_ivp(rhs, (t0, t1), s0, method="Radau", rtol=1e-10, atol=1e-12).y[:, -1]
-    shaft, wake, hull, damp = s1[ny:]
-    d_e = dy.stored_energy(t1, np.ascontiguousarray(s1[:ny]), p, n) - dy.stored_energy(
-        t0, np.ascontiguousarray(s0[:ny]), p, n)
+    shaft, wake, hull, damp, d_e = energy_budget(genes, pa.robot_vector(RobotProfile()))
     assert shaft > 0 and hull > 0 and damp > 0
     assert shaft == pytest.approx(wake + hull + damp + d_e, rel=1e-6)
 
