@@ -142,10 +142,12 @@ class FinDesign:
 
     def with_segments(self, values) -> FinDesign:
         """This fin with each stored segment's value of the families in ``values`` (a mapping of
-        :class:`~fin_designer.genome.SegmentFamily` to values, root first) replaced."""
+        :class:`~fin_designer.genome.SegmentFamily` to values, root first; a family that does not
+        vary takes the first) replaced."""
         genes = self.to_genes()
         for f, v in values.items():
-            genes[self.layout.family_columns(f)] = np.asarray(v, float)[:self.layout.n_segments]
+            cols = self.layout.family_columns(f)
+            genes[cols] = np.asarray(v, float)[:len(cols)]
         return FinDesign.from_genes(genes, self.layout)
 
     @property

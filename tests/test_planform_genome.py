@@ -94,14 +94,6 @@ def test_slender_rule_uses_the_largest_height():
     assert slender_problem(FinDesign(*BASE).to_genes()) is None
 
 
-def test_export_refuses_a_planform(tmp_path):
-    from fin_designer.export import export_solution
-    from fin_designer.optimize.solutions import NamedSolution
-
-    with pytest.raises(InputError, match="planform fin.*export a rectangle"):
-        export_solution(NamedSolution("Taper1", _planform()), tmp_path)
-
-
 CORES = tuple((n, 0.1e9 * (1.2 ** (n - 14)), 0.035 - 0.0002 * n) for n in range(14, 25))
 TINY = dict(population=8, replicates=1, seed=7, progress=False, workers=1, planform="taper")
 

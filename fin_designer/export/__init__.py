@@ -186,9 +186,6 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     """
     from fin_designer.materials import Printer, load_printer, load_printer_materials
 
-    if solution.design.segment_heights_m is not None:  # the outline is still the height gene's rectangle
-        raise InputError(f"{solution.name} is a planform fin (one height per segment), and the export draws "
-                         "rectangles only so far: export a rectangle, or simulate this one (issue 27, geometry)")
     robot = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     cal, cal_info = _calibration(calibration)
     printer = printer if isinstance(printer, Printer) else load_printer(printer)
@@ -212,7 +209,10 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     if not (length > 0 and height > 0):
         raise InputError(f"{solution.name}: the fin {d.length_m * 1e3:.4g} x {d.height_m * 1e3:.4g} mm rounds to "
                          f"nothing on the printer's {step * 1e3:.3g} mm grid; give a larger fin")
-    outline = layout(Planform(length, height, radius), _mount(mount))
+    heights = d.segment_heights_m
+    planform = (Planform(length, height, radius) if heights is None else
+                Planform.of_heights(length, [_on_grid(v, step) for v in heights], radius))
+    outline = layout(planform, _mount(mount))
     solid = build_solid(outline, layup, roles)
     report = validate_solid(solid, tuple(s * 1e3 for s in printer.tray_size_m))
     predicted = _predict(solution, layup, robot, predict)
@@ -224,6 +224,12 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
             "past 90 deg or the swim leaves the model): no swim can be predicted for it; choose another fin or core",))
     return ExportPlan(solution, robot, cal, cal_info, printer, materials, roles, layup, outline, solid, report,
                       predicted, tuple(not_given))
+
+
+def _heights_cm(plan: ExportPlan) -> str:
+    """The fin's height for a caption, cm: d, or a planform's heights root to tip."""
+    d = plan.solution.design
+    return "/".join(f"{h * 100:.1f}" for h in (d.segment_heights_m or (d.height_m,)))
 
 
 #: The printer whose exports keep the bare fin name as their directory (``exports/Fin3/``).
@@ -308,8 +314,7 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
             files["step"] = kept
         notes = (note,) if note else ()
     files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, colors,
-                                     f"{name}: {plan.solution.design.length_m * 100:.1f} x "
-                                     f"{plan.solution.design.height_m * 100:.1f} cm, "
+                                     f"{name}: {plan.solution.design.length_m * 100:.1f} x {_heights_cm(plan)} cm, "
                                      + plan.layup.modulus_text())
     sheet = build_sheet(solution=plan.solution, solution_source=solution_source, not_given=tuple(not_given),
                         predicted=plan.predicted, layup=plan.layup, outline=plan.outline, solid=plan.solid,

@@ -168,6 +168,10 @@ def _geometry_rows(sheet: dict) -> list[str]:
     out = ["", "## Geometry", "",
             f"- Planform {geo['length_mm']:.2f} x {geo['height_mm']:.2f} mm (L x d), trailing-edge corner "
             f"radius {geo['corner_radius_mm']:.2f} mm; lying flat, thickness along z.",
+            *([] if not geo.get("segment_heights_mm") else [
+                "- Planform: segment heights " + "/".join(f"{h:.2f}" for h in geo["segment_heights_mm"])
+                + " mm, root to tip, each at its segment's centre, straight edges between, symmetric about the "
+                f"mid-line; {geo['height_mm']:.2f} mm is the widest span."]),
             f"- Mount: {geo['mount']['description'] if geo['mount'] else 'none (--no-mount)'}.",
             f"- Bounding box {geo['bounds_mm'][1][0]:.2f} x {geo['bounds_mm'][1][1]:.2f} x "
             f"{geo['bounds_mm'][1][2]:.3f} mm from the origin.", "",

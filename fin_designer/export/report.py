@@ -81,6 +81,8 @@ def build_sheet(*, solution: NamedSolution, solution_source: str, not_given: tup
             "length_mm": round(outline.planform.length_m * MM_PER_M, 9),
             "height_mm": round(outline.planform.height_m * MM_PER_M, 9),
             "corner_radius_mm": outline.planform.corner_radius_m * MM_PER_M,
+            **({} if outline.planform.segment_heights_m is None else  # a planform's, root to tip
+               {"segment_heights_mm": [h * MM_PER_M for h in outline.planform.segment_heights_m]}),
             "hydrodynamic_area_mm2": outline.planform.ideal_area_m2() * MM_PER_M**2,
             "fin_root_x_mm": outline.fin_root_x_m * MM_PER_M,
             "mount": None if mount is None else {

@@ -161,9 +161,12 @@ def segment_edges_mm(outline: FinOutline, n_segments: int) -> tuple[float, ...]:
 
 def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     """Area of the printed outline between two x, mm^2: d (x_hi - x_lo) where the band lies before
-    the rounded trailing-edge corners (closed form), else the shoelace area of the band of the SI
+    the rounded trailing-edge corners (closed form; a planform's, :meth:`Planform.band_area_m2`), else the shoelace area of the band of the SI
     polygon (the corners are chord fans)."""
     pl = outline.planform
+    if pl.segment_heights_m is not None:  # a planform: its span's exact integral
+        x0 = outline.fin_root_x_m * MM_PER_M
+        return pl.band_area_m2((x_lo_mm - x0) / MM_PER_M, (x_hi_mm - x0) / MM_PER_M) * MM_PER_M**2
     corner_start_mm = to_mm(outline.fin_root_x_m + pl.length_m - pl.corner_radius_m)
     if x_hi_mm <= corner_start_mm or pl.corner_radius_m == 0:
         return (x_hi_mm - x_lo_mm) * pl.height_m * MM_PER_M

@@ -23,6 +23,8 @@ def _fin_face_wire(outline: FinOutline, z_mm: float) -> cq.Workplane:
     x0 = to_mm(outline.fin_root_x_m)
     y0 = to_mm(float(outline.fin_polygon_m[:, 1].min()))
     L, d, r = to_mm(pl.length_m), to_mm(pl.height_m), to_mm(pl.corner_radius_m)
+    if pl.segment_heights_m is not None:  # a planform: its straight-edged polygon
+        return cq.Workplane("XY", origin=(0, 0, z_mm)).polyline([tuple(p) for p in to_mm(outline.fin_polygon_m)]).close()
     wp = cq.Workplane("XY", origin=(0, 0, z_mm)).moveTo(x0, y0)
     if r == 0:
         return wp.lineTo(x0 + L, y0).lineTo(x0 + L, y0 + d).lineTo(x0, y0 + d).close()
@@ -146,6 +148,10 @@ def smooth_band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) ->
     of the L x d rectangle less, for each of the two corners of radius r centred at x_c = x_end - r,
     the integral over the band of r - sqrt(r^2 - (x - x_c)^2) for x > x_c."""
     pl = outline.planform
+    if pl.segment_heights_m is not None:
+        from fin_designer.geometry.bodies import band_area_mm2
+
+        return band_area_mm2(outline, x_lo_mm, x_hi_mm)
     d, r = pl.height_m * MM_PER_M, pl.corner_radius_m * MM_PER_M
     area = d * (x_hi_mm - x_lo_mm)
     if r == 0:

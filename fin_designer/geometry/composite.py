@@ -30,15 +30,20 @@ from fin_designer.robot import RobotProfile
 LAYER_TOL = 1e-6
 
 
-def segment_stiffness(modulus_Pa: float, height_m: float, thickness_m: float, length_m: float,
+def segment_stiffness(modulus_Pa: float, height_m, thickness_m: float, length_m: float,
                       n_segments: int) -> np.ndarray:
     """Joint stiffness K_s of each of the N segments, N m/rad, shape (N,).
 
-    ``K_s = E d h^3 / (12 l)``, ``l = L / N`` (paper Eq. 6). The planform is a rectangle, so every
-    segment has the same K_s; the array keeps the per-segment shape the build sheet reports.
+    ``K_s = E d h^3 / (12 l)``, ``l = L / N`` (paper Eq. 6). ``height_m``: one d (a rectangle, the
+    same K_s everywhere) or a planform's N heights d_i.
     """
     seg_m = length_m / n_segments
-    return np.full(n_segments, modulus_Pa * height_m * thickness_m**3 / (12.0 * seg_m))
+    return np.full(n_segments, modulus_Pa * np.asarray(height_m) * thickness_m**3 / (12.0 * seg_m))
+
+
+def _spans_m(design: FinDesign):
+    """The design's height: one d, or a planform's segment heights (an array)."""
+    return design.height_m if design.segment_heights_m is None else np.asarray(design.segment_heights_m)
 
 
 @dataclass(frozen=True)
@@ -258,9 +263,9 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
         segment_length_m=design.length_m / n,
         n_segments=n,
         stiffness_target_N_m_rad=tuple(
-            segment_stiffness(e_target, design.height_m, design_h_m, design.length_m, n).tolist()),
+            segment_stiffness(e_target, _spans_m(design), design_h_m, design.length_m, n).tolist()),
         stiffness_achieved_N_m_rad=tuple(
-            segment_stiffness(modulus_achieved_Pa, design.height_m, h_m, design.length_m, n).tolist()),
+            segment_stiffness(modulus_achieved_Pa, _spans_m(design), h_m, design.length_m, n).tolist()),
         warnings=tuple(warnings),
         design_thickness_m=design_h_m,
         total_layers=int(total_layers),
@@ -464,10 +469,11 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
         steps.append(lay)
     first = steps[0]
     h_design, h = robot.fin_thickness_m, first.total_thickness_m
-    k_target = [float(segment_stiffness(s.modulus_target_Pa, design.height_m, h_design, design.length_m, n)[0])
-                for s in steps]
-    k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, design.height_m, h, design.length_m, n)[0])
-                  for s in steps]
+    spans = _spans_m(design)
+    k_target = [float(segment_stiffness(s.modulus_target_Pa, spans, h_design, design.length_m, n)[i])
+                for i, s in enumerate(steps)]
+    k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, spans, h, design.length_m, n)[i])
+                  for i, s in enumerate(steps)]
     warnings, seen, damped = list(contradictions), set(), []
     for i, s in enumerate(steps, 1):
         for w in s.warnings:

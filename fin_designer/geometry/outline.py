@@ -48,22 +48,64 @@ def polygon_area(poly) -> float:
 
 @dataclass(frozen=True)
 class Planform:
-    """The fin outline: an L x d rectangle, optionally with rounded trailing-edge corners.
+    """The fin outline: an L x d rectangle, optionally with rounded trailing-edge corners, or a
+    planform's straight-edged outline symmetric about the mid-line (docs/export.md).
 
-    length_m, height_m : L and d of the design, m.
+    length_m, height_m : L and d of the design, m (a planform's d is its largest span, the
+        outline's bounding height).
     corner_radius_m : radius of the two trailing-edge corners, m (0 = the model's rectangle;
         any other value makes the printed area smaller than the simulated L d).
     corner_segments : straight segments per rounded corner.
+    segment_heights_m : a planform's N heights, root first (None for a rectangle). The span is
+        d_i at segment i's centre station (i + 1/2) L / N, straight between centres and carried
+        on to the root and the tip along the end segments' lines (:meth:`stations_m`).
     """
 
     length_m: float
     height_m: float
     corner_radius_m: float = 0.0
     corner_segments: int = 16
+    segment_heights_m: tuple[float, ...] | None = None
+
+    @classmethod
+    def of_heights(cls, length_m: float, segment_heights_m, corner_radius_m: float = 0.0) -> Planform:
+        """The outline of N segment heights, root first (equal heights are the rectangle)."""
+        d = tuple(float(v) for v in segment_heights_m)
+        if len(set(d)) == 1:
+            return cls(length_m, d[0], corner_radius_m)
+        spans = cls(length_m, max(d), segment_heights_m=d).stations_m()[1]
+        return cls(length_m, float(spans.max()), corner_radius_m, segment_heights_m=d)
+
+    def stations_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """The outline's vertices along the fin, (x from the root, span), m: the root, every
+        segment's centre, the tip; the span is linear in between (a rectangle: root and tip)."""
+        L = self.length_m
+        if self.segment_heights_m is None:
+            return np.array([0.0, L]), np.array([self.height_m, self.height_m])
+        d = np.asarray(self.segment_heights_m, dtype=float)
+        n = d.size
+        xc = (np.arange(n) + 0.5) * L / n
+        root, tip = d[0] - (d[1] - d[0]) / 2, d[-1] + (d[-1] - d[-2]) / 2  # the end segments' lines
+        return np.r_[0.0, xc, L], np.r_[root, d, tip]
+
+    def band_area_m2(self, x_lo_m: float, x_hi_m: float) -> float:
+        """Area of the planform's outline between two x from the root, m^2 (the exact integral of
+        its piecewise-linear span; corners not included)."""
+        xs, ds = self.stations_m()
+        x = np.unique(np.r_[x_lo_m, x_hi_m, xs[(xs > x_lo_m) & (xs < x_hi_m)]])
+        return float(np.trapezoid(np.interp(x, xs, ds), x))
 
     def __post_init__(self):
         require(self.length_m > 0 and self.height_m > 0, "fin length and height", "positive",
                 (self.length_m, self.height_m))
+        if self.segment_heights_m is not None:
+            spans = self.stations_m()[1]
+            if spans.min() <= 0:
+                raise InputError(f"the planform's span reaches {spans.min() * 1e3:.2f} mm at an end (the end segments' "
+                                 "heights carried on to the root and tip); give heights that change less there")
+            if self.corner_radius_m:
+                raise InputError("a planform fin's trailing-edge corners cannot be rounded yet; export it with "
+                                 "--corner-radius 0")
         if not 0 <= self.corner_radius_m <= min(self.length_m, self.height_m / 2):
             raise InputError(f"trailing-edge corner radius {self.corner_radius_m * 1e3:.2f} mm is not between 0 and "
                              f"min(L, d/2) = {min(self.length_m, self.height_m / 2) * 1e3:.2f} mm; round less")
@@ -72,6 +114,11 @@ class Planform:
     def polygon_m(self, x0_m: float = 0.0, y0_m: float = 0.0) -> np.ndarray:
         """Counter-clockwise outline (n, 2) with its root edge on x = x0 and its bottom on y = y0."""
         L, d, r = self.length_m, self.height_m, self.corner_radius_m
+        if self.segment_heights_m is not None:  # bottom edge root to tip, then the top edge back
+            xs, ds = self.stations_m()
+            lo, hi = (d - ds) / 2, (d + ds) / 2
+            out = np.r_[np.column_stack([xs, lo]), np.column_stack([xs, hi])[::-1]]
+            return out + np.array([x0_m, y0_m])
         pts = [(0.0, 0.0)]
         if r == 0:
             pts += [(L, 0.0), (L, d)]
@@ -94,12 +141,16 @@ class Planform:
         Each rounded corner is a fan of k chords inscribed in a quarter circle of radius r, so it
         removes r^2 - (k/2) r^2 sin(pi / (2k)) from the L d rectangle (-> (1 - pi/4) r^2 as k grows).
         """
+        if self.segment_heights_m is not None:
+            return self.band_area_m2(0.0, self.length_m)
         r, k = self.corner_radius_m, self.corner_segments
         corner = r**2 - 0.5 * k * r**2 * math.sin(math.pi / (2 * k))
         return self.length_m * self.height_m - 2.0 * corner
 
     def smooth_area_m2(self) -> float:
         """Area with true circular corners (the STEP B-rep), m^2: L d - (2 - pi/2) r^2."""
+        if self.segment_heights_m is not None:
+            return self.ideal_area_m2()
         return self.length_m * self.height_m - (2.0 - math.pi / 2.0) * self.corner_radius_m**2
 
 
