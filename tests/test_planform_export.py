@@ -174,3 +174,15 @@ def test_prusaslicer_reads_a_taper_as_one_object_with_its_volumes(root, tmp_path
     assert int(fields["number_of_parts"]) == 4 and fields["manifold"] == "yes"
     widest = (TAPER[-1] + (TAPER[-1] - TAPER[-2]) / 2) * 1e3
     assert float(fields["size_y"]) == pytest.approx(widest, abs=1e-3)
+
+
+def test_the_report_card_draws_a_planform_to_scale_and_a_rectangle_as_before():
+    from fin_designer.report.cards import card_columns
+    from fin_designer.robot import RobotProfile
+
+    rows = [taper().as_dict(), FinDesign(0.3, 1.5, L, 0.04, e_of_layers(24), 0.05).as_dict()]
+    genes = {k: np.array([r.get(k, np.nan) for r in rows]) for k in rows[0]}
+    cols = card_columns(genes, RobotProfile(), None, None, load_mount())
+    xs, ys = (np.array(v) for v in cols["fin_outline_mm"][0])
+    assert np.ptp(xs) == pytest.approx(L * 1e3) and np.ptp(ys) == pytest.approx(Planform.of_heights(L, TAPER).height_m * 1e3)
+    assert cols["fin_outline_mm"][1] is None and cols["fin_y0_mm"][1] == 0.0

@@ -48,8 +48,9 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
     Returns columns (lists of length n): ``t_inner_mm``, ``core_layers``, ``skin_mm`` and
     ``skin_layers`` (the thinner skin), ``skin_bottom_mm`` and ``skin_top_mm`` (one layer apart for
     an odd core), ``E_achieved_GPa``, ``fin_y0_mm``, ``tab_y0_mm``, ``printable`` ('yes',
-    'warn', 'no') and ``checks`` (a list of one-line findings per design). Without a calibration
-    the layup columns are None and the check says so.
+    'warn', 'no') and ``checks`` (a list of one-line findings per design), and with a planform
+    among the designs ``fin_outline_mm`` (its placed outline, [x list, y list] mm, drawn to scale;
+    None for a rectangle). Without a calibration the layup columns are None and the check says so.
     """
     n = len(genes["length_m"])
     out = {k: [None] * n for k in ("t_inner_mm", "core_layers", "skin_mm", "skin_layers", "skin_bottom_mm",
@@ -61,7 +62,13 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
         if d is None:
             out["printable"][i], out["checks"][i] = "no", ["genes outside the genome's bounds"]
             continue
-        outline = layout(Planform(d.length_m, d.height_m), mount)
+        try:
+            outline = layout(Planform.of_heights(d.length_m, d.segment_heights_m or (d.height_m,)), mount)
+        except FinDesignerError as exc:  # a planform whose span runs out at an end
+            out["printable"][i], out["checks"][i] = "no", [str(exc).split(";")[0]]
+            continue
+        if d.segment_heights_m is not None:  # a planform: the card draws its outline, mm
+            out.setdefault("fin_outline_mm", [None] * n)[i] = (outline.fin_polygon_m * MM).T.tolist()
         out["fin_y0_mm"][i] = float(outline.fin_polygon_m[:, 1].min() * MM)
         out["tab_y0_mm"][i] = None if outline.tab_polygon_m is None else float(outline.tab_polygon_m[:, 1].min() * MM)
         if calibration is None:

@@ -60,8 +60,11 @@ SCRIPT = r"""
   function planform(i) {
     var L = D.display.length_cm[i] * 10, d = D.display.height_cm[i] * 10, m = R.mount;
     var x0 = m ? m.tab_length_mm : 0, y0 = C.fin_y0_mm[i];
-    var traces = [{x: [x0, x0 + L, x0 + L, x0, x0], y: [y0, y0, y0 + d, y0 + d, y0], fill: "toself",
-                   mode: "lines", name: "fin L x d (skin/core/skin)", line: {color: "#333"},
+    var P = C.fin_outline_mm && C.fin_outline_mm[i];  // a planform's outline, else the L x d rectangle
+    var traces = [{x: P ? P[0].concat([P[0][0]]) : [x0, x0 + L, x0 + L, x0, x0],
+                   y: P ? P[1].concat([P[1][0]]) : [y0, y0, y0 + d, y0 + d, y0], fill: "toself",
+                   mode: "lines", name: P ? "fin planform (skin/core/skin)" : "fin L x d (skin/core/skin)",
+                   line: {color: "#333"},
                    fillcolor: "rgba(40,40,40,0.55)", hoverinfo: "name"}];
     var shapes = [];
     if (m) {
