@@ -186,3 +186,25 @@ def test_the_report_card_draws_a_planform_to_scale_and_a_rectangle_as_before():
     xs, ys = (np.array(v) for v in cols["fin_outline_mm"][0])
     assert np.ptp(xs) == pytest.approx(L * 1e3) and np.ptp(ys) == pytest.approx(Planform.of_heights(L, TAPER).height_m * 1e3)
     assert cols["fin_outline_mm"][1] is None and cols["fin_y0_mm"][1] == 0.0
+
+
+def test_a_taper_studys_named_fin_exports_from_its_solutions_file_and_its_card_draws(in_tmp_root, run_cli):
+    """End to end: a tiny taper study, select, `export --solution`, and the report's cards."""
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.optimize.select import select_solutions
+    from fin_designer.report.browser import find_chromium, render
+
+    study = in_tmp_root / "studies" / "taper"
+    run_study(study, generations=2, population=8, replicates=1, seed=7, progress=False, workers=1,
+              planform="taper")
+    _, sols, _ = select_solutions(study, count=1, min_speed_m_s=None, robust=False, record_as=None)
+    code, out, err = run_cli("export", "--solutions", sols, "--all", "--no-step", "--json")
+    assert code == 0, err
+    code, out, err = run_cli("front", study)
+    assert code == 0, err
+    code, out, err = run_cli("report", study)
+    assert code == 0, err
+    if find_chromium() is not None:
+        shown = render(study / "report.html")
+        assert shown.console == () and 'data-errors="[]"' in shown.dom
+        assert "fin planform (skin/core/skin)" in shown.dom  # the card drew the outline, not L x d
