@@ -130,7 +130,7 @@ class FinDesign:
         """Modulus (Pa) and damping ratio of each of ``n_segments`` segments, root first."""
         layout = self.layout
         if layout.n_segments not in (1, n_segments):
-            raise InputError(f"this graded fin has {layout.n_segments} segments; the robot has "
+            raise InputError(f"this fin's per-segment genes are for {layout.n_segments} segments; the robot has "
                              f"{n_segments} (set [fin] segments = {layout.n_segments})")
         genes = self.to_genes()
         return tuple(tuple(layout.segment_values(genes, f, n_segments)[0].tolist()) for f in (MODULUS, DAMPING))

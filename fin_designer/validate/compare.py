@@ -71,14 +71,6 @@ class Comparison:
         }
 
 
-def genes_of(trials: Trials) -> np.ndarray:
-    """(n_fins, 6) SI genes in file order; (n_fins, 6 + 2 (N - 1)) when a fin is graded
-    (:func:`fin_designer.design.stack_genes`)."""
-    from fin_designer.design import stack_genes
-
-    return stack_genes([f.design for f in trials.fins])
-
-
 def settings_for(trials: Trials) -> SwimSettings:
     return SwimSettings(duration_s=trials.duration_s, window_s=trials.window_s)
 
@@ -112,7 +104,7 @@ def summarize(names, simulated, measured):
 
 def compare(trials: Trials, robot: RobotProfile) -> Comparison:
     """Swim every fin of ``trials`` on ``robot`` with the trials' window and build Table II."""
-    batch = swim_batch(genes_of(trials), robot, settings_for(trials))
+    batch = swim_batch(trials.genes(robot.n_segments), robot, settings_for(trials))
     rows = []
     for i, fin in enumerate(trials.fins):
         sim = float(batch.speed_m_s[i])

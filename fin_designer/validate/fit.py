@@ -35,7 +35,7 @@ import numpy as np
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, RobotRows
 from fin_designer.simulate import swim_batch
-from fin_designer.validate.compare import Record, genes_of, settings_for
+from fin_designer.validate.compare import Record, settings_for
 from fin_designer.validate.trials import Trials
 
 BOUND_FACTOR = 1e3
@@ -118,7 +118,7 @@ class _Problem:
     def __init__(self, trials: Trials, robot: RobotProfile, fields: list[str], idx: list[int]):
         self.robot, self.fields, self.idx = robot, fields, idx
         self.settings = settings_for(trials)
-        self.genes = genes_of(trials)[idx]
+        self.genes = trials.genes(robot.n_segments)[idx]
         fins = [trials.fins[i] for i in idx]
         self.fin_names = [f.name for f in fins]
         self.start = np.array([getattr(robot, f) for f in fields], dtype=float)
@@ -405,7 +405,7 @@ def _leave_one_out(trials, robot, fields, names, theta_full) -> tuple[tuple[Leav
             try:
                 prob = _Problem(trials, robot, fields, rest)
                 sol = _solve(prob, names, theta_full)
-                v, _ = prob.simulate(sol.x, genes_of(trials)[[k]])
+                v, _ = prob.simulate(sol.x, trials.genes(robot.n_segments)[[k]])
                 pred = float(v[0])
                 swims += prob.n_swims
                 if not math.isfinite(pred):

@@ -35,15 +35,17 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from fin_designer.csvunits import data_lines, label, parse_header, split_row, to_si
-from fin_designer.design import GENE_NAMES, FinDesign
+from fin_designer.design import GENE_NAMES, FinDesign, stack_genes
 from fin_designer.errors import DataFileError, InputError, NotFoundError
 from fin_designer.fileio import read_text, sha256_file
+from fin_designer.genome import FAMILIES
 from fin_designer.quantities import factors
 
 #: Longest stretch of a track without a position, s (about 15 missed frames at 30 fps).
@@ -113,9 +115,27 @@ class Trials:
     def names(self) -> list[str]:
         return [f.name for f in self.fins]
 
+    def genes(self, n_segments: int) -> np.ndarray:
+        """The trial conditions' genes rows in file order, for a robot of ``n_segments``: six genes,
+        or the widest layout among the fins (:func:`fin_designer.design.stack_genes`: a graded fin's
+        cores, a planform's heights). InputError naming a fin whose segments are another count."""
+        for f in self.fins:
+            lay = f.design.layout
+            if lay.n_segments not in (1, n_segments):
+                raise InputError(f"fin {f.fin or f.name!r} has per-segment {', '.join(x.gene for x in lay.families)} "
+                                 f"for {lay.n_segments} segments; the robot has {n_segments} (compare it on a robot "
+                                 f"with [fin] segments = {lay.n_segments})")
+        return stack_genes([f.design for f in self.fins])
+
 
 def _parse_header(path, names: list[str], row: int):
-    """quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, unit as written)."""
+    """quantity or label -> :class:`fin_designer.csvunits.Column` (index, factor to SI, unit as written).
+    A segment family's column (``height_2_cm``) is refused: such fins are named in a solutions file."""
+    for name in (n.strip() for n in names):
+        if any(re.match(re.escape(f.display.split("{i}")[0]) + r"\d+(_|$)", name) for f in FAMILIES):
+            raise DataFileError(path, "a per-segment gene (a planform's or graded fin's); a trials file gives at most "
+                                      "a fin's six genes: name that fin in a solutions file (--solutions FILE) and "
+                                      "drop its gene columns", row=row, column=name)
     found = parse_header(path, names, row, quantities=UNITS, labels=LABELS,
                          expected=[*LABELS, *(c for _, c in UNITS.values())],
                          unknown_hint=f"a trials file has columns {SPEEDS_HEADER} or {TRACKS_HEADER}",
