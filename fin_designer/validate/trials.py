@@ -256,7 +256,8 @@ def _same(a: float, b: float) -> bool:
 def _conditions(records, designs: dict[str, FinDesign], given: dict[str, FinDesign] | None) -> dict[str, FinDesign]:
     """Name each record's trial condition (``rec["cond"]``) and return condition -> design. A fin swum at
     one gait keeps its name; a fin swum at several is one condition per gait, named by :func:`gait_name`
-    except at its design gait (``given``: the named fins' own designs; None when the file gives genes)."""
+    except at its design gait (``given``: the named fins' own designs; None when the file gives genes),
+    where it swims that design itself (the file's gait cells, read to 15 digits, match it to 1e-9)."""
     gaits: dict[str, list[tuple[float, float]]] = {}
     for rec in records:
         d = designs[rec["fin"]] if "amplitude" not in rec else None
@@ -273,7 +274,7 @@ def _conditions(records, designs: dict[str, FinDesign], given: dict[str, FinDesi
         cond = fin if at_own or len(gaits[fin]) == 1 else gait_name(fin, a, f)
         rec["cond"] = cond
         if cond not in out:
-            out[cond] = replace(designs[fin], amplitude_rad=a, frequency_Hz=f)
+            out[cond] = own if at_own else replace(designs[fin], amplitude_rad=a, frequency_Hz=f)
     return out
 
 
