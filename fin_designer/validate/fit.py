@@ -257,14 +257,6 @@ class Sensitivities:
     servo_envelope_use: np.ndarray  # (n,) at the point (> 1: beyond the servo's torque-speed envelope)
 
 
-class _Rows:
-    """The rows ``rows`` of a BatchResult's per-design fields (the ones :func:`sensitivities` reads)."""
-
-    def __init__(self, batch, rows):
-        for name in ("speed_m_s", "power_W", "efficiency", "servo_envelope_use"):
-            setattr(self, name, np.asarray(getattr(batch, name))[rows])
-
-
 def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
                   central: bool = True) -> Sensitivities:
     """The slopes ``--fit`` uses (step :data:`STEP` in theta, central differences as at the solution),
@@ -283,21 +275,13 @@ def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
     # each row bitwise what a call per step gives
     robots = [robot_at(robot, fields, start, pt) for pt in points]
     allb = swim_batch(np.concatenate([genes] * len(points)), RobotRows.stacked(robots, n), settings)
-    block = [slice(b * n, (b + 1) * n) for b in range(len(points))]
-    b0 = _Rows(allb, block[0])
-    ok = np.isfinite(b0.speed_m_s) & np.isfinite(b0.power_W)
-    dv, dp, de = (np.zeros((n, len(fields))) for _ in range(3))
-    swims = n * len(points)
-    per = 2 if central else 1
-    for j in range(len(fields)):
-        res = [_Rows(allb, block[1 + per * j + r]) for r in range(per)] + ([] if central else [b0])
-        for b in res:
-            ok &= np.isfinite(b.speed_m_s) & np.isfinite(b.power_W)
-        h = (2 if central else 1) * STEP
-        dv[:, j] = (res[0].speed_m_s - res[1].speed_m_s) / h
-        dp[:, j] = (res[0].power_W - res[1].power_W) / h
-        de[:, j] = (res[0].efficiency - res[1].efficiency) / h
-    return Sensitivities(b0.speed_m_s, b0.power_W, b0.efficiency, dv, dp, de, ok, swims, b0.servo_envelope_use)
+    v, p, e = (np.asarray(getattr(allb, k)).reshape(len(points), n) for k in ("speed_m_s", "power_W", "efficiency"))
+    ok = np.all(np.isfinite(v) & np.isfinite(p), axis=0)  # valid at the point and at every step
+    # each coefficient's points after the point itself: + and - (central), or + against the point
+    up, down = (slice(1, None, 2), slice(2, None, 2)) if central else (slice(1, None), slice(0, 1))
+    h = (2 if central else 1) * STEP
+    dv, dp, de = ((x[up] - x[down]).T / h for x in (v, p, e))
+    return Sensitivities(v[0], p[0], e[0], dv, dp, de, ok, n * len(points), np.asarray(allb.servo_envelope_use)[:n])
 
 
 def _check_jacobian(J: np.ndarray, names: list[str], where: str) -> float:
@@ -381,12 +365,11 @@ def fit_profile(trials: Trials, robot: RobotProfile, coefficients: list[tuple[st
     fitted = msgspec.structs.replace(prob.robot_at(theta), name=f"{robot.name}-fitted",
                                      fit_coefficients=tuple(names), fit_covariance=tuple(map(tuple, cov_c.tolist())))
     v, p = prob.simulate(theta)
-    meas_p = np.array([np.mean(f.power_W) if f.power_W.size else math.nan for f in trials.fins])
     lofo, lofo_swims = _leave_one_out(trials, robot, fields, names, theta) if leave_one_out else ((), 0)
     errs = np.array([x.error_m_s for x in lofo if x.problem is None])
     return FitResult(
         coefficients=coefs, correlation=corr, chi2=chi2, dof=dof, scale=scale, fins=tuple(trials.names()),
-        speed_residuals_m_s=v - prob.v, power_residuals_W=p - meas_p, used_power=prob.used_power,
+        speed_residuals_m_s=v - prob.v, power_residuals_W=p - prob.p, used_power=prob.used_power,
         pooled_sd=prob.pooled, condition=cond, lofo=lofo,
         lofo_rms_m_s=float(np.sqrt(np.mean(errs ** 2))) if errs.size else math.nan,
         robot=fitted, n_swims=prob.n_swims + lofo_swims, message=str(sol.message))
