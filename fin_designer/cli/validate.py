@@ -22,9 +22,10 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("trials", type=path, metavar="TRIALS.csv", help="tank trials: speeds or video tracks (units in the "
                         "column names: speed_cm_s, t_s, x_mm, y_mm, power_W)")
-    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file the fin names are looked up in "
-                        "(default: the one `select` or `pipeline` wrote last in this project, else studies/paper/solutions.toml; "
-                        "the first line of output names it)")
+    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file the fin names are looked up in, "
+                        "each fin its printed part (a graded fin's cores, a planform's heights) (default: the one `select` "
+                        "or `pipeline` wrote last in this project, else studies/paper/solutions.toml; the first line of "
+                        "output names it)")
     parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML to compare with and start a fit from "
                         "(default profiles/robot-14cm.toml)")
     parser.add_argument("--fit", metavar="NAME[,NAME...]", help="robot-profile coefficients to fit, by their "
@@ -64,10 +65,10 @@ def run(args) -> int:
 
 def _table(comp) -> str:
     power = any(r.n_power for r in comp.rows)
-    rows = [{"fin": r.name, "sim": _cm(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
-             "sd": _cm(r.measured_sd_m_s), "n": r.n_trials, "diff": _cm(r.difference_m_s),
-             "ratio": None if not math.isfinite(r.ratio) else r.ratio,
-             "psim": _mw(r.simulated_power_W), "pmeas": _mw(r.measured_power_W)} for r in comp.rows]
+    rows = [{"fin": r.name, "sim": _shown(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
+             "sd": _shown(r.measured_sd_m_s), "n": r.n_trials, "diff": _shown(r.difference_m_s),
+             "ratio": _shown(r.ratio, 1.0),
+             "psim": _shown(r.simulated_power_W, 1e3), "pmeas": _shown(r.measured_power_W, 1e3)} for r in comp.rows]
     cols = [("fin", "fin", "s"), ("sim", "simulated_cm_s", ".2f"), ("meas", "measured_cm_s", ".2f"),
             ("sd", "sd_cm_s", ".2f"), ("n", "trials", "d"), ("diff", "sim-meas_cm_s", "+.2f"),
             ("ratio", "sim/meas", ".2f")]
@@ -76,12 +77,9 @@ def _table(comp) -> str:
     return table(rows, cols)
 
 
-def _cm(v):
-    return None if not math.isfinite(v) else v * 100
-
-
-def _mw(v):
-    return None if not math.isfinite(v) else v * 1e3
+def _shown(v, factor: float = 100.0):
+    """``v`` in display units (default m/s to cm/s); None, shown as -, when it is not finite."""
+    return v * factor if math.isfinite(v) else None
 
 
 def _summary(comp) -> str:
@@ -134,8 +132,8 @@ def _fit(res) -> str:
             ("err", "error_cm_s", "+.2f")]
     if any(x.problem for x in f.lofo):
         cols.append(("note", "not predicted because", "s"))
-    out.append(table([{"fin": x.name, "pred": _cm(x.predicted_m_s), "meas": x.measured_m_s * 100,
-                       "err": _cm(x.error_m_s), "note": x.problem or ""} for x in f.lofo], cols))
+    out.append(table([{"fin": x.name, "pred": _shown(x.predicted_m_s), "meas": x.measured_m_s * 100,
+                       "err": _shown(x.error_m_s), "note": x.problem or ""} for x in f.lofo], cols))
     if math.isfinite(f.lofo_rms_m_s):
         out.append(f"leave-one-fin-out rms error {f.lofo_rms_m_s * 100:.2f} cm/s")
     if res.trials.synthetic:

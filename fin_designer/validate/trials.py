@@ -328,9 +328,6 @@ def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, 
                 replace(designs[rec["fin"]], amplitude_rad=rec["amplitude"], frequency_Hz=rec["frequency"])
             except InputError as exc:
                 raise DataFileError(path, f"{exc}; fix the trial's gait", row=rec["row"]) from None
-    else:
-        for rec in records:
-            rec.pop("amplitude", None)
     return _conditions(records, designs, dict(designs)), solutions
 
 
