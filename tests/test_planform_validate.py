@@ -152,3 +152,28 @@ def test_a_rectangle_beside_planforms_swims_bitwise_as_alone(in_tmp_root):
     beside = swim_batch(genes, robot)
     assert np.array_equal(beside.speed_m_s[rect], alone.speed_m_s)
     assert np.array_equal(beside.power_W[rect], alone.power_W)
+
+
+def test_a_taper_studys_named_fins_validate_and_fit_end_to_end(run_cli, in_tmp_root):
+    """A tiny `optimize --planform taper` study, `select`, synthetic trials of its fins, `validate --fit`."""
+    study = in_tmp_root / "studies" / "taper"
+    for argv in (["optimize", "--out", study, "--planform", "taper", "--population", "8", "--generations", "2",
+                  "--replicates", "2", "--seed", "3", "--workers", "1"], ["front", study], ["select", study]):
+        code, out, err = run_cli(*argv)
+        assert code == 0, err
+    path = study / "solutions.toml"
+    sols = load_solutions(path)
+    assert all(s.design.segment_heights_m is not None for s in sols.solutions)
+    robot = load_robot()
+    trials = in_tmp_root / "taper_trials.csv"
+    truth = {"body.drag_coefficient": TRUTH["body.drag_coefficient"]}   # the one coefficient fitted
+    trials.write_text(generate(sols, robot, SyntheticSpec(truth=truth, speed_sd=2e-4, power_sd=2e-4)))
+    code, out, err = run_cli("validate", trials, "--solutions", path, "--fit", "body.drag_coefficient",
+                             "--out", "fitted.toml", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    for row in res["trials"]["fins"]:
+        assert row["simulated_m_s"] == swim(sols.get(row["name"]).design, robot).speed_m_s
+    (c,) = res["fit"]["coefficients"]
+    assert c["value"] == pytest.approx(truth["body.drag_coefficient"], rel=5e-3) and not c["at_bound"]
+    assert load_robot(in_tmp_root / "fitted.toml").drag_coefficient == c["value"]
