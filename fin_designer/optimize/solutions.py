@@ -371,7 +371,7 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
         return []
     missing = []
     try:
-        stored = list(store.gene_names())
+        stored = list(store.layout().names)
         for sol in solutions.solutions:
             genes = study_genes(sol)  # every gene: a graded fin's segments 2..N too
             if list(genes) != stored:

@@ -8,8 +8,10 @@ its cost of transport derived on read from power, speed and the stored robot's b
 has no ``core_layers`` column: it is read and continued as the continuous-E study it was, its
 core layers NULL; @5 is a graded study's, ``settings.problem.graded_segments`` N >= 2: its
 individuals also hold the genes of :attr:`fin_designer.genome.Layout.extra_names` after the six and
-``core_layers_2`` .. ``core_layers_N`` after ``core_layers``, segment 1's; a uniform study is
-still written as @4):
+``core_layers_2`` .. ``core_layers_N`` after ``core_layers``, segment 1's; @6 is a planform
+study's, ``settings.problem.planform_segments`` N >= 2, its heights ``height_2_m`` .. after them;
+a uniform study is still written as @4). Which schema a study has, its columns and its settings
+must agree (:meth:`StudyStore._check_layout`):
 
 * ``meta(key, value)``: JSON values: ``schema``, ``settings`` (population, generations,
   replicates, seed, evaluator path, problem bounds/limit/objectives), ``robot``, ``operators``
@@ -45,22 +47,28 @@ kernel when its process dies, so a killed run never leaves a stale lock) and nam
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import functools
 import json
 import os
 import re
+import shutil
 import socket
-import stat
 import sqlite3
+import stat
 import sys
+import time
 from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
-from fin_designer.errors import StudyError
+from fin_designer.errors import FinDesignerError, StudyError
 from fin_designer.evaluation import FIELDS, Evaluation
-from fin_designer.genome import FAMILIES, GENE_NAMES, Layout, gene_index
+from fin_designer.fileio import disk_full, file_kind, io_error
+from fin_designer.genome import FAMILIES, GENE_NAMES, Layout
+from fin_designer.ownership import is_reference
 from fin_designer.quantities import METRICS
 from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
@@ -69,9 +77,14 @@ from fin_designer.stiffness import PLANFORM_STUDY_SCHEMA, stored_layout, strateg
 #: Older schemas this version still reads and continues (missing columns are derived on read).
 READABLE_SCHEMAS = (PLANFORM_STUDY_SCHEMA, GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
 DB_NAME = "study.sqlite"
+LOCK_NAME = "study.lock"
+#: The database and SQLite's side files beside it.
+DB_FILES = (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal")
 # g_margin (the fold-cliff margin) and g_robust (optimize --robust) were appended later: a file made
 # before them lacks the columns, and its studies have neither constraint (inserts keep the file's columns).
 CONSTRAINT_COLUMNS = ("g_geometry", "g_power", "g_validity", "g_servo", "g_settled", "g_margin", "g_robust")
+#: A segment's column of any gene family, or a segment's core layers (core_layers_2 ..).
+_SEGMENT_COLUMN = re.compile("|".join([f.pattern.pattern for f in FAMILIES] + [r"core_layers_\d+$"]))
 
 
 def objective_columns(n_objectives: int) -> tuple[str, ...]:
@@ -86,8 +99,15 @@ def individual_columns(n_objectives: int, layout: Layout = Layout()) -> tuple[st
             *objective_columns(n_objectives), *CONSTRAINT_COLUMNS, "cv", "feasible")
 
 
-def _layout(meta: dict) -> Layout:
-    return stored_layout((meta.get("settings") or {}).get("problem") or {})
+def _problem(meta: dict) -> dict:
+    return (meta.get("settings") or {}).get("problem") or {}
+
+
+def _n_objectives(meta: dict) -> int:
+    """How many objectives a study's settings name (the default's count when they name none)."""
+    from fin_designer.optimize.problem import DEFAULT_OBJECTIVES
+
+    return len(_problem(meta).get("objectives") or DEFAULT_OBJECTIVES)
 
 
 def _ddl(n_objectives: int, layout: Layout) -> str:
@@ -110,12 +130,11 @@ CREATE TABLE IF NOT EXISTS generations (
 """
 
 
-LOCK_NAME = "study.lock"
 #: Stored magnitudes beyond these are damage, not physics (SI): the metrics' plausible magnitudes
 #: (fin_designer.quantities.METRICS, ``most``: no fin swims 100 m/s) and the constraint violations.
+#: |f_j| is checked against its objective's field's bound (none: only infinities are damage; a
+#: cost of transport grows without bound as the speed goes to 0).
 _PLAUSIBLE = {**{q.name: q.most for q in METRICS.values() if q.most is not None}, "violation": 1e300, "cv": 1e300}
-#: |f_j| is checked against its objective's field's bound above (none: only infinities are damage;
-#: a cost of transport grows without bound as the speed goes to 0).
 
 
 def implausible(name: str, values: np.ndarray) -> int | None:
@@ -144,14 +163,18 @@ def damaged_advice(study_dir) -> str:
 
 
 def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
-    """One line for an :class:`sqlite3.Error` on the study file ``path``, with the fix."""
-    from fin_designer.fileio import disk_full
-
+    """One line for an :class:`sqlite3.Error` on the study file ``path``, with the fix. A full disk
+    is NOT damage (SQLite rolls back the generation in flight): its fix is to free space and
+    resume, never to move the store aside."""
     text = str(exc)
     low = text.lower()
     study_dir = Path(path).parent
     if disk_full(exc) or ("disk i/o error" in low and _little_space(study_dir)):
-        return disk_full_error(path, text)
+        err = StudyError(f"{path}: the disk is full ({text}); free space, then continue the study with "
+                         f"`fin-designer optimize --out {study_dir} --resume` (committed generations are kept; "
+                         "a pipeline: run the same pipeline command again)")
+        err.disk_full = True
+        return err
     elif "readonly" in low or "read-only" in low or "attempt to write" in low:
         fix = f"the study is read-only; make {study_dir} writable or copy the study somewhere writable"
     elif "locked" in low or "busy" in low:
@@ -170,22 +193,21 @@ def sqlite_error(path, exc: sqlite3.Error) -> StudyError:
 def _little_space(directory, least_bytes: int = 1 << 20) -> bool:
     """True when the filesystem of ``directory`` has less than ``least_bytes`` free: SQLite reports
     some writes on a full disk as a "disk I/O error" rather than as full."""
-    import shutil
-
     try:
         return shutil.disk_usage(directory).free < least_bytes
     except OSError:
         return False
 
 
-def disk_full_error(path, text: str) -> StudyError:
-    """The one line for a full disk under a study: it is NOT damage (SQLite rolls back the
-    generation in flight), so the fix is to free space and resume, never to move the store aside."""
-    study_dir = Path(path).parent
-    err = StudyError(f"{path}: the disk is full ({text}); free space, then continue the study with "
-                     f"`fin-designer optimize --out {study_dir} --resume` (committed generations are kept; "
-                     "a pipeline: run the same pipeline command again)")
-    err.disk_full = True
+def _integrity_error(path: Path, problems: list[str], study_dir) -> StudyError:
+    """One line for SQLite's integrity report (its first problem and how many more); the full
+    report goes behind ``--debug``."""
+    lines = [ln.strip() for p in problems for ln in str(p).splitlines() if ln.strip()]
+    first = lines[0][:120] if lines else "unknown damage"
+    more = f" and {len(lines) - 1} more problem(s)" if len(lines) > 1 else ""
+    err = StudyError(f"{path} is damaged (integrity check: {first}{more}; --debug shows the full report); "
+                     f"{damaged_advice(study_dir)}")
+    err.detail = "\n".join(lines)
     return err
 
 
@@ -205,8 +227,6 @@ def _guarded(method):
 def _holder_line(fd: int, wait_s: float = 1.0) -> str:
     """The holder's note of a lock held elsewhere: a holder that has just taken the lock writes its
     line a moment later, so an empty note is read again for up to ``wait_s`` (never longer)."""
-    import time
-
     end = time.monotonic() + wait_s
     while True:
         text = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
@@ -227,15 +247,11 @@ class StudyLock:
         self._fh = None
 
     def acquire(self) -> StudyLock:
-        import fcntl
-
         if self.study_dir.exists() and not self.study_dir.is_dir():
             raise StudyError(f"{self.study_dir} is a file, not a study directory; choose another --out")
         try:
             self.study_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            from fin_designer.fileio import io_error
-
             raise io_error(self.study_dir, exc, "create the study directory", StudyError) from None
         fh = self._open()
         try:
@@ -252,8 +268,6 @@ class StudyLock:
             fh.write(f"process {os.getpid()} on {socket.gethostname()} ({cmd}, started {utc_now()})\n")
             fh.flush()
         except OSError as exc:  # a full disk: the lock is held all the same, the note is only for messages
-            from fin_designer.fileio import disk_full, io_error
-
             if not disk_full(exc):
                 fh.close()
                 raise io_error(self.path, exc, "write the study lock", StudyError) from None
@@ -264,11 +278,6 @@ class StudyLock:
         """The lock file, opened without following a symbolic link and without blocking (a
         symlinked or non-regular lock is refused in one line: truncating it would truncate
         whatever it points to)."""
-        import errno
-        import stat
-
-        from fin_designer.fileio import io_error
-
         flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | \
             getattr(os, "O_CLOEXEC", 0)
         fix = f"a study's lock is a plain file fin-designer makes: remove {self.path} and run again"
@@ -300,8 +309,6 @@ class StudyLock:
     def holder(self) -> str | None:
         """Who holds this study's lock, when another process does (its recorded line), else
         ``None``; never creates, writes or follows a symlinked lock file, never waits."""
-        import fcntl
-
         try:
             fd = os.open(self.path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
         except OSError:
@@ -349,27 +356,9 @@ class StudyStore:
         return _n_objectives(self.meta())
 
     def layout(self) -> Layout:
-        """The genome layout of this study's rows, read from its stored settings."""
-        return _layout(self.meta())
-
-    def gene_names(self) -> tuple[str, ...]:
-        """The stored genes of this study (the graded ones included)."""
-        return self.layout().names
-
-    def _stored(self, names) -> list[str]:
-        """SQL select expressions for ``names``: the column, or NULL where this file has none."""
-        have = set(self.table_columns())
-        return [n if n in have else "NULL" for n in names]
-
-    def _derive_missing(self, out: dict[str, np.ndarray]) -> None:
-        """Fill what an older store lacks: the cost of transport from power, speed and the mass of
-        the study's robot."""
-        if "cost_of_transport" in out and "cost_of_transport" not in self.table_columns() \
-                and "power_W" in out and "speed_m_s" in out:
-            from fin_designer.simulate.evaluate import cost_of_transport
-
-            mass = float(self.meta()["robot"]["body_mass_kg"])
-            out["cost_of_transport"] = cost_of_transport(out["power_W"], out["speed_m_s"], mass)
+        """The genome layout of this study's rows (the graded ones' genes included), read from its
+        stored settings."""
+        return stored_layout(_problem(self.meta()))
 
     @classmethod
     def create(cls, study_dir, meta: dict) -> StudyStore:
@@ -380,20 +369,15 @@ class StudyStore:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            from fin_designer.fileio import io_error
-
             raise io_error(path.parent, exc, "create the study directory", StudyError) from None
-        if not path.parent.is_dir():
-            raise StudyError(f"{study_dir} is a file, not a directory; choose another --out")
         try:
-            n_obj = _n_objectives(meta)
-            layout = _layout(meta)
+            layout = stored_layout(_problem(meta))
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(n_obj, layout))
-                schema = strategy_class(layout).schema
+                store.conn.executescript(_ddl(_n_objectives(meta), layout))
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
-                                       [(k, json.dumps(v)) for k, v in {"schema": schema, **meta}.items()])
+                                       [(k, json.dumps(v)) for k, v in
+                                        {"schema": strategy_class(layout).schema, **meta}.items()])
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
@@ -405,19 +389,14 @@ class StudyStore:
 
     @classmethod
     def open(cls, study_dir, *, writable: bool = False) -> StudyStore:
-        """Open an existing study; a missing or foreign file is a one-line :class:`StudyError`."""
+        """Open an existing study; a missing, foreign or damaged file is a one-line :class:`StudyError`."""
         path = db_path(study_dir)
         if not Path(study_dir).is_dir():
             raise StudyError(f"no study directory {study_dir}; run `fin-designer optimize --out {study_dir}` first")
         if path.exists() and not path.is_file():
-            import os
-            from fin_designer.fileio import file_kind
-
             raise StudyError(f"{path} is {file_kind(os.stat(path).st_mode)}, not a study store; move it aside, or "
                              f"choose another study")
         if not path.is_file():
-            from fin_designer.ownership import is_reference
-
             if is_reference(study_dir):  # a clean clone: never point at a run into the shipped study
                 raise StudyError(f"{study_dir} is a shipped reference study without its {DB_NAME} (not in the "
                                  f"repository): its front.csv, solutions.toml and figures are the results, and "
@@ -425,10 +404,9 @@ class StudyStore:
                                  f"select, make a study of your own: `fin-designer optimize --out studies/mine "
                                  f"--population 40 --generations 20 --replicates 2`")
             raise StudyError(f"{study_dir} holds no {DB_NAME}; run `fin-designer optimize --out {study_dir}` first")
-        uri = f"file:{path.resolve()}?mode={'rw' if writable else 'ro'}"
         store = None
         try:
-            store = cls(path, cls._connect(uri, uri=True))
+            store = cls(path, cls._connect(f"file:{path.resolve()}?mode={'rw' if writable else 'ro'}", uri=True))
             # a resume never continues a damaged file, and a read (front, select) never plots one:
             # the full check before writing, SQLite's quicker structural check before reading
             check = "integrity_check" if writable else "quick_check"
@@ -436,56 +414,48 @@ class StudyStore:
             if problems != ["ok"]:
                 raise _integrity_error(path, problems, study_dir)
             meta = store.meta()
-            schema = meta.get("schema")
-        except sqlite3.Error as exc:
+            if meta.get("schema") not in READABLE_SCHEMAS:
+                raise StudyError(f"{path} has schema {meta.get('schema')!r}; this fin-designer reads "
+                                 f"{', '.join(READABLE_SCHEMAS)} (@1 predates the servo shaft power, a newer one was "
+                                 "written by a newer fin-designer); open it with the version that wrote it, or run "
+                                 "the study again into a new --out")
+            store._check_layout(meta)
+        except BaseException as exc:
             if store is not None:
                 store.close()
-            raise sqlite_error(path, exc) from None
-        except (StudyError, ValueError) as exc:
-            if store is not None:
-                store.close()
-            if isinstance(exc, StudyError):
-                raise
-            raise StudyError(f"{path}: the study settings cannot be read ({exc}); {damaged_advice(study_dir)}") from None
-        if schema not in READABLE_SCHEMAS:
-            store.close()
-            raise StudyError(f"{path} has schema {schema!r}; this fin-designer reads {', '.join(READABLE_SCHEMAS)} "
-                             "(@1 predates the servo shaft power, a newer one was written by a newer fin-designer); "
-                             "open it with the version that wrote it, or run the study again into a new --out")
-        try:
-            store._check_layout(meta, schema)
-        except BaseException:
-            store.close()
+            if isinstance(exc, sqlite3.Error):
+                raise sqlite_error(path, exc) from None
+            if isinstance(exc, ValueError) and not isinstance(exc, FinDesignerError):
+                raise StudyError(f"{path}: the study settings cannot be read ({exc}); "
+                                 f"{damaged_advice(study_dir)}") from None
             raise
         return store
 
-    def _check_layout(self, meta: dict, schema: str) -> None:
+    def _check_layout(self, meta: dict) -> None:
         """A store is read as the kind its columns and settings agree on, never as another:
         a graded store (schema @5, per-segment columns) whose settings lost ``graded_segments``
         is damage, not a uniform study; so is a graded store missing one of its columns
         (``core_layers_N``), which every later read would trip over."""
-        layout = _layout(meta)
-        n = layout.n_segments if layout.n_segments > 1 else 0
-        have = set(self.table_columns())
-        segment_cols = sorted(c for c in have
-                              if re.fullmatch(r"(modulus_\d+_Pa|damping_ratio_\d+|core_layers_\d+|height_\d+_m)", c))
-        if not n and (segment_cols or schema in (GRADED_SCHEMA, PLANFORM_STUDY_SCHEMA)):
-            what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {schema}"
-            raise self._damaged(f"it is a graded study ({what}) whose settings lack graded_segments, so it would "
-                                "read as a uniform one")
-        if n:
-            if schema != strategy_class(layout).schema:
-                raise self._damaged(f"its settings have {n} segments but its schema is {schema!r}, not "
-                                    f"{strategy_class(layout).schema}")
-            want = [*layout.names, *layout.layer_columns]
-            lost = [c for c in want if c not in have]
-            if lost:
-                raise self._damaged(f"the graded study's individuals table lacks column{'s' if len(lost) > 1 else ''} "
-                                    f"{', '.join(lost[:3])}{'...' if len(lost) > 3 else ''}")
-            extra = [c for c in segment_cols if c not in want]
-            if extra:
-                raise self._damaged(f"the individuals table has {', '.join(extra[:3])}, beyond the {n} segments its "
-                                    "settings name")
+        schema, layout = meta["schema"], stored_layout(_problem(meta))
+        want = strategy_class(layout).schema
+        have = self.table_columns()
+        segment_cols = sorted(c for c in have if _SEGMENT_COLUMN.match(c))
+        ours = [*layout.names, *layout.layer_columns]
+        if layout.n_segments == 1:
+            if segment_cols or schema in (GRADED_SCHEMA, PLANFORM_STUDY_SCHEMA):
+                what = f"columns {', '.join(segment_cols[:3])}..." if segment_cols else f"schema {schema}"
+                raise self._damaged(f"it is a graded study ({what}) whose settings lack graded_segments, so it "
+                                    "would read as a uniform one")
+            return
+        if schema != want:
+            raise self._damaged(f"its settings have {layout.n_segments} segments but its schema is {schema!r}, "
+                                f"not {want}")
+        if lost := [c for c in ours if c not in have]:
+            raise self._damaged(f"the graded study's individuals table lacks column{'s' if len(lost) > 1 else ''} "
+                                f"{', '.join(lost[:3])}{'...' if len(lost) > 3 else ''}")
+        if extra := [c for c in segment_cols if c not in ours]:
+            raise self._damaged(f"the individuals table has {', '.join(extra[:3])}, beyond the {layout.n_segments} "
+                                "segments its settings name")
 
     @staticmethod
     def _connect(target, uri: bool = False) -> sqlite3.Connection:
@@ -503,49 +473,75 @@ class StudyStore:
         try:
             meta = {k: json.loads(v) for k, v in self.conn.execute("SELECT key, value FROM meta")}
         except (ValueError, TypeError) as exc:
-            raise StudyError(f"{self.path}: the study settings are damaged ({exc}); {damaged_advice(self.path.parent)}")
+            raise self._damaged(f"the study settings are damaged ({exc})")
         settings = meta.get("settings")
         if meta.get("schema") in READABLE_SCHEMAS and not (isinstance(settings, dict) and isinstance(settings.get("problem"), dict)
                                                  and isinstance(meta.get("robot"), dict)):
-            raise StudyError(f"{self.path}: the study settings are damaged; {damaged_advice(self.path.parent)}")
+            raise self._damaged("the study settings are damaged")
         return meta
 
     def _damaged(self, what: str) -> StudyError:
         return StudyError(f"{self.path}: {what}; {damaged_advice(self.path.parent)}")
 
     def _check_values(self, names, a: np.ndarray) -> None:
-        """Refuse stored values no run could have written (flipped bytes, a foreign writer)."""
+        """Refuse stored values no run could have written (flipped bytes, a foreign writer): each
+        gene inside the study's bounds (a segment's, its base gene's), the counts in their range,
+        the metrics and objectives plausible (:func:`implausible`)."""
+        from fin_designer.optimize.objectives import OBJECTIVES
+
         settings = self.meta()["settings"]
         problem = settings["problem"]
-        lo, hi = np.asarray(problem["lower"], float), np.asarray(problem["upper"], float)
+        layout = self.layout()
+        lo, hi = layout.bounds(problem["lower"], problem["upper"])
+        slack = 1e-9 * (hi - lo)
+        inside = {n: (lambda c, low=low, high=high: np.isfinite(c) & (c >= low) & (c <= high),
+                      f"a stored {n} lies outside the study's bounds or is not a number")
+                  for n, low, high in zip(layout.names, lo - slack, hi + slack)}
+        whole = (lambda c: np.isnan(c) | ((c >= 1) & (c <= 1e4) & (c == np.round(c))),
+                 "a stored core layer count is not a whole number of layers")
+        checks = {**inside, **{n: whole for n in layout.layer_columns},
+                  "replicate": (lambda c: (c >= 0) & (c < settings["replicates"]), "a stored replicate number is out of range"),
+                  "generation": (lambda c: (c >= 0) & (c <= settings["generations"]),
+                                 "a stored generation number is out of range"),
+                  "feasible": (lambda c: (c == 0) | (c == 1), "a stored feasibility flag is neither 0 nor 1")}
+        objectives = problem.get("objectives") or ()
+        fields = {f: OBJECTIVES[o].field if o in OBJECTIVES else None
+                  for f, o in zip(objective_columns(len(objectives)), objectives)}
         for j, name in enumerate(names):
             col = a[:, j]
-            if name in GENE_NAMES or name.startswith(("modulus_", "damping_ratio_", "height_")):
-                g = gene_index(Layout(1, FAMILIES).base_of(name))  # a segment's gene has its base gene's bounds
-                slack = 1e-9 * (hi[g] - lo[g])
-                if not np.all(np.isfinite(col) & (col >= lo[g] - slack) & (col <= hi[g] + slack)):
-                    raise self._damaged(f"a stored {name} lies outside the study's bounds or is not a number")
-            elif name == "replicate" and not np.all((col >= 0) & (col < settings["replicates"])):
-                raise self._damaged("a stored replicate number is out of range")
-            elif name == "generation" and not np.all((col >= 0) & (col <= settings["generations"])):
-                raise self._damaged("a stored generation number is out of range")
-            elif name.startswith("core_layers") and not np.all(np.isnan(col) | ((col >= 1) & (col <= 1e4) & (col == np.round(col)))):
-                raise self._damaged("a stored core layer count is not a whole number of layers")
-            elif name == "feasible" and not np.all((col == 0) | (col == 1)):
-                raise self._damaged("a stored feasibility flag is neither 0 nor 1")
-            elif name.startswith("f") and name[1:].isdigit():
-                from fin_designer.optimize.objectives import OBJECTIVES
-
-                names = problem.get("objectives") or ()
-                k = int(name[1:]) - 1
-                field = OBJECTIVES[names[k]].field if k < len(names) and names[k] in OBJECTIVES else None
-                bound = _PLAUSIBLE.get(field, np.inf)
-                if np.any(np.isinf(col) | (np.abs(np.nan_to_num(col)) > bound)):
+            if name in checks:
+                ok, what = checks[name]
+                if not np.all(ok(col)):
+                    raise self._damaged(what)
+            elif re.fullmatch(r"f\d+", name):
+                if implausible(fields.get(name) or name, col) is not None:
                     raise self._damaged(f"a stored objective {name} is not a value a swim can give")
-            elif name in _PLAUSIBLE:
-                bad = np.isinf(col) | (np.abs(np.nan_to_num(col)) > _PLAUSIBLE[name])
-                if np.any(bad):
-                    raise self._damaged(f"a stored {name} ({col[bad][0]:.3g}) is not a value a swim can give")
+            elif name in _PLAUSIBLE and (i := implausible(name, col)) is not None:
+                raise self._damaged(f"a stored {name} ({col[i]:.3g}) is not a value a swim can give")
+
+    def _read(self, names, tail: str, params: tuple, what: str, joined=()) -> np.ndarray:
+        """Columns ``names`` of ``SELECT .. {tail}`` as one float array (NULL -> NaN; NULL too for a
+        column this file lacks; ``joined``: columns of the table joined to the individuals), its
+        values checked (``what`` holds values that are not numbers: damage)."""
+        have = {*self.table_columns(), *joined}
+        rows = self.conn.execute(f"SELECT {', '.join(n if n in have else 'NULL' for n in names)} {tail}",
+                                 params).fetchall()
+        try:
+            a = np.array(rows, dtype=float).reshape(len(rows), len(names))
+        except (TypeError, ValueError):
+            raise self._damaged(f"{what} values that are not numbers") from None
+        self._check_values(names, a)
+        return a
+
+    def _derive_missing(self, out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``out`` with what an older store lacks: the cost of transport (@2) from power, speed and
+        the mass of the study's robot."""
+        if "cost_of_transport" not in self.table_columns():
+            from fin_designer.simulate.evaluate import cost_of_transport
+
+            mass = float(self.meta()["robot"]["body_mass_kg"])
+            out["cost_of_transport"] = cost_of_transport(out["power_W"], out["speed_m_s"], mass)
+        return out
 
     @_guarded
     def set_meta(self, key: str, value) -> None:
@@ -567,10 +563,11 @@ class StudyStore:
     def commit_generation(self, generation: int, records: list[dict]) -> None:
         """Write one generation of every replicate in ONE transaction.
 
-        Each record: ``replicate``, ``genes`` (n, 6), ``evaluation`` (:class:`Evaluation`), ``F``,
-        ``G`` (with ``g_names``), ``cv``, ``feasible`` for the new designs; the survivors as
-        ``pop_ids`` (an existing individual id, or ``-1 - k`` for the k-th new design), ``rank``,
-        ``crowding``; and ``stats`` for the generations row. Fills ``record["new_ids"]``.
+        Each record: ``replicate``, ``genes`` (n, width), ``layers`` (n, core layer columns; absent:
+        NULL), ``evaluation`` (:class:`Evaluation`), ``F``, ``G`` (with ``g_names``), ``cv``,
+        ``feasible`` for the new designs; the survivors as ``pop_ids`` (an existing individual id,
+        or ``-1 - k`` for the k-th new design), ``rank``, ``crowding``; and ``stats`` for the
+        generations row. Fills ``record["new_ids"]``.
         """
         now = utc_now()
         names = individual_columns(self.n_objectives(), self.layout())
@@ -580,68 +577,51 @@ class StudyStore:
                f"VALUES ({', '.join('?' * len(keep))})")
         with self.conn:
             for rec in records:
-                rows = [tuple(row[j] for j in keep) for row in _individual_rows(rec, generation, len(names))]
-                ids = []
-                for row in rows:
-                    ids.append(self.conn.execute(sql, row).lastrowid)
+                ids = [self.conn.execute(sql, tuple(row[j] for j in keep)).lastrowid
+                       for row in _individual_rows(rec, generation, len(names))]
                 rec["new_ids"] = ids
                 r = int(rec["replicate"])
                 self.conn.execute("DELETE FROM population WHERE replicate = ?", (r,))
                 self.conn.executemany(
                     "INSERT INTO population (replicate, slot, individual_id, rank, crowding) VALUES (?, ?, ?, ?, ?)",
-                    [(r, slot, int(pid if pid >= 0 else ids[-1 - pid]), _opt_int(rank), _opt_float(cd))
-                     for slot, (pid, rank, cd) in enumerate(zip(rec["pop_ids"], rec["rank"], rec["crowding"]))])
+                    [(r, slot, int(pid if pid >= 0 else ids[-1 - pid]), None if rank is None else int(rank),
+                      _opt_float(cd)) for slot, (pid, rank, cd) in enumerate(zip(rec["pop_ids"], rec["rank"],
+                                                                                  rec["crowding"]))])
                 s = rec["stats"]
                 self.conn.execute(
                     "INSERT INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    (r, generation, len(rows), int(np.sum(rec["feasible"])), _opt_float(s.get("best_speed_m_s")),
+                    (r, generation, len(ids), int(np.sum(rec["feasible"])), _opt_float(s.get("best_speed_m_s")),
                      _opt_float(s.get("best_efficiency")), _opt_float(s.get("hypervolume")), now))
 
     @_guarded
     def population(self, replicate: int) -> dict[str, np.ndarray]:
-        """The survivors of ``replicate``'s last generation: ids, X, F, G, cv, rank, crowding."""
+        """The survivors of ``replicate``'s last generation: ids, X, F, G, evaluation, rank, crowding."""
         from fin_designer.optimize.problem import ProblemSpec
 
         problem = self.meta()["settings"]["problem"]
         n_obj = len(problem["objectives"])
-        f_cols = objective_columns(n_obj)
         g_cols = [f"g_{c}" for c in ProblemSpec.from_dict(problem).constraint_names]
-        genes = self.gene_names()
-        stored = self._stored(["id", *genes, *f_cols, *g_cols, *FIELDS])
-        cols = ", ".join([*(c if c == "NULL" else f"i.{c}" for c in stored), "p.rank", "p.crowding"])
-        rows = self.conn.execute(f"SELECT {cols} FROM population p JOIN individuals i ON i.id = p.individual_id "
-                                 "WHERE p.replicate = ? ORDER BY p.slot", (replicate,)).fetchall()
-        if not rows:
+        genes = self.layout().names
+        a = self._read(["id", *genes, *objective_columns(n_obj), *g_cols, *FIELDS, "rank", "crowding"],
+                       "FROM population p JOIN individuals i ON i.id = p.individual_id WHERE p.replicate = ? "
+                       "ORDER BY p.slot", (replicate,), f"replicate {replicate}'s population holds",
+                       joined=("rank", "crowding"))
+        if not len(a):
             raise self._damaged(f"replicate {replicate} has no stored population")
-        try:
-            a = np.array([[np.nan if v is None else v for v in row] for row in rows], dtype=float)
-        except (TypeError, ValueError):
-            raise self._damaged(f"replicate {replicate}'s population holds values that are not numbers") from None
-        names = ["id", *genes, *f_cols, *g_cols, *FIELDS]
-        self._check_values(names, a[:, :len(names)])
         k = 1 + len(genes)
         m = k + n_obj + len(g_cols)
-        fields = {f: a[:, m + j] for j, f in enumerate(FIELDS)}
-        self._derive_missing(fields)
-        ev = Evaluation(**fields)
-        return {"ids": a[:, 0].astype(int), "X": a[:, 1:k], "F": a[:, k:k + n_obj],
-                "G": a[:, k + n_obj:m], "evaluation": ev, "rank": [None if v is None else int(v) for v in (r[-2] for r in rows)],
-                "crowding": [None if v is None else float(v) for v in (r[-1] for r in rows)]}
+        fields = self._derive_missing({f: a[:, m + j] for j, f in enumerate(FIELDS)})
+        return {"ids": a[:, 0].astype(int), "X": a[:, 1:k], "F": a[:, k:k + n_obj], "G": a[:, k + n_obj:m],
+                "evaluation": Evaluation(**fields), "rank": [None if np.isnan(v) else int(v) for v in a[:, -2]],
+                "crowding": [None if np.isnan(v) else float(v) for v in a[:, -1]]}
 
     @_guarded
     def individuals(self, where: str = "", params: tuple = ()) -> dict[str, np.ndarray]:
         """Columns of the individuals table (float arrays; ``id``, ``replicate``, ``generation``,
         ``feasible`` as int), optionally filtered by an SQL ``where`` clause."""
         names = ("id", *individual_columns(self.n_objectives(), self.layout()))
-        rows = self.conn.execute(f"SELECT {', '.join(self._stored(names))} FROM individuals {where} ORDER BY id",
-                                 params).fetchall()
-        try:
-            a = np.array(rows, dtype=float).reshape(len(rows), len(names))  # NULL -> nan
-        except (TypeError, ValueError):
-            raise self._damaged("the stored designs hold values that are not numbers") from None
-        self._check_values(names, a)
-        out = {n: a[:, j] for j, n in enumerate(names)}
-        self._derive_missing(out)
+        a = self._read(names, f"FROM individuals {where} ORDER BY id", params, "the stored designs hold")
+        out = self._derive_missing({n: a[:, j] for j, n in enumerate(names)})
         for n in ("id", "replicate", "generation", "feasible"):
             out[n] = out[n].astype(int)
         return out
@@ -659,38 +639,16 @@ class StudyStore:
                         dtype=int)
 
 
-def _n_objectives(meta: dict) -> int:
-    """How many objectives a study's settings name (the default's count when they name none)."""
-    from fin_designer.optimize.problem import DEFAULT_OBJECTIVES
-
-    problem = (meta.get("settings") or {}).get("problem") or {}
-    return len(problem.get("objectives") or DEFAULT_OBJECTIVES)
-
-
-def _integrity_error(path: Path, problems: list[str], study_dir) -> StudyError:
-    """One line for SQLite's integrity report (its first problem and how many more); the full
-    report goes behind ``--debug``."""
-    lines = [ln.strip() for p in problems for ln in str(p).splitlines() if ln.strip()]
-    first = lines[0][:120] if lines else "unknown damage"
-    more = f" and {len(lines) - 1} more problem(s)" if len(lines) > 1 else ""
-    err = StudyError(f"{path} is damaged (integrity check: {first}{more}; --debug shows the full report); "
-                     f"{damaged_advice(study_dir)}")
-    err.detail = "\n".join(lines)
-    return err
-
-
 def study_inputs(study_dir) -> tuple[Path, ...]:
     """The files of a study that no command may write over: the database, its journals, the lock."""
-    study_dir = Path(study_dir)
-    return tuple(study_dir / n for n in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal",
-                                         LOCK_NAME))
+    return tuple(Path(study_dir) / n for n in (*DB_FILES, LOCK_NAME))
 
 
 def remove_study_files(study_dir, keep_dir: bool = False) -> None:
     """Delete a study's database files (and, unless ``keep_dir``, its directory when that leaves it
     empty). A caller that is not creating the study holds its :class:`StudyLock` first."""
     study_dir = Path(study_dir)
-    for name in (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal"):
+    for name in DB_FILES:
         with contextlib.suppress(OSError):
             (study_dir / name).unlink()
     if not keep_dir:
@@ -699,26 +657,17 @@ def remove_study_files(study_dir, keep_dir: bool = False) -> None:
 
 
 def _individual_rows(rec: dict, generation: int, n_columns: int) -> list[tuple]:
-    genes, ev, F, G = rec["genes"], rec["evaluation"], rec["F"], rec["G"]
+    """The stored rows of ``rec``'s new designs, in the order of :func:`individual_columns`."""
+    n = len(rec["genes"])
     g_names = rec["g_names"]
-    n = len(genes)
-    cols = [np.full(n, rec["replicate"]), np.full(n, generation)]
-    cols += [genes[:, j] for j in range(genes.shape[1])]
     layers = np.asarray(rec.get("layers", np.full((n, 1), np.nan)), float)
-    cols += [layers[:, j] for j in range(layers.shape[1])]
-    cols += [getattr(ev, f) for f in FIELDS]
-    cols += [F[:, j] for j in range(F.shape[1])]
-    cols += [G[:, g_names.index(c[2:])] if c[2:] in g_names else np.full(n, np.nan) for c in CONSTRAINT_COLUMNS]
-    cols += [rec["cv"], rec["feasible"]]
-    if len(cols) != n_columns:
-        raise StudyError(f"internal: {len(cols)} values for the {n_columns} columns of a stored design")
-    rows = []
-    for i in range(n):
-        row = [int(cols[0][i]), int(cols[1][i])]
-        row += [_opt_float(c[i]) for c in cols[2:-1]]
-        row.append(int(bool(cols[-1][i])))
-        rows.append(tuple(row))
-    return rows
+    real = [*rec["genes"].T, *layers.T, *(getattr(rec["evaluation"], f) for f in FIELDS), *rec["F"].T,
+            *(rec["G"][:, g_names.index(c[2:])] if c[2:] in g_names else np.full(n, np.nan) for c in CONSTRAINT_COLUMNS),
+            rec["cv"]]
+    if len(real) + 3 != n_columns:
+        raise StudyError(f"internal: {len(real) + 3} values for the {n_columns} columns of a stored design")
+    return [(int(rec["replicate"]), int(generation), *(_opt_float(c[i]) for c in real), int(bool(rec["feasible"][i])))
+            for i in range(n)]
 
 
 def _opt_float(v):
@@ -726,7 +675,3 @@ def _opt_float(v):
         return None
     v = float(v)
     return None if np.isnan(v) else v
-
-
-def _opt_int(v):
-    return None if v is None else int(v)
