@@ -93,25 +93,13 @@ class SettingsRecord(Section, kw_only=True):
 def read_settings(store: StudyStore, study_dir) -> StudySettings:
     """A store's study settings; damaged or foreign ones are one :class:`StudyError` naming the
     file, what is wrong, and how to recover (never "resume", which is what failed)."""
-    meta = store.meta()
-    if "settings" not in meta:
-        raise StudyError(f"{store.path}: the study settings are missing; {damaged_advice(study_dir)}")
     where = f"{store.path}: the study settings"
-    try:
-        return StudySettings.from_dict(meta["settings"], where=where)
+    try:  # StudyStore.meta has refused a store without its settings
+        return StudySettings.from_dict(store.meta()["settings"], where=where)
     except DataFileError as exc:  # the schema layer's line names the file and the key already
         raise StudyError(f"{exc}; {damaged_advice(study_dir)}") from None
     except (InputError, StudyError) as exc:  # ProblemSpec's and StudySettings' finer checks
         raise StudyError(f"{where}: {exc}; {damaged_advice(study_dir)}") from None
-
-
-def _versions() -> dict:
-    import pymoo
-
-    from fin_designer import __version__
-
-    return {"fin_designer": __version__, "pymoo": pymoo.__version__, "numpy": np.__version__,
-            "python": platform.python_version()}
 
 
 @dataclass(frozen=True)
@@ -190,11 +178,17 @@ def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dic
         except BaseException:
             store.close()
             raise
+    import pymoo
+
+    from fin_designer import __version__
+
     robot = req.robot if req.robot is not None else load_robot()
     settings = _new_settings(req, defaults, robot)
     resolve(settings.evaluator)  # fail before creating anything
+    versions = {"fin_designer": __version__, "pymoo": pymoo.__version__, "numpy": np.__version__,
+                "python": platform.python_version()}
     store = StudyStore.create(out_dir, {"settings": settings.as_dict(), "robot": robot.as_dict(),
-                                        "operators": operator_settings(), "versions": _versions(),
+                                        "operators": operator_settings(), "versions": versions,
                                         "created_utc": utc_now()})
     return store, settings, robot, -1
 
@@ -236,20 +230,18 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
         i = gene_index("modulus_Pa")
         if (e.lower[i], e.upper[i]) != (p.lower[i], p.upper[i]):
             differs("modulus bounds", f"{p.lower[i]:.4g}-{p.upper[i]:.4g} Pa", f"{e.lower[i]:.4g}-{e.upper[i]:.4g} Pa")
-    if req.damping_table is not None:
-        e = ProblemSpec.with_modulus_bounds(damping_table=req.damping_table)
-        if not _same_table(e.damping_table, p.damping_table):
-            differs("damping calibration", "another" if p.damping_table else "none (damping searched)",
-                    "this one")
-    if req.cores is not None:
-        e = ProblemSpec.with_modulus_bounds(cores=req.cores)
-        if not _same_table(e.cores, p.cores):
-            differs("printable cores", "another calibration's" if p.cores else "none (continuous E)",
-                    "this calibration's")
-    if req.stiffness is not None and req.stiffness != p.stiffness.kind:
-        differs("stiffness", p.stiffness.kind, req.stiffness)
-    if req.planform is not None and req.planform != ("taper" if p.planform_segments else "rectangle"):
-        differs("planform", "taper" if p.planform_segments else "rectangle", req.planform)
+    for key, name, other, none, new in (("damping_table", "damping calibration", "another", "none (damping searched)",
+                                         "this one"),
+                                        ("cores", "printable cores", "another calibration's", "none (continuous E)",
+                                         "this calibration's")):
+        if getattr(req, key) is not None:  # the table this machine derives from the calibration, as stored
+            e = ProblemSpec.with_modulus_bounds(**{key: getattr(req, key)})
+            if not _same_table(getattr(e, key), getattr(p, key)):
+                differs(name, other if getattr(p, key) else none, new)
+    planform = "taper" if p.planform_segments else "rectangle"
+    for name, old, new in (("stiffness", p.stiffness.kind, req.stiffness), ("planform", planform, req.planform)):
+        if new is not None and new != old:
+            differs(name, old, new)
     if req.robust_samples and req.robust_samples != p.robust_samples:
         differs("robust samples", p.robust_samples or "none (a nominal study)", req.robust_samples)
     if req.objectives is not None and tuple(req.objectives) != p.objectives:

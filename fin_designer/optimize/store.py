@@ -2,16 +2,20 @@
 
 One file ``study.sqlite`` per study directory (stdlib ``sqlite3``, WAL journal). One transaction
 is committed per generation (all replicates advance in lockstep), so a killed run loses at most
-the generation in flight. Schema ``fin-designer/study@4`` (@1 predates the servo shaft power;
-@2 kept three objective columns f1..f3 and no cost of transport: it is still read and continued,
-its cost of transport derived on read from power, speed and the stored robot's body mass; @3
-has no ``core_layers`` column: it is read and continued as the continuous-E study it was, its
-core layers NULL; @5 is a graded study's, ``settings.problem.graded_segments`` N >= 2: its
-individuals also hold the genes of :attr:`fin_designer.genome.Layout.extra_names` after the six and
-``core_layers_2`` .. ``core_layers_N`` after ``core_layers``, segment 1's; @6 is a planform
-study's, ``settings.problem.planform_segments`` N >= 2, its heights ``height_2_m`` .. after them;
-a uniform study is still written as @4). Which schema a study has, its columns and its settings
-must agree (:meth:`StudyStore._check_layout`):
+the generation in flight. The schemas (:data:`READABLE_SCHEMAS`: each is read and continued, what a
+file lacks derived on read; @1, before the servo shaft power, is refused):
+
+* ``@6``: a planform study (``settings.problem.planform_segments`` N >= 2): the heights
+  ``height_2_m`` .. ``height_N_m`` after the genes (after a graded core's columns, when it has them);
+* ``@5``: a graded study (``settings.problem.graded_segments`` N >= 2): the genes of
+  :attr:`fin_designer.genome.Layout.extra_names` after the six, ``core_layers_2`` ..
+  ``core_layers_N`` after ``core_layers`` (segment 1's);
+* ``@4``: a uniform study, as still written;
+* ``@3``: no ``core_layers`` column: read and continued as the continuous-E study it was;
+* ``@2``: three objective columns f1..f3 and no cost of transport: derived from power, speed and
+  the stored robot's body mass.
+
+A study's schema, its columns and its settings must agree (:meth:`StudyStore._check_layout`). Tables:
 
 * ``meta(key, value)``: JSON values: ``schema``, ``settings`` (population, generations,
   replicates, seed, evaluator path, problem bounds/limit/objectives), ``robot``, ``operators``
