@@ -555,13 +555,9 @@ class StudyStore:
     @_guarded
     def last_generation(self) -> int:
         """The last generation committed for every replicate (-1 before the first)."""
-        row = self.conn.execute("SELECT MIN(g) FROM (SELECT replicate, MAX(generation) AS g FROM generations "
-                                "GROUP BY replicate)").fetchone()
-        n_rep = self.conn.execute("SELECT COUNT(DISTINCT replicate) FROM generations").fetchone()[0]
-        replicates = self.meta()["settings"]["replicates"]
-        if row[0] is None or n_rep < replicates:
-            return -1
-        return int(row[0])
+        low, n_rep = self.conn.execute("SELECT MIN(g), COUNT(*) FROM (SELECT MAX(generation) AS g FROM generations "
+                                       "GROUP BY replicate)").fetchone()
+        return -1 if low is None or n_rep < self.meta()["settings"]["replicates"] else int(low)
 
     @_guarded
     def commit_generation(self, generation: int, records: list[dict]) -> None:
