@@ -123,7 +123,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
         damping_bounds=damping_bounds, max_speed_change=max_speed_change, max_joint_angle_rad=joint_margin_rad,
         robust_samples=robust_samples, robust_tolerances=_tolerances(robust_samples, robust_tolerances, robot),
         stiffness=_stiffness(stiffness), planform=_planform(planform))
-    from fin_designer.optimize.store import StudyLock, db_path, remove_study_files
+    from fin_designer.optimize.store import LOCK_NAME, StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
     from fin_designer.ownership import check_name_length, check_not_reference, foreign_sqlite, study_store
@@ -149,7 +149,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
                          "a damaged study); nothing was changed: choose another --out")
     if resume and not db.exists():
         raise StudyError(_nothing_to_resume(out_dir, requested))
-    lock_existed = (out_dir / "study.lock").exists()
+    lock_existed = (out_dir / LOCK_NAME).exists()
     lock = StudyLock(out_dir).acquire()
     try:
         if fresh:  # only now that the lock is held: a study another process runs is never removed
@@ -175,7 +175,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
         lock.release()
         import contextlib
 
-        if not out_dir.joinpath("study.sqlite").exists():
+        if not db_path(out_dir).exists():
             with contextlib.suppress(OSError):
                 lock.path.unlink()
                 out_dir.rmdir()
