@@ -285,11 +285,18 @@ def hypervolume(spec: ProblemSpec, F: np.ndarray) -> float:
     return hypervolume_indicator(F, ref) if len(F) else 0.0
 
 
-def _stats(spec: ProblemSpec, F, cv, ev: Evaluation) -> dict:
-    """Best feasible speed and efficiency (the progress table's columns), the best feasible value
-    of each study objective (``best``: field -> SI value, in the objective's direction) and the
-    hypervolume."""
-    feas = cv <= 0
+def replicate_stats(spec: ProblemSpec, pop) -> dict:
+    """Best feasible speed (m/s), efficiency, each objective and the hypervolume of one population."""
+    return combined_stats(spec, [pop])
+
+
+def combined_stats(spec: ProblemSpec, pops) -> dict:
+    """Over the union of populations ``pops``: the best feasible speed and efficiency (the progress
+    table's columns), the best feasible value of each study objective (``best``: field -> SI value,
+    in the objective's direction) and the hypervolume."""
+    F = np.concatenate([p.get("F") for p in pops])
+    feas = np.concatenate([p.get("CV")[:, 0] for p in pops]) <= 0
+    ev = Evaluation.concat([evaluation_of(p) for p in pops])
     if not feas.any():
         return {"best_speed_m_s": None, "best_efficiency": None, "hypervolume": 0.0,
                 "best": {o.field: None for o in objectives_of(spec.objectives)}}
@@ -301,15 +308,3 @@ def _stats(spec: ProblemSpec, F, cv, ev: Evaluation) -> dict:
     return {"best_speed_m_s": float(np.nanmax(ev.speed_m_s[feas])),
             "best_efficiency": float(np.nanmax(ev.efficiency[feas])), "hypervolume": hypervolume(spec, F[feas]),
             "best": best}
-
-
-def replicate_stats(spec: ProblemSpec, pop) -> dict:
-    """Best feasible speed (m/s), efficiency, each objective and the hypervolume of one population."""
-    return _stats(spec, pop.get("F"), pop.get("CV")[:, 0], evaluation_of(pop))
-
-
-def combined_stats(spec: ProblemSpec, pops) -> dict:
-    """As :func:`replicate_stats` over the union of several populations."""
-    F = np.concatenate([p.get("F") for p in pops])
-    cv = np.concatenate([p.get("CV")[:, 0] for p in pops])
-    return _stats(spec, F, cv, Evaluation.concat([evaluation_of(p) for p in pops]))
