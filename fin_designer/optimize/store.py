@@ -78,7 +78,7 @@ from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
 from fin_designer.stiffness import PLANFORM_STUDY_SCHEMA, stored_layout, strategy_class
 
-#: Older schemas this version still reads and continues (missing columns are derived on read).
+#: Every schema this version reads and continues, newest first (missing columns are derived on read).
 READABLE_SCHEMAS = (PLANFORM_STUDY_SCHEMA, GRADED_SCHEMA, SCHEMA, "fin-designer/study@3", "fin-designer/study@2")
 DB_NAME = "study.sqlite"
 LOCK_NAME = "study.lock"
