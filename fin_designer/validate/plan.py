@@ -1,38 +1,17 @@
 """Which tank trials to run next (`fin-designer plan`): the few swims and prints that pin the model.
 
-State today: a robot profile (its ``[fit]`` covariance, when it has one, is what is known), the fins
-already printed (a solutions file, and/or a trials file whose measured trials count as information
-already in hand) and candidates for new prints (a study's front.csv or a solutions file).
-
-A *trial condition* is a printed part at a gait: the fin's design gait, or a point of a grid of
-amplitudes and frequencies inside the genome's box (``amplitude_rad`` 0.08-0.50, ``frequency_Hz``
-0.5-3.0) that the servo can drive (peak shaft speed 2 pi A F at most the servo's no-load speed, and
-the simulated torque-speed envelope use at most 1). Its sensitivities are the ones ``validate --fit``
-uses (:func:`fin_designer.validate.fit.sensitivities`: d speed / d theta and d power / d theta by
-central differences of step 1e-4 in theta = ln(c / c_profile)). With the noise model of one trial
-(relative sd ``speed_sd`` on speed, ``power_sd`` on power; default 3 % and 5 %), one trial at
+A *trial condition* is a printed part at a gait: a printed fin (``--solutions``, ``--trials``) or a
+candidate print (``--candidates``) at its design gait or at a point of the ``--gaits`` grid the
+servo can drive. With the slopes ``validate --fit`` uses (:func:`fin_designer.validate.fit.sensitivities`,
+theta = ln(c / c_profile)) and a relative noise ``speed_sd``, ``power_sd`` per trial, one trial at
 condition i adds the Fisher information
 
     F_i = a_i a_i^T + b_i b_i^T,   a_i = (d v_i / d theta) / (speed_sd v_i),
                                    b_i = (d P_i / d theta) / (power_sd P_i)      (b_i = 0 without power)
 
-and n_i trials add n_i F_i: the information ``--fit`` inverts, (J^T J), for fin means of n_i trials.
-
-Criteria (the plan is greedy sequential design, the standard approximation to the exact optimum:
-each step adds the trial with the largest gain per swim; a condition not yet swum enters with
-:data:`MIN_REPEATS` trials, because ``--fit`` needs a fin's own scatter):
-
-- ``d-optimal``: maximise log det(I_0 + sum_i n_i F_i);
-- ``speed-variance``: minimise sum over the fins to ship s of the relative variances of their
-  predicted speed and efficiency, g^T Sigma g / y^2 with g = d y / d theta and
-  Sigma = (I_0 + sum_i n_i F_i)^-1.
-
-I_0 is today's information: that of the measured trials of ``--trials`` when given, else the inverse
-of the profile's ``[fit]`` covariance (in theta units) where it covers the coefficients (not both:
-the fit is taken to be of those trials, which would count them twice); coefficients with
-neither get a stated default prior (sd of ln c = ``prior_sd``, default 0.5, about +-50 %), which
-only keeps the design criterion finite: it is not information ``--fit`` has, so the standard
-errors ``--fit`` is expected to give leave it out.
+and the plan is greedy sequential design on ``d-optimal`` (log det of the information) or
+``speed-variance`` (the ship fins' relative variance of predicted speed and efficiency). Today's
+information I_0, the default prior and the outputs: docs/validation.md, "Planning the next trials".
 """
 
 from __future__ import annotations
@@ -45,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAMES, FinDesign, gene_index, stack_genes
-from fin_designer.errors import InputError
+from fin_designer.errors import InputError, require
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.validate.compare import Record
+from fin_designer.validate.compare import Record, settings_for
 from fin_designer.validate.fit import sensitivities
 from fin_designer.profile_keys import parse_names
 
@@ -67,12 +46,13 @@ class PlanError(InputError):
 
 @dataclass(frozen=True)
 class Condition:
-    """A printed part (``fin``) at a gait; ``new_print``: a candidate that costs a print."""
+    """Printed part number ``part`` (``fin``) at a gait; ``new_print``: a candidate that costs a print."""
 
     fin: str
     design: FinDesign
     new_print: bool
     design_gait: bool
+    part: int
     measured: int = 0          # trials of it already measured (--trials)
     measured_power: int = 0
     next_trial: int = 1
@@ -88,16 +68,13 @@ class PlannedTrial(Record):
     new_print: bool
     genes: tuple[float, ...] = ()   # SI genes of the part at this gait (what the model swims)
 
-    def as_dict(self) -> dict:
-        return super().as_dict() | {"genes": list(self.genes)}
-
 
 @dataclass(frozen=True)
 class CoefficientPlan(Record):
     name: str
     value: float
-    se_today: float          # today's sd (the [fit] covariance / --trials; else the default prior, see ``today``)
-    today: str               # "fit", "trials", "fit+trials" or "default prior"
+    se_today: float          # today's sd (the [fit] covariance or --trials; else the default prior, see ``today``)
+    today: str               # "fit", "trials" or "default prior"
     se_after: float          # with the plan's trials: what --fit of all trials (today's and the plan's) gives
     se_plan_only: float      # --fit of the plan's trials alone (inf: they alone do not determine it)
     reduction: float         # 1 - se_after / se_today (se_after with the prior where --fit alone cannot)
@@ -142,14 +119,14 @@ class Plan:
             "noise": {"speed_sd_fraction": self.speed_sd, "power_sd_fraction": self.power_sd,
                       "with_power": self.with_power},
             "prior": self.prior, "n_conditions": self.conditions, "n_gaits": self.gaits,
-            "n_swims_simulated": self.swims_simulated, "prints": list(self.prints),
-            "export_commands": list(self.export_commands), "ship": list(self.ship),
+            "n_swims_simulated": self.swims_simulated, "prints": self.prints,
+            "export_commands": self.export_commands, "ship": self.ship,
             "ship_sd_relative": {k: {"speed_sd_relative_today": v[0], "speed_sd_relative_after": v[1],
                                      "efficiency_sd_relative_today": v[2], "efficiency_sd_relative_after": v[3]}
                                  for k, v in self.ship_rel_sd.items()},
             "coefficients": {c.name: c.as_dict() for c in self.coefficients},
             "trials": [t.as_dict() for t in self.trials], "columns": self.columns,
-            "written": None if self.written is None else str(self.written), "notes": list(self.notes),
+            "written": self.written, "notes": self.notes,
         }
 
 
@@ -164,9 +141,8 @@ def gait_grid(robot: RobotProfile, spec: str = "4x4") -> list[tuple[float, float
         raise PlanError(f"--gaits {spec!r}: give NAxNF, e.g. 4x4 (amplitudes x frequencies)") from None
     if na < 1 or nf < 1 or na * nf > 400:
         raise PlanError(f"--gaits {spec!r}: give 1-400 gaits, e.g. 4x4")
-    amps = np.linspace(GENE_LOWER[_A], GENE_UPPER[_A], na) if na > 1 else np.array([GENE_LOWER[_A]])
-    freqs = np.linspace(GENE_LOWER[_F], GENE_UPPER[_F], nf) if nf > 1 else np.array([GENE_LOWER[_F]])
-    return [(round(float(a), 3), round(float(f), 2)) for a in amps for f in freqs
+    return [(round(float(a), 3), round(float(f), 2)) for a in np.linspace(GENE_LOWER[_A], GENE_UPPER[_A], na)
+            for f in np.linspace(GENE_LOWER[_F], GENE_UPPER[_F], nf)
             if 2 * math.pi * a * f <= robot.servo_no_load_speed_rad_s]
 
 
@@ -175,23 +151,22 @@ def _candidates(path) -> tuple[list, object]:
     from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions
 
     path = Path(path)
-    if path.suffix.lower() == ".csv":
-        from fin_designer.optimize.study_files import read_front_csv  # the one front.csv reader
+    if path.suffix.lower() != ".csv":
+        sols = load_solutions(path)
+        return list(sols.solutions), sols
+    from fin_designer.optimize.study_files import read_front_csv  # the one front.csv reader
 
-        cols, names = read_front_csv(path)
-        n = len(cols["speed_m_s"])
-        if any(c.startswith("modulus_2") for c in names):
-            raise PlanError(f"--candidates {path}: a graded front; name candidates with `fin-designer select` into a "
-                            f"solutions file and pass that (a plan's trials file gives a front fin by its six genes)")
-        out = []
-        for i in range(n):
-            design = FinDesign(**{g: float(cols[g][i]) for g in GENE_NAMES})
-            part = Part(core_layers=int(cols["core_layers"][i])) if "core_layers" in cols else Part()
-            rid = int(cols["id"][i]) if "id" in cols else i + 1
-            out.append(NamedSolution(f"F{rid}", design, {"speed_m_s": float(cols["speed_m_s"][i])}, part=part))
-        return out, None
-    sols = load_solutions(path)
-    return list(sols.solutions), sols
+    cols, names = read_front_csv(path)
+    if any(c.startswith("modulus_2") for c in names):
+        raise PlanError(f"--candidates {path}: a graded front; name candidates with `fin-designer select` into a "
+                        f"solutions file and pass that (a plan's trials file gives a front fin by its six genes)")
+    out = []
+    for i in range(len(cols["speed_m_s"])):
+        design = FinDesign(**{g: float(cols[g][i]) for g in GENE_NAMES})
+        part = Part(core_layers=int(cols["core_layers"][i])) if "core_layers" in cols else Part()
+        rid = int(cols["id"][i]) if "id" in cols else i + 1
+        out.append(NamedSolution(f"F{rid}", design, {"speed_m_s": float(cols["speed_m_s"][i])}, part=part))
+    return out, None
 
 
 def _spread(cands: list, k: int) -> list:
@@ -203,18 +178,15 @@ def _spread(cands: list, k: int) -> list:
     return [cands[order[i]] for i in pick]
 
 
-def _theta_cov_of_fit(robot: RobotProfile, names: list[str], values: np.ndarray):
+def _fit_information(robot: RobotProfile, names: list[str], values: np.ndarray):
     """(information in theta units (k, k), which names it covers) from the profile's [fit] covariance."""
-    k = len(names)
-    info = np.zeros((k, k))
+    info = np.zeros((len(names), len(names)))
     have = [n for n in names if n in robot.fit_coefficients]
     if not have:
         return info, []
     idx = [robot.fit_coefficients.index(n) for n in have]
-    cov = np.array(robot.fit_covariance, dtype=float)[np.ix_(idx, idx)]
     mine = [names.index(n) for n in have]
-    c = values[mine]
-    cov_t = cov / np.outer(c, c)
+    cov_t = np.array(robot.fit_covariance, dtype=float)[np.ix_(idx, idx)] / np.outer(values[mine], values[mine])
     try:
         np.linalg.cholesky(cov_t)
         ok = np.min(np.linalg.eigvalsh(cov_t)) > 1e-12 * np.max(np.diag(cov_t))
@@ -230,33 +202,16 @@ def _theta_cov_of_fit(robot: RobotProfile, names: list[str], values: np.ndarray)
 
 # ---------------------------------------------------------------------------------------------- design
 
-def _fisher(sens, speed_sd: float, power_sd: float, with_power: bool) -> np.ndarray:
-    """(n, k, k) information of one trial at each condition."""
-    a = sens.d_speed / (speed_sd * sens.speed_m_s[:, None])
-    F = a[:, :, None] * a[:, None, :]
-    if with_power:
-        b = sens.d_power / (power_sd * sens.power_W[:, None])
-        F = F + b[:, :, None] * b[:, None, :]
-    return F
-
-
-def _inv(M: np.ndarray) -> np.ndarray:
-    return np.linalg.inv(M)
-
-
 def _criterion(kind: str, M: np.ndarray, G: np.ndarray | None) -> np.ndarray:
     """Criterion value of information matrices ``M`` (..., k, k), larger is better."""
     if kind == "d-optimal":
         sign, logdet = np.linalg.slogdet(M)
         return np.where(sign > 0, logdet, -np.inf)
-    S = _inv(M)
-    return -np.einsum("sk,...kl,sl->...", G, S, G)
+    return -np.einsum("sk,...kl,sl->...", G, np.linalg.inv(M), G)
 
 
-def greedy(F: np.ndarray, I0: np.ndarray, swims: int, *, criterion: str = "d-optimal", G=None,
-           new_print: np.ndarray | None = None, part: np.ndarray | None = None, prints: int = 0,
-           measured: np.ndarray | None = None, min_repeats: int = MIN_REPEATS,
-           min_conditions: int = 0) -> np.ndarray:
+def greedy(F: np.ndarray, I0: np.ndarray, swims: int, criterion: str, G, new_print: np.ndarray, part: np.ndarray,
+           prints: int, measured: np.ndarray, min_conditions: int) -> np.ndarray:
     """Trials per condition (n,) for ``swims`` swims: greedy sequential design on the criterion.
 
     F : (n, k, k) one trial's information per condition; I0 : today's (k, k) information (with the
@@ -265,21 +220,17 @@ def greedy(F: np.ndarray, I0: np.ndarray, swims: int, *, criterion: str = "d-opt
     has (then it needs no repeats to enter). ``min_conditions`` : distinct conditions the trials must
     reach (``--fit`` refuses more coefficients than distinct fins): once the swims left only just open
     the missing ones, only new conditions are offered."""
-    n = len(F)
-    counts = np.zeros(n, dtype=int)
-    measured = np.zeros(n, dtype=int) if measured is None else np.asarray(measured)
-    new_print = np.zeros(n, dtype=bool) if new_print is None else np.asarray(new_print, dtype=bool)
-    part = np.arange(n) if part is None else np.asarray(part)
+    counts = np.zeros(len(F), dtype=int)
     printed: set[int] = set()
-    M = I0.copy()
+    M = I0
     current = float(_criterion(criterion, M[None], G)[0])
     left = swims
     while left > 0:
         entered = (counts > 0) | (measured > 0)
-        m = np.where(entered, 1, min(min_repeats, left))
+        m = np.where(entered, 1, min(MIN_REPEATS, left))
         allowed = ~new_print | np.isin(part, list(printed)) | (len(printed) < prints)
         need = min_conditions - int(entered.sum())
-        if need > 0 and left <= need * min_repeats:
+        if need > 0 and left <= need * MIN_REPEATS:
             allowed &= ~entered
         if not allowed.any():
             break
@@ -306,67 +257,59 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
                 command: str = "") -> Plan:
     """Plan the next trials (module doc); write the trials CSV to ``out`` (atomically, last) if given."""
     from fin_designer import paths
+    from fin_designer.optimize.printed import printed_design
+    from fin_designer.optimize.solutions import load_solutions
 
-    if criterion not in CRITERIA:
-        raise PlanError(f"--criterion {criterion!r}: choose {' or '.join(CRITERIA)}")
+    require(criterion in CRITERIA, "--criterion", " or ".join(CRITERIA), criterion, error=PlanError)
     if swims is None or swims < 1:
         raise PlanError(f"--swims {swims}: a budget of 0 swims plans nothing; give --swims N >= 1 (trials in all)")
-    if prints is None or prints < 0:
-        raise PlanError(f"--prints {prints}: give the number of new fins you can print (>= 0)")
-    if not (speed_sd > 0 and power_sd > 0 and prior_sd > 0):
-        raise PlanError("--speed-sd, --power-sd and --prior-sd are relative standard deviations; give each > 0")
+    require(prints is not None and prints >= 0, "--prints", "the number of new fins you can print (>= 0)", prints,
+            error=PlanError)
+    require(all(sd > 0 for sd in (speed_sd, power_sd, prior_sd)), "--speed-sd, --power-sd and --prior-sd", "relative standard "
+            "deviations > 0", (speed_sd, power_sd, prior_sd), error=PlanError)
     if solutions is None and trials is None and candidates is None:
         raise PlanError("no fins to plan with: give the printed fins (--solutions FILE and/or --trials FILE) "
                         "and/or candidates for new prints (--candidates front.csv or a solutions file)")
-    if out is not None and not str(out).lower().endswith(".csv"):
-        raise PlanError(f"--out {out}: the plan is a trials CSV; name it *.csv")
-    base_path = Path(robot) if isinstance(robot, (str, Path)) else None
-    outputs = None
     if out is not None:
         from fin_designer.ownership import TRIALS_PLAN, Outputs
 
-        outputs = Outputs((solutions, trials, candidates, base_path or paths.default_robot_path()), force)
-        outputs.file(out, TRIALS_PLAN)
+        if not str(out).lower().endswith(".csv"):
+            raise PlanError(f"--out {out}: the plan is a trials CSV; name it *.csv")
+        robot_path = Path(robot) if isinstance(robot, (str, Path)) else paths.default_robot_path()
+        Outputs((solutions, trials, candidates, robot_path), force).file(out, TRIALS_PLAN)
     profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     coefs = parse_names(profile, fit)
-    names = [n for n, _ in coefs]
-    fields_ = [f for _, f in coefs]
+    names, fields_ = [n for n, _ in coefs], [f for _, f in coefs]
     values = np.array([getattr(profile, f) for f in fields_], dtype=float)
     zero = [n for n, v in zip(names, values) if not v > 0]
     if zero:
         raise PlanError(f"{', '.join(zero)} is 0 in the robot profile; the fit scales it, so give it a positive value")
 
-    # printed fins: the solutions file's, and the parts of the trials file
-    from fin_designer.optimize.printed import printed_design
-    from fin_designer.optimize.solutions import load_solutions
-
+    # the parts: the printed fins (the solutions file's and the trials file's), then the candidates
     sols = load_solutions(solutions) if solutions is not None else None
     parts: list[tuple[str, FinDesign, bool]] = []   # (name, part at its design gait, new print)
     if sols is not None:
         parts += [(s.name, printed_design(s), False) for s in sols.solutions]
-    measured_conds = []
-    carried: list = []   # today's measured trials, copied into the plan's file: (trial, speed, power)
-    uncopied: list = []
+    measured_conds, carried, uncopied = [], [], []   # carried: today's trials, copied into the plan's file
     tr = None
     if trials is not None:
         from fin_designer.validate.trials import read_trials
 
         tr = read_trials(trials, sols)
-        known = {p[0] for p in parts}
         for f in tr.fins:
             fin = f.fin or f.name
-            if fin not in known:
+            if fin not in {p[0] for p in parts}:
                 parts.append((fin, f.design, False))
-                known.add(fin)
-            measured_conds.append((fin, f.design, f.n, int(f.power_W.size), _next_trial(f.trials)))
-            if f.power_W.size in (0, f.n):  # each trial's power is known (or none is): the rows can be copied
-                for k, label in enumerate(f.trials):
-                    carried.append((PlannedTrial(fin, label, f.design.amplitude_rad, f.design.frequency_Hz, False,
-                                                 False, tuple(f.design.to_genes().tolist())),
-                                    float(f.speeds_m_s[k]), float(f.power_W[k]) if f.power_W.size else None))
-            else:
+            numbers = [int(t) for t in f.trials if str(t).isdigit()]
+            measured_conds.append((fin, f.design, f.n, int(f.power_W.size), max(numbers, default=f.n) + 1))
+            if f.power_W.size not in (0, f.n):  # some trials' powers only: the rows cannot be copied
                 uncopied.append(f.name)
-    cand_sols, cand_set = ([], None)
+                continue
+            genes = tuple(f.design.to_genes().tolist())
+            carried += [(PlannedTrial(fin, label, f.design.amplitude_rad, f.design.frequency_Hz, False, False, genes),
+                         float(f.speeds_m_s[k]), float(f.power_W[k]) if f.power_W.size else None)
+                        for k, label in enumerate(f.trials)]
+    cand_sols, cand_set = [], None
     if candidates is not None:
         cand_sols, cand_set = _candidates(candidates)
         if not cand_sols:
@@ -378,127 +321,99 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if prints > 0 and not cand_sols:
         raise PlanError(f"--prints {prints}: no candidates for new prints; pass --candidates FILE (a study's "
                         f"front.csv or a solutions file), or --prints 0 to swim the printed fins only")
-    if not any(not p[2] for p in parts) and prints == 0:
+    if all(new for *_, new in parts) and prints == 0:
         raise PlanError("--prints 0 and no printed fins: nothing can be swum; allow new prints (--prints K) or "
                         "name the printed fins (--solutions FILE / --trials FILE)")
-    if not parts:
-        raise PlanError("no fins to plan with: the solutions and trials files name none; give --candidates FILE")
+    part_names = [p[0] for p in parts]
 
-    # conditions: every part at its design gait and at every grid gait
+    # conditions: every part at its design gait and at every grid gait; the measured trials' with their counts
     grid = gait_grid(profile, gaits)
     conds: list[Condition] = []
-    part_idx: list[int] = []
     for k, (name, d, new) in enumerate(parts):
         seen = []
-        for a, f, own in [(d.amplitude_rad, d.frequency_Hz, True)] + [(a, f, False) for a, f in grid]:
-            if any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
-                continue
-            seen.append((a, f))
-            conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, own))
-            part_idx.append(k)
-    # measured trials (--trials) are conditions too, with their counts
+        for a, f in [(d.amplitude_rad, d.frequency_Hz), *grid]:
+            if not any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
+                conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, not seen, k))
+                seen.append((a, f))
     for fin, d, n, n_p, nxt in measured_conds:
         hit = [i for i, c in enumerate(conds) if c.fin == fin
                and np.allclose(c.design.to_genes(), d.to_genes(), rtol=1e-9, atol=0)]
         if hit:
             conds[hit[0]] = replace(conds[hit[0]], measured=n, measured_power=n_p, next_trial=nxt)
         else:
-            k = [p[0] for p in parts].index(fin)
-            conds.append(Condition(fin, d, False, False, n, n_p, nxt))
-            part_idx.append(k)
-    from fin_designer.simulate import SwimSettings
+            conds.append(Condition(fin, d, False, False, part_names.index(fin), n, n_p, nxt))
 
-    settings = SwimSettings() if tr is None else SwimSettings(duration_s=tr.duration_s, window_s=tr.window_s)
-    genes = stack_genes([c.design for c in conds])
-    sens = sensitivities(genes, profile, fields_, settings)
-    env = sens.servo_envelope_use
-    usable = sens.ok & (sens.speed_m_s > 0) & (sens.power_W > 0) & ~(env > 1.0)
-    F = _fisher(sens, speed_sd, power_sd, with_power)
-    F[~usable] = 0.0
-    measured = np.array([c.measured for c in conds])
-    measured_p = np.array([c.measured_power for c in conds])
+    # the information: one trial's per condition, today's, the default prior
+    sens = sensitivities(stack_genes([c.design for c in conds]), profile, fields_, settings_for(tr) if tr else None)
+    usable = sens.ok & (sens.speed_m_s > 0) & (sens.power_W > 0) & ~(sens.servo_envelope_use > 1.0)
     a = np.where(usable[:, None], sens.d_speed / (speed_sd * sens.speed_m_s[:, None]), 0.0)
     b = np.where(usable[:, None], sens.d_power / (power_sd * sens.power_W[:, None]), 0.0)
+    F = a[:, :, None] * a[:, None, :]
+    if with_power:
+        F = F + b[:, :, None] * b[:, None, :]
+    measured = np.array([c.measured for c in conds])
+    measured_p = np.array([c.measured_power for c in conds])
     I_trials = np.einsum("i,ik,il->kl", measured, a, a) + np.einsum("i,ik,il->kl", measured_p, b, b)
-    lost = [conds[i].fin for i in np.flatnonzero(~usable & (measured > 0))]
-    I_fit, covered = _theta_cov_of_fit(profile, names, values)
-    if tr is not None and covered:  # the [fit] is presumably the fit of these very trials: count them once
-        fit_ignored = covered
+    I_fit, covered = _fit_information(profile, names, values)
+    ignored = covered if tr is not None else []   # the [fit] is taken to be the fit of these trials: count them once
+    if ignored:
         I_fit, covered = np.zeros_like(I_fit), []
-    else:
-        fit_ignored = []
     I_data = I_fit + I_trials
-    uncovered = [j for j, n in enumerate(names) if n not in covered]
-    I_prior = np.zeros_like(I_data)
-    for j in uncovered:
-        I_prior[j, j] = 1.0 / prior_sd ** 2
+    uncovered = [n for n in names if n not in covered]
+    I_prior = np.diag([0.0 if n in covered else 1.0 / prior_sd ** 2 for n in names])
     I0 = I_data + I_prior
-    today = ("fit" if covered else "") + ("+trials" if tr is not None and covered else "trials" if tr is not None else "")
-    prior = _prior_text(names, covered, uncovered, tr is not None, prior_sd)
-    if fit_ignored:
-        prior += (f" (the profile's [fit] covariance of {', '.join(fit_ignored)} is not added: with --trials it is "
-                  f"taken to be the fit of those trials, which would count them twice)")
 
-    # ship fins (speed-variance)
-    G, ship_names, ship_rows = None, (), []
+    # ship fins (speed-variance): each one's relative slopes of speed and efficiency
+    G, ship_names = None, ()
     if criterion == "speed-variance" or ship:
         if not ship:
             raise PlanError("--criterion speed-variance needs the fins you mean to ship: --ship NAME[,NAME...]")
         ship_names = tuple(s.strip() for s in ship.split(",") if s.strip())
+        rows = []
         for s in ship_names:
             hit = [i for i, c in enumerate(conds) if c.fin.casefold() == s.casefold() and c.design_gait]
             if not hit:
-                raise PlanError(f"--ship {s}: not a printed fin or candidate of this plan (known: "
-                                f"{', '.join(p[0] for p in parts)})")
+                raise PlanError(f"--ship {s}: not a printed fin or candidate of this plan (known: {', '.join(part_names)})")
             if not usable[hit[0]]:
                 raise PlanError(f"--ship {s}: the model cannot swim it at its design gait on this profile; ship another")
-            ship_rows.append(hit[0])
-        rows = np.array(ship_rows)
-        gv = sens.d_speed[rows] / sens.speed_m_s[rows, None]
-        ge = sens.d_efficiency[rows] / sens.efficiency[rows, None]
-        G = np.concatenate([gv, ge])
+            rows.append(hit[0])
+        rows = np.array(rows)
+        G = np.concatenate([sens.d_speed[rows] / sens.speed_m_s[rows, None],
+                            sens.d_efficiency[rows] / sens.efficiency[rows, None]])
     crit_G = G if criterion == "speed-variance" else None
-    counts = greedy(F, I0, swims, criterion=criterion, G=crit_G,
-                    new_print=np.array([c.new_print for c in conds]), part=np.array(part_idx), prints=prints,
-                    measured=measured, min_conditions=len(names))
+    counts = greedy(F, I0, swims, criterion, crit_G, np.array([c.new_print for c in conds]),
+                    np.array([c.part for c in conds]), prints, measured, min_conditions=len(names))
     I_new = np.einsum("i,ikl->kl", counts, F)
     crit_today = float(_criterion(criterion, I0[None], crit_G)[0])
     crit_after = float(_criterion(criterion, (I0 + I_new)[None], crit_G)[0])
-
-    coefficients = _coefficient_plans(names, values, I_data, I_prior, I_new, F[usable], today, prior_sd)
+    coefficients = _coefficient_plans(names, values, I_data, I_prior, I_new, F[usable],
+                                      "trials" if tr is not None else "fit" if covered else "")
     ship_rel = {}
     if G is not None:
-        S0, S1 = _inv(I0), _inv(I0 + I_new)
-        ns = len(ship_rows)
-        for j, s in enumerate(ship_names):
-            gv, ge = G[j], G[ns + j]
-            ship_rel[s] = (math.sqrt(gv @ S0 @ gv), math.sqrt(gv @ S1 @ gv), math.sqrt(ge @ S0 @ ge),
-                           math.sqrt(ge @ S1 @ ge))
+        S0, S1 = np.linalg.inv(I0), np.linalg.inv(I0 + I_new)
+        sd = [[math.sqrt(g @ S @ g) for S in (S0, S1)] for g in G]
+        ship_rel = {s: (*sd[j], *sd[len(ship_names) + j]) for j, s in enumerate(ship_names)}
 
-    planned = []
-    for i in np.flatnonzero(counts):
-        c = conds[i]
-        for t in range(counts[i]):
-            planned.append(PlannedTrial(c.fin, c.next_trial + t, c.design.amplitude_rad, c.design.frequency_Hz,
-                                        c.design_gait, c.new_print, tuple(c.design.to_genes().tolist())))
-    planned.sort(key=lambda t: ([p[0] for p in parts].index(t.fin), not t.design_gait, t.amplitude_rad,
-                                t.frequency_Hz, t.trial))
+    planned = sorted((PlannedTrial(c.fin, c.next_trial + t, c.design.amplitude_rad, c.design.frequency_Hz,
+                                   c.design_gait, c.new_print, tuple(c.design.to_genes().tolist()))
+                      for i in np.flatnonzero(counts) for c in [conds[i]] for t in range(counts[i])),
+                     key=lambda t: (part_names.index(t.fin), not t.design_gait, t.amplitude_rad, t.frequency_Hz,
+                                    t.trial))
     new_prints = tuple(dict.fromkeys(t.fin for t in planned if t.new_print))
-    design_of = {p[0]: p[1] for p in parts}
+    # the file's columns: fin names when one solutions file names every fin, else the six genes
+    lookup = sols if sols is not None else cand_set
+    rows_fins = list(dict.fromkeys(t.fin for t in [*planned, *(c[0] for c in carried)]))
     columns = "gait"
-    lookup = cand_set if candidates is not None and cand_set is not None and sols is None else sols
-    if any(not _named_in(t.fin, lookup) for t in [*planned, *(c[0] for c in carried)]) \
-            or (cand_sols and cand_set is None) \
+    if any(lookup is None or f not in lookup.names() for f in rows_fins) or (cand_sols and cand_set is None) \
             or (sols is not None and cand_set is not None and Path(candidates).resolve() != Path(solutions).resolve()):
         columns = "genes"
-        # a trials file's genes columns are the six: a fin with more genes needs its name in one solutions file
-        wide = [f for f in dict.fromkeys(t.fin for t in [*planned, *(c[0] for c in carried)])
-                if len(design_of[f].gene_names) > len(GENE_NAMES)]
+        wide = [f for f in rows_fins if len(parts[part_names.index(f)][1].gene_names) > len(GENE_NAMES)]
         if wide:
             raise PlanError(f"{', '.join(wide)} is graded and its name is not in one solutions file with the other "
                             f"fins; put the printed fins and candidates in one solutions file (`fin-designer select`)")
-    exports = tuple(_export_command(f, design_of[f], lookup if columns == "gait" else None,
-                                    candidates if cand_set is not None else None) for f in new_prints)
+    exports = tuple(f"fin-designer export --solution {f} --solutions {lookup.path}" if columns == "gait"
+                    else _export_command(f, parts[part_names.index(f)][1]) for f in new_prints)
+    lost = [conds[i].fin for i in np.flatnonzero(~usable & (measured > 0))]
     notes = []
     if lost:
         notes.append(f"measured trials of {', '.join(dict.fromkeys(lost))} add no information: the model cannot swim "
@@ -514,29 +429,20 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         notes.append(f"{n_off} of {len(conds)} trial conditions left out: the model cannot swim them, their slope "
                      f"crosses a fold cliff, or the servo's torque-speed envelope is exceeded")
     plan = Plan(tuple(planned), coefficients, new_prints, exports, criterion, crit_today, crit_after, speed_sd,
-                power_sd, with_power, prior, len(conds), len(grid), sens.n_swims, ship_names, ship_rel, columns,
-                solutions_path=None if columns != "gait" or lookup is None else lookup.path, robot_name=profile.name,
-                carried=() if uncopied else tuple(carried), synthetic=bool(tr is not None and tr.synthetic and carried),
-                command=command, notes=tuple(notes))
-    text = plan_csv(plan)
-    plan = replace(plan, text=text)
+                power_sd, with_power, _today_text(names, covered, uncovered, ignored, tr is not None, prior_sd),
+                len(conds), len(grid), sens.n_swims, ship_names, ship_rel, columns,
+                solutions_path=lookup.path if columns == "gait" and lookup is not None else None,
+                robot_name=profile.name, carried=() if uncopied else tuple(carried),
+                synthetic=bool(tr is not None and tr.synthetic and carried), command=command, notes=tuple(notes))
+    plan = replace(plan, text=plan_csv(plan))
     if out is not None:
         from fin_designer.fileio import atomic_write_text
 
-        plan = replace(plan, written=atomic_write_text(out, text))  # an OSError is one ExportError
+        plan = replace(plan, written=atomic_write_text(out, plan.text))  # an OSError is one ExportError
     return plan
 
 
-def _next_trial(labels) -> int:
-    nums = [int(t) for t in labels if str(t).isdigit()]
-    return (max(nums) if nums else len(labels)) + 1
-
-
-def _named_in(fin: str, sols) -> bool:
-    return sols is not None and fin in sols.names()
-
-
-def _prior_text(names, covered, uncovered, have_trials, prior_sd) -> str:
+def _today_text(names, covered, uncovered, ignored, have_trials, prior_sd) -> str:
     parts = []
     if covered:
         parts.append(f"the profile's [fit] covariance for {', '.join(covered)}")
@@ -544,51 +450,50 @@ def _prior_text(names, covered, uncovered, have_trials, prior_sd) -> str:
         parts.append("the measured trials of --trials (their information from the noise model)")
     if uncovered:
         parts.append(f"a default prior sd of ln c = {prior_sd:g} (about +-{(math.exp(prior_sd) - 1) * 100:.0f} %) for "
-                     f"{', '.join(names[j] for j in uncovered)} (no [fit] covariance; it only keeps the criterion "
-                     f"finite, --fit does not have it)")
-    return "; ".join(parts)
+                     f"{', '.join(uncovered)} (no [fit] covariance; it only keeps the criterion finite, --fit does "
+                     f"not have it)")
+    text = "; ".join(parts)
+    if ignored:
+        text += (f" (the profile's [fit] covariance of {', '.join(ignored)} is not added: with --trials it is "
+                 f"taken to be the fit of those trials, which would count them twice)")
+    return text
 
 
 def _se(M: np.ndarray) -> np.ndarray:
     """sqrt(diag(M^-1)), inf where M is singular along that coefficient."""
-    k = len(M)
     w, V = np.linalg.eigh(M)
     tol = 1e-10 * max(float(np.max(np.abs(w))), 1e-300)
-    out = np.empty(k)
-    for j in range(k):
+    out = np.empty(len(M))
+    for j in range(len(M)):
         bad = (w <= tol) & (np.abs(V[j]) > 1e-6)
         out[j] = math.inf if bad.any() else math.sqrt(float(np.sum(V[j] ** 2 / np.where(w > tol, w, 1.0))))
     return out
 
 
-def _coefficient_plans(names, values, I_data, I_prior, I_new, F_offer, today, prior_sd):
-    se_today_data = _se(I_data)
-    se_after = _se(I_data + I_new)
-    se_plan_only = _se(I_new)
-    se_prior_after = _se(I_data + I_prior + I_new)
-    se_prior_today = _se(I_data + I_prior)
+def _coefficient_plans(names, values, I_data, I_prior, I_new, F_offer, today):
+    """Per coefficient: today's and the expected standard errors, and whether (else why not) the plan pins it."""
+    se_today_data, se_after, se_plan_only = _se(I_data), _se(I_data + I_new), _se(I_new)
+    se_prior_after, se_prior_today = _se(I_data + I_prior + I_new), _se(I_data + I_prior)
     S = np.linalg.inv(I_data + I_prior + I_new)
     corr = S / np.sqrt(np.outer(np.diag(S), np.diag(S)))
-    reach = np.sqrt(np.max(F_offer[:, range(len(names)), range(len(names))], axis=0)) if len(F_offer) else \
-        np.zeros(len(names))
+    k = len(names)
+    reach = np.sqrt(np.max(F_offer[:, range(k), range(k)], axis=0)) if len(F_offer) else np.zeros(k)
     out = []
     for j, (n, v) in enumerate(zip(names, values)):
         st = se_today_data[j] if math.isfinite(se_today_data[j]) else se_prior_today[j]
         src = today if math.isfinite(se_today_data[j]) and today else "default prior"
         after = se_after[j] if math.isfinite(se_after[j]) else se_prior_after[j]
         red = 1.0 - after / st
+        pinned = math.isfinite(se_after[j]) and red > MIN_REDUCTION and reach[j] > 1e-9
+        other = _partner(corr, j, names)
         reason = ""
-        pinned = math.isfinite(se_after[j]) and red > MIN_REDUCTION
         if not reach[j] > 1e-9:
-            pinned = False
             reason = ("it does not change the simulated speed or power of any fin or gait on offer (its column of the "
                       "Jacobian is 0): no trial can measure it")
         elif not math.isfinite(se_after[j]):
-            other = _partner(corr, j, names)
             reason = ("the planned trials cannot separate it" + (f" from {other}" if other else "")
                       + " (information singular along it); allow more prints or gaits, or fit fewer coefficients")
         elif not red > MIN_REDUCTION:
-            other = _partner(corr, j, names)
             reason = (f"the best affordable plan reduces its sd by only {red * 100:.0f} % (< {MIN_REDUCTION:.0%})"
                       + (f": it acts on every trial on offer almost like {other}" if other else
                          f": one trial moves speed or power by at most {reach[j] * SPEED_SD * 0.1 * 100:.2g} % per "
@@ -599,19 +504,19 @@ def _coefficient_plans(names, values, I_data, I_prior, I_new, F_offer, today, pr
 
 
 def _partner(corr, j, names) -> str:
+    """The coefficient ``j`` is most correlated with, when more than 0.9 ("" otherwise)."""
     c = np.abs(corr[j].copy())
     c[j] = 0
     k = int(np.argmax(c)) if len(c) > 1 else -1
     return f"{names[k]} (posterior correlation {corr[j, k]:+.2f})" if k >= 0 and c[k] > 0.9 else ""
 
 
-def _export_command(fin: str, design: FinDesign, sols, candidates) -> str:
-    if sols is not None and fin in sols.names():
-        return f"fin-designer export --solution {fin} --solutions {sols.path}"
+def _export_command(fin: str, design: FinDesign) -> str:
+    """`fin-designer export` of a fin given by its six genes (the export flags, in display units)."""
     flags = {"amplitude_rad": "amplitude", "frequency_Hz": "frequency", "length_m": "length", "height_m": "height",
              "modulus_Pa": "modulus", "damping_ratio": "damping"}
-    parts = [f"--{flags[g]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES]
-    return f"fin-designer export --name {fin} " + " ".join(parts)
+    return f"fin-designer export --name {fin} " + " ".join(
+        f"--{flags[g]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES)
 
 
 def plan_csv(plan: Plan, measured=None, comments=()) -> str:
@@ -621,6 +526,7 @@ def plan_csv(plan: Plan, measured=None, comments=()) -> str:
     sols = f" --solutions {plan.solutions_path}" if plan.solutions_path is not None else ""
     if plan.synthetic and not comments:
         comments = ("SYNTHETIC: today's trials below are copied from a SYNTHETIC trials file",)
+    genes = GENE_NAMES[:2] if plan.columns == "gait" else GENE_NAMES
     lines = [f"# {c}" for c in comments] + [
         f"# fin-designer plan: {plan.command or 'fin-designer plan'}",
         f"# date_utc {_dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()}; robot {plan.robot_name}; "
@@ -630,24 +536,16 @@ def plan_csv(plan: Plan, measured=None, comments=()) -> str:
         + "; ".join(f"{c.name} {c.value:.4g} +- {c.se_today:.2g} -> +- {c.se_after:.2g}" for c in plan.coefficients),
         "# Fill in speed_cm_s (and power_W: the model's servo shaft power, docs/model.md) for every row, then run",
         f"# fin-designer validate THIS.csv{sols} --fit {','.join(c.name for c in plan.coefficients)}",
+        *([f"# new prints: {', '.join(plan.prints)} (export commands in the plan's output)"] if plan.prints else []),
+        ",".join(["fin", "trial", *(DISPLAY_UNITS[g].column for g in genes), "speed_cm_s", "power_W"]),
     ]
-    if plan.prints:
-        lines.append(f"# new prints: {', '.join(plan.prints)} (export commands in the plan's output)")
-    head = "fin,trial,amplitude_rad,frequency_Hz"
-    if plan.columns != "gait":
-        head += ",length_cm,height_cm,modulus_GPa,damping_ratio"
-    lines.append(head + ",speed_cm_s,power_W")
-    rows = [(t, v, p) for t, v, p in plan.carried] + [
-        (t, *(measured[k] if measured is not None else (None, None))) for k, t in enumerate(plan.trials)]
+    rows = [*plan.carried, *((t, *(measured[k] if measured is not None else (None, None)))
+                             for k, t in enumerate(plan.trials))]
     for t, v, p in rows:
-        g = dict(zip(GENE_NAMES, t.genes))
-        row = f"{t.fin},{t.trial},{t.amplitude_rad!r},{t.frequency_Hz!r}"
-        if plan.columns != "gait":
-            row += (f",{g['length_m'] * 100!r},{g['height_m'] * 100!r},{g['modulus_Pa'] * 1e-9!r},"
-                    f"{g['damping_ratio']!r}")
+        cells = [t.fin, str(t.trial), *(repr(DISPLAY_UNITS[g].show(x)) for g, x in zip(genes, t.genes))]
         if v is None:
-            row += ",,"
+            cells += ["", ""]
         else:
-            row += f",{v * 100:.6g}," + (f"{p:.6e}" if p is not None and math.isfinite(p) else "")
-        lines.append(row)
+            cells += [f"{v * 100:.6g}", f"{p:.6e}" if p is not None and math.isfinite(p) else ""]
+        lines.append(",".join(cells))
     return "\n".join(lines) + "\n"
