@@ -1,17 +1,13 @@
 """Which tank trials to run next (`fin-designer plan`): the few swims and prints that pin the model.
 
-A *trial condition* is a printed part at a gait: a printed fin (``--solutions``, ``--trials``) or a
-candidate print (``--candidates``) at its design gait or at a point of the ``--gaits`` grid the
-servo can drive. With the slopes ``validate --fit`` uses (:func:`fin_designer.validate.fit.sensitivities`,
-theta = ln(c / c_profile)) and a relative noise ``speed_sd``, ``power_sd`` per trial, one trial at
-condition i adds the Fisher information
-
-    F_i = a_i a_i^T + b_i b_i^T,   a_i = (d v_i / d theta) / (speed_sd v_i),
-                                   b_i = (d P_i / d theta) / (power_sd P_i)      (b_i = 0 without power)
-
-and the plan is greedy sequential design on ``d-optimal`` (log det of the information) or
-``speed-variance`` (the ship fins' relative variance of predicted speed and efficiency). Today's
-information I_0, the default prior and the outputs: docs/validation.md, "Planning the next trials".
+A trial condition is a printed part (a printed fin or a candidate print) at its design gait or at
+a gait of the ``--gaits`` grid the servo can drive. With the slopes ``validate --fit`` uses
+(:func:`fin_designer.validate.fit.sensitivities`, theta = ln(c / c_profile)), one trial at condition
+i adds the information F_i = a_i a_i^T + b_i b_i^T, a_i = (d v_i / d theta) / (speed_sd v_i),
+b_i = (d P_i / d theta) / (power_sd P_i) (0 without power), and :func:`greedy` adds the trials that
+most raise log det of the information (``d-optimal``) or most lower the ship fins' predicted speed
+and efficiency variance (``speed-variance``). The formulas, today's information and the default
+prior: docs/validation.md, "Planning the next trials".
 """
 
 from __future__ import annotations
@@ -56,6 +52,10 @@ class Condition:
     measured: int = 0          # trials of it already measured (--trials)
     measured_power: int = 0
     next_trial: int = 1
+
+    def trial(self, number) -> PlannedTrial:
+        return PlannedTrial(self.fin, number, self.design.amplitude_rad, self.design.frequency_Hz, self.design_gait,
+                            self.new_print, tuple(self.design.to_genes().tolist()))
 
 
 @dataclass(frozen=True)
@@ -212,14 +212,12 @@ def _criterion(kind: str, M: np.ndarray, G: np.ndarray | None) -> np.ndarray:
 
 def greedy(F: np.ndarray, I0: np.ndarray, swims: int, criterion: str, G, new_print: np.ndarray, part: np.ndarray,
            prints: int, measured: np.ndarray, min_conditions: int) -> np.ndarray:
-    """Trials per condition (n,) for ``swims`` swims: greedy sequential design on the criterion.
+    """Trials per condition (n,) for ``swims`` swims, each step the one with the largest gain per swim.
 
-    F : (n, k, k) one trial's information per condition; I0 : today's (k, k) information (with the
-    design prior); ``part`` : the printed-part index of each condition, ``new_print`` whether that part
-    costs a print; at most ``prints`` new parts are used. ``measured`` : trials each condition already
-    has (then it needs no repeats to enter). ``min_conditions`` : distinct conditions the trials must
-    reach (``--fit`` refuses more coefficients than distinct fins): once the swims left only just open
-    the missing ones, only new conditions are offered."""
+    ``F`` (n, k, k): one trial's information per condition, ``I0``: today's with the prior. A condition
+    not yet swum (``measured`` 0) enters with :data:`MIN_REPEATS` trials; at most ``prints`` new parts;
+    once the swims left only just reach ``min_conditions`` distinct conditions (``--fit`` needs as
+    many as coefficients), only new ones are offered."""
     counts = np.zeros(len(F), dtype=int)
     printed: set[int] = set()
     M = I0
@@ -287,10 +285,10 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
 
     # the parts: the printed fins (the solutions file's and the trials file's), then the candidates
     sols = load_solutions(solutions) if solutions is not None else None
-    parts: list[tuple[str, FinDesign, bool]] = []   # (name, part at its design gait, new print)
+    parts: dict[str, tuple[FinDesign, bool]] = {}   # name -> (the part at its design gait, a new print)
     if sols is not None:
-        parts += [(s.name, printed_design(s), False) for s in sols.solutions]
-    measured_conds, carried, uncopied = [], [], []   # carried: today's trials, copied into the plan's file
+        parts |= {s.name: (printed_design(s), False) for s in sols.solutions}
+    swum, carried, uncopied = [], [], []   # carried: today's trials, copied into the plan's file
     tr = None
     if trials is not None:
         from fin_designer.validate.trials import read_trials
@@ -298,16 +296,14 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         tr = read_trials(trials, sols)
         for f in tr.fins:
             fin = f.fin or f.name
-            if fin not in {p[0] for p in parts}:
-                parts.append((fin, f.design, False))
+            parts.setdefault(fin, (f.design, False))
             numbers = [int(t) for t in f.trials if str(t).isdigit()]
-            measured_conds.append((fin, f.design, f.n, int(f.power_W.size), max(numbers, default=f.n) + 1))
+            swum.append(Condition(fin, f.design, False, False, list(parts).index(fin), f.n, int(f.power_W.size),
+                                  max(numbers, default=f.n) + 1))
             if f.power_W.size not in (0, f.n):  # some trials' powers only: the rows cannot be copied
                 uncopied.append(f.name)
                 continue
-            genes = tuple(f.design.to_genes().tolist())
-            carried += [(PlannedTrial(fin, label, f.design.amplitude_rad, f.design.frequency_Hz, False, False, genes),
-                         float(f.speeds_m_s[k]), float(f.power_W[k]) if f.power_W.size else None)
+            carried += [(swum[-1].trial(label), float(f.speeds_m_s[k]), float(f.power_W[k]) if f.power_W.size else None)
                         for k, label in enumerate(f.trials)]
     cand_sols, cand_set = [], None
     if candidates is not None:
@@ -315,33 +311,34 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         if not cand_sols:
             raise PlanError(f"--candidates {candidates}: no candidate fins in it; pass a study's front.csv or a "
                             f"solutions file with named fins")
-        taken = {p[0].casefold() for p in parts}
+        taken = {p.casefold() for p in parts}
         cand_sols = _spread([s for s in cand_sols if s.name.casefold() not in taken], max_candidates)
-        parts += [(s.name, printed_design(s), True) for s in cand_sols]
+        parts |= {s.name: (printed_design(s), True) for s in cand_sols}
     if prints > 0 and not cand_sols:
         raise PlanError(f"--prints {prints}: no candidates for new prints; pass --candidates FILE (a study's "
                         f"front.csv or a solutions file), or --prints 0 to swim the printed fins only")
-    if all(new for *_, new in parts) and prints == 0:
+    if all(new for _, new in parts.values()) and prints == 0:
         raise PlanError("--prints 0 and no printed fins: nothing can be swum; allow new prints (--prints K) or "
                         "name the printed fins (--solutions FILE / --trials FILE)")
-    part_names = [p[0] for p in parts]
+    part_names = list(parts)
 
     # conditions: every part at its design gait and at every grid gait; the measured trials' with their counts
     grid = gait_grid(profile, gaits)
     conds: list[Condition] = []
-    for k, (name, d, new) in enumerate(parts):
+    for k, (name, (d, new)) in enumerate(parts.items()):
         seen = []
         for a, f in [(d.amplitude_rad, d.frequency_Hz), *grid]:
             if not any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
                 conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, not seen, k))
                 seen.append((a, f))
-    for fin, d, n, n_p, nxt in measured_conds:
-        hit = [i for i, c in enumerate(conds) if c.fin == fin
-               and np.allclose(c.design.to_genes(), d.to_genes(), rtol=1e-9, atol=0)]
+    for m in swum:
+        hit = [i for i, c in enumerate(conds) if c.fin == m.fin
+               and np.allclose(c.design.to_genes(), m.design.to_genes(), rtol=1e-9, atol=0)]
         if hit:
-            conds[hit[0]] = replace(conds[hit[0]], measured=n, measured_power=n_p, next_trial=nxt)
+            conds[hit[0]] = replace(conds[hit[0]], measured=m.measured, measured_power=m.measured_power,
+                                    next_trial=m.next_trial)
         else:
-            conds.append(Condition(fin, d, False, False, part_names.index(fin), n, n_p, nxt))
+            conds.append(m)
 
     # the information: one trial's per condition, today's, the default prior
     sens = sensitivities(stack_genes([c.design for c in conds]), profile, fields_, settings_for(tr) if tr else None)
@@ -394,9 +391,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         sd = [[math.sqrt(g @ S @ g) for S in (S0, S1)] for g in G]
         ship_rel = {s: (*sd[j], *sd[len(ship_names) + j]) for j, s in enumerate(ship_names)}
 
-    planned = sorted((PlannedTrial(c.fin, c.next_trial + t, c.design.amplitude_rad, c.design.frequency_Hz,
-                                   c.design_gait, c.new_print, tuple(c.design.to_genes().tolist()))
-                      for i in np.flatnonzero(counts) for c in [conds[i]] for t in range(counts[i])),
+    planned = sorted((conds[i].trial(conds[i].next_trial + t) for i in np.flatnonzero(counts) for t in range(counts[i])),
                      key=lambda t: (part_names.index(t.fin), not t.design_gait, t.amplitude_rad, t.frequency_Hz,
                                     t.trial))
     new_prints = tuple(dict.fromkeys(t.fin for t in planned if t.new_print))
@@ -407,12 +402,12 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if any(lookup is None or f not in lookup.names() for f in rows_fins) or (cand_sols and cand_set is None) \
             or (sols is not None and cand_set is not None and Path(candidates).resolve() != Path(solutions).resolve()):
         columns = "genes"
-        wide = [f for f in rows_fins if len(parts[part_names.index(f)][1].gene_names) > len(GENE_NAMES)]
+        wide = [f for f in rows_fins if len(parts[f][0].gene_names) > len(GENE_NAMES)]
         if wide:
             raise PlanError(f"{', '.join(wide)} is graded and its name is not in one solutions file with the other "
                             f"fins; put the printed fins and candidates in one solutions file (`fin-designer select`)")
     exports = tuple(f"fin-designer export --solution {f} --solutions {lookup.path}" if columns == "gait"
-                    else _export_command(f, parts[part_names.index(f)][1]) for f in new_prints)
+                    else _export_command(f, parts[f][0]) for f in new_prints)
     lost = [conds[i].fin for i in np.flatnonzero(~usable & (measured > 0))]
     notes = []
     if lost:
@@ -463,11 +458,8 @@ def _se(M: np.ndarray) -> np.ndarray:
     """sqrt(diag(M^-1)), inf where M is singular along that coefficient."""
     w, V = np.linalg.eigh(M)
     tol = 1e-10 * max(float(np.max(np.abs(w))), 1e-300)
-    out = np.empty(len(M))
-    for j in range(len(M)):
-        bad = (w <= tol) & (np.abs(V[j]) > 1e-6)
-        out[j] = math.inf if bad.any() else math.sqrt(float(np.sum(V[j] ** 2 / np.where(w > tol, w, 1.0))))
-    return out
+    singular = ((w <= tol) & (np.abs(V) > 1e-6)).any(axis=1)
+    return np.where(singular, math.inf, np.sqrt(np.sum(V ** 2 / np.where(w > tol, w, 1.0), axis=1)))
 
 
 def _coefficient_plans(names, values, I_data, I_prior, I_new, F_offer, today):
