@@ -19,12 +19,19 @@ from pathlib import Path
 
 import numpy as np
 
+from fin_designer import paths
 from fin_designer.design import GENE_LOWER, GENE_UPPER, DISPLAY_UNITS, GENE_NAMES, FinDesign, gene_index, stack_genes
 from fin_designer.errors import InputError, require
+from fin_designer.fileio import atomic_write_text
+from fin_designer.optimize.printed import printed_design
+from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions
+from fin_designer.optimize.study_files import read_front_csv
+from fin_designer.ownership import TRIALS_PLAN, Outputs
+from fin_designer.profile_keys import parse_names
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.validate.compare import Record, settings_for
 from fin_designer.validate.fit import sensitivities
-from fin_designer.profile_keys import parse_names
+from fin_designer.validate.trials import read_trials
 
 SPEED_SD = 0.03   # relative sd of one trial's speed (tank trials of small robotic fish repeat to a few %)
 POWER_SD = 0.05   # relative sd of one trial's mean power
@@ -148,14 +155,10 @@ def gait_grid(robot: RobotProfile, spec: str = "4x4") -> list[tuple[float, float
 
 def _candidates(path) -> tuple[list, object]:
     """(NamedSolution list, the SolutionSet they came from or None) from a front.csv or a solutions file."""
-    from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions
-
     path = Path(path)
     if path.suffix.lower() != ".csv":
         sols = load_solutions(path)
         return list(sols.solutions), sols
-    from fin_designer.optimize.study_files import read_front_csv  # the one front.csv reader
-
     cols, names = read_front_csv(path)
     if any(c.startswith("modulus_2") for c in names):
         raise PlanError(f"--candidates {path}: a graded front; name candidates with `fin-designer select` into a "
@@ -254,23 +257,17 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
                 with_power: bool = True, max_candidates: int = MAX_CANDIDATES, out=None, force: bool = False,
                 command: str = "") -> Plan:
     """Plan the next trials (module doc); write the trials CSV to ``out`` (atomically, last) if given."""
-    from fin_designer import paths
-    from fin_designer.optimize.printed import printed_design
-    from fin_designer.optimize.solutions import load_solutions
-
     require(criterion in CRITERIA, "--criterion", " or ".join(CRITERIA), criterion, error=PlanError)
     if swims is None or swims < 1:
         raise PlanError(f"--swims {swims}: a budget of 0 swims plans nothing; give --swims N >= 1 (trials in all)")
     require(prints is not None and prints >= 0, "--prints", "the number of new fins you can print (>= 0)", prints,
             error=PlanError)
-    require(all(sd > 0 for sd in (speed_sd, power_sd, prior_sd)), "--speed-sd, --power-sd and --prior-sd", "relative standard "
-            "deviations > 0", (speed_sd, power_sd, prior_sd), error=PlanError)
+    require(all(sd > 0 for sd in (speed_sd, power_sd, prior_sd)), "--speed-sd, --power-sd and --prior-sd",
+            "relative standard deviations > 0", (speed_sd, power_sd, prior_sd), error=PlanError)
     if solutions is None and trials is None and candidates is None:
         raise PlanError("no fins to plan with: give the printed fins (--solutions FILE and/or --trials FILE) "
                         "and/or candidates for new prints (--candidates front.csv or a solutions file)")
     if out is not None:
-        from fin_designer.ownership import TRIALS_PLAN, Outputs
-
         if not str(out).lower().endswith(".csv"):
             raise PlanError(f"--out {out}: the plan is a trials CSV; name it *.csv")
         robot_path = Path(robot) if isinstance(robot, (str, Path)) else paths.default_robot_path()
@@ -291,8 +288,6 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     swum, carried, uncopied = [], [], []   # carried: today's trials, copied into the plan's file
     tr = None
     if trials is not None:
-        from fin_designer.validate.trials import read_trials
-
         tr = read_trials(trials, sols)
         for f in tr.fins:
             fin = f.fin or f.name
@@ -370,9 +365,11 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         for s in ship_names:
             hit = [i for i, c in enumerate(conds) if c.fin.casefold() == s.casefold() and c.design_gait]
             if not hit:
-                raise PlanError(f"--ship {s}: not a printed fin or candidate of this plan (known: {', '.join(part_names)})")
+                raise PlanError(f"--ship {s}: not a printed fin or candidate of this plan (known: "
+                                f"{', '.join(part_names)})")
             if not usable[hit[0]]:
-                raise PlanError(f"--ship {s}: the model cannot swim it at its design gait on this profile; ship another")
+                raise PlanError(f"--ship {s}: the model cannot swim it at its design gait on this profile; "
+                                f"ship another")
             rows.append(hit[0])
         rows = np.array(rows)
         G = np.concatenate([sens.d_speed[rows] / sens.speed_m_s[rows, None],
@@ -392,8 +389,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         ship_rel = {s: (*sd[j], *sd[len(ship_names) + j]) for j, s in enumerate(ship_names)}
 
     planned = sorted((conds[i].trial(conds[i].next_trial + t) for i in np.flatnonzero(counts) for t in range(counts[i])),
-                     key=lambda t: (part_names.index(t.fin), not t.design_gait, t.amplitude_rad, t.frequency_Hz,
-                                    t.trial))
+                     key=lambda t: (part_names.index(t.fin), not t.design_gait, t.amplitude_rad, t.frequency_Hz, t.trial))
     new_prints = tuple(dict.fromkeys(t.fin for t in planned if t.new_print))
     # the file's columns: fin names when one solutions file names every fin, else the six genes
     lookup = sols if sols is not None else cand_set
@@ -431,8 +427,6 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
                 synthetic=bool(tr is not None and tr.synthetic and carried), command=command, notes=tuple(notes))
     plan = replace(plan, text=plan_csv(plan))
     if out is not None:
-        from fin_designer.fileio import atomic_write_text
-
         plan = replace(plan, written=atomic_write_text(out, plan.text))  # an OSError is one ExportError
     return plan
 
