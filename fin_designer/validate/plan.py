@@ -190,12 +190,7 @@ def _fit_information(robot: RobotProfile, names: list[str], values: np.ndarray):
     idx = [robot.fit_coefficients.index(n) for n in have]
     mine = [names.index(n) for n in have]
     cov_t = np.array(robot.fit_covariance, dtype=float)[np.ix_(idx, idx)] / np.outer(values[mine], values[mine])
-    try:
-        np.linalg.cholesky(cov_t)
-        ok = np.min(np.linalg.eigvalsh(cov_t)) > 1e-12 * np.max(np.diag(cov_t))
-    except np.linalg.LinAlgError:
-        ok = False
-    if not ok:
+    if not np.min(np.linalg.eigvalsh(cov_t)) > 1e-12 * np.max(np.diag(cov_t)):
         raise PlanError(f"the robot profile's [fit] covariance of {', '.join(have)} is not positive definite "
                         f"(an eigenvalue <= 0: a coefficient with no uncertainty, or two known only as a combination); "
                         f"refit with `fin-designer validate --fit`, or remove the [fit] table to plan from the default prior")
@@ -351,7 +346,6 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if ignored:
         I_fit, covered = np.zeros_like(I_fit), []
     I_data = I_fit + I_trials
-    uncovered = [n for n in names if n not in covered]
     I_prior = np.diag([0.0 if n in covered else 1.0 / prior_sd ** 2 for n in names])
     I0 = I_data + I_prior
 
@@ -420,7 +414,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
         notes.append(f"{n_off} of {len(conds)} trial conditions left out: the model cannot swim them, their slope "
                      f"crosses a fold cliff, or the servo's torque-speed envelope is exceeded")
     plan = Plan(tuple(planned), coefficients, new_prints, exports, criterion, crit_today, crit_after, speed_sd,
-                power_sd, with_power, _today_text(names, covered, uncovered, ignored, tr is not None, prior_sd),
+                power_sd, with_power, _today_text(names, covered, ignored, tr is not None, prior_sd),
                 len(conds), len(grid), sens.n_swims, ship_names, ship_rel, columns,
                 solutions_path=lookup.path if columns == "gait" and lookup is not None else None,
                 robot_name=profile.name, carried=() if uncopied else tuple(carried),
@@ -431,7 +425,9 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     return plan
 
 
-def _today_text(names, covered, uncovered, ignored, have_trials, prior_sd) -> str:
+def _today_text(names, covered, ignored, have_trials, prior_sd) -> str:
+    """Where today's information comes from, for the output and the file's comments."""
+    uncovered = [n for n in names if n not in covered]
     parts = []
     if covered:
         parts.append(f"the profile's [fit] covariance for {', '.join(covered)}")
