@@ -158,6 +158,20 @@ def test_bad_requests_are_one_line(in_tmp_root, run_cli, argv, words):
     assert code != 0 and words in err and len(err.strip().splitlines()) == 1, err
 
 
+@pytest.mark.parametrize("kw, words", [
+    ({"criterion": "a-optimal"}, "--criterion must be d-optimal or speed-variance"),
+    ({"prints": -1}, "--prints must be"),
+    ({"power_sd": 0.0}, "relative standard deviations > 0"),
+])
+def test_bad_arguments_from_python_are_one_line(kw, words):
+    """The checks the CLI's parser makes, made again for a call from Python (scripts/plan_lab.py), before any swim."""
+    from fin_designer.validate.plan import PlanError, plan_trials
+
+    with pytest.raises(PlanError, match=words) as exc:
+        plan_trials(fit=FIT, solutions=SOLS, **kw)
+    assert "\n" not in str(exc.value)
+
+
 def test_unknown_coefficient_is_one_line(in_tmp_root, run_cli):
     code, _, err = run_cli("plan", "--fit", "body.drag_coeff", "--solutions", SOLS, "--swims", "4")
     assert code != 0 and "is not a coefficient of the robot profile" in err and len(err.strip().splitlines()) == 1
