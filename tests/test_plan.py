@@ -172,6 +172,24 @@ def test_bad_arguments_from_python_are_one_line(kw, words):
     assert "\n" not in str(exc.value)
 
 
+def test_a_planform_or_graded_front_is_refused_as_candidates(tmp_path):
+    """A front fin is given by its six genes; a tapered or graded one would lose its shape, so it is refused."""
+    import csv
+
+    from fin_designer.validate.plan import PlanError, plan_trials
+
+    rows = list(csv.reader(open("studies/paper/front.csv")))
+    j, h = rows[0].index("damping_ratio") + 1, rows[0].index("height_m")
+    taper = [rows[0][:j] + [f"height_{i}_m" for i in range(2, 6)] + rows[0][j:]]
+    taper += [r[:j] + [repr(float(r[h]) * (1 - 0.1 * (i - 1))) for i in range(2, 6)] + r[j:] for r in rows[1:]]
+    path = tmp_path / "front.csv"
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows(taper)
+    for front, kind in ((path, "a planform front"), ("studies/graded/front.csv", "a graded front")):
+        with pytest.raises(PlanError, match=kind):
+            plan_trials(fit=FIT, candidates=front, prints=1, swims=4, gaits="1x1")
+
+
 def test_unknown_coefficient_is_one_line(in_tmp_root, run_cli):
     code, _, err = run_cli("plan", "--fit", "body.drag_coeff", "--solutions", SOLS, "--swims", "4")
     assert code != 0 and "is not a coefficient of the robot profile" in err and len(err.strip().splitlines()) == 1

@@ -160,8 +160,10 @@ def _candidates(path) -> tuple[list, object]:
         sols = load_solutions(path)
         return list(sols.solutions), sols
     cols, names = read_front_csv(path)
-    if any(c.startswith("modulus_2") for c in names):
-        raise PlanError(f"--candidates {path}: a graded front; name candidates with `fin-designer select` into a "
+    shaped = [kind for kind, prefix in (("graded", "modulus_2"), ("planform", "height_2"))
+              if any(c.startswith(prefix) for c in names)]
+    if shaped:  # a front fin is given by its six genes (the trials file's columns, its export command)
+        raise PlanError(f"--candidates {path}: a {shaped[0]} front; name candidates with `fin-designer select` into a "
                         f"solutions file and pass that (a plan's trials file gives a front fin by its six genes)")
     out = []
     for i in range(len(cols["speed_m_s"])):
