@@ -6,8 +6,13 @@ a gait of the ``--gaits`` grid the servo can drive. With the slopes ``validate -
 i adds the information F_i = a_i a_i^T + b_i b_i^T, a_i = (d v_i / d theta) / (speed_sd v_i),
 b_i = (d P_i / d theta) / (power_sd P_i) (0 without power), and :func:`greedy` adds the trials that
 most raise log det of the information (``d-optimal``) or most lower the ship fins' predicted speed
-and efficiency variance (``speed-variance``). The formulas, today's information and the default
-prior: docs/validation.md, "Planning the next trials".
+and efficiency variance (``speed-variance``); n_i trials add n_i F_i, the J^T J that ``--fit`` inverts.
+
+Today's information I_0 is that of the measured trials of ``--trials`` when given, else the inverse
+of the profile's ``[fit]`` covariance (not both: a fitted profile's ``[fit]`` is the fit of those
+trials). A coefficient with neither gets a default prior (sd of ln c = ``prior_sd``): it keeps the
+criterion finite and is left out of the standard errors ``--fit`` is expected to give, as ``--fit``
+does not have it. The formulas in full: docs/validation.md, "Planning the next trials".
 """
 
 from __future__ import annotations
