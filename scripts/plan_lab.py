@@ -34,7 +34,7 @@ import math
 import shutil
 import tempfile
 import time
-from dataclasses import replace
+from msgspec.structs import replace  # RobotProfile is a msgspec struct
 from pathlib import Path
 
 import numpy as np
