@@ -6,9 +6,10 @@ within one filesystem. Temporaries are named ``.NAME.PID.XXXX.tmp`` after the pr
 them; one left behind by a killed process (``kill -9`` gives no chance to clean up) is removed by
 the next write to the same place, once its process is gone.
 
-Every :class:`OSError` and :class:`UnicodeDecodeError` met while reading or writing a file goes
-through :func:`io_error`, which names the file and the fix in one line (disk full, read-only,
-permission, a directory where a file should be, a name too long).
+Every :class:`OSError` met while writing a file goes through :func:`io_error`, and every failure
+to read an input (an :class:`OSError`, a FIFO or device, text that is not UTF-8) through
+:func:`read_bytes` and :func:`read_text`: each names the file and the fix in one line (disk full,
+read-only, permission, a directory where a file should be, a name too long).
 """
 
 from __future__ import annotations
@@ -64,19 +65,13 @@ def disk_full(exc: BaseException) -> bool:
     return False
 
 
-def io_error(path, exc: BaseException, action: str = "write", cls=ExportError) -> Exception:
-    """The one-line error for an :class:`OSError` or :class:`UnicodeDecodeError` on ``path``.
+def io_error(path, exc: OSError, action: str = "write", cls=ExportError) -> Exception:
+    """The one-line error for an :class:`OSError` on ``path`` (or on the file ``exc`` names).
 
-    ``action`` is what was attempted ("write", "read", "create directory"). Returns an exception of
-    ``cls`` (:class:`ExportError` for output, :class:`DataFileError` for input) to raise."""
-    if isinstance(exc, UnicodeDecodeError):
-        what = f"not UTF-8 text (at byte offset {exc.start}); save it as UTF-8"
-    else:
-        what = f"{exc.strerror or exc}; {_FIXES.get(exc.errno, 'check the path and the disk')}"
-    if cls is DataFileError:
-        return DataFileError(path, f"cannot {action} it: {what}")
-    where = getattr(exc, "filename", None) or path
-    return cls(f"cannot {action} {where}: {what}")
+    ``action`` is what was attempted ("write", "create directory"). Returns an exception of ``cls``
+    (:class:`ExportError` for output, :class:`~fin_designer.errors.StudyError` for a study's) to raise."""
+    fix = _FIXES.get(exc.errno, "check the path and the disk")
+    return cls(f"cannot {action} {getattr(exc, 'filename', None) or path}: {exc.strerror or exc}; {fix}")
 
 
 class _Transaction:
@@ -86,13 +81,12 @@ class _Transaction:
         self.entries: list[tuple[Path, Path | None, object]] = []  # (final, old set aside, kind)
         self.seen: set[Path] = set()
 
-    def set_aside(self, final: Path, kind=None) -> bool:
+    def set_aside(self, final: Path, kind=None) -> None:
         """Keep an existing ``final`` aside before it is replaced (once per transaction): a
-        directory is moved, a file hard-linked (so the file itself is replaced atomically).
-        Returns False when this transaction already wrote it (its first original is kept)."""
+        directory is moved, a file hard-linked (so the file itself is replaced atomically)."""
         key = Path(os.path.abspath(final))
         if key in self.seen:
-            return False
+            return  # this transaction wrote it already: its first original is kept
         self.seen.add(key)
         old = None
         if os.path.lexists(final):
@@ -107,7 +101,6 @@ class _Transaction:
                 except OSError:
                     shutil.copy2(final, old, follow_symlinks=False)
         self.entries.append((final, old, kind))
-        return True
 
     def commit(self) -> None:
         for final, old, kind in self.entries:
@@ -157,32 +150,22 @@ def transaction() -> Iterator[None]:
     try:
         yield
     except BaseException:
-        _TRANSACTION.reset(token)
         txn.rollback()
         raise
-    _TRANSACTION.reset(token)
+    finally:
+        _TRANSACTION.reset(token)
     txn.commit()
 
 
 def _replace_into(tmp: str | Path, final: Path, kind=None) -> None:
     """``os.replace(tmp, final)``, the old ``final`` set aside by the active transaction (or by
     one of its own, finished at once)."""
-    txn = _TRANSACTION.get()
-    own = txn is None
-    if own and not Path(tmp).is_dir():
+    if _TRANSACTION.get() is None and not Path(tmp).is_dir():
         os.replace(tmp, final)  # a file on its own: the rename is the whole transaction
         return
-    if own:
-        txn = _Transaction()
-    try:
-        txn.set_aside(final, kind)
+    with transaction():
+        _TRANSACTION.get().set_aside(final, kind)
         os.replace(tmp, final)
-    except BaseException:
-        if own:
-            txn.rollback()
-        raise
-    if own:
-        txn.commit()
 
 
 def _tmp_prefix(name: str) -> str:
@@ -194,14 +177,12 @@ _LEGACY_TMP_AGE_S = 3600.0  # temporaries from before the pid naming: removed wh
 
 
 def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
     try:
-        os.kill(pid, 0)
+        os.kill(pid, 0)  # signal 0: only asks whether the process exists
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True
+        pass  # it exists, and is another user's
     return True
 
 
@@ -240,36 +221,26 @@ def remove_stale_temporaries(final: str | os.PathLike) -> list[Path]:
         return removed
     for entry in entries:
         n = entry.name
-        if not n.startswith(f".{final.name}."):
-            continue
-        m = _TMP.match(n)
-        old = re.fullmatch(rf"\.{re.escape(final.name)}\.old-(\d+)", n)
-        if m:
-            if m.group("name") != final.name:
-                continue  # a temporary of another file whose name starts like this one
-            stale = not _pid_alive(int(m.group("pid")))
-        elif old:
-            stale = not _pid_alive(int(old.group(1)))
-        elif n.endswith(".tmp"):  # a temporary of an older version (no pid in the name)
-            try:
+        tmp = _TMP.match(n)
+        old = re.fullmatch(rf"\.{re.escape(final.name)}\.old-(?P<pid>\d+)", n)
+        if not n.startswith(f".{final.name}.") or (tmp and tmp["name"] != final.name):
+            continue  # not ours, or a temporary of another file whose name starts like this one
+        try:
+            if tmp or old:
+                stale = not _pid_alive(int((tmp or old)["pid"]))
+            elif n.endswith(".tmp"):  # a temporary of an older version (no pid in the name)
                 stale = time.time() - entry.lstat().st_mtime > _LEGACY_TMP_AGE_S
-            except OSError:
-                continue
-        else:
-            continue
-        if not stale:
-            continue
-        if old:
-            with contextlib.suppress(OSError):
-                recover_set_aside(final, entry)
-                removed.append(entry)
-            continue
-        with contextlib.suppress(OSError):
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry)
             else:
-                entry.unlink()
+                continue
+            if not stale:
+                continue
+            if old:
+                recover_set_aside(final, entry)
+            else:
+                _remove(entry)
             removed.append(entry)
+        except OSError:
+            continue
     return removed
 
 
@@ -357,17 +328,11 @@ def atomic_directory(final: str | os.PathLike, kind=None) -> Iterator[Path]:
         yield tmp
         if kind is not None:
             mark(tmp, kind, (p.name for p in tmp.iterdir()))
-    except BaseException as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if isinstance(exc, OSError) and not isinstance(exc, ExportError):
-            raise io_error(getattr(exc, "filename", None) or final, exc) from None
-        raise
-    try:
         _replace_into(tmp, final, kind)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError) and not isinstance(exc, ExportError):
-            raise io_error(final, exc) from None
+            raise io_error(final, exc) from None  # names the file the OSError names, else final
         raise
 
 
@@ -379,18 +344,6 @@ def file_kind(mode: int) -> str:
         if test(mode):
             return name
     return "not a regular file"
-
-
-def check_regular(path: str | os.PathLike, what: str) -> Path:
-    """Refuse ``path`` in one :class:`DataFileError` unless it is a regular file (a symlink to one
-    is one). :func:`os.stat` never blocks, so a FIFO is refused, not waited on."""
-    path = Path(path)
-    try:
-        mode = os.stat(path).st_mode
-    except OSError as exc:
-        raise _unreadable(path, exc, what) from None
-    _refuse_irregular(path, mode, what)
-    return path
 
 
 def _unreadable(path: Path, exc: OSError, what: str) -> DataFileError:
@@ -413,23 +366,19 @@ def _refuse_irregular(path: Path, mode: int, what: str) -> None:
 
 def read_bytes(path: str | os.PathLike, what: str, limit: int | None = None) -> bytes:
     """The bytes of the regular file ``path``: THE one way fin-designer opens an input. It is
-    checked with :func:`os.stat` first, then opened with ``O_NONBLOCK`` (opening a FIFO never waits for a writer) and checked with
-    :func:`os.fstat` on the open descriptor (no race with a swap of the name): a directory, FIFO,
-    socket or device is one :class:`DataFileError`, as is every :class:`OSError`. ``limit``: read
-    at most that many bytes (the head of a file)."""
-    path = check_regular(path, what)  # a socket cannot even be opened: named before the open
-    fd = None
+    checked with :func:`os.stat` first (a socket cannot even be opened: it is named before the
+    open), then opened with ``O_NONBLOCK`` (opening a FIFO never waits for a writer) and checked
+    with :func:`os.fstat` on the open descriptor (no race with a swap of the name): a directory,
+    FIFO, socket or device is one :class:`DataFileError`, as is every :class:`OSError`.
+    ``limit``: read at most that many bytes (the head of a file)."""
+    path = Path(path)
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-        _refuse_irregular(path, os.fstat(fd).st_mode, what)
-        with os.fdopen(fd, "rb", closefd=True) as fh:
-            fd = None
-            return fh.read() if limit is None else fh.read(limit)
+        _refuse_irregular(path, os.stat(path).st_mode, what)
+        with open(path, "rb", opener=lambda name, flags: os.open(name, flags | os.O_NONBLOCK)) as fh:
+            _refuse_irregular(path, os.fstat(fh.fileno()).st_mode, what)
+            return fh.read(limit)
     except OSError as exc:
         raise _unreadable(path, exc, what) from None
-    finally:
-        if fd is not None:
-            os.close(fd)
 
 
 def read_text(path: str | os.PathLike, what: str, save_as: str = "UTF-8 text") -> str:
@@ -460,17 +409,15 @@ def read_toml(path: str | os.PathLike, what: str = "file") -> dict[str, Any]:
     return data
 
 
-def _huge_integer(data, prefix: str = ""):
+def _huge_integer(data, key: str = ""):
     """(dotted key, value) of the first integer outside TOML's 64-bit range, or ``None``."""
+    if isinstance(data, int) and not isinstance(data, bool) and not -2**63 <= data < 2**63:
+        return key, data
     items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
     for k, v in items:
-        key = f"{prefix}.{k}" if prefix and isinstance(k, str) else f"{prefix}[{k}]" if prefix else str(k)
-        if isinstance(v, int) and not isinstance(v, bool) and not -2**63 <= v < 2**63:
-            return key, v
-        if isinstance(v, (dict, list)):
-            found = _huge_integer(v, key)
-            if found is not None:
-                return found
+        found = _huge_integer(v, f"{key}.{k}" if key and isinstance(k, str) else f"{key}[{k}]" if key else str(k))
+        if found is not None:
+            return found
     return None
 
 
@@ -489,16 +436,14 @@ def write_toml(path: str | os.PathLike, data: dict[str, Any], header: str = "") 
 #: (:func:`first_difference`): far below any measurement or model error, far above the last-digit
 #: differences another machine's BLAS, libm or SIMD width leaves in a fit (1e-16 to 1e-13).
 VALUE_RTOL = 1e-9
-#: Absolute floors in SI (by the unit a key's name ends in; others :data:`ABS_FLOOR`): a value that
-#: is round-off of a larger quantity (an interpolating fit's residuals: 1e-7 Pa of a 1e9 Pa curve,
-#: a relative error of 2e-16) has no relative digits to agree in.
-ABS_FLOORS = {"_Pa": 1e-3}
-ABS_FLOOR = 1e-12
 
 
 def si_abs_floor(key: str) -> float:
-    """The absolute tolerance of a value named ``key`` (its unit suffix; :data:`ABS_FLOORS`)."""
-    return next((tol for suffix, tol in ABS_FLOORS.items() if key.endswith(suffix)), ABS_FLOOR)
+    """The absolute tolerance of a value named ``key``, by the unit its name ends in: 1e-3 for a
+    pressure (``_Pa``), 1e-12 for anything else. A value that is round-off of a larger quantity (an
+    interpolating fit's residuals: 1e-7 Pa of a 1e9 Pa curve, a relative error of 2e-16) has no
+    relative digits to agree in."""
+    return 1e-3 if key.endswith("_Pa") else 1e-12
 
 
 def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol=si_abs_floor,
@@ -515,22 +460,17 @@ def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol
     label = where or "(top level)"
     if isinstance(old, dict) and isinstance(new, dict):
         if set(old) != set(new):
-            missing, extra = sorted(set(old) - set(new)), sorted(set(new) - set(old))
-            return f"{label}: keys {missing} != {extra}"
-        for k in old:
-            found = first_difference(old[k], new[k], rel_tol=rel_tol, abs_tol=abs_tol,
-                                     where=f"{where}.{k}" if where else str(k))
-            if found is not None:
-                return found
-        return None
-    if isinstance(old, (list, tuple)) and isinstance(new, (list, tuple)):
+            return f"{label}: keys {sorted(set(old) - set(new))} != {sorted(set(new) - set(old))}"
+        pairs = ((f"{where}.{k}" if where else str(k), old[k], new[k]) for k in old)
+    elif isinstance(old, (list, tuple)) and isinstance(new, (list, tuple)):
         if len(old) != len(new):
             return f"{label}: {len(old)} items != {len(new)}"
-        for i, (a, b) in enumerate(zip(old, new)):
-            found = first_difference(a, b, rel_tol=rel_tol, abs_tol=abs_tol, where=f"{where}[{i}]")
-            if found is not None:
-                return found
-        return None
+        pairs = ((f"{where}[{i}]", a, b) for i, (a, b) in enumerate(zip(old, new)))
+    else:
+        pairs = None
+    if pairs is not None:
+        found = (first_difference(a, b, rel_tol=rel_tol, abs_tol=abs_tol, where=w) for w, a, b in pairs)
+        return next((f for f in found if f is not None), None)
     if type(old) is float and type(new) is float:
         if old == new or (math.isnan(old) and math.isnan(new)):
             return None
@@ -566,13 +506,17 @@ def mark(directory: Path, kind, files=()) -> Path:
     return atomic_write_text(Path(directory) / MARKER, text)
 
 
+def read_marker(directory: Path) -> dict:
+    """``directory``'s marker, parsed (empty when there is none or it cannot be read)."""
+    try:
+        return tomllib.loads(read_bytes(Path(directory) / MARKER, "file").decode("utf-8"))
+    except (DataFileError, ValueError):
+        return {}
+
+
 def marked_files(directory: Path) -> set[str] | None:
     """The names of the files fin-designer wrote into ``directory`` (its marker), or ``None``."""
-    try:
-        data = tomllib.loads(read_bytes(Path(directory) / MARKER, "file").decode("utf-8"))
-    except (DataFileError, OSError, ValueError):
-        return None
-    files = data.get("files")
+    files = read_marker(directory).get("files")
     return {f for f in files if isinstance(f, str)} if isinstance(files, list) else None
 
 

@@ -22,16 +22,20 @@ All checks run before the first byte is written, so a refused command changes no
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sqlite3
+import stat
+import struct
 import tomllib
+import zlib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from fin_designer.errors import ExportError
-from fin_designer.fileio import MARKER, marked_files, remove_stale_temporaries
+from fin_designer.errors import DataFileError, ExportError
+from fin_designer.fileio import MARKER, file_kind, marked_files, read_bytes, read_marker, remove_stale_temporaries
 
 #: The tag in the metadata of every figure fin-designer writes (PNG tEXt, PDF/SVG creator).
 FIGURE_TAG = "fin-designer figure"
@@ -52,22 +56,9 @@ def _read(path, limit: int | None = None) -> bytes | None:
     """The bytes of an existing output (to recognise it), through the one input reader
     (:func:`fin_designer.fileio.read_bytes`: a FIFO or device is never read); ``None`` when it
     cannot be read as a regular file."""
-    from fin_designer.errors import DataFileError
-    from fin_designer.fileio import read_bytes
-
     try:
         return read_bytes(path, "file", limit)
     except DataFileError:
-        return None
-
-
-def _read_str(path, encoding: str = "utf-8") -> str | None:
-    data = _read(path)
-    if data is None:
-        return None
-    try:
-        return data.decode(encoding)
-    except UnicodeDecodeError:
         return None
 
 
@@ -75,18 +66,24 @@ def _head(path: Path, n: int = _HEAD_BYTES) -> bytes:
     return _read(path, n) or b""
 
 
+def _parsed(path, parse=json.loads):
+    """``parse`` (:func:`json.loads`, :func:`tomllib.loads`) of the UTF-8 text of an existing
+    output, or ``None`` when it cannot be read or parsed."""
+    try:
+        return parse((_read(path) or b"").decode("utf-8-sig"))
+    except ValueError:  # not UTF-8, not JSON, not TOML
+        return None
+
+
+def _schema(data) -> str:
+    """The top-level ``schema`` of a parsed file ("" when there is none)."""
+    schema = data.get("schema") if isinstance(data, dict) else None
+    return schema if isinstance(schema, str) else ""
+
+
 def toml_schema(prefix: str) -> Callable[[Path], bool]:
     """Recognise a TOML file whose top-level ``schema`` starts with ``prefix``."""
-
-    def recognise(path: Path) -> bool:
-        try:
-            data = tomllib.loads(_read_str(path, "utf-8-sig") or "")
-        except (OSError, ValueError):
-            return False
-        schema = data.get("schema")
-        return isinstance(schema, str) and schema.startswith(prefix)
-
-    return recognise
+    return lambda path: _schema(_parsed(path, tomllib.loads)).startswith(prefix)
 
 
 def tagged(tag: str, whole: bool = False) -> Callable[[Path], bool]:
@@ -95,14 +92,13 @@ def tagged(tag: str, whole: bool = False) -> Callable[[Path], bool]:
     raw = tag.encode("utf-8")
 
     def recognise(path: Path) -> bool:
-        if whole:
-            try:
-                if Path(path).stat().st_size > 64 << 20:
-                    return False
-                return raw in (_read(path) or b"")
-            except OSError:
-                return False
-        return raw in _head(Path(path))
+        if not whole:
+            return raw in _head(Path(path))
+        try:
+            small = Path(path).stat().st_size <= 64 << 20
+        except OSError:
+            return False
+        return small and raw in (_read(path) or b"")
 
     return recognise
 
@@ -121,15 +117,7 @@ def csv_header(required: Iterable[str], first: Iterable[str] = ()) -> Callable[[
 
 def json_keys(*keys: str) -> Callable[[Path], bool]:
     """Recognise a JSON object holding every one of ``keys``."""
-
-    def recognise(path: Path) -> bool:
-        try:
-            data = json.loads(_read_str(path) or "null")
-        except (OSError, ValueError):
-            return False
-        return isinstance(data, dict) and all(k in data for k in keys)
-
-    return recognise
+    return lambda path: isinstance(data := _parsed(path), dict) and all(k in data for k in keys)
 
 
 def _read_sqlite(path: Path, sql: str):
@@ -139,11 +127,8 @@ def _read_sqlite(path: Path, sql: str):
     if not _head(path, 16).startswith(b"SQLite format 3\x00"):
         return None
     try:
-        conn = sqlite3.connect(f"file:{path.resolve()}?mode=ro", uri=True)
-        try:
+        with contextlib.closing(sqlite3.connect(f"file:{path.resolve()}?mode=ro", uri=True)) as conn:
             return conn.execute(sql).fetchall()
-        finally:
-            conn.close()
     except (sqlite3.Error, OSError):
         return None
 
@@ -170,23 +155,15 @@ def figure_metadata(kind: Kind, suffix: str = ".png") -> dict:
     return {key: f"{FIGURE_TAG}: {kind.name}"}
 
 
-def _marker(directory: Path) -> dict:
-    """``directory``'s marker, parsed (empty when there is none or it cannot be read)."""
-    try:
-        return tomllib.loads(_read_str(Path(directory) / MARKER) or "")
-    except (OSError, ValueError):
-        return {}
-
-
 def marked_kind(directory: Path) -> str | None:
     """The kind named by ``directory``'s marker, or ``None``."""
-    kind = _marker(directory).get("kind")
+    kind = read_marker(directory).get("kind")
     return kind if isinstance(kind, str) else None
 
 
 def is_reference(directory: Path) -> bool:
     """True when ``directory`` carries a marker with ``reference = true`` (a shipped study)."""
-    return _marker(directory).get("reference") is True
+    return read_marker(directory).get("reference") is True
 
 
 def reference_study_of(path) -> Path | None:
@@ -205,20 +182,14 @@ def reference_study_of(path) -> Path | None:
     return None
 
 
-def reference_refusal(study: Path, flag: str = "--out") -> ExportError:
-    """The one line that refuses to write into the reference study ``study``."""
-    where = "a study of your own (e.g. --out studies/mine)" if flag == "--out" else f"another {flag}, or a study of your own"
-    return ExportError(f"{study} is a shipped reference study (its {MARKER} says reference = true), never written "
-                       f"to unless asked: use {where}, or pass --force to update the reference on purpose")
-
-
 def check_not_reference(path, force: bool, flag: str = "--out") -> None:
-    """Refuse ``path`` inside a reference study unless ``force`` (see the module's rule)."""
-    if force:
-        return
-    study = reference_study_of(path)
+    """Refuse ``path`` inside a reference study unless ``force`` (see the module's rule), in one line."""
+    study = None if force else reference_study_of(path)
     if study is not None:
-        raise reference_refusal(study, flag)
+        where = "a study of your own (e.g. --out studies/mine)" if flag == "--out" else \
+            f"another {flag}, or a study of your own"
+        raise ExportError(f"{study} is a shipped reference study (its {MARKER} says reference = true), never written "
+                          f"to unless asked: use {where}, or pass --force to update the reference on purpose")
 
 
 #: The longest name of one path component on common filesystems (ext4, APFS, NTFS), in bytes.
@@ -242,10 +213,6 @@ def check_name_length(path, flag: str = "--out") -> Path:
 def _refuse_special(path: Path, flag: str) -> None:
     """An output path that is a FIFO, socket or device is refused, with --force too: reading it to
     recognise it would block, and replacing it is never what was meant."""
-    import stat
-
-    from fin_designer.fileio import file_kind
-
     try:
         mode = os.stat(path).st_mode
     except OSError:
@@ -280,7 +247,6 @@ class Outputs:
     def __init__(self, inputs: Iterable = (), force: bool = False):
         self.inputs = [Path(p) for p in inputs if p is not None]
         self.force = force
-        self.checked: list[Path] = []
 
     def _input_clash(self, path: Path, flag: str) -> None:
         me = _identity(path)
@@ -322,7 +288,6 @@ class Outputs:
             same = content is not None and _same_bytes(path, content)
             if not (own or same or self.force):
                 self._refuse(path, kind, flag)
-        self.checked.append(path)
         return path
 
     def directory(self, path, kind: Kind, flag: str = "--out", legacy: Callable[[Path], bool] | None = None) -> Path:
@@ -349,7 +314,6 @@ class Outputs:
             ours = marked_kind(path) == kind.name or (legacy is not None and legacy(path))
             if not (empty or ours or self.force):
                 self._refuse(path, kind, flag, directory=True)
-        self.checked.append(path)
         return path
 
     @staticmethod
@@ -413,9 +377,6 @@ EXPORT = Kind("export", "an export directory")
 def tag_png(data: bytes, kind: Kind) -> bytes:
     """``data`` (a PNG another program drew, e.g. Chromium's screenshot) with the figure tag of
     ``kind`` as a tEXt chunk after IHDR, so it is recognised as fin-designer's own."""
-    import struct
-    import zlib
-
     if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         return data
     end_ihdr = 8 + 8 + struct.unpack(">I", data[8:12])[0] + 4
@@ -427,10 +388,5 @@ def tag_png(data: bytes, kind: Kind) -> bytes:
 def legacy_export(name: str) -> Callable[[Path], bool]:
     """An export directory written before the marker: it holds ``NAME-build.json`` with the
     build-sheet schema."""
-    def recognise(directory: Path) -> bool:
-        try:
-            data = json.loads(_read_str(Path(directory) / f"{name}-build.json") or "null")
-        except (OSError, ValueError):
-            return False
-        return isinstance(data, dict) and str(data.get("schema", "")).startswith("fin-designer/build-sheet@")
-    return recognise
+    return lambda directory: _schema(_parsed(Path(directory) / f"{name}-build.json")).startswith(
+        "fin-designer/build-sheet@")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextvars
 import difflib
 import re
+import types
 import typing
 from typing import Annotated, Any, TypeVar
 
@@ -76,12 +77,8 @@ def flag(**where) -> Any:
 
 def extras(model) -> dict[str, dict]:
     """Field name -> the ``extra`` of its declaration (unit, file location, ...), in field order."""
-    out = {}
-    for name, tp in typing.get_type_hints(model, include_extras=True).items():
-        metas = [a for a in typing.get_args(_optional(tp))[1:] if isinstance(a, msgspec.Meta)] \
-            if typing.get_origin(_optional(tp)) is Annotated else []
-        out[name] = dict(metas[0].extra or {}) if metas else {}
-    return out
+    return {name: dict(getattr(_meta(_optional(tp)), "extra", None) or {})
+            for name, tp in typing.get_type_hints(model, include_extras=True).items()}
 
 
 def file_keys(model) -> dict[str, str]:
@@ -141,8 +138,13 @@ def spelt_as_in_file(message: str, owner: str, model) -> str:
 def _optional(tp):
     """``X | None`` -> ``X`` (anything else unchanged)."""
     args = [a for a in typing.get_args(tp) if a is not type(None)]
-    return args[0] if typing.get_origin(tp) in (typing.Union, getattr(__import__("types"), "UnionType", None)) \
-        and len(args) == 1 else tp
+    return args[0] if typing.get_origin(tp) in (typing.Union, types.UnionType) and len(args) == 1 else tp
+
+
+def _meta(tp) -> msgspec.Meta | None:
+    """The :class:`msgspec.Meta` of a declaration ``Annotated[X, Meta(...)]``, or ``None``."""
+    args = typing.get_args(tp)[1:] if typing.get_origin(tp) is Annotated else ()
+    return next((a for a in args if isinstance(a, msgspec.Meta)), None)
 
 
 def _plain(value):
@@ -169,14 +171,11 @@ class Model(Section):
     def __post_init__(self):
         if _CHECKING.get():  # being converted: the outermost model checks the whole tree after
             return
-        token = _CHECKING.set(True)
+        data = msgspec.to_builtins(self, enc_hook=_plain)  # as a file spells it (a renamed field too)
         try:
-            data = msgspec.to_builtins(self, enc_hook=_plain)  # as a file spells it (a renamed field too)
-            checked = msgspec.convert(data, type(self), strict=True)
+            checked = _convert(data, type(self))
         except msgspec.ValidationError as exc:
             raise self.__error__(f"{self._owner()} {describe(str(exc), type(self), data)}") from None
-        finally:
-            _CHECKING.reset(token)
         for name in self.__struct_fields__:
             msgspec.structs.force_setattr(self, name, getattr(checked, name))
         _check_tree(self)
@@ -258,30 +257,14 @@ def _model_at(model, parts: list[str | int]):
 
 def _unwrap(tp):
     """``Annotated[X, ...]`` and ``X | None`` -> ``X``."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            tp = typing.get_args(tp)[0]
-        elif origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            tp = args[0] if len(args) == 1 else tp
-            if len(args) != 1:
-                return tp
-        else:
-            return tp
+    inner = typing.get_args(tp)[0] if typing.get_origin(tp) is Annotated else _optional(tp)
+    return tp if inner is tp else _unwrap(inner)
 
 
 def _meta_of(model, parts: list[str | int]) -> msgspec.Meta | None:
-    if not parts or not isinstance(parts[-1], str):
-        return None
-    owner = _model_at(model, parts[:-1])
-    if owner is None:
-        return None
-    tp = typing.get_type_hints(owner, include_extras=True).get(parts[-1])
-    for arg in typing.get_args(tp)[1:] if typing.get_origin(tp) is Annotated else ():
-        if isinstance(arg, msgspec.Meta):
-            return arg
-    return None
+    """The declaration of the key at ``parts`` (not of an optional one: ``X | None``)."""
+    owner = _model_at(model, parts[:-1]) if parts and isinstance(parts[-1], str) else None
+    return _meta(typing.get_type_hints(owner, include_extras=True).get(parts[-1])) if owner is not None else None
 
 
 def _value_at(data, parts):
@@ -366,31 +349,30 @@ def _check_tree(obj) -> None:
             _check_tree(item)
 
 
-def _converted(data, model: type[T]) -> T | str:
-    """``data`` as ``model``, each :class:`Model` in it checked after (never half-checked while
-    msgspec builds it); or, on a mismatch, the one line :func:`describe` makes of it."""
+def _convert(data, model: type[T]) -> T:
+    """``data`` as ``model`` (strict), no :class:`Model` in it checking itself while msgspec builds
+    it (the caller checks the finished tree once)."""
     token = _CHECKING.set(True)
     try:
-        out = msgspec.convert(data, model, strict=True)
-    except msgspec.ValidationError as exc:
-        return describe(str(exc), model, data)
+        return msgspec.convert(data, model, strict=True)
     finally:
         _CHECKING.reset(token)
-    _check_tree(out)
-    return out
 
 
 def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}") -> T:
-    """``data`` (a parsed file) as ``model``; any mismatch, or a :class:`Model`'s cross-field check
-    failing, is one :class:`DataFileError` on ``path`` (``fix``: what to do about a missing key,
-    after a semicolon; ``missing``: how to frame that message, e.g. ``"incomplete printer
-    ({text})"``; ``{name}`` is the key alone)."""
+    """``data`` (a parsed file) as ``model``; any mismatch (the one line :func:`describe` makes of
+    it), or a :class:`Model`'s cross-field check failing, is one :class:`DataFileError` on ``path``
+    (``fix``: what to do about a missing key, after a semicolon; ``missing``: how to frame that
+    message, e.g. ``"incomplete printer ({text})"``; ``{name}`` is the key alone)."""
     try:
-        out = _converted(data, model)
+        out = _convert(data, model)
+    except msgspec.ValidationError as exc:
+        text = describe(str(exc), model, data)
+        if text.startswith("missing "):
+            text = missing.format(text=text, name=text[len("missing "):]) + (f"; {fix}" if fix else "")
+        raise DataFileError(path, text) from None
+    try:
+        _check_tree(out)
     except FinDesignerError as exc:
         raise DataFileError(path, str(exc)) from None
-    if isinstance(out, str):
-        if out.startswith("missing "):
-            out = missing.format(text=out, name=out[len("missing "):]) + (f"; {fix}" if fix else "")
-        raise DataFileError(path, out)
     return out
