@@ -7,16 +7,18 @@ package when it holds ``materials/`` (a clone or an editable install); the curre
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Callable
 from pathlib import Path
+
+from fin_designer.errors import InputError
 
 
 def env_seconds(name: str, default: float, at_most: float = 86_400.0) -> float:
     """A number of seconds from the environment variable ``name`` (``default`` when unset), parsed
     into its range like a flag: anything but a finite number in 0..``at_most`` is one line
     (:class:`~fin_designer.errors.InputError`) naming the variable, never a traceback mid-run."""
-    import math
-
     text = os.environ.get(name)
     if text is None or not text.strip():
         return float(default)
@@ -25,8 +27,6 @@ def env_seconds(name: str, default: float, at_most: float = 86_400.0) -> float:
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and 0 <= value <= at_most):
-        from fin_designer.errors import InputError
-
         raise InputError(f"{name}={text[:40]!r} is not a number of seconds in 0-{at_most:g}; fix it or unset it")
     return value
 
@@ -56,24 +56,16 @@ def profiles_dir() -> Path:
     return project_root() / "profiles"
 
 
-def calibration_dir() -> Path:
-    return project_root() / "calibration"
-
-
 def default_calibration_path() -> Path:
     """The calibration geometry and export use unless told otherwise."""
-    return calibration_dir() / "calibration.toml"
-
-
-def studies_dir() -> Path:
-    return project_root() / "studies"
+    return project_root() / "calibration" / "calibration.toml"
 
 
 def default_solutions_path() -> Path:
     """The shipped named-solutions file (the paper study's Fin1..Fin4): what `simulate --solution`,
     `export --solution` and `validate` read when no --solutions is given and no `select` or
     `pipeline` has written one in this project (fin_designer.optimize.solutions.resolve_solutions)."""
-    return studies_dir() / "paper" / "solutions.toml"
+    return project_root() / "studies" / "paper" / "solutions.toml"
 
 
 def latest_solutions_record() -> Path:
@@ -93,6 +85,14 @@ def default_robot_path() -> Path:
     return profiles_dir() / "robot-14cm.toml"
 
 
+def _under(path: str | Path, base: Callable[[], Path]) -> str | None:
+    """``path`` relative to the directory ``base()`` (POSIX slashes) when inside it, else ``None``."""
+    try:
+        return Path(path).resolve().relative_to(base().resolve()).as_posix()
+    except (ValueError, OSError):
+        return None
+
+
 def portable_name(path: str | Path) -> str:
     """How a written file names another file without a local absolute path: relative to the
     project root (POSIX slashes) when inside it, else just its file name (pair it with a hash)."""
@@ -103,23 +103,16 @@ def relative_name(path: str | Path, base_dir: str | Path | None) -> str:
     """How a written file at ``base_dir`` names another file: relative to the project root (POSIX)
     when the file is inside it, else relative to ``base_dir`` (``../other/solutions.toml``; with
     no ``base_dir``, or on another drive, its file name); never a local absolute path."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(project_root().resolve()).as_posix()
-    except (ValueError, OSError):
-        pass
-    if base_dir is not None:
+    inside = _under(path, project_root)
+    if inside is None and base_dir is not None:
         try:
-            return Path(os.path.relpath(p.resolve(), Path(base_dir).resolve())).as_posix()
+            inside = Path(os.path.relpath(Path(path).resolve(), Path(base_dir).resolve())).as_posix()
         except (ValueError, OSError):  # another drive on Windows
             pass
-    return p.name
+    return inside if inside is not None else Path(path).name
 
 
 def shown(path: str | Path) -> str:
     """A path as printed to the user: relative to the current directory when inside it, else as given."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except (ValueError, OSError):
-        return str(p)
+    inside = _under(path, Path.cwd)
+    return inside if inside is not None else str(Path(path))

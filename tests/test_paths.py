@@ -41,9 +41,7 @@ def test_an_installed_package_without_data_falls_back_to_the_current_directory(t
 @pytest.mark.parametrize("func, relative", [
     (paths.materials_dir, "materials"),
     (paths.profiles_dir, "profiles"),
-    (paths.calibration_dir, "calibration"),
     (paths.default_calibration_path, "calibration/calibration.toml"),
-    (paths.studies_dir, "studies"),
     (paths.default_solutions_path, "studies/paper/solutions.toml"),
     (paths.exports_dir, "exports"),
     (paths.default_robot_path, "profiles/robot-14cm.toml"),
