@@ -33,12 +33,8 @@ class DataFileError(InputError):
     """
 
     def __init__(self, path, message: str, *, row: int | None = None, column: str | None = None):
-        where = str(path)
-        if row is not None:
-            where += f", row {row}"
-        if column is not None:
-            where += f", column '{column}'"
-        super().__init__(f"{where}: {message}")
+        where = str(path) + (f", row {row}" if row is not None else "")
+        super().__init__(where + (f", column '{column}'" if column is not None else "") + f": {message}")
         self.path = path
         self.row = row
         self.column = column

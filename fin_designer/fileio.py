@@ -23,6 +23,7 @@ import math
 import os
 import re
 import shutil
+import sqlite3
 import stat
 import time
 import tempfile
@@ -58,8 +59,6 @@ def disk_full(exc: BaseException) -> bool:
     every layer uses, so a full disk is never reported as damage."""
     if isinstance(exc, OSError):
         return exc.errno in (errno.ENOSPC, errno.EDQUOT)
-    import sqlite3
-
     if isinstance(exc, sqlite3.Error):
         return getattr(exc, "sqlite_errorcode", None) == 13 or "full" in str(exc).lower()  # 13: SQLITE_FULL
     return False
@@ -78,16 +77,14 @@ class _Transaction:
     """What the writes of one :func:`transaction` replaced, to undo or to finish."""
 
     def __init__(self):
-        self.entries: list[tuple[Path, Path | None, object]] = []  # (final, old set aside, kind)
-        self.seen: set[Path] = set()
+        self.entries: dict[Path, tuple[Path, Path | None, object]] = {}  # absolute final: (final, old, kind)
 
     def set_aside(self, final: Path, kind=None) -> None:
         """Keep an existing ``final`` aside before it is replaced (once per transaction): a
         directory is moved, a file hard-linked (so the file itself is replaced atomically)."""
         key = Path(os.path.abspath(final))
-        if key in self.seen:
+        if key in self.entries:
             return  # this transaction wrote it already: its first original is kept
-        self.seen.add(key)
         old = None
         if os.path.lexists(final):
             old = final.with_name(f".{final.name}.old-{os.getpid()}")
@@ -100,10 +97,10 @@ class _Transaction:
                     os.link(final, old, follow_symlinks=False)
                 except OSError:
                     shutil.copy2(final, old, follow_symlinks=False)
-        self.entries.append((final, old, kind))
+        self.entries[key] = (final, old, kind)
 
     def commit(self) -> None:
-        for final, old, kind in self.entries:
+        for final, old, kind in self.entries.values():
             if old is None:
                 continue
             if kind is not None and old.is_dir():
@@ -116,7 +113,7 @@ class _Transaction:
         self.entries.clear()
 
     def rollback(self) -> None:
-        for final, old, _ in reversed(self.entries):
+        for final, old, _ in reversed(self.entries.values()):
             with contextlib.suppress(OSError):
                 if os.path.lexists(final):
                     _remove(final)
@@ -452,7 +449,7 @@ def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol
     differ beyond the tolerance, as ``"key.path: old != new"``; ``None`` when they agree.
 
     The one rule every keep-if-unchanged writer uses: floats agree when
-    ``|a - b| <= max(rel_tol * max(|a|, |b|), abs_tol)`` (NaN agrees with NaN, an infinity only with
+    ``|a - b| <= max(rel_tol * max(|a|, |b|), abs_tol)`` (:func:`math.isclose`; NaN agrees with NaN, an infinity only with
     itself); ``abs_tol`` is a number or a function of the key (default :func:`si_abs_floor`).
     Everything else is compared exactly and of the same type: strings, ints (layer counts),
     bools, the keys of a table, the length of an array. So a file written on another machine from
@@ -472,16 +469,13 @@ def first_difference(old: Any, new: Any, *, rel_tol: float = VALUE_RTOL, abs_tol
         found = (first_difference(a, b, rel_tol=rel_tol, abs_tol=abs_tol, where=w) for w, a, b in pairs)
         return next((f for f in found if f is not None), None)
     if type(old) is float and type(new) is float:
-        if old == new or (math.isnan(old) and math.isnan(new)):
-            return None
         key = where.rsplit(".", 1)[-1].split("[", 1)[0]
         floor = abs_tol(key) if callable(abs_tol) else abs_tol
-        if math.isfinite(old) and math.isfinite(new) and abs(old - new) <= max(rel_tol * max(abs(old), abs(new)), floor):
+        if (math.isnan(old) and math.isnan(new)) or math.isclose(old, new, rel_tol=rel_tol, abs_tol=floor):
             return None
-        return f"{label}: {old!r} != {new!r}"
-    if type(old) is not type(new) or old != new:
-        return f"{label}: {old!r} != {new!r}"
-    return None
+    elif type(old) is type(new) and old == new:
+        return None
+    return f"{label}: {old!r} != {new!r}"
 
 
 def sha256_file(path: str | os.PathLike) -> str:

@@ -221,12 +221,12 @@ def _refuse_special(path: Path, flag: str) -> None:
         raise ExportError(f"{path} is {file_kind(mode)}, not a regular file; choose another {flag}")
 
 
-def _identity(path: Path):
+def _same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` are one file (by inode when both exist, else by absolute path)."""
     try:
-        st = path.stat()
+        return os.path.samefile(a, b)
     except OSError:
-        return None
-    return (st.st_dev, st.st_ino)
+        return os.path.normcase(os.path.abspath(a)) == os.path.normcase(os.path.abspath(b))
 
 
 def _inside(path: Path, directory: Path) -> bool:
@@ -249,11 +249,8 @@ class Outputs:
         self.force = force
 
     def _input_clash(self, path: Path, flag: str) -> None:
-        me = _identity(path)
         for src in self.inputs:
-            same = (me is not None and _identity(src) == me) or (
-                os.path.normcase(os.path.abspath(src)) == os.path.normcase(os.path.abspath(path)))
-            if same:
+            if _same_file(src, path):
                 alias = "" if str(src) == str(path) else f" (as {src})"
                 raise ExportError(f"{path} is an input of this command{alias}; writing there would replace it: "
                                   f"choose another {flag}")
@@ -342,21 +339,9 @@ def figure_kind(name: str, what: str) -> Kind:
     return Kind(name, what, tagged(f"{FIGURE_TAG}: {name}", whole=True))
 
 
-#: The figures `front` writes (fin_designer.optimize.figures: FIGURE_FILES, GRADED_FIGURE).
-FRONT_FIGURE_NAMES = ("fig7_front.png", "fig8_all_feasible.png", "fig9_length.png", "fig10_parallel.png",
-                      "gradient.png")
-
-
-def _compare_figure(path: Path) -> bool:
-    """A comparison figure: tagged as one, or (written before it had its own tag) a study figure
-    under a name `front` never writes, so `compare --figure` never replaces a study's own figure."""
-    return tagged(f"{FIGURE_TAG}: compare-figure", whole=True)(path) or (
-        Path(path).name not in FRONT_FIGURE_NAMES and tagged(f"{FIGURE_TAG}: study-figure", whole=True)(path))
-
-
 # The kinds of the outputs of modules above this one; each writer names its own. A new output kind
 # is one line here, or beside its file format's reader and writer (calibration.model.CALIBRATION,
-# calibration.plot.CALIBRATION_FIGURE, robot.FITTED_ROBOT).
+# calibration.plot.CALIBRATION_FIGURE, robot.FITTED_ROBOT, optimize.compare.COMPARE_FIGURE).
 SOLUTIONS = Kind("solutions", "a solutions file", toml_schema("fin-designer/solutions@"))
 FRONT_CSV = Kind("front-csv", "a front.csv", csv_header(required=("speed_m_s",), first=("id", "replicate", "generation")))
 GUIDELINES = Kind("guidelines", "a guidelines.json", json_keys("n_front"))
@@ -369,7 +354,6 @@ SWIM_PLOT = figure_kind("swim-plot", "a swim plot")
 VALIDATION_PLOT = figure_kind("validation-plot", "a validation plot")
 TRIALS_PLAN = Kind("trials-plan", "a trials plan written by `plan`", tagged("# fin-designer plan:"))
 STUDY_FIGURE = figure_kind("study-figure", "a study figure")
-COMPARE_FIGURE = Kind("compare-figure", "a comparison figure of `fin-designer compare`", _compare_figure)
 SCREENSHOT = figure_kind("report-screenshot", "a report screenshot")
 EXPORT = Kind("export", "an export directory")
 

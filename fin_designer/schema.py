@@ -199,10 +199,8 @@ _TYPES = {"float": "a number", "int": "a whole number", "bool": "true or false",
 
 def _parts(path: str) -> list[str | int]:
     """``.body.mass_kg[2]`` -> ["body", "mass_kg", 2]."""
-    out: list[str | int] = []
-    for name, index, key in re.findall(r"\.([^.\[]+)|\[(\d+)\]|\[(\.\.\.)\]", path):
-        out.append(name if name else int(index) if index else key)
-    return out
+    return [name if name else int(index) if index else key
+            for name, index, key in re.findall(r"\.([^.\[]+)|\[(\d+)\]|\[(\.\.\.)\]", path)]
 
 
 def _which_key(data, parts, kind: str):
@@ -309,32 +307,28 @@ def describe(message: str, model, data) -> str:
         kind = m.group("type")
         if parts and parts[-1] == "...":
             parts = _which_key(data, parts, kind)
-        want = " or ".join(_TYPES.get(k, k) for k in kind.split(" | "))  # "float | null": a number or null
-        value = _value_at(data, parts)
+        key, got, rest = _spell(parts), f"got {_value_at(data, parts)!r}", m.group("rest").strip()
         meta = _meta_of(model, parts)
-        rest = m.group("rest").strip()
-        if meta is not None and (meta.extra or {}).get("want") and not rest.startswith(","):
-            return f"{_spell(parts)} must be {meta.extra['want']}, got {value!r}"
+        extra = (meta.extra or {}) if meta is not None else {}
         if rest.startswith(","):  # a wrong type ("got `bool`"): the type, a whole number's least value
-            extra = (meta.extra or {}) if meta is not None else {}
+            want = " or ".join(_TYPES.get(k, k) for k in kind.split(" | "))  # "float | null": a number or null
             least = f" >= {meta.ge:g}" if kind == "int" and meta is not None and meta.ge is not None else ""
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
-            return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
+            return f"{key} must be {want}{least}{example}, {got}{plain}"
+        if extra.get("want"):
+            return f"{key} must be {extra['want']}, {got}"
         if rest.startswith("of length >= "):  # a list that may not be empty (allowed_core_layers)
             n = rest.split()[3].rstrip(",")
-            return f"{_spell(parts)} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
+            return f"{key} must have at least {n} value{'s' if n != '1' else ''}, {got}"
         if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
-            n = rest.split()[2].rstrip(",")
-            return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"
-        bound = rest.split(" ", 1)  # a broken constraint ("<= 50"): the plausible range and its unit
-        limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound[0], bound[0])
-        unit = (meta.extra or {}).get("unit", "") if meta is not None else ""
-        number = bound[1] if len(bound) > 1 else ""
+            return f"{key} must be a list of {rest.split()[2].rstrip(',')} numbers, {got}"
+        bound, _, number = rest.partition(" ")  # a broken constraint ("<= 50"): the plausible range and its unit
+        limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound, bound)
         if limit == "more than" and number in ("0", "0.0"):
             limit, number = "positive", ""
-        text = f"{_spell(parts)} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
-        return f"{text}, got {value!r}"
+        unit = f" ({extra['unit']})" if extra.get("unit") else ""
+        return f"{key} must be {limit}{(' ' + number) if number else ''}{unit}, {got}"
     return f"{_spell(parts)}: {head}"
 
 

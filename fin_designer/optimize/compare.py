@@ -24,10 +24,23 @@ import numpy as np
 
 from fin_designer.errors import StudyError
 from fin_designer.genome import Layout
+from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
+from fin_designer.ownership import FIGURE_TAG, STUDY_FIGURE, Kind, tagged
 from fin_designer.stiffness import strategy_class
 
 #: the speed above which the best efficiency is compared, m/s (the issue's 5 cm/s)
 DEFAULT_COMPARE_SPEED_M_S = 0.05
+
+
+def _compare_figure(path: Path) -> bool:
+    """A comparison figure: tagged as one, or (written before it had its own tag) a study figure
+    under a name `front` never writes, so `compare --figure` never replaces a study's own figure."""
+    return tagged(f"{FIGURE_TAG}: compare-figure", whole=True)(path) or (
+        Path(path).name not in {*FIGURE_FILES.values(), *GRADED_FIGURE.values()} and STUDY_FIGURE.recognise(path))
+
+
+#: The figure `compare --figure` writes, as the ownership rule knows it (fin_designer/ownership.py).
+COMPARE_FIGURE = Kind("compare-figure", "a comparison figure of `fin-designer compare`", _compare_figure)
 
 
 def front_hypervolume(speed_m_s, efficiency) -> float:
@@ -106,7 +119,7 @@ def comparison_figure(studies, summaries, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.ownership import COMPARE_FIGURE, figure_metadata
+    from fin_designer.ownership import figure_metadata
 
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
     for k, (s, num) in enumerate(zip(studies, summaries)):
@@ -135,7 +148,7 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
 
     if figure is not None:
         from fin_designer.optimize.store import study_inputs
-        from fin_designer.ownership import COMPARE_FIGURE, Outputs
+        from fin_designer.ownership import Outputs
 
         figure = Path(figure)
         if figure.suffix.lower() != ".png":
