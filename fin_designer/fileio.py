@@ -247,17 +247,9 @@ def _umask() -> int:
     return mask
 
 
-def _is(test, path: Path) -> bool:
-    """``path.is_dir()``/``exists()`` that treats an unusable name as absent (the write reports it)."""
-    try:
-        return test(path)
-    except OSError:
-        return False
-
-
 def _check_parent(path: Path) -> None:
     parent = path.parent
-    if _is(Path.exists, parent) and not _is(Path.is_dir, parent):
+    if os.path.exists(parent) and not os.path.isdir(parent):  # an unusable name: the write reports it
         raise ExportError(f"cannot write {path}: {parent} is a file, not a directory; choose another location")
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -271,7 +263,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temp file in the same directory, then rename).
     Any :class:`OSError` becomes one :class:`ExportError` naming the file and the fix."""
     path = Path(path)
-    if _is(Path.is_dir, path):
+    if os.path.isdir(path):
         raise ExportError(f"cannot write {path}: it is a directory; give a file name")
     _check_parent(path)
     remove_stale_temporaries(path)
@@ -312,7 +304,7 @@ def atomic_directory(final: str | os.PathLike, kind=None) -> Iterator[Path]:
     The caller checks first (:class:`fin_designer.ownership.Outputs`) that ``final`` may be rebuilt.
     """
     final = Path(final)
-    if _is(Path.exists, final) and not _is(Path.is_dir, final):
+    if os.path.exists(final) and not os.path.isdir(final):
         raise ExportError(f"cannot write directory {final}: a file of that name exists; remove it or choose another name")
     _check_parent(final)
     remove_stale_temporaries(final)

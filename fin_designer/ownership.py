@@ -231,8 +231,7 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def _inside(path: Path, directory: Path) -> bool:
     try:
-        path.resolve().relative_to(directory.resolve())
-        return True
+        return path.resolve().is_relative_to(directory.resolve())
     except (ValueError, OSError):
         return False
 
@@ -272,11 +271,7 @@ class Outputs:
         """Check that ``path`` may receive a file of ``kind`` (``content``: the bytes to be written,
         when known, for the byte-identical case). Returns the path."""
         path = self._prepare(path, flag)
-        try:
-            exists = path.exists() or path.is_symlink()
-        except OSError:
-            exists = False
-        if exists and not path.is_dir():
+        if os.path.lexists(path) and not path.is_dir():
             _refuse_special(path, flag)
             if kind.name != "study" and study_store(path):  # the one thing never to lose: refused with --force too
                 raise ExportError(f"{path} is a fin-designer study; no output is ever written over a study: "
@@ -291,12 +286,8 @@ class Outputs:
         """Check that ``path`` may be built or rebuilt as a directory of ``kind``: absent, empty, or
         marked as that kind (``legacy``: recognises one made by a version before the marker)."""
         path = self._prepare(path, flag)
-        try:
-            is_dir = path.is_dir()
-            exists = is_dir or path.exists()
-        except OSError:
-            is_dir = exists = False
-        if exists and not is_dir:
+        is_dir = os.path.isdir(path)
+        if not is_dir and os.path.exists(path):
             raise ExportError(f"cannot write directory {path}: a file of that name exists; remove it or choose "
                               f"another name (another {flag})")
         if is_dir:
