@@ -7,6 +7,9 @@ inherits the matching builtin so library callers can catch ``ValueError`` and fr
 
 from __future__ import annotations
 
+import math
+import warnings
+
 
 class FinDesignerError(Exception):
     """Base of every error fin-designer raises on purpose.
@@ -80,8 +83,6 @@ class StaleSourceWarning(UserWarning):
 
 def warn_stale(message: str) -> None:
     """Issue a :class:`StaleSourceWarning` (one line: both files and the fix)."""
-    import warnings
-
     warnings.warn(message, StaleSourceWarning, stacklevel=3)
 
 
@@ -95,8 +96,6 @@ def require(ok: bool, what: str, want: str, got, fix: str = "", error: type[Exce
 
 def positive(value, what: str, error: type[Exception] = None) -> float:
     """``value`` as a positive finite float, else :func:`require`'s one line naming ``what``."""
-    import math
-
     try:
         number = float(value)
     except (TypeError, ValueError):

@@ -51,11 +51,11 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
     flat runtime field sits in its nested file; see :func:`flag`)."""
     if le is None and lt is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
-    if ge is None and gt is None:
-        raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
     if gt is not None:
         raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
-    return Annotated[float, msgspec.Meta(ge=ge, gt=gt, le=le, lt=lt, description=description or None,
+    if ge is None:
+        raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
+    return Annotated[float, msgspec.Meta(ge=ge, le=le, lt=lt, description=description or None,
                                          extra={"unit": unit, **where})]
 
 
