@@ -42,7 +42,7 @@ class Section(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=T
 
 
 def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
-             lt: float | None = None, description: str = "", **where) -> Any:
+             lt: float | None = None, **where) -> Any:
     """A float key in ``unit`` (SI; "" for a ratio) with its plausible range: both ends declared,
     a ceiling (``le``/``lt``) always, and a strictly positive quantity its plausible floor
     (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
@@ -55,14 +55,13 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
         raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
     if ge is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
-    return Annotated[float, msgspec.Meta(ge=ge, le=le, lt=lt, description=description or None,
-                                         extra={"unit": unit, **where})]
+    return Annotated[float, msgspec.Meta(ge=ge, le=le, lt=lt, extra={"unit": unit, **where})]
 
 
-def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "", **where) -> Any:
+def count(*, ge: int = 0, le: int, example: int | None = None, **where) -> Any:
     """A whole-number key with its range (``example``: said in the message, e.g. 5 segments)."""
     extra = ({"example": example} if example is not None else {}) | where
-    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None, extra=extra or None)]
+    return Annotated[int, msgspec.Meta(ge=ge, le=le, extra=extra or None)]
 
 
 def at(tp, **where) -> Any:
