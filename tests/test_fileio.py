@@ -147,3 +147,19 @@ def test_first_difference_gives_floats_a_tolerance_and_nothing_else():
         assert found is not None and found.startswith(where), (key, found)
     assert first_difference(float("inf"), float("inf")) is None and first_difference(float("inf"), 1e308) is not None
     assert first_difference(1.0, 1.0 + 1e-6, rel_tol=1e-5) is None and first_difference(0.0, 1e-13, abs_tol=0.0) is not None
+
+
+def test_a_fifo_or_device_is_refused_as_an_input_without_waiting(tmp_path):
+    import os
+
+    from fin_designer.fileio import read_bytes
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(DataFileError, match=r"is a named pipe \(FIFO\), not a robot profile; give a regular file"):
+        read_toml(fifo, "robot profile")
+    with pytest.raises(DataFileError, match=r"is a character device, not a file"):
+        read_bytes("/dev/null", "file")
+    p = tmp_path / "x.bin"
+    p.write_bytes(b"0123456789")
+    assert read_bytes(p, "file", 4) == b"0123" and read_bytes(p, "file") == b"0123456789"

@@ -240,3 +240,18 @@ def test_every_writing_command_is_in_the_table_and_has_force():
         for flag in outputs:
             assert any(spec[0][0] == command.replace("optimise", "optimize") and (flag in spec[0] or flag == "--out")
                        for spec in WRITERS.values()), f"{command} {flag} is not in WRITERS"
+
+
+def test_an_input_under_another_name_is_refused(tmp_path):
+    """The same file by inode (a hard link) or through a symlink is the input, under any name."""
+    from fin_designer.errors import ExportError
+    from fin_designer.ownership import SOLUTIONS, Outputs
+
+    src = tmp_path / "solutions.toml"
+    src.write_bytes(b'schema = "fin-designer/solutions@1"\n')
+    (tmp_path / "hard.toml").hardlink_to(src)
+    (tmp_path / "soft.toml").symlink_to(src)
+    for alias in ("hard.toml", "soft.toml"):
+        with pytest.raises(ExportError, match=rf"{alias} is an input of this command \(as .*solutions\.toml\)"):
+            Outputs([src]).file(tmp_path / alias, SOLUTIONS)
+    assert Outputs([src]).file(tmp_path / "other.toml", SOLUTIONS) == tmp_path / "other.toml"
