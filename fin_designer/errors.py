@@ -7,6 +7,9 @@ inherits the matching builtin so library callers can catch ``ValueError`` and fr
 
 from __future__ import annotations
 
+import math
+import warnings
+
 
 class FinDesignerError(Exception):
     """Base of every error fin-designer raises on purpose.
@@ -33,12 +36,8 @@ class DataFileError(InputError):
     """
 
     def __init__(self, path, message: str, *, row: int | None = None, column: str | None = None):
-        where = str(path)
-        if row is not None:
-            where += f", row {row}"
-        if column is not None:
-            where += f", column '{column}'"
-        super().__init__(f"{where}: {message}")
+        where = str(path) + (f", row {row}" if row is not None else "")
+        super().__init__(where + (f", column '{column}'" if column is not None else "") + f": {message}")
         self.path = path
         self.row = row
         self.column = column
@@ -84,8 +83,6 @@ class StaleSourceWarning(UserWarning):
 
 def warn_stale(message: str) -> None:
     """Issue a :class:`StaleSourceWarning` (one line: both files and the fix)."""
-    import warnings
-
     warnings.warn(message, StaleSourceWarning, stacklevel=3)
 
 
@@ -99,8 +96,6 @@ def require(ok: bool, what: str, want: str, got, fix: str = "", error: type[Exce
 
 def positive(value, what: str, error: type[Exception] = None) -> float:
     """``value`` as a positive finite float, else :func:`require`'s one line naming ``what``."""
-    import math
-
     try:
         number = float(value)
     except (TypeError, ValueError):

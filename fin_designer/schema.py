@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextvars
 import difflib
 import re
+import types
 import typing
 from typing import Annotated, Any, TypeVar
 
@@ -41,7 +42,7 @@ class Section(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=T
 
 
 def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
-             lt: float | None = None, description: str = "", **where) -> Any:
+             lt: float | None = None, **where) -> Any:
     """A float key in ``unit`` (SI; "" for a ratio) with its plausible range: both ends declared,
     a ceiling (``le``/``lt``) always, and a strictly positive quantity its plausible floor
     (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
@@ -50,18 +51,17 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
     flat runtime field sits in its nested file; see :func:`flag`)."""
     if le is None and lt is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
-    if ge is None and gt is None:
-        raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
     if gt is not None:
         raise ValueError(f"quantity in {unit!r}: declare a positive quantity's plausible floor as ge=FLOOR, not gt={gt}")
-    return Annotated[float, msgspec.Meta(ge=ge, gt=gt, le=le, lt=lt, description=description or None,
-                                         extra={"unit": unit, **where})]
+    if ge is None:
+        raise ValueError(f"quantity in {unit!r}: declare its plausible floor (ge=)")
+    return Annotated[float, msgspec.Meta(ge=ge, le=le, lt=lt, extra={"unit": unit, **where})]
 
 
-def count(*, ge: int = 0, le: int, example: int | None = None, description: str = "", **where) -> Any:
+def count(*, ge: int = 0, le: int, example: int | None = None, **where) -> Any:
     """A whole-number key with its range (``example``: said in the message, e.g. 5 segments)."""
     extra = ({"example": example} if example is not None else {}) | where
-    return Annotated[int, msgspec.Meta(ge=ge, le=le, description=description or None, extra=extra or None)]
+    return Annotated[int, msgspec.Meta(ge=ge, le=le, extra=extra or None)]
 
 
 def at(tp, **where) -> Any:
@@ -76,12 +76,8 @@ def flag(**where) -> Any:
 
 def extras(model) -> dict[str, dict]:
     """Field name -> the ``extra`` of its declaration (unit, file location, ...), in field order."""
-    out = {}
-    for name, tp in typing.get_type_hints(model, include_extras=True).items():
-        metas = [a for a in typing.get_args(_optional(tp))[1:] if isinstance(a, msgspec.Meta)] \
-            if typing.get_origin(_optional(tp)) is Annotated else []
-        out[name] = dict(metas[0].extra or {}) if metas else {}
-    return out
+    return {name: dict(getattr(_meta(_optional(tp)), "extra", None) or {})
+            for name, tp in typing.get_type_hints(model, include_extras=True).items()}
 
 
 def file_keys(model) -> dict[str, str]:
@@ -141,8 +137,13 @@ def spelt_as_in_file(message: str, owner: str, model) -> str:
 def _optional(tp):
     """``X | None`` -> ``X`` (anything else unchanged)."""
     args = [a for a in typing.get_args(tp) if a is not type(None)]
-    return args[0] if typing.get_origin(tp) in (typing.Union, getattr(__import__("types"), "UnionType", None)) \
-        and len(args) == 1 else tp
+    return args[0] if typing.get_origin(tp) in (typing.Union, types.UnionType) and len(args) == 1 else tp
+
+
+def _meta(tp) -> msgspec.Meta | None:
+    """The :class:`msgspec.Meta` of a declaration ``Annotated[X, Meta(...)]``, or ``None``."""
+    args = typing.get_args(tp)[1:] if typing.get_origin(tp) is Annotated else ()
+    return next((a for a in args if isinstance(a, msgspec.Meta)), None)
 
 
 def _plain(value):
@@ -169,14 +170,11 @@ class Model(Section):
     def __post_init__(self):
         if _CHECKING.get():  # being converted: the outermost model checks the whole tree after
             return
-        token = _CHECKING.set(True)
+        data = msgspec.to_builtins(self, enc_hook=_plain)  # as a file spells it (a renamed field too)
         try:
-            data = msgspec.to_builtins(self, enc_hook=_plain)  # as a file spells it (a renamed field too)
-            checked = msgspec.convert(data, type(self), strict=True)
+            checked = _convert(data, type(self))
         except msgspec.ValidationError as exc:
             raise self.__error__(f"{self._owner()} {describe(str(exc), type(self), data)}") from None
-        finally:
-            _CHECKING.reset(token)
         for name in self.__struct_fields__:
             msgspec.structs.force_setattr(self, name, getattr(checked, name))
         _check_tree(self)
@@ -200,10 +198,8 @@ _TYPES = {"float": "a number", "int": "a whole number", "bool": "true or false",
 
 def _parts(path: str) -> list[str | int]:
     """``.body.mass_kg[2]`` -> ["body", "mass_kg", 2]."""
-    out: list[str | int] = []
-    for name, index, key in re.findall(r"\.([^.\[]+)|\[(\d+)\]|\[(\.\.\.)\]", path):
-        out.append(name if name else int(index) if index else key)
-    return out
+    return [name if name else int(index) if index else key
+            for name, index, key in re.findall(r"\.([^.\[]+)|\[(\d+)\]|\[(\.\.\.)\]", path)]
 
 
 def _which_key(data, parts, kind: str):
@@ -258,30 +254,14 @@ def _model_at(model, parts: list[str | int]):
 
 def _unwrap(tp):
     """``Annotated[X, ...]`` and ``X | None`` -> ``X``."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            tp = typing.get_args(tp)[0]
-        elif origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            tp = args[0] if len(args) == 1 else tp
-            if len(args) != 1:
-                return tp
-        else:
-            return tp
+    inner = typing.get_args(tp)[0] if typing.get_origin(tp) is Annotated else _optional(tp)
+    return tp if inner is tp else _unwrap(inner)
 
 
 def _meta_of(model, parts: list[str | int]) -> msgspec.Meta | None:
-    if not parts or not isinstance(parts[-1], str):
-        return None
-    owner = _model_at(model, parts[:-1])
-    if owner is None:
-        return None
-    tp = typing.get_type_hints(owner, include_extras=True).get(parts[-1])
-    for arg in typing.get_args(tp)[1:] if typing.get_origin(tp) is Annotated else ():
-        if isinstance(arg, msgspec.Meta):
-            return arg
-    return None
+    """The declaration of the key at ``parts`` (not of an optional one: ``X | None``)."""
+    owner = _model_at(model, parts[:-1]) if parts and isinstance(parts[-1], str) else None
+    return _meta(typing.get_type_hints(owner, include_extras=True).get(parts[-1])) if owner is not None else None
 
 
 def _value_at(data, parts):
@@ -326,32 +306,28 @@ def describe(message: str, model, data) -> str:
         kind = m.group("type")
         if parts and parts[-1] == "...":
             parts = _which_key(data, parts, kind)
-        want = " or ".join(_TYPES.get(k, k) for k in kind.split(" | "))  # "float | null": a number or null
-        value = _value_at(data, parts)
+        key, got, rest = _spell(parts), f"got {_value_at(data, parts)!r}", m.group("rest").strip()
         meta = _meta_of(model, parts)
-        rest = m.group("rest").strip()
-        if meta is not None and (meta.extra or {}).get("want") and not rest.startswith(","):
-            return f"{_spell(parts)} must be {meta.extra['want']}, got {value!r}"
+        extra = (meta.extra or {}) if meta is not None else {}
         if rest.startswith(","):  # a wrong type ("got `bool`"): the type, a whole number's least value
-            extra = (meta.extra or {}) if meta is not None else {}
+            want = " or ".join(_TYPES.get(k, k) for k in kind.split(" | "))  # "float | null": a number or null
             least = f" >= {meta.ge:g}" if kind == "int" and meta is not None and meta.ge is not None else ""
             example = f" (e.g. {extra['example']})" if "example" in extra else ""
             plain = "; write a plain decimal number" if kind == "float" else ""
-            return f"{_spell(parts)} must be {want}{least}{example}, got {value!r}{plain}"
+            return f"{key} must be {want}{least}{example}, {got}{plain}"
+        if extra.get("want"):
+            return f"{key} must be {extra['want']}, {got}"
         if rest.startswith("of length >= "):  # a list that may not be empty (allowed_core_layers)
             n = rest.split()[3].rstrip(",")
-            return f"{_spell(parts)} must have at least {n} value{'s' if n != '1' else ''}, got {value!r}"
+            return f"{key} must have at least {n} value{'s' if n != '1' else ''}, {got}"
         if rest.startswith("of length"):  # a fixed-length list (tray_size_m: 3 numbers)
-            n = rest.split()[2].rstrip(",")
-            return f"{_spell(parts)} must be a list of {n} numbers, got {value!r}"
-        bound = rest.split(" ", 1)  # a broken constraint ("<= 50"): the plausible range and its unit
-        limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound[0], bound[0])
-        unit = (meta.extra or {}).get("unit", "") if meta is not None else ""
-        number = bound[1] if len(bound) > 1 else ""
+            return f"{key} must be a list of {rest.split()[2].rstrip(',')} numbers, {got}"
+        bound, _, number = rest.partition(" ")  # a broken constraint ("<= 50"): the plausible range and its unit
+        limit = {"<=": "at most", ">=": "at least", "<": "less than", ">": "more than"}.get(bound, bound)
         if limit == "more than" and number in ("0", "0.0"):
             limit, number = "positive", ""
-        text = f"{_spell(parts)} must be {limit}{(' ' + number) if number else ''}{f' ({unit})' if unit else ''}"
-        return f"{text}, got {value!r}"
+        unit = f" ({extra['unit']})" if extra.get("unit") else ""
+        return f"{key} must be {limit}{(' ' + number) if number else ''}{unit}, {got}"
     return f"{_spell(parts)}: {head}"
 
 
@@ -366,31 +342,30 @@ def _check_tree(obj) -> None:
             _check_tree(item)
 
 
-def _converted(data, model: type[T]) -> T | str:
-    """``data`` as ``model``, each :class:`Model` in it checked after (never half-checked while
-    msgspec builds it); or, on a mismatch, the one line :func:`describe` makes of it."""
+def _convert(data, model: type[T]) -> T:
+    """``data`` as ``model`` (strict), no :class:`Model` in it checking itself while msgspec builds
+    it (the caller checks the finished tree once)."""
     token = _CHECKING.set(True)
     try:
-        out = msgspec.convert(data, model, strict=True)
-    except msgspec.ValidationError as exc:
-        return describe(str(exc), model, data)
+        return msgspec.convert(data, model, strict=True)
     finally:
         _CHECKING.reset(token)
-    _check_tree(out)
-    return out
 
 
 def load(path, data: dict, model: type[T], fix: str = "", missing: str = "{text}") -> T:
-    """``data`` (a parsed file) as ``model``; any mismatch, or a :class:`Model`'s cross-field check
-    failing, is one :class:`DataFileError` on ``path`` (``fix``: what to do about a missing key,
-    after a semicolon; ``missing``: how to frame that message, e.g. ``"incomplete printer
-    ({text})"``; ``{name}`` is the key alone)."""
+    """``data`` (a parsed file) as ``model``; any mismatch (the one line :func:`describe` makes of
+    it), or a :class:`Model`'s cross-field check failing, is one :class:`DataFileError` on ``path``
+    (``fix``: what to do about a missing key, after a semicolon; ``missing``: how to frame that
+    message, e.g. ``"incomplete printer ({text})"``; ``{name}`` is the key alone)."""
     try:
-        out = _converted(data, model)
+        out = _convert(data, model)
+    except msgspec.ValidationError as exc:
+        text = describe(str(exc), model, data)
+        if text.startswith("missing "):
+            text = missing.format(text=text, name=text[len("missing "):]) + (f"; {fix}" if fix else "")
+        raise DataFileError(path, text) from None
+    try:
+        _check_tree(out)
     except FinDesignerError as exc:
         raise DataFileError(path, str(exc)) from None
-    if isinstance(out, str):
-        if out.startswith("missing "):
-            out = missing.format(text=out, name=out[len("missing "):]) + (f"; {fix}" if fix else "")
-        raise DataFileError(path, out)
     return out
