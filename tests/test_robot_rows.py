@@ -17,7 +17,8 @@ from fin_designer.calibration import load_calibration
 from fin_designer.evaluation import Evaluation, evaluate_with
 from fin_designer.optimize.executors import SerialExecutor
 from fin_designer.robot import RobotProfile, RobotRows, load_robot
-from fin_designer.optimize.robust_select import RobustCheck, _default_calibration
+from fin_designer.optimize.damping import default_or_given_calibration
+from fin_designer.optimize.robust_select import RobustCheck
 from fin_designer.robustness import (DEFAULT_SEED, Robustness, RobustRule, SampleResults, draw, perturbed,
                                      robustness_batch, sample_batch, tolerances_for)
 from fin_designer.simulate import SwimSettings, swim_batch
@@ -136,7 +137,7 @@ def test_simulate_robustness_is_the_per_sample_loop_on_a_shipped_fin(run_cli, fi
     genes = FinDesign.from_dict(got["design"]).to_genes()
     robot = RobotProfile(**{k: (tuple(map(tuple, v)) if k == "fit_covariance" else tuple(v) if isinstance(v, list)
                                 else v) for k, v in got["robot"].items()})
-    cal = _default_calibration()
+    cal = default_or_given_calibration()
     tol = tolerances_for(robot, None, cal)
     old = per_sample(genes[None, :], robot, tol, draw(20, DEFAULT_SEED, len(tol.fit_fields)))
     want = old.statistics(robot.max_power_W, DEFAULT_SEED)[0].as_dict()

@@ -163,40 +163,33 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             _warn_once_per_line()
             return int(args._run(args) or 0)
-    except Terminated as exc:
-        if debug:
-            traceback.print_exc()
-        print(f"fin-designer: error: stopped by SIGTERM; finished work is kept ({hint})", file=sys.stderr)
-        return exc.exit_code
-    except FinDesignerError as exc:
-        if debug:
-            traceback.print_exc()
-            if exc.detail:
-                print(exc.detail, file=sys.stderr)
-        print(f"fin-designer: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except sqlite3.DatabaseError as exc:  # a read the store's own guards did not cover: still one line
-        if debug:
-            traceback.print_exc()
-        if disk_full(exc):  # a full disk is not damage
-            print(f"fin-designer: error: the disk is full ({exc}); free space, then continue ({hint})", file=sys.stderr)
-            return 1
-        print(f"fin-designer: error: a study database cannot be read ({exc}); it is damaged: move it aside "
-              "and run the study again, or restore it from a backup (--debug shows which file)", file=sys.stderr)
-        return 1
-    except OSError as exc:  # an I/O failure no layer words itself (a backstop; fileio names the common ones)
-        if isinstance(exc, BrokenPipeError):
-            return 0
-        if debug:
-            traceback.print_exc()
-        where = exc.filename if getattr(exc, "filename", None) is not None else "a file"
-        more = f" ({hint})" if disk_full(exc) else ""
-        print(f"fin-designer: error: {io_error(where, exc, 'use')}{more}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        if debug:
-            traceback.print_exc()
-        print(f"fin-designer: interrupted; finished work is kept ({hint})", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         return 0
+    except (FinDesignerError, sqlite3.DatabaseError, OSError, KeyboardInterrupt) as exc:
+        if debug:
+            traceback.print_exc()
+            if getattr(exc, "detail", None):
+                print(exc.detail, file=sys.stderr)
+        line, code = _failure(exc, hint)
+        print(line, file=sys.stderr)
+        return code
+
+
+def _failure(exc: BaseException, hint: str) -> tuple[str, int]:
+    """The one line and the exit status of an error that reached :func:`main` (``hint``: how the
+    command continues)."""
+    if isinstance(exc, Terminated):
+        return f"fin-designer: error: stopped by SIGTERM; finished work is kept ({hint})", exc.exit_code
+    if isinstance(exc, FinDesignerError):
+        return f"fin-designer: error: {exc}", exc.exit_code
+    if isinstance(exc, KeyboardInterrupt):
+        return f"fin-designer: interrupted; finished work is kept ({hint})", 130
+    if isinstance(exc, sqlite3.DatabaseError):  # a read the store's own guards did not cover: still one line
+        if disk_full(exc):  # a full disk is not damage
+            return f"fin-designer: error: the disk is full ({exc}); free space, then continue ({hint})", 1
+        return (f"fin-designer: error: a study database cannot be read ({exc}); it is damaged: move it aside "
+                "and run the study again, or restore it from a backup (--debug shows which file)", 1)
+    # an I/O failure no layer words itself (a backstop; fileio names the common ones)
+    where = exc.filename if getattr(exc, "filename", None) is not None else "a file"
+    more = f" ({hint})" if disk_full(exc) else ""
+    return f"fin-designer: error: {io_error(where, exc, 'use')}{more}", 1

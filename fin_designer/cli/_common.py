@@ -238,12 +238,89 @@ def add_force(p: argparse.ArgumentParser) -> None:
                         "(an input of the command is never replaced)")
 
 
+def add_json(p: argparse.ArgumentParser, text: str, force: bool = True) -> None:
+    """``--json`` (``text`` its help), then ``--force`` (:func:`add_force`) unless ``force`` is False."""
+    p.add_argument("--json", action="store_true", help=text)
+    if force:
+        add_force(p)
+
+
+def add_robot(p, text: str = "robot profile TOML (default profiles/robot-14cm.toml)") -> None:
+    p.add_argument("--robot", type=path, metavar="FILE", help=text)
+
+
 def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
     """``--robot FILE`` and either ``--mount FILE`` or ``--no-mount``."""
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    add_robot(p)
     m = p.add_mutually_exclusive_group()
     m.add_argument("--mount", type=path, metavar="FILE", help="mount-tab profile TOML (default profiles/mount-servo-horn.toml)")
     m.add_argument("--no-mount", action="store_true", help=no_mount_help)
+
+
+def add_calibration(p, text: str, no_text: str) -> None:
+    """Either ``--calibration FILE`` or ``--no-calibration``."""
+    cal = p.add_mutually_exclusive_group()
+    cal.add_argument("--calibration", type=path, metavar="FILE", help=text)
+    cal.add_argument("--no-calibration", action="store_true", help=no_text)
+
+
+def add_solutions(p) -> None:
+    """``--solutions FILE``: where ``--solution NAME`` is looked up (solutions.resolve_solutions)."""
+    p.add_argument("--solutions", type=path, metavar="FILE",
+                   help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
+                        "else studies/paper/solutions.toml; the first line of output names it)")
+
+
+def add_executor(p) -> None:
+    """Either ``--workers N`` or ``--scheduler tcp://HOST:PORT``: where a study's swims run."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=count(MAX_WORKERS), metavar="N",
+                       help="local worker processes (default: CPU count; 1 = in-process)")
+    where.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT",
+                       help="evaluate on this Dask distributed scheduler")
+
+
+def add_min_speed(p, default: float, text: str) -> None:
+    """``--min-speed CM_S`` (``default`` in cm/s)."""
+    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=default,
+                   metavar="CM_S", help=text)
+
+
+#: gene -> (its flag, what it is, the sign it may take): the flags that give a design gene by gene
+#: (simulate, export); the unit, the conversion to SI and the genome's range in the help come from
+#: fin_designer.genome (DISPLAY_UNITS, gene_range_text)
+GENE_FLAGS = {
+    "amplitude_rad": ("--amplitude", "servo amplitude A", "any"),
+    "frequency_Hz": ("--frequency", "servo frequency F", "positive"),
+    "length_m": ("--length", "fin length L", "positive"),
+    "height_m": ("--height", "fin height d", "positive"),
+    "modulus_Pa": ("--modulus", "fin Young's modulus E", "positive"),
+    "damping_ratio": ("--damping", "joint damping ratio zeta, fraction of critical", "nonnegative"),
+}
+
+
+def add_gene_flags(group, genes=tuple(GENE_FLAGS), note=lambda gene: "", signed: bool = True) -> None:
+    """One flag per gene of ``genes`` (:data:`GENE_FLAGS`), in its display unit; ``note(gene)`` ends
+    its help; ``signed=False`` refuses a negative amplitude too."""
+    from fin_designer.design import DISPLAY_UNITS, gene_range_text
+
+    for gene in genes:
+        flag, what, kind = GENE_FLAGS[gene]
+        u = DISPLAY_UNITS[gene]
+        group.add_argument(flag, type=number(kind if signed or kind != "any" else "positive",
+                                             at_most=GENE_AT_MOST[flag[2:]]),
+                           metavar=(u.unit or "RATIO").upper(),
+                           help=f"{what}{', ' + u.unit if u.unit else ''} (genome {gene_range_text(gene)}{note(gene)})")
+
+
+def again_lines(solutions, first: str, export: str = "") -> list[str]:
+    """The commands that simulate and export fin ``first`` of the solutions file just written
+    (``export``: more export flags, e.g. its calibration)."""
+    from fin_designer.paths import shown
+
+    sols = shown(solutions)
+    return [f"fin-designer simulate --solution {first} --solutions {sols}",
+            f"fin-designer export --solution {first} --solutions {sols}{export}"]
 
 
 def invoked_command(name: str) -> str:

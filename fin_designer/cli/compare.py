@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, number, path, print_json
+from fin_designer.cli._common import add_json, add_min_speed, path, print_json
 
 NAME = "compare"
 ORDER = 34
@@ -18,11 +18,9 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("first", type=path, metavar="STUDY", help="the reference study (e.g. studies/paper, uniform cores)")
     parser.add_argument("second", type=path, metavar="OTHER", help="the study compared with it (e.g. studies/graded)")
-    parser.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=5.0, metavar="CM_S",
-                        help="best efficiency among front designs at least this fast, cm/s (default 5)")
+    add_min_speed(parser, 5.0, "best efficiency among front designs at least this fast, cm/s (default 5)")
     parser.add_argument("--figure", type=path, metavar="FILE.png", help="draw both fronts into this PNG")
-    parser.add_argument("--json", action="store_true", help="print the numbers as JSON (SI)")
-    add_force(parser)
+    add_json(parser, "print the numbers as JSON (SI)")
 
 
 def run(args) -> int:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from fin_designer import paths
-from fin_designer.cli._common import GENE_AT_MOST, add_force, add_robot_and_mount, number, path, print_json
+from fin_designer.cli._common import (GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount, add_solutions, number,
+                                      path, print_json)
 
 NAME = "export"
 ORDER = 60
@@ -18,29 +19,19 @@ DESCRIPTION = (
     "nothing is written unless all of it succeeds."
 )
 
-_PART = (("length", "length_m"), ("height", "height_m"), ("modulus", "modulus_Pa"))
-_MOTION = (("amplitude", "amplitude_rad"), ("frequency", "frequency_Hz"), ("damping", "damping_ratio"))
+#: the part's genes, which explicit genes need, and the motion's, which take the genome's midpoint when left out
+_PART = ("length_m", "height_m", "modulus_Pa")
+_MOTION = ("amplitude_rad", "frequency_Hz", "damping_ratio")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--solution", metavar="NAME", help="named solution to export (e.g. Fin3)")
     which.add_argument("--all", action="store_true", help="export every named solution of the solutions file")
-    p.add_argument("--solutions", type=path, metavar="FILE",
-                   help="named-solutions TOML (default: the one `select` or `pipeline` wrote last in this project, "
-                        "else studies/paper/solutions.toml; the first line of output names it)")
-    from fin_designer.design import DISPLAY_UNITS, gene_range_text
-
+    add_solutions(p)
     g = p.add_argument_group("explicit genes (instead of --solution)")
-    what = {"length": "fin length", "height": "fin height", "modulus": "effective Young's modulus",
-            "amplitude": "servo amplitude", "frequency": "servo frequency", "damping": "damping ratio"}
-    for flag, gene in _PART + _MOTION:
-        u = DISPLAY_UNITS[gene]
-        optional = "" if (flag, gene) in _PART else "; optional, default mid-genome"
-        g.add_argument(f"--{flag}", type=number("nonnegative" if flag == "damping" else "positive", at_most=GENE_AT_MOST[flag]),
-                       metavar=(u.unit or "ratio").upper(),
-                       help=f"{what[flag]} {u.symbol}, {u.unit or 'dimensionless'} (genome {gene_range_text(gene)}"
-                            f"{optional})")
+    add_gene_flags(g, _PART + _MOTION, note=lambda gene: "; optional, default mid-genome" if gene in _MOTION else "",
+                   signed=False)
     g.add_argument("--name", default="Custom", help="name of the explicit design (default Custom)")
     p.add_argument("--calibration", type=path, metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
     p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
@@ -54,8 +45,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-step", action="store_true", help="skip the STEP file (the slow part)")
     p.add_argument("--out", type=path, metavar="DIR", help="write DIR/<name>/ (default exports/<name>/; "
                    "<name>-PRINTER/ for another --printer, e.g. exports/Fin3-j750/)")
-    p.add_argument("--json", action="store_true", help="print what was written as JSON")
-    add_force(p)
+    add_json(p, "print what was written as JSON")
+
+
+def _flag_value(args, gene: str):
+    return getattr(args, GENE_FLAGS[gene][0][2:])
 
 
 def _explicit(args):
@@ -64,20 +58,15 @@ def _explicit(args):
     from fin_designer.errors import InputError
     from fin_designer.optimize.solutions import NamedSolution
 
-    missing = [f"--{n}" for n in ("length", "height", "modulus") if getattr(args, n) is None]
+    missing = [GENE_FLAGS[gene][0] for gene in _PART if _flag_value(args, gene) is None]
     if missing:
         raise InputError(f"explicit genes need {', '.join(missing)}; or pass --solution NAME / --all")
-    genes = {gene: DISPLAY_UNITS[gene].si(getattr(args, flag)) for flag, gene in _PART}
-    not_given = []
-    for flag, gene in _MOTION:
-        value = getattr(args, flag)
-        if value is None:
-            i = gene_index(gene)
-            genes[gene] = 0.5 * (GENE_LOWER[i] + GENE_UPPER[i])
-            not_given.append(gene)
-        else:
-            genes[gene] = DISPLAY_UNITS[gene].si(value)
-    return NamedSolution(args.name, FinDesign(**genes)), tuple(not_given)
+    not_given = tuple(gene for gene in _MOTION if _flag_value(args, gene) is None)
+    genes = {}
+    for gene in _PART + _MOTION:
+        i, value = gene_index(gene), _flag_value(args, gene)
+        genes[gene] = 0.5 * (GENE_LOWER[i] + GENE_UPPER[i]) if value is None else DISPLAY_UNITS[gene].si(value)
+    return NamedSolution(args.name, FinDesign(**genes)), not_given
 
 
 def _check(chosen) -> None:
@@ -106,7 +95,7 @@ def run(args) -> int:
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
     from fin_designer.optimize.solutions import load_solutions
 
-    explicit = any(getattr(args, n) is not None for n in ("length", "height", "modulus"))
+    explicit = any(_flag_value(args, gene) is not None for gene in _PART)
     if explicit and (args.solution or args.all):
         raise InputError("give either --solution/--all or explicit genes (--length/--height/--modulus), not both")
     if not (explicit or args.solution or args.all):

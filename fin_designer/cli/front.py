@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, path, print_json
+from fin_designer.cli._common import add_json, path, print_json
 
 NAME = "front"
 ORDER = 31
@@ -21,10 +21,8 @@ def add_arguments(parser):
     figs.add_argument("--figures", type=path, metavar="DIR",
                       help="write fig7_front.png .. fig10_parallel.png into DIR (default STUDY/figures)")
     figs.add_argument("--no-figures", action="store_true", help="write no figures (front.csv and guidelines.json only)")
-    parser.add_argument("--json", action="store_true",
-                        help="print the guideline numbers as JSON (SI, the unit in every key; guidelines.json "
-                             "keeps the display units of the paper's section IV)")
-    add_force(parser)
+    add_json(parser, "print the guideline numbers as JSON (SI, the unit in every key; guidelines.json keeps the "
+             "display units of the paper's section IV)")
 
 
 def run(args) -> int:

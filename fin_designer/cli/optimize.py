@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import MAX_WORKERS, count, number, path, print_json, scheduler, whole
+from fin_designer.cli._common import (add_calibration, add_executor, add_robot, count, number, path, print_json,
+                                      whole)
 
 NAME = "optimize"
 ALIASES = ("optimise",)  # British spelling, as the docs use for the verb
@@ -34,19 +35,15 @@ def add_arguments(parser):
                         help=f"two or more of {', '.join(f'{n} ({o.sense})' for n, o in OBJECTIVES.items())}, "
                              f"comma-separated (default {','.join(DEFAULT_OBJECTIVES)}); fixed for a study")
     parser.add_argument("--seed", type=whole(), metavar="S", help="master random seed (default: random, recorded in the study)")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: CPU count; 1 = in-process)")
-    where.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="evaluate on this Dask distributed scheduler")
+    add_executor(parser)
     parser.add_argument("--resume", action="store_true", help="continue the study in --out (it may also be extended "
                         "with a larger --generations)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    add_robot(parser)
     parser.add_argument("--max-power", type=number("positive", at_most=1e7, unit="mW"), metavar="MW",
                         help="power limit MAX_POWER, mW (default: the robot profile's limits.max_power_W)")
-    cal = parser.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", type=path, metavar="FILE", help="search this calibration's printable cores: every design "
-                     "is at one allowed core's calibrated E and damping (default: calibration/calibration.toml when present)")
-    cal.add_argument("--no-calibration", action="store_true", help="search E continuously over Table I's 0.1-3 GPa "
-                     "(the paper's setting)")
+    add_calibration(parser, "search this calibration's printable cores: every design is at one allowed core's "
+                    "calibrated E and damping (default: calibration/calibration.toml when present)",
+                    "search E continuously over Table I's 0.1-3 GPa (the paper's setting)")
     parser.add_argument("--stiffness", choices=("uniform", "graded"), default=None,
                         help="uniform: one core for the whole fin (the paper's; the default of a new study); "
                              "graded: root and tip cores, each segment's core on the straight line between them "
@@ -82,29 +79,6 @@ def _objectives(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _check_laminate(path, robot) -> None:
-    """Refuse a calibration made for another laminate thickness than the robot's fin: its printable
-    range would bound E for fins that cannot be built (export would refuse them all)."""
-    from fin_designer import paths
-    from fin_designer.errors import CalibrationError
-    from fin_designer.robot import load_robot
-
-    if path is None:
-        path = paths.default_calibration_path()
-        if not path.is_file():
-            return
-    from fin_designer.calibration import load_calibration
-
-    cal = load_calibration(path)
-    robot = robot if robot is not None else load_robot()
-    h = robot.fin_thickness_m
-    if abs(cal.total_thickness_m - h) > 0.5 * cal.layer_pitch_m:
-        raise CalibrationError(
-            f"{path} is for a {cal.total_thickness_m * 1e3:.3f} mm laminate but the robot's fin is {h * 1e3:.3f} mm "
-            "thick, so its printable E range does not apply; recalibrate with specimens of the fin's thickness "
-            "(check the load-cell thickness column), or pass --no-calibration")
-
-
 def _settings_si(settings: dict) -> dict:
     """The study settings for --json with the unit in every key: the genome bounds by gene name
     (SI), the damping table as {modulus_Pa: [...], damping_ratio: [...]}."""
@@ -122,42 +96,25 @@ def _settings_si(settings: dict) -> dict:
 
 
 def run(args) -> int:
-    from fin_designer.design import DISPLAY_UNITS, GENE_LOWER, GENE_UPPER, gene_index
+    from fin_designer.design import DISPLAY_UNITS, gene_index
+    from fin_designer.optimize.damping import study_calibration
+    from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
     from fin_designer.optimize.problem import hypervolume_unit, objectives_of
-    from fin_designer.simulate.evaluate import metric_si, shown
-    from fin_designer.optimize.damping import default_or_given_calibration, study_stiffness
     from fin_designer.optimize.runner import run_study
     from fin_designer.optimize.store import db_path
     from fin_designer.robot import load_robot
+    from fin_designer.simulate.evaluate import metric_si, shown
 
-    E_i = gene_index("modulus_Pa")
-    resuming = args.resume and db_path(args.out).exists()
     robot = None if args.robot is None else load_robot(args.robot)
-    if not args.no_calibration and (args.calibration or not resuming):
-        _check_laminate(args.calibration, robot)
-    if args.no_calibration:  # the paper's setting: E continuous over Table I
-        stiffness = {"modulus_bounds_Pa": (float(GENE_LOWER[E_i]), float(GENE_UPPER[E_i])), **study_stiffness(None)}
-    elif args.calibration or not resuming:  # the printable cores of the calibration (continuous without one)
-        stiffness = study_stiffness(default_or_given_calibration(args.calibration))
-    else:
-        stiffness = {}
-    from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
-
-    margin = DEFAULT_JOINT_MARGIN_RAD if args.joint_margin is None else (args.joint_margin or None)
-    robust = {}
-    if args.robust:
-        from fin_designer.robustness import tolerances_for
-
-        cal = None if args.no_calibration else default_or_given_calibration(args.calibration)
-        robust = {"robust_samples": int(args.robust),
-                  "robust_tolerances": tolerances_for(robot if robot is not None else load_robot(), None, cal)}
+    calibration = study_calibration(args.calibration, use=not args.no_calibration, robot=robot,
+                                    resuming=args.resume and db_path(args.out).exists(), robust_samples=args.robust)
     info = run_study(
         args.out, population=args.population, generations=args.generations, replicates=args.replicates,
-        seed=args.seed, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-        robot=robot,
+        seed=args.seed, workers=args.workers, scheduler=args.scheduler, resume=args.resume, robot=robot,
         max_power_W=None if args.max_power is None else metric_si("power_W", args.max_power),
         evaluate=args.evaluator, objectives=args.objectives, progress=True,
-        joint_margin_rad=margin, stiffness=args.stiffness, planform=args.planform, force=args.force, **robust, **stiffness)
+        joint_margin_rad=DEFAULT_JOINT_MARGIN_RAD if args.joint_margin is None else (args.joint_margin or None),
+        stiffness=args.stiffness, planform=args.planform, force=args.force, **calibration)
     s = info.settings
     objectives = objectives_of(s.problem.objectives)
     hv_unit = hypervolume_unit(s.problem.objectives)
@@ -173,7 +130,7 @@ def run(args) -> int:
                     "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
                     "stiffness": s.problem.stiffness.kind})
         return 0
-    E, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("damping_ratio")
+    E, E_i, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("modulus_Pa"), gene_index("damping_ratio")
     lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]
     limit = "none" if s.problem.max_power_W is None else f"{shown('power_W', s.problem.max_power_W):.4g} mW"
     print(f"study        {info.study_dir}")
@@ -192,10 +149,10 @@ def run(args) -> int:
     print(f"progress     generation {info.generations_done}/{s.generations}"
           + (f" (resumed after {info.resumed_from})" if info.resumed_from >= 0 else "")
           + f", {info.n_evaluated} designs evaluated, {info.elapsed_s:.1f} s on {info.executor}")
-    shown = []
+    bests = []
     for o in objectives:
         v = best.get(o.field)
-        shown.append(f"{o.display} " + ("-" if v is None else f"{v * o.scale:.4g}" + (f" {o.unit}" if o.unit else "")))
-    print(f"best         {', '.join(shown)}, hypervolume {info.hypervolume:.4g} {hv_unit}")
+        bests.append(f"{o.display} " + ("-" if v is None else f"{v * o.scale:.4g}" + (f" {o.unit}" if o.unit else "")))
+    print(f"best         {', '.join(bests)}, hypervolume {info.hypervolume:.4g} {hv_unit}")
     print(f"next         fin-designer front {info.study_dir} --figures {info.study_dir}/figures")
     return 0

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from fin_designer import paths
-from fin_designer.cli._common import MAX_WORKERS, add_force, count, number, path, print_json, scheduler, table, whole
+from fin_designer.cli._common import (add_executor, add_json, add_min_speed, add_robot, again_lines, count, path,
+                                      print_json, table, whole)
 from fin_designer.design import DISPLAY_UNITS
 from fin_designer.simulate.evaluate import metric_si, shown
 from fin_designer.optimize.scale import PAPER_SCALE
@@ -38,23 +39,20 @@ def add_arguments(p) -> None:
                    help="the paper's scale: population {population}, {generations} generations, "
                         "{replicates} replicates".format(**PAPER_SCALE))
     p.add_argument("--seed", type=whole(), default=1, help="random seed of the study (default 1)")
-    p.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
+    add_executor(p)
+    add_robot(p)
     p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
                    help="printer file materials/NAME.toml for calibration and print files (default: %(default)s)")
     p.add_argument("--count", type=count(10_000), default=4, metavar="N", help="named fins to select and export (default 4)")
-    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
-                   metavar="CM_S", help=f"name fins only where the front is at least this fast, cm/s (default "
-                                        f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
+    add_min_speed(p, shown("speed_m_s", DEFAULT_MIN_SPEED_M_S), "name fins only where the front is at least this fast, "
+                  f"cm/s (default {shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
     p.add_argument("--stiffness", choices=("uniform", "graded"), default="uniform",
                    help="uniform: one core (the paper's); graded: root and tip cores, a stepped core "
                         "(docs/study.md \"Graded fins\")")
     p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
     p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory "
                    "(only a study store fin-designer recognises; other files are kept)")
-    add_force(p)
-    p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
+    add_json(p, "print the summary as JSON (SI units)")
 
 
 def run(args) -> int:
@@ -122,18 +120,9 @@ def run(args) -> int:
     print(f"  summary       {report.run_dir / 'summary.json'}")
     print(f"  report        {report.report_path}  (open it in a browser)")
     print("\nthese fins again (plain `--solution NAME` reads them too, until another select or pipeline):")
-    for line in next_commands(report, args.printer):
+    first = report.fins[0].name if report.fins else "Fin1"
+    printer = "" if args.printer == paths.DEFAULT_PRINTER else f" --printer {args.printer}"
+    export = f" --calibration {paths.shown(report.calibration_path)}{printer} --out {paths.shown(report.run_dir / 'exports')}"
+    for line in again_lines(report.solutions_path, first, export):
         print(f"  {line}")
     return 0
-
-
-def next_commands(report, printer: str) -> list[str]:
-    """Commands that reproduce the run's own fins: they name its solutions file and calibration."""
-    from fin_designer.paths import shown
-
-    first = report.fins[0].name if report.fins else "Fin1"
-    sols, cal = shown(report.solutions_path), shown(report.calibration_path)
-    out = shown(report.run_dir / "exports")
-    prn = "" if printer == paths.DEFAULT_PRINTER else f" --printer {printer}"
-    return [f"fin-designer simulate --solution {first} --solutions {sols}",
-            f"fin-designer export --solution {first} --solutions {sols} --calibration {cal}{prn} --out {out}"]

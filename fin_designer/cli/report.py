@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, add_robot_and_mount, number, path, print_json
+from fin_designer.cli._common import add_calibration, add_json, add_min_speed, add_robot_and_mount, path, print_json
 
 NAME = "report"
 ORDER = 33
@@ -19,25 +19,20 @@ DESCRIPTION = (
 def add_arguments(p) -> None:
     p.add_argument("study", type=path, metavar="STUDY", help="study directory (holds front.csv; e.g. studies/paper)")
     p.add_argument("--out", type=path, metavar="FILE.html", help="output file (default: STUDY/report.html)")
-    cal = p.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", type=path, metavar="FILE",
-                     help="printer calibration for the layups (default: STUDY/../calibration.toml if present, "
-                          "else calibration/calibration.toml)")
-    cal.add_argument("--no-calibration", action="store_true", help="no layups and no Fig. 6")
+    add_calibration(p, "printer calibration for the layups (default: STUDY/../calibration.toml if present, else "
+                    "calibration/calibration.toml)", "no layups and no Fig. 6")
     p.add_argument("--solutions", type=path, metavar="FILE", help="named fins (default: STUDY/solutions.toml if present)")
     p.add_argument("--exports", type=path, metavar="DIR",
                    help="where `fin-designer export` wrote the named fins (default: STUDY/../exports if it exists, "
                         "else exports/)")
     add_robot_and_mount(p, "draw the planforms without the mount tab")
-    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=2.0, metavar="CM_S",
-                   help="the naming cut drawn on Fig. 7, cm/s (default 2, as `select --min-speed`; 0 = none)")
+    add_min_speed(p, 2.0, "the naming cut drawn on Fig. 7, cm/s (default 2, as `select --min-speed`; 0 = none)")
     p.add_argument("--screenshot", type=path, metavar="FILE.png",
                    help="also save a PNG of the page's top 1500 x 2000 px, rendered by headless Chromium")
     p.add_argument("--compare", type=path, metavar="OTHER",
                    help="another study directory (e.g. studies/graded): a section with both fronts and their "
                         "hypervolume, top speed and best efficiency at >= 5 cm/s")
-    p.add_argument("--json", action="store_true", help="print what was written as JSON")
-    add_force(p)
+    add_json(p, "print what was written as JSON")
 
 
 def run(args) -> int:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, count, number, path, print_json, table, whole
+from fin_designer.cli._common import (add_calibration, add_json, add_min_speed, again_lines, count, number, path,
+                                      print_json, table, whole)
 from fin_designer.simulate.evaluate import metric_si, shown
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE
 
@@ -21,21 +22,18 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("study", type=path, metavar="STUDY", help="study directory written by `fin-designer optimize`")
     parser.add_argument("--count", type=count(10_000), default=4, metavar="N", help="how many designs to name (default 4)")
-    parser.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
-                        metavar="CM_S", help=f"only designs at least this fast, cm/s (default "
-                                             f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}, "
-                             "as the pipeline; 0 = all)")
+    add_min_speed(parser, shown("speed_m_s", DEFAULT_MIN_SPEED_M_S), "only designs at least this fast, cm/s (default "
+                  f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}, as the pipeline; 0 = all)")
     parser.add_argument("--separation", type=number("nonnegative", at_most=1000.0, unit="%"), default=DEFAULT_SEPARATION * 100, metavar="PCT",
                         help=f"least difference between two fins in length, height or modulus, percent "
                              f"(default {DEFAULT_SEPARATION * 100:g})")
     parser.add_argument("--tolerance", type=number("nonnegative", at_most=1000.0, unit="%"), default=DEFAULT_TOLERANCE * 100, metavar="PCT",
                         help=f"largest distance from the front of a fin taken from near it, percent in each "
                              f"objective (default {DEFAULT_TOLERANCE * 100:g}; 0 = the front only)")
-    cal = parser.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", type=path, metavar="FILE", help="for a continuous-E study: predict each fin's printed part "
-                     "(nearest allowed core of this calibration, its E and damping; default calibration/calibration.toml "
-                     "when present). A printable-cores study's designs are printed parts already")
-    cal.add_argument("--no-calibration", action="store_true", help="name the designs as the study evaluated them")
+    add_calibration(parser, "for a continuous-E study: predict each fin's printed part (nearest allowed core of this "
+                    "calibration, its E and damping; default calibration/calibration.toml when present). A "
+                    "printable-cores study's designs are printed parts already",
+                    "name the designs as the study evaluated them")
     parser.add_argument("--robust-samples", type=whole(100_000), default=100, metavar="N",
                         help="tolerance samples per candidate for the robustness rule (default 100; 0 = name fins "
                              "without checking their robustness)")
@@ -43,8 +41,7 @@ def add_arguments(parser):
                         help="largest drop of a fin's 10th percentile speed below its prediction, percent "
                              "(default 10); a fin with any invalid sample is always skipped")
     parser.add_argument("--out", type=path, metavar="FILE", help="solutions file to write (default STUDY/solutions.toml)")
-    parser.add_argument("--json", action="store_true", help="print the solutions as JSON (SI units)")
-    add_force(parser)
+    add_json(parser, "print the solutions as JSON (SI units)")
 
 
 def run(args) -> int:
@@ -110,12 +107,9 @@ def run(args) -> int:
     if "note" in report:
         print(f"note: {report['note']}; lower --separation, raise --tolerance or ask for fewer")
     print(f"wrote {path}")
-    from fin_designer.paths import shown as _shown
-
-    first = sols.solutions[0].name
-    print(f"simulate or export them (plain `--solution NAME` reads this file too, until another select or pipeline):\n"
-          f"  fin-designer simulate --solution {first} --solutions {_shown(path)}\n"
-          f"  fin-designer export --solution {first} --solutions {_shown(path)}")
+    print("simulate or export them (plain `--solution NAME` reads this file too, until another select or pipeline):")
+    for line in again_lines(path, sols.solutions[0].name):
+        print(f"  {line}")
     return 0
 
 

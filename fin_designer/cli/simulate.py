@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 import sys
 
-from fin_designer.cli._common import GENE_AT_MOST, add_force, number, path, print_json, whole
+from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot, add_solutions,
+                                      number, path, print_json, whole)
 from fin_designer.errors import InputError
 
 NAME = "simulate"
@@ -23,66 +24,40 @@ DESCRIPTION = (
     "--segment-height (docs/model.md, Planforms)."
 )
 
-#: gene -> (flag, what it is); the unit, the conversion to SI and the genome's range in the help come
-#: from fin_designer.design (DISPLAY_UNITS, GENE_LOWER/GENE_UPPER).
-_GENE_TEXT = {
-    "amplitude_rad": ("--amplitude", "servo amplitude A"),
-    "frequency_Hz": ("--frequency", "servo frequency F"),
-    "length_m": ("--length", "fin length L"),
-    "height_m": ("--height", "fin height d"),
-    "modulus_Pa": ("--modulus", "fin Young's modulus E"),
-    "damping_ratio": ("--damping", "joint damping ratio zeta, fraction of critical"),
-}
+#: the per-segment flags: (dest, the gene whose single-value flag each list replaces)
+_SEGMENT_FLAGS = (("segment_modulus", "modulus_Pa"), ("segment_damping", "damping_ratio"), ("segment_height", "height_m"))
 
 
-def _gene_flags():
-    """(flag, dest, metavar, help, conversion to SI), one per gene in GENE_NAMES order."""
-    from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, gene_range_text
-
-    out = []
-    for gene in GENE_NAMES:
-        flag, what = _GENE_TEXT[gene]
-        u = DISPLAY_UNITS[gene]
-        unit = f", {u.unit}" if u.unit else ""
-        out.append((flag, flag[2:], (u.unit or "RATIO").upper(), f"{what}{unit} (genome {gene_range_text(gene)})",
-                    u.si))
-    return tuple(out)
-
-
-_GENE_FLAGS = _gene_flags()
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
 
 
 def add_arguments(parser):
-    genes = parser.add_argument_group("one design by its genes")
-    for flag, dest, metavar, text, _ in _gene_flags():  # built now: the help shows the bounds as they are
-        kind = "any" if dest == "amplitude" else "nonnegative" if dest == "damping" else "positive"
-        genes.add_argument(flag, dest=dest, type=number(kind, at_most=GENE_AT_MOST[dest]), metavar=metavar, help=text)
+    add_gene_flags(parser.add_argument_group("one design by its genes"))
     graded = parser.add_argument_group(
         "a graded fin (core changing along the fin, docs/model.md 'Graded fins')",
         "One value per segment of the robot (N = [fin] segments, 5 in the shipped profile), root first, "
         "comma-separated. Each list replaces its single-value flag: --modulus / --damping may then be "
         "left out, and if given must equal the list's first value (segment 1). A list given alone leaves "
         "the other quantity uniform (its single-value flag for every segment).")
-    graded.add_argument("--segment-modulus", dest="segment_modulus", type=_number_list("positive", GENE_AT_MOST["modulus"]),
+    graded.add_argument("--segment-modulus", type=_number_list("positive", GENE_AT_MOST["modulus"]),
                         metavar="GPA,...", help="Young's modulus E_1..E_N of each segment, GPa")
-    graded.add_argument("--segment-damping", dest="segment_damping", type=_number_list("nonnegative", GENE_AT_MOST["damping"]),
+    graded.add_argument("--segment-damping", type=_number_list("nonnegative", GENE_AT_MOST["damping"]),
                         metavar="RATIO,...", help="joint damping ratio zeta_1..zeta_N of each segment")
     planform = parser.add_argument_group(
         "a planform (a height changing along the fin, docs/model.md 'Planforms')",
         "One height per segment, root first, comma-separated, like --segment-modulus; --height may then "
         "be left out, and if given must equal the first value. Swims with --reference too.")
-    planform.add_argument("--segment-height", dest="segment_height", type=_number_list("positive", GENE_AT_MOST["height"]),
+    planform.add_argument("--segment-height", type=_number_list("positive", GENE_AT_MOST["height"]),
                           metavar="CM,...", help="height d_1..d_N of each segment, cm")
     named = parser.add_argument_group("or a named solution")
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
-    named.add_argument("--solutions", type=path, metavar="FILE",
-                       help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
-                            "else studies/paper/solutions.toml; the first line of output names it)")
+    add_solutions(named)
     tab = parser.add_argument_group("or a table of designs")
     tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units, one a row")
     tab.add_argument("--out", type=path, metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
                      "(default: print to stdout)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+    add_robot(parser)
     parser.add_argument("--duration", type=number("positive", at_most=600.0, unit="s"), default=10.0, metavar="S",
                         help="simulated time from rest, s (default 10, at most 600)")
     parser.add_argument("--window", type=number("positive", at_most=600.0, unit="s"), default=5.0, metavar="S",
@@ -95,8 +70,7 @@ def add_arguments(parser):
                              "profile; docs/robustness.md) and report the invalid fraction and the median and "
                              "10th percentile of speed, efficiency and power (a --designs table: robust_* columns "
                              "for every row)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object (SI units, full parameter set)")
-    add_force(parser)
+    add_json(parser, "print one JSON object (SI units, full parameter set)")
 
 
 def _number_list(kind: str, at_most: float):
@@ -115,17 +89,20 @@ def _number_list(kind: str, at_most: float):
     return parse
 
 
-_SEGMENT_FLAGS = (("segment_modulus", "--segment-modulus", "modulus", "--modulus"),
-                  ("segment_damping", "--segment-damping", "damping", "--damping"),
-                  ("segment_height", "--segment-height", "height", "--height"))
+def _given(args) -> list[str]:
+    """The gene and per-segment flags given."""
+    flags = [flag for flag, *_ in GENE_FLAGS.values()] + [_flag(dest) for dest, _ in _SEGMENT_FLAGS]
+    return [f for f in flags if getattr(args, f[2:].replace("-", "_")) is not None]
 
 
 def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
-    """The graded flags given, checked: N values each, the first agreeing with its single flag;
-    fills the single flag from the list when it was left out. Keys: modulus, damping (display units)."""
+    """The per-segment flags given, checked: N values each, the first agreeing with its single flag;
+    fills the single flag from the list when it was left out. Keys: the genes (display units)."""
     out = {}
-    for dest, flag, single, single_flag in _SEGMENT_FLAGS:
-        values = getattr(args, dest, None)
+    for dest, gene in _SEGMENT_FLAGS:
+        values, flag = getattr(args, dest), _flag(dest)
+        single_flag = GENE_FLAGS[gene][0]
+        single = single_flag[2:]
         if values is None:
             continue
         if len(values) != n_segments:
@@ -137,37 +114,34 @@ def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
             raise InputError(f"{single_flag} {getattr(args, single):g} and {flag}'s first value {values[0]:g} "
                              f"disagree; segment 1 is {flag}'s first value (leave {single_flag} out or make "
                              "them equal)")
-        out[single] = values
+        out[gene] = values
     return out
 
 
 def _design(args, n_segments: int):
+    """(the design the flags give, the solutions file it was read from or None)."""
     from fin_designer.design import DISPLAY_UNITS, FinDesign
 
-    given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
-    given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
     if args.solution:
-        if given:
-            raise InputError(f"--solution and {', '.join(given)} were both given; use one or the other")
+        if _given(args):
+            raise InputError(f"--solution and {', '.join(_given(args))} were both given; use one or the other")
         from fin_designer.optimize.solutions import load_solutions
 
         sols = load_solutions(args.solutions)
         return sols.get(args.solution).design, sols
     lists = _segment_lists(args, n_segments)
-    if any(getattr(args, dest) is None for _, dest, *_ in _GENE_FLAGS):
-        missing = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is None]
+    missing = [flag for flag, *_ in GENE_FLAGS.values() if getattr(args, flag[2:]) is None]
+    if missing:
         raise InputError(f"missing {', '.join(missing)}; give all six genes (--segment-modulus / "
                          "--segment-damping may stand for --modulus / --damping), or --solution NAME, "
                          "or --designs IN.csv")
-    genes = [to_si(getattr(args, dest)) for _, dest, _, _, to_si in _GENE_FLAGS]
+    genes = {gene: DISPLAY_UNITS[gene].si(getattr(args, flag[2:])) for gene, (flag, *_) in GENE_FLAGS.items()}
+    graded = ("modulus_Pa", "damping_ratio") if lists.keys() & {"modulus_Pa", "damping_ratio"} else ()
     per_segment = {}
-    if "modulus" in lists or "damping" in lists:
-        e_si = DISPLAY_UNITS["modulus_Pa"].si
-        per_segment["modulus_Pa"] = tuple(e_si(v) for v in lists.get("modulus", (args.modulus,) * n_segments))
-        per_segment["damping_ratio"] = tuple(float(v) for v in lists.get("damping", (args.damping,) * n_segments))
-    if "height" in lists:
-        per_segment["height_m"] = tuple(DISPLAY_UNITS["height_m"].si(v) for v in lists["height"])
-    return FinDesign(*genes, per_segment=per_segment), None
+    for gene in graded + (("height_m",) if "height_m" in lists else ()):
+        single = getattr(args, GENE_FLAGS[gene][0][2:])
+        per_segment[gene] = tuple(DISPLAY_UNITS[gene].si(v) for v in lists.get(gene, (single,) * n_segments))
+    return FinDesign(**genes, per_segment=per_segment), None
 
 
 def run(args) -> int:
@@ -188,12 +162,14 @@ def run(args) -> int:
     if sols is not None and not args.json:  # first line: whose fin this is
         print(sols.banner(), flush=True)
     _warn(design.to_genes(), design.layout)
+    if args.robustness and args.reference:
+        raise InputError("--robustness runs on the fast path; drop --reference")
     inputs = (args.robot, args.solutions)
     if args.plot:  # before the swim: a refused plot path costs nothing
         from fin_designer.simulate.plot import check_plot
 
         check_plot(args.plot, inputs=inputs, force=args.force)
-    if args.plot and args.robustness and not args.reference:  # both kernels: one compile, one line
+    if args.plot and args.robustness:  # both kernels: one compile, one line
         from fin_designer.simulate import warm
 
         warm("scalar", "batch")
@@ -206,12 +182,10 @@ def run(args) -> int:
     extra = _feasibility(result)
     rob_lines = []
     if args.robustness:
-        if args.reference:
-            raise InputError("--robustness runs on the fast path; drop --reference")
-        from fin_designer.optimize.robust_select import _default_calibration
+        from fin_designer.optimize.damping import default_or_given_calibration
         from fin_designer.robustness import robustness, summary_lines, tolerances_for
 
-        cal = _default_calibration()
+        cal = default_or_given_calibration()
         rob = robustness(design, robot, samples=int(args.robustness), calibration=cal, settings=settings)
         extra = extra | {"robustness": rob.as_dict()}
         rob_lines = summary_lines(rob, tolerances_for(robot, None, cal))
@@ -229,22 +203,15 @@ def run(args) -> int:
 
 
 def _run_table(args, robot, settings) -> int:
-    given = [f for f, dest, *_ in _GENE_FLAGS if getattr(args, dest) is not None]
-    given += [flag for dest, flag, *_ in _SEGMENT_FLAGS if getattr(args, dest, None) is not None]
-    if given or args.solution or args.reference or args.plot:
+    if _given(args) or args.solution or args.reference or args.plot:
         raise InputError("--designs runs a table with the fast path; drop the gene flags (graded columns go in "
                          "the table), --solution, --reference and --plot")
-    from fin_designer.design_table import simulate_table
+    from fin_designer.design_table import read_designs, simulate_table
+    from fin_designer.optimize.damping import default_or_given_calibration
 
-    from fin_designer.design_table import read_designs
-
-    _, _, genes = read_designs(args.designs)
-    _warn_table(genes)
-    cal = None
-    if args.robustness:  # every row at N tolerance samples: robust_* columns, as --robustness gives one design
-        from fin_designer.optimize.robust_select import _default_calibration
-
-        cal = _default_calibration()
+    _warn_table(read_designs(args.designs)[2])
+    # every row at N tolerance samples: robust_* columns, as --robustness gives one design
+    cal = default_or_given_calibration() if args.robustness else None
     text, n, n_valid, n_feasible = simulate_table(args.designs, args.out, robot=robot, settings=settings,
                                                   inputs=(args.robot,), force=args.force,
                                                   robustness_samples=int(args.robustness), calibration=cal)

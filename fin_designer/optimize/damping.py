@@ -104,6 +104,42 @@ def study_stiffness(calibration=None, printer=None) -> dict:
     return out
 
 
+def study_calibration(path=None, *, use: bool = True, resuming: bool = False, robot=None,
+                      robust_samples: int = 0) -> dict:
+    """``run_study`` keywords for `optimize`'s calibration: with ``use=False`` (``--no-calibration``)
+    E is continuous over Table I; else the printable cores of the calibration at ``path`` (default
+    ``calibration/calibration.toml`` when present; :func:`study_stiffness`), and nothing for a
+    resumed study given no ``path`` (it keeps its own). ``robust_samples`` K > 0 adds K and the
+    tolerances of ``robot`` (default the shipped one) and that calibration. A calibration made for
+    another laminate thickness than the robot's fin is refused: its printable range would bound E
+    for fins that cannot be built (export would refuse them all)."""
+    from fin_designer.errors import CalibrationError
+    from fin_designer.genome import GENE_LOWER, GENE_UPPER, gene_index
+    from fin_designer.robot import load_robot
+
+    new = use and (path is not None or not resuming)
+    cal = default_or_given_calibration(path) if use and (new or robust_samples) else None
+    if not use:  # the paper's setting
+        i = gene_index("modulus_Pa")
+        out = {"modulus_bounds_Pa": (float(GENE_LOWER[i]), float(GENE_UPPER[i])), **study_stiffness(None)}
+    elif new:
+        h = None if cal is None else (robot if robot is not None else load_robot()).fin_thickness_m
+        if h is not None and abs(cal.total_thickness_m - h) > 0.5 * cal.layer_pitch_m:
+            raise CalibrationError(
+                f"{path or paths.default_calibration_path()} is for a {cal.total_thickness_m * 1e3:.3f} mm laminate "
+                f"but the robot's fin is {h * 1e3:.3f} mm thick, so its printable E range does not apply; recalibrate "
+                "with specimens of the fin's thickness (check the load-cell thickness column), or pass --no-calibration")
+        out = study_stiffness(cal)
+    else:
+        out = {}
+    if robust_samples:
+        from fin_designer.robustness import tolerances_for
+
+        tolerances = tolerances_for(robot if robot is not None else load_robot(), None, cal)
+        out |= {"robust_samples": int(robust_samples), "robust_tolerances": tolerances}
+    return out
+
+
 def study_damping(calibration=None, printer=None) -> dict:
     """``run_study`` keywords for the damping: the calibration's per-core table when it has a
     damping part, else the sourced range of the damping gene (or nothing: Table I's)."""

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fin_designer.evaluation import DEFAULT_EVALUATOR
+from fin_designer.optimize.damping import default_or_given_calibration
 from fin_designer.robustness import DEFAULT_SAMPLES, DEFAULT_SEED, Robustness, RobustRule, robustness_batch
 
 DEFAULT_RULE = RobustRule(max_invalid_fraction=0.0, max_speed_drop=0.10)
@@ -99,17 +100,6 @@ class RobustCheck:
                 f"[solutions.robustness], fin_designer/robustness.py); {len(self.skipped)} candidate(s) skipped.")
 
 
-def _default_calibration():
-    from fin_designer import paths
-
-    path = paths.default_calibration_path()
-    if not path.is_file():
-        return None
-    from fin_designer.calibration import load_calibration
-
-    return load_calibration(path)
-
-
 def robust_check(robust, front, genes, nominal_speed_m_s) -> RobustCheck | None:
     """The check ``select`` uses for ``robust`` (True: defaults; a RobustCheck; False/None: none),
     bound to the study of ``front`` and its candidates. A study whose evaluator is not the swimming
@@ -129,7 +119,7 @@ def robust_check(robust, front, genes, nominal_speed_m_s) -> RobustCheck | None:
     if check.evaluate is None and front.settings.evaluator != DEFAULT_EVALUATOR:
         return None  # tolerances are of a printed, swum fin: a study of another model (a test problem) has none
     if isinstance(check.calibration, str):
-        check.calibration = _default_calibration()
+        check.calibration = default_or_given_calibration()
     check.genes = np.asarray(genes, float)
     check.nominal_speed_m_s = np.asarray(nominal_speed_m_s, float)
     check.results, check.skipped = {}, []
