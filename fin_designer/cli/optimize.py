@@ -79,31 +79,13 @@ def _objectives(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _settings_si(settings: dict) -> dict:
-    """The study settings for --json with the unit in every key: the genome bounds by gene name
-    (SI), the damping table as {modulus_Pa: [...], damping_ratio: [...]}."""
-    from fin_designer.design import GENE_NAMES
-
-    problem = dict(settings.get("problem") or {})
-    for side in ("lower", "upper"):
-        values = problem.get(side)
-        if isinstance(values, list) and len(values) == len(GENE_NAMES):
-            problem[side] = dict(zip(GENE_NAMES, values))
-    table = problem.get("damping_table")
-    if isinstance(table, list) and table and all(isinstance(r, (list, tuple)) and len(r) == 2 for r in table):
-        problem["damping_table"] = {"modulus_Pa": [r[0] for r in table], "damping_ratio": [r[1] for r in table]}
-    return {**settings, "problem": problem}
-
-
 def run(args) -> int:
-    from fin_designer.design import DISPLAY_UNITS, gene_index
     from fin_designer.optimize.damping import study_calibration
     from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
-    from fin_designer.optimize.problem import hypervolume_unit, objectives_of
     from fin_designer.optimize.runner import run_study
     from fin_designer.optimize.store import db_path
     from fin_designer.robot import load_robot
-    from fin_designer.simulate.evaluate import metric_si, shown
+    from fin_designer.simulate.evaluate import metric_si
 
     robot = None if args.robot is None else load_robot(args.robot)
     calibration = study_calibration(args.calibration, use=not args.no_calibration, robot=robot,
@@ -115,44 +97,9 @@ def run(args) -> int:
         evaluate=args.evaluator, objectives=args.objectives, progress=True,
         joint_margin_rad=DEFAULT_JOINT_MARGIN_RAD if args.joint_margin is None else (args.joint_margin or None),
         stiffness=args.stiffness, planform=args.planform, force=args.force, **calibration)
-    s = info.settings
-    objectives = objectives_of(s.problem.objectives)
-    hv_unit = hypervolume_unit(s.problem.objectives)
-    best = info.best or {}
     if args.json:
-        print_json({"study_dir": info.study_dir, "settings": _settings_si(s.as_dict()),
-                    "generations_done": info.generations_done,
-                    "resumed_from": info.resumed_from, "complete": info.complete, "n_evaluated": info.n_evaluated,
-                    "best_speed_m_s": info.best_speed_m_s, "best_efficiency": info.best_efficiency,
-                    "best": {o.field: best.get(o.field) for o in objectives},
-                    "hypervolume": info.hypervolume, "hypervolume_unit": hv_unit,
-                    "executor": info.executor, "elapsed_s": info.elapsed_s,
-                    "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
-                    "stiffness": s.problem.stiffness.kind})
+        print_json(info.as_dict())
         return 0
-    E, E_i, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("modulus_Pa"), gene_index("damping_ratio")
-    lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]
-    limit = "none" if s.problem.max_power_W is None else f"{shown('power_W', s.problem.max_power_W):.4g} mW"
-    print(f"study        {info.study_dir}")
-    print(f"settings     population {s.population}, generations {s.generations}, replicates {s.replicates}, seed {s.seed}")
-    zlo, zhi = s.problem.lower[Z], s.problem.upper[Z]
-    zeta = (f"damping from the core ({zlo:.3g}-{zhi:.3g}, calibrated)" if s.problem.damping_derived
-            else f"damping {zlo:.3g}-{zhi:.3g} (searched)")
-    print(f"problem      E {E.show(lo):.4g}-{E.show(hi):.4g} {E.unit}, {zeta}, MAX_POWER {limit}, evaluator {s.evaluator}")
-    margin = s.problem.max_joint_angle_rad
-    print(f"stiffness    {s.problem.stiffness.mode}")
-    print("objectives   " + ", ".join(f"{o.sense} {o.label}" for o in objectives)
-          + (f" (robust: 10th percentile speed and mean efficiency over {s.problem.robust_samples} tolerance samples, "
-             f"every sample valid)" if s.problem.robust_samples else ""))
-    print("margin       " + (f"largest joint angle <= {margin:.3g} rad (fold cliff margin)" if margin is not None
-                             else "none (validity only)"))
-    print(f"progress     generation {info.generations_done}/{s.generations}"
-          + (f" (resumed after {info.resumed_from})" if info.resumed_from >= 0 else "")
-          + f", {info.n_evaluated} designs evaluated, {info.elapsed_s:.1f} s on {info.executor}")
-    bests = []
-    for o in objectives:
-        v = best.get(o.field)
-        bests.append(f"{o.display} " + ("-" if v is None else f"{v * o.scale:.4g}" + (f" {o.unit}" if o.unit else "")))
-    print(f"best         {', '.join(bests)}, hypervolume {info.hypervolume:.4g} {hv_unit}")
-    print(f"next         fin-designer front {info.study_dir} --figures {info.study_dir}/figures")
+    for line in info.summary_lines():
+        print(line)
     return 0

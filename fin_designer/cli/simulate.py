@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import sys
 
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot, add_solutions,
@@ -179,7 +178,7 @@ def run(args) -> int:
         from fin_designer.simulate.plot import plot_swim
 
         plot_swim(result, args.plot, inputs=inputs, force=args.force)
-    extra = _feasibility(result)
+    extra = result.feasibility()
     rob_lines = []
     if args.robustness:
         from fin_designer.optimize.damping import default_or_given_calibration
@@ -194,7 +193,7 @@ def run(args) -> int:
                                          "solutions_why": sols.why}
         print_json(named | result.to_dict(series=False) | extra | ({"plot": args.plot} if args.plot else {}))
         return 0
-    print(_summary(result, extra))
+    print(result.summary(extra))
     for line in rob_lines:
         print(line)
     if args.plot:
@@ -266,55 +265,3 @@ def _warn_table(genes) -> None:
             shown = ", ".join(map(str, rows[:5])) + (", ..." if len(rows) > 5 else "")
             print(f"fin-designer: warning: {len(rows)} design(s) with {what}: design(s) {shown}; "
                   "their results are outside what the model or the printer supports", file=sys.stderr)
-
-
-def _feasibility(r) -> dict:
-    """The optimiser's verdict on one swim: feasible, and the power as a fraction of the limit."""
-    from fin_designer.checks import feasible, infeasibility
-
-    limit = r.robot.max_power_W
-    genes = r.design.to_genes()
-    ok = bool(feasible(genes[None, :], [r.valid], [r.power_W], limit, r.design.layout)[0])
-    return {"feasible": ok, "power_fraction_of_limit": r.power_W / limit,
-            "infeasible_because": infeasibility(genes, r.valid, r.power_W, limit, r.failure or "", r.design.layout)}
-
-
-def _summary(r, extra=None) -> str:
-    from fin_designer.design import DISPLAY_UNITS
-
-    d = r.design
-    genes = ", ".join(f"{u.symbol} {u.show(getattr(d, g)):.3g}" + (f" {u.unit}" if u.unit else "")
-                      for g, u in DISPLAY_UNITS.items())
-    head = (f"{genes} on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of "
-            f"{r.settings.duration_s:g} s)")
-    head += d.layout.segments_text(d.to_genes())  # a graded fin: every segment's E and zeta (the six genes show segment 1's)
-    if not r.valid:
-        return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
-    from fin_designer.simulate.evaluate import shown
-
-    lines = [
-        head,
-        f"  speed            {shown('speed_m_s', r.speed_m_s):.3f} cm/s",
-        f"  efficiency       {shown('efficiency', r.efficiency):.1f} %",
-        f"  servo power      {shown('power_W', r.power_W):.3f} mW "
-        f"({'signed mean: regenerative servo' if r.robot.servo_regenerative else 'mean of the positive part'}; "
-        f"signed {shown('power_W', r.shaft_power_signed_W):.3f} mW; limit {shown('power_W', r.robot.max_power_W):.3g} mW)",
-        f"  fin power        {shown('power_W', r.fin_power_W):.3f} mW (useful {shown('power_W', r.effective_power_W):.3f} mW, "
-        f"wake {shown('power_W', r.wake_power_W):.3f} mW; Froude efficiency "
-        f"{shown('efficiency', r.froude_efficiency):.1f} %)",
-        f"  servo peaks      {r.peak_torque_N_m * 1e3:.3f} mN m, {r.peak_shaft_speed_rad_s:.3f} rad/s "
-        f"(envelope use {r.servo_envelope_use:.2f})",
-        f"  of the limit     {extra['power_fraction_of_limit'] * 100:.0f} %" if extra else "",
-        (f"  feasible         {'yes' if extra['feasible'] else 'NO: ' + '; '.join(extra['infeasible_because'])}"
-         if extra else ""),
-        (f"  cost of transport {r.cost_of_transport:.4g} (power / (m g U), m {r.robot.body_mass_kg:g} kg)"),
-        f"  thrust           {shown('thrust_N', r.thrust_N):.3f} mN",
-        f"  path direction   {math.degrees(r.path_direction_rad):+.2f} deg from the start heading "
-        f"(the last {r.settings.window_s:g} s' mean path, the paper's d_5to10s)",
-        f"  path turn        {math.degrees(r.path_turn_rad):+.2f} deg (second half of the window against the "
-        "first; 0 on a straight path)",
-        f"  yaw phase        {math.degrees(r.heading_drift_rad):+.2f} deg (psi at the end minus psi at the "
-        "window's start: the yaw oscillation, not a drift)",
-        f"  max joint angle  {math.degrees(r.max_joint_angle_rad):.2f} deg",
-    ]
-    return "\n".join(line for line in lines if line)

@@ -31,6 +31,7 @@ import numpy as np
 
 from fin_designer.errors import FinDesignerError, StudyError, Terminated
 from fin_designer.evaluation import Evaluation, evaluator_path
+from fin_designer.genome import DISPLAY_UNITS, GENE_NAMES, gene_index
 from fin_designer.optimize import pymoo_adapter
 from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
@@ -40,6 +41,7 @@ from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_cons
 from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)
 from fin_designer.robot import RobotProfile
+from fin_designer.simulate.evaluate import shown
 from fin_designer.stiffness import KINDS, PLANFORMS
 
 DEFAULTS = PAPER_SCALE  # the paper's scale (fin_designer.optimize.scale)
@@ -65,6 +67,60 @@ class StudyInfo:
     @property
     def complete(self) -> bool:
         return self.generations_done >= self.settings.generations
+
+    def as_dict(self) -> dict:
+        """The summary as `optimize --json` prints it (SI, the unit in every key): the settings'
+        genome bounds by gene name, the damping table as {modulus_Pa: [...], damping_ratio: [...]}."""
+        s = self.settings
+        problem = dict(s.as_dict().get("problem") or {})
+        for side in ("lower", "upper"):
+            values = problem.get(side)
+            if isinstance(values, list) and len(values) == len(GENE_NAMES):
+                problem[side] = dict(zip(GENE_NAMES, values))
+        table = problem.get("damping_table")
+        if isinstance(table, list) and table and all(isinstance(r, (list, tuple)) and len(r) == 2 for r in table):
+            problem["damping_table"] = {"modulus_Pa": [r[0] for r in table], "damping_ratio": [r[1] for r in table]}
+        best = self.best or {}
+        return {"study_dir": self.study_dir, "settings": {**s.as_dict(), "problem": problem},
+                "generations_done": self.generations_done,
+                "resumed_from": self.resumed_from, "complete": self.complete, "n_evaluated": self.n_evaluated,
+                "best_speed_m_s": self.best_speed_m_s, "best_efficiency": self.best_efficiency,
+                "best": {o.field: best.get(o.field) for o in objectives_of(s.problem.objectives)},
+                "hypervolume": self.hypervolume, "hypervolume_unit": hypervolume_unit(s.problem.objectives),
+                "executor": self.executor, "elapsed_s": self.elapsed_s,
+                "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
+                "stiffness": s.problem.stiffness.kind}
+
+    def summary_lines(self) -> list[str]:
+        """The summary as `optimize` prints it (display units), ending with the next command."""
+        s, best = self.settings, self.best or {}
+        objectives = objectives_of(s.problem.objectives)
+        E, E_i, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("modulus_Pa"), gene_index("damping_ratio")
+        lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]
+        limit = "none" if s.problem.max_power_W is None else f"{shown('power_W', s.problem.max_power_W):.4g} mW"
+        zlo, zhi = s.problem.lower[Z], s.problem.upper[Z]
+        zeta = (f"damping from the core ({zlo:.3g}-{zhi:.3g}, calibrated)" if s.problem.damping_derived
+                else f"damping {zlo:.3g}-{zhi:.3g} (searched)")
+        margin = s.problem.max_joint_angle_rad
+        bests = []
+        for o in objectives:
+            v = best.get(o.field)
+            bests.append(f"{o.display} " + ("-" if v is None else f"{v * o.scale:.4g}" + (f" {o.unit}" if o.unit else "")))
+        return [
+            f"study        {self.study_dir}",
+            f"settings     population {s.population}, generations {s.generations}, replicates {s.replicates}, seed {s.seed}",
+            f"problem      E {E.show(lo):.4g}-{E.show(hi):.4g} {E.unit}, {zeta}, MAX_POWER {limit}, evaluator {s.evaluator}",
+            f"stiffness    {s.problem.stiffness.mode}",
+            "objectives   " + ", ".join(f"{o.sense} {o.label}" for o in objectives)
+            + (f" (robust: 10th percentile speed and mean efficiency over {s.problem.robust_samples} tolerance samples, "
+               f"every sample valid)" if s.problem.robust_samples else ""),
+            "margin       " + (f"largest joint angle <= {margin:.3g} rad (fold cliff margin)" if margin is not None
+                               else "none (validity only)"),
+            f"progress     generation {self.generations_done}/{s.generations}"
+            + (f" (resumed after {self.resumed_from})" if self.resumed_from >= 0 else "")
+            + f", {self.n_evaluated} designs evaluated, {self.elapsed_s:.1f} s on {self.executor}",
+            f"best         {', '.join(bests)}, hypervolume {self.hypervolume:.4g} {hypervolume_unit(s.problem.objectives)}",
+            f"next         fin-designer front {self.study_dir} --figures {self.study_dir}/figures"]
 
 
 def generation_rng(seed: int, replicate: int, generation: int) -> np.random.Generator:
