@@ -85,6 +85,23 @@ def design_problems(genes, printable_range_Pa=None, source: str = "the calibrati
     return out
 
 
+def table_problems(genes, printable_range_Pa=None, source: str = "the calibration") -> list[str]:
+    """One line per kind of problem among a table's designs (:func:`design_problems`), naming the
+    first few rows (1-based)."""
+    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g),
+             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g)}
+    if printable_range_Pa is not None:
+        kinds[f"E outside the printable range of {source}"] = lambda g: printable_problem(g, printable_range_Pa, source)
+    out = []
+    for what, test in kinds.items():
+        rows = [i + 1 for i, g in enumerate(genes) if test(g)]
+        if rows:
+            shown = ", ".join(map(str, rows[:5])) + (", ..." if len(rows) > 5 else "")
+            out.append(f"{len(rows)} design(s) with {what}: design(s) {shown}; "
+                       "their results are outside what the model or the printer supports")
+    return out
+
+
 def feasible(genes: np.ndarray, valid: np.ndarray, power_W: np.ndarray, max_power_W: float | None,
              layout: Layout | None = None) -> np.ndarray:
     """The optimiser's feasibility for many designs: valid, L >= 3 d (the largest d) and power <= the limit."""

@@ -208,7 +208,7 @@ def _run_table(args, robot, settings) -> int:
     from fin_designer.design_table import read_designs, simulate_table
     from fin_designer.optimize.damping import default_or_given_calibration
 
-    _warn_table(read_designs(args.designs)[2])
+    _warn(read_designs(args.designs)[2], table=True)
     # every row at N tolerance samples: robust_* columns, as --robustness gives one design
     cal = default_or_given_calibration() if args.robustness else None
     text, n, n_valid, n_feasible = simulate_table(args.designs, args.out, robot=robot, settings=settings,
@@ -241,27 +241,11 @@ def _printable():
         return None
 
 
-def _warn(genes, layout=None) -> None:
-    """Warn (stderr) about a design outside the genome, not slender, or not printable."""
-    from fin_designer.checks import design_problems
+def _warn(genes, layout=None, table: bool = False) -> None:
+    """Warn (stderr) about designs outside the genome, not slender or not printable: every problem of
+    one design, or of a table one line per kind of problem, naming the first few designs."""
+    from fin_designer.checks import design_problems, table_problems
 
-    printable = _printable()
-    for line in design_problems(genes, *(printable or (None,)), layout=layout):
+    printable = _printable() or (None,)
+    for line in table_problems(genes, *printable) if table else design_problems(genes, *printable, layout=layout):
         print(f"fin-designer: warning: {line}", file=sys.stderr)
-
-
-def _warn_table(genes) -> None:
-    """One warning line per kind of problem in a table, naming the first few designs."""
-    from fin_designer.checks import genome_problems, printable_problem, slender_problem
-
-    printable = _printable()
-    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g),
-             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g)}
-    if printable:
-        kinds[f"E outside the printable range of {printable[1]}"] = lambda g: printable_problem(g, *printable)
-    for what, test in kinds.items():
-        rows = [i + 1 for i, g in enumerate(genes) if test(g)]
-        if rows:
-            shown = ", ".join(map(str, rows[:5])) + (", ..." if len(rows) > 5 else "")
-            print(f"fin-designer: warning: {len(rows)} design(s) with {what}: design(s) {shown}; "
-                  "their results are outside what the model or the printer supports", file=sys.stderr)

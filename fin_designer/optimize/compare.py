@@ -148,3 +148,42 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
         figure.parent.mkdir(parents=True, exist_ok=True)
         result["figure"] = str(comparison_figure(studies, result["studies"], figure))
     return result
+
+
+def comparison_lines(result: dict, min_speed_cm_s: float) -> list[str]:
+    """:func:`compare_and_draw`'s ``result`` as `fin-designer compare` prints it: one row per
+    number, both studies and their ratio, then each graded study's gradient, the notes and the
+    figure written."""
+    out = []
+    a, b = result["studies"]
+    rows = [("study", a["study"], b["study"], ""),
+            ("stiffness", a["stiffness"], b["stiffness"], ""),
+            ("front designs", str(a["n_front"]), str(b["n_front"]), ""),
+            ("hypervolume mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
+             _ratio(result["hypervolume_ratio"])),
+            ("top speed cm/s", f"{a['top_speed_m_s'] * 100:.3f}", f"{b['top_speed_m_s'] * 100:.3f}",
+             _ratio(result["top_speed_ratio"])),
+            (f"best eff. >= {min_speed_cm_s:g} cm/s", _pct(a["best_efficiency_above_min_speed"]),
+             _pct(b["best_efficiency_above_min_speed"]), _ratio(result["best_efficiency_ratio"]))]
+    for label, x, y, r in rows:
+        out.append(f"{label:<24} {x:<28} {y:<28} {r}")
+    for s in (a, b):
+        g = s.get("gradient")
+        if g:
+            out.append(f"gradient     {s['study']}: {g['share_stiffer_root'] * 100:.0f} % of the front stiffer at the "
+                       f"root, {g['share_uniform'] * 100:.0f} % uniform, {g['share_stiffer_tip'] * 100:.0f} % stiffer at "
+                       f"the tip; root {g['root_core_layers']['median']:.0f} layers, tip "
+                       f"{g['tip_core_layers']['median']:.0f} (medians)")
+    for note in result["notes"]:
+        out.append(f"note: {note}")
+    if result.get("figure"):
+        out.append(f"wrote        {result['figure']}")
+    return out
+
+
+def _ratio(r) -> str:
+    return "" if r is None else f"x{r:.3f}"
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{v * 100:.2f} %"

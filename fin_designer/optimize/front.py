@@ -141,6 +141,30 @@ def guidelines(front: Front) -> dict:
     return out
 
 
+def front_lines(front: Front, stats: dict) -> list[str]:
+    """The front and its :func:`guidelines` as `fin-designer front` prints them (display units)."""
+    out = []
+    if not front.complete:
+        out.append(f"note: the study stopped at generation {front.generations_done} of {front.settings.generations}")
+    out.append(f"front        {stats['n_front']} designs")
+    if stats["n_front"]:
+        L, r = stats["length_cm"], stats["length_to_height"]
+        out.append("objectives   " + "; ".join(f"{o['label']} {o['min']:.4g}-{o['max']:.4g} ({o['sense']})"
+                                              for o in stats["objectives"].values()))
+        out.append(f"length       {L['min']:.2f}-{L['max']:.2f} cm (median {L['median']:.2f}); "
+                   f"L/d mean {r['mean']:.2f}, median {r['median']:.2f}")
+        for gene in ("modulus_Pa", "amplitude_rad", "frequency_Hz", "damping_ratio"):
+            label, g = DISPLAY_UNITS[gene].label, stats[DISPLAY_UNITS[gene].column]
+            out.append(f"{label:<12} median {g['median']:.3g}, quartiles {g['q1']:.3g}-{g['q3']:.3g} "
+                       f"(bounds {g['bound_low']:.3g}-{g['bound_high']:.3g})")
+        if "power" in stats:
+            p = stats["power"]
+            share = [v for k, v in p.items() if k.startswith("share_above")][0]
+            out.append(f"power        median {p['fraction_of_limit_median']:.2f} of MAX_POWER {p['max_power_mW']:.4g} mW; "
+                       f"{share * 100:.0f} % of the front above 95 %")
+    return out
+
+
 def guidelines_si(front: Front) -> dict:
     """:func:`guidelines` in SI with the unit in every key (``front --json``): objectives keyed by
     their evaluator field (``speed_m_s``, ``efficiency`` as a fraction), genes by their SI names
