@@ -258,10 +258,11 @@ def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
 
 
 def add_calibration(p, text: str, no_text: str) -> None:
-    """Either ``--calibration FILE`` or ``--no-calibration``."""
+    """Either ``--calibration FILE`` or ``--no-calibration``: ``args.calibration`` is the file,
+    ``None`` (the command's default calibration) or ``False`` (none)."""
     cal = p.add_mutually_exclusive_group()
     cal.add_argument("--calibration", type=path, metavar="FILE", help=text)
-    cal.add_argument("--no-calibration", action="store_true", help=no_text)
+    cal.add_argument("--no-calibration", dest="calibration", action="store_const", const=False, help=no_text)
 
 
 def add_solutions(p) -> None:
@@ -280,10 +281,17 @@ def add_executor(p) -> None:
                        help="evaluate on this Dask distributed scheduler")
 
 
-def add_min_speed(p, default: float, text: str) -> None:
-    """``--min-speed CM_S`` (``default`` in cm/s)."""
-    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=default,
-                   metavar="CM_S", help=text)
+def add_min_speed(p, default_cm_s: float, text: str) -> None:
+    """``--min-speed CM_S``, given in cm/s: ``args.min_speed`` is in m/s."""
+    from fin_designer.simulate.evaluate import metric_si
+
+    cm_s = number("nonnegative", at_most=10_000.0, unit="cm/s")
+
+    def parse(text: str) -> float:
+        return metric_si("speed_m_s", cm_s(text))
+
+    parse.bounds = cm_s.bounds
+    p.add_argument("--min-speed", type=parse, default=metric_si("speed_m_s", default_cm_s), metavar="CM_S", help=text)
 
 
 #: gene -> (its flag, what it is, the sign it may take): the flags that give a design gene by gene

@@ -26,10 +26,10 @@ def add_arguments(parser):
 def run(args) -> int:
     from fin_designer.optimize.compare import compare_and_draw, comparison_lines
 
-    result = compare_and_draw(args.first, args.second, args.figure, args.min_speed / 100.0, args.force)
+    result = compare_and_draw(args.first, args.second, args.figure, args.min_speed, args.force)
     if args.json:
         print_json(result)
         return 0
-    for line in comparison_lines(result, args.min_speed):
+    for line in comparison_lines(result):
         print(line)
     return 0

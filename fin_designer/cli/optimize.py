@@ -88,7 +88,7 @@ def run(args) -> int:
     from fin_designer.simulate.evaluate import metric_si
 
     robot = None if args.robot is None else load_robot(args.robot)
-    calibration = study_calibration(args.calibration, use=not args.no_calibration, robot=robot,
+    calibration = study_calibration(args.calibration, robot=robot,
                                     resuming=args.resume and db_path(args.out).exists(), robust_samples=args.robust)
     info = run_study(
         args.out, population=args.population, generations=args.generations, replicates=args.replicates,

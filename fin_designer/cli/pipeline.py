@@ -6,7 +6,7 @@ from fin_designer import paths
 from fin_designer.cli._common import (add_executor, add_json, add_min_speed, add_robot, again_lines, count, path,
                                       print_json, table, whole)
 from fin_designer.design import DISPLAY_UNITS
-from fin_designer.simulate.evaluate import metric_si, shown
+from fin_designer.simulate.evaluate import shown
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.pipeline import QUICK
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
@@ -69,7 +69,7 @@ def run(args) -> int:
         scale = {k: v if v is not None else PAPER_SCALE[k] for k, v in scale.items()}
     report = run_pipeline(run_dir, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
-                          count=args.count, min_speed_m_s=metric_si("speed_m_s", args.min_speed) or None, step=not args.no_step,
+                          count=args.count, min_speed_m_s=args.min_speed or None, step=not args.no_step,
                           fresh=args.fresh, progress=not args.json, printer=args.printer,
                           force=args.force, stiffness=args.stiffness)
     if continued:  # said after the run, so an error stays the only line when it fails

@@ -38,11 +38,11 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     from fin_designer.report import DEFAULT, build_report, shown
 
-    calibration = None if args.no_calibration else (args.calibration or DEFAULT)
+    calibration = DEFAULT if args.calibration is None else (args.calibration or None)
     mount = None if args.no_mount else (args.mount or DEFAULT)
     result = build_report(args.study, args.out, calibration=calibration, solutions=args.solutions or DEFAULT,
                           exports=args.exports or DEFAULT, robot=args.robot, mount=mount,
-                          min_speed_m_s=args.min_speed / 100 or None, force=args.force,
+                          min_speed_m_s=args.min_speed or None, force=args.force,
                           screenshot=args.screenshot, compare=args.compare)
     shot = result.screenshot
     if args.json:

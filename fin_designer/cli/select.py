@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fin_designer.cli._common import (add_calibration, add_json, add_min_speed, again_lines, count, number, path,
                                       print_json, table, whole)
-from fin_designer.simulate.evaluate import metric_si, shown
+from fin_designer.simulate.evaluate import shown
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE
 
 NAME = "select"
@@ -57,14 +57,13 @@ def run(args) -> int:
                          "relative difference |a - b| / mean(a, b) never reaches 200 %); e.g. --separation 10")
     if not args.tolerance < 100:
         raise InputError(f"--tolerance {args.tolerance:g} is a percentage and must be below 100; e.g. --tolerance 5")
-    min_speed = metric_si("speed_m_s", args.min_speed) or None
     if args.robust_speed_drop >= 100:
         raise InputError(f"--robust-speed-drop {args.robust_speed_drop:g} must be below 100 percent")
     robust = RobustCheck(RobustRule(0.0, args.robust_speed_drop / 100), int(args.robust_samples)) \
         if args.robust_samples else False
-    sols, path, report = select_solutions(args.study, count=args.count, out=args.out, min_speed_m_s=min_speed,
+    sols, path, report = select_solutions(args.study, count=args.count, out=args.out, min_speed_m_s=args.min_speed or None,
                                           separation=args.separation / 100, tolerance=args.tolerance / 100,
-                                          calibration=False if args.no_calibration else args.calibration,
+                                          calibration=args.calibration,
                                           robust=robust, force=args.force)
     if args.json:
         print_json({"path": str(path), "selection": report,

@@ -24,6 +24,7 @@ import numpy as np
 
 from fin_designer.errors import StudyError
 from fin_designer.genome import Layout
+from fin_designer.simulate.evaluate import shown
 from fin_designer.stiffness import strategy_class
 
 #: the speed above which the best efficiency is compared, m/s (the issue's 5 cm/s)
@@ -150,7 +151,7 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
     return result
 
 
-def comparison_lines(result: dict, min_speed_cm_s: float) -> list[str]:
+def comparison_lines(result: dict) -> list[str]:
     """:func:`compare_and_draw`'s ``result`` as `fin-designer compare` prints it: one row per
     number, both studies and their ratio, then each graded study's gradient, the notes and the
     figure written."""
@@ -163,7 +164,7 @@ def comparison_lines(result: dict, min_speed_cm_s: float) -> list[str]:
              _ratio(result["hypervolume_ratio"])),
             ("top speed cm/s", f"{a['top_speed_m_s'] * 100:.3f}", f"{b['top_speed_m_s'] * 100:.3f}",
              _ratio(result["top_speed_ratio"])),
-            (f"best eff. >= {min_speed_cm_s:g} cm/s", _pct(a["best_efficiency_above_min_speed"]),
+            (f"best eff. >= {shown('speed_m_s', a['min_speed_m_s']):g} cm/s", _pct(a["best_efficiency_above_min_speed"]),
              _pct(b["best_efficiency_above_min_speed"]), _ratio(result["best_efficiency_ratio"]))]
     for label, x, y, r in rows:
         out.append(f"{label:<24} {x:<28} {y:<28} {r}")

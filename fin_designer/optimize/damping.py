@@ -104,9 +104,8 @@ def study_stiffness(calibration=None, printer=None) -> dict:
     return out
 
 
-def study_calibration(path=None, *, use: bool = True, resuming: bool = False, robot=None,
-                      robust_samples: int = 0) -> dict:
-    """``run_study`` keywords for `optimize`'s calibration: with ``use=False`` (``--no-calibration``)
+def study_calibration(path=None, *, resuming: bool = False, robot=None, robust_samples: int = 0) -> dict:
+    """``run_study`` keywords for `optimize`'s calibration: with ``path=False`` (``--no-calibration``)
     E is continuous over Table I; else the printable cores of the calibration at ``path`` (default
     ``calibration/calibration.toml`` when present; :func:`study_stiffness`), and nothing for a
     resumed study given no ``path`` (it keeps its own). ``robust_samples`` K > 0 adds K and the
@@ -117,6 +116,7 @@ def study_calibration(path=None, *, use: bool = True, resuming: bool = False, ro
     from fin_designer.genome import GENE_LOWER, GENE_UPPER, gene_index
     from fin_designer.robot import load_robot
 
+    use = path is not False
     new = use and (path is not None or not resuming)
     cal = default_or_given_calibration(path) if use and (new or robust_samples) else None
     if not use:  # the paper's setting

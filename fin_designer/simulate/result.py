@@ -89,49 +89,51 @@ class _SwimResult:
     def feasibility(self) -> dict:
         """The optimiser's verdict on this swim (:func:`fin_designer.checks.feasible`): feasible, why
         not, and the power as a fraction of the robot's limit."""
-        r = self
-        limit = r.robot.max_power_W
-        genes = r.design.to_genes()
-        ok = bool(feasible(genes[None, :], [r.valid], [r.power_W], limit, r.design.layout)[0])
-        return {"feasible": ok, "power_fraction_of_limit": r.power_W / limit,
-                "infeasible_because": infeasibility(genes, r.valid, r.power_W, limit, r.failure or "", r.design.layout)}
+        limit = self.robot.max_power_W
+        genes = self.design.to_genes()
+        ok = bool(feasible(genes[None, :], [self.valid], [self.power_W], limit, self.design.layout)[0])
+        why = infeasibility(genes, self.valid, self.power_W, limit, self.failure or "", self.design.layout)
+        return {"feasible": ok, "power_fraction_of_limit": self.power_W / limit, "infeasible_because": why}
 
     def summary(self, extra=None) -> str:
         """The swim as `fin-designer simulate` prints it (display units); ``extra``: its
         :meth:`feasibility`, which adds the limit's share and the verdict."""
-        r = self
-        d = r.design
+        d = self.design
         genes = ", ".join(f"{u.symbol} {u.show(getattr(d, g)):.3g}" + (f" {u.unit}" if u.unit else "")
                           for g, u in DISPLAY_UNITS.items())
-        head = (f"{genes} on {r.robot.name} ({r.method} path, last {r.settings.window_s:g} s of "
-                f"{r.settings.duration_s:g} s)")
-        head += d.layout.segments_text(d.to_genes())  # a graded fin: every segment's E and zeta (the six genes show segment 1's)
-        if not r.valid:
-            return f"{head}\n  INVALID design: {r.failure}\n  largest joint angle {math.degrees(r.max_joint_angle_rad):.1f} deg"
+        head = (f"{genes} on {self.robot.name} ({self.method} path, last {self.settings.window_s:g} s of "
+                f"{self.settings.duration_s:g} s)")
+        # a graded fin: every segment's E and zeta (the six genes show segment 1's)
+        head += d.layout.segments_text(d.to_genes())
+        if not self.valid:
+            return (f"{head}\n  INVALID design: {self.failure}\n  largest joint angle "
+                    f"{math.degrees(self.max_joint_angle_rad):.1f} deg")
         lines = [
             head,
-            f"  speed            {shown('speed_m_s', r.speed_m_s):.3f} cm/s",
-            f"  efficiency       {shown('efficiency', r.efficiency):.1f} %",
-            f"  servo power      {shown('power_W', r.power_W):.3f} mW "
-            f"({'signed mean: regenerative servo' if r.robot.servo_regenerative else 'mean of the positive part'}; "
-            f"signed {shown('power_W', r.shaft_power_signed_W):.3f} mW; limit {shown('power_W', r.robot.max_power_W):.3g} mW)",
-            f"  fin power        {shown('power_W', r.fin_power_W):.3f} mW (useful {shown('power_W', r.effective_power_W):.3f} mW, "
-            f"wake {shown('power_W', r.wake_power_W):.3f} mW; Froude efficiency "
-            f"{shown('efficiency', r.froude_efficiency):.1f} %)",
-            f"  servo peaks      {r.peak_torque_N_m * 1e3:.3f} mN m, {r.peak_shaft_speed_rad_s:.3f} rad/s "
-            f"(envelope use {r.servo_envelope_use:.2f})",
+            f"  speed            {shown('speed_m_s', self.speed_m_s):.3f} cm/s",
+            f"  efficiency       {shown('efficiency', self.efficiency):.1f} %",
+            f"  servo power      {shown('power_W', self.power_W):.3f} mW "
+            f"({'signed mean: regenerative servo' if self.robot.servo_regenerative else 'mean of the positive part'}; "
+            f"signed {shown('power_W', self.shaft_power_signed_W):.3f} mW; "
+            f"limit {shown('power_W', self.robot.max_power_W):.3g} mW)",
+            f"  fin power        {shown('power_W', self.fin_power_W):.3f} mW "
+            f"(useful {shown('power_W', self.effective_power_W):.3f} mW, "
+            f"wake {shown('power_W', self.wake_power_W):.3f} mW; Froude efficiency "
+            f"{shown('efficiency', self.froude_efficiency):.1f} %)",
+            f"  servo peaks      {self.peak_torque_N_m * 1e3:.3f} mN m, {self.peak_shaft_speed_rad_s:.3f} rad/s "
+            f"(envelope use {self.servo_envelope_use:.2f})",
             f"  of the limit     {extra['power_fraction_of_limit'] * 100:.0f} %" if extra else "",
             (f"  feasible         {'yes' if extra['feasible'] else 'NO: ' + '; '.join(extra['infeasible_because'])}"
              if extra else ""),
-            (f"  cost of transport {r.cost_of_transport:.4g} (power / (m g U), m {r.robot.body_mass_kg:g} kg)"),
-            f"  thrust           {shown('thrust_N', r.thrust_N):.3f} mN",
-            f"  path direction   {math.degrees(r.path_direction_rad):+.2f} deg from the start heading "
-            f"(the last {r.settings.window_s:g} s' mean path, the paper's d_5to10s)",
-            f"  path turn        {math.degrees(r.path_turn_rad):+.2f} deg (second half of the window against the "
+            (f"  cost of transport {self.cost_of_transport:.4g} (power / (m g U), m {self.robot.body_mass_kg:g} kg)"),
+            f"  thrust           {shown('thrust_N', self.thrust_N):.3f} mN",
+            f"  path direction   {math.degrees(self.path_direction_rad):+.2f} deg from the start heading "
+            f"(the last {self.settings.window_s:g} s' mean path, the paper's d_5to10s)",
+            f"  path turn        {math.degrees(self.path_turn_rad):+.2f} deg (second half of the window against the "
             "first; 0 on a straight path)",
-            f"  yaw phase        {math.degrees(r.heading_drift_rad):+.2f} deg (psi at the end minus psi at the "
+            f"  yaw phase        {math.degrees(self.heading_drift_rad):+.2f} deg (psi at the end minus psi at the "
             "window's start: the yaw oscillation, not a drift)",
-            f"  max joint angle  {math.degrees(r.max_joint_angle_rad):.2f} deg",
+            f"  max joint angle  {math.degrees(self.max_joint_angle_rad):.2f} deg",
         ]
         return "\n".join(line for line in lines if line)
 
