@@ -123,6 +123,36 @@ class PipelineReport:
             "stage_times_s": dict(self.stage_times_s),
         }
 
+    def summary_lines(self) -> list[str]:
+        """What the run did and where every file went, as `fin-designer pipeline` prints it below
+        its table of fins."""
+        out, s, t = [], self.study, self.stage_times_s
+        selection = s.get("selection", {})
+        if "robust_rule" in selection:
+            out.append(f"every fin is {selection['robust_rule']} over {selection['robust_samples']} tolerance "
+                       f"samples ({len(selection['skipped'])} candidate(s) skipped)")
+        if s.get("reused"):
+            st = s.get("stored") or {}
+            took = "" if st.get("wall_time_s") is None else f", which took {st['wall_time_s']:.0f} s"
+            how = (f"reused the stored study: nothing left to run; it was made {st.get('created_utc')} to "
+                   f"{st.get('finished_utc')}{took}")
+        else:
+            how = f"{s['elapsed_s']:.0f} s, {s['executor']}"
+        out.append(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
+                   f"({s['n_evaluated']} swims, {how}), front of {s.get('front_size')} designs")
+        out.append(f"stiffness: {s['stiffness']}; predictions are of the printed parts")
+        if t:
+            out.append("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k != "total")
+                       + f" (total {t['total']:.1f} s)")
+        out += [f"warning: {w}" for w in self.warnings]
+        return out + ["\nwritten:", f"  calibration   {self.calibration_path}",
+                      f"  study         {self.study_dir}  (study.sqlite, front.csv, guidelines.json)",
+                      f"  solutions     {self.solutions_path}",
+                      *(f"  {k:<13} {v}" for k, v in self.figures.items()),
+                      *(f"  {f.name:<13} {f.directory}/" for f in self.fins),
+                      f"  summary       {self.run_dir / 'summary.json'}",
+                      f"  report        {self.report_path}  (open it in a browser)"]
+
 
 def _stored_span(study_dir: Path) -> dict:
     """When a stored study was made: created and last generation finished (UTC, ISO) and the wall

@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
-    hint = getattr(args, "_resume_hint", "studies continue with --resume")
+    hint = args._resume_hint
     try:
         with warnings.catch_warnings():
             _warn_once_per_line()

@@ -321,6 +321,11 @@ def add_gene_flags(group, genes=tuple(GENE_FLAGS), note=lambda gene: "", signed:
                            help=f"{what}{', ' + u.unit if u.unit else ''} (genome {gene_range_text(gene)}{note(gene)})")
 
 
+def gene_value(args, gene: str):
+    """The value given to ``gene``'s flag (:data:`GENE_FLAGS`, display unit), or None."""
+    return getattr(args, GENE_FLAGS[gene][0][2:])
+
+
 def again_lines(solutions, first: str, export: str = "") -> list[str]:
     """The commands that simulate and export fin ``first`` of the solutions file just written
     (``export``: more export flags, e.g. its calibration)."""

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from fin_designer import paths
-from fin_designer.cli._common import (GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount, add_solutions, number,
-                                      path, print_json)
+from fin_designer.cli._common import (GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount, add_solutions,
+                                      gene_value, number, path, print_json)
 
 NAME = "export"
 ORDER = 60
@@ -48,23 +48,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_json(p, "print what was written as JSON")
 
 
-def _flag_value(args, gene: str):
-    return getattr(args, GENE_FLAGS[gene][0][2:])
-
-
 def _explicit(args):
     """A NamedSolution from the gene flags, plus the motion genes not given (box midpoints)."""
     from fin_designer.design import DISPLAY_UNITS, GENE_LOWER, GENE_UPPER, FinDesign, gene_index
     from fin_designer.errors import InputError
     from fin_designer.optimize.solutions import NamedSolution
 
-    missing = [GENE_FLAGS[gene][0] for gene in _PART if _flag_value(args, gene) is None]
+    missing = [GENE_FLAGS[gene][0] for gene in _PART if gene_value(args, gene) is None]
     if missing:
         raise InputError(f"explicit genes need {', '.join(missing)}; or pass --solution NAME / --all")
-    not_given = tuple(gene for gene in _MOTION if _flag_value(args, gene) is None)
+    not_given = tuple(gene for gene in _MOTION if gene_value(args, gene) is None)
     genes = {}
     for gene in _PART + _MOTION:
-        i, value = gene_index(gene), _flag_value(args, gene)
+        i, value = gene_index(gene), gene_value(args, gene)
         genes[gene] = 0.5 * (GENE_LOWER[i] + GENE_UPPER[i]) if value is None else DISPLAY_UNITS[gene].si(value)
     return NamedSolution(args.name, FinDesign(**genes)), not_given
 
@@ -95,7 +91,7 @@ def run(args) -> int:
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
     from fin_designer.optimize.solutions import load_solutions
 
-    explicit = any(_flag_value(args, gene) is not None for gene in _PART)
+    explicit = any(gene_value(args, gene) is not None for gene in _PART)
     if explicit and (args.solution or args.all):
         raise InputError("give either --solution/--all or explicit genes (--length/--height/--modulus), not both")
     if not (explicit or args.solution or args.all):

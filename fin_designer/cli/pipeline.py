@@ -88,37 +88,8 @@ def run(args) -> int:
                        ("power", "power mW", ".3f"), ("E", "E target GPa", ".3f"), ("Ea", "E achieved GPa", ".3f"),
                        ("t", "t_inner mm", ".3f"), ("layers", "layers", "d"),
                        ("invalid", "invalid %", ".0f"), ("p10", "p10 cm/s", ".2f")]))
-    selection = report.study.get("selection", {})
-    if "robust_rule" in selection:
-        print(f"every fin is {selection['robust_rule']} over {selection['robust_samples']} tolerance samples "
-              f"({len(selection['skipped'])} candidate(s) skipped)")
-    s = report.study
-    if s.get("reused"):
-        st = s.get("stored") or {}
-        took = "" if st.get("wall_time_s") is None else f", which took {st['wall_time_s']:.0f} s"
-        how = (f"reused the stored study: nothing left to run; it was made {st.get('created_utc')} to "
-               f"{st.get('finished_utc')}{took}")
-    else:
-        how = f"{s['elapsed_s']:.0f} s, {s['executor']}"
-    print(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
-          f"({s['n_evaluated']} swims, {how}), front of {s.get('front_size')} designs")
-    print(f"stiffness: {s['stiffness']}; predictions are of the printed parts")
-    t = report.stage_times_s
-    if t:
-        print("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k != "total")
-              + f" (total {t['total']:.1f} s)")
-    for w in report.warnings:
-        print(f"warning: {w}")
-    print("\nwritten:")
-    print(f"  calibration   {report.calibration_path}")
-    print(f"  study         {report.study_dir}  (study.sqlite, front.csv, guidelines.json)")
-    print(f"  solutions     {report.solutions_path}")
-    for k, v in report.figures.items():
-        print(f"  {k:<13} {v}")
-    for f in report.fins:
-        print(f"  {f.name:<13} {f.directory}/")
-    print(f"  summary       {report.run_dir / 'summary.json'}")
-    print(f"  report        {report.report_path}  (open it in a browser)")
+    for line in report.summary_lines():
+        print(line)
     print("\nthese fins again (plain `--solution NAME` reads them too, until another select or pipeline):")
     first = report.fins[0].name if report.fins else "Fin1"
     printer = "" if args.printer == paths.DEFAULT_PRINTER else f" --printer {args.printer}"

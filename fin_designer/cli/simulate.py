@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot, add_solutions,
-                                      number, path, print_json, whole)
+                                      gene_value, number, path, print_json, whole)
 from fin_designer.errors import InputError
 
 NAME = "simulate"
@@ -99,18 +99,16 @@ def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
     fills the single flag from the list when it was left out. Keys: the genes (display units)."""
     out = {}
     for dest, gene in _SEGMENT_FLAGS:
-        values, flag = getattr(args, dest), _flag(dest)
-        single_flag = GENE_FLAGS[gene][0]
-        single = single_flag[2:]
+        values, flag, single_flag = getattr(args, dest), _flag(dest), GENE_FLAGS[gene][0]
         if values is None:
             continue
         if len(values) != n_segments:
             raise InputError(f"{flag} has {len(values)} values; the robot has {n_segments} segments "
                              "(one value per segment, root first)")
-        if getattr(args, single) is None:
-            setattr(args, single, values[0])
-        elif getattr(args, single) != values[0]:
-            raise InputError(f"{single_flag} {getattr(args, single):g} and {flag}'s first value {values[0]:g} "
+        if gene_value(args, gene) is None:
+            setattr(args, single_flag[2:], values[0])
+        elif gene_value(args, gene) != values[0]:
+            raise InputError(f"{single_flag} {gene_value(args, gene):g} and {flag}'s first value {values[0]:g} "
                              f"disagree; segment 1 is {flag}'s first value (leave {single_flag} out or make "
                              "them equal)")
         out[gene] = values
@@ -129,17 +127,17 @@ def _design(args, n_segments: int):
         sols = load_solutions(args.solutions)
         return sols.get(args.solution).design, sols
     lists = _segment_lists(args, n_segments)
-    missing = [flag for flag, *_ in GENE_FLAGS.values() if getattr(args, flag[2:]) is None]
+    missing = [flag for gene, (flag, *_) in GENE_FLAGS.items() if gene_value(args, gene) is None]
     if missing:
         raise InputError(f"missing {', '.join(missing)}; give all six genes (--segment-modulus / "
                          "--segment-damping may stand for --modulus / --damping), or --solution NAME, "
                          "or --designs IN.csv")
-    genes = {gene: DISPLAY_UNITS[gene].si(getattr(args, flag[2:])) for gene, (flag, *_) in GENE_FLAGS.items()}
+    genes = {gene: DISPLAY_UNITS[gene].si(gene_value(args, gene)) for gene in GENE_FLAGS}
     graded = ("modulus_Pa", "damping_ratio") if lists.keys() & {"modulus_Pa", "damping_ratio"} else ()
     per_segment = {}
     for gene in graded + (("height_m",) if "height_m" in lists else ()):
-        single = getattr(args, GENE_FLAGS[gene][0][2:])
-        per_segment[gene] = tuple(DISPLAY_UNITS[gene].si(v) for v in lists.get(gene, (single,) * n_segments))
+        values = lists.get(gene, (gene_value(args, gene),) * n_segments)
+        per_segment[gene] = tuple(DISPLAY_UNITS[gene].si(v) for v in values)
     return FinDesign(**genes, per_segment=per_segment), None
 
 
@@ -229,16 +227,13 @@ def _run_table(args, robot, settings) -> int:
 def _printable():
     """(printable range Pa, its file) of the default calibration, or ``None`` without one."""
     from fin_designer import paths
+    from fin_designer.optimize.damping import default_or_given_calibration
 
-    path = paths.default_calibration_path()
-    if not path.is_file():
-        return None
     try:
-        from fin_designer.calibration import load_calibration
-
-        return load_calibration(path).printable_range_Pa, str(path)
+        cal = default_or_given_calibration()
     except Exception:  # a broken calibration is calibrate's and export's business, not simulate's
         return None
+    return None if cal is None else (cal.printable_range_Pa, str(paths.default_calibration_path()))
 
 
 def _warn(genes, layout=None, table: bool = False) -> None:
