@@ -151,12 +151,12 @@ def test_taper_study_resumes_exactly_and_front_and_select_read_it(in_tmp_root):
     assert written["fig10"].stat().st_size > 0 and written["gradient"].stat().st_size > 0
     assert "height_5_m" in written["front_csv"].read_text().splitlines()[0].split(",")
     assert stats["stiffness"]["planform"]["segments"] == 5
-    from fin_designer.optimize.compare import compare_studies
+    from fin_designer.optimize.compare import compare_and_draw
     from fin_designer.optimize.study_files import read_front_csv
 
     columns, _ = read_front_csv(written["front_csv"])
     np.testing.assert_array_equal(columns["height_5_m"], front.columns["height_5_m"])
-    summary = compare_studies(in_tmp_root / "straight", in_tmp_root / "straight")
+    summary = compare_and_draw(in_tmp_root / "straight", in_tmp_root / "straight")
     first = summary["studies"][0]
     assert first["stiffness"] == "taper" and first["planform"]["segments"] == 5
     sols, path, _ = select_solutions(in_tmp_root / "straight", count=2, min_speed_m_s=None, robust=False,

@@ -122,9 +122,9 @@ def test_graded_named_fins_print_as_stepped_cores_that_reproduce_their_predictio
 
 
 def test_the_docs_quote_the_uniform_graded_comparison_as_compare_gives_it():
-    from fin_designer.optimize.compare import compare_studies
+    from fin_designer.optimize.compare import compare_and_draw
 
-    got = compare_studies(STUDY, GRADED)
+    got = compare_and_draw(STUDY, GRADED)
     a, b = got["studies"]
     quoted = [f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
               f"{a['top_speed_m_s'] * 100:.3f} cm/s", f"{b['top_speed_m_s'] * 100:.3f} cm/s",

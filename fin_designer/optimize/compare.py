@@ -71,15 +71,9 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     return out
 
 
-def compare_studies(first, second, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
-    """The numbers of two study directories side by side, and their ratios (second / first)."""
-    from fin_designer.optimize.study_files import read_study
-
-    return _compare(read_study(first), read_study(second), min_speed_m_s)
-
-
 def _compare(first, second, min_speed_m_s: float) -> dict:
-    """:func:`compare_studies` of two read studies (:class:`fin_designer.optimize.study_files.StudyFiles`)."""
+    """The numbers of two read studies (:class:`fin_designer.optimize.study_files.StudyFiles`) side by
+    side, and their ratios (second / first)."""
     a, b = summarise(first, min_speed_m_s), summarise(second, min_speed_m_s)
     notes = []
     if a["max_power_W"] is not None and b["max_power_W"] is not None \
@@ -129,7 +123,8 @@ def comparison_figure(studies, summaries, path: Path) -> Path:
 
 def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S,
                      force: bool = False) -> dict:
-    """:func:`compare_studies`, and with ``figure`` (a .png path) :func:`comparison_figure`
+    """The numbers of two study directories side by side, and their ratios (second / first)
+    (:func:`_compare`); with ``figure`` (a .png path) :func:`comparison_figure`
     written there (a file fin-designer wrote, or ``force``; never a study's own files). Each
     study is read once."""
     from fin_designer.optimize.study_files import read_study
