@@ -45,12 +45,10 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from fin_designer.optimize.select import select_solutions
-
     from fin_designer.errors import InputError
     from fin_designer.optimize.robust_select import RobustCheck, robustness_columns, skipped_lines
+    from fin_designer.optimize.select import select_solutions
     from fin_designer.robustness import RobustRule
-
 
     if not args.separation < 200:  # in the flag's unit, percent (the library takes a fraction)
         raise InputError(f"--separation {args.separation:g} is a percentage and must be below 200 (two parts' "
@@ -75,10 +73,10 @@ def run(args) -> int:
     from fin_designer.optimize.problem import objectives_of
     from fin_designer.simulate.evaluate import METRIC_DISPLAY
 
-    shown = ["speed_m_s", "efficiency", "power_W"]
-    shown += [o.field for o in objectives_of(report["objectives"]) if o.field not in shown]
+    metrics = ["speed_m_s", "efficiency", "power_W"]
+    metrics += [o.field for o in objectives_of(report["objectives"]) if o.field not in metrics]
     columns = [("name", "name", "s")]
-    for m in shown:
+    for m in metrics:
         name, factor, unit = METRIC_DISPLAY[m]
         columns.append((m, f"{name} {unit}".strip(), ".4g" if m == "cost_of_transport" else ".3f"))
     columns += [(DISPLAY_UNITS[g].column, f"{DISPLAY_UNITS[g].symbol} {DISPLAY_UNITS[g].unit}".strip(), ".3f")
@@ -91,7 +89,7 @@ def run(args) -> int:
     rows = []
     for s in sols.solutions:
         row = {"name": s.name, **s.design.display(), "core": _core_text(s.part), "front_pct": s.predicted.get("front_distance", float("nan")) * 100}
-        row.update({m: s.predicted.get(m, float("nan")) * METRIC_DISPLAY[m][1] for m in shown})
+        row.update({m: s.predicted.get(m, float("nan")) * METRIC_DISPLAY[m][1] for m in metrics})
         row.update(robustness_columns(s))
         rows.append(row)
     for line in skipped_lines(report):
