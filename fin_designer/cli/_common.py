@@ -238,15 +238,14 @@ def add_force(p: argparse.ArgumentParser) -> None:
                         "(an input of the command is never replaced)")
 
 
-def add_json(p: argparse.ArgumentParser, text: str, force: bool = True) -> None:
-    """``--json`` (``text`` its help), then ``--force`` (:func:`add_force`) unless ``force`` is False."""
+def add_json(p: argparse.ArgumentParser, text: str) -> None:
+    """``--json`` (``text`` its help), then ``--force`` (:func:`add_force`)."""
     p.add_argument("--json", action="store_true", help=text)
-    if force:
-        add_force(p)
+    add_force(p)
 
 
-def add_robot(p, text: str = "robot profile TOML (default profiles/robot-14cm.toml)") -> None:
-    p.add_argument("--robot", type=path, metavar="FILE", help=text)
+def add_robot(p) -> None:
+    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
 
 
 def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
