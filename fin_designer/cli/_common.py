@@ -286,8 +286,8 @@ def add_min_speed(p, default_cm_s: float, text: str) -> None:
 
     cm_s = number("nonnegative", at_most=10_000.0, unit="cm/s")
 
-    def parse(text: str) -> float:
-        return metric_si("speed_m_s", cm_s(text))
+    def parse(value: str) -> float:
+        return metric_si("speed_m_s", cm_s(value))
 
     parse.bounds = cm_s.bounds
     p.add_argument("--min-speed", type=parse, default=metric_si("speed_m_s", default_cm_s), metavar="CM_S", help=text)
@@ -295,7 +295,7 @@ def add_min_speed(p, default_cm_s: float, text: str) -> None:
 
 #: gene -> (its flag, what it is, the sign it may take): the flags that give a design gene by gene
 #: (simulate, export); the unit, the conversion to SI and the genome's range in the help come from
-#: fin_designer.genome (DISPLAY_UNITS, gene_range_text)
+#: fin_designer.design (DISPLAY_UNITS, gene_range_text)
 GENE_FLAGS = {
     "amplitude_rad": ("--amplitude", "servo amplitude A", "any"),
     "frequency_Hz": ("--frequency", "servo frequency F", "positive"),
