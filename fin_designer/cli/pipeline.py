@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from fin_designer import paths
-from fin_designer.cli._common import MAX_WORKERS, add_force, count, number, path, print_json, scheduler, table, whole
+from fin_designer.cli._common import (add_executor, add_json, add_min_speed, add_robot, again_lines, count, path,
+                                      print_json, table, whole)
 from fin_designer.design import DISPLAY_UNITS
-from fin_designer.simulate.evaluate import metric_si, shown
+from fin_designer.simulate.evaluate import shown
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.pipeline import QUICK
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
@@ -38,23 +39,20 @@ def add_arguments(p) -> None:
                    help="the paper's scale: population {population}, {generations} generations, "
                         "{replicates} replicates".format(**PAPER_SCALE))
     p.add_argument("--seed", type=whole(), default=1, help="random seed of the study (default 1)")
-    p.add_argument("--workers", type=count(MAX_WORKERS), metavar="N", help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", type=scheduler, metavar="tcp://HOST:PORT", help="run evaluations on this Dask scheduler")
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default: profiles/robot-14cm.toml)")
+    add_executor(p)
+    add_robot(p)
     p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
                    help="printer file materials/NAME.toml for calibration and print files (default: %(default)s)")
     p.add_argument("--count", type=count(10_000), default=4, metavar="N", help="named fins to select and export (default 4)")
-    p.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
-                   metavar="CM_S", help=f"name fins only where the front is at least this fast, cm/s (default "
-                                        f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
+    add_min_speed(p, shown("speed_m_s", DEFAULT_MIN_SPEED_M_S), "name fins only where the front is at least this fast, "
+                  f"cm/s (default {shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}; 0 = whole front)")
     p.add_argument("--stiffness", choices=("uniform", "graded"), default="uniform",
                    help="uniform: one core (the paper's); graded: root and tip cores, a stepped core "
                         "(docs/study.md \"Graded fins\")")
     p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
     p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory "
                    "(only a study store fin-designer recognises; other files are kept)")
-    add_force(p)
-    p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units)")
+    add_json(p, "print the summary as JSON (SI units)")
 
 
 def run(args) -> int:
@@ -71,7 +69,7 @@ def run(args) -> int:
         scale = {k: v if v is not None else PAPER_SCALE[k] for k, v in scale.items()}
     report = run_pipeline(run_dir, loadcell=args.loadcell, **scale, seed=args.seed, workers=args.workers,
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
-                          count=args.count, min_speed_m_s=metric_si("speed_m_s", args.min_speed) or None, step=not args.no_step,
+                          count=args.count, min_speed_m_s=args.min_speed or None, step=not args.no_step,
                           fresh=args.fresh, progress=not args.json, printer=args.printer,
                           force=args.force, stiffness=args.stiffness)
     if continued:  # said after the run, so an error stays the only line when it fails
@@ -90,50 +88,12 @@ def run(args) -> int:
                        ("power", "power mW", ".3f"), ("E", "E target GPa", ".3f"), ("Ea", "E achieved GPa", ".3f"),
                        ("t", "t_inner mm", ".3f"), ("layers", "layers", "d"),
                        ("invalid", "invalid %", ".0f"), ("p10", "p10 cm/s", ".2f")]))
-    selection = report.study.get("selection", {})
-    if "robust_rule" in selection:
-        print(f"every fin is {selection['robust_rule']} over {selection['robust_samples']} tolerance samples "
-              f"({len(selection['skipped'])} candidate(s) skipped)")
-    s = report.study
-    if s.get("reused"):
-        st = s.get("stored") or {}
-        took = "" if st.get("wall_time_s") is None else f", which took {st['wall_time_s']:.0f} s"
-        how = (f"reused the stored study: nothing left to run; it was made {st.get('created_utc')} to "
-               f"{st.get('finished_utc')}{took}")
-    else:
-        how = f"{s['elapsed_s']:.0f} s, {s['executor']}"
-    print(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
-          f"({s['n_evaluated']} swims, {how}), front of {s.get('front_size')} designs")
-    print(f"stiffness: {s['stiffness']}; predictions are of the printed parts")
-    t = report.stage_times_s
-    if t:
-        print("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k != "total")
-              + f" (total {t['total']:.1f} s)")
-    for w in report.warnings:
-        print(f"warning: {w}")
-    print("\nwritten:")
-    print(f"  calibration   {report.calibration_path}")
-    print(f"  study         {report.study_dir}  (study.sqlite, front.csv, guidelines.json)")
-    print(f"  solutions     {report.solutions_path}")
-    for k, v in report.figures.items():
-        print(f"  {k:<13} {v}")
-    for f in report.fins:
-        print(f"  {f.name:<13} {f.directory}/")
-    print(f"  summary       {report.run_dir / 'summary.json'}")
-    print(f"  report        {report.report_path}  (open it in a browser)")
+    for line in report.summary_lines():
+        print(line)
     print("\nthese fins again (plain `--solution NAME` reads them too, until another select or pipeline):")
-    for line in next_commands(report, args.printer):
+    first = report.fins[0].name if report.fins else "Fin1"
+    printer = "" if args.printer == paths.DEFAULT_PRINTER else f" --printer {args.printer}"
+    export = f" --calibration {paths.shown(report.calibration_path)}{printer} --out {paths.shown(report.run_dir / 'exports')}"
+    for line in again_lines(report.solutions_path, first, export):
         print(f"  {line}")
     return 0
-
-
-def next_commands(report, printer: str) -> list[str]:
-    """Commands that reproduce the run's own fins: they name its solutions file and calibration."""
-    from fin_designer.paths import shown
-
-    first = report.fins[0].name if report.fins else "Fin1"
-    sols, cal = shown(report.solutions_path), shown(report.calibration_path)
-    out = shown(report.run_dir / "exports")
-    prn = "" if printer == paths.DEFAULT_PRINTER else f" --printer {printer}"
-    return [f"fin-designer simulate --solution {first} --solutions {sols}",
-            f"fin-designer export --solution {first} --solutions {sols} --calibration {cal}{prn} --out {out}"]

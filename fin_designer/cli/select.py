@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from fin_designer.cli._common import add_force, count, number, path, print_json, table, whole
-from fin_designer.simulate.evaluate import metric_si, shown
+from fin_designer.cli._common import (add_calibration, add_json, add_min_speed, again_lines, count, number, path,
+                                      print_json, table, whole)
+from fin_designer.simulate.evaluate import shown
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE
 
 NAME = "select"
@@ -21,21 +22,18 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("study", type=path, metavar="STUDY", help="study directory written by `fin-designer optimize`")
     parser.add_argument("--count", type=count(10_000), default=4, metavar="N", help="how many designs to name (default 4)")
-    parser.add_argument("--min-speed", type=number("nonnegative", at_most=10_000.0, unit="cm/s"), default=shown("speed_m_s", DEFAULT_MIN_SPEED_M_S),
-                        metavar="CM_S", help=f"only designs at least this fast, cm/s (default "
-                                             f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}, "
-                             "as the pipeline; 0 = all)")
+    add_min_speed(parser, shown("speed_m_s", DEFAULT_MIN_SPEED_M_S), "only designs at least this fast, cm/s (default "
+                  f"{shown('speed_m_s', DEFAULT_MIN_SPEED_M_S):g}, as the pipeline; 0 = all)")
     parser.add_argument("--separation", type=number("nonnegative", at_most=1000.0, unit="%"), default=DEFAULT_SEPARATION * 100, metavar="PCT",
                         help=f"least difference between two fins in length, height or modulus, percent "
                              f"(default {DEFAULT_SEPARATION * 100:g})")
     parser.add_argument("--tolerance", type=number("nonnegative", at_most=1000.0, unit="%"), default=DEFAULT_TOLERANCE * 100, metavar="PCT",
                         help=f"largest distance from the front of a fin taken from near it, percent in each "
                              f"objective (default {DEFAULT_TOLERANCE * 100:g}; 0 = the front only)")
-    cal = parser.add_mutually_exclusive_group()
-    cal.add_argument("--calibration", type=path, metavar="FILE", help="for a continuous-E study: predict each fin's printed part "
-                     "(nearest allowed core of this calibration, its E and damping; default calibration/calibration.toml "
-                     "when present). A printable-cores study's designs are printed parts already")
-    cal.add_argument("--no-calibration", action="store_true", help="name the designs as the study evaluated them")
+    add_calibration(parser, "for a continuous-E study: predict each fin's printed part (nearest allowed core of this "
+                    "calibration, its E and damping; default calibration/calibration.toml when present). A "
+                    "printable-cores study's designs are printed parts already",
+                    "name the designs as the study evaluated them")
     parser.add_argument("--robust-samples", type=whole(100_000), default=100, metavar="N",
                         help="tolerance samples per candidate for the robustness rule (default 100; 0 = name fins "
                              "without checking their robustness)")
@@ -43,31 +41,27 @@ def add_arguments(parser):
                         help="largest drop of a fin's 10th percentile speed below its prediction, percent "
                              "(default 10); a fin with any invalid sample is always skipped")
     parser.add_argument("--out", type=path, metavar="FILE", help="solutions file to write (default STUDY/solutions.toml)")
-    parser.add_argument("--json", action="store_true", help="print the solutions as JSON (SI units)")
-    add_force(parser)
+    add_json(parser, "print the solutions as JSON (SI units)")
 
 
 def run(args) -> int:
-    from fin_designer.optimize.select import select_solutions
-
     from fin_designer.errors import InputError
     from fin_designer.optimize.robust_select import RobustCheck, robustness_columns, skipped_lines
+    from fin_designer.optimize.select import select_solutions
     from fin_designer.robustness import RobustRule
-
 
     if not args.separation < 200:  # in the flag's unit, percent (the library takes a fraction)
         raise InputError(f"--separation {args.separation:g} is a percentage and must be below 200 (two parts' "
                          "relative difference |a - b| / mean(a, b) never reaches 200 %); e.g. --separation 10")
     if not args.tolerance < 100:
         raise InputError(f"--tolerance {args.tolerance:g} is a percentage and must be below 100; e.g. --tolerance 5")
-    min_speed = metric_si("speed_m_s", args.min_speed) or None
     if args.robust_speed_drop >= 100:
         raise InputError(f"--robust-speed-drop {args.robust_speed_drop:g} must be below 100 percent")
     robust = RobustCheck(RobustRule(0.0, args.robust_speed_drop / 100), int(args.robust_samples)) \
         if args.robust_samples else False
-    sols, path, report = select_solutions(args.study, count=args.count, out=args.out, min_speed_m_s=min_speed,
+    sols, path, report = select_solutions(args.study, count=args.count, out=args.out, min_speed_m_s=args.min_speed or None,
                                           separation=args.separation / 100, tolerance=args.tolerance / 100,
-                                          calibration=False if args.no_calibration else args.calibration,
+                                          calibration=args.calibration,
                                           robust=robust, force=args.force)
     if args.json:
         print_json({"path": str(path), "selection": report,
@@ -79,10 +73,10 @@ def run(args) -> int:
     from fin_designer.optimize.problem import objectives_of
     from fin_designer.simulate.evaluate import METRIC_DISPLAY
 
-    shown = ["speed_m_s", "efficiency", "power_W"]
-    shown += [o.field for o in objectives_of(report["objectives"]) if o.field not in shown]
+    metrics = ["speed_m_s", "efficiency", "power_W"]
+    metrics += [o.field for o in objectives_of(report["objectives"]) if o.field not in metrics]
     columns = [("name", "name", "s")]
-    for m in shown:
+    for m in metrics:
         name, factor, unit = METRIC_DISPLAY[m]
         columns.append((m, f"{name} {unit}".strip(), ".4g" if m == "cost_of_transport" else ".3f"))
     columns += [(DISPLAY_UNITS[g].column, f"{DISPLAY_UNITS[g].symbol} {DISPLAY_UNITS[g].unit}".strip(), ".3f")
@@ -95,7 +89,7 @@ def run(args) -> int:
     rows = []
     for s in sols.solutions:
         row = {"name": s.name, **s.design.display(), "core": _core_text(s.part), "front_pct": s.predicted.get("front_distance", float("nan")) * 100}
-        row.update({m: s.predicted.get(m, float("nan")) * METRIC_DISPLAY[m][1] for m in shown})
+        row.update({m: s.predicted.get(m, float("nan")) * METRIC_DISPLAY[m][1] for m in metrics})
         row.update(robustness_columns(s))
         rows.append(row)
     for line in skipped_lines(report):
@@ -110,12 +104,9 @@ def run(args) -> int:
     if "note" in report:
         print(f"note: {report['note']}; lower --separation, raise --tolerance or ask for fewer")
     print(f"wrote {path}")
-    from fin_designer.paths import shown as _shown
-
-    first = sols.solutions[0].name
-    print(f"simulate or export them (plain `--solution NAME` reads this file too, until another select or pipeline):\n"
-          f"  fin-designer simulate --solution {first} --solutions {_shown(path)}\n"
-          f"  fin-designer export --solution {first} --solutions {_shown(path)}")
+    print("simulate or export them (plain `--solution NAME` reads this file too, until another select or pipeline):")
+    for line in again_lines(path, sols.solutions[0].name):
+        print(f"  {line}")
     return 0
 
 

@@ -26,6 +26,7 @@ from fin_designer.errors import StudyError
 from fin_designer.genome import Layout
 from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
 from fin_designer.ownership import FIGURE_TAG, STUDY_FIGURE, Kind, tagged
+from fin_designer.simulate.evaluate import shown
 from fin_designer.stiffness import strategy_class
 
 #: the speed above which the best efficiency is compared, m/s (the issue's 5 cm/s)
@@ -83,15 +84,9 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     return out
 
 
-def compare_studies(first, second, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
-    """The numbers of two study directories side by side, and their ratios (second / first)."""
-    from fin_designer.optimize.study_files import read_study
-
-    return _compare(read_study(first), read_study(second), min_speed_m_s)
-
-
 def _compare(first, second, min_speed_m_s: float) -> dict:
-    """:func:`compare_studies` of two read studies (:class:`fin_designer.optimize.study_files.StudyFiles`)."""
+    """The numbers of two read studies (:class:`fin_designer.optimize.study_files.StudyFiles`) side by
+    side, and their ratios (second / first)."""
     a, b = summarise(first, min_speed_m_s), summarise(second, min_speed_m_s)
     notes = []
     if a["max_power_W"] is not None and b["max_power_W"] is not None \
@@ -141,7 +136,8 @@ def comparison_figure(studies, summaries, path: Path) -> Path:
 
 def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S,
                      force: bool = False) -> dict:
-    """:func:`compare_studies`, and with ``figure`` (a .png path) :func:`comparison_figure`
+    """The numbers of two study directories side by side, and their ratios (second / first)
+    (:func:`_compare`); with ``figure`` (a .png path) :func:`comparison_figure`
     written there (a file fin-designer wrote, or ``force``; never a study's own files). Each
     study is read once."""
     from fin_designer.optimize.study_files import read_study
@@ -161,3 +157,42 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
         figure.parent.mkdir(parents=True, exist_ok=True)
         result["figure"] = str(comparison_figure(studies, result["studies"], figure))
     return result
+
+
+def comparison_lines(result: dict) -> list[str]:
+    """:func:`compare_and_draw`'s ``result`` as `fin-designer compare` prints it: one row per
+    number, both studies and their ratio, then each graded study's gradient, the notes and the
+    figure written."""
+    out = []
+    a, b = result["studies"]
+    rows = [("study", a["study"], b["study"], ""),
+            ("stiffness", a["stiffness"], b["stiffness"], ""),
+            ("front designs", str(a["n_front"]), str(b["n_front"]), ""),
+            ("hypervolume mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
+             _ratio(result["hypervolume_ratio"])),
+            ("top speed cm/s", f"{a['top_speed_m_s'] * 100:.3f}", f"{b['top_speed_m_s'] * 100:.3f}",
+             _ratio(result["top_speed_ratio"])),
+            (f"best eff. >= {shown('speed_m_s', a['min_speed_m_s']):g} cm/s", _pct(a["best_efficiency_above_min_speed"]),
+             _pct(b["best_efficiency_above_min_speed"]), _ratio(result["best_efficiency_ratio"]))]
+    for label, x, y, r in rows:
+        out.append(f"{label:<24} {x:<28} {y:<28} {r}")
+    for s in (a, b):
+        g = s.get("gradient")
+        if g:
+            out.append(f"gradient     {s['study']}: {g['share_stiffer_root'] * 100:.0f} % of the front stiffer at the "
+                       f"root, {g['share_uniform'] * 100:.0f} % uniform, {g['share_stiffer_tip'] * 100:.0f} % stiffer at "
+                       f"the tip; root {g['root_core_layers']['median']:.0f} layers, tip "
+                       f"{g['tip_core_layers']['median']:.0f} (medians)")
+    for note in result["notes"]:
+        out.append(f"note: {note}")
+    if result.get("figure"):
+        out.append(f"wrote        {result['figure']}")
+    return out
+
+
+def _ratio(r) -> str:
+    return "" if r is None else f"x{r:.3f}"
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{v * 100:.2f} %"
