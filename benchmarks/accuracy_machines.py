@@ -21,15 +21,15 @@ import types
 import numpy as np
 
 import fin_designer.calibration.beam as beam
-import fin_designer.calibration.damping as damping
-import fin_designer.calibration.fit as fit
+import fin_designer.calibration.curves as curves
+import fin_designer.calibration.loadcell as loadcell
 import fin_designer.calibration.ringdown as ringdown
 from fin_designer import paths
 from fin_designer.calibration.model import calibration_to_toml_dict
 from fin_designer.calibration.run import calibrate_file
 from fin_designer.fileio import first_difference, toml_text
 
-MODULES = (beam, damping, fit, ringdown)
+MODULES = (beam, curves, loadcell, ringdown)
 FUNCTIONS = ("exp", "cos", "sin", "log", "sqrt", "power", "cbrt")
 
 

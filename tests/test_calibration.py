@@ -304,5 +304,5 @@ def test_auto_switches_model_only_when_clearly_better(tmp_path):
     res = calibrate_file(_write(tmp_path, "\n".join(rows) + "\n"), write=False)
     kind = res.calibration.kind
     assert kind in ("linear", "monotone") and "clearly better" in res.reason
-    loo = {k: f.loo_relative_rmse for k, f in res.candidates.items()}
+    loo = {k: f.quality["loo_relative_rmse"] for k, f in res.candidates.items()}
     assert loo[kind] == min(loo.values()) and loo[kind] < 0.7 * loo["three-layer"]

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from fin_designer.calibration import Calibration, load_calibration, save_calibration
-from fin_designer.calibration.damping import DampingCalibration, core_energy_fraction
+from fin_designer.calibration.curves import DampingCurves, core_energy_fraction
+from fin_designer.calibration.model import DampingCalibration, DampingSpecimen
 from fin_designer.calibration.ringdown import (
     BETA1_L,
     Record,
@@ -146,18 +147,16 @@ def test_damping_curve_recovers_its_truth(example_fit):
 
 
 def test_damping_curve_on_noise_free_specimens_is_exact():
-    from fin_designer.calibration.damping import DampingSpecimen, fit_curve
-
     E_s, E_c, T = 1e6, 2.5e9, 1.2e-3
     t = np.array([0.3, 0.45, 0.6, 0.75, 0.9, 1.05]) * 1e-3
     z = strain_energy_zeta(t, T, E_s, E_c, 0.3, 0.02)
     specs = [DampingSpecimen(f"S{i}", ti, T, 1150, zi, 0, zi, 1, 1, 1, 0, 1, 3, 1) for i, (ti, zi) in enumerate(zip(t, z))]
-    fit = fit_curve("strain-energy", specs, T, {"E_skin_Pa": E_s, "E_core_Pa": E_c})
+    fit = DampingCurves(T, {"E_skin_Pa": E_s, "E_core_Pa": E_c}).fit("strain-energy", specs)
     assert fit.params["zeta_skin"] == pytest.approx(0.3, rel=1e-6)
     assert fit.params["zeta_core"] == pytest.approx(0.02, rel=1e-9)
-    assert fit.rmse < 1e-12
-    lin = fit_curve("linear", specs, T, None)
-    assert lin.loo_rmse > 100 * max(fit.loo_rmse, 1e-15)
+    assert fit.quality["rmse"] < 1e-12
+    lin = DampingCurves(T, None).fit("linear", specs)
+    assert lin.quality["loo_rmse"] > 100 * max(fit.quality["loo_rmse"], 1e-15)
 
 
 def test_core_energy_fraction_limits():
@@ -429,8 +428,6 @@ def test_missing_or_unsourced_damping_range_is_one_clear_error(in_tmp_root):
 
 
 def test_damping_model_choice_and_request(tmp_path):
-    from fin_designer.calibration.damping import DampingSpecimen, choose, fit_curve
-
     T = 1.2e-3
     t = np.array([0.3, 0.45, 0.6, 0.75, 0.9, 1.05]) * 1e-3
     E = {"E_skin_Pa": 1e6, "E_core_Pa": 2.5e9}
@@ -439,18 +436,20 @@ def test_damping_model_choice_and_request(tmp_path):
         return [DampingSpecimen(f"S{i}", ti, T, 1150, zi, 0, zi, 1, 1, 1, 0, 1, 3, 1) for i, (ti, zi) in enumerate(zip(t, z))]
 
     line = specs(0.08 - 40.0 * t)  # a straight fall the strain-energy law cannot follow
-    fits = {k: fit_curve(k, line, T, E) for k in ("strain-energy", "linear")}
-    kind, why = choose(fits, "auto")
+    curves = DampingCurves(T, E)
+    fits = curves.fit_all(line)
+    kind, why = curves.choose(fits, "auto")
     assert kind == "linear" and "clearly better" in why
     law = specs(strain_energy_zeta(t, T, 1e6, 2.5e9, 0.3, 0.02))
-    fits = {k: fit_curve(k, law, T, E) for k in ("strain-energy", "linear")}
-    assert choose(fits, "auto")[0] == "strain-energy"
-    assert choose(fits, "linear") == ("linear", "requested with --damping-model linear")
-    no_E = {k: fit_curve(k, law, T, None) for k in ("strain-energy", "linear")}
+    fits = curves.fit_all(law)
+    assert curves.choose(fits, "auto")[0] == "strain-energy"
+    assert curves.choose(fits, "linear") == ("linear", "requested with --damping-model linear")
+    without_E = DampingCurves(T, None)
+    no_E = without_E.fit_all(law)
     assert "three-layer modulus fit" in no_E["strain-energy"].error
-    assert choose(no_E, "auto")[0] == "linear"
+    assert without_E.choose(no_E, "auto")[0] == "linear"
     with pytest.raises(CalibrationError, match="--damping-model strain-energy cannot be fitted"):
-        choose(no_E, "strain-energy")
+        without_E.choose(no_E, "strain-energy")
 
 
 def test_cli_damping_model_linear(in_tmp_root, run_cli):

@@ -118,16 +118,16 @@ def test_changed_inputs_are_written_with_todays_date(in_tmp_root, run_cli):
 def test_held_out_error_cost_grows_with_thicknesses_not_specimens(tmp_path, monkeypatch):
     """The held-out error refits once per interior core thickness, however many specimens share it
     (it used to refit once per specimen, each refit over all of them: quadratic)."""
-    from fin_designer.calibration import fit
+    from fin_designer.calibration.curves import ModulusCurves
 
     calls = {"n": 0}
-    real = fit.fit_params
+    real = ModulusCurves.fit_params
 
-    def counting(kind, specimens):
+    def counting(self, kind, specimens):
         calls["n"] += 1
-        return real(kind, specimens)
+        return real(self, kind, specimens)
 
-    monkeypatch.setattr(fit, "fit_params", counting)
+    monkeypatch.setattr(ModulusCurves, "fit_params", counting)
     p = tmp_path / "many.csv"
     p.write_text(_rows(t=(0.3, 0.45, 0.6, 0.75, 0.9), specimens_per_t=40))
     res = calibrate_file(p, write=False)
@@ -140,22 +140,22 @@ def test_held_out_error_is_leave_one_out_for_distinct_thicknesses(tmp_path):
     """With one specimen per thickness the grouped hold-out is exactly the textbook leave-one-out."""
     import numpy as np
 
-    from fin_designer.calibration.fit import _predict, fit_params
+    from fin_designer.calibration.curves import ModulusCurves
 
     p = tmp_path / "five.csv"
     p.write_text(_rows(t=(0.3, 0.45, 0.6, 0.75, 0.9)))
     res = calibrate_file(p, write=False)
     specs = res.calibration.specimens
-    total = res.calibration.total_thickness_m
+    curves = ModulusCurves(res.calibration.total_thickness_m)
     for kind, cand in res.candidates.items():
         if cand.error:
             continue
         errs = []
         for i in range(1, len(specs) - 1):
             rest = [s for j, s in enumerate(specs) if j != i]
-            pred = float(_predict(kind, fit_params(kind, rest), total, specs[i].t_inner_m))
+            pred = float(curves.predict(kind, curves.fit_params(kind, rest), specs[i].t_inner_m))
             errs.append((pred - specs[i].E_Pa) / specs[i].E_Pa)
-        assert cand.loo_relative_rmse == pytest.approx(float(np.sqrt(np.mean(np.square(errs)))), rel=1e-12)
+        assert cand.quality["loo_relative_rmse"] == pytest.approx(float(np.sqrt(np.mean(np.square(errs)))), rel=1e-12)
 
 
 def test_not_utf8_loadcell_is_one_line(in_tmp_root, run_cli):

@@ -1,15 +1,37 @@
-"""The curve kinds a calibration can hold: modulus E(t_inner) and its exact inverse.
+"""The curves a calibration fits over the core thickness t_inner, and how they are fitted.
 
-Each kind is a small frozen class built from the ``params`` table of a calibration file, with
-``modulus(t_inner_m) -> E_Pa`` and ``thickness(E_Pa) -> t_inner_m`` on floats or arrays (SI).
-Both increase strictly over the calibrated range; :func:`build_curve` checks that.
+Two families of curve kinds, fitted alike to the specimens' means (:class:`Curves`):
+
+The effective modulus E(t_inner) (:class:`ModulusCurves`). Each kind is a small frozen class
+built from the ``params`` table of a calibration file, with ``modulus(t_inner_m) -> E_Pa`` and
+its exact inverse ``thickness(E_Pa) -> t_inner_m`` on floats or arrays (SI). Both increase
+strictly over the calibrated range; :func:`build_curve` checks that.
 
 - "three-layer": E = E_s + (E_c - E_s)(t_i/t)^3 (docs/fabrication.md), params E_skin_Pa, E_core_Pa;
-  t is the calibration's total thickness.
+  t is the calibration's total thickness. Fitted as E_j ~ E_s (1 - x_j^3) + E_c x_j^3,
+  x_j = t_inner_j / t_j, linear in (E_s, E_c): non-negative least squares on *relative*
+  residuals (each row divided by E_j), because the means span ~2 decades and unweighted
+  residuals would ignore the soft end.
 - "linear": E = E_0 + s t_i (the paper's straight line, Fig. 6), params intercept_Pa,
-  slope_Pa_per_m.
+  slope_Pa_per_m; ordinary least squares.
 - "monotone": shape-preserving cubic (PCHIP, Fritsch-Carlson) through knots (t_inner_m,
-  modulus_Pa), strictly increasing; inverse by bracketed root finding (brentq).
+  modulus_Pa), strictly increasing; inverse by bracketed root finding (brentq). Fitted by
+  isotonic regression (pool-adjacent-violators, weighted by replicates) of the means, tied
+  blocks merged into one knot each.
+
+The damping ratio zeta(t_inner) (:class:`DampingCurves`, :func:`damping_ratio`):
+
+- "strain-energy": each layer dissipates in proportion to the bending strain energy it stores,
+  zeta = (zeta_s E_s I_s + zeta_c E_c I_c) / (E_s I_s + E_c I_c), I_c ~ t_i^3, I_s ~ t^3 - t_i^3,
+  with E_s, E_c the static three-layer fit of the same calibration (so the weights are the
+  printer's, not the data sheet's); linear in (zeta_s, zeta_c), solved by bounded least squares
+  (0 <= zeta <= 1). params zeta_skin, zeta_core, E_skin_Pa, E_core_Pa.
+- "linear": zeta = zeta_0 + s t_inner, ordinary least squares. params intercept, slope_per_m.
+
+Every candidate kind is fitted and measured (:meth:`Curves.fit`): RMSE, its largest residual
+and its held-out error over interior specimens (an interpolating kind has zero in-sample
+residual, so only held-out error is a fair comparison); "auto" keeps the family's physical law
+unless a rival predicts held-out specimens clearly better (:meth:`Curves.choose`).
 """
 
 from __future__ import annotations
@@ -131,3 +153,263 @@ def build_curve(kind: str, params: dict, total_thickness_m: float):
         raise CalibrationError("linear calibration slope is not positive (the modulus grows with t_inner); "
                                "check the specimen data or use --model three-layer")
     return LinearCurve(values["intercept_Pa"], values["slope_Pa_per_m"])
+
+
+DAMPING_KINDS = ("strain-energy", "linear")
+DAMPING_PARAM_KEYS = {"strain-energy": ("zeta_skin", "zeta_core", "E_skin_Pa", "E_core_Pa"),
+                      "linear": ("intercept", "slope_per_m")}
+
+
+def core_energy_fraction(t_inner_m, total_thickness_m, E_skin_Pa, E_core_Pa):
+    """Share of the section's bending strain energy stored in the core, E_c I_c / (E_s I_s + E_c I_c)."""
+    x3 = (np.asarray(t_inner_m, float) / total_thickness_m) ** 3
+    return E_core_Pa * x3 / (E_skin_Pa * (1.0 - x3) + E_core_Pa * x3)
+
+
+def damping_ratio(kind: str, params: dict, total_thickness_m: float, t_inner_m):
+    """zeta(t_inner) of a damping curve kind (no range check), float or array."""
+    t = np.asarray(t_inner_m, float)
+    if kind == "strain-energy":
+        w = core_energy_fraction(t, total_thickness_m, params["E_skin_Pa"], params["E_core_Pa"])
+        z = params["zeta_skin"] * (1.0 - w) + params["zeta_core"] * w
+    elif kind == "linear":
+        z = params["intercept"] + params["slope_per_m"] * t
+    else:
+        raise CalibrationError(f"unknown damping model {kind!r}; use one of {', '.join(DAMPING_KINDS)}")
+    return _out(z)
+
+
+# ---------------------------------------------------------------------------------------------
+# fitting a family's kinds to the specimen means, and choosing one
+
+#: auto keeps the physical law unless another kind predicts held-out specimens clearly better
+#: (its held-out error below this fraction of the law's).
+CLEARLY_BETTER = 0.7
+
+
+@dataclass(frozen=True)
+class CurveFit:
+    """One candidate curve and its quality on the specimen means; ``error`` is set when it failed.
+
+    quality : the family's measures (:attr:`Curves.QUALITY`, the keys of the file's ``[fit]``),
+        NaN when the kind could not be fitted.
+    """
+
+    kind: str
+    params: dict | None
+    quality: dict[str, float]
+    error: str = ""
+
+    def as_dict(self) -> dict:
+        return {"error": self.error} if self.error else dict(self.quality)
+
+
+class Curves:
+    """A family of curve kinds y(t_inner) fitted to per-specimen means: what the modulus and the
+    damping curve share. A subclass names its kinds, its physical law and how it words things,
+    and gives :meth:`fit_params`, :meth:`predict` and :meth:`grid_error`."""
+
+    KINDS: tuple[str, ...]
+    LAW: str  # the physical kind auto keeps
+    OPTION: str  # the command-line option that requests a kind
+    NOUN: str  # what the family's curve is called in "no ... can be fitted"
+    VALUE: str  # the specimen attribute fitted
+    RELATIVE: bool  # residuals relative to the value (E spans decades) or absolute (zeta)
+    ERROR: str  # the in-sample error, in words
+    #: the [fit] keys: RMSE of the value, (the relative RMSE,) the held-out error, the largest residual
+    QUALITY: tuple[str, ...]
+    FORMAT: str  # how a held-out error is shown in the reason
+    OTHERS: str  # what precedes the rivals' held-out errors in the reason
+    #: hold out every specimen at an interior core together (True), or each interior specimen alone
+    BY_CORE: bool
+
+    def __init__(self, total_thickness_m: float):
+        self.total_thickness_m = total_thickness_m
+
+    def fit_params(self, kind: str, specimens) -> dict:
+        """Parameters of ``kind`` fitted to the specimen means; :class:`CalibrationError` if impossible."""
+        raise NotImplementedError
+
+    def predict(self, kind: str, params: dict, t_inner_m) -> np.ndarray:
+        raise NotImplementedError
+
+    def grid_error(self, kind: str, values: np.ndarray, t: np.ndarray) -> str:
+        """Why the fitted curve's ``values`` over the tested cores cannot be a calibration ("" if they can)."""
+        raise NotImplementedError
+
+    def _arrays(self, specimens):
+        return np.array([s.t_inner_m for s in specimens]), np.array([getattr(s, self.VALUE) for s in specimens])
+
+    def fit(self, kind: str, specimens) -> CurveFit:
+        """Fit ``kind`` and measure it; failures are recorded (``error``), not raised."""
+        t, y = self._arrays(specimens)
+        try:
+            params = self.fit_params(kind, specimens)
+            why = self.grid_error(kind, self.predict(kind, params, np.linspace(t.min(), t.max(), 257)), t)
+            if why:
+                raise CalibrationError(why)
+        except CalibrationError as exc:
+            return CurveFit(kind, None, dict.fromkeys(self.QUALITY, math.nan), error=str(exc))
+        r = self.predict(kind, params, t) - y
+        e = r / y if self.RELATIVE else r
+        rms = [float(np.sqrt(np.mean(r**2)))] + ([float(np.sqrt(np.mean(e**2)))] if self.RELATIVE else [])
+        return CurveFit(kind, params, dict(zip(self.QUALITY, [*rms, self._held_out(kind, specimens, t, y),
+                                                               float(np.max(np.abs(e)))])))
+
+    def _held_out(self, kind, specimens, t, y) -> float:
+        """Held-out RMS error over specimens strictly inside the t_inner span (NaN if none).
+
+        With :attr:`BY_CORE`, each interior core thickness is left out in turn, with every
+        specimen made at it, and those specimens are predicted from the fit to the rest. With one
+        specimen per thickness this is leave-one-out; specimens repeated at one thickness are held
+        out together (a repeat left in would make the "held-out" prediction an interpolation of
+        itself). There are at most as many thicknesses as printable core layers, so the cost grows
+        linearly with the specimen count.
+        """
+        if self.BY_CORE:
+            groups = [t == level for level in np.unique(t)[1:-1]]
+        else:
+            groups = [np.arange(t.size) == i for i in range(t.size) if t.min() < t[i] < t.max()]
+        errs = []
+        for out in groups:
+            try:
+                params = self.fit_params(kind, [s for s, o in zip(specimens, out) if not o])
+                pred = float(self.predict(kind, params, t[out][0]))
+            except CalibrationError:
+                return math.nan
+            errs.extend((pred - y[out]) / y[out] if self.RELATIVE else pred - y[out])
+        return float(np.sqrt(np.mean(np.square(errs)))) if errs else math.nan
+
+    def fit_all(self, specimens) -> dict[str, CurveFit]:
+        """Every kind of the family fitted to ``specimens``."""
+        return {k: self.fit(k, specimens) for k in self.KINDS}
+
+    def choose(self, fits: dict[str, CurveFit], requested: str) -> tuple[str, str]:
+        """The kind to use and why; ``requested`` is a kind or "auto"."""
+        if requested != "auto":
+            if requested not in fits:
+                raise CalibrationError(f"unknown {self.OPTION} {requested!r}; use auto or one of {', '.join(self.KINDS)}")
+            if fits[requested].error:
+                raise CalibrationError(f"{self.OPTION} {requested} cannot be fitted: {fits[requested].error}")
+            return requested, f"requested with {self.OPTION} {requested}"
+        law, loo_key, f = self.LAW, self.QUALITY[-2], self.FORMAT
+        ok = {k: fit.quality for k, fit in fits.items() if not fit.error}
+        if not ok:
+            raise CalibrationError(f"no {self.NOUN} can be fitted: {fits[law].error}")
+        if law not in ok:
+            kind = min(ok, key=lambda k: ok[k][self.QUALITY[-3]])
+            return kind, f"{law} law could not be fitted ({fits[law].error}); {kind} has the lowest {self.ERROR}"
+        base = ok[law][loo_key]
+        if math.isnan(base):
+            return law, f"physical {law} law (too few interior specimens to compare models by leave-one-out error)"
+        rivals = {k: q[loo_key] for k, q in ok.items() if k != law and not math.isnan(q[loo_key])}
+        best = min(rivals, key=rivals.get, default=None)
+        if best is not None and rivals[best] < CLEARLY_BETTER * base:
+            return best, (f"{best} predicts held-out specimens clearly better (leave-one-out {self.ERROR} "
+                          f"{rivals[best]:{f}} vs {law} {base:{f}})")
+        others = ", ".join(f"{k} {v:{f}}" for k, v in rivals.items())
+        return law, (f"physical {law} law; leave-one-out {self.ERROR} {base:{f}} ({self.OTHERS}{others or 'n/a'})"
+                     f" - no rival is clearly better")
+
+    def fit_quality(self, fits: dict[str, CurveFit], kind: str, reason: str) -> dict:
+        """The file's ``[fit]`` table: the chosen kind, why, its quality and every candidate's."""
+        return {"chosen": kind, "reason": reason, **fits[kind].as_dict(),
+                "candidates": {k: fit.as_dict() for k, fit in fits.items()}}
+
+
+def _spread(t, curve: str, specimens: str, hint: str = "") -> None:
+    if np.unique(t).size < 2:
+        raise CalibrationError(f"cannot fit a {curve} curve: all {specimens} have t_inner {t[0] * 1e3:.4g} mm; "
+                               f"test specimens at >= 2 different core thicknesses{hint}")
+
+
+class ModulusCurves(Curves):
+    """The effective modulus E(t_inner) of a calibration of total thickness ``total_thickness_m``."""
+
+    KINDS, LAW, OPTION, NOUN, VALUE, RELATIVE = KINDS, "three-layer", "--model", "model", "E_Pa", True
+    ERROR, FORMAT, OTHERS, BY_CORE = "relative RMSE", ".1%", "others: ", True
+    QUALITY = ("rmse_Pa", "relative_rmse", "loo_relative_rmse", "max_relative_residual")
+
+    def fit_params(self, kind: str, specimens) -> dict:
+        t, E = self._arrays(specimens)
+        _spread(t, "modulus", "specimens", " (about 5 spanning 0.3-1.1 mm)")
+        if kind == "three-layer":
+            from scipy.optimize import nnls  # lazily: loading a calibration needs no scipy.optimize
+
+            x3 = (t / np.array([s.thickness_m for s in specimens])) ** 3
+            A = np.column_stack([1.0 - x3, x3]) / E[:, None]
+            (E_s, E_c), _ = nnls(A, np.ones_like(E))
+            if not E_c > E_s:
+                raise CalibrationError("three-layer fit gives E_core <= E_skin (modulus not rising with t_inner); "
+                                       "check the data or use --model monotone")
+            return {"E_skin_Pa": float(E_s), "E_core_Pa": float(E_c)}
+        if kind == "linear":
+            slope, intercept = np.polyfit(t, E, 1)
+            return {"intercept_Pa": float(intercept), "slope_Pa_per_m": float(slope)}
+        if kind == "monotone":
+            kt, kE = _isotonic(t, E, np.array([s.replicates for s in specimens], float))
+            if kt.size < 2:
+                raise CalibrationError("monotone fit collapses to one level (modulus does not rise with t_inner); "
+                                       "check the specimen data")
+            return {"t_inner_m": kt.tolist(), "modulus_Pa": kE.tolist()}
+        raise CalibrationError(f"unknown model {kind!r}; use one of {', '.join(KINDS)} or auto")
+
+    def predict(self, kind, params, t_inner_m):
+        return np.asarray(build_curve(kind, params, self.total_thickness_m).modulus(t_inner_m), float)
+
+    def grid_error(self, kind, values, t):
+        if values[0] <= 0 or np.any(np.diff(values) <= 0):
+            return (f"{kind} fit is not positive and rising over t_inner {t.min() * 1e3:.3g}-{t.max() * 1e3:.3g} mm "
+                    f"(E({t.min() * 1e3:.3g} mm) = {values[0] / 1e9:.3g} GPa)")
+        return ""
+
+
+def _isotonic(t, E, n):
+    """Weighted pool-adjacent-violators on E sorted by t; tied blocks merged into one knot each."""
+    order = np.argsort(t, kind="stable")
+    blocks = []  # [sum w*t, sum w*E, sum w]
+    for i in order:
+        blocks.append([n[i] * t[i], n[i] * E[i], n[i]])
+        while len(blocks) > 1 and blocks[-2][1] / blocks[-2][2] >= blocks[-1][1] / blocks[-1][2]:
+            b = blocks.pop()
+            for j in range(3):
+                blocks[-1][j] += b[j]
+    return np.array([b[0] / b[2] for b in blocks]), np.array([b[1] / b[2] for b in blocks])
+
+
+class DampingCurves(Curves):
+    """The damping ratio zeta(t_inner); ``modulus_params``, the static three-layer fit (E_skin_Pa,
+    E_core_Pa), weights the strain-energy law (``None`` when that fit failed)."""
+
+    KINDS, LAW, OPTION, NOUN, VALUE, RELATIVE = DAMPING_KINDS, "strain-energy", "--damping-model", "damping curve", \
+        "zeta", False
+    ERROR, FORMAT, OTHERS, BY_CORE = "RMSE", ".2e", "", False
+    QUALITY = ("rmse", "loo_rmse", "max_residual")
+
+    def __init__(self, total_thickness_m: float, modulus_params: dict | None):
+        super().__init__(total_thickness_m)
+        self.modulus_params = modulus_params
+
+    def fit_params(self, kind: str, specimens) -> dict:
+        t, z = self._arrays(specimens)
+        _spread(t, "damping", "ring-down specimens")
+        if kind == "strain-energy":
+            from scipy.optimize import lsq_linear  # lazily: loading a calibration needs no scipy.optimize
+
+            if not self.modulus_params:
+                raise CalibrationError("the strain-energy damping law needs the three-layer modulus fit (E_skin, "
+                                       "E_core), which failed on this load-cell data; use --damping-model linear")
+            E_s, E_c = float(self.modulus_params["E_skin_Pa"]), float(self.modulus_params["E_core_Pa"])
+            w = core_energy_fraction(t, self.total_thickness_m, E_s, E_c)
+            sol = lsq_linear(np.column_stack([1.0 - w, w]), z, bounds=(0.0, 1.0))
+            return {"zeta_skin": float(sol.x[0]), "zeta_core": float(sol.x[1]), "E_skin_Pa": E_s, "E_core_Pa": E_c}
+        if kind == "linear":
+            slope, intercept = np.polyfit(t, z, 1)
+            return {"intercept": float(intercept), "slope_per_m": float(slope)}
+        raise CalibrationError(f"unknown damping model {kind!r}; use one of {', '.join(DAMPING_KINDS)} or auto")
+
+    def predict(self, kind, params, t_inner_m):
+        return np.asarray(damping_ratio(kind, params, self.total_thickness_m, t_inner_m))
+
+    def grid_error(self, kind, values, t):
+        return "" if np.all(values > 0) and np.all(values < 1) else f"{kind} damping fit leaves 0 < zeta < 1 over the tested cores"

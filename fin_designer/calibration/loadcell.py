@@ -1,4 +1,5 @@
-"""Reader for the load-cell CSV of cantilever bending tests (strict; every failure names row/column).
+"""Cantilever bending tests: a strict reader for the load-cell CSV (every failure names row/column),
+the fit of each loading ramp (paper Eq. 7) and the per-specimen means.
 
 One row per load/displacement point; lines starting with ``#`` are comments; blank lines are
 skipped. Columns (any order, unit in every numeric name)::
@@ -14,6 +15,10 @@ lines as an editor shows them (1-based).
 Checks: numbers finite; length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per
 specimen; one length/width/thickness per replicate; load and displacement strictly increasing
 within a replicate (a loading ramp); >= 2 points per replicate.
+
+Per replicate (:func:`fit_replicate`): P = k w + c by least squares (the intercept c absorbs
+preload and zero offset), R^2, E = L^3 k / (3 I) (paper Eq. 7). Per specimen
+(:func:`summarize`): mean and sample std (ddof = 1) of E over its replicates.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fin_designer.calibration.beam import cantilever_modulus_Pa
+from fin_designer.calibration.model import SpecimenSummary
 from fin_designer.csvunits import LENGTH_UNITS, convert_row, data_lines, parse_header, split_row
 from fin_designer.errors import DataFileError
 from fin_designer.fileio import read_text
@@ -167,4 +174,58 @@ def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
                              length_m=g["dims"]["length"], width_m=g["dims"]["width"],
                              thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["displacement"]),
                              load_N=np.array(g["load"]), rows=tuple(g["rows"])))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class ReplicateFit:
+    """Fit of one loading ramp. SI: stiffness N/m, intercept N, modulus Pa; deflection_ratio = max w / L."""
+
+    specimen: str
+    replicate: str
+    first_row: int
+    n_points: int
+    stiffness_N_m: float
+    intercept_N: float
+    r2: float
+    modulus_Pa: float
+    deflection_ratio: float
+
+
+def fit_replicate(rep: Replicate) -> ReplicateFit:
+    """Least-squares line through (w, P) and Eq. 7 for E."""
+    w, P = rep.displacement_m, rep.load_N
+    dw, dP = w - w.mean(), P - P.mean()
+    k = float(dw @ dP / (dw @ dw))
+    c = float(P.mean() - k * w.mean())
+    ss_res = float(np.sum((P - (k * w + c)) ** 2))
+    ss_tot = float(dP @ dP)
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
+    E = float(cantilever_modulus_Pa(k, rep.length_m, rep.width_m, rep.thickness_m))
+    return ReplicateFit(rep.specimen, rep.replicate, rep.rows[0], len(w), k, c, r2, E,
+                        float(np.max(np.abs(w)) / rep.length_m))
+
+
+def per_specimen(fits) -> dict[str, list[int]]:
+    """The indices of ``fits`` (of replicates, of records) by specimen, in order of first appearance."""
+    order: dict[str, list[int]] = {}
+    for i, f in enumerate(fits):
+        order.setdefault(f.specimen, []).append(i)
+    return order
+
+
+def sample_sd(values) -> float:
+    """Sample standard deviation (ddof = 1); 0 for one value."""
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
+def summarize(reps: tuple[Replicate, ...], fits: tuple[ReplicateFit, ...]) -> tuple[SpecimenSummary, ...]:
+    """Per-specimen mean/std of E, in order of first appearance."""
+    out = []
+    for name, idx in per_specimen(fits).items():
+        E = np.array([fits[i].modulus_Pa for i in idx])
+        out.append(SpecimenSummary(
+            specimen=name, t_inner_m=reps[idx[0]].t_inner_m,
+            thickness_m=float(np.mean([reps[i].thickness_m for i in idx])),
+            E_Pa=float(E.mean()), E_std_Pa=sample_sd(E), replicates=len(idx), r2_min=float(min(fits[i].r2 for i in idx))))
     return tuple(out)

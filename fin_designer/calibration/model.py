@@ -20,7 +20,7 @@ key; see docs/calibration.md::
     [params]  E_skin_Pa = ..., E_core_Pa = ...
     [source]  path = "data/loadcell.csv", sha256 = "..."
     [fit] ...  and  [[specimens]] ...
-    [damping] ...  (optional: zeta(t_inner) from ring-down tests; see calibration/damping.py)
+    [damping] ...  (optional: zeta(t_inner) from ring-down tests; :class:`DampingCalibration`)
 """
 
 from __future__ import annotations
@@ -35,14 +35,21 @@ import msgspec
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.calibration.curves import KINDS, PARAM_KEYS, build_curve, checked_params
-from fin_designer.calibration.damping import DampingCalibration, FittedFrom, Source, equal_but_fit, first_outside
+from fin_designer.calibration.curves import (
+    DAMPING_KINDS,
+    DAMPING_PARAM_KEYS,
+    KINDS,
+    PARAM_KEYS,
+    build_curve,
+    checked_params,
+    damping_ratio,
+)
 from fin_designer.calibration.prediction_error import PredictionError
 from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, require, warn_stale
 from fin_designer.fileio import read_toml, sha256_file, write_toml
 from fin_designer.materials import load_printer
 from fin_designer.ownership import Kind, toml_schema
-from fin_designer.schema import Model, count, load, quantity
+from fin_designer.schema import Model, Section, count, load, quantity
 
 SCHEMA = "fin-designer/calibration@1"
 #: The output kind of a calibration file (:mod:`fin_designer.ownership`): its schema key.
@@ -53,6 +60,134 @@ _LAYER_TOL = 1e-6  # a thickness within this fraction of a layer of a whole laye
 
 _Thickness = quantity("m", ge=0.0, le=0.1)
 _Core = quantity("m", ge=1e-6, le=0.1)  # a calibrated core: thinner than a micrometre is none
+
+
+def first_outside(values, low: float, high: float) -> float | None:
+    """The first of ``values`` (a float or an array) outside [low, high] widened by a relative
+    float slack (so values read back from files stay inside), or None when all lie inside."""
+    v = np.ravel(np.asarray(values, float))
+    bad = ~((v >= low * (1 - _SLACK)) & (v <= high * (1 + _SLACK)))
+    return float(v[np.argmax(bad)]) if np.any(bad) else None
+
+
+class DampingSpecimen(Model, kw_only=False):
+    """One specimen's ring-down records reduced to means (SI; frequencies in Hz, damping ratios
+    dimensionless); also a ``[[damping.specimens]]`` table of the calibration file."""
+
+    __owner__ = "damping specimen"
+    __error__ = CalibrationError
+
+    specimen: str
+    t_inner_m: float
+    thickness_m: float
+    density_kg_m3: float
+    zeta: float
+    zeta_std: float
+    zeta_logdec: float
+    damped_frequency_Hz: float
+    natural_frequency_Hz: float
+    E_dynamic_Pa: float
+    E_dynamic_std_Pa: float
+    E_static_Pa: float
+    records: int
+    r2_min: float
+
+
+class Source(Section):
+    """The ``[source]`` table of a calibration: the data file it was fitted from and its sha256."""
+
+    path: str = ""
+    sha256: str = ""
+
+
+class FittedFrom:
+    """What a calibration and its damping part share: the data file they were fitted from."""
+
+    __slots__ = ()
+
+    @property
+    def source_path(self) -> str:
+        """The data file (``[source] path``, relative to the project root), "" when unknown."""
+        return self.source.path
+
+    @property
+    def source_sha256(self) -> str:
+        """Its sha256 when fitted (``[source] sha256``)."""
+        return self.source.sha256
+
+
+def equal_but_fit(a, b) -> bool:
+    """``a == b`` for two calibrations: every field but the informational ``fit_quality`` (which
+    may hold a NaN, equal to nothing, and does not change what the calibration predicts)."""
+    if type(a) is not type(b):
+        return NotImplemented
+    return all(getattr(a, f) == getattr(b, f) for f in a.__struct_fields__ if f != "fit_quality")
+
+
+
+
+class DampingCalibration(Model, FittedFrom, dict=True, kw_only=True):
+    """Structural damping ratio of the printed three-layer fin vs core thickness (SI); also the
+    ``[damping]`` table of the calibration file (with the informational keys of
+    :class:`~fin_designer.calibration.model.DampingFile`).
+
+    kind, params : the curve (module docstring). total_thickness_m : t of the section law.
+    t_inner_min_m, t_inner_max_m : the tested cores; nothing outside is calibrated.
+    source : the ring-down CSV. specimens : per-specimen table.
+    fit_quality : RMSE etc. of the chosen curve and the candidates (informational; the file's
+        ``[damping.fit]``; not compared by ``==``).
+    """
+
+    __owner__ = "damping"
+    __error__ = CalibrationError
+
+    kind: str
+    t_inner_min_m: _Core
+    t_inner_max_m: _Core
+    total_thickness_m: quantity("m", ge=1e-5, le=0.1)
+    source: Source = Source()
+    params: dict[str, float | list[float]]  # a curve kind's parameters
+    fit_quality: dict[str, Any] = msgspec.field(default_factory=dict, name="fit")
+    specimens: tuple[DampingSpecimen, ...] = ()
+
+    __eq__ = equal_but_fit
+
+    def check(self):
+        if self.kind not in DAMPING_KINDS:
+            raise CalibrationError(f"unknown damping model {self.kind!r}; use one of {', '.join(DAMPING_KINDS)}")
+        if not self.t_inner_min_m < self.t_inner_max_m <= self.total_thickness_m * (1 + _SLACK):
+            raise CalibrationError("damping calibration needs t_inner_min < t_inner_max <= total thickness; "
+                                   "re-run `fin-designer calibrate --ringdown`")
+        params = checked_params(self.kind, DAMPING_PARAM_KEYS, self.params, "damping")
+        msgspec.structs.force_setattr(self, "params", params)
+        z = np.asarray(damping_ratio(self.kind, params, self.total_thickness_m,
+                                np.linspace(self.t_inner_min_m, self.t_inner_max_m, 257)))
+        if not (np.all(z > 0) and np.all(z < 1)):
+            raise CalibrationError(f"the {self.kind} damping curve leaves 0 < zeta < 1 over t_inner "
+                                   f"{self.t_inner_min_m * 1e3:.4g}-{self.t_inner_max_m * 1e3:.4g} mm; check the "
+                                   f"ring-down data or choose another --damping-model")
+
+    def ratio_at(self, t_inner_m):
+        """Damping ratio zeta(t_inner) (float for a float, array for an array); OutOfRangeError outside."""
+        t = np.asarray(t_inner_m, float)
+        worst = first_outside(t, self.t_inner_min_m, self.t_inner_max_m)
+        if worst is not None:
+            raise OutOfRangeError(
+                f"t_inner {worst * 1e3:.4g} mm is outside the damping calibration's tested cores "
+                f"{self.t_inner_min_m * 1e3:.4g}-{self.t_inner_max_m * 1e3:.4g} mm; choose a core inside them or "
+                f"ring-down test specimens covering it")
+        return damping_ratio(self.kind, self.params, self.total_thickness_m, t)
+
+    @property
+    def ratio_range(self) -> tuple[float, float]:
+        """(min, max) of zeta over the tested cores."""
+        z = np.asarray(self.ratio_at(np.linspace(self.t_inner_min_m, self.t_inner_max_m, 257)))
+        return float(z.min()), float(z.max())
+
+    def as_toml_dict(self) -> dict:
+        """The ``[damping]`` table: the fields and the informational keys."""
+        return {**msgspec.to_builtins(self), "extrapolation": False, "ratio_range": list(self.ratio_range)}
+
 
 
 class SpecimenSummary(Model):

@@ -10,7 +10,7 @@ import io
 
 import numpy as np
 
-from fin_designer.calibration.curves import build_curve
+from fin_designer.calibration.curves import build_curve, damping_ratio
 from fin_designer.errors import InputError
 from fin_designer.ownership import figure_kind, figure_metadata
 
@@ -54,7 +54,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
         curve = build_curve(kind, fit.params, cal.total_thickness_m)
         chosen = kind == cal.kind
         ax.plot(grid * 1e3, np.asarray(curve.modulus(grid)) / 1e9, _STYLE.get(kind, "-"),
-                lw=2.0 if chosen else 1.0, label=f"{kind} (RMSE {fit.rmse_Pa / 1e6:.2f} MPa)" + (" [chosen]" if chosen else ""))
+                lw=2.0 if chosen else 1.0, label=f"{kind} (RMSE {fit.quality['rmse_Pa'] / 1e6:.2f} MPa)" + (" [chosen]" if chosen else ""))
     core, skin = "core", "skin"
     if cal.printer:  # the material names come from the printer profile, never from the code
         from fin_designer.materials import load_printer_materials
@@ -77,8 +77,6 @@ _DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
 
 
 def _damping_panel(ax, damping, candidates: dict, core: str) -> None:
-    from fin_designer.calibration.damping import evaluate
-
     t = np.array([s.t_inner_m for s in damping.specimens]) * 1e3
     z = np.array([s.zeta for s in damping.specimens])
     sd = np.array([s.zeta_std for s in damping.specimens])
@@ -92,8 +90,8 @@ def _damping_panel(ax, damping, candidates: dict, core: str) -> None:
             continue
         params = damping.params if fit is None else fit.params
         chosen = kind == damping.kind
-        rmse = "" if fit is None else f" (RMSE {fit.rmse:.1e})"
-        ax.plot(grid * 1e3, np.asarray(evaluate(kind, params, damping.total_thickness_m, grid)),
+        rmse = "" if fit is None else f" (RMSE {fit.quality['rmse']:.1e})"
+        ax.plot(grid * 1e3, np.asarray(damping_ratio(kind, params, damping.total_thickness_m, grid)),
                 _DAMPING_STYLE.get(kind, "-"), lw=2.0 if chosen else 1.0,
                 label=f"{kind}{rmse}" + (" [chosen]" if chosen else ""))
     ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")

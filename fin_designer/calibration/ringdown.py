@@ -24,7 +24,9 @@ round-off on every machine: :func:`_polish`),
 started from the zero-crossing period (w_d) and the logarithmic decrement (zeta); the
 log-decrement zeta (delta = ln(x_k / x_k+1) per cycle, zeta = delta / sqrt(4 pi^2 + delta^2)) is
 reported beside it as a cross-check. The undamped natural frequency gives a dynamic modulus by the
-Euler-Bernoulli first cantilever mode (:func:`dynamic_modulus_Pa`).
+Euler-Bernoulli first cantilever mode (:func:`dynamic_modulus_Pa`). Per specimen
+(:func:`summarize`): mean and sample std of the records' damping ratios and frequencies, the
+dynamic modulus beside the static Eq. 7 one.
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from fin_designer.calibration.loadcell import Coupon, read_groups, specimen_format
+from fin_designer.calibration.loadcell import Coupon, per_specimen, read_groups, sample_sd, specimen_format
+from fin_designer.calibration.model import DampingSpecimen
 from fin_designer.csvunits import LENGTH_UNITS
 from fin_designer.errors import CalibrationError, DataFileError
 from fin_designer.quantities import factors
@@ -360,3 +363,26 @@ def laminate_density_kg_m3(t_inner_m, thickness_m, core_density_kg_m3, skin_dens
     """Mean density of the skin/core/skin laminate: (rho_c t_i + rho_s (h - t_i)) / h."""
     ti, h = np.asarray(t_inner_m, float), np.asarray(thickness_m, float)
     return (core_density_kg_m3 * ti + skin_density_kg_m3 * (h - ti)) / h
+
+
+def summarize(records, fits, static_E_Pa: dict[str, float], densities: dict[tuple[str, str], float]):
+    """Per-specimen means of the record fits (order of first appearance).
+
+    records, fits : matching sequences of :class:`Record` and :class:`RecordFit` (with modulus_Pa).
+    static_E_Pa : specimen -> the load-cell (Eq. 7) mean modulus, NaN when not tested there.
+    densities : (specimen, replicate) -> laminate density used for the record.
+    """
+    out = []
+    for name, idx in per_specimen(fits).items():
+        z = np.array([fits[i].zeta for i in idx])
+        E = np.array([fits[i].modulus_Pa for i in idx])
+        out.append(DampingSpecimen(
+            specimen=name, t_inner_m=records[idx[0]].t_inner_m,
+            thickness_m=float(np.mean([records[i].thickness_m for i in idx])),
+            density_kg_m3=float(np.mean([densities[(fits[i].specimen, fits[i].replicate)] for i in idx])),
+            zeta=float(z.mean()), zeta_std=sample_sd(z), zeta_logdec=float(np.mean([fits[i].zeta_logdec for i in idx])),
+            damped_frequency_Hz=float(np.mean([fits[i].damped_frequency_Hz for i in idx])),
+            natural_frequency_Hz=float(np.mean([fits[i].natural_frequency_Hz for i in idx])),
+            E_dynamic_Pa=float(E.mean()), E_dynamic_std_Pa=sample_sd(E), E_static_Pa=float(static_E_Pa.get(name, math.nan)),
+            records=len(idx), r2_min=float(min(fits[i].r2 for i in idx))))
+    return tuple(out)

@@ -24,24 +24,24 @@ the one fin-designer writes for its own values (schema, header and layout: not e
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import msgspec
 import numpy as np
 from msgspec.structs import replace
 
 from fin_designer import paths
-from fin_designer.calibration.curves import KINDS
-from fin_designer.calibration.damping import DampingResult, Source, damping_json, example_ringdown, fit_damping_file
-from fin_designer.calibration.fit import CurveFit, ReplicateFit, choose, fit_curve, fit_replicate, summarize
-from fin_designer.calibration.loadcell import read_loadcell
-from fin_designer.calibration.model import CALIBRATION, Calibration, save_calibration
+from fin_designer.calibration.curves import DAMPING_KINDS, KINDS, CurveFit, DampingCurves, ModulusCurves
+from fin_designer.calibration.loadcell import ReplicateFit, fit_replicate, read_loadcell, summarize
+from fin_designer.calibration.model import CALIBRATION, _SLACK, Calibration, DampingCalibration, Source, save_calibration
 from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
 from fin_designer.fileio import atomic_write_bytes, sha256_file
+from fin_designer.materials import load_material, load_printer
 from fin_designer.ownership import Outputs
-from fin_designer.materials import load_printer
 
 MODELS = ("auto", *KINDS)
 DEFLECTION_LIMIT = 0.1  # w/L above this: the small-deflection Eq. 7 under-reads E
@@ -95,8 +95,8 @@ class CalibrationResult:
         cal = self.calibration
         chosen = self.candidates[cal.kind]
         model = {"kind": cal.kind, "total_thickness_m": cal.total_thickness_m,
-                 "rmse_Pa": chosen.rmse_Pa, "relative_rmse": chosen.relative_rmse,
-                 "loo_relative_rmse": chosen.loo_relative_rmse, "params": dict(cal.params), "reason": self.reason}
+                 **{k: chosen.quality[k] for k in ("rmse_Pa", "relative_rmse", "loo_relative_rmse")},
+                 "params": dict(cal.params), "reason": self.reason}
         if cal.kind == "three-layer":
             model["E_skin_Pa"] = cal.params["E_skin_Pa"]
             model["E_core_Pa"] = cal.params["E_core_Pa"]
@@ -236,15 +236,15 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
         robot = load_robot()
     _check_thickness(path, measured, robot)
     total = printed_laminate_m(robot.fin_thickness_m, pitch)
-    candidates: dict[str, CurveFit] = {k: fit_curve(k, specimens, total) for k in KINDS}
-    kind, reason = choose(candidates, model)
+    curves = ModulusCurves(total)
+    candidates: dict[str, CurveFit] = curves.fit_all(specimens)
+    kind, reason = curves.choose(candidates, model)
     t = [s.t_inner_m for s in specimens]
     cal = Calibration(kind=kind, params=candidates[kind].params, total_thickness_m=total, layer_pitch_m=pitch,
                       t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=paths.portable_name(path), sha256=sha256_file(path)),
                       created=today or datetime.date.today().isoformat(),
                       printer=prn.name, synthetic=_is_synthetic(path), specimens=specimens,
-                      fit_quality={"chosen": kind, "reason": reason, **candidates[kind].as_dict(),
-                                   "candidates": {k: f.as_dict() for k, f in candidates.items()}})
+                      fit_quality=curves.fit_quality(candidates, kind, reason))
     warnings = _warnings(fits, specimens, prn, max(t), total, robot)
     ringdown_path = example_ringdown(path) if ringdown == "auto" else (Path(ringdown) if ringdown is not None else None)
     damping = None
@@ -257,7 +257,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     from fin_designer.calibration.prediction_error import prediction_error_of
 
     try:
-        cal = replace(cal, prediction_error=prediction_error_of(specimens, candidates[kind].loo_relative_rmse,
+        cal = replace(cal, prediction_error=prediction_error_of(specimens, candidates[kind].quality["loo_relative_rmse"],
                                                                 cal.damping))
     except CalibrationError as exc:  # too few specimens for a held-out error: no tolerance, said so
         warnings.append(f"{exc}; the file gets no [prediction_error], so robustness samples 1 % of E and zeta")
@@ -288,6 +288,123 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
         plot_written = atomic_write_bytes(plot, image)
     return CalibrationResult(cal, fits, candidates, reason, tuple(warnings), written, plot_written, damping, ringdown_path,
                              prn, unchanged, robot.fin_thickness_m, measured)
+
+
+# ---------------------------------------------------------------------------------------------
+# the damping part: a ring-down CSV -> DampingCalibration
+
+RINGDOWN_R2_LIMIT = 0.99
+LOGDEC_TOLERANCE = 0.15  # relative disagreement of log decrement and least squares worth a warning
+DYNAMIC_RATIO = (0.8, 1.6)  # dynamic / static modulus outside this: suspect clamp, length or density
+
+
+@dataclass(frozen=True)
+class DampingResult:
+    """What the ring-down part of ``calibrate`` computed."""
+
+    damping: DampingCalibration
+    records: tuple  # ringdown.RecordFit, with modulus_Pa
+    candidates: dict
+    reason: str
+    warnings: tuple[str, ...]
+
+
+def fit_damping_file(path, *, static_specimens, modulus_params: dict | None, total_thickness_m: float,
+                     printer, model: str = "auto", source_path: str = "") -> DampingResult:
+    """Read a ring-down CSV, fit every record, reduce per specimen and fit zeta(t_inner).
+
+    static_specimens : the load-cell SpecimenSummary table (for E_static beside E_dynamic).
+    modulus_params : the static three-layer fit (E_skin_Pa, E_core_Pa) weighting the strain-energy law.
+    printer : a materials.Printer; its core and skin materials give the laminate density.
+    """
+    from fin_designer.calibration import ringdown  # lazily: scipy.optimize.least_squares only with ring-down data
+
+    if model != "auto" and model not in DAMPING_KINDS:
+        raise CalibrationError(f"unknown --damping-model {model!r}; use auto or one of {', '.join(DAMPING_KINDS)}")
+    mats = {m.role: m for m in (load_material(n) for n in printer.materials)}
+    if set(mats) != {"core", "skin"}:
+        raise CalibrationError(f"printer {printer.name!r} must list one core and one skin material to give the laminate "
+                               f"density; fix its materials list")
+    records = ringdown.read_ringdown(path)
+    source_sha256 = sha256_file(path)
+    fits, densities = [], {}
+    for rec in records:
+        rho = float(ringdown.laminate_density_kg_m3(rec.t_inner_m, rec.thickness_m, mats["core"].density_kg_m3,
+                                           mats["skin"].density_kg_m3))
+        f = ringdown.fit_record(rec)
+        fits.append(dataclasses.replace(f, modulus_Pa=float(ringdown.dynamic_modulus_Pa(f.natural_frequency_Hz, rec.length_m,
+                                                                  rec.thickness_m, rho))))
+        densities[(rec.specimen, rec.replicate)] = rho
+    static = {s.specimen: s.E_Pa for s in static_specimens}
+    specimens = ringdown.summarize(records, fits, static, densities)
+    curves = DampingCurves(total_thickness_m, modulus_params)
+    candidates = curves.fit_all(specimens)
+    kind, reason = curves.choose(candidates, model)
+    t = [s.t_inner_m for s in specimens]
+    damping = DampingCalibration(kind=kind, params=candidates[kind].params, total_thickness_m=total_thickness_m,
+                                 t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=source_path, sha256=source_sha256),
+                                 specimens=specimens,
+                                 fit_quality=curves.fit_quality(candidates, kind, reason))
+    return DampingResult(damping, tuple(fits), candidates, reason, tuple(_damping_warnings(path, fits, specimens, static_specimens)))
+
+
+def _damping_warnings(path, fits, specimens, static_specimens) -> list[str]:
+    out = []
+    for f in fits:
+        where = f"{path}: ring-down record {f.replicate!r} of specimen {f.specimen!r} (row {f.first_row})"
+        if f.r2 < RINGDOWN_R2_LIMIT:
+            out.append(f"{where}: damped-oscillation fit R^2 = {f.r2:.3f}; check for a second mode, slip or drift")
+        if math.isfinite(f.zeta_logdec) and abs(f.zeta_logdec - f.zeta) > LOGDEC_TOLERANCE * f.zeta:
+            out.append(f"{where}: log-decrement zeta {f.zeta_logdec:.4f} differs from the fit's {f.zeta:.4f} by more "
+                       f"than {LOGDEC_TOLERANCE:.0%}; the damping may not be viscous (amplitude dependent)")
+    for s in specimens:
+        if not math.isfinite(s.E_static_Pa):
+            out.append(f"{path}: ring-down specimen {s.specimen!r} is not in the load-cell data; its dynamic modulus "
+                       f"has no static value beside it")
+        elif not DYNAMIC_RATIO[0] <= s.E_dynamic_Pa / s.E_static_Pa <= DYNAMIC_RATIO[1]:
+            out.append(f"{path}: specimen {s.specimen!r} dynamic modulus {s.E_dynamic_Pa / 1e9:.3g} GPa is "
+                       f"{s.E_dynamic_Pa / s.E_static_Pa:.2f} x the static {s.E_static_Pa / 1e9:.3g} GPa; check the free "
+                       f"length, the clamp and the thickness of both tests")
+    t_static = [s.t_inner_m for s in static_specimens]
+    t_damp = [s.t_inner_m for s in specimens]
+    if t_static and (min(t_damp) > min(t_static) * (1 + _SLACK) or max(t_damp) < max(t_static) * (1 - _SLACK)):
+        out.append(f"{path}: ring-down cores span {min(t_damp) * 1e3:.3g}-{max(t_damp) * 1e3:.3g} mm, narrower than the "
+                   f"load-cell {min(t_static) * 1e3:.3g}-{max(t_static) * 1e3:.3g} mm; damping is calibrated only there")
+    return out
+
+
+def example_ringdown(loadcell_path):
+    """The ring-down CSV paired with a load-cell CSV when none is named: the shipped example's partner.
+
+    Only the shipped ``data/loadcell.csv`` (same file, by resolved path) is paired, with the shipped
+    ``data/ringdown.csv``: both are one synthetic experiment. A user's own load-cell data is never
+    paired with the example ring-down (that would mix measured stiffness with made-up damping).
+    Returns a Path or None.
+    """
+    data = paths.project_root() / "data"
+    shipped, partner = data / "loadcell.csv", data / "ringdown.csv"
+    try:
+        same = Path(loadcell_path).resolve() == shipped.resolve()
+    except OSError:
+        return None
+    return partner if same and partner.is_file() else None
+
+
+def damping_json(result: DampingResult | None) -> dict | None:
+    """The ``damping`` part of ``calibrate --json`` (SI; None without ring-down data)."""
+    if result is None:
+        return None
+    d = result.damping
+    return {"kind": d.kind, "params": dict(d.params), "reason": result.reason,
+            "t_inner_range_mm": [d.t_inner_min_m * 1e3, d.t_inner_max_m * 1e3], "ratio_range": list(d.ratio_range),
+            "source": {"path": d.source_path, "sha256": d.source_sha256},
+            "candidates": {k: f.as_dict() for k, f in result.candidates.items()},
+            "specimens": [msgspec.structs.asdict(s) for s in d.specimens],
+            "records": [{"specimen": f.specimen, "replicate": f.replicate, "zeta": f.zeta, "zeta_logdec": f.zeta_logdec,
+                         "damped_frequency_Hz": f.damped_frequency_Hz, "natural_frequency_Hz": f.natural_frequency_Hz,
+                         "r2": f.r2, "rms_residual_m": f.rms_residual_m, "amplitude_m": f.amplitude_m,
+                         "window_s": list(f.window_s), "cycles": f.cycles, "n_samples": f.n_samples,
+                         "E_dynamic_Pa": f.modulus_Pa} for f in result.records]}
 
 
 def _keep_active(target: Path, cal: Calibration) -> None:

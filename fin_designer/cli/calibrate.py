@@ -73,7 +73,8 @@ def run(args) -> int:
     print(table(rows, [("specimen", "specimen", "s"), ("t", "t_inner_mm", ".3f"), ("n", "replicates", "d"),
                        ("E", "E_GPa", ".4f"), ("sd", "E_std_GPa", ".4f"), ("fit", "fit_GPa", ".4f"), ("r2", "R2_min", ".4f")]))
     print()
-    cand = [{"kind": k, "rmse": f.rmse_Pa / 1e6, "rel": f.relative_rmse * 100, "loo": f.loo_relative_rmse * 100,
+    cand = [{"kind": k, "rmse": f.quality["rmse_Pa"] / 1e6, "rel": f.quality["relative_rmse"] * 100,
+             "loo": f.quality["loo_relative_rmse"] * 100,
              "note": ("chosen" if k == cal.kind else "") if not f.error else f.error}
             for k, f in res.candidates.items()]
     print(table(cand, [("kind", "model", "s"), ("rmse", "RMSE_MPa", ".3f"), ("rel", "rel_RMSE_%", ".1f"),
