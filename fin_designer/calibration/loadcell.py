@@ -90,62 +90,44 @@ class Replicate(Coupon):
     rows: tuple[int, ...]
 
 
-def open_table(path: Path, what: str, canonical, parse, no_rows_hint: str):
-    """Read a specimen CSV up to its data rows, the part the load-cell and ring-down files share:
-    -> (header names, parsed columns, quantity -> column name, [(file row, line), ...])."""
+def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
+                meaning: str, disorder) -> dict[tuple[str, str], dict]:
+    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
+    ring-down files share (same coupons, same columns). Every row: length, width, thickness > 0;
+    0 <= t_inner <= thickness; one t_inner per specimen. Every group (``group``, ``meaning`` word
+    the error: "replicate", "one replicate is one ...") keeps its first row's length, width and
+    thickness, and each quantity of ``increasing`` strictly increases within it (``disorder(key,
+    rec)``: what to say when one does not). -> (specimen, replicate) -> {"dims", "rows",
+    "t_inner", and a list per quantity of ``series``}."""
     text = read_text(path, what)
     header_row, names, body = data_lines(
         path, text, f"no header and no data; the first non-comment line is the header: {','.join(canonical)}")
     columns = parse(path, names, header_row)
     if not body:
         raise DataFileError(path, f"header but no data rows; {no_rows_hint}")
-    return names, columns, {key: c.name for key, c in columns.items()}, body
-
-
-def check_same_dims(path, dims: dict, first_row: int, rec: dict, row: int, col: dict[str, str],
-                    group: str, meaning: str) -> None:
-    """Every row of one group (a replicate, a record) keeps the first row's length, width and
-    thickness; ``group`` and ``meaning`` word the error ("replicate", "one replicate is one ...")."""
-    for key, first in dims.items():
-        if not math.isclose(first, rec[key], rel_tol=1e-9):
-            raise DataFileError(path, f"{key} differs from the {group}'s first row {first_row}; {meaning}, "
-                                      f"keep its dimensions equal", row=row, column=col[key])
-
-
-def check_specimen(path, rec: dict, row: int, col: dict[str, str], specimen_t: dict[str, tuple[float, int]]) -> None:
-    """The specimen checks of one row, shared with the ring-down CSV (same coupons, same columns):
-    length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per specimen
-    (``specimen_t`` collects specimen -> (t_inner, first row)). ``col``: quantity -> column name."""
-    for key in ("length", "width", "thickness"):
-        if rec[key] <= 0:
-            raise DataFileError(path, f"{key} must be > 0; measure the specimen", row=row, column=col[key])
-    if not 0 <= rec["t_inner"] <= rec["thickness"]:
-        raise DataFileError(path, "t_inner must be between 0 and the specimen thickness; check the design value",
-                            row=row, column=col["t_inner"])
-    seen = specimen_t.setdefault(rec["specimen"], (rec["t_inner"], row))
-    if not math.isclose(seen[0], rec["t_inner"], rel_tol=1e-9):
-        raise DataFileError(path, f"specimen {rec['specimen']!r} has t_inner {seen[0] * 1e3:.4g} mm on row {seen[1]}; "
-                                  f"use one t_inner per specimen (or rename the specimen)", row=row, column=col["t_inner"])
-
-
-def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
-                meaning: str, disorder) -> dict[tuple[str, str], dict]:
-    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
-    ring-down files share: every row's specimen checks, one length/width/thickness per group
-    (``group``, ``meaning`` word that error), and each quantity of ``increasing`` strictly
-    increasing within a group (``disorder(key, rec)``: what to say when one is not). -> (specimen,
-    replicate) -> {"dims", "rows", "t_inner", and a list per quantity of ``series``}."""
-    names, columns, col, body = open_table(path, what, canonical, parse, no_rows_hint)
+    col = {key: c.name for key, c in columns.items()}
     groups: dict[tuple[str, str], dict] = {}
-    specimen_t: dict[str, tuple[float, int]] = {}
+    specimen_t: dict[str, tuple[float, int]] = {}  # specimen -> (t_inner, first row)
     for row, line in body:
         rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
-        check_specimen(path, rec, row, col, specimen_t)
+        for key in ("length", "width", "thickness"):
+            if rec[key] <= 0:
+                raise DataFileError(path, f"{key} must be > 0; measure the specimen", row=row, column=col[key])
+        if not 0 <= rec["t_inner"] <= rec["thickness"]:
+            raise DataFileError(path, "t_inner must be between 0 and the specimen thickness; check the design value",
+                                row=row, column=col["t_inner"])
+        seen = specimen_t.setdefault(rec["specimen"], (rec["t_inner"], row))
+        if not math.isclose(seen[0], rec["t_inner"], rel_tol=1e-9):
+            raise DataFileError(path, f"specimen {rec['specimen']!r} has t_inner {seen[0] * 1e3:.4g} mm on row "
+                                      f"{seen[1]}; use one t_inner per specimen (or rename the specimen)",
+                                row=row, column=col["t_inner"])
         g = groups.setdefault((rec["specimen"], rec["replicate"]),
                               {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "rows": [],
                                **{k: [] for k in series}})
-        if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, group, meaning)
+        for key, first in g["dims"].items() if g["rows"] else ():
+            if not math.isclose(first, rec[key], rel_tol=1e-9):
+                raise DataFileError(path, f"{key} differs from the {group}'s first row {g['rows'][0]}; {meaning}, "
+                                          f"keep its dimensions equal", row=row, column=col[key])
         for key in increasing:
             if g[key] and rec[key] <= g[key][-1]:
                 raise DataFileError(path, disorder(key, rec), row=row, column=col[key])

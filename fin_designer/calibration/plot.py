@@ -42,33 +42,29 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
 
     two = cal.damping is not None
     fig = Figure(figsize=(11.5 if two else 6.0, 4.2), dpi=150)
-    ax = fig.add_subplot(1, 2 if two else 1, 1)
-    t = np.array([s.t_inner_m for s in cal.specimens]) * 1e3
-    E = np.array([s.E_Pa for s in cal.specimens]) / 1e9
-    sd = np.array([s.E_std_Pa for s in cal.specimens]) / 1e9
-    ax.errorbar(t, E, yerr=sd, fmt="o", color="k", capsize=3, label="specimen mean +- std")
-    grid = np.linspace(cal.t_inner_min_m, cal.t_inner_max_m, 200)
-    for kind, fit in candidates.items():
-        if fit.error:
-            continue
-        curve = build_curve(kind, fit.params, cal.total_thickness_m)
-        chosen = kind == cal.kind
-        ax.plot(grid * 1e3, np.asarray(curve.modulus(grid)) / 1e9, _STYLE.get(kind, "-"),
-                lw=2.0 if chosen else 1.0, label=f"{kind} (RMSE {fit.quality['rmse_Pa'] / 1e6:.2f} MPa)" + (" [chosen]" if chosen else ""))
     core, skin = "core", "skin"
     if cal.printer:  # the material names come from the printer profile, never from the code
         from fin_designer.materials import load_printer_materials
 
         by_role = load_printer_materials(cal.printer)
         core, skin = by_role["core"].name, by_role["skin"].name
-    ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")
-    ax.set_ylabel("effective modulus E [GPa]")
-    ax.set_title(f"Printer calibration, {cal.printer or 'printer not recorded'} "
-                 f"({cal.total_thickness_m * 1e3:.3g} mm {skin}/{core}/{skin} fin)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    grid = np.linspace(cal.t_inner_min_m, cal.t_inner_max_m, 200)
+    curves = {kind: (np.asarray(build_curve(kind, fit.params, cal.total_thickness_m).modulus(grid)) / 1e9,
+                     f" (RMSE {fit.quality['rmse_Pa'] / 1e6:.2f} MPa)") for kind, fit in candidates.items() if not fit.error}
+    _panel(fig.add_subplot(1, 2 if two else 1, 1), cal.specimens, ("E_Pa", "E_std_Pa", 1e9), "specimen mean +- std",
+           None, grid, curves, cal.kind, _STYLE, core, "effective modulus E [GPa]",
+           f"Printer calibration, {cal.printer or 'printer not recorded'} "
+           f"({cal.total_thickness_m * 1e3:.3g} mm {skin}/{core}/{skin} fin)")
     if two:
-        _damping_panel(fig.add_subplot(1, 2, 2), cal.damping, damping_candidates or {}, core)
+        d = cal.damping
+        grid = np.linspace(d.t_inner_min_m, d.t_inner_max_m, 200)
+        fits = damping_candidates or {d.kind: None}
+        curves = {kind: (np.asarray(damping_ratio(kind, d.params if fit is None else fit.params, d.total_thickness_m, grid)),
+                         "" if fit is None else f" (RMSE {fit.quality['rmse']:.1e})")
+                  for kind, fit in fits.items() if fit is None or not fit.error}
+        _panel(fig.add_subplot(1, 2, 2), d.specimens, ("zeta", "zeta_std", 1.0), "specimen mean +- std (least squares)",
+               ("zeta_logdec", "log decrement (cross-check)"), grid, curves, d.kind, _DAMPING_STYLE, core,
+               "damping ratio zeta (ring-down, in air)", "Structural damping of the printed fin")
         fig.tight_layout()
     return fig
 
@@ -76,26 +72,22 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
 _DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
 
 
-def _damping_panel(ax, damping, candidates: dict, core: str) -> None:
-    t = np.array([s.t_inner_m for s in damping.specimens]) * 1e3
-    z = np.array([s.zeta for s in damping.specimens])
-    sd = np.array([s.zeta_std for s in damping.specimens])
-    ld = np.array([s.zeta_logdec for s in damping.specimens])
-    ax.errorbar(t, z, yerr=sd, fmt="o", color="k", capsize=3, label="specimen mean +- std (least squares)")
-    ax.plot(t, ld, "x", color="0.45", label="log decrement (cross-check)")
-    grid = np.linspace(damping.t_inner_min_m, damping.t_inner_max_m, 200)
-    fits = candidates or {damping.kind: None}
-    for kind, fit in fits.items():
-        if fit is not None and fit.error:
-            continue
-        params = damping.params if fit is None else fit.params
-        chosen = kind == damping.kind
-        rmse = "" if fit is None else f" (RMSE {fit.quality['rmse']:.1e})"
-        ax.plot(grid * 1e3, np.asarray(damping_ratio(kind, params, damping.total_thickness_m, grid)),
-                _DAMPING_STYLE.get(kind, "-"), lw=2.0 if chosen else 1.0,
-                label=f"{kind}{rmse}" + (" [chosen]" if chosen else ""))
+def _panel(ax, specimens, value, mean_label, extra, grid, curves, chosen, styles, core, ylabel, title) -> None:
+    """One panel: the specimens' means (``value``: attribute, its sd's attribute, divisor to the axis unit) with error
+    bars, optionally a second estimate per specimen (``extra``: attribute, label), and each
+    candidate curve (kind -> (values on ``grid``, label suffix)), the ``chosen`` one bold."""
+    key, sd_key, scale = value
+    t = np.array([s.t_inner_m for s in specimens]) * 1e3
+    ax.errorbar(t, np.array([getattr(s, key) for s in specimens]) / scale,
+                yerr=np.array([getattr(s, sd_key) for s in specimens]) / scale, fmt="o", color="k", capsize=3,
+                label=mean_label)
+    if extra is not None:
+        ax.plot(t, np.array([getattr(s, extra[0]) for s in specimens]), "x", color="0.45", label=extra[1])
+    for kind, (values, suffix) in curves.items():
+        ax.plot(grid * 1e3, values, styles.get(kind, "-"), lw=2.0 if kind == chosen else 1.0,
+                label=f"{kind}{suffix}" + (" [chosen]" if kind == chosen else ""))
     ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")
-    ax.set_ylabel("damping ratio zeta (ring-down, in air)")
-    ax.set_title("Structural damping of the printed fin")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

@@ -162,6 +162,22 @@ def _half_cycle_peaks(t, y, cross):
     return np.array(times), np.array(amps)
 
 
+def _logdec_zeta(t, y, half, *, floor: float = 0.0, floor_relative: float = 0.0) -> float:
+    """zeta from the logarithmic decrement of y's half-cycle peaks above ``floor`` and above
+    ``floor_relative`` x the largest (NaN with fewer than 3). Crossings closer than half a
+    half-period to the last kept one are noise chatter near zero and dropped."""
+    kept = []
+    for c in _crossings(t, y):
+        if not kept or c - kept[-1] > 0.5 * half:
+            kept.append(c)
+    tp, ap = _half_cycle_peaks(t, y, np.array(kept))
+    keep = ap > max(floor, floor_relative * ap.max(initial=0.0))
+    if keep.sum() < 3:
+        return math.nan
+    slope, _ = np.polyfit(tp[keep], np.log(ap[keep]), 1)
+    return float(zeta_from_decrement(-slope * 2 * half))
+
+
 def zeta_from_decrement(delta):
     """zeta = delta / sqrt(4 pi^2 + delta^2) for a logarithmic decrement delta per cycle (exact, viscous)."""
     delta = np.asarray(delta, float)
@@ -245,15 +261,6 @@ def _fft_frequency(t, y) -> tuple[float, float]:
     return 2 * np.pi * float(freqs[k]), float(spec[k] / max(np.median(spec[lo:]), 1e-300))
 
 
-def _clean(cross, half):
-    """Drop crossings closer than half a half-period to the last kept one (noise chatter near zero)."""
-    kept = []
-    for c in cross:
-        if not kept or c - kept[-1] > 0.5 * half:
-            kept.append(c)
-    return np.array(kept)
-
-
 def fit_record(rec: Record) -> RecordFit:
     """Fit one record as a viscously damped first mode; :class:`CalibrationError` when it cannot.
 
@@ -284,14 +291,7 @@ def fit_record(rec: Record) -> RecordFit:
         raise CalibrationError(f"{where}: only {(t[-1] - t[0]) / (2 * half):.1f} oscillation cycles; a ring-down fit "
                                f"needs the first cycle plus >= {MIN_CYCLES} more (record longer)")
     tau_all = t - start
-    xw = x[window] - np.median(x[window])
-    cross = _clean(_crossings(t[window], xw), half)
-    tp, ap = _half_cycle_peaks(t[window], xw, cross)
-    big = ap > 0.05 * ap.max() if ap.size else ap.astype(bool)
-    zeta0 = math.nan
-    if big.sum() >= 3:
-        slope, _ = np.polyfit(tp[big], np.log(ap[big]), 1)
-        zeta0 = float(zeta_from_decrement(-slope * 2 * half))
+    zeta0 = _logdec_zeta(t[window], x[window] - np.median(x[window]), half, floor_relative=0.05)
     if not (math.isfinite(zeta0) and 0 < zeta0 < 0.9):
         zeta0 = 0.02
     a0 = zeta0 * wd0 / math.sqrt(1 - zeta0**2)
@@ -325,14 +325,8 @@ def fit_record(rec: Record) -> RecordFit:
     ss_tot = float(np.sum((xs - xs.mean()) ** 2))
     wn = math.hypot(a, wd)
     half = np.pi / wd
-    cross = _clean(_crossings(t[sel], xs - x0), half)
-    tp, ap = _half_cycle_peaks(t[sel], xs - x0, cross)
-    clear = ap > LOGDEC_NOISE_FACTOR * float(np.sqrt(np.mean(r**2)))  # peaks near the noise read high: biased
-    tp, ap = tp[clear], ap[clear]
-    zeta_ld = math.nan
-    if tp.size >= 3:
-        slope, _ = np.polyfit(tp, np.log(ap), 1)
-        zeta_ld = float(zeta_from_decrement(-slope * 2 * half))
+    # peaks near the noise read high (biased): only those well above it
+    zeta_ld = _logdec_zeta(t[sel], xs - x0, half, floor=LOGDEC_NOISE_FACTOR * float(np.sqrt(np.mean(r**2))))
     return RecordFit(specimen=rec.specimen, replicate=rec.replicate, first_row=rec.rows[0], zeta=float(a / wn),
                      damped_frequency_Hz=float(wd / (2 * np.pi)), natural_frequency_Hz=float(wn / (2 * np.pi)),
                      zeta_logdec=zeta_ld, r2=1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0,
