@@ -437,15 +437,15 @@ def test_damping_model_choice_and_request(tmp_path):
 
     line = specs(0.08 - 40.0 * t)  # a straight fall the strain-energy law cannot follow
     curves = DampingCurves(T, E)
-    fits = curves.fit_all(line)
+    fits = {k: curves.fit(k, line) for k in curves.KINDS}
     kind, why = curves.choose(fits, "auto")
     assert kind == "linear" and "clearly better" in why
     law = specs(strain_energy_zeta(t, T, 1e6, 2.5e9, 0.3, 0.02))
-    fits = curves.fit_all(law)
+    fits = {k: curves.fit(k, law) for k in curves.KINDS}
     assert curves.choose(fits, "auto")[0] == "strain-energy"
     assert curves.choose(fits, "linear") == ("linear", "requested with --damping-model linear")
     without_E = DampingCurves(T, None)
-    no_E = without_E.fit_all(law)
+    no_E = {k: without_E.fit(k, law) for k in curves.KINDS}
     assert "three-layer modulus fit" in no_E["strain-energy"].error
     assert without_E.choose(no_E, "auto")[0] == "linear"
     with pytest.raises(CalibrationError, match="--damping-model strain-energy cannot be fitted"):

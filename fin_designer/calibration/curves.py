@@ -280,9 +280,18 @@ class Curves:
             errs.extend((pred - y[out]) / y[out] if self.RELATIVE else pred - y[out])
         return float(np.sqrt(np.mean(np.square(errs)))) if errs else math.nan
 
-    def fit_all(self, specimens) -> dict[str, CurveFit]:
-        """Every kind of the family fitted to ``specimens``."""
-        return {k: self.fit(k, specimens) for k in self.KINDS}
+    def fitted(self, specimens, requested: str) -> tuple[dict[str, CurveFit], str, dict]:
+        """Every kind fitted to ``specimens``, the one to use (:meth:`choose`) and why, and the
+        fields of the calibration it makes (curve, tested cores, specimens, the file's ``[fit]``
+        table) -> (candidates, reason, fields)."""
+        fits = {k: self.fit(k, specimens) for k in self.KINDS}
+        kind, reason = self.choose(fits, requested)
+        t = [s.t_inner_m for s in specimens]
+        quality = {"chosen": kind, "reason": reason, **fits[kind].as_dict(),
+                   "candidates": {k: fit.as_dict() for k, fit in fits.items()}}
+        return fits, reason, {"kind": kind, "params": fits[kind].params, "total_thickness_m": self.total_thickness_m,
+                              "t_inner_min_m": min(t), "t_inner_max_m": max(t), "specimens": specimens,
+                              "fit_quality": quality}
 
     def choose(self, fits: dict[str, CurveFit], requested: str) -> tuple[str, str]:
         """The kind to use and why; ``requested`` is a kind or "auto"."""
@@ -310,11 +319,6 @@ class Curves:
         others = ", ".join(f"{k} {v:{f}}" for k, v in rivals.items())
         return law, (f"physical {law} law; leave-one-out {self.ERROR} {base:{f}} ({self.OTHERS}{others or 'n/a'})"
                      f" - no rival is clearly better")
-
-    def fit_quality(self, fits: dict[str, CurveFit], kind: str, reason: str) -> dict:
-        """The file's ``[fit]`` table: the chosen kind, why, its quality and every candidate's."""
-        return {"chosen": kind, "reason": reason, **fits[kind].as_dict(),
-                "candidates": {k: fit.as_dict() for k, fit in fits.items()}}
 
 
 def _spread(t, curve: str, specimens: str, hint: str = "") -> None:

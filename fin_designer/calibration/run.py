@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import math
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,11 +36,21 @@ import numpy as np
 from msgspec.structs import replace
 
 from fin_designer import paths
-from fin_designer.calibration.curves import DAMPING_KINDS, KINDS, CurveFit, DampingCurves, ModulusCurves
+from fin_designer.calibration.curves import DAMPING_KINDS, KINDS, DampingCurves, ModulusCurves
 from fin_designer.calibration.loadcell import ReplicateFit, fit_replicate, read_loadcell, summarize
-from fin_designer.calibration.model import CALIBRATION, _SLACK, Calibration, DampingCalibration, Source, save_calibration
+from fin_designer.calibration.model import (
+    _SLACK,
+    CALIBRATION,
+    SCHEMA,
+    Calibration,
+    DampingCalibration,
+    Source,
+    _calibration_from,
+    calibration_to_toml_dict,
+    save_calibration,
+)
 from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
-from fin_designer.fileio import atomic_write_bytes, sha256_file
+from fin_designer.fileio import atomic_write_bytes, first_difference, read_toml, sha256_file, toml_text
 from fin_designer.materials import load_material, load_printer
 from fin_designer.ownership import Outputs
 
@@ -166,7 +177,7 @@ def _check_moduli(path, reps, fits) -> None:
                                 "units of the load and displacement columns", row=rep.rows[0])
 
 
-def _warnings(fits, specimens, printer, t_max, total, robot=None) -> list[str]:
+def _warnings(fits, specimens, total, robot=None) -> list[str]:
     out = []
     h = np.array([s.thickness_m for s in specimens])
     if robot is not None and abs(h.mean() - robot.fin_thickness_m) > 0.5 * THICKNESS_TOLERANCE * robot.fin_thickness_m:
@@ -202,7 +213,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     """Fit a printer calibration to a load-cell CSV and (``write``) save it.
 
     path : load-cell CSV (see :mod:`fin_designer.calibration.loadcell`).
-    model : "auto" (see :func:`fin_designer.calibration.fit.choose`) or a curve kind.
+    model : "auto" (see :meth:`fin_designer.calibration.curves.Curves.choose`) or a curve kind.
     pitch_m : layer pitch to snap to, m; default the printer's ``layer_pitch_m`` (30e-6).
         The calibration's total thickness is the robot's fin thickness rounded to whole layers
         of this pitch (:func:`printed_laminate_m`: the laminate the printer builds for the fin
@@ -236,16 +247,11 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
         robot = load_robot()
     _check_thickness(path, measured, robot)
     total = printed_laminate_m(robot.fin_thickness_m, pitch)
-    curves = ModulusCurves(total)
-    candidates: dict[str, CurveFit] = curves.fit_all(specimens)
-    kind, reason = curves.choose(candidates, model)
-    t = [s.t_inner_m for s in specimens]
-    cal = Calibration(kind=kind, params=candidates[kind].params, total_thickness_m=total, layer_pitch_m=pitch,
-                      t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=paths.portable_name(path), sha256=sha256_file(path)),
-                      created=today or datetime.date.today().isoformat(),
-                      printer=prn.name, synthetic=_is_synthetic(path), specimens=specimens,
-                      fit_quality=curves.fit_quality(candidates, kind, reason))
-    warnings = _warnings(fits, specimens, prn, max(t), total, robot)
+    candidates, reason, fitted = ModulusCurves(total).fitted(specimens, model)
+    cal = Calibration(**fitted, layer_pitch_m=pitch, created=today or datetime.date.today().isoformat(),
+                      source=Source(path=paths.portable_name(path), sha256=sha256_file(path)), printer=prn.name,
+                      synthetic=_is_synthetic(path))
+    warnings = _warnings(fits, specimens, total, robot)
     ringdown_path = example_ringdown(path) if ringdown == "auto" else (Path(ringdown) if ringdown is not None else None)
     damping = None
     if ringdown_path is not None:
@@ -257,7 +263,7 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     from fin_designer.calibration.prediction_error import prediction_error_of
 
     try:
-        cal = replace(cal, prediction_error=prediction_error_of(specimens, candidates[kind].quality["loo_relative_rmse"],
+        cal = replace(cal, prediction_error=prediction_error_of(specimens, candidates[cal.kind].quality["loo_relative_rmse"],
                                                                 cal.damping))
     except CalibrationError as exc:  # too few specimens for a held-out error: no tolerance, said so
         warnings.append(f"{exc}; the file gets no [prediction_error], so robustness samples 1 % of E and zeta")
@@ -275,12 +281,13 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     outputs = Outputs(inputs=(path, ringdown_path), force=force)
     if write:
         outputs.file(target, CALIBRATION)
-        if out is None and not force:
-            _keep_active(target, cal)
+        old = _read_old(target)
+        if out is None and not force and old is not None:
+            _keep_active(target, old, cal)
     if image is not None:
         outputs.file(plot, CALIBRATION_FIGURE, "--plot", content=image)
     if write:
-        if today is None and _kept_unchanged(target, cal, prn):
+        if today is None and old is not None and _kept_unchanged(target, old, cal, prn):
             written, unchanged = target, True  # the same calibration: keep the file byte for byte
         else:
             written = save_calibration(target, cal, header=_header(cal, prn))
@@ -326,26 +333,20 @@ def fit_damping_file(path, *, static_specimens, modulus_params: dict | None, tot
         raise CalibrationError(f"printer {printer.name!r} must list one core and one skin material to give the laminate "
                                f"density; fix its materials list")
     records = ringdown.read_ringdown(path)
-    source_sha256 = sha256_file(path)
     fits, densities = [], {}
     for rec in records:
         rho = float(ringdown.laminate_density_kg_m3(rec.t_inner_m, rec.thickness_m, mats["core"].density_kg_m3,
-                                           mats["skin"].density_kg_m3))
+                                                    mats["skin"].density_kg_m3))
         f = ringdown.fit_record(rec)
-        fits.append(dataclasses.replace(f, modulus_Pa=float(ringdown.dynamic_modulus_Pa(f.natural_frequency_Hz, rec.length_m,
-                                                                  rec.thickness_m, rho))))
+        E = float(ringdown.dynamic_modulus_Pa(f.natural_frequency_Hz, rec.length_m, rec.thickness_m, rho))
+        fits.append(dataclasses.replace(f, modulus_Pa=E))
         densities[(rec.specimen, rec.replicate)] = rho
     static = {s.specimen: s.E_Pa for s in static_specimens}
     specimens = ringdown.summarize(records, fits, static, densities)
-    curves = DampingCurves(total_thickness_m, modulus_params)
-    candidates = curves.fit_all(specimens)
-    kind, reason = curves.choose(candidates, model)
-    t = [s.t_inner_m for s in specimens]
-    damping = DampingCalibration(kind=kind, params=candidates[kind].params, total_thickness_m=total_thickness_m,
-                                 t_inner_min_m=min(t), t_inner_max_m=max(t), source=Source(path=source_path, sha256=source_sha256),
-                                 specimens=specimens,
-                                 fit_quality=curves.fit_quality(candidates, kind, reason))
-    return DampingResult(damping, tuple(fits), candidates, reason, tuple(_damping_warnings(path, fits, specimens, static_specimens)))
+    candidates, reason, fitted = DampingCurves(total_thickness_m, modulus_params).fitted(specimens, model)
+    damping = DampingCalibration(**fitted, source=Source(path=source_path, sha256=sha256_file(path)))
+    return DampingResult(damping, tuple(fits), candidates, reason, tuple(_damping_warnings(path, fits, specimens,
+                                                                                           static_specimens)))
 
 
 def _damping_warnings(path, fits, specimens, static_specimens) -> list[str]:
@@ -407,18 +408,20 @@ def damping_json(result: DampingResult | None) -> dict | None:
                          "E_dynamic_Pa": f.modulus_Pa} for f in result.records]}
 
 
-def _keep_active(target: Path, cal: Calibration) -> None:
-    """Refuse to replace the active calibration (``target``, the default ``--out``) with one fitted
-    to another load-cell file or for another printer: every later export and study would silently
-    change. Its own source again (e.g. remeasured data in the same file) replaces it as before."""
-    from fin_designer.fileio import read_toml
-
+def _read_old(target: Path) -> dict | None:
+    """The calibration file already at ``target`` as TOML, None when there is none or it is not
+    readable as one (the ownership check has decided already whether it may be replaced)."""
     try:
-        if not target.is_file():
-            return
-        data = read_toml(target, "calibration")
+        return read_toml(target, "calibration") if target.is_file() else None
     except (OSError, ValueError, FinDesignerError):
-        return  # not readable as a calibration: the ownership check has decided already
+        return None
+
+
+def _keep_active(target: Path, data: dict, cal: Calibration) -> None:
+    """Refuse to replace the active calibration (``target``, the default ``--out``, holding
+    ``data``) with one fitted to another load-cell file or for another printer: every later export
+    and study would silently change. Its own source again (e.g. remeasured data in the same file)
+    replaces it as before."""
     source = data.get("source") if isinstance(data.get("source"), dict) else {}
     old_src, old_printer = str(source.get("path", "")), str(data.get("printer", ""))
     if old_src and old_src != cal.source_path:
@@ -432,19 +435,12 @@ def _keep_active(target: Path, cal: Calibration) -> None:
                            f"the active calibration")
 
 
-def _kept_unchanged(target: Path, cal: Calibration, printer) -> bool:
-    """True when ``target`` already holds ``cal`` (see the module docstring): a calibration file
-    fin-designer wrote (its text is what it writes for the values it holds, date included) whose
-    every value but ``created`` agrees with ``cal``'s by :func:`fin_designer.fileio.first_difference`."""
-    import tomllib
-
-    from fin_designer.calibration.model import SCHEMA, _calibration_from, calibration_to_toml_dict
-    from fin_designer.fileio import first_difference, read_toml, toml_text
-
+def _kept_unchanged(target: Path, old: dict, cal: Calibration, printer) -> bool:
+    """True when ``target`` (holding ``old``) already holds ``cal`` (see the module docstring): a
+    calibration file fin-designer wrote (its text is what it writes for the values it holds, date
+    included) whose every value but ``created`` agrees with ``cal``'s by
+    :func:`fin_designer.fileio.first_difference`."""
     try:
-        if not target.is_file():
-            return False
-        old = read_toml(target, "calibration")
         if old.get("schema") != SCHEMA or not isinstance(old.get("created"), str):
             return False
         # written by fin-designer, as it is: its own values give back its bytes (a hand edit does not)

@@ -126,13 +126,9 @@ def strain_energy_zeta(t_core_m, total_thickness_m, E_skin_Pa, E_core_Pa, zeta_s
     return (zeta_skin * ws + zeta_core * wc) / (ws + wc)
 
 
-RINGDOWN_COLUMNS = ("specimen", "t_inner_mm", "replicate", "length_mm", "width_mm", "thickness_mm", "t_s",
-                    "tip_displacement_mm")
-
-
 def generate_ringdown(spec: RingdownSpec = RingdownSpec()) -> tuple[str, list[dict]]:
     """CSV text (with a SYNTHETIC header) and the truth per record (SI dicts)."""
-    from fin_designer.calibration.ringdown import laminate_density_kg_m3, natural_frequency_Hz
+    from fin_designer.calibration.ringdown import CANONICAL, laminate_density_kg_m3, natural_frequency_Hz
 
     st = spec.static
     rng = np.random.default_rng(spec.seed)
@@ -148,7 +144,7 @@ def generate_ringdown(spec: RingdownSpec = RingdownSpec()) -> tuple[str, list[di
         f"# Tip sensor at {spec.sample_Hz:g} Hz for {spec.duration_s:g} s, noise sd {spec.noise_sd_m * 1e3:g} mm, offset up to"
         f" {spec.offset_m * 1e3:g} mm; a second-mode release transient in the first cycle.",
         "# Replace this file with your own measurements (same columns) and run `fin-designer calibrate ... --ringdown`.",
-        ",".join(RINGDOWN_COLUMNS),
+        ",".join(CANONICAL),
     ]
     truth = []
     n = int(round(spec.duration_s * spec.sample_Hz))
