@@ -29,17 +29,7 @@ from fin_designer.calibration.model import (
     load_calibration,
     save_calibration,
 )
-
-
-def __getattr__(name):
-    # the fitting stage (scipy.optimize) is imported only when asked for, so reading a calibration
-    # (export) does not pay for it
-    if name in ("CalibrationResult", "calibrate_file"):
-        from fin_designer.calibration import run
-
-        return getattr(run, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
+from fin_designer.calibration.run import CalibrationResult, calibrate_file
 
 __all__ = [
     "Calibration",

@@ -49,10 +49,14 @@ from fin_designer.calibration.model import (
     calibration_to_toml_dict,
     save_calibration,
 )
+from fin_designer.calibration.plot import CALIBRATION_FIGURE, render_fig6
+from fin_designer.calibration.prediction_error import prediction_error_of
+from fin_designer.csvunits import synthetic_mark
 from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
-from fin_designer.fileio import atomic_write_bytes, first_difference, read_toml, sha256_file, toml_text
+from fin_designer.fileio import atomic_write_bytes, first_difference, read_text, read_toml, sha256_file, toml_text
 from fin_designer.materials import load_material, load_printer
 from fin_designer.ownership import Outputs
+from fin_designer.robot import load_robot
 
 MODELS = ("auto", *KINDS)
 DEFLECTION_LIMIT = 0.1  # w/L above this: the small-deflection Eq. 7 under-reads E
@@ -138,15 +142,6 @@ class CalibrationResult:
             "damping": damping_json(self.damping),
             "prediction_error": None if cal.prediction_error is None else cal.prediction_error.as_toml_dict(),
         }
-
-
-def _is_synthetic(path: Path) -> bool:
-    """True when the CSV's leading comment lines mark it SYNTHETIC (as data/loadcell.csv is),
-    whatever precedes them (a BOM, blank lines): :func:`fin_designer.csvunits.synthetic_mark`."""
-    from fin_designer.csvunits import synthetic_mark
-    from fin_designer.fileio import read_text
-
-    return synthetic_mark(read_text(path, "load-cell file", "UTF-8 CSV"))
 
 
 def _check_thickness(path, measured: float, robot) -> None:
@@ -241,16 +236,14 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     specimens = summarize(reps, fits)
     # The fin is printed at a whole number of layers; calipers read the specimens a little off it.
     measured = float(np.mean([s.thickness_m for s in specimens]))
-    if robot is None:
-        from fin_designer.robot import load_robot
-
-        robot = load_robot()
+    robot = load_robot() if robot is None else robot
     _check_thickness(path, measured, robot)
     total = printed_laminate_m(robot.fin_thickness_m, pitch)
     candidates, reason, fitted = ModulusCurves(total).fitted(specimens, model)
     cal = Calibration(**fitted, layer_pitch_m=pitch, created=today or datetime.date.today().isoformat(),
                       source=Source(path=paths.portable_name(path), sha256=sha256_file(path)), printer=prn.name,
-                      synthetic=_is_synthetic(path))
+                      # SYNTHETIC in the CSV's leading comment lines (as in data/loadcell.csv), after a BOM or not
+                      synthetic=synthetic_mark(read_text(path, "load-cell file", "UTF-8 CSV")))
     warnings = _warnings(fits, specimens, total, robot)
     ringdown_path = example_ringdown(path) if ringdown == "auto" else (Path(ringdown) if ringdown is not None else None)
     damping = None
@@ -260,8 +253,6 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
                                    source_path=paths.portable_name(ringdown_path))
         cal = replace(cal, damping=damping.damping)
         warnings += list(damping.warnings)
-    from fin_designer.calibration.prediction_error import prediction_error_of
-
     try:
         cal = replace(cal, prediction_error=prediction_error_of(specimens, candidates[cal.kind].quality["loo_relative_rmse"],
                                                                 cal.damping))
@@ -272,8 +263,6 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
                         f"of your printer (the file records synthetic = true)")
     image = None
     if plot is not None:
-        from fin_designer.calibration.plot import CALIBRATION_FIGURE, render_fig6
-
         image = render_fig6(cal, candidates, Path(plot).suffix, damping.candidates if damping is not None else None)
     written = plot_written = None
     unchanged = False
