@@ -99,22 +99,19 @@ class MonotoneCurve:
         return _out(self._f(np.asarray(t_inner_m, float)))
 
     def thickness(self, modulus_Pa):
-        E = np.asarray(modulus_Pa, float)
-        flat = E.ravel()
-        out = np.empty_like(flat)
-        lo_t, hi_t = self.t[0], self.t[-1]
-        for i, e in enumerate(flat):
-            if not self.E[0] <= e <= self.E[-1]:
-                out[i] = np.nan  # caller range-checks against the printable range first
-            elif e == self.E[0]:
-                out[i] = lo_t
-            elif e == self.E[-1]:
-                out[i] = hi_t
-            else:
-                from scipy.optimize import brentq
+        from scipy.optimize import brentq
 
-                out[i] = brentq(lambda t: float(self._f(t)) - e, lo_t, hi_t, xtol=1e-15, rtol=1e-15)
-        return _out(out.reshape(E.shape))
+        def one(e):
+            if not self.E[0] <= e <= self.E[-1]:
+                return np.nan  # caller range-checks against the printable range first
+            if e == self.E[0]:
+                return self.t[0]
+            if e == self.E[-1]:
+                return self.t[-1]
+            return brentq(lambda t: float(self._f(t)) - e, self.t[0], self.t[-1], xtol=1e-15, rtol=1e-15)
+
+        E = np.asarray(modulus_Pa, float)
+        return _out(np.array([one(e) for e in E.ravel()], float).reshape(E.shape))
 
 
 def checked_params(kind: str, keys: dict, params, what: str) -> dict:

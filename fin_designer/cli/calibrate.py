@@ -47,19 +47,12 @@ def add_arguments(parser):
     add_force(parser)
 
 
-def _robot(path):
-    if path is None:
-        return None
-    from fin_designer.robot import load_robot
-
-    return load_robot(path)
-
-
 def run(args) -> int:
     from fin_designer.calibration.run import calibrate_file
+    from fin_designer.robot import load_robot
 
     res = calibrate_file(args.csv, model=args.model, pitch_m=None if args.pitch is None else args.pitch * 1e-6,
-                         printer=args.printer, out=args.out, plot=args.plot, robot=_robot(args.robot),
+                         printer=args.printer, out=args.out, plot=args.plot, robot=None if args.robot is None else load_robot(args.robot),
                          ringdown=None if args.no_ringdown else (Path(args.ringdown) if args.ringdown else "auto"), damping_model=args.damping_model,
                          force=args.force)
     for w in res.warnings:
