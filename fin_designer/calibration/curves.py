@@ -327,9 +327,17 @@ def _spread(t, curve: str, specimens: str, hint: str = "") -> None:
 class ModulusCurves(Curves):
     """The effective modulus E(t_inner) of a calibration of total thickness ``total_thickness_m``."""
 
-    KINDS, LAW, OPTION, NOUN, VALUE, RELATIVE = KINDS, "three-layer", "--model", "model", "E_Pa", True
-    ERROR, FORMAT, OTHERS, BY_CORE = "relative RMSE", ".1%", "others: ", True
+    KINDS = KINDS
+    LAW = "three-layer"
+    OPTION = "--model"
+    NOUN = "model"
+    VALUE = "E_Pa"
+    RELATIVE = True  # the means span ~2 decades
+    ERROR = "relative RMSE"
     QUALITY = ("rmse_Pa", "relative_rmse", "loo_relative_rmse", "max_relative_residual")
+    FORMAT = ".1%"
+    OTHERS = "others: "
+    BY_CORE = True
 
     def fit_params(self, kind: str, specimens) -> dict:
         t, E = self._arrays(specimens)
@@ -382,10 +390,17 @@ class DampingCurves(Curves):
     """The damping ratio zeta(t_inner); ``modulus_params``, the static three-layer fit (E_skin_Pa,
     E_core_Pa), weights the strain-energy law (``None`` when that fit failed)."""
 
-    KINDS, LAW, OPTION, NOUN, VALUE, RELATIVE = DAMPING_KINDS, "strain-energy", "--damping-model", "damping curve", \
-        "zeta", False
-    ERROR, FORMAT, OTHERS, BY_CORE = "RMSE", ".2e", "", False
+    KINDS = DAMPING_KINDS
+    LAW = "strain-energy"
+    OPTION = "--damping-model"
+    NOUN = "damping curve"
+    VALUE = "zeta"
+    RELATIVE = False
+    ERROR = "RMSE"
     QUALITY = ("rmse", "loo_rmse", "max_residual")
+    FORMAT = ".2e"
+    OTHERS = ""
+    BY_CORE = False
 
     def __init__(self, total_thickness_m: float, modulus_params: dict | None):
         super().__init__(total_thickness_m)
