@@ -131,7 +131,7 @@ class DampingCalibration(Model, FittedFrom, dict=True, kw_only=True):
     ``[damping]`` table of the calibration file (with the informational keys of
     :class:`~fin_designer.calibration.model.DampingFile`).
 
-    kind, params : the curve (module docstring). total_thickness_m : t of the section law.
+    kind, params : the curve (:mod:`fin_designer.calibration.curves`). total_thickness_m : t of the section law.
     t_inner_min_m, t_inner_max_m : the tested cores; nothing outside is calibrated.
     source : the ring-down CSV. specimens : per-specimen table.
     fit_quality : RMSE etc. of the chosen curve and the candidates (informational; the file's
