@@ -1,4 +1,5 @@
-"""Reader for the load-cell CSV of cantilever bending tests (strict; every failure names row/column).
+"""Cantilever bending tests: a strict reader for the load-cell CSV (every failure names row/column),
+the fit of each loading ramp (paper Eq. 7) and the per-specimen means.
 
 One row per load/displacement point; lines starting with ``#`` are comments; blank lines are
 skipped. Columns (any order, unit in every numeric name)::
@@ -14,6 +15,10 @@ lines as an editor shows them (1-based).
 Checks: numbers finite; length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per
 specimen; one length/width/thickness per replicate; load and displacement strictly increasing
 within a replicate (a loading ramp); >= 2 points per replicate.
+
+Per replicate (:func:`fit_replicate`): P = k w + c by least squares (the intercept c absorbs
+preload and zero offset), R^2, E = L^3 k / (3 I) (paper Eq. 7). Per specimen
+(:func:`summarize`): mean and sample std (ddof = 1) of E over its replicates.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fin_designer.calibration.beam import cantilever_modulus_Pa
+from fin_designer.calibration.model import SpecimenSummary
 from fin_designer.csvunits import LENGTH_UNITS, convert_row, data_lines, parse_header, split_row
 from fin_designer.errors import DataFileError
 from fin_designer.fileio import read_text
@@ -83,62 +90,44 @@ class Replicate(Coupon):
     rows: tuple[int, ...]
 
 
-def open_table(path: Path, what: str, canonical, parse, no_rows_hint: str):
-    """Read a specimen CSV up to its data rows, the part the load-cell and ring-down files share:
-    -> (header names, parsed columns, quantity -> column name, [(file row, line), ...])."""
+def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
+                meaning: str, disorder) -> dict[tuple[str, str], dict]:
+    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
+    ring-down files share (same coupons, same columns). Every row: length, width, thickness > 0;
+    0 <= t_inner <= thickness; one t_inner per specimen. Every group (``group``, ``meaning`` word
+    the error: "replicate", "one replicate is one ...") keeps its first row's length, width and
+    thickness, and each quantity of ``increasing`` strictly increases within it (``disorder(key,
+    rec)``: what to say when one does not). -> (specimen, replicate) -> {"dims", "rows",
+    "t_inner", and a list per quantity of ``series``}."""
     text = read_text(path, what)
     header_row, names, body = data_lines(
         path, text, f"no header and no data; the first non-comment line is the header: {','.join(canonical)}")
     columns = parse(path, names, header_row)
     if not body:
         raise DataFileError(path, f"header but no data rows; {no_rows_hint}")
-    return names, columns, {key: c.name for key, c in columns.items()}, body
-
-
-def check_same_dims(path, dims: dict, first_row: int, rec: dict, row: int, col: dict[str, str],
-                    group: str, meaning: str) -> None:
-    """Every row of one group (a replicate, a record) keeps the first row's length, width and
-    thickness; ``group`` and ``meaning`` word the error ("replicate", "one replicate is one ...")."""
-    for key, first in dims.items():
-        if not math.isclose(first, rec[key], rel_tol=1e-9):
-            raise DataFileError(path, f"{key} differs from the {group}'s first row {first_row}; {meaning}, "
-                                      f"keep its dimensions equal", row=row, column=col[key])
-
-
-def check_specimen(path, rec: dict, row: int, col: dict[str, str], specimen_t: dict[str, tuple[float, int]]) -> None:
-    """The specimen checks of one row, shared with the ring-down CSV (same coupons, same columns):
-    length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per specimen
-    (``specimen_t`` collects specimen -> (t_inner, first row)). ``col``: quantity -> column name."""
-    for key in ("length", "width", "thickness"):
-        if rec[key] <= 0:
-            raise DataFileError(path, f"{key} must be > 0; measure the specimen", row=row, column=col[key])
-    if not 0 <= rec["t_inner"] <= rec["thickness"]:
-        raise DataFileError(path, "t_inner must be between 0 and the specimen thickness; check the design value",
-                            row=row, column=col["t_inner"])
-    seen = specimen_t.setdefault(rec["specimen"], (rec["t_inner"], row))
-    if not math.isclose(seen[0], rec["t_inner"], rel_tol=1e-9):
-        raise DataFileError(path, f"specimen {rec['specimen']!r} has t_inner {seen[0] * 1e3:.4g} mm on row {seen[1]}; "
-                                  f"use one t_inner per specimen (or rename the specimen)", row=row, column=col["t_inner"])
-
-
-def read_groups(path: Path, what: str, canonical, parse, no_rows_hint: str, *, series, increasing, group: str,
-                meaning: str, disorder) -> dict[tuple[str, str], dict]:
-    """A specimen CSV's rows grouped by (specimen, replicate), the reading the load-cell and
-    ring-down files share: every row's specimen checks, one length/width/thickness per group
-    (``group``, ``meaning`` word that error), and each quantity of ``increasing`` strictly
-    increasing within a group (``disorder(key, rec)``: what to say when one is not). -> (specimen,
-    replicate) -> {"dims", "rows", "t_inner", and a list per quantity of ``series``}."""
-    names, columns, col, body = open_table(path, what, canonical, parse, no_rows_hint)
+    col = {key: c.name for key, c in columns.items()}
     groups: dict[tuple[str, str], dict] = {}
-    specimen_t: dict[str, tuple[float, int]] = {}
+    specimen_t: dict[str, tuple[float, int]] = {}  # specimen -> (t_inner, first row)
     for row, line in body:
         rec = convert_row(path, split_row(path, line, row, len(names)), row, columns, LABELS)
-        check_specimen(path, rec, row, col, specimen_t)
+        for key in ("length", "width", "thickness"):
+            if rec[key] <= 0:
+                raise DataFileError(path, f"{key} must be > 0; measure the specimen", row=row, column=col[key])
+        if not 0 <= rec["t_inner"] <= rec["thickness"]:
+            raise DataFileError(path, "t_inner must be between 0 and the specimen thickness; check the design value",
+                                row=row, column=col["t_inner"])
+        seen = specimen_t.setdefault(rec["specimen"], (rec["t_inner"], row))
+        if not math.isclose(seen[0], rec["t_inner"], rel_tol=1e-9):
+            raise DataFileError(path, f"specimen {rec['specimen']!r} has t_inner {seen[0] * 1e3:.4g} mm on row "
+                                      f"{seen[1]}; use one t_inner per specimen (or rename the specimen)",
+                                row=row, column=col["t_inner"])
         g = groups.setdefault((rec["specimen"], rec["replicate"]),
                               {"dims": {k: rec[k] for k in ("length", "width", "thickness")}, "rows": [],
                                **{k: [] for k in series}})
-        if g["rows"]:
-            check_same_dims(path, g["dims"], g["rows"][0], rec, row, col, group, meaning)
+        for key, first in g["dims"].items() if g["rows"] else ():
+            if not math.isclose(first, rec[key], rel_tol=1e-9):
+                raise DataFileError(path, f"{key} differs from the {group}'s first row {g['rows'][0]}; {meaning}, "
+                                          f"keep its dimensions equal", row=row, column=col[key])
         for key in increasing:
             if g[key] and rec[key] <= g[key][-1]:
                 raise DataFileError(path, disorder(key, rec), row=row, column=col[key])
@@ -167,4 +156,58 @@ def read_loadcell(path: str | Path) -> tuple[Replicate, ...]:
                              length_m=g["dims"]["length"], width_m=g["dims"]["width"],
                              thickness_m=g["dims"]["thickness"], displacement_m=np.array(g["displacement"]),
                              load_N=np.array(g["load"]), rows=tuple(g["rows"])))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class ReplicateFit:
+    """Fit of one loading ramp. SI: stiffness N/m, intercept N, modulus Pa; deflection_ratio = max w / L."""
+
+    specimen: str
+    replicate: str
+    first_row: int
+    n_points: int
+    stiffness_N_m: float
+    intercept_N: float
+    r2: float
+    modulus_Pa: float
+    deflection_ratio: float
+
+
+def fit_replicate(rep: Replicate) -> ReplicateFit:
+    """Least-squares line through (w, P) and Eq. 7 for E."""
+    w, P = rep.displacement_m, rep.load_N
+    dw, dP = w - w.mean(), P - P.mean()
+    k = float(dw @ dP / (dw @ dw))
+    c = float(P.mean() - k * w.mean())
+    ss_res = float(np.sum((P - (k * w + c)) ** 2))
+    ss_tot = float(dP @ dP)
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
+    E = float(cantilever_modulus_Pa(k, rep.length_m, rep.width_m, rep.thickness_m))
+    return ReplicateFit(rep.specimen, rep.replicate, rep.rows[0], len(w), k, c, r2, E,
+                        float(np.max(np.abs(w)) / rep.length_m))
+
+
+def per_specimen(fits) -> dict[str, list[int]]:
+    """The indices of ``fits`` (of replicates, of records) by specimen, in order of first appearance."""
+    order: dict[str, list[int]] = {}
+    for i, f in enumerate(fits):
+        order.setdefault(f.specimen, []).append(i)
+    return order
+
+
+def sample_sd(values) -> float:
+    """Sample standard deviation (ddof = 1); 0 for one value."""
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
+def summarize(reps: tuple[Replicate, ...], fits: tuple[ReplicateFit, ...]) -> tuple[SpecimenSummary, ...]:
+    """Per-specimen mean/std of E, in order of first appearance."""
+    out = []
+    for name, idx in per_specimen(fits).items():
+        E = np.array([fits[i].modulus_Pa for i in idx])
+        out.append(SpecimenSummary(
+            specimen=name, t_inner_m=reps[idx[0]].t_inner_m,
+            thickness_m=float(np.mean([reps[i].thickness_m for i in idx])),
+            E_Pa=float(E.mean()), E_std_Pa=sample_sd(E), replicates=len(idx), r2_min=float(min(fits[i].r2 for i in idx))))
     return tuple(out)

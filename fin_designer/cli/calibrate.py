@@ -47,19 +47,12 @@ def add_arguments(parser):
     add_force(parser)
 
 
-def _robot(path):
-    if path is None:
-        return None
-    from fin_designer.robot import load_robot
-
-    return load_robot(path)
-
-
 def run(args) -> int:
     from fin_designer.calibration.run import calibrate_file
+    from fin_designer.robot import load_robot
 
     res = calibrate_file(args.csv, model=args.model, pitch_m=None if args.pitch is None else args.pitch * 1e-6,
-                         printer=args.printer, out=args.out, plot=args.plot, robot=_robot(args.robot),
+                         printer=args.printer, out=args.out, plot=args.plot, robot=None if args.robot is None else load_robot(args.robot),
                          ringdown=None if args.no_ringdown else (Path(args.ringdown) if args.ringdown else "auto"), damping_model=args.damping_model,
                          force=args.force)
     for w in res.warnings:
@@ -73,7 +66,8 @@ def run(args) -> int:
     print(table(rows, [("specimen", "specimen", "s"), ("t", "t_inner_mm", ".3f"), ("n", "replicates", "d"),
                        ("E", "E_GPa", ".4f"), ("sd", "E_std_GPa", ".4f"), ("fit", "fit_GPa", ".4f"), ("r2", "R2_min", ".4f")]))
     print()
-    cand = [{"kind": k, "rmse": f.rmse_Pa / 1e6, "rel": f.relative_rmse * 100, "loo": f.loo_relative_rmse * 100,
+    cand = [{"kind": k, "rmse": f.quality["rmse_Pa"] / 1e6, "rel": f.quality["relative_rmse"] * 100,
+             "loo": f.quality["loo_relative_rmse"] * 100,
              "note": ("chosen" if k == cal.kind else "") if not f.error else f.error}
             for k, f in res.candidates.items()]
     print(table(cand, [("kind", "model", "s"), ("rmse", "RMSE_MPa", ".3f"), ("rel", "rel_RMSE_%", ".1f"),
