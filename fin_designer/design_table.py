@@ -1,13 +1,19 @@
 """Design tables (CSV) in and out of the simulator: ``fin-designer simulate --designs IN --out OUT``.
 
-Input columns (user units, one design a row, extra columns are carried through unchanged)::
+Input columns (one design a row, extra columns are carried through unchanged): the genes in user
+units (``FinDesign.display()``'s names)::
 
     amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio
 
-and, for graded fins (docs/model.md "Graded fins"; ``FinDesign.display()``'s names), segments 2..N
-of the robot's N: ``modulus_2_GPa .. modulus_N_GPa, damping_ratio_2 .. damping_ratio_N`` (the six
-columns hold segment 1's, the root's). A table with graded columns must name all 2 (N - 1) of them;
-a row whose graded cells are all empty is a uniform fin, a row with some empty is refused.
+or in SI as a study's ``front.csv`` names them (``length_m, height_m, modulus_Pa``: a table that
+names every SI gene column is read in SI, so a front simulates as it is). A graded fin (docs/model.md
+"Graded fins") adds segments 2..N of the robot's N (``modulus_2_GPa .. modulus_N_GPa,
+damping_ratio_2 .. damping_ratio_N``; SI ``modulus_2_Pa``), a planform fin its heights
+(``height_2_cm .. height_N_cm``; SI ``height_2_m``); the six columns hold segment 1's, the root's.
+Which columns a table must name is the genome layout's one check
+(:meth:`fin_designer.genome.Layout.of_names`): each family's segments 2..N, all of them. A row
+whose per-segment cells are all empty is a fin whose segments share the six genes; a row with
+some empty is refused.
 
 The output repeats every input column and adds the results in SI (:data:`RESULT_COLUMNS`);
 objectives of invalid designs are written as ``nan`` and ``failure`` names the reason.
@@ -23,23 +29,19 @@ from __future__ import annotations
 import csv
 import io
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 
+from fin_designer.csvunits import check_form, decimal_comma_hint, not_a_number
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
-from fin_designer.csvunits import not_a_number
-from fin_designer.errors import DataFileError
+from fin_designer.errors import DataFileError, InputError
 from fin_designer.fileio import atomic_write_text, read_text
-from fin_designer.genome import Layout
+from fin_designer.genome import N_GENES, Layout
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate.result import SCALARS
 from fin_designer.simulate.settings import SwimSettings
 
-INPUT_COLUMNS: tuple[str, ...] = tuple(DISPLAY_UNITS[g].column for g in GENE_NAMES)
-#: Conversion of each input column to SI (``DISPLAY_UNITS[gene].si``, as the CLI flags use).
-TO_SI = tuple(DISPLAY_UNITS[g].si for g in GENE_NAMES)
 #: The metrics (``SCALARS``: every window metric, then valid and violation) and what the table derives.
 RESULT_COLUMNS: tuple[str, ...] = (*SCALARS, "failure", "feasible", "power_fraction_of_limit")
 _DERIVED = ("failure", "feasible", "power_fraction_of_limit")
@@ -51,36 +53,18 @@ ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in ("samples", "seed
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}
 _EXTRA = "\0extra"  # DictReader's key for cells beyond the header (no column can be named so)
 CHUNK = 256  # designs per swim_batch call between progress updates (results do not depend on it)
-_GRADED = re.compile(r"^(modulus_(\d+)_GPa|damping_ratio_(\d+))$")
 
 
-def _graded_header(path, header) -> Layout:
-    """The genome layout a header names (all the graded columns of its N)."""
-    found = [(h, int(m.group(2) or m.group(3))) for h in header if (m := _GRADED.match(h))]
-    n = max((i for _, i in found), default=1)
-    want = Layout(n).extra_display_names
-    missing = [c for c in want if c not in header]
-    odd = [h for h, i in found if i < 2]
-    if missing or odd or (found and n < 2):
-        raise DataFileError(path, f"a graded fin of {n} segments needs the columns {', '.join(want)}"
-                            + (f"; missing {', '.join(missing)}" if missing else "")
-                            + (f"; {', '.join(odd)} is not one (segment 1 is modulus_GPa, damping_ratio)"
-                               if odd else ""), row=1)
-    return Layout(n)
-
-
-def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray]:
-    """Read a design table; returns (header, rows as read, genes SI): (n, 6), or for a table with
-    graded columns (n, 6 + 2 (N - 1)) in the genome layout's order (:class:`fin_designer.genome.Layout`) (a uniform row among them
-    written with every segment equal, which simulates bitwise as the six genes).
+def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.ndarray, Layout]:
+    """Read a design table; returns (header, rows as read, genes SI, their genome layout): genes
+    (n, layout.width) in the layout's order (a row whose per-segment cells are empty written with
+    every segment equal, which simulates bitwise as the six genes).
 
     Every problem is one :class:`DataFileError` naming the row (as a text editor numbers it,
     the header being row 1) and the column.
     """
     path = Path(path)
     text = read_text(path, "design table", "UTF-8 CSV")
-    from fin_designer.csvunits import check_form, decimal_comma_hint
-
     lines = text.splitlines()
     check_form(path, lines[0] if lines else "", 1, lines[1:6])
     reader = csv.DictReader(io.StringIO(text), restkey=_EXTRA)
@@ -92,11 +76,13 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
         if header.index(name) != j - 1:
             raise DataFileError(path, f"column '{name}' appears twice (columns {header.index(name) + 1} and {j}); "
                                 "keep one of them", row=1, column=name)
-    missing = [c for c in INPUT_COLUMNS if c not in header]
-    if missing:
-        raise DataFileError(path, f"missing column(s) {', '.join(missing)}; the header must name "
-                            f"{', '.join(INPUT_COLUMNS)}", row=1)
-    layout = _graded_header(path, header)
+    display = not set(GENE_NAMES) <= set(header)  # front.csv's SI gene columns, else the display ones
+    try:
+        layout = Layout.of_names(header, "the header must name " + ", ".join(Layout().columns(display)) +
+                                 " and, for a graded or planform fin, every segment's columns", display=display)
+    except InputError as exc:
+        raise DataFileError(path, str(exc), row=1) from None
+    columns, bases = layout.columns(display), [layout.base_of(n) for n in layout.names]
     rows, genes = [], []
     for row in reader:
         row_no = reader.line_num  # the file line (a blank line before it counts)
@@ -109,48 +95,29 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                                 "cells or name their column in the header"
                                 + decimal_comma_hint(",".join(str(v) for v in row.values() if isinstance(v, str))),
                                 row=row_no)
-        values = []
-        for gene, col, to_si in zip(GENE_NAMES, INPUT_COLUMNS, TO_SI):
-            cell = (row.get(col) or "").strip()
-            try:
-                value = float(cell)
-            except ValueError:
-                raise not_a_number(path, cell, row_no, col) from None
-            bad = (not math.isfinite(value) or (value <= 0 and gene not in ("amplitude_rad", "damping_ratio"))
-                   or (value < 0 and gene == "damping_ratio"))
-            if bad:
-                need = ">= 0" if gene == "damping_ratio" else "finite" if gene == "amplitude_rad" else "> 0"
-                raise DataFileError(path, f"{value} is not allowed (not {need}); fix the value", row=row_no, column=col)
-            values.append(to_si(value))
-        values += _graded_values(path, row, row_no, layout, values)  # none for six genes
+        cells = [(row.get(c) or "").strip() for c in columns]
+        n = len(cells) if any(cells[N_GENES:]) else N_GENES  # no per-segment cell: the six genes' fin
+        values = [_value(path, cells[j], row_no, columns[j], bases[j], display, j >= N_GENES) for j in range(n)]
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
-        genes.append(values)
+        genes.append(values if n == len(cells) else layout.widen(values)[0])
     if not genes:
         raise DataFileError(path, "no designs in the table; add one row per design under the header")
-    return header, rows, np.array(genes, dtype=float)
+    return header, rows, np.array(genes, dtype=float), layout
 
 
-def _graded_values(path, row, row_no, layout: Layout, values) -> list[float]:
-    """A row's SI genes of segments 2..N (:attr:`Layout.extra_names`); all cells empty: the root's."""
-    columns = layout.extra_display_names
-    cells = [(row.get(c) or "").strip() for c in columns]
-    if not any(cells):
-        return layout.widen(values)[0, len(values):].tolist()
-    out = []
-    for col, cell in zip(columns, cells):
-        if not cell:
-            raise DataFileError(path, "empty cell in a graded row; give every segment's value (or leave all the "
-                                "graded cells of the row empty for a uniform fin)", row=row_no, column=col)
-        try:
-            value = float(cell)
-        except ValueError:
-            raise not_a_number(path, cell, row_no, col) from None
-        modulus = col.startswith("modulus")
-        if not math.isfinite(value) or (value <= 0 if modulus else value < 0):
-            raise DataFileError(path, f"{value} is not allowed (not {'> 0' if modulus else '>= 0'}); fix the value",
-                                row=row_no, column=col)
-        out.append(DISPLAY_UNITS["modulus_Pa"].si(value) if modulus else value)
-    return out
+def _value(path, cell: str, row_no: int, column: str, base: str, display: bool, segment: bool) -> float:
+    """One gene cell in SI (from its ``display`` unit), refused as the simulator would refuse it."""
+    if segment and not cell:
+        raise DataFileError(path, "empty cell among the per-segment columns; give every segment's value (or leave "
+                            "them all empty for a fin whose segments share the six genes)", row=row_no, column=column)
+    try:
+        value = float(cell)
+    except ValueError:
+        raise not_a_number(path, cell, row_no, column) from None
+    need = "finite" if base == "amplitude_rad" else ">= 0" if base == "damping_ratio" else "> 0"
+    if not math.isfinite(value) or (value <= 0 if need == "> 0" else value < 0 if need == ">= 0" else False):
+        raise DataFileError(path, f"{value} is not allowed (not {need}); fix the value", row=row_no, column=column)
+    return DISPLAY_UNITS[base].si(value) if display else value
 
 
 def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *,
@@ -172,12 +139,12 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     from fin_designer.progress import progress
     from fin_designer.simulate import swim_batch
 
-    header, rows, genes = read_designs(designs_csv)
-    n_robot = (robot if robot is not None else _default_robot()).n_segments
-    n_table = Layout.of_width(genes.shape[1]).n_segments
-    if n_table not in (1, n_robot):
-        raise DataFileError(Path(designs_csv), f"the table's graded columns are for {n_table} segments; the robot "
-                            f"has {n_robot} (give {', '.join(Layout(n_robot).extra_display_names)})", row=1)
+    header, rows, genes, layout = read_designs(designs_csv)
+    robot = robot if robot is not None else _default_robot()
+    if layout.n_segments not in (1, robot.n_segments):
+        raise DataFileError(Path(designs_csv), f"the table's per-segment columns are for {layout.n_segments} segments; "
+                            f"the robot has {robot.n_segments} (give segments 2..{robot.n_segments}, or another "
+                            "--robot)", row=1)
     if out_csv is not None:  # say so before simulating a long table (the name's length first)
         from fin_designer.errors import ExportError
         from fin_designer.ownership import SIMULATED_TABLE, Outputs
@@ -195,14 +162,14 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
                for name in RESULT_COLUMNS if name not in _DERIVED}
     codes = np.concatenate([p.failure_code for p in parts])
     from fin_designer.checks import feasible as feasible_of
-    limit = (robot if robot is not None else _default_robot()).max_power_W
-    results["feasible"] = feasible_of(genes, results["valid"], results["power_W"], limit)
+    limit = robot.max_power_W
+    results["feasible"] = feasible_of(genes, results["valid"], results["power_W"], limit, layout)
     results["power_fraction_of_limit"] = results["power_W"] / limit
     extra = list(RESULT_COLUMNS)
     if robustness_samples:
         from fin_designer.robustness import KEYS, robustness_batch
 
-        robs = robustness_batch(genes, robot if robot is not None else _default_robot(), samples=int(robustness_samples),
+        robs = robustness_batch(genes, robot, samples=int(robustness_samples),
                                 calibration=calibration, settings=settings)
         for key in KEYS:
             results[f"robust_{key}"] = np.array([getattr(r, key) for r in robs], float)

@@ -14,6 +14,7 @@ and the simulator's parameter packing (:func:`fin_designer.simulate.params.desig
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from dataclasses import dataclass
@@ -32,6 +33,9 @@ GENE_NAMES: tuple[str, ...] = (
     "damping_ratio",
 )
 N_GENES = len(GENE_NAMES)
+#: The most segments a fin may have (a robot profile's, a table's columns): a swim's cost grows with
+#: it (1,000 segments ran one simulate for 10 minutes); the paper's fin has 5.
+MAX_SEGMENTS = 50
 _GENE_INDEX = {name: i for i, name in enumerate(GENE_NAMES)}
 
 #: Table I of the paper, in SI (the range of each gene in fin_designer.quantities.GENES).
@@ -69,10 +73,10 @@ class SegmentFamily:
     def names(self, n_segments: int) -> tuple[str, ...]:
         return tuple(self.column.format(i=i) for i in range(2, int(n_segments) + 1))
 
-    @property
-    def pattern(self) -> re.Pattern:
-        """Matches a segment column of this family; group 1 is the segment number."""
-        return re.compile(re.escape(self.column).replace(r"\{i\}", r"(\d+)") + "$")
+    def segment(self, name: str, display: bool = False) -> int | None:
+        """The segment that column ``name`` (SI, or ``display``) of this family holds, else None."""
+        m = re.fullmatch(re.escape(self.display if display else self.column).replace(r"\{i\}", r"(\d+)"), name)
+        return int(m[1]) if m else None
 
 
 MODULUS = SegmentFamily("modulus_Pa", "modulus_{i}_Pa", "modulus_{i}_GPa", True, "segment_moduli_Pa", "segment_modulus_GPa")
@@ -152,15 +156,12 @@ class Layout:
 
     def base_of(self, name: str) -> str:
         """The base gene whose bounds and unit column ``name`` shares."""
-        for f in self.families:
-            if f.pattern.match(name):
-                return f.gene
-        return name
+        return next((f.gene for f in self.families if f.segment(name)), name)
 
     def display_name(self, name: str) -> str:
         """The display column of column ``name`` (``modulus_3_Pa`` -> ``modulus_3_GPa``)."""
-        m = next(((f, m) for f in self.families if (m := f.pattern.match(name))), None)
-        return m[0].display.format(i=int(m[1].group(1))) if m else DISPLAY_UNITS[name].column
+        f = next((f for f in self.families if f.segment(name)), None)
+        return f.display.format(i=f.segment(name)) if f else DISPLAY_UNITS[name].column
 
     def check(self, genes) -> np.ndarray:
         """``genes`` as a float (n, width) array (one row allowed); InputError otherwise."""
@@ -296,29 +297,55 @@ class Layout:
                          f"give one of {', '.join(str(lay.width) for lay in cls.on(n_segments))} values")
 
     @classmethod
-    def of_table(cls, columns, families: tuple[SegmentFamily, ...] | None = None) -> Layout:
-        """The layout of a table's gene columns: N is the highest segment any family names (1 when
-        none); the families are those its columns name (``families`` given: those)."""
-        columns = list(columns)
-        if families is None:
-            families = families_of([f for f in FAMILIES if any(f.pattern.match(c) for c in columns)]) \
-                or CORE_FAMILIES
-        n = max((int(m.group(1)) for name in columns for f in families if (m := f.pattern.match(name))), default=1)
-        return cls(n, families) if n > 1 else cls()
+    def of_table(cls, columns, display: bool = False) -> Layout:
+        """The layout a table's column names name, unchecked (:meth:`of_names` checks it): N is the
+        highest segment any family's column names (1 when none), the families those its columns
+        name (a graded core brings both of its own). ``display``: the columns are display columns
+        (``modulus_2_GPa``, ``height_2_cm``), else SI (``modulus_2_Pa``)."""
+        found = [(f, i) for name in columns for f in FAMILIES if (i := f.segment(name, display)) is not None]
+        n = max((i for _, i in found), default=1)
+        return cls(n, families_of([f for f, _ in found])) if n > 1 else cls()
+
+    def columns(self, display: bool = False) -> tuple[str, ...]:
+        """The table columns of this layout's genes: :attr:`names` (SI), or in display units."""
+        if not display:
+            return self.names
+        return tuple(DISPLAY_UNITS[g].column for g in GENE_NAMES) + self.extra_display_names
+
+    @classmethod
+    def of_names(cls, names, fix: str = "", *, display: bool = False) -> Layout:
+        """The layout of a table's gene columns ``names`` (SI, or ``display`` columns), checked: every
+        column of its genes there (the base genes, and each family's segments 2..N, which come
+        together), none naming a segment outside 2..:data:`MAX_SEGMENTS`. Otherwise one InputError
+        names the columns at fault (a misspelt one, or the fin of one segment fewer that the others
+        describe) and ends with ``fix``: the one check of a table's gene columns (design tables,
+        front.csv, solutions files)."""
+        names = [str(n) for n in names]
+        fix = f"; {fix}" if fix else ""
+        odd = [(c, i) for c in names for f in FAMILIES if (i := f.segment(c, display)) is not None
+               and not 2 <= i <= MAX_SEGMENTS]
+        if odd:
+            c, i = odd[0]
+            raise InputError(f"column {c} names segment {i}: segments 2-{MAX_SEGMENTS} have their own columns "
+                             f"(segment 1's is the base gene's){fix}")
+        layout = cls.of_table(names, display)
+        absent = [c for c in layout.columns(display) if c not in names]
+        if absent:
+            n, why = layout.n_segments, ""
+            if n > 1:
+                why = f" of a fin of {n} segments (segments 2..{n} come together"
+                if n > 2 and set(Layout(n - 1, layout.families).columns(display)) <= set(names):
+                    stray = [c for c in names if any(f.segment(c, display) == n for f in layout.families)]
+                    why += f"; or did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
+                why += ")"
+            others = [c for c in names if c not in Layout(MAX_SEGMENTS, FAMILIES).columns(display)]
+            close = difflib.get_close_matches(absent[0], others, n=1, cutoff=0.8)
+            why += f" (is '{close[0]}' a misspelling of {absent[0]}?)" if close else ""
+            raise InputError(f"missing column(s) {', '.join(absent)}{why}{fix}")
+        return layout
 
     @staticmethod
     def given(values: dict) -> dict:
         """A row's values without the segment columns it leaves empty (NaN: a uniform row in a
         table of graded ones)."""
         return {k: v for k, v in values.items() if Layout(1, FAMILIES).base_of(k) == k or not math.isnan(v)}
-
-    @classmethod
-    def of_names(cls, names, families: tuple[SegmentFamily, ...] | None = None) -> Layout:
-        """The layout of a set of column names: N is the highest segment any family names
-        (1 when none); InputError naming what is missing for that N."""
-        layout = cls.of_table(names, families)
-        absent = [g for g in layout.names if g not in names]
-        if absent:
-            raise InputError(f"a fin of {layout.n_segments} segments needs {', '.join(absent)}"
-                             if layout.n_segments > 1 else f"missing gene(s) {', '.join(absent)}")
-        return layout

@@ -17,13 +17,10 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.errors import DataFileError, FinDesignerError, InputError
 from fin_designer.fileio import read_toml
+from fin_designer.genome import MAX_SEGMENTS
 from fin_designer.ownership import Kind, toml_schema
 from fin_designer.schema import (Model, at, count, extras, file_keys, flag, from_nested, load, nested_format, quantity,
                                  spelt_as_in_file, to_nested)
-
-#: The most fin segments a profile may ask for: a swim's cost grows with it (1,000 segments ran
-#: one simulate for 10 minutes); the paper's fin has 5.
-MAX_SEGMENTS = 50
 
 
 class RobotProfile(Model, frozen=True, kw_only=True):

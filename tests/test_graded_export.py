@@ -331,9 +331,10 @@ def test_graded_solutions_round_trip_and_old_files_read_unchanged(tmp_path):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("damping_ratio_4 = 0.08\n", ""), r"missing damping_ratio_4$"),
+    (lambda t: t.replace("damping_ratio_4 = 0.08\n", ""),
+     r"missing column\(s\) damping_ratio_4 of a fin of 5 segments .*; give every segment's value .*or none of them$"),
     (lambda t: t.replace("damping_ratio_5 = 0.09\n", ""),
-     r"missing damping_ratio_5; did you mean a fin of 4 segments, without modulus_5_Pa\?"),
+     r"missing column\(s\) damping_ratio_5 .*did you mean a fin of 4 segments, without modulus_5_Pa\?"),
     (lambda t: t.replace("modulus_3_Pa", "modulus3_Pa"), r"did you mean 'modulus_3_Pa'\?"),
     (lambda t: re.sub(r"segment_core_layers = \[[^]]*\]", "segment_core_layers = [32, 30]", t),
      r"segment_core_layers has 2 entries; the fin has 5 segments"),

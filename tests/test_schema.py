@@ -131,7 +131,7 @@ FRONT_CASES = {
                          r"row 2, column 'length_m': length_m must be at most 10\S* \(m\), got 150"),
     "negative gene": (dict(column="modulus_Pa", value="-1e8"), r"modulus_Pa must be at least 0\S* \(Pa\)"),
     "a graded segment missing": (dict(column="id", add={k: v for k, v in GRADED_3.items() if k != "damping_ratio_3"}),
-                                 r"a graded front of 3 segments lacks column\(s\) damping_ratio_3"),
+                                 r"missing column\(s\) damping_ratio_3 of a fin of 3 segments"),
     "a graded value implausible": (dict(column="id", add={**GRADED_3, "modulus_3_Pa": "3e18"}),
                                    r"column 'modulus_3_Pa': modulus_3_Pa must be at most \S+ \(Pa\), got 3e\+18"),
 }

@@ -285,7 +285,7 @@ def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
 
 
 @pytest.mark.parametrize("edit, needle", [
-    (lambda h, r: (h[:-1], [x[:-1] for x in r]), "missing damping_ratio_5"),
+    (lambda h, r: (h[:-1], [x[:-1] for x in r]), "missing column(s) damping_ratio_5 of a fin of 5 segments"),
     (lambda h, r: (h, [r[0][:7] + [""] + r[0][8:]]), "column 'modulus_3_GPa'"),
     (lambda h, r: (h, [r[0][:11] + [-0.1] + r[0][12:]]), "column 'damping_ratio_3'"),
 ])

@@ -238,8 +238,8 @@ def _run_table(args, robot, settings) -> int:
 
     from fin_designer.design_table import read_designs
 
-    _, _, genes = read_designs(args.designs)
-    _warn_table(genes)
+    _, _, genes, layout = read_designs(args.designs)
+    _warn_table(genes, layout)
     cal = None
     if args.robustness:  # every row at N tolerance samples: robust_* columns, as --robustness gives one design
         from fin_designer.optimize.robust_select import _default_calibration
@@ -284,15 +284,15 @@ def _warn(genes, layout=None) -> None:
         print(f"fin-designer: warning: {line}", file=sys.stderr)
 
 
-def _warn_table(genes) -> None:
-    """One warning line per kind of problem in a table, naming the first few designs."""
+def _warn_table(genes, layout) -> None:
+    """One warning line per kind of problem in a table (rows of genome ``layout``), naming the first few designs."""
     from fin_designer.checks import genome_problems, printable_problem, slender_problem
 
     printable = _printable()
-    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g),
-             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g)}
+    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g, layout),
+             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g, layout)}
     if printable:
-        kinds[f"E outside the printable range of {printable[1]}"] = lambda g: printable_problem(g, *printable)
+        kinds[f"E outside the printable range of {printable[1]}"] = lambda g: printable_problem(g, *printable, layout)
     for what, test in kinds.items():
         rows = [i + 1 for i, g in enumerate(genes) if test(g)]
         if rows:

@@ -23,8 +23,9 @@ TOML, SI units in every key::
     segment_core_layers = [16, 14, 12, 12, 10]  # a graded fin: each segment's core, root first
 
 A graded fin (docs/model.md "Graded fins") adds, beside the six genes, the moduli and damping
-ratios of segments 2..N (``modulus_2_Pa .. modulus_N_Pa, damping_ratio_2 .. damping_ratio_N``,
-:attr:`fin_designer.genome.Layout.extra_names`): all of them or none.
+ratios of segments 2..N (``modulus_2_Pa .. modulus_N_Pa, damping_ratio_2 .. damping_ratio_N``), a
+planform fin the heights ``height_2_m .. height_N_m`` (:attr:`fin_designer.genome.Layout.extra_names`):
+all of them or none.
     [solutions.robustness]             # optional: the fin over its tolerance samples (fin_designer/robustness.py)
     samples = 100
     invalid_fraction = 0.0
@@ -43,7 +44,7 @@ from fin_designer import paths
 import msgspec
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
-from fin_designer.genome import FAMILIES, Layout, gene_index
+from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import read_text, read_toml, write_toml
 from fin_designer.schema import Section, count, load, quantity
@@ -204,10 +205,8 @@ def _gene(i: int):
     return quantity(DISPLAY_UNITS[GENE_NAMES[i]].unit and "SI", ge=0.0, le=10.0 * float(GENE_UPPER[i]))
 
 
-#: The most segments a graded fin in a solutions file may have (the robot's limit).
-MAX_FILE_SEGMENTS = 50
-#: The graded genes a solutions file may carry (segments 2..MAX_FILE_SEGMENTS), SI.
-_GRADED_KEYS = Layout(MAX_FILE_SEGMENTS, FAMILIES).extra_names
+#: The per-segment genes a solutions file may carry (segments 2..MAX_SEGMENTS, a robot's limit), SI.
+_SEGMENT_KEYS = Layout(MAX_SEGMENTS, FAMILIES).extra_names
 
 
 #: One ``[[solutions]]`` entry (:mod:`fin_designer.schema`): its name, the six genes, and the open
@@ -215,7 +214,7 @@ _GRADED_KEYS = Layout(MAX_FILE_SEGMENTS, FAMILIES).extra_names
 #: per-fin table is one more field here (as ``part``, a :class:`Part`).
 SolutionEntry = msgspec.defstruct(
     "SolutionEntry", [("name", str), *[(g, _gene(i)) for i, g in enumerate(GENE_NAMES)],
-                      *[(k, _gene(gene_index(Layout(1, FAMILIES).base_of(k))) | None, None) for k in _GRADED_KEYS],
+                      *[(k, _gene(gene_index(Layout(1, FAMILIES).base_of(k))) | None, None) for k in _SEGMENT_KEYS],
                       ("predicted", dict[str, float], {}), ("part", Part | None, None),
                       ("robustness", dict[str, float], {})], bases=(Section,), kw_only=True)
 
@@ -259,22 +258,11 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
 
 
 def _design_of(row) -> FinDesign:
-    """A ``[[solutions]]`` entry's design: uniform, or graded when it carries the graded genes,
-    all of them for one N (else one line naming what is missing or extra)."""
-    base = {g: getattr(row, g) for g in GENE_NAMES}
-    extra = {k: getattr(row, k) for k in _GRADED_KEYS if getattr(row, k) is not None}
-    layout = Layout.of_table(extra)
-    n, fams = layout.n_segments, layout.families
-    missing = [k for k in layout.extra_names if k not in extra]
-    if missing:
-        # a stray key of one segment more than the complete set: say which fin the rest describe
-        hint = ""
-        if n > 2 and set(Layout(n - 1, fams).extra_names) <= set(extra):
-            stray = [k for k in extra if k not in Layout(n - 1, fams).extra_names]
-            hint = f"; did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
-        raise InputError(f"a graded fin of {n} segments needs modulus_2_Pa..modulus_{n}_Pa and "
-                         f"damping_ratio_2..damping_ratio_{n} (all or none); missing {', '.join(missing)}{hint}")
-    return FinDesign.from_dict({**base, **extra})
+    """A ``[[solutions]]`` entry's design: the six genes and, for a graded or planform fin, each
+    family's segments 2..N, all of them or none (:meth:`Layout.of_names`, one line naming the rest)."""
+    values = {k: v for k in (*GENE_NAMES, *_SEGMENT_KEYS) if (v := getattr(row, k)) is not None}
+    Layout.of_names(values, "give every segment's value of the fin's per-segment genes, or none of them")
+    return FinDesign.from_dict(values)
 
 
 def _check_part(design: FinDesign, part: Part) -> None:

@@ -26,7 +26,7 @@ import msgspec
 import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
-from fin_designer.errors import DataFileError, StudyError
+from fin_designer.errors import DataFileError, InputError, StudyError
 from fin_designer.fileio import read_text, sha256_file
 from fin_designer.genome import Layout
 from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
@@ -88,7 +88,6 @@ REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
 NOTE_PREFIXES = ("note_", "comment_")
 #: Integer columns: whole numbers, never empty.
 _WHOLE = ("id", "replicate", "generation", "core_layers")
-_GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+)|height_(\d+)_m)$")
 
 
 def _result_type(name: str):
@@ -107,12 +106,6 @@ def _gene_type(name: str):
     return quantity(GENES[name].si_unit, ge=0.0, le=GENES[name].most)
 
 
-def segment_columns(layout: Layout, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The genes a front.csv of genome ``layout`` adds after the six and, for a printable-cores
-    study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
-    return layout.extra_names, layout.layer_columns[1:] if printable else ()
-
-
 @functools.lru_cache(maxsize=None)
 def front_model(layout: Layout = Layout(), printable: bool = False):
     """front.csv as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.front_csv_text`),
@@ -121,20 +114,14 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
     from fin_designer.evaluation import FIELDS
     from fin_designer.optimize.state import MAX_SCALE
-    from fin_designer.robot import MAX_SEGMENTS
 
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
     fields: list[tuple] = []
     for name in ("id", "replicate", "generation"):
         fields.append((name, list[whole[name]], None))
-    for name in GENE_NAMES:
-        fields.append((name, list[_gene_type(name)]))
-    n = layout.n_segments
-    if not 1 <= n <= MAX_SEGMENTS:
-        raise ValueError(f"n_segments {n} is outside 1-{MAX_SEGMENTS}")
-    genes, layers = segment_columns(layout, printable)
-    fields += [(name, list[_gene_type(layout.base_of(name))]) for name in genes]
+    fields += [(name, list[_gene_type(layout.base_of(name))]) for name in layout.names]
+    layers = layout.layer_columns[1:] if printable else ()  # core_layers_2 .. of a graded printable study
     fields += [(name, list[whole["core_layers"]]) for name in layers]
     # core_layers is required when the per-segment layers are (segments 2..N are written together)
     fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
@@ -142,29 +129,8 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
         fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
                       else (name, list[_result_type(name)]))
     fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
-    return msgspec.defstruct(f"FrontCsv{layout.width}x{n}{'p' if printable else ''}", fields, bases=(Section,))
-
-
-def _graded_shape(path, header: list[str]) -> tuple[Layout, bool]:
-    """(genome layout, printable) of a header: ``Layout()`` for a uniform rectangle; a graded or
-    planform header must carry the columns of segments 2..N, every one of them (:func:`segment_columns`)."""
-    from fin_designer.robot import MAX_SEGMENTS
-
-    seg = [int(next(g for g in m.groups() if g)) for h in header if (m := _GRADED.match(h))]
-    if not seg:
-        return Layout(), False
-    n = max(seg)
-    if not 2 <= n <= MAX_SEGMENTS or min(seg) < 2:
-        raise DataFileError(path, f"graded columns name segment {n if n > MAX_SEGMENTS else min(seg)}: segments "
-                                  f"are 2-{MAX_SEGMENTS}; rewrite it with `fin-designer front STUDY`")
-    printable = any(h.startswith("core_layers_") for h in header)
-    layout = Layout(n, Layout.of_table(header).families)
-    expected = [c for group in segment_columns(layout, printable) for c in group]
-    absent = [c for c in expected if c not in header]
-    if absent:
-        raise DataFileError(path, f"a graded front of {n} segments lacks column(s) {', '.join(absent)} (segments "
-                                  "2..N are written together); rewrite it with `fin-designer front STUDY`")
-    return layout, printable
+    return msgspec.defstruct(f"FrontCsv{layout.width}x{layout.n_segments}{'p' if printable else ''}", fields,
+                             bases=(Section,))
 
 
 def _cell_problem(model, name: str, value) -> str:
@@ -194,8 +160,11 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     header = [h.strip() for h in rows[0]]
     if len(set(header)) != len(header):
         raise DataFileError(path, f"a column name appears twice; {fix}")
-    layout, printable = _graded_shape(path, header)
-    model = front_model(layout, printable)
+    try:  # the gene columns: all of the genome's (a graded or planform fin's segments 2..N together)
+        layout = Layout.of_names(header, fix)
+    except InputError as exc:
+        raise DataFileError(path, str(exc)) from None
+    model = front_model(layout, any(h.startswith("core_layers_") for h in header))
     declared = list(model.__struct_fields__)
     notes = {h for h in header if h.startswith(NOTE_PREFIXES)}
     unknown = [h for h in header if h not in declared and h not in notes]
@@ -229,7 +198,7 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
         col = values[:, j]
         if h in _WHOLE or h.startswith("core_layers_"):
             data[h] = [int(v) if math.isfinite(v) and v == int(v) else v for v in col.tolist()]
-        elif h in GENE_NAMES or _GRADED.match(h):
+        elif h in layout.names:
             data[h] = col.tolist()
         else:
             data[h] = [None if math.isnan(v) else v for v in col.tolist()]
