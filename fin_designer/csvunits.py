@@ -111,12 +111,12 @@ def data_lines(path, text: str, empty_message: str) -> tuple[int, list[str], lis
     return header_row, next(csv.reader(io.StringIO(header_line))), lines[1:]
 
 
-def split_row(path, line: str, row: int, n_fields: int) -> list[str]:
+def split_row(path, line: str, row: int, n_fields: int, fix: str = "fix the commas") -> list[str]:
     """The cells of one data line; refused when their number differs from the header's."""
     cells = next(csv.reader(io.StringIO(line)))
     if len(cells) != n_fields:
         comma = decimal_comma_hint(line) if len(cells) > n_fields else ""
-        raise DataFileError(path, f"{len(cells)} fields but the header has {n_fields}; fix the commas{comma}", row=row)
+        raise DataFileError(path, f"{len(cells)} fields but the header has {n_fields}; {fix}{comma}", row=row)
     return cells
 
 

@@ -167,9 +167,6 @@ class FinDesign:
     @classmethod
     def from_dict(cls, values: dict) -> FinDesign:
         """Build from a flat SI dict keyed by gene names (:meth:`as_dict`'s form, graded keys allowed)."""
-        missing = [g for g in GENE_NAMES if g not in values]
-        if missing:
-            raise InputError(f"missing gene(s) {', '.join(missing)}")
         layout = Layout.of_names(values)
         if layout.width == N_GENES:
             return cls(**{g: values[g] for g in GENE_NAMES})

@@ -11,7 +11,6 @@ optional: when it is there it adds every feasible design (Fig. 8's cloud, sample
 
 from __future__ import annotations
 
-import csv
 import difflib
 import functools
 import json
@@ -25,6 +24,7 @@ from pathlib import Path
 import msgspec
 import numpy as np
 
+from fin_designer.csvunits import data_lines, split_row
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, InputError, StudyError
 from fin_designer.fileio import read_text, sha256_file
@@ -154,10 +154,8 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     the file damaged, with the fix: rewrite it with ``fin-designer front STUDY``.
     """
     fix = "rewrite it with `fin-designer front STUDY`"
-    rows = list(csv.reader(line for line in read_text(path, "front CSV").splitlines() if not line.startswith("#")))
-    if not rows:
-        raise DataFileError(path, f"empty file; {fix}")
-    header = [h.strip() for h in rows[0]]
+    _, header, lines = data_lines(path, read_text(path, "front CSV"), f"empty file; {fix}")
+    header = [h.strip() for h in header]
     if len(set(header)) != len(header):
         raise DataFileError(path, f"a column name appears twice; {fix}")
     try:  # the gene columns: all of the genome's (a graded or planform fin's segments 2..N together)
@@ -178,17 +176,15 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
                                   f"it; otherwise {fix})", column=h)
     if missing:
         raise DataFileError(path, f"lacks column(s) {', '.join(missing)}; {fix}")
-    values = np.full((len(rows) - 1, len(header)), math.nan)
-    for i, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise DataFileError(path, f"has {len(row)} fields, the header {len(header)}; {fix}", row=i + 2)
-        for j, cell in enumerate(row):
+    values = np.full((len(lines), len(header)), math.nan)
+    for i, (row, line) in enumerate(lines):
+        for j, cell in enumerate(split_row(path, line, row, len(header), fix)):
             try:
                 values[i, j] = _float(cell)
             except ValueError:
                 if header[j] in notes:
                     continue
-                raise DataFileError(path, f"{cell!r} is not a number; {fix}", row=i + 2, column=header[j]) from None
+                raise DataFileError(path, f"{cell!r} is not a number; {fix}", row=row, column=header[j]) from None
     if len(values) == 0:
         raise DataFileError(path, "has no designs; the study has no feasible design yet")
     data = {}
@@ -212,7 +208,7 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
                                 + f"; {fix}") from None
         name, i = where.group("col"), int(where.group("i"))
         raise DataFileError(path, f"{_cell_problem(model, name, data[name][i])}: not a value a study writes; the "
-                                  f"file is damaged: {fix}", row=i + 2, column=name) from None
+                                  f"file is damaged: {fix}", row=lines[i][0], column=name) from None
     return {h: values[:, j] for j, h in enumerate(header)}, tuple(header)
 
 
