@@ -38,7 +38,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, InputError
 from fin_designer.fileio import atomic_write_text, read_text
 from fin_designer.genome import N_GENES, Layout
-from fin_designer.robot import RobotProfile
+from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.simulate.result import SCALARS
 from fin_designer.simulate.settings import SwimSettings
 
@@ -140,7 +140,7 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     from fin_designer.simulate import swim_batch
 
     header, rows, genes, layout = read_designs(designs_csv)
-    robot = robot if robot is not None else _default_robot()
+    robot = robot if robot is not None else load_robot()
     if layout.n_segments not in (1, robot.n_segments):
         raise DataFileError(Path(designs_csv), f"the table's per-segment columns are for {layout.n_segments} segments; "
                             f"the robot has {robot.n_segments} (give segments 2..{robot.n_segments}, or another "
@@ -190,9 +190,3 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     if out_csv is not None:
         atomic_write_text(out_csv, text)
     return text, len(rows), int(results["valid"].sum()), int(results["feasible"].sum())
-
-
-def _default_robot() -> RobotProfile:
-    from fin_designer.robot import load_robot
-
-    return load_robot()

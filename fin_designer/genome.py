@@ -127,11 +127,6 @@ class Layout:
         return GENE_NAMES + self.extra_names
 
     @property
-    def extra_display_names(self) -> tuple[str, ...]:
-        """:attr:`extra_names` in display units (``modulus_2_GPa`` ..), family by family."""
-        return tuple(f.display.format(i=i) for f in self.families for i in range(2, self.n_segments + 1))
-
-    @property
     def layer_columns(self) -> tuple[str, ...]:
         """The stored core layers of rows of this layout: ``core_layers`` (segment 1's), and
         ``core_layers_2`` .. ``_N`` when the core varies along the fin."""
@@ -307,10 +302,12 @@ class Layout:
         return cls(n, families_of([f for f, _ in found])) if n > 1 else cls()
 
     def columns(self, display: bool = False) -> tuple[str, ...]:
-        """The table columns of this layout's genes: :attr:`names` (SI), or in display units."""
+        """The table columns of this layout's genes: :attr:`names` (SI), or in display units
+        (``length_cm`` .., ``modulus_2_GPa`` ..), in the same order."""
         if not display:
             return self.names
-        return tuple(DISPLAY_UNITS[g].column for g in GENE_NAMES) + self.extra_display_names
+        return tuple(DISPLAY_UNITS[g].column for g in GENE_NAMES) + tuple(
+            f.display.format(i=i) for f in self.families for i in range(2, self.n_segments + 1))
 
     @classmethod
     def of_names(cls, names, fix: str = "", *, display: bool = False) -> Layout:

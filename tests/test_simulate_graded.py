@@ -268,7 +268,7 @@ def test_designs_table_with_graded_columns(run_cli, in_tmp_root):
     from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *Layout(N).extra_display_names, "label"]
+              *Layout(N).columns(display=True)[6:], "label"]
     rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:], "graded"],
             [0.36, 1.68, 9.8, 3.1, 1.94, 0.29, *[""] * (2 * N - 2), "uniform"]]
     (in_tmp_root / "in.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
@@ -293,7 +293,7 @@ def test_bad_graded_table_is_one_line_error(run_cli, in_tmp_root, edit, needle):
     from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *Layout(N).extra_display_names]
+              *Layout(N).columns(display=True)[6:]]
     rows = [[0.36, 1.68, 9.8, 3.1, E_GPA[0], ZETA[0], *E_GPA[1:], *ZETA[1:]]]
     header, rows = edit(header, rows)
     (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
@@ -306,7 +306,7 @@ def test_graded_table_for_another_segment_count_is_refused(run_cli, in_tmp_root)
     from fin_designer.genome import Layout
 
     header = ["amplitude_rad", "frequency_Hz", "length_cm", "height_cm", "modulus_GPa", "damping_ratio",
-              *Layout(3).extra_display_names]
+              *Layout(3).columns(display=True)[6:]]
     rows = [[0.36, 1.68, 9.8, 3.1, 1.4, 0.29, 1.0, 0.5, 0.2, 0.1]]
     (in_tmp_root / "bad.csv").write_text("\n".join(_csv(r) for r in [header, *rows]) + "\n")
     code, out, err = run_cli("simulate", "--designs", "bad.csv", "--out", "out.csv", *QUICK)

@@ -159,11 +159,7 @@ def check_latest_record() -> Path:
 def record_latest(path: str | Path, command: str) -> None:
     """Record ``path`` as the solutions file this project's ``command`` (select, pipeline) wrote
     last; :func:`resolve_solutions` reads it back. The record names the file relative to itself."""
-    import os
-
-    from fin_designer.fileio import atomic_write_text
-
-    from fin_designer.fileio import io_error
+    from fin_designer.fileio import atomic_write_text, io_error
 
     record = check_latest_record()
     try:
@@ -287,17 +283,22 @@ def study_of(solutions: SolutionSet) -> Path | None:
     to the project root (as select writes a study inside it), else to the solutions file's directory."""
     from fin_designer.optimize.store import db_path
 
-    if not solutions.source:
-        return None
-    src = Path(solutions.source)
-    bases = [Path()] if src.is_absolute() else [paths.project_root(), Path(solutions.path).parent]
-    for base in bases:
+    for study in _sources(solutions):
         try:
-            if db_path(base / src).is_file():
-                return base / src
+            if db_path(study).is_file():
+                return study
         except OSError:
             continue
     return None
+
+
+def _sources(solutions: SolutionSet) -> list[Path]:
+    """Where a solutions file's ``source`` may be: itself when absolute, else relative to the
+    project root (as select writes a study inside it), then to the file's directory (none without one)."""
+    if not solutions.source:
+        return []
+    src = Path(solutions.source)
+    return [src] if src.is_absolute() else [paths.project_root() / src, Path(solutions.path).parent / src]
 
 
 def study_genes(sol) -> dict[str, float]:
@@ -314,11 +315,8 @@ def belongs_to(solutions: SolutionSet, study_dir) -> bool:
     is not that study's fins."""
     if not solutions.source:
         return True
-    src = Path(solutions.source)
-    bases = [Path()] if src.is_absolute() else [paths.project_root(), Path(solutions.path).parent]
     try:
-        here = Path(study_dir).resolve()
-        return any((base / src).resolve() == here for base in bases)
+        return any(study.resolve() == Path(study_dir).resolve() for study in _sources(solutions))
     except OSError:
         return False
 

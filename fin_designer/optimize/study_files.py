@@ -27,9 +27,12 @@ import numpy as np
 from fin_designer.csvunits import data_lines, split_row
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, InputError, StudyError
+from fin_designer.evaluation import FIELDS
 from fin_designer.fileio import read_text, sha256_file
 from fin_designer.genome import Layout
 from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
+from fin_designer.optimize.state import MAX_SCALE
+from fin_designer.optimize.store import _PLAUSIBLE, _integrity_error, damaged_advice, implausible
 from fin_designer.quantities import GENES, METRICS
 from fin_designer.schema import Section, count, describe, quantity
 
@@ -93,8 +96,6 @@ _WHOLE = ("id", "replicate", "generation", "core_layers")
 def _result_type(name: str):
     """A swim result: NaN (None) where the evaluator left it out, else finite and within the store's
     plausible magnitude (:data:`fin_designer.optimize.store._PLAUSIBLE`; none: within 1e300)."""
-    from fin_designer.optimize.store import _PLAUSIBLE
-
     unit = METRICS[name].si_unit if name in METRICS else ""
     bound = _PLAUSIBLE.get(name, 1e300)
     return quantity(unit, ge=-bound, le=bound) | None
@@ -112,9 +113,6 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
     one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
     graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
-    from fin_designer.evaluation import FIELDS
-    from fin_designer.optimize.state import MAX_SCALE
-
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
     fields: list[tuple] = []
@@ -330,20 +328,14 @@ def _read_store(path: Path) -> tuple[dict, Cloud]:
         try:
             problems = [r[0] for r in conn.execute("PRAGMA quick_check(100)")]
             if problems != ["ok"]:
-                from fin_designer.optimize.store import _integrity_error
-
                 raise _integrity_error(path, problems, path.parent)
             meta = {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM meta")}
             rows = conn.execute("SELECT speed_m_s, efficiency, power_W FROM individuals WHERE feasible = 1").fetchall()
         finally:
             conn.close()
     except (sqlite3.DatabaseError, json.JSONDecodeError) as exc:
-        from fin_designer.optimize.store import damaged_advice
-
         raise StudyError(f"{path} is not a readable study database ({exc}); {damaged_advice(path.parent)}") from None
     arr = np.array(rows, dtype=float).reshape(-1, 3)
-    from fin_designer.optimize.store import damaged_advice, implausible
-
     for j, name in enumerate(("speed_m_s", "efficiency", "power_W")):
         i = implausible(name, arr[:, j])
         if i is not None:
