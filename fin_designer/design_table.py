@@ -82,7 +82,7 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                                  " and, for a graded or planform fin, every segment's columns", display=display)
     except InputError as exc:
         raise DataFileError(path, str(exc), row=1) from None
-    columns, bases = layout.columns(display), [layout.base_of(n) for n in layout.names]
+    spec = [(c, layout.base_of(n), layout.rule(n)) for c, n in zip(layout.columns(display), layout.names)]
     rows, genes = [], []
     for row in reader:
         row_no = reader.line_num  # the file line (a blank line before it counts)
@@ -95,9 +95,9 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
                                 "cells or name their column in the header"
                                 + decimal_comma_hint(",".join(str(v) for v in row.values() if isinstance(v, str))),
                                 row=row_no)
-        cells = [(row.get(c) or "").strip() for c in columns]
+        cells = [(row.get(c) or "").strip() for c, _, _ in spec]
         n = len(cells) if any(cells[N_GENES:]) else N_GENES  # no per-segment cell: the six genes' fin
-        values = [_value(path, cells[j], row_no, columns[j], bases[j], display, j >= N_GENES) for j in range(n)]
+        values = [_value(path, cell, row_no, *spec[j], display, j >= N_GENES) for j, cell in enumerate(cells[:n])]
         rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
         genes.append(values if n == len(cells) else layout.widen(values)[0])
     if not genes:
@@ -105,8 +105,8 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     return header, rows, np.array(genes, dtype=float), layout
 
 
-def _value(path, cell: str, row_no: int, column: str, base: str, display: bool, segment: bool) -> float:
-    """One gene cell in SI (from its ``display`` unit), refused as the simulator would refuse it."""
+def _value(path, cell: str, row_no: int, column: str, base: str, rule: str, display: bool, segment: bool) -> float:
+    """One gene cell in SI (from its ``display`` unit), refused as the simulator refuses it (``rule``)."""
     if segment and not cell:
         raise DataFileError(path, "empty cell among the per-segment columns; give every segment's value (or leave "
                             "them all empty for a fin whose segments share the six genes)", row=row_no, column=column)
@@ -114,9 +114,9 @@ def _value(path, cell: str, row_no: int, column: str, base: str, display: bool, 
         value = float(cell)
     except ValueError:
         raise not_a_number(path, cell, row_no, column) from None
-    need = "finite" if base == "amplitude_rad" else ">= 0" if base == "damping_ratio" else "> 0"
-    if not math.isfinite(value) or (value <= 0 if need == "> 0" else value < 0 if need == ">= 0" else False):
-        raise DataFileError(path, f"{value} is not allowed (not {need}); fix the value", row=row_no, column=column)
+    if not math.isfinite(value) or (rule == "> 0" and value <= 0) or (rule == ">= 0" and value < 0):
+        raise DataFileError(path, f"{value} is not allowed (not {rule or 'finite'}); fix the value", row=row_no,
+                            column=column)
     return DISPLAY_UNITS[base].si(value) if display else value
 
 

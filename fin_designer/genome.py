@@ -213,17 +213,18 @@ class Layout:
         j = [gene_index(self.base_of(n)) for n in self.names]
         return np.asarray(lower, float)[j], np.asarray(upper, float)[j]
 
+    def rule(self, name: str) -> str:
+        """What the simulator asks of column ``name``'s values besides being finite: "" (the
+        amplitude), ">= 0" (a damping ratio) or "> 0" (every other gene, in every segment)."""
+        base = self.base_of(name)
+        return "" if base == "amplitude_rad" else ">= 0" if base == "damping_ratio" else "> 0"
+
     def invalid(self, genes) -> np.ndarray:
-        """(n, width) mask of values the simulator refuses: non-finite, a frequency, length,
-        height or (any segment's) modulus <= 0, a damping ratio < 0."""
+        """(n, width) mask of values the simulator refuses (:meth:`rule`): non-finite, a frequency,
+        length, height or (any segment's) modulus <= 0, a damping ratio < 0."""
         arr = self.check(genes)
-        bad = ~np.isfinite(arr)
-        bad[:, 1:5] |= arr[:, 1:5] <= 0
-        bad[:, 5] |= arr[:, 5] < 0
-        for f in self.families:
-            s = arr[:, self.family_slice(f)]
-            bad[:, self.family_slice(f)] |= (s <= 0) if f.positive else (s < 0)
-        return bad
+        rule = np.array([self.rule(n) for n in self.names])
+        return ~np.isfinite(arr) | ((rule == "> 0") & (arr <= 0)) | ((rule == ">= 0") & (arr < 0))
 
     def display(self, row) -> dict[str, float]:
         """One row in user units (cm, GPa), keyed by display columns."""
