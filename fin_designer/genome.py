@@ -329,17 +329,16 @@ class Layout:
         layout = cls.of_table(names, display)
         absent = [c for c in layout.columns(display) if c not in names]
         if absent:
-            n, why = layout.n_segments, ""
+            n, notes = layout.n_segments, []
             if n > 1:
-                why = f" of a fin of {n} segments (segments 2..{n} come together"
+                notes.append(f"segments 2..{n} come together")
                 if n > 2 and set(Layout(n - 1, layout.families).columns(display)) <= set(names):
                     stray = [c for c in names if any(f.segment(c, display) == n for f in layout.families)]
-                    why += f"; or did you mean a fin of {n - 1} segments, without {', '.join(stray)}?"
-                why += ")"
+                    notes.append(f"or did you mean a fin of {n - 1} segments, without {', '.join(stray)}?")
             others = [c for c in names if c not in Layout(MAX_SEGMENTS, FAMILIES).columns(display)]
-            close = difflib.get_close_matches(absent[0], others, n=1, cutoff=0.8)
-            why += f" (is '{close[0]}' a misspelling of {absent[0]}?)" if close else ""
-            raise InputError(f"missing column(s) {', '.join(absent)}{why}{fix}")
+            notes += [f"is '{c}' a misspelling of {absent[0]}?" for c in difflib.get_close_matches(absent[0], others, 1, 0.8)]
+            raise InputError(f"missing column(s) {', '.join(absent)}" + (f" of a fin of {n} segments" if n > 1 else "")
+                             + (f" ({'; '.join(notes)})" if notes else "") + fix)
         return layout
 
     @staticmethod

@@ -38,6 +38,25 @@ def test_layout_round_trip_genes_design_columns():
         FinDesign(*BASE, per_segment={"length_m": (0.1, 0.1)})
 
 
+
+def test_a_tables_gene_columns_are_checked_in_one_place():
+    """Layout.of_names: which layout a set of column names is (SI or display columns), and one line
+    naming what is missing or wrong, ending with the caller's fix."""
+    d = _planform()
+    assert Layout.of_names(d.as_dict()) == d.layout == Layout.of_names(d.display(), display=True)
+    assert Layout.of_names(["label", *FinDesign(*BASE).as_dict()]) == Layout()
+    with pytest.raises(InputError, match=r"^missing column\(s\) height_4_m of a fin of 5 segments \(.*\); add it$"):
+        Layout.of_names([c for c in d.as_dict() if c != "height_4_m"], "add it")
+    with pytest.raises(InputError, match=r"^missing column\(s\) height_4_cm of a fin of 5 segments"):
+        Layout.of_names([c for c in d.display() if c != "height_4_cm"], display=True)
+    with pytest.raises(InputError, match=r"is 'length_mm' a misspelling of length_m\?"):
+        Layout.of_names(["length_mm" if c == "length_m" else c for c in d.as_dict()])
+    with pytest.raises(InputError, match=r"column height_51_m names segment 51: segments 2-50"):
+        Layout.of_names([*d.as_dict(), "height_51_m"])
+    graded = [c for c in Layout(5).names if c != "damping_ratio_5"]
+    with pytest.raises(InputError, match=r"did you mean a fin of 4 segments, without modulus_5_Pa\?"):
+        Layout.of_names(graded)
+
 def test_equal_heights_swim_bitwise_like_the_rectangle():
     from fin_designer.simulate import swim, swim_batch
 
