@@ -18,9 +18,10 @@ some empty is refused.
 The output repeats every input column and adds the results in SI (:data:`RESULT_COLUMNS`);
 objectives of invalid designs are written as ``nan`` and ``failure`` names the reason.
 ``feasible`` is the optimiser's test (valid, L >= 3 d, power within the robot's limit) and
-``power_fraction_of_limit`` the power over that limit. A header with an unnamed or repeated
-column, or a row with more cells than the header, is refused (the reader cannot know which cell
-was meant). With ``--robustness N`` each row gains the robustness statistics, so this module sits
+``power_fraction_of_limit`` the power over that limit. Lines are read as every unit-named CSV is
+(:func:`fin_designer.csvunits.data_lines`: ``#`` comments and blank lines skipped); a header with an
+unnamed or repeated column, or a row with more or fewer cells than the header, is refused (the
+reader cannot know which cell was meant). With ``--robustness N`` each row gains the robustness statistics, so this module sits
 above :mod:`fin_designer.robustness` (docs/architecture.md, the layers), not inside ``simulate/``.
 """
 
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.csvunits import check_form, decimal_comma_hint, not_a_number
+from fin_designer.csvunits import data_lines, not_a_number, split_row
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, InputError
 from fin_designer.fileio import atomic_write_text, read_text
@@ -51,7 +52,6 @@ ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in ("samples", "seed
                                                                 "speed_m_s_p10", "efficiency_median", "efficiency_p10",
                                                                 "power_W_median", "power_W_p10"))
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}
-_EXTRA = "\0extra"  # DictReader's key for cells beyond the header (no column can be named so)
 CHUNK = 256  # designs per swim_batch call between progress updates (results do not depend on it)
 
 
@@ -64,41 +64,32 @@ def read_designs(path: str | Path) -> tuple[list[str], list[dict[str, str]], np.
     the header being row 1) and the column.
     """
     path = Path(path)
-    text = read_text(path, "design table", "UTF-8 CSV")
-    lines = text.splitlines()
-    check_form(path, lines[0] if lines else "", 1, lines[1:6])
-    reader = csv.DictReader(io.StringIO(text), restkey=_EXTRA)
-    header = [h.strip() for h in (reader.fieldnames or [])]
-    reader.fieldnames = header
+    top, header, lines = data_lines(path, read_text(path, "design table", "UTF-8 CSV"),
+                                  "no designs in the table; add a header and one row per design under it")
+    header = [h.strip() for h in header]
     for j, name in enumerate(header, start=1):
         if not name:
-            raise DataFileError(path, f"column {j} has no name; name every column (or delete the empty one)", row=1)
+            raise DataFileError(path, f"column {j} has no name; name every column (or delete the empty one)", row=top)
         if header.index(name) != j - 1:
             raise DataFileError(path, f"column '{name}' appears twice (columns {header.index(name) + 1} and {j}); "
-                                "keep one of them", row=1, column=name)
+                                "keep one of them", row=top, column=name)
     display = not set(GENE_NAMES) <= set(header)  # front.csv's SI gene columns, else the display ones
     try:
         layout = Layout.of_names(header, "the header must name " + ", ".join(Layout().columns(display)) +
                                  " and, for a graded or planform fin, every segment's columns", display=display)
     except InputError as exc:
-        raise DataFileError(path, str(exc), row=1) from None
+        raise DataFileError(path, str(exc), row=top) from None
     spec = [(c, layout.base_of(n), layout.rule(n)) for c, n in zip(layout.columns(display), layout.names)]
     rows, genes = [], []
-    for row in reader:
-        row_no = reader.line_num  # the file line (a blank line before it counts)
-        if not any((v or "").strip() for v in row.values() if isinstance(v, str)):
-            if not any(str(v).strip() for v in row.get(_EXTRA) or ()):
-                continue  # blank line
-        if row.get(_EXTRA) is not None:
-            n_cells = len(header) + len(row[_EXTRA])
-            raise DataFileError(path, f"{n_cells} cells but the header names {len(header)} columns; remove the extra "
-                                "cells or name their column in the header"
-                                + decimal_comma_hint(",".join(str(v) for v in row.values() if isinstance(v, str))),
-                                row=row_no)
-        cells = [(row.get(c) or "").strip() for c, _, _ in spec]
+    for row_no, line in lines:
+        row = dict(zip(header, split_row(path, line, row_no, len(header),
+                                         "give every row one cell per column of the header")))
+        if not any(v.strip() for v in row.values()):
+            continue  # a row of empty cells (a spreadsheet's trailing rows)
+        cells = [row[c].strip() for c, _, _ in spec]
         n = len(cells) if any(cells[N_GENES:]) else N_GENES  # no per-segment cell: the six genes' fin
         values = [_value(path, cell, row_no, *spec[j], display, j >= N_GENES) for j, cell in enumerate(cells[:n])]
-        rows.append({k: (v if isinstance(v, str) else "") for k, v in row.items() if k != _EXTRA})
+        rows.append(row)
         genes.append(values if n == len(cells) else layout.widen(values)[0])
     if not genes:
         raise DataFileError(path, "no designs in the table; add one row per design under the header")

@@ -35,8 +35,9 @@ TABLES = {
     "duplicated column": (f"{HEADER},length_cm\n{ROW},50\n", r"row 1, column 'length_cm': column 'length_cm' appears "
                           r"twice \(columns 3 and 7\); keep one of them"),
     "unnamed column": (f"{HEADER},\n{ROW},x\n", r"row 1: column 7 has no name"),
-    "extra cells": (f"{HEADER},label\n{ROW},a,b,c\n", r"row 2: 9 cells but the header names 7 columns"),
-    "extra cells after a blank line": (f"{HEADER}\n\n{ROW},9\n", r"row 3: 7 cells but the header names 6"),
+    "extra cells": (f"{HEADER},label\n{ROW},a,b,c\n", r"row 2: 9 fields but the header has 7; give every row one cell"),
+    "extra cells after a blank line": (f"{HEADER}\n\n{ROW},9\n", r"row 3: 7 fields but the header has 6"),
+    "missing cells": (f"{HEADER},label\n{ROW}\n", r"row 2: 6 fields but the header has 7"),
     "not UTF-8": ((HEADER + ",note\n" + ROW + ",caf\xe9\n").encode("latin-1"), r"not UTF-8 .*save it as UTF-8 CSV"),
     "missing gene column": ("amplitude_rad,frequency_Hz\n0.3,1\n", r"missing column\(s\) length_cm"),
     "no designs": (HEADER + "\n", r"no designs in the table"),
