@@ -17,7 +17,8 @@ DESCRIPTION = (
     "Froude efficiency are reported too). Give the six genes as flags, "
     "or --solution NAME from a solutions file, or a CSV table with --designs IN.csv --out OUT.csv "
     "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio; graded fins add "
-    "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N). A graded fin, whose core changes along "
+    "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N, planforms height_2_cm..height_N_cm; or a "
+    "study's front.csv, in SI). A graded fin, whose core changes along "
     "its length, is one flag of N comma-separated values root first: --segment-modulus and/or "
     "--segment-damping (docs/model.md, Graded fins); a planform, whose height changes along it, is "
     "--segment-height (docs/model.md, Planforms)."
@@ -79,7 +80,7 @@ def add_arguments(parser):
                        help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
                             "else studies/paper/solutions.toml; the first line of output names it)")
     tab = parser.add_argument_group("or a table of designs")
-    tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units, one a row")
+    tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units (or SI, as front.csv), one a row")
     tab.add_argument("--out", type=path, metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
                      "(default: print to stdout)")
     parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
