@@ -34,12 +34,17 @@ from pathlib import Path
 
 import numpy as np
 
+from fin_designer.checks import feasible as feasible_of
 from fin_designer.csvunits import data_lines, not_a_number, split_row
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
-from fin_designer.errors import DataFileError, InputError
+from fin_designer.errors import DataFileError, ExportError, InputError
 from fin_designer.fileio import atomic_write_text, read_text
 from fin_designer.genome import N_GENES, Layout
+from fin_designer.ownership import SIMULATED_TABLE, Outputs
+from fin_designer.progress import progress
 from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.robustness import KEYS, robustness_batch
+from fin_designer.simulate import swim_batch
 from fin_designer.simulate.result import SCALARS
 from fin_designer.simulate.settings import SwimSettings
 
@@ -47,10 +52,7 @@ from fin_designer.simulate.settings import SwimSettings
 RESULT_COLUMNS: tuple[str, ...] = (*SCALARS, "failure", "feasible", "power_fraction_of_limit")
 _DERIVED = ("failure", "feasible", "power_fraction_of_limit")
 #: With ``--robustness N``: the tolerance statistics of each design (fin_designer.robustness.KEYS, SI)
-ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in ("samples", "seed", "invalid_fraction",
-                                                                "over_power_fraction", "speed_m_s_median",
-                                                                "speed_m_s_p10", "efficiency_median", "efficiency_p10",
-                                                                "power_W_median", "power_W_p10"))
+ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in KEYS)
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}
 CHUNK = 256  # designs per swim_batch call between progress updates (results do not depend on it)
 
@@ -127,9 +129,6 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     checked first (:class:`fin_designer.ownership.Outputs`): never ``designs_csv`` or another of
     ``inputs``, and an existing file only when it is a simulated table (or ``force``).
     """
-    from fin_designer.progress import progress
-    from fin_designer.simulate import swim_batch
-
     header, rows, genes, layout = read_designs(designs_csv)
     robot = robot if robot is not None else load_robot()
     if layout.n_segments not in (1, robot.n_segments):
@@ -137,9 +136,6 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
                             f"the robot has {robot.n_segments} (give segments 2..{robot.n_segments}, or another "
                             "--robot)", row=1)
     if out_csv is not None:  # say so before simulating a long table (the name's length first)
-        from fin_designer.errors import ExportError
-        from fin_designer.ownership import SIMULATED_TABLE, Outputs
-
         Outputs((designs_csv, *inputs), force).file(out_csv, SIMULATED_TABLE)
         if Path(out_csv).is_dir():
             raise ExportError(f"cannot write {out_csv}: it is a directory; give a file name")
@@ -152,14 +148,11 @@ def simulate_table(designs_csv: str | Path, out_csv: str | Path | None = None, *
     results = {name: np.concatenate([getattr(p, name) for p in parts])
                for name in RESULT_COLUMNS if name not in _DERIVED}
     codes = np.concatenate([p.failure_code for p in parts])
-    from fin_designer.checks import feasible as feasible_of
     limit = robot.max_power_W
     results["feasible"] = feasible_of(genes, results["valid"], results["power_W"], limit, layout)
     results["power_fraction_of_limit"] = results["power_W"] / limit
     extra = list(RESULT_COLUMNS)
     if robustness_samples:
-        from fin_designer.robustness import KEYS, robustness_batch
-
         robs = robustness_batch(genes, robot, samples=int(robustness_samples),
                                 calibration=calibration, settings=settings)
         for key in KEYS:
