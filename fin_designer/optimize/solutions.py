@@ -37,16 +37,18 @@ from __future__ import annotations
 
 import os
 import sqlite3
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fin_designer import paths
 import msgspec
 
+from fin_designer import paths
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
-from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
-from fin_designer.fileio import read_text, read_toml, write_toml
+from fin_designer.fileio import atomic_write_text, file_kind, io_error, read_text, read_toml, write_toml
+from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
+from fin_designer.ownership import check_name_length
 from fin_designer.schema import Section, count, load, quantity
 
 SCHEMA = "fin-designer/solutions@1"
@@ -124,11 +126,6 @@ def check_latest_record() -> Path:
     """Check, before a command writes anything, that the record of the latest solutions file
     (``$FIN_DESIGNER_LATEST_SOLUTIONS``) can be written: a bad path is one line now, not a
     traceback after ``solutions.toml`` was already written."""
-    import stat
-
-    from fin_designer.fileio import file_kind
-    from fin_designer.ownership import check_name_length
-
     record = paths.latest_solutions_record()
     fix = "set FIN_DESIGNER_LATEST_SOLUTIONS to a file in a writable directory, or unset it"
     try:
@@ -159,8 +156,6 @@ def check_latest_record() -> Path:
 def record_latest(path: str | Path, command: str) -> None:
     """Record ``path`` as the solutions file this project's ``command`` (select, pipeline) wrote
     last; :func:`resolve_solutions` reads it back. The record names the file relative to itself."""
-    from fin_designer.fileio import atomic_write_text, io_error
-
     record = check_latest_record()
     try:
         record.parent.mkdir(parents=True, exist_ok=True)
