@@ -110,8 +110,8 @@ def _gene_type(name: str):
 @functools.lru_cache(maxsize=None)
 def front_model(layout: Layout = Layout(), printable: bool = False):
     """front.csv as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.front_csv_text`),
-    one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
-    graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
+    one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: each
+    family's segments 2..N, a graded core's or a planform's), ``core_layers`` (and ``core_layers_i`` of a graded
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
