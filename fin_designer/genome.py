@@ -155,8 +155,7 @@ class Layout:
 
     def display_name(self, name: str) -> str:
         """The display column of column ``name`` (``modulus_3_Pa`` -> ``modulus_3_GPa``)."""
-        f = next((f for f in self.families if f.segment(name)), None)
-        return f.display.format(i=f.segment(name)) if f else DISPLAY_UNITS[name].column
+        return dict(zip(self.names, self.columns(display=True)))[name]
 
     def check(self, genes) -> np.ndarray:
         """``genes`` as a float (n, width) array (one row allowed); InputError otherwise."""
