@@ -77,11 +77,6 @@ def not_a_number(path, cell: str, row: int, column: str) -> DataFileError:
     return DataFileError(path, f"{cell!r} is not a number; write a plain decimal number", row=row, column=column)
 
 
-def decimal_comma_hint(line: str) -> str:
-    """A hint for a row with more cells than the header when it looks like a decimal comma."""
-    return " (a decimal comma? write 1.5, not 1,5)" if _DECIMAL_COMMA.search(line) else ""
-
-
 def synthetic_mark(text: str) -> bool:
     """True when a comment line above the header contains SYNTHETIC (a BOM and blank lines before
     it are allowed: the mark must not depend on how an editor saved the file)."""
@@ -112,10 +107,12 @@ def data_lines(path, text: str, empty_message: str) -> tuple[int, list[str], lis
 
 
 def split_row(path, line: str, row: int, n_fields: int, fix: str = "fix the commas") -> list[str]:
-    """The cells of one data line; refused when their number differs from the header's."""
+    """The cells of one data line; refused when their number differs from the header's (more cells
+    that look like a decimal comma are named as one)."""
     cells = next(csv.reader(io.StringIO(line)))
     if len(cells) != n_fields:
-        comma = decimal_comma_hint(line) if len(cells) > n_fields else ""
+        comma = len(cells) > n_fields and _DECIMAL_COMMA.search(line)
+        comma = " (a decimal comma? write 1.5, not 1,5)" if comma else ""
         raise DataFileError(path, f"{len(cells)} fields but the header has {n_fields}; {fix}{comma}", row=row)
     return cells
 

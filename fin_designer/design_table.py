@@ -21,8 +21,9 @@ objectives of invalid designs are written as ``nan`` and ``failure`` names the r
 ``power_fraction_of_limit`` the power over that limit. Lines are read as every unit-named CSV is
 (:func:`fin_designer.csvunits.data_lines`: ``#`` comments and blank lines skipped); a header with an
 unnamed or repeated column, or a row with more or fewer cells than the header, is refused (the
-reader cannot know which cell was meant). With ``--robustness N`` each row gains the robustness statistics, so this module sits
-above :mod:`fin_designer.robustness` (docs/architecture.md, the layers), not inside ``simulate/``.
+reader cannot know which cell was meant). With ``--robustness N`` each row gains the robustness
+statistics, so this module sits above :mod:`fin_designer.robustness` (docs/architecture.md, the
+layers), not inside ``simulate/``.
 """
 
 from __future__ import annotations

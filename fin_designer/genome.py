@@ -335,7 +335,8 @@ class Layout:
                     stray = [c for c in names if any(f.segment(c, display) == n for f in layout.families)]
                     notes.append(f"or did you mean a fin of {n - 1} segments, without {', '.join(stray)}?")
             others = [c for c in names if c not in Layout(MAX_SEGMENTS, FAMILIES).columns(display)]
-            notes += [f"is '{c}' a misspelling of {absent[0]}?" for c in difflib.get_close_matches(absent[0], others, 1, 0.8)]
+            notes += [f"is '{c}' a misspelling of {absent[0]}?"
+                      for c in difflib.get_close_matches(absent[0], others, n=1, cutoff=0.8)]
             raise InputError(f"missing column(s) {', '.join(absent)}" + (f" of a fin of {n} segments" if n > 1 else "")
                              + (f" ({'; '.join(notes)})" if notes else "") + fix)
         return layout

@@ -40,8 +40,8 @@ def _write(path, header, rows):
 
 def _display(rows, layout):
     """The front's rows with their genes in the display columns (cm, GPa) instead of SI."""
-    return [{d: repr(DISPLAY_UNITS[layout.base_of(n)].show(float(r[n]))) for n, d in zip(layout.names, layout.columns(True))}
-            for r in rows]
+    return [{d: repr(DISPLAY_UNITS[layout.base_of(n)].show(float(r[n])))
+             for n, d in zip(layout.names, layout.columns(display=True))} for r in rows]
 
 
 def test_a_taper_front_simulates_to_its_stored_objectives(taper_front, tmp_path, run_cli):

@@ -80,7 +80,8 @@ def add_arguments(parser):
                        help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
                             "else studies/paper/solutions.toml; the first line of output names it)")
     tab = parser.add_argument_group("or a table of designs")
-    tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units (or SI, as front.csv), one a row")
+    tab.add_argument("--designs", type=path, metavar="IN.csv",
+                     help="CSV of designs in user units (or SI, as front.csv), one a row")
     tab.add_argument("--out", type=path, metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
                      "(default: print to stdout)")
     parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
