@@ -85,13 +85,15 @@ def design_problems(genes, printable_range_Pa=None, source: str = "the calibrati
     return out
 
 
-def table_problems(genes, printable_range_Pa=None, source: str = "the calibration") -> list[str]:
-    """One line per kind of problem among a table's designs (:func:`design_problems`), naming the
-    first few rows (1-based)."""
-    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g),
-             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g)}
+def table_problems(genes, printable_range_Pa=None, source: str = "the calibration",
+                   layout: Layout | None = None) -> list[str]:
+    """One line per kind of problem among a table's designs (rows of genome ``layout``;
+    :func:`design_problems`), naming the first few rows (1-based)."""
+    kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g, layout),
+             "L < 3 d (the model's slender-fin rule, paper Eq. 3)": lambda g: slender_problem(g, layout)}
     if printable_range_Pa is not None:
-        kinds[f"E outside the printable range of {source}"] = lambda g: printable_problem(g, printable_range_Pa, source)
+        kinds[f"E outside the printable range of {source}"] = lambda g: printable_problem(g, printable_range_Pa, source,
+                                                                                          layout)
     out = []
     for what, test in kinds.items():
         rows = [i + 1 for i, g in enumerate(genes) if test(g)]

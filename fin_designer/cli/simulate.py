@@ -17,7 +17,8 @@ DESCRIPTION = (
     "Froude efficiency are reported too). Give the six genes as flags, "
     "or --solution NAME from a solutions file, or a CSV table with --designs IN.csv --out OUT.csv "
     "(columns amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio; graded fins add "
-    "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N). A graded fin, whose core changes along "
+    "modulus_2_GPa..modulus_N_GPa, damping_ratio_2..damping_ratio_N, planforms height_2_cm..height_N_cm; or a "
+    "study's front.csv, in SI). A graded fin, whose core changes along "
     "its length, is one flag of N comma-separated values root first: --segment-modulus and/or "
     "--segment-damping (docs/model.md, Graded fins); a planform, whose height changes along it, is "
     "--segment-height (docs/model.md, Planforms)."
@@ -53,7 +54,8 @@ def add_arguments(parser):
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
     add_solutions(named)
     tab = parser.add_argument_group("or a table of designs")
-    tab.add_argument("--designs", type=path, metavar="IN.csv", help="CSV of designs in user units, one a row")
+    tab.add_argument("--designs", type=path, metavar="IN.csv",
+                     help="CSV of designs in user units (or SI, as front.csv), one a row")
     tab.add_argument("--out", type=path, metavar="OUT.csv", help="CSV to write: the input columns plus results in SI "
                      "(default: print to stdout)")
     add_robot(parser)
@@ -206,7 +208,8 @@ def _run_table(args, robot, settings) -> int:
     from fin_designer.design_table import read_designs, simulate_table
     from fin_designer.optimize.damping import default_or_given_calibration
 
-    _warn(read_designs(args.designs)[2], table=True)
+    _, _, genes, layout = read_designs(args.designs)
+    _warn(genes, layout, table=True)
     # every row at N tolerance samples: robust_* columns, as --robustness gives one design
     cal = default_or_given_calibration() if args.robustness else None
     text, n, n_valid, n_feasible = simulate_table(args.designs, args.out, robot=robot, settings=settings,
@@ -242,5 +245,5 @@ def _warn(genes, layout=None, table: bool = False) -> None:
     from fin_designer.checks import design_problems, table_problems
 
     printable = _printable() or (None,)
-    for line in table_problems(genes, *printable) if table else design_problems(genes, *printable, layout=layout):
+    for line in table_problems(genes, *printable, layout=layout) if table else design_problems(genes, *printable, layout=layout):
         print(f"fin-designer: warning: {line}", file=sys.stderr)

@@ -11,7 +11,6 @@ optional: when it is there it adds every feasible design (Fig. 8's cloud, sample
 
 from __future__ import annotations
 
-import csv
 import difflib
 import functools
 import json
@@ -25,11 +24,15 @@ from pathlib import Path
 import msgspec
 import numpy as np
 
+from fin_designer.csvunits import data_lines, split_row
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
-from fin_designer.errors import DataFileError, StudyError
+from fin_designer.errors import DataFileError, InputError, StudyError
+from fin_designer.evaluation import FIELDS
 from fin_designer.fileio import read_text, sha256_file
 from fin_designer.genome import Layout
 from fin_designer.optimize.front import FRONT_CSV, GUIDELINES_JSON, NEAR_LIMIT
+from fin_designer.optimize.state import MAX_SCALE
+from fin_designer.optimize.store import _PLAUSIBLE, _integrity_error, damaged_advice, implausible
 from fin_designer.quantities import GENES, METRICS
 from fin_designer.schema import Section, count, describe, quantity
 
@@ -88,14 +91,11 @@ REQUIRED = (*GENE_NAMES, "speed_m_s", "efficiency", "power_W")
 NOTE_PREFIXES = ("note_", "comment_")
 #: Integer columns: whole numbers, never empty.
 _WHOLE = ("id", "replicate", "generation", "core_layers")
-_GRADED = re.compile(r"^(?:modulus_(\d+)_Pa|damping_ratio_(\d+)|core_layers_(\d+)|height_(\d+)_m)$")
 
 
 def _result_type(name: str):
     """A swim result: NaN (None) where the evaluator left it out, else finite and within the store's
     plausible magnitude (:data:`fin_designer.optimize.store._PLAUSIBLE`; none: within 1e300)."""
-    from fin_designer.optimize.store import _PLAUSIBLE
-
     unit = METRICS[name].si_unit if name in METRICS else ""
     bound = _PLAUSIBLE.get(name, 1e300)
     return quantity(unit, ge=-bound, le=bound) | None
@@ -107,34 +107,19 @@ def _gene_type(name: str):
     return quantity(GENES[name].si_unit, ge=0.0, le=GENES[name].most)
 
 
-def segment_columns(layout: Layout, printable: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The genes a front.csv of genome ``layout`` adds after the six and, for a printable-cores
-    study, its layer columns after ``core_layers`` (``core_layers_2 ..``)."""
-    return layout.extra_names, layout.layer_columns[1:] if printable else ()
-
-
 @functools.lru_cache(maxsize=None)
 def front_model(layout: Layout = Layout(), printable: bool = False):
     """front.csv as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.front_csv_text`),
-    one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: a
-    graded fin's segments 2..N, all of them), ``core_layers`` (and ``core_layers_i`` of a graded
+    one list per column: ``id``, ``replicate``, ``generation``, the genes (``n_segments`` >= 2: each
+    family's segments 2..N, a graded core's or a planform's), ``core_layers`` (and ``core_layers_i`` of a graded
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
-    from fin_designer.evaluation import FIELDS
-    from fin_designer.optimize.state import MAX_SCALE
-    from fin_designer.robot import MAX_SEGMENTS
-
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
     fields: list[tuple] = []
     for name in ("id", "replicate", "generation"):
         fields.append((name, list[whole[name]], None))
-    for name in GENE_NAMES:
-        fields.append((name, list[_gene_type(name)]))
-    n = layout.n_segments
-    if not 1 <= n <= MAX_SEGMENTS:
-        raise ValueError(f"n_segments {n} is outside 1-{MAX_SEGMENTS}")
-    genes, layers = segment_columns(layout, printable)
-    fields += [(name, list[_gene_type(layout.base_of(name))]) for name in genes]
+    fields += [(name, list[_gene_type(layout.base_of(name))]) for name in layout.names]
+    layers = layout.layer_columns[1:] if printable else ()  # core_layers_2 .. of a graded printable study
     fields += [(name, list[whole["core_layers"]]) for name in layers]
     # core_layers is required when the per-segment layers are (segments 2..N are written together)
     fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
@@ -142,29 +127,8 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
         fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
                       else (name, list[_result_type(name)]))
     fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
-    return msgspec.defstruct(f"FrontCsv{layout.width}x{n}{'p' if printable else ''}", fields, bases=(Section,))
-
-
-def _graded_shape(path, header: list[str]) -> tuple[Layout, bool]:
-    """(genome layout, printable) of a header: ``Layout()`` for a uniform rectangle; a graded or
-    planform header must carry the columns of segments 2..N, every one of them (:func:`segment_columns`)."""
-    from fin_designer.robot import MAX_SEGMENTS
-
-    seg = [int(next(g for g in m.groups() if g)) for h in header if (m := _GRADED.match(h))]
-    if not seg:
-        return Layout(), False
-    n = max(seg)
-    if not 2 <= n <= MAX_SEGMENTS or min(seg) < 2:
-        raise DataFileError(path, f"graded columns name segment {n if n > MAX_SEGMENTS else min(seg)}: segments "
-                                  f"are 2-{MAX_SEGMENTS}; rewrite it with `fin-designer front STUDY`")
-    printable = any(h.startswith("core_layers_") for h in header)
-    layout = Layout(n, Layout.of_table(header).families)
-    expected = [c for group in segment_columns(layout, printable) for c in group]
-    absent = [c for c in expected if c not in header]
-    if absent:
-        raise DataFileError(path, f"a graded front of {n} segments lacks column(s) {', '.join(absent)} (segments "
-                                  "2..N are written together); rewrite it with `fin-designer front STUDY`")
-    return layout, printable
+    return msgspec.defstruct(f"FrontCsv{layout.width}x{layout.n_segments}{'p' if printable else ''}", fields,
+                             bases=(Section,))
 
 
 def _cell_problem(model, name: str, value) -> str:
@@ -188,14 +152,15 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     the file damaged, with the fix: rewrite it with ``fin-designer front STUDY``.
     """
     fix = "rewrite it with `fin-designer front STUDY`"
-    rows = list(csv.reader(line for line in read_text(path, "front CSV").splitlines() if not line.startswith("#")))
-    if not rows:
-        raise DataFileError(path, f"empty file; {fix}")
-    header = [h.strip() for h in rows[0]]
+    _, header, lines = data_lines(path, read_text(path, "front CSV"), f"empty file; {fix}")
+    header = [h.strip() for h in header]
     if len(set(header)) != len(header):
         raise DataFileError(path, f"a column name appears twice; {fix}")
-    layout, printable = _graded_shape(path, header)
-    model = front_model(layout, printable)
+    try:  # the gene columns: all of the genome's (a graded or planform fin's segments 2..N together)
+        layout = Layout.of_names(header, fix)
+    except InputError as exc:
+        raise DataFileError(path, str(exc)) from None
+    model = front_model(layout, any(h.startswith("core_layers_") for h in header))
     declared = list(model.__struct_fields__)
     notes = {h for h in header if h.startswith(NOTE_PREFIXES)}
     unknown = [h for h in header if h not in declared and h not in notes]
@@ -209,17 +174,15 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
                                   f"it; otherwise {fix})", column=h)
     if missing:
         raise DataFileError(path, f"lacks column(s) {', '.join(missing)}; {fix}")
-    values = np.full((len(rows) - 1, len(header)), math.nan)
-    for i, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise DataFileError(path, f"has {len(row)} fields, the header {len(header)}; {fix}", row=i + 2)
-        for j, cell in enumerate(row):
+    values = np.full((len(lines), len(header)), math.nan)
+    for i, (row, line) in enumerate(lines):
+        for j, cell in enumerate(split_row(path, line, row, len(header), fix)):
             try:
                 values[i, j] = _float(cell)
             except ValueError:
                 if header[j] in notes:
                     continue
-                raise DataFileError(path, f"{cell!r} is not a number; {fix}", row=i + 2, column=header[j]) from None
+                raise DataFileError(path, f"{cell!r} is not a number; {fix}", row=row, column=header[j]) from None
     if len(values) == 0:
         raise DataFileError(path, "has no designs; the study has no feasible design yet")
     data = {}
@@ -229,7 +192,7 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
         col = values[:, j]
         if h in _WHOLE or h.startswith("core_layers_"):
             data[h] = [int(v) if math.isfinite(v) and v == int(v) else v for v in col.tolist()]
-        elif h in GENE_NAMES or _GRADED.match(h):
+        elif h in layout.names:
             data[h] = col.tolist()
         else:
             data[h] = [None if math.isnan(v) else v for v in col.tolist()]
@@ -243,7 +206,7 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
                                 + f"; {fix}") from None
         name, i = where.group("col"), int(where.group("i"))
         raise DataFileError(path, f"{_cell_problem(model, name, data[name][i])}: not a value a study writes; the "
-                                  f"file is damaged: {fix}", row=i + 2, column=name) from None
+                                  f"file is damaged: {fix}", row=lines[i][0], column=name) from None
     return {h: values[:, j] for j, h in enumerate(header)}, tuple(header)
 
 
@@ -365,20 +328,14 @@ def _read_store(path: Path) -> tuple[dict, Cloud]:
         try:
             problems = [r[0] for r in conn.execute("PRAGMA quick_check(100)")]
             if problems != ["ok"]:
-                from fin_designer.optimize.store import _integrity_error
-
                 raise _integrity_error(path, problems, path.parent)
             meta = {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM meta")}
             rows = conn.execute("SELECT speed_m_s, efficiency, power_W FROM individuals WHERE feasible = 1").fetchall()
         finally:
             conn.close()
     except (sqlite3.DatabaseError, json.JSONDecodeError) as exc:
-        from fin_designer.optimize.store import damaged_advice
-
         raise StudyError(f"{path} is not a readable study database ({exc}); {damaged_advice(path.parent)}") from None
     arr = np.array(rows, dtype=float).reshape(-1, 3)
-    from fin_designer.optimize.store import damaged_advice, implausible
-
     for j, name in enumerate(("speed_m_s", "efficiency", "power_W")):
         i = implausible(name, arr[:, j])
         if i is not None:
