@@ -87,8 +87,11 @@ DB_FILES = (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal")
 # g_margin (the fold-cliff margin) and g_robust (optimize --robust) were appended later: a file made
 # before them lacks the columns, and its studies have neither constraint (inserts keep the file's columns).
 CONSTRAINT_COLUMNS = ("g_geometry", "g_power", "g_validity", "g_servo", "g_settled", "g_margin", "g_robust")
-#: A segment's column of any gene family, or a segment's core layers (core_layers_2 ..).
-_SEGMENT_COLUMN = re.compile("|".join([f.pattern.pattern for f in FAMILIES] + [r"core_layers_\d+$"]))
+
+
+def _is_segment_column(name: str) -> bool:
+    """A segment's column of any gene family, or a segment's core layers (core_layers_2 ..)."""
+    return any(f.segment(name) is not None for f in FAMILIES) or re.fullmatch(r"core_layers_\d+", name) is not None
 
 
 def objective_columns(n_objectives: int) -> tuple[str, ...]:
@@ -443,7 +446,7 @@ class StudyStore:
         schema, layout = meta["schema"], stored_layout(_problem(meta))
         want = strategy_class(layout).schema
         have = self.table_columns()
-        segment_cols = sorted(c for c in have if _SEGMENT_COLUMN.match(c))
+        segment_cols = sorted(c for c in have if _is_segment_column(c))
         ours = [*layout.names, *layout.layer_columns]
         if layout.n_segments == 1:
             if segment_cols or schema in (GRADED_SCHEMA, PLANFORM_STUDY_SCHEMA):
