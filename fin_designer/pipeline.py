@@ -34,7 +34,7 @@ from fin_designer.fileio import atomic_write_text, transaction
 from fin_designer.ownership import (EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY, REPORT, SOLUTIONS, STUDY,
                                     STUDY_FIGURE, Outputs, legacy_export)
 from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
-from fin_designer.stiffness import KINDS
+from fin_designer.stiffness import KINDS, PLANFORMS
 
 #: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
 #: about 3.5 min on 2 cores and finds a front from 3.5 to 5.7 cm/s (a population of 100 converges
@@ -51,7 +51,8 @@ QUICK = {"population": 200, "generations": 200, "replicates": 4}
 STAGES = ("calibrate", "study", "select", "front", "export", "report")
 
 
-def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "uniform", paper: bool = False) -> Path:
+def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "uniform", paper: bool = False,
+                    planform: str = "rectangle") -> Path:
     """The run directory of a pipeline without ``--out``: ``runs/pipeline`` for the defaults, and
     one of its own for every other printer, stiffness or the paper's scale (``runs/pipeline-j750``,
     ``runs/pipeline-graded``, ``runs/pipeline-paper``, ``runs/pipeline-j750-graded`` ...), so a
@@ -61,6 +62,8 @@ def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "unif
         parts.append(str(printer))
     if stiffness != "uniform":
         parts.append(str(stiffness))
+    if planform != "rectangle":
+        parts.append(str(planform))
     if paper:
         parts.append("paper")
     return paths.project_root() / "runs" / "-".join(parts)
@@ -140,7 +143,8 @@ class PipelineReport:
             how = f"{s['elapsed_s']:.0f} s, {s['executor']}"
         out.append(f"\nstudy: {s['replicates']} x {s['population']} x {s['generations_done']} "
                    f"({s['n_evaluated']} swims, {how}), front of {s.get('front_size')} designs")
-        out.append(f"stiffness: {s['stiffness']}; predictions are of the printed parts")
+        planform = "" if s.get("planform", "rectangle") == "rectangle" else f", planform {s['planform']}"
+        out.append(f"stiffness: {s['stiffness']}{planform}; predictions are of the printed parts")
         if t:
             out.append("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if k != "total")
                        + f" (total {t['total']:.1f} s)")
@@ -178,7 +182,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                  replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
                  robot=None, count: int = 4, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S, step: bool = True,
                  fresh: bool = False, progress: bool | None = True, printer: str = paths.DEFAULT_PRINTER,
-                 force: bool = False, stiffness: str = "uniform") -> PipelineReport:
+                 force: bool = False, stiffness: str = "uniform", planform: str = "rectangle") -> PipelineReport:
     """Run the whole pipeline on built-in defaults (:data:`QUICK`) or the given scale.
 
     out_dir : run directory (default :func:`default_run_dir`: ``runs/pipeline`` under the project
@@ -197,6 +201,8 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     force : replace outputs fin-designer did not write (docs/robustness.md); never an input.
     stiffness : ``"uniform"`` (the paper's one core) or ``"graded"`` (root and tip cores, a stepped
         core; docs/study.md "Graded fins").
+    planform : ``"rectangle"`` (the paper's one height) or ``"taper"`` (a root and a tip height;
+        docs/study.md "Planforms"), with either stiffness.
 
     All or nothing: the printer, the robot, the load-cell fit and every output path are checked
     before anything is written; the outputs are then written in one
@@ -212,7 +218,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     from fin_designer.optimize.store import db_path
     from fin_designer.robot import load_robot
 
-    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(printer, stiffness)
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(printer, stiffness, planform=planform)
     loadcell = Path(loadcell) if loadcell is not None else paths.project_root() / "data" / "loadcell.csv"
     robot = robot if robot is not None else load_robot()
     study_dir = run_dir / "study"
@@ -255,15 +261,17 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
                           legacy=legacy_export(f"Fin{k}"))
     if stiffness not in KINDS:
         raise StudyError(f"unknown stiffness {stiffness!r}; use {' or '.join(map(repr, KINDS))}")
+    if planform not in PLANFORMS:
+        raise StudyError(f"unknown planform {planform!r}; use {' or '.join(map(repr, PLANFORMS))}")
     with transaction():
         return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
                     fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness,
-                    check_s)
+                    check_s, planform)
 
 
 def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step, fresh,
          population, generations, replicates, seed, workers, scheduler, progress, force,
-         stiffness="uniform", check_s: float = 0.0) -> PipelineReport:
+         stiffness="uniform", check_s: float = 0.0, planform: str = "rectangle") -> PipelineReport:
     from fin_designer.calibration import calibrate_file
     from fin_designer.export import export_solutions
     from fin_designer.optimize.damping import study_stiffness
@@ -292,7 +300,7 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
     try:  # --fresh removes the store only once run_study holds the study's lock
         info = run_study(study_dir, **scale, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
                          robot=robot, **study_stiffness(cal.calibration), progress=progress,
-                         stiffness=stiffness, fresh=fresh, force=force)
+                         stiffness=stiffness, planform=planform, fresh=fresh, force=force)
     except StudyError as exc:
         if resume:
             raise StudyError(f"{exc} (the run directory {run_dir} holds an earlier pipeline study; "
@@ -329,7 +337,8 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
              "seed": info.settings.seed, "elapsed_s": info.elapsed_s, "executor": info.executor,
              "reused": bool(reused), "stored": _stored_span(study_dir) if reused else None,
              "front_size": stats.get("n_front"), "guidelines": guidelines_si(front),
-             "selection": selection, "stiffness": info.settings.problem.stiffness.mode}
+             "selection": selection, "stiffness": info.settings.problem.stiffness.mode,
+             "planform": "taper" if info.settings.problem.planform_segments else "rectangle"}
     if "note" in selection:
         warnings.append(f"select: {selection['note']}")
     page = build_report(study_dir, run_dir / "report.html", calibration=cal_path, solutions=solutions_path,

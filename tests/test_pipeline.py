@@ -190,6 +190,30 @@ def test_pipeline_with_graded_cores_names_and_exports_stepped_fins(in_tmp_root, 
         assert sheet["predicted"]["speed_m_s"] == pytest.approx(s.predicted["speed_m_s"], rel=1e-12)
 
 
+def test_pipeline_with_a_taper_planform_names_and_exports_tapered_fins(in_tmp_root, run_cli):
+    """`pipeline --planform taper`: one flag gives a planform study whose named fins carry their
+    segments' heights, and each build sheet prints those heights and predicts the named fin's swim."""
+    from fin_designer.simulate import swim
+    from fin_designer.optimize.solutions import load_solutions
+
+    out = in_tmp_root / "taper"
+    code, stdout, err = run_cli("pipeline", "--out", out, "--planform", "taper", "--population", 12,
+                                "--generations", 2, "--replicates", 1, "--count", 2, "--workers", 1,
+                                "--min-speed", 0, "--no-step")
+    assert code == 0, err
+    assert "planform taper" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["study"]["planform"] == "taper"
+    sols = load_solutions(out / "study" / "solutions.toml")
+    assert sols.solutions and all(s.design.segment_heights_m for s in sols.solutions)
+    assert any(len(set(s.design.segment_heights_m)) > 1 for s in sols.solutions)  # not all rectangles
+    for s in sols.solutions:
+        sheet = json.loads((out / "exports" / s.name / f"{s.name}-build.json").read_text())
+        assert sheet["geometry"]["segment_heights_mm"] == pytest.approx([h * 1e3 for h in s.design.segment_heights_m], abs=0.005)  # mm, to 0.01
+        assert swim(s.design).speed_m_s == pytest.approx(sheet["predicted"]["speed_m_s"], rel=1e-12)
+        assert sheet["predicted"]["speed_m_s"] == pytest.approx(s.predicted["speed_m_s"], rel=1e-12)
+
+
 def test_the_default_run_directory_is_one_per_printer_stiffness_and_scale(in_tmp_root):
     """Issue 30: `pipeline --printer j750` after `pipeline` met the Connex350 run's study."""
     from fin_designer.pipeline import default_run_dir
@@ -200,3 +224,5 @@ def test_the_default_run_directory_is_one_per_printer_stiffness_and_scale(in_tmp
     assert default_run_dir(stiffness="graded") == runs / "pipeline-graded"
     assert default_run_dir(paper=True) == runs / "pipeline-paper"
     assert default_run_dir("j750", "graded", True) == runs / "pipeline-j750-graded-paper"
+    assert default_run_dir(planform="taper") == runs / "pipeline-taper"
+    assert default_run_dir("j750", "graded", True, "taper") == runs / "pipeline-j750-graded-taper-paper"

@@ -28,7 +28,8 @@ DESCRIPTION = (
 
 def add_arguments(p) -> None:
     p.add_argument("--out", type=path, metavar="DIR", help="run directory (default: runs/pipeline; runs/pipeline-PRINTER for "
-                   "another --printer, -graded for --stiffness graded, -paper for --paper: a run of its own each)")
+                   "another --printer, -graded for --stiffness graded, -taper for --planform taper, -paper for --paper: "
+                   "a run of its own each)")
     p.add_argument("--loadcell", type=path, metavar="CSV", help="load-cell data for the calibration (default: data/loadcell.csv)")
     p.add_argument("--population", type=count(), metavar="N",
                    help=f"individuals per generation (default {QUICK['population']})")
@@ -49,6 +50,9 @@ def add_arguments(p) -> None:
     p.add_argument("--stiffness", choices=("uniform", "graded"), default="uniform",
                    help="uniform: one core (the paper's); graded: root and tip cores, a stepped core "
                         "(docs/study.md \"Graded fins\")")
+    p.add_argument("--planform", choices=("rectangle", "taper"), default="rectangle",
+                   help="rectangle: one height (the paper's); taper: a root and a tip height, the segments' on the "
+                        "straight line between them (docs/study.md \"Planforms\")")
     p.add_argument("--no-step", action="store_true", help="skip the STEP files (the slowest writer)")
     p.add_argument("--fresh", action="store_true", help="discard an earlier study in the run directory "
                    "(only a study store fin-designer recognises; other files are kept)")
@@ -62,7 +66,7 @@ def run(args) -> int:
     from fin_designer.pipeline import default_run_dir, run_pipeline
     from fin_designer.robot import load_robot
 
-    run_dir = Path(args.out) if args.out else default_run_dir(args.printer, args.stiffness, args.paper)
+    run_dir = Path(args.out) if args.out else default_run_dir(args.printer, args.stiffness, args.paper, args.planform)
     continued = not args.fresh and (run_dir / "study" / "study.sqlite").exists()
     scale = dict(population=args.population, generations=args.generations, replicates=args.replicates)
     if args.paper:
@@ -71,7 +75,7 @@ def run(args) -> int:
                           scheduler=args.scheduler, robot=load_robot(args.robot) if args.robot else None,
                           count=args.count, min_speed_m_s=args.min_speed or None, step=not args.no_step,
                           fresh=args.fresh, progress=not args.json, printer=args.printer,
-                          force=args.force, stiffness=args.stiffness)
+                          force=args.force, stiffness=args.stiffness, planform=args.planform)
     if continued:  # said after the run, so an error stays the only line when it fails
         print(f"fin-designer: note: continued the study already in {run_dir / 'study'} "
               "(pass --fresh to start over, or --out DIR for a new run)", file=sys.stderr)
