@@ -67,7 +67,6 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
     """Seconds per export stage in this process (imports done first, so they are not counted)."""
     from fin_designer import export as ex
     from fin_designer.export import buildsheet, preview, stl, threemf
-    from fin_designer.export.report import build_sheet
     from fin_designer.geometry import Planform, build_solid, layout, layup_from_calibration, validate_solid
     from fin_designer.optimize.solutions import load_solutions
 
@@ -93,10 +92,8 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
         p = timed(f"STL write {material}", stl.write_stl, out / f"f-{material}.stl", plan.solid, material)
         timed(f"STL re-read and check {material}", stl.check_export, p, plan, material)
     timed("PNG preview (Pillow)", preview.write_png, out / "f.png", plan.solid, plan.layup, colors, "F")
-    sheet = timed("build sheet dict", build_sheet, solution=sol, solution_source="", not_given=(), predicted={},
-                  layup=plan.layup, outline=plan.outline, solid=plan.solid, materials=plan.materials,
-                  roles=plan.roles, printer=plan.printer, calibration=plan.calibration_info, robot_name="",
-                  files={}, checks={}, warnings=(), step=False)
+    sheet = timed("build sheet dict", buildsheet.build_sheet, plan, solution_source="", files={}, checks={},
+                  step=False)
     timed("build sheet JSON + Markdown", lambda: (buildsheet.write_json(out / "f.json", sheet),
                                                  buildsheet.write_markdown(out / "f.md", sheet)))
     t = time.perf_counter()

@@ -13,15 +13,18 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
-from dataclasses import dataclass
+import shutil
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.errors import CalibrationError, GeometryError, InputError
-from fin_designer.export.report import ExportReport, build_sheet
+from fin_designer.errors import CalibrationError, ExportError, GeometryError, InputError
+from fin_designer.export import buildsheet, preview
+from fin_designer.export.formats import FORMATS
 from fin_designer.fileio import atomic_directory, sha256_file, transaction
 from fin_designer.genome import DAMPING, MODULUS
 from fin_designer.geometry import (
@@ -32,7 +35,7 @@ from fin_designer.geometry import (
     load_mount,
     validate_solid,
 )
-from fin_designer.geometry.composite import fin_layup
+from fin_designer.geometry.composite import Layup, fin_layup
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.optimize.solutions import NamedSolution
 
@@ -66,6 +69,36 @@ class ExportPlan:
     def colors(self) -> dict[str, str]:
         """Material name -> display colour "#RRGGBB"."""
         return {m: mat.display_color for m, mat in self.materials.items()}
+
+    @property
+    def volumes_mm3(self) -> dict[str, float]:
+        return self.solid.volume_by_material_mm3()
+
+    @property
+    def mass_kg(self) -> dict[str, float]:
+        return {m: v * 1e-9 * self.materials[m].density_kg_m3 for m, v in self.volumes_mm3.items()}
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """One solution's export: where the files are and the numbers they were built from (SI).
+
+    files : kind ('3mf', 'stl:<material>', 'step', 'build_json', 'build_md', 'png') -> final path.
+    """
+
+    name: str
+    directory: Path
+    files: dict[str, Path]
+    layup: Layup
+    volumes_mm3: dict[str, float]
+    mass_kg: dict[str, float]
+    warnings: tuple[str, ...] = ()
+    checks: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "directory": str(self.directory), "files": {k: str(v) for k, v in self.files.items()},
+                "layup": self.layup.as_dict(), "volumes_mm3": dict(self.volumes_mm3), "mass_kg": dict(self.mass_kg),
+                "warnings": list(self.warnings), "checks": self.checks}
 
 
 def _calibration(calibration):
@@ -112,12 +145,6 @@ def _on_grid(value_m: float, step_m: float) -> float:
     return float(f"{round(value_m / step_m) * step_m:.12g}")
 
 
-def _mount(mount) -> MountProfile | None:
-    if mount is None or isinstance(mount, MountProfile):
-        return mount
-    return load_mount(None if mount == DEFAULT_MOUNT else mount)
-
-
 def _printed_design(solution: NamedSolution, layup):
     """The design that gets printed: the layup's achieved modulus and, when the calibration has
     ring-down data, the printed core's calibrated damping."""
@@ -130,8 +157,6 @@ def _printed_design(solution: NamedSolution, layup):
 
 def _swim_numbers(design, robot) -> dict:
     from fin_designer.simulate import swim
-
-    import math
 
     r = swim(design, robot)
     out = {k: float(getattr(r, k)) for k in ("speed_m_s", "efficiency", "power_W")}
@@ -152,19 +177,17 @@ def _predict(solution: NamedSolution, layup, robot: RobotProfile, predict: bool)
         return {"source": "motion genes not given; pass --amplitude and --frequency to predict the printed part"}
     out = {**_swim_numbers(printed, robot), "printed_part": True,
            "source": f"fin_designer.simulate.swim of the printed part ({printed.layout.core_text(printed.to_genes())}) with robot {robot.name}"}
-    asked = dict(solution.predicted) if solution.predicted else _swim_numbers(solution.design, robot)
-    out["as_designed"] = {k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked}
-    out["as_designed"]["modulus_Pa"] = solution.design.modulus_Pa
-    out["as_designed"]["damping_ratio"] = solution.design.damping_ratio
-    out["as_designed"].update(solution.design.segment_fields())  # a graded fin's every segment
+    d = solution.design
+    asked = dict(solution.predicted) if solution.predicted else _swim_numbers(d, robot)
+    out["as_designed"] = {**{k: asked[k] for k in ("speed_m_s", "efficiency", "power_W", "valid") if k in asked},
+                          "modulus_Pa": d.modulus_Pa, "damping_ratio": d.damping_ratio,
+                          **d.segment_fields()}  # a graded fin's every segment
     return out
 
 
 def _with_calibrated_damping(solution: NamedSolution, cal, printer, not_given):
     """When the user gave no damping, the design takes the printed core's calibrated damping (not
     a box midpoint); -> (solution, not_given without the damping)."""
-    from dataclasses import replace
-
     if "damping_ratio" not in not_given or not getattr(cal, "has_damping", False):
         return solution, tuple(not_given)
     try:
@@ -200,8 +223,6 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     except (CalibrationError, GeometryError) as exc:
         raise type(exc)(f"{solution.name}: {exc}") from None
     if notes:
-        from dataclasses import replace
-
         layup = replace(layup, warnings=tuple(notes) + layup.warnings)
     step = printer.dimension_step_m
     d = solution.design
@@ -212,13 +233,13 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     heights = d.segment_heights_m
     planform = (Planform(length, height, radius) if heights is None else
                 Planform.of_heights(length, [_on_grid(v, step) for v in heights], radius))
-    outline = layout(planform, _mount(mount))
+    if mount is not None and not isinstance(mount, MountProfile):
+        mount = load_mount(None if mount == DEFAULT_MOUNT else mount)
+    outline = layout(planform, mount)
     solid = build_solid(outline, layup, roles)
     report = validate_solid(solid, tuple(s * 1e3 for s in printer.tray_size_m))
     predicted = _predict(solution, layup, robot, predict)
     if predicted.get("valid") is False:
-        from dataclasses import replace
-
         layup = replace(layup, warnings=layup.warnings + (
             f"the printed part (E {layup.modulus_achieved_Pa / 1e9:.4g} GPa) is invalid in the model (a joint folds "
             "past 90 deg or the swim leaves the model): no swim can be predicted for it; choose another fin or core",))
@@ -226,22 +247,12 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
                       predicted, tuple(not_given))
 
 
-def _heights_cm(plan: ExportPlan) -> str:
-    """The fin's height for a caption, cm: d, or a planform's heights root to tip."""
-    d = plan.solution.design
-    return "/".join(f"{h * 100:.1f}" for h in (d.segment_heights_m or (d.height_m,)))
-
-
-#: The printer whose exports keep the bare fin name as their directory (``exports/Fin3/``).
-DEFAULT_PRINTER = paths.DEFAULT_PRINTER
-
-
 def export_dir_name(name: str, printer=paths.DEFAULT_PRINTER) -> str:
     """The directory an export of fin ``name`` for ``printer`` (a name or Printer) goes to inside
-    its export root: ``name`` for the default printer, ``name-PRINTER`` for any other
-    (``Fin3-j750``), so exports of one fin for two printers never replace each other."""
+    its export root: ``name`` for the default printer (``exports/Fin3/``), ``name-PRINTER`` for
+    any other (``Fin3-j750``), so exports of one fin for two printers never replace each other."""
     printer_name = getattr(printer, "name", None) or str(printer)
-    return name if printer_name == DEFAULT_PRINTER else f"{name}-{printer_name}"
+    return name if printer_name == paths.DEFAULT_PRINTER else f"{name}-{printer_name}"
 
 
 def _old_sheet(final: Path, name: str) -> dict:
@@ -264,8 +275,6 @@ def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> 
     """A re-export without STEP: the STEP fin-designer wrote into ``final`` earlier, copied into
     ``tmp`` when it still describes this part (every per-material STL byte-identical to the one its
     build sheet recorded), and the line that says what happened to it (``None``: there was none)."""
-    import shutil
-
     from fin_designer.ownership import marked_files
 
     old_step = final / f"{name}.step"
@@ -283,57 +292,34 @@ def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> 
                   f"export without --no-step for a new one")
 
 
-def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
-               not_given, final: Path | None = None) -> tuple[dict[str, Path], dict, tuple[str, ...]]:
-    from fin_designer.export import buildsheet, preview
-    from fin_designer.export.formats import FORMATS
-
-    name = plan.solution.name
-    colors = plan.colors
+def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str, final: Path) -> ExportReport:
+    """Write every file of ``plan`` into ``tmp``, each re-read and checked; the report names them
+    as they will be in ``final``."""
+    name, d = plan.solution.name, plan.solution.design
     files: dict[str, Path] = {}
     checks: dict = {"solid": plan.solid_report.as_dict()}
-    skin, core = plan.roles["skin"], plan.roles["core"]
-    meta = {"Title": name, "Application": "fin-designer",
-            "Description": f"three-layer caudal fin {name}: {skin} / {core} / {skin} on a {plan.printer.name}",
-            "genes_si": json.dumps(plan.solution.design.as_dict()), "t_inner_mm": f"{plan.layup.t_inner_m * 1e3:.3f}",
-            "core_layers": str(plan.layup.core_layers),
-            "modulus_achieved_GPa": f"{plan.layup.modulus_achieved_Pa / 1e9:.4f}", "printer": plan.printer.name,
-            "calibration": plan.calibration_info["path"], "calibration_sha256": plan.calibration_info["sha256"],
-            "calibration_synthetic": "true" if plan.calibration_info["synthetic"] else "false"}
-    meta.update(plan.layup.meta_fields())  # a stepped core's, root first
     for fmt in FORMATS:
         if fmt.optional and not step:
             continue
         for key, file_name, material in fmt.files(name, plan.solid.materials()):
-            files[key] = fmt.write(tmp / file_name, plan, material, meta)
+            files[key] = fmt.write(tmp / file_name, plan, material)
             checks[key] = fmt.check(files[key], plan, material)
     notes: tuple[str, ...] = ()
-    if not step and final is not None:
+    if not step:
         kept, note = _earlier_step(final, tmp, name, files)
         if kept is not None:
             files["step"] = kept
         notes = (note,) if note else ()
-    files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, colors,
-                                     f"{name}: {plan.solution.design.length_m * 100:.1f} x {_heights_cm(plan)} cm, "
-                                     + plan.layup.modulus_text())
-    sheet = build_sheet(solution=plan.solution, solution_source=solution_source, not_given=tuple(not_given),
-                        predicted=plan.predicted, layup=plan.layup, outline=plan.outline, solid=plan.solid,
-                        materials=plan.materials, roles=plan.roles, printer=plan.printer,
-                        calibration=plan.calibration_info,
-                        robot_name=plan.robot.name, files={p.name: sha256_file(p) for p in files.values()},
-                        checks=checks, warnings=plan.layup.warnings, step=step)
+    heights_cm = "/".join(f"{h * 100:.1f}" for h in (d.segment_heights_m or (d.height_m,)))  # a planform's, root first
+    files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, plan.colors,
+                                     f"{name}: {d.length_m * 100:.1f} x {heights_cm} cm, " + plan.layup.modulus_text())
+    sheet = buildsheet.build_sheet(plan, solution_source=solution_source, checks=checks, step=step,
+                                   files={p.name: sha256_file(p) for p in files.values()})
     files["build_json"] = buildsheet.write_json(tmp / f"{name}-build.json", sheet)
     files["build_md"] = buildsheet.write_markdown(tmp / f"{name}-build.md", sheet)
-    return files, checks, notes
-
-
-def _report(plan: ExportPlan, final: Path, files: dict[str, Path], checks: dict, notes=()) -> ExportReport:
-    volumes = plan.solid.volume_by_material_mm3()
-    return ExportReport(
-        name=plan.solution.name, directory=final, files={k: final / p.name for k, p in files.items()},
-        layup=plan.layup, volumes_mm3=volumes,
-        mass_kg={m: v * 1e-9 * plan.materials[m].density_kg_m3 for m, v in volumes.items()},
-        warnings=(*plan.layup.warnings, *notes), checks=checks)
+    return ExportReport(name=name, directory=final, files={k: final / p.name for k, p in files.items()},
+                        layup=plan.layup, volumes_mm3=plan.volumes_mm3, mass_kg=plan.mass_kg,
+                        warnings=(*plan.layup.warnings, *notes), checks=checks)
 
 
 def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, mount=DEFAULT_MOUNT,
@@ -372,8 +358,6 @@ def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, m
         outputs.directory(final, EXPORT, "--out (or another --name)", legacy=legacy_export(s.name))
         other = None if force else _other_printer(final, s.name, printer_name)
         if other is not None:
-            from fin_designer.errors import ExportError
-
             raise ExportError(f"{final} holds {s.name}'s export for the {other}; exporting it for the "
                               f"{printer_name} would replace those files: choose another --out, or pass --force")
     plans = [prepare(s, calibration=calibration, robot=robot, mount=mount, corner_radius_m=corner_radius_m,
@@ -384,9 +368,7 @@ def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, m
         for plan in plans:
             final = out_dir / export_dir_name(plan.solution.name, printer_name)
             tmp = stack.enter_context(atomic_directory(final, kind=EXPORT))
-            files, checks, notes = _write_all(tmp, plan, step=step, solution_source=solution_source,
-                                              not_given=plan.not_given, final=final)
-            reports.append(_report(plan, final, files, checks, notes))
+            reports.append(_write_all(tmp, plan, step=step, solution_source=solution_source, final=final))
     return reports
 
 
@@ -408,22 +390,19 @@ def name_problem(name: str) -> str | None:
 
 
 def export_solution(solution: NamedSolution, out_dir=None, calibration=None, robot=None, mount=DEFAULT_MOUNT,
-                    step: bool = True, *, corner_radius_m: float = 0.0, printer=paths.DEFAULT_PRINTER,
-                    allow_other_printer: bool = False, predict: bool = True,
-                    solution_source: str = "", not_given=(), force: bool = False) -> ExportReport:
+                    step: bool = True, **options) -> ExportReport:
     """Export one solution to ``<out_dir>/<name>/``: 3MF, one STL per material, STEP (``step=True``),
     build sheet (JSON + Markdown) and PNG preview, every file re-read and checked.
 
     calibration : a Calibration, a path, or None (calibration/calibration.toml).
     robot : a RobotProfile, a path, or None (profiles/robot-14cm.toml).
     mount : DEFAULT_MOUNT (profiles/mount-servo-horn.toml), a path, a MountProfile, or None (no tab).
-    corner_radius_m : trailing-edge corner radius, m (0 = the model's rectangle).
-    printer : printer name (``materials/<name>.toml``) or Printer: layer pitch, tray, materials.
-    allow_other_printer : use a calibration that records another printer (warned, not refused).
+    options : the keywords of :func:`export_solutions`: ``corner_radius_m`` (trailing-edge corner
+    radius, m; 0 = the model's rectangle), ``printer`` (name in ``materials/`` or Printer: layer
+    pitch, tray, materials), ``allow_other_printer`` (use a calibration that records another
+    printer, warned, not refused), ``predict``, ``solution_source``, ``not_given``, ``force``.
     Raises InputError/CalibrationError (bad input), GeometryError (validation), ExportError (I/O);
     on any error nothing is left in ``out_dir``.
     """
     return export_solutions([solution], out_dir, calibration=calibration, robot=robot, mount=mount, step=step,
-                            corner_radius_m=corner_radius_m, printer=printer,
-                            allow_other_printer=allow_other_printer, predict=predict,
-                            solution_source=solution_source, not_given=not_given, force=force)[0]
+                            **options)[0]

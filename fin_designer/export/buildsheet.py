@@ -2,17 +2,92 @@
 
 The JSON is the record (SI keys with the unit in every name, plus mm/GPa/g copies where a person
 reads them); the Markdown renders the same dictionary for the print-room. Both are written from
-one dictionary so they cannot disagree.
+one dictionary (:func:`build_sheet`) so they cannot disagree.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
+import importlib.metadata
 import json
+import platform
 from functools import singledispatch
 from pathlib import Path
 
+from fin_designer import __version__, paths
 from fin_designer.fileio import atomic_write_text
+from fin_designer.geometry.bodies import MM_PER_M
 from fin_designer.geometry.composite import GradedLayup, layup_kind
+
+SHEET_SCHEMA = "fin-designer/build-sheet@1"
+
+
+def version_of(dist: str, missing: str = "unknown") -> str:
+    """The installed version of distribution ``dist`` (``missing`` when it is not installed)."""
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return missing
+
+
+def software_versions(step: bool) -> dict[str, str]:
+    names = ["numpy", "manifold3d", "lib3mf", "pillow"] + (["cadquery"] if step else [])
+    return {"fin-designer": __version__, "python": platform.python_version(), **{n: version_of(n) for n in names}}
+
+
+def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: dict, step: bool) -> dict:
+    """The build-sheet dictionary (JSON-able) of ``plan`` (an :class:`~fin_designer.export.ExportPlan`);
+    ``files``: name -> sha256. Paths are project-relative or bare file names."""
+    solution, outline, solid, materials, roles, printer = (plan.solution, plan.outline, plan.solid, plan.materials,
+                                                           plan.roles, plan.printer)
+    d = solution.design
+    volumes, masses = plan.volumes_mm3, plan.mass_kg
+    mount = outline.mount
+    return {
+        "schema": SHEET_SCHEMA,
+        "name": solution.name,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        "solution_source": paths.portable_name(solution_source) if Path(solution_source).is_absolute()
+        else solution_source,
+        "robot": plan.robot.name,
+        "genes": {"si": d.as_dict(), "display": d.display(), "not_given": list(plan.not_given)},
+        "predicted": plan.predicted,
+        "robustness": dict(getattr(solution, "robustness", {}) or {}),
+        "layup": plan.layup.as_dict(),
+        "geometry": {
+            "length_mm": round(outline.planform.length_m * MM_PER_M, 9),
+            "height_mm": round(outline.planform.height_m * MM_PER_M, 9),
+            "corner_radius_mm": outline.planform.corner_radius_m * MM_PER_M,
+            **({} if outline.planform.segment_heights_m is None else  # a planform's, root to tip
+               {"segment_heights_mm": [h * MM_PER_M for h in outline.planform.segment_heights_m]}),
+            "hydrodynamic_area_mm2": outline.planform.ideal_area_m2() * MM_PER_M**2,
+            "fin_root_x_mm": outline.fin_root_x_m * MM_PER_M,
+            "mount": None if mount is None else {
+                "profile": paths.portable_name(mount.source) if mount.source else "", "tab_length_mm": mount.tab_length_m * MM_PER_M,
+                "tab_width_mm": mount.tab_width_m * MM_PER_M, "hole_count": mount.hole_count,
+                "hole_diameter_mm": mount.hole_diameter_m * MM_PER_M, "hole_pitch_mm": mount.hole_pitch_m * MM_PER_M,
+                "description": (f"{mount.tab_length_m * MM_PER_M:.1f} x {mount.tab_width_m * MM_PER_M:.1f} mm "
+                                f"{roles['core']} tab, full thickness, {mount.hole_count} x "
+                                f"{mount.hole_diameter_m * MM_PER_M:.2f} mm holes at "
+                                f"{mount.hole_pitch_m * MM_PER_M:.1f} mm pitch, before the fin root")},
+            "bounds_mm": solid.bounds_mm().tolist(),
+            "bodies": [{"name": b.name, "material": b.material, "volume_mm3": b.volume_mm3} for b in solid.bodies],
+        },
+        "materials": {m: {"role": materials[m].role, "trade_name": materials[m].trade_name,
+                          "volume_mm3": volumes[m], "density_kg_m3": materials[m].density_kg_m3,
+                          "display_color": materials[m].display_color, "mass_g": masses[m] * 1e3} for m in volumes},
+        "printer": {"name": printer.name, "description": printer.description, "mode": printer.print_mode,
+                    "layer_pitch_m": printer.layer_pitch_m, "tray_size_m": list(printer.tray_size_m),
+                    "min_feature_m": printer.min_feature_m, "min_skin_layers": printer.min_skin_layers,
+                    "dimension_step_m": printer.dimension_step_m,
+                    "skin_material": roles["skin"], "core_material": roles["core"]},
+        "calibration": plan.calibration_info,
+        "files": files,
+        "validation": checks,
+        "warnings": list(plan.layup.warnings),
+        "software": software_versions(step),
+    }
+
 
 def write_json(path: str | Path, sheet: dict) -> Path:
     return atomic_write_text(path, json.dumps(sheet, indent=2, sort_keys=False, allow_nan=False) + "\n")

@@ -20,8 +20,8 @@ class Format:
     """One print-file format: ``name`` keys its file in ``ExportReport.files`` and its check in the
     build sheet (``name:<material>`` when ``per_material``: one file ``<fin>-<material><extension>``
     per material, as Objet Studio takes STL; else one ``<fin><extension>``). ``write(path, plan,
-    material, metadata) -> path`` (material None unless per material; metadata: key -> text a
-    format may embed); ``check(path, plan, material) -> dict`` re-reads the file, compares it with
+    material) -> path`` (material None unless per material); ``check(path, plan, material) ->
+    dict`` re-reads the file, compares it with
     the plan (GeometryError on a mismatch) and says what it found. ``optional``: skipped by
     ``step=False`` (``export --no-step``), the slow format."""
 

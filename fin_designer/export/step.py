@@ -37,7 +37,7 @@ def write_step(path: str | Path, outline: FinOutline, layup: Layup, materials: d
     return atomic_write_bytes(path, data)
 
 
-def write_export(path: str | Path, plan, material: None, metadata=None) -> Path:
+def write_export(path: str | Path, plan, material: None = None) -> Path:
     """The export's STEP of ``plan`` (:data:`fin_designer.export.formats.FORMATS`)."""
     densities = {m: mat.density_kg_m3 for m, mat in plan.materials.items()}
     return write_step(path, plan.outline, plan.layup, plan.roles, plan.colors, densities, plan.solution.name)

@@ -51,7 +51,7 @@ def write_stl(path: str | Path, solid: FinSolid, material: str) -> Path:
     return atomic_write_bytes(path, stl_bytes(vertices, faces, f"fin-designer {material} mm"))
 
 
-def write_export(path: str | Path, plan, material: str, metadata=None) -> Path:
+def write_export(path: str | Path, plan, material: str) -> Path:
     """The export's STL of ``material`` (:data:`fin_designer.export.formats.FORMATS`)."""
     return write_stl(path, plan.solid, material)
 

@@ -21,6 +21,7 @@ trimesh and cadquery 3MF exports are not used: their files fail lib3mf strict mo
 from __future__ import annotations
 
 import contextlib
+import json
 import locale
 import re
 import xml.etree.ElementTree as ET
@@ -162,9 +163,19 @@ def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: s
     return atomic_write_bytes(path, data)
 
 
-def write_export(path: str | Path, plan, material: None, metadata: dict[str, str]) -> Path:
-    """The export's 3MF of ``plan`` (an ExportPlan) with ``metadata`` (:data:`fin_designer.export.formats.FORMATS`)."""
-    return write_3mf(path, plan.solid, plan.colors, plan.solution.name, metadata)
+def write_export(path: str | Path, plan, material: None = None) -> Path:
+    """The export's 3MF of ``plan`` (an ExportPlan, :data:`fin_designer.export.formats.FORMATS`), its
+    model metadata naming the fin, its layup, printer and calibration."""
+    name, layup, cal = plan.solution.name, plan.layup, plan.calibration_info
+    skin, core = plan.roles["skin"], plan.roles["core"]
+    meta = {"Title": name, "Application": "fin-designer",
+            "Description": f"three-layer caudal fin {name}: {skin} / {core} / {skin} on a {plan.printer.name}",
+            "genes_si": json.dumps(plan.solution.design.as_dict()), "t_inner_mm": f"{layup.t_inner_m * 1e3:.3f}",
+            "core_layers": str(layup.core_layers), "modulus_achieved_GPa": f"{layup.modulus_achieved_Pa / 1e9:.4f}",
+            "printer": plan.printer.name, "calibration": cal["path"], "calibration_sha256": cal["sha256"],
+            "calibration_synthetic": "true" if cal["synthetic"] else "false",
+            **layup.meta_fields()}  # a stepped core's, root first
+    return write_3mf(path, plan.solid, plan.colors, name, meta)
 
 
 @dataclass(frozen=True)

@@ -37,11 +37,6 @@ def _save(plt, fig, path: Path) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _axes_objectives(front):
-    """The two objectives drawn on the x and y axes: the study's first two."""
-    return front.objectives[0], front.objectives[1]
-
-
 def _objective_axes(ax, x, y):
     ax.set_xlabel(x.label)
     ax.set_ylabel(y.label)
@@ -49,18 +44,42 @@ def _objective_axes(ax, x, y):
 
 
 #: Directions a label may sit in from its marker (x, y signs), tried nearest the preferred one first.
-_DIRECTIONS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]
+DIRECTIONS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]
+
+
+def first_clear(prefer, gaps, cost) -> tuple[float, tuple[int, int]]:
+    """Where a label goes: the (gap, direction) of the first of :data:`DIRECTIONS` (nearest the
+    (x, y) signs ``prefer`` first) and of ``gaps`` (nearest first) whose ``cost(gap, sx, sy)``
+    is 0, else the cheapest one. Used by this module's and the report's Fig. 7."""
+    order = sorted(DIRECTIONS, key=lambda d: -(d[0] * prefer[0] + d[1] * prefer[1]) / np.hypot(*d))
+    best = None
+    for gap in gaps:
+        for sx, sy in order:
+            bad = cost(gap, sx, sy)
+            if best is None or bad < best[0]:
+                best = (bad, gap, (sx, sy))
+            if bad == 0:
+                return best[1:]
+    return best[1:]
+
+
+def fitted_range(values, margin: float = 0.05) -> list[float] | None:
+    """An axis range holding every finite value with ``margin`` of the span (or of the value) either side."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    pad = margin * (hi - lo) if hi > lo else margin * max(abs(lo), 1.0)
+    return [lo - pad, hi + pad]
 
 
 def fit_limits(ax, x, y, margin: float = 0.05) -> None:
     """Axis limits that hold every (x, y) with ``margin`` of the span (or of the value) either side."""
-    for values, setter in ((np.asarray(x, float), ax.set_xlim), (np.asarray(y, float), ax.set_ylim)):
-        v = values[np.isfinite(values)]
-        if not len(v):
-            continue
-        lo, hi = float(v.min()), float(v.max())
-        pad = margin * (hi - lo) if hi > lo else margin * max(abs(lo), 1.0)
-        setter(lo - pad, hi + pad)
+    for values, setter in ((x, ax.set_xlim), (y, ax.set_ylim)):
+        r = fitted_range(values, margin)
+        if r is not None:
+            setter(*r)
 
 
 def place_labels(fig, ax, anchors, texts, avoid, prefer, avoid_radius_px, fontsize: float = 8):
@@ -81,28 +100,16 @@ def place_labels(fig, ax, anchors, texts, avoid, prefer, avoid_radius_px, fontsi
         off = bb.x0 < frame.x0 or bb.x1 > frame.x1 or bb.y0 < frame.y0 or bb.y1 > frame.y1
         return n + (1000 if off else 0)
 
-    for (x, y), text, (px, py) in zip(anchors, texts, prefer):
-        order = sorted(_DIRECTIONS, key=lambda d: -(d[0] * px + d[1] * py) / np.hypot(*d))
-        a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(0, 0), fontsize=fontsize)
-        best = None
-        for dist in (7.0, 14.0, 24.0):
-            for sx, sy in order:
-                a.set_position((sx * dist, sy * dist))
-                a.set_horizontalalignment({1: "left", 0: "center", -1: "right"}[sx])
-                a.set_verticalalignment({1: "bottom", 0: "center", -1: "top"}[sy])
-                bb = a.get_window_extent(renderer)
-                n = conflicts(bb)
-                if best is None or n < best[0]:
-                    best = (n, (sx * dist, sy * dist), sx, sy, bb)
-                if n == 0:
-                    break
-            if best[0] == 0:
-                break
-        _, pos, sx, sy, bb = best
-        a.set_position(pos)
+    def put(a, dist, sx, sy):
+        a.set_position((sx * dist, sy * dist))
         a.set_horizontalalignment({1: "left", 0: "center", -1: "right"}[sx])
         a.set_verticalalignment({1: "bottom", 0: "center", -1: "top"}[sy])
-        boxes.append(bb)
+        return a.get_window_extent(renderer)
+
+    for (x, y), text, side in zip(anchors, texts, prefer):
+        a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(0, 0), fontsize=fontsize)
+        dist, (sx, sy) = first_clear(side, (7.0, 14.0, 24.0), lambda d, sx, sy: conflicts(put(a, d, sx, sy)))
+        boxes.append(put(a, dist, sx, sy))
         out.append(a)
     return out
 
@@ -113,7 +120,7 @@ def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
     the axes, and each fin's label is placed clear of every marker and of the other labels."""
     plt, fig, (ax,) = _figure()
     c = front.columns
-    xo, yo = _axes_objectives(front)
+    xo, yo = front.objectives[:2]  # the study's first two
     fx, fy = c[xo.field] * xo.scale, c[yo.field] * yo.scale
     ax.plot(fx, fy, "o-", ms=4, lw=0.8, label="front")
     fins = []
@@ -162,7 +169,7 @@ def fig8_all_feasible(front, path: Path) -> Path:
     """Fig. 8: every feasible design evaluated, the combined front highlighted."""
     plt, fig, (ax,) = _figure()
     a = front.feasible_all
-    xo, yo = _axes_objectives(front)
+    xo, yo = front.objectives[:2]  # the study's first two
     ax.scatter(a[xo.field] * xo.scale, a[yo.field] * yo.scale, s=2, c="0.7", rasterized=True, label="all feasible")
     ax.scatter(front.columns[xo.field] * xo.scale, front.columns[yo.field] * yo.scale, s=10, c="C3", label="front")
     ax.legend(loc="best")
@@ -188,6 +195,15 @@ def fig9_length(front, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
+def _shade(front, plt, scaled: bool = False):
+    """The study's first objective over the front: (objective, its values (in display units when
+    ``scaled``), their span, each row's shade in [0, 1], the colour map)."""
+    first = front.objectives[0]
+    v = front.columns[first.field] * first.scale if scaled else front.columns[first.field]
+    span = np.ptp(v) if len(v) else 0.0
+    return first, v, span, (v - v.min()) / span if span > 0 else np.zeros_like(v), plt.get_cmap("viridis")
+
+
 def fig10_parallel(front, path: Path) -> Path:
     """Fig. 10: parallel coordinates of the front's genes scaled to [0, 1] within their bounds,
     coloured by the study's first objective."""
@@ -195,11 +211,7 @@ def fig10_parallel(front, path: Path) -> Path:
     p = front.settings.problem
     genes, lo, hi, labels = p.stiffness.gene_axes(front.genes, p.lower, p.upper)
     u = (genes - lo) / (hi - lo)
-    first = front.objectives[0]
-    speed = front.columns[first.field]
-    span = np.ptp(speed) if len(speed) else 0.0
-    shade = (speed - speed.min()) / span if span > 0 else np.zeros_like(speed)
-    cmap = plt.get_cmap("viridis")
+    first, speed, span, shade, cmap = _shade(front, plt)
     x = np.arange(u.shape[1])
     for row, s in zip(u, shade):
         ax.plot(x, row, color=cmap(s), lw=0.8, alpha=0.8)
@@ -226,11 +238,7 @@ def fig_gradient(front, path: Path) -> Path:
     c = front.columns
     layers = np.column_stack([c[name] for name in p.stiffness.layout.layer_columns])
     n = layers.shape[1]
-    first = front.objectives[0]
-    v = c[first.field] * first.scale
-    span = np.ptp(v) if len(v) else 0.0
-    shade = (v - v.min()) / span if span > 0 else np.zeros_like(v)
-    cmap = plt.get_cmap("viridis")
+    first, v, _, shade, cmap = _shade(front, plt, scaled=True)
     seg = np.arange(1, n + 1)
     for row, s in zip(layers, shade):
         left.plot(seg, row, color=cmap(s), lw=0.8, alpha=0.6)

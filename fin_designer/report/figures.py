@@ -7,14 +7,17 @@ headless ones without a GPU. Figure numbers are the paper's (Clark et al. 2014).
 from __future__ import annotations
 
 import numpy as np
+import plotly.graph_objects as go
 
-from fin_designer.design import DISPLAY_UNITS, GENE_LABELS, GENE_NAMES
+from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.genome import Layout
+from fin_designer.optimize.figures import first_clear, fitted_range
 from fin_designer.simulate.evaluate import metric_label, shown
 from fin_designer.stiffness import gene_axes
 
 TEMPLATE = "plotly_white"
-_GENE_LABELS = GENE_LABELS
+#: The layout most charts share: the white template and the margins around the plot.
+PLAIN = dict(template=TEMPLATE, margin=dict(l=60, r=20, t=50, b=50))
 _DISPLAY = tuple(DISPLAY_UNITS[g].factor for g in GENE_NAMES)
 _E = DISPLAY_UNITS["modulus_Pa"]
 FRONT_COLOR = "#d62728"
@@ -25,12 +28,6 @@ HOVER = ("<b>design %{customdata[0]}</b><br>speed %{customdata[10]:.3f} cm/s, ef
          "A %{customdata[1]:.4f} rad, F %{customdata[2]:.4f} Hz<br>"
          "L %{customdata[3]:.3f} cm, d %{customdata[4]:.3f} cm<br>"
          "E %{customdata[5]:.4f} GPa, zeta %{customdata[6]:.4f}<extra>front</extra>")
-
-
-def _go():
-    import plotly.graph_objects as go
-
-    return go
 
 
 def hover_data(front: dict, limit_W: float | None) -> np.ndarray:
@@ -71,29 +68,23 @@ def clear_of_toolbar(fig, lines: int = 1) -> None:
                       modebar=dict(orientation="h"))
 
 
-def _objective_layout(fig, title: str) -> None:
-    fig.update_layout(template=TEMPLATE, title=title, margin=dict(l=60, r=20, t=50, b=50), height=430,
-                      xaxis_title=metric_label("speed_m_s"), yaxis_title=metric_label("efficiency"), hovermode="closest",
-                      legend=dict(orientation="h", y=-0.2))
-    clear_of_toolbar(fig)
+def _finish(fig, title: str, lines: int = 1, **layout):
+    """Set the chart's ``title`` (of ``lines`` lines) and ``layout``, the title clear of the toolbar."""
+    fig.update_layout(title=title, **layout)
+    clear_of_toolbar(fig, lines)
+    return fig
 
 
-def _fitted_range(values, margin: float = 0.05) -> list[float] | None:
-    """An axis range holding every finite value with ``margin`` of the span (or of the value) either side."""
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    if not len(v):
-        return None
-    lo, hi = float(v.min()), float(v.max())
-    pad = margin * (hi - lo) if hi > lo else margin * max(abs(lo), 1.0)
-    return [lo - pad, hi + pad]
+def _objective_layout(fig, title: str, **layout):
+    return _finish(fig, title, **PLAIN, height=430, xaxis_title=metric_label("speed_m_s"),
+                   yaxis_title=metric_label("efficiency"), hovermode="closest", legend=dict(orientation="h", y=-0.2),
+                   **layout)
 
 
 #: The plot area Fig. 7's labels are placed for, px: its height, and the narrowest and widest
 #: widths the page gives it (the chart is responsive); a label has to be clear at both widths.
 FRONT_PLOT_PX = {"height": 400, "widths": (420, 1000)}
 LABEL_CHAR_PX, LABEL_HEIGHT_PX = 7.2, 22.0
-_DIRS = [(1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1)]
 
 
 def label_box_px(x, y, ax, ay, text, xr, yr, width):
@@ -119,30 +110,26 @@ def _place_front_labels(points, labels, prefer, markers, radius, xr, yr):
     (nearest ``prefer``, (x, y) signs with y up) and three distances whose box, at every width of
     FRONT_PLOT_PX, covers no marker (``markers`` data (m, 2), ``radius`` px) and no earlier label."""
     placed, out = [], []
-    for (x, y), text, (sx0, sy0) in zip(points, labels, prefer):
-        order = sorted(_DIRS, key=lambda d: -(d[0] * sx0 + d[1] * sy0) / np.hypot(*d))
-        best = None
+    for (x, y), text, side in zip(points, labels, prefer):
         x0, _, x1, _ = label_box_px(0.0, 0.0, 0.0, 0.0, text, (0.0, 1.0), (0.0, 1.0), 1.0)
         w_half = (x1 - x0) / 2
-        for gap in (14.0, 40.0, 80.0, 130.0):  # px between the point and the nearest edge of its label
-            for sx, sy in order:
-                ax = sx * (w_half + gap)
-                ay = -sy * (LABEL_HEIGHT_PX / 2 + gap)
-                bad = 0
-                for width in FRONT_PLOT_PX["widths"]:
-                    x0, y0, x1, y1 = label_box_px(x, y, ax, ay, text, xr, yr, width)
-                    mx, my = marker_px(markers[:, 0], markers[:, 1], xr, yr, width)
-                    bad += int(np.sum((mx + radius > x0) & (mx - radius < x1) & (my + radius > y0) & (my - radius < y1)))
-                    bad += sum(not (x1 <= b[0] or b[2] <= x0 or y1 <= b[1] or b[3] <= y0)
-                               for b in placed if b[4] == width)
-                    bad += 100 * int(x0 < 0 or y0 < 0 or y1 > FRONT_PLOT_PX["height"] or x1 > width)
-                if best is None or bad < best[0]:
-                    best = (bad, ax, ay)
-                if bad == 0:
-                    break
-            if best[0] == 0:
-                break
-        _, ax, ay = best
+
+        def offset(gap, sx, sy):
+            return sx * (w_half + gap), -sy * (LABEL_HEIGHT_PX / 2 + gap)
+
+        def cost(gap, sx, sy):
+            bad = 0
+            for width in FRONT_PLOT_PX["widths"]:
+                x0, y0, x1, y1 = label_box_px(x, y, *offset(gap, sx, sy), text, xr, yr, width)
+                mx, my = marker_px(markers[:, 0], markers[:, 1], xr, yr, width)
+                bad += int(np.sum((mx + radius > x0) & (mx - radius < x1) & (my + radius > y0) & (my - radius < y1)))
+                bad += sum(not (x1 <= b[0] or b[2] <= x0 or y1 <= b[1] or b[3] <= y0) for b in placed if b[4] == width)
+                bad += 100 * int(x0 < 0 or y0 < 0 or y1 > FRONT_PLOT_PX["height"] or x1 > width)
+            return bad
+
+        # gaps: px between the point and the nearest edge of its label
+        gap, (sx, sy) = first_clear(side, (14.0, 40.0, 80.0, 130.0), cost)
+        ax, ay = offset(gap, sx, sy)
         for width in FRONT_PLOT_PX["widths"]:
             placed.append((*label_box_px(x, y, ax, ay, text, xr, yr, width), width))
         out.append((float(ax), float(ay)))
@@ -158,7 +145,6 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
     ``front`` may hold, after its first ``n_front`` rows (the front), the rows of named fins taken
     from near the front (select's tolerance); they are drawn as diamonds, and each label of a fin
     off the front says its ``distance`` from it (a fraction, select's front_distance)."""
-    go = _go()
     xo, yo = front_axes(front, objectives)
     n = len(front["speed_m_s"]) if n_front is None else n_front
     x_all, y_all = front[xo.field] * xo.scale, front[yo.field] * yo.scale
@@ -183,8 +169,7 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
                                  customdata=cd_all[near],
                                  hovertemplate=HOVER.replace("{objectives}", extra).replace(
                                      "<extra>front</extra>", "<extra>near the front</extra>")))
-    xr = _fitted_range(x_all)
-    yr = _fitted_range(y_all)
+    xr, yr = fitted_range(x_all), fitted_range(y_all)
     if named and xr is not None and yr is not None:
         texts, points, prefer = [], [], []
         better = (1 if xo.sense == "max" else -1, 1 if yo.sense == "max" else -1)
@@ -225,51 +210,43 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
     return fig
 
 
-def fig_power(front: dict, cloud, limit_W: float | None):
-    """Power against speed, the power limit as a line: which designs sit at the limit."""
-    go = _go()
+def _cloud_and_front(front: dict, cloud, key: str, cloud_name: str, hover: str):
+    """The feasible designs (grey, when the study store gave them) and the front over them, ``key``
+    against speed; ``hover``: the front's hover text of the y value."""
     fig = go.Figure()
     if cloud is not None:
-        fig.add_trace(go.Scatter(x=shown("speed_m_s", cloud.columns["speed_m_s"]),
-                                 y=shown("power_W", cloud.columns["power_W"]), mode="markers",
-                                 name="feasible designs", marker=dict(size=3, color=CLOUD_COLOR), hoverinfo="skip"))
-    fig.add_trace(go.Scatter(x=shown("speed_m_s", front["speed_m_s"]), y=shown("power_W", front["power_W"]),
-                             mode="markers", name="front",
-                             marker=dict(size=4, color=FRONT_COLOR),
-                             hovertemplate="speed %{x:.3f} cm/s<br>power %{y:.4f} mW<extra>front</extra>"))
+        fig.add_trace(go.Scatter(x=shown("speed_m_s", cloud.columns["speed_m_s"]), y=shown(key, cloud.columns[key]),
+                                 mode="markers", name=cloud_name, marker=dict(size=3, color=CLOUD_COLOR),
+                                 hoverinfo="skip"))
+    fig.add_trace(go.Scatter(x=shown("speed_m_s", front["speed_m_s"]), y=shown(key, front[key]), mode="markers",
+                             name="front", marker=dict(size=4, color=FRONT_COLOR),
+                             hovertemplate=f"speed %{{x:.3f}} cm/s<br>{hover}<extra>front</extra>"))
+    return fig
+
+
+def fig_power(front: dict, cloud, limit_W: float | None):
+    """Power against speed, the power limit as a line: which designs sit at the limit."""
+    fig = _cloud_and_front(front, cloud, "power_W", "feasible designs", "power %{y:.4f} mW")
     if limit_W:
         fig.add_hline(y=shown("power_W", limit_W), line=dict(dash="dash", color="black", width=1),
                       annotation_text=f"power limit {shown('power_W', limit_W):.3g} mW", annotation_position="top left")
-    fig.update_layout(template=TEMPLATE, title="Power against speed (the constraint)", height=430,
-                      margin=dict(l=60, r=20, t=50, b=50), xaxis_title=metric_label("speed_m_s"),
-                      yaxis_title=metric_label("power_W"),
-                      legend=dict(orientation="h", y=-0.2))
-    clear_of_toolbar(fig)
-    return fig
+    return _finish(fig, "Power against speed (the constraint)", **PLAIN, height=430,
+                   xaxis_title=metric_label("speed_m_s"), yaxis_title=metric_label("power_W"),
+                   legend=dict(orientation="h", y=-0.2))
 
 
 def fig_feasible(front: dict, cloud):
     """Fig. 8: every feasible design (or a uniform sample of them) with the front on top."""
-    go = _go()
-    fig = go.Figure()
-    if cloud is not None:
-        label = f"feasible designs ({len(cloud.columns['speed_m_s']):,} of {cloud.n_total:,})" if cloud.sampled \
-            else f"feasible designs ({cloud.n_total:,})"
-        fig.add_trace(go.Scatter(x=shown("speed_m_s", cloud.columns["speed_m_s"]),
-                                 y=shown("efficiency", cloud.columns["efficiency"]),
-                                 mode="markers", name=label, marker=dict(size=3, color=CLOUD_COLOR), hoverinfo="skip"))
-    fig.add_trace(go.Scatter(x=shown("speed_m_s", front["speed_m_s"]), y=shown("efficiency", front["efficiency"]),
-                             mode="markers", name="front",
-                             marker=dict(size=4, color=FRONT_COLOR),
-                             hovertemplate="speed %{x:.3f} cm/s<br>efficiency %{y:.2f} %<extra>front</extra>"))
-    _objective_layout(fig, "Fig. 8: all feasible designs" if cloud is not None
-                      else "Fig. 8: the front only (no study.sqlite: every feasible design needs the store)")
-    return fig
+    label = None if cloud is None else (
+        f"feasible designs ({len(cloud.columns['speed_m_s']):,} of {cloud.n_total:,})" if cloud.sampled
+        else f"feasible designs ({cloud.n_total:,})")
+    fig = _cloud_and_front(front, cloud, "efficiency", label, "efficiency %{y:.2f} %")
+    return _objective_layout(fig, "Fig. 8: all feasible designs" if cloud is not None
+                             else "Fig. 8: the front only (no study.sqlite: every feasible design needs the store)")
 
 
 def fig9_length(front: dict):
     """Fig. 9: fin length against each objective over the front."""
-    go = _go()
     from plotly.subplots import make_subplots
 
     fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.12)
@@ -281,10 +258,7 @@ def fig9_length(front: dict):
                       row=1, col=col)
         fig.update_xaxes(title_text="fin length L (cm)", row=1, col=col)
         fig.update_yaxes(title_text=label, row=1, col=col)
-    fig.update_layout(template=TEMPLATE, title="Fig. 9: fin length against speed and efficiency (front)",
-                      height=400, margin=dict(l=60, r=20, t=50, b=50))
-    clear_of_toolbar(fig)
-    return fig
+    return _finish(fig, "Fig. 9: fin length against speed and efficiency (front)", **PLAIN, height=400)
 
 
 def fig10_parallel(front: dict, lower, upper, bins: int = 8):
@@ -293,7 +267,6 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
     Drawn as line traces (SVG), one per speed band of equal width, coloured slow (dark) to fast
     (yellow); each design is one polyline across the six genes.
     """
-    go = _go()
     from plotly.colors import sample_colorscale
 
     layout = Layout.of_names(front)  # a graded front: the root's E in the modulus axis, the tip's beside it
@@ -315,12 +288,9 @@ def fig10_parallel(front: dict, lower, upper, bins: int = 8):
             ys += r.tolist() + [None]
         fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines", line=dict(width=0.8, color=colors[b]), opacity=0.6,
                                  name=f"{edges[b]:.2f}-{edges[b + 1]:.2f} cm/s ({len(rows)})", hoverinfo="skip"))
-    fig.update_layout(template=TEMPLATE, title="Fig. 10: front genes scaled to their bounds (colour: speed band)",
-                      height=400, margin=dict(l=60, r=20, t=50, b=50),
-                      xaxis=dict(tickmode="array", tickvals=axis, ticktext=labels),
-                      yaxis=dict(title="0 = lower bound, 1 = upper", range=[-0.03, 1.03]))
-    clear_of_toolbar(fig)
-    return fig
+    return _finish(fig, "Fig. 10: front genes scaled to their bounds (colour: speed band)", **PLAIN, height=400,
+                   xaxis=dict(tickmode="array", tickvals=axis, ticktext=labels),
+                   yaxis=dict(title="0 = lower bound, 1 = upper", range=[-0.03, 1.03]))
 
 
 #: Fig. 6's fin labels: the first row's height above its marker and the step between rows, px
@@ -331,7 +301,6 @@ FIG6_FIRST_ROW_PX, FIG6_ROW_PX = 28, 20
 def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]], core_material: str = "core"):
     """Fig. 6: specimen modulus (mean +- std) against core thickness, the fitted curve over the
     calibrated range, and the snapped core of each named fin. ``named_cores``: name -> (mm, GPa)."""
-    go = _go()
     fig = go.Figure()
     grid = np.linspace(cal.t_inner_min_m, cal.t_inner_max_m, 200)
     fig.add_trace(go.Scatter(x=grid * 1e3, y=_E.show(np.asarray(cal.modulus_at(grid))), mode="lines",
@@ -358,25 +327,20 @@ def fig6_calibration(cal, named_cores: dict[str, tuple[float, float]], core_mate
             fig.add_annotation(x=core[0], y=core[1], text=", ".join(names), showarrow=True, arrowhead=0,
                                arrowwidth=1, ax=-30, ay=-(FIG6_FIRST_ROW_PX + FIG6_ROW_PX * k),
                                xanchor="right", bgcolor="white", font=dict(size=12))
-    fig.update_layout(template=TEMPLATE, title=f"Fig. 6: printer calibration ({cal.total_thickness_m * 1e3:.3g} mm "
-                      f"laminate, {cal.layer_pitch_m * 1e6:.0f} um layers)", height=400,
-                      margin=dict(l=60, r=20, t=50, b=50), xaxis_title=f"core ({core_material}) thickness t_inner (mm)",
-                      yaxis_title="effective modulus E (GPa)", legend=dict(orientation="h", y=-0.2))
-    clear_of_toolbar(fig)
-    return fig
+    return _finish(fig, f"Fig. 6: printer calibration ({cal.total_thickness_m * 1e3:.3g} mm laminate, "
+                   f"{cal.layer_pitch_m * 1e6:.0f} um layers)", **PLAIN, height=400,
+                   xaxis_title=f"core ({core_material}) thickness t_inner (mm)",
+                   yaxis_title="effective modulus E (GPa)", legend=dict(orientation="h", y=-0.2))
 
 
 def fig_compare(fronts, labels):
     """Two (or more) studies' fronts, speed against efficiency, one trace each (the comparison of
     :mod:`fin_designer.optimize.compare`)."""
-    go = _go()
     fig = go.Figure()
     for k, (front, label) in enumerate(zip(fronts, labels)):
         order = np.argsort(front["speed_m_s"])
         fig.add_trace(go.Scatter(x=front["speed_m_s"][order] * 100, y=front["efficiency"][order] * 100,
                                  mode="lines+markers", name=label, marker=dict(size=4),
                                  hovertemplate="speed %{x:.3f} cm/s<br>efficiency %{y:.2f} %<extra></extra>"))
-    fig.update_layout(title="Combined fronts: uniform and graded cores", xaxis_title="speed (cm/s)",
-                      yaxis_title="efficiency (%)", legend=dict(orientation="h", y=-0.2), margin=dict(t=50))
-    clear_of_toolbar(fig)
-    return fig
+    return _finish(fig, "Combined fronts: uniform and graded cores", xaxis_title="speed (cm/s)",
+                   yaxis_title="efficiency (%)", legend=dict(orientation="h", y=-0.2), margin=dict(t=50))
