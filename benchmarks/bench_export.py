@@ -107,7 +107,7 @@ def stages(solution_name: str, out: Path) -> list[tuple[str, float]]:
     assy = timed("STEP B-rep assembly (cadquery)", brep.build_assembly, plan.outline, plan.layup, plan.roles, colors,
                  densities, "F")
     timed("STEP write (OCCT)", brep.save_step, assy, out / "f.step")
-    timed("STEP re-read and check (OCCT)", step_mod.check_step, out / "f.step", plan.outline, plan.layup)
+    timed("STEP re-read and check (OCCT)", step_mod.check_export, out / "f.step", plan)
     return timings
 
 

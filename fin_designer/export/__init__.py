@@ -39,7 +39,8 @@ from fin_designer.geometry.composite import Layup, fin_layup
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.optimize.solutions import NamedSolution
 
-__all__ = ["DEFAULT_MOUNT", "ExportPlan", "ExportReport", "export_solution", "export_solutions", "prepare"]
+__all__ = ["DEFAULT_MOUNT", "ExportPlan", "ExportReport", "export_files", "export_solution", "export_solutions",
+           "prepare"]
 
 #: Sentinel for ``mount=``: the shipped profiles/mount-servo-horn.toml.
 DEFAULT_MOUNT = "default"
@@ -255,6 +256,16 @@ def export_dir_name(name: str, printer=paths.DEFAULT_PRINTER) -> str:
     return name if printer_name == paths.DEFAULT_PRINTER else f"{name}-{printer_name}"
 
 
+def export_files(name: str, materials) -> list[tuple[str, str, str]]:
+    """(key, label, file name) of every file an export of fin ``name`` writes, its STLs one per
+    material of ``materials``: the print formats of :data:`FORMATS` in order, then the build
+    sheet (Markdown and JSON) and the preview."""
+    return [*((key, fmt.name.upper() + (f" {m}" if m else ""), file)
+              for fmt in FORMATS for key, file, m in fmt.files(name, materials)),
+            ("build_md", "build sheet", f"{name}-build.md"), ("build_json", "build sheet JSON", f"{name}-build.json"),
+            ("png", "preview", f"{name}.png")]
+
+
 def _old_sheet(final: Path, name: str) -> dict:
     """The build sheet of the export already in ``final`` (``{}`` when none is readable)."""
     try:
@@ -296,6 +307,7 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
     """Write every file of ``plan`` into ``tmp``, each re-read and checked; the report names them
     as they will be in ``final``."""
     name, d = plan.solution.name, plan.solution.design
+    names = {key: file for key, _, file in export_files(name, plan.solid.materials())}
     files: dict[str, Path] = {}
     checks: dict = {"solid": plan.solid_report.as_dict()}
     for fmt in FORMATS:
@@ -311,12 +323,12 @@ def _write_all(tmp: Path, plan: ExportPlan, *, step: bool, solution_source: str,
             files["step"] = kept
         notes = (note,) if note else ()
     heights_cm = "/".join(f"{h * 100:.1f}" for h in (d.segment_heights_m or (d.height_m,)))  # a planform's, root first
-    files["png"] = preview.write_png(tmp / f"{name}.png", plan.solid, plan.layup, plan.colors,
+    files["png"] = preview.write_png(tmp / names["png"], plan.solid, plan.layup, plan.colors,
                                      f"{name}: {d.length_m * 100:.1f} x {heights_cm} cm, " + plan.layup.modulus_text())
     sheet = buildsheet.build_sheet(plan, solution_source=solution_source, checks=checks, step=step,
                                    files={p.name: sha256_file(p) for p in files.values()})
-    files["build_json"] = buildsheet.write_json(tmp / f"{name}-build.json", sheet)
-    files["build_md"] = buildsheet.write_markdown(tmp / f"{name}-build.md", sheet)
+    files["build_json"] = buildsheet.write_json(tmp / names["build_json"], sheet)
+    files["build_md"] = buildsheet.write_markdown(tmp / names["build_md"], sheet)
     return ExportReport(name=name, directory=final, files={k: final / p.name for k, p in files.items()},
                         layup=plan.layup, volumes_mm3=plan.volumes_mm3, mass_kg=plan.mass_kg,
                         warnings=(*plan.layup.warnings, *notes), checks=checks)

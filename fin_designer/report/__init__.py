@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import html as _html
-import importlib.metadata
 import json
 import os
 import platform
@@ -29,8 +28,10 @@ import numpy as np
 from fin_designer import __version__, paths
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, DISPLAY_UNITS
 from fin_designer.genome import Layout
-from fin_designer.errors import InputError
-from fin_designer.fileio import atomic_write_text, sha256_file
+from fin_designer.errors import DataFileError, InputError
+from fin_designer.export import export_dir_name, export_files
+from fin_designer.export.buildsheet import version_of
+from fin_designer.fileio import atomic_write_text, read_text, sha256_file
 from fin_designer.report import cards, figures, page
 from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
@@ -38,19 +39,6 @@ from fin_designer.report.paper import comparison_rows
 
 REPORT_HTML = "report.html"
 DEFAULT = object()  # "look for the usual file" (None means "none")
-
-#: Export files linked from a named fin's card: (label, file name pattern with {name}); the STLs
-#: are named after the printer's skin and core materials (export_files).
-EXPORT_FILES = (("3MF", "{name}.3mf"), ("STL {skin}", "{name}-{skin}.stl"), ("STL {core}", "{name}-{core}.stl"),
-                ("STEP", "{name}.step"), ("build sheet", "{name}-build.md"), ("build sheet JSON", "{name}-build.json"),
-                ("preview", "{name}.png"))
-
-
-def export_files(printer) -> tuple[tuple[str, str], ...]:
-    """EXPORT_FILES for ``printer`` (its skin and core materials name the STLs)."""
-    skin, core = printer.skin_material, printer.core_material
-    return tuple((label.format(skin=skin, core=core), pat.replace("{skin}", skin).replace("{core}", core))
-                 for label, pat in EXPORT_FILES)
 
 
 @dataclass(frozen=True)
@@ -177,19 +165,16 @@ def export_command(name: str, solutions_path, exports: Path | None, cal_path, pr
 
 
 def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: Path, command: str,
-                  named, files=None, printer: str = paths.DEFAULT_PRINTER) -> tuple[list, str]:
-    from fin_designer.export import export_dir_name
-
+                  named, printer) -> tuple[list, str]:
+    """The links to fin ``name``'s export files (those ``fin-designer export`` wrote for ``printer``
+    and whose build sheet has these ``genes``), or why there are none."""
     if exports is None:
         return [], "no export directory given"
-    d = exports / export_dir_name(name, printer)
+    d = exports / export_dir_name(name, printer.name)
     if not d.is_dir():
         return [], f"not exported yet: `{command}` writes {named(d)}/"
     sheet = d / f"{name}-build.json"
     try:
-        from fin_designer.errors import DataFileError
-        from fin_designer.fileio import read_text
-
         si = json.loads(read_text(sheet, "build sheet"))["genes"]["si"]
         same = np.allclose([float(si[g]) for g in GENE_NAMES], genes, rtol=1e-9, atol=0.0)
     except (OSError, ValueError, KeyError, TypeError, DataFileError):
@@ -197,8 +182,9 @@ def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: P
     if not same:
         return [], (f"{named(d)}/ holds another design called {name} (its build sheet's genes differ): not linked; "
                     f"re-export with `{command}`")
-    links = [{"label": label, "href": Path(os.path.relpath(d / pat.format(name=name), out_dir)).as_posix()}
-             for label, pat in files if (d / pat.format(name=name)).is_file()]
+    links = [{"label": label, "href": Path(os.path.relpath(d / file, out_dir)).as_posix()}
+             for _, label, file in export_files(name, (printer.skin_material, printer.core_material))
+             if (d / file).is_file()]
     return links, ""
 
 
@@ -206,13 +192,6 @@ def _report_title(study_dir: Path) -> str:
     """The study's name on the page: its folder, or for a pipeline run's ``study/`` the run's folder."""
     d = study_dir.resolve()
     return d.parent.name if d.name == "study" and d.parent.name else d.name
-
-
-def _version(dist: str) -> str:
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
 
 
 def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limit_src, shown,
@@ -255,7 +234,7 @@ def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limi
     else:
         rows.append(("calibration", "none found", ""))
     rows.append(("report software", f"fin-designer {__version__}, python {platform.python_version()}, "
-                 f"numpy {_version('numpy')}, plotly {_version('plotly')}", ""))
+                 f"numpy {version_of('numpy', 'not installed')}, plotly {version_of('plotly', 'not installed')}", ""))
     rows.append(("report written", _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(), ""))
     return rows
 
@@ -308,7 +287,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     exports_dir = _exports_dir(exports, study_dir)
     mount_profile = None if mount is None else load_mount(None if mount is DEFAULT else mount)
     if printer is DEFAULT:  # the printer the calibration was made on (the export's files are named for it)
-        printer = (getattr(cal, "printer", None) or paths.DEFAULT_PRINTER) if cal is not None else paths.DEFAULT_PRINTER
+        printer = getattr(cal, "printer", None) or paths.DEFAULT_PRINTER
     printer_obj = load_printer(printer) if isinstance(printer, (str, Path)) else printer
     limit, limit_src = max_power_W(study, robot)
 
@@ -337,10 +316,8 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     for name, i in named.items():
         command = export_command(name, None if sols is None else sols.path, exports_dir, cal_path, printer_name, shown)
         links, note = _export_links(name, np.array([cols[g][i] for g in GENE_NAMES]), exports_dir, out_dir,
-                                    command, shown, export_files(printer_obj), printer_name)
+                                    command, shown, printer_obj)
         linked[name] = len(links)
-        from fin_designer.export import export_dir_name
-
         named_rows.append({"name": name, "index": i, "files": links, "export_note": note,
                            "export_dir": "" if exports_dir is None else
                            shown(exports_dir / export_dir_name(name, printer_name)),

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fin_designer.errors import FinDesignerError, NotFoundError
+from fin_designer.fileio import atomic_write_bytes
 
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 WINDOW = (1500, 2000)
@@ -76,25 +77,16 @@ def render(page: Path, timeout_s: float = 180.0, fragment: str = "") -> Rendered
 
 
 def screenshot(page: Path, png: Path, timeout_s: float = 180.0) -> Path:
-    """Save a PNG of the top :data:`WINDOW` pixels of ``page``; written aside and moved into place."""
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{png.name}.", suffix=".png", dir=png.parent)
-    os.close(fd)
-    try:
-        proc = _run(page, [f"--screenshot={tmp}"], timeout_s)
-        if proc.returncode != 0 or os.path.getsize(tmp) == 0:
+    """Save a PNG of the top :data:`WINDOW` pixels of ``page``, tagged as fin-designer's own (so a
+    rerun recognises it) and written atomically."""
+    from fin_designer.ownership import SCREENSHOT, tag_png
+
+    with tempfile.TemporaryDirectory(prefix="fin-designer-screenshot-") as tmp:
+        shot = Path(tmp) / "page.png"
+        proc = _run(page, [f"--screenshot={shot}"], timeout_s)
+        if proc.returncode != 0 or not shot.is_file() or shot.stat().st_size == 0:
             raise BrowserError(f"Chromium could not screenshot {page} (exit {proc.returncode}): "
                                f"{proc.stderr.strip()[-300:]}")
-        from fin_designer.ownership import SCREENSHOT, tag_png
-
-        with open(tmp, "rb") as fh:
-            data = fh.read()
-        with open(tmp, "wb") as fh:  # tagged, so a rerun recognises it as its own
-            fh.write(tag_png(data, SCREENSHOT))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, png)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return png
+        data = shot.read_bytes()
+    Path(png).parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write_bytes(png, tag_png(data, SCREENSHOT))

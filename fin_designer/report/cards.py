@@ -59,13 +59,13 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
     for i in range(n):
         d = _design({k: float(v[i]) for k, v in genes.items()})
         checks, verdict = [], "yes"
+        out["printable"][i], out["checks"][i] = "no", ["genes outside the genome's bounds"]  # until it is known
         if d is None:
-            out["printable"][i], out["checks"][i] = "no", ["genes outside the genome's bounds"]
             continue
         try:
             outline = layout(Planform.of_heights(d.length_m, d.segment_heights_m or (d.height_m,)), mount)
         except FinDesignerError as exc:  # a planform whose span runs out at an end
-            out["printable"][i], out["checks"][i] = "no", [str(exc).split(";")[0]]
+            out["checks"][i] = [str(exc).split(";")[0]]
             continue
         if d.segment_heights_m is not None:  # a planform: the card draws its outline, mm
             out.setdefault("fin_outline_mm", [None] * n)[i] = (outline.fin_polygon_m * MM).T.tolist()
@@ -78,7 +78,7 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
             try:
                 lay = fin_layup(d, robot, calibration, printer)
             except FinDesignerError as exc:
-                out["printable"][i], out["checks"][i] = "no", [str(exc).split(";")[0]]
+                out["checks"][i] = [str(exc).split(";")[0]]
                 continue
             out["t_inner_mm"][i] = lay.t_inner_m * MM
             out["core_layers"][i] = lay.core_layers
@@ -103,11 +103,8 @@ def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, moun
                 checks.append(w)
                 verdict = "warn"
         if tray is not None:
-            xs = np.concatenate([outline.fin_polygon_m[:, 0]] + ([] if outline.tab_polygon_m is None
-                                                                   else [outline.tab_polygon_m[:, 0]]))
-            ys = np.concatenate([outline.fin_polygon_m[:, 1]] + ([] if outline.tab_polygon_m is None
-                                                                   else [outline.tab_polygon_m[:, 1]]))
-            size = np.array([np.ptp(xs), np.ptp(ys), robot.fin_thickness_m])
+            xy = np.concatenate([p for p in (outline.fin_polygon_m, outline.tab_polygon_m) if p is not None])
+            size = np.array([*np.ptp(xy, axis=0), robot.fin_thickness_m])
             if np.any(size > tray):
                 checks.append(f"{(size * MM).round(1).tolist()} mm does not fit the {printer.name} tray "
                               f"{(tray * MM).round(0).tolist()} mm")
