@@ -135,11 +135,14 @@ def to_markdown(sheet: dict) -> str:
             return (f"{p['speed_m_s'] * 100:.3f} cm/s", _fmt(p.get("efficiency"), ".3f"),
                     f"{_fmt(p.get('power_W') and p['power_W'] * 1e3, '.3f')} mW")
 
-        out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
-                _row(f"printed ({_printed_text.dispatch(kind)(lay)})", *cells(pred))]
         asked = pred.get("as_designed")
-        if asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W"):
-            out.append(_row(f"as designed ({_designed_text.dispatch(kind)(asked)}; not printable)", *cells(asked)))
+        if not (asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W")):
+            asked = None  # no design as asked to set beside the printed part
+        printed, designed = _part_texts.dispatch(kind)(lay, asked)
+        out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
+                _row(f"printed ({printed})", *cells(pred))]
+        if asked:
+            out.append(_row(f"as designed ({designed}; not printable)", *cells(asked)))
             out += ["", f"The printed part swims {(pred['speed_m_s'] / asked['speed_m_s'] - 1) * 100:+.1f} % in speed "
                         f"and draws {(pred['power_W'] / asked['power_W'] - 1) * 100:+.1f} % power against the "
                         "design as asked."]
@@ -166,24 +169,16 @@ def to_markdown(sheet: dict) -> str:
 
 # What the sheet says about each laminate kind (composite.LAYUP_KINDS), registered by kind.
 @singledispatch
-def _printed_text(lay: dict) -> str:
-    return f"E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core"
+def _part_texts(lay: dict, asked: dict | None) -> tuple[str, str | None]:
+    """The printed part, and the design as asked (the prediction's ``as_designed``) beside it."""
+    return (f"E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core",
+            None if not asked else f"E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping {asked['damping_ratio']:.4g}")
 
 
-@_printed_text.register(GradedLayup)
-def _(lay: dict) -> str:
-    return f"graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers"
-
-
-@singledispatch
-def _designed_text(asked: dict) -> str:
-    """The design as asked (the prediction's ``as_designed``) beside the printed part."""
-    return f"E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping {asked['damping_ratio']:.4g}"
-
-
-@_designed_text.register(GradedLayup)
-def _(asked: dict) -> str:
-    return (f"graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
+@_part_texts.register(GradedLayup)
+def _(lay: dict, asked: dict | None) -> tuple[str, str | None]:
+    return (f"graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers",
+            None if not asked else f"graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
             f"damping {'/'.join(f'{z:.4g}' for z in asked['segment_damping_ratios'])}")
 
 

@@ -43,13 +43,6 @@ SLICER_CONFIG_PATH = "/Metadata/Slic3r_PE_model.config"
 _SLICER_CONFIG_REL = "http://schemas.slic3r.org/3mf/2017/06/model-config"  # relationship type, informational
 
 
-def _rgb(hex_rgb: str) -> lib3mf.Color:
-    h = hex_rgb.lstrip("#")
-    c = lib3mf.Color()
-    c.Red, c.Green, c.Blue, c.Alpha = int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16), 255
-    return c
-
-
 def _structs(make, attr: str, rows: np.ndarray) -> list:
     """One lib3mf struct per row of ``rows``, its 3-array ``attr`` set from the row (a Position's
     Coordinates from a vertex, a Triangle's Indices from a face)."""
@@ -121,7 +114,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
     model.SetUnit(lib3mf.ModelUnit.MilliMeter)
     group = model.AddBaseMaterialGroup()
     materials = solid.materials()
-    pindex = {m: group.AddMaterial(m, _rgb(colors[m])) for m in materials}
+    pindex = {m: group.AddMaterial(m, wrapper.RGBAToColor(*bytes.fromhex(colors[m].lstrip("#")), 255))
+              for m in materials}
     verts, faces, props, volumes = [], [], [], []
     n_verts = n_tris = 0
     for body in solid.bodies:

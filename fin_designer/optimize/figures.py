@@ -37,9 +37,10 @@ def _save(plt, fig, path: Path) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _objective_axes(ax, x, y):
-    ax.set_xlabel(x.label)
-    ax.set_ylabel(y.label)
+def _axes(ax, xlabel: str, ylabel: str) -> None:
+    """Label the axes and draw a light grid."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
 
 
@@ -143,7 +144,7 @@ def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
                     label=text + (": the whole front is faster" if cut < lo else ": above the whole front"))
     ax.set_title(f"Combined Pareto front ({len(front)} designs)")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
-    _objective_axes(ax, xo, yo)
+    _axes(ax, xo.label, yo.label)
     fig.tight_layout()
     if fins:
         better = (1.0 if xo.sense == "max" else -1.0, 1.0 if yo.sense == "max" else -1.0)
@@ -174,7 +175,7 @@ def fig8_all_feasible(front, path: Path) -> Path:
     ax.scatter(front.columns[xo.field] * xo.scale, front.columns[yo.field] * yo.scale, s=10, c="C3", label="front")
     ax.legend(loc="best")
     ax.set_title("All feasible solutions")
-    _objective_axes(ax, xo, yo)
+    _axes(ax, xo.label, yo.label)
     return _save(plt, fig, path)
 
 
@@ -187,9 +188,7 @@ def fig9_length(front, path: Path) -> Path:
     for ax, o in zip(axes, objectives):
         ax.scatter(L.show(c["length_m"]), c[o.field] * o.scale, s=10)
         ax.ticklabel_format(useOffset=False, style="plain")  # 15 cm reads 15, not "+7.5"
-        ax.set_xlabel(f"fin length {L.label}")
-        ax.set_ylabel(o.label)
-        ax.grid(alpha=0.3)
+        _axes(ax, f"fin length {L.label}", o.label)
     fig.suptitle(f"Fin length against {' and '.join(o.display for o in objectives)} "
                  f"(combined front, {len(front)} designs)")
     return _save(plt, fig, path)
@@ -243,16 +242,12 @@ def fig_gradient(front, path: Path) -> Path:
     for row, s in zip(layers, shade):
         left.plot(seg, row, color=cmap(s), lw=0.8, alpha=0.6)
     left.set_xticks(seg)
-    left.set_xlabel("segment (1 = root)")
-    left.set_ylabel("core layers")
-    left.grid(alpha=0.3)
+    _axes(left, "segment (1 = root)", "core layers")
     sc = right.scatter(layers[:, 0], layers[:, -1], c=v, cmap=cmap, s=12)
     lim = [min(layers.min(), layers.min()) - 1, layers.max() + 1] if len(layers) else [0, 1]
     right.plot(lim, lim, color="0.5", ls="--", lw=0.8, label="uniform")
-    right.set_xlabel("root core layers")
-    right.set_ylabel("tip core layers")
+    _axes(right, "root core layers", "tip core layers")
     right.legend(loc="best", fontsize=8)
-    right.grid(alpha=0.3)
     fig.colorbar(sc, ax=right, label=first.label)
     stiff_root = float(np.mean(layers[:, 0] > layers[:, -1])) if len(layers) else 0.0
     fig.suptitle(f"Graded cores over the front ({len(front)} designs; {100 * stiff_root:.0f} % stiffer at the root)")

@@ -56,6 +56,7 @@ SCRIPT = r"""
     return {"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"}[c]; }); }
   function rows(list) { return list.map(function (r) {
     return "<tr><td>" + r[0] + "</td><td class='num'>" + r[1] + "</td></tr>"; }).join(""); }
+  function namedAt(i) { return R.named.filter(function (f) { return f.index === i; })[0]; }  // the named fin of row i
 
   function planform(i) {
     var L = D.display.length_cm[i] * 10, d = D.display.height_cm[i] * 10, m = R.mount;
@@ -134,8 +135,8 @@ SCRIPT = r"""
       ["power", fmt(disp.power_mW[i], 4) + " mW"],
       ["power / limit", frac === null ? "no limit" : fmt(frac, 3) + " of " + fmt(R.limit_mW, 3) +
         " mW <span class='bar'><span style='width:" + Math.min(100, 100 * frac).toFixed(1) + "%'></span></span>"]];
-    var named = R.named.filter(function (f) { return f.index === i; })[0];
-    if (named && named.robustness) { pred.push(["robustness", esc(named.robustness)]); }
+    var fin = namedAt(i);
+    if (fin && fin.robustness) { pred.push(["robustness", esc(fin.robustness)]); }
     document.getElementById("card-predicted").innerHTML = rows(pred);
     var genes = [["amplitude A", fmt(disp.amplitude_rad[i], 4) + " rad"], ["frequency F", fmt(disp.frequency_Hz[i], 4) + " Hz"],
       ["length L", fmt(disp.length_cm[i], 3) + " cm"], ["height d", fmt(disp.height_cm[i], 3) + " cm"],
@@ -150,7 +151,6 @@ SCRIPT = r"""
     document.getElementById("card-check").innerHTML = "<span class='badge " + v + "'>" +
       {yes: "printable", warn: "printable, with warnings", no: "not printable"}[v] + "</span><ul>" +
       D.check_idx[i].map(function (k) { return "<li>" + esc(D.check_messages[k]) + "</li>"; }).join("") + "</ul>";
-    var fin = R.named.filter(function (f) { return f.index === i; })[0];
     var files = document.getElementById("card-files");
     if (fin && fin.files.length) {
       files.innerHTML = "<b>exported files</b> (" + esc(fin.export_dir) + "): " + fin.files.map(function (f) {
@@ -180,7 +180,7 @@ SCRIPT = r"""
     b.addEventListener("click", function () { showCard(Number(b.dataset.index), b.dataset.name); }); });
   document.getElementById("fig-front").on("plotly_click", function (ev) {
     var p = ev.points[0]; if (p && p.customdata) { var i = p.customdata[0];
-      var fin = R.named.filter(function (f) { return f.index === i; })[0]; showCard(i, fin ? fin.name : null); } });
+      var fin = namedAt(i); showCard(i, fin ? fin.name : null); } });
   // the address picks the first card: page.html#Fin3 (a named fin) or page.html#design-12 (front row 12, 1-based)
   var h = decodeURIComponent(location.hash.slice(1)), m = /^design-(\d+)$/.exec(h), hit = R.named.filter(
     function (f) { return f.name.toLowerCase() === h.toLowerCase(); })[0];
