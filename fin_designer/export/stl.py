@@ -26,12 +26,6 @@ from fin_designer.geometry.meshcheck import mesh_facts
 _RECORD = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
 
-def material_mesh(solid: FinSolid, material: str) -> tuple[np.ndarray, np.ndarray]:
-    """The union of one material's bodies: (vertices (n, 3) mm, triangles (m, 3)), outward-oriented."""
-    mesh = solid.material_solid(material).to_mesh64()
-    return np.asarray(mesh.vert_properties[:, :3], float), np.asarray(mesh.tri_verts, np.int64)
-
-
 def stl_bytes(vertices: np.ndarray, faces: np.ndarray, header: str = "") -> bytes:
     """Binary STL of a triangle mesh (unit normals from the winding)."""
     tri = vertices[faces]
@@ -46,8 +40,10 @@ def stl_bytes(vertices: np.ndarray, faces: np.ndarray, header: str = "") -> byte
 
 
 def write_stl(path: str | Path, solid: FinSolid, material: str) -> Path:
-    """Write one material's binary STL atomically; returns the path."""
-    vertices, faces = material_mesh(solid, material)
+    """Write one material's binary STL atomically (the union of its bodies, mm, outward-oriented);
+    returns the path."""
+    mesh = solid.material_solid(material).to_mesh64()
+    vertices, faces = np.asarray(mesh.vert_properties[:, :3], float), np.asarray(mesh.tri_verts, np.int64)
     return atomic_write_bytes(path, stl_bytes(vertices, faces, f"fin-designer {material} mm"))
 
 

@@ -64,6 +64,13 @@ def first_clear(prefer, gaps, cost) -> tuple[float, tuple[int, int]]:
     return best[1:]
 
 
+def label_side(xo, yo, on_front: bool) -> tuple[int, int]:
+    """The (x, y) signs of the side a named fin's label prefers on objective axes ``xo``, ``yo``:
+    on the front the better-better quadrant holds no front design; off it, the worse-worse one."""
+    s = 1 if on_front else -1
+    return (s if xo.sense == "max" else -s, s if yo.sense == "max" else -s)
+
+
 def fitted_range(values, margin: float = 0.05) -> list[float] | None:
     """An axis range holding every finite value with ``margin`` of the span (or of the value) either side."""
     v = np.asarray(values, float)
@@ -147,9 +154,7 @@ def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
     _axes(ax, xo.label, yo.label)
     fig.tight_layout()
     if fins:
-        better = (1.0 if xo.sense == "max" else -1.0, 1.0 if yo.sense == "max" else -1.0)
-        # on the front the better-better quadrant holds no front design; off it, the worse-worse one
-        prefer = [better if d <= 0 else (-better[0], -better[1]) for *_, d in fins]
+        prefer = [label_side(xo, yo, d <= 0) for *_, d in fins]
         px = fig.dpi / 72.0
         avoid = np.vstack([np.column_stack([fx, fy]), [(f[1], f[2]) for f in fins]])
         radius = np.concatenate([np.full(len(fx), 2.0 * px), np.full(len(fins), 6.0 * px)])

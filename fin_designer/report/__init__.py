@@ -57,8 +57,8 @@ class ReportResult:
     screenshot: Path | None = None
 
     def as_dict(self) -> dict:
-        return {"path": str(self.path), "solutions": None if self.solutions is None else str(self.solutions), "n_front": self.n_front, "named": list(self.named),
-                "linked_files_count": dict(self.linked), "feasible_total": self.cloud_total,
+        return {"path": str(self.path), "solutions": None if self.solutions is None else str(self.solutions),
+                "n_front": self.n_front, "named": list(self.named), "linked_files_count": dict(self.linked), "feasible_total": self.cloud_total,
                 "feasible_drawn": self.cloud_drawn, "calibration": None if self.calibration is None
                 else str(self.calibration), "notes": list(self.notes)}
 
@@ -72,46 +72,15 @@ def shown(path) -> str:
         return str(p)
 
 
-def _calibration(arg, study_dir: Path):
-    from fin_designer.calibration import load_calibration
-
-    if arg is None:
-        return None, None
-    if arg is not DEFAULT:
-        path = Path(arg)
-        return load_calibration(path), path
-    for path in (study_dir.parent / "calibration.toml", paths.default_calibration_path()):
-        if path.is_file():
-            return load_calibration(path), path
-    return None, None
-
-
-def _solutions(arg, study_dir: Path):
-    from fin_designer.optimize.solutions import load_solutions
-
-    if arg is None:
-        return None
-    if arg is not DEFAULT:
-        return load_solutions(arg)
-    from fin_designer.optimize.solutions import solutions_of_study
-
-    return solutions_of_study(study_dir, "the report")
-
-
-def _exports_dir(arg, study_dir: Path) -> Path | None:
-    if arg is None:
-        return None
-    if arg is not DEFAULT:
-        return Path(arg)
-    beside = study_dir.parent / "exports"
-    return beside if beside.is_dir() else paths.exports_dir()
+def _given(arg, load, default):
+    """An input of the report: none for ``None``, ``default()`` (the usual file) for
+    :data:`DEFAULT`, else ``load(arg)``."""
+    return None if arg is None else default() if arg is DEFAULT else load(arg)
 
 
 def _robustness_text(solutions, name: str) -> str | None:
     """A named fin's ``[solutions.robustness]`` as one line for its card (None without one)."""
-    if solutions is None:
-        return None
-    r = solutions.get(name).robustness
+    r = None if solutions is None else solutions.get(name).robustness
     if not r:
         return None
     return (f"{r['invalid_fraction']:.0%} of {r['samples']} tolerance samples invalid; speed median "
@@ -258,8 +227,10 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     compare : another study directory: a section draws both fronts and sets their hypervolume,
         top speed and best efficiency at >= 5 cm/s side by side (:mod:`fin_designer.optimize.compare`).
     """
+    from fin_designer.calibration import load_calibration
     from fin_designer.geometry.outline import load_mount
     from fin_designer.materials import load_printer
+    from fin_designer.optimize.solutions import load_solutions, solutions_of_study
     from fin_designer.robot import load_robot
 
     study_dir = Path(study_dir)
@@ -282,10 +253,13 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     if not hasattr(robot, "fin_thickness_m"):
         robot_path = Path(robot) if robot is not None else paths.default_robot_path()
         robot = load_robot(robot_path)
-    cal, cal_path = _calibration(calibration, study_dir)
-    sols = _solutions(solutions, study_dir)
-    exports_dir = _exports_dir(exports, study_dir)
-    mount_profile = None if mount is None else load_mount(None if mount is DEFAULT else mount)
+    usual_cal = (study_dir.parent / "calibration.toml", paths.default_calibration_path())  # a pipeline run's first
+    cal_path = _given(calibration, Path, lambda: next((p for p in usual_cal if p.is_file()), None))
+    cal = None if cal_path is None else load_calibration(cal_path)
+    sols = _given(solutions, load_solutions, lambda: solutions_of_study(study_dir, "the report"))
+    beside = study_dir.parent / "exports"
+    exports_dir = _given(exports, Path, lambda: beside if beside.is_dir() else paths.exports_dir())
+    mount_profile = _given(mount, load_mount, lambda: load_mount(None))
     if printer is DEFAULT:  # the printer the calibration was made on (the export's files are named for it)
         printer = getattr(cal, "printer", None) or paths.DEFAULT_PRINTER
     printer_obj = load_printer(printer) if isinstance(printer, (str, Path)) else printer

@@ -11,7 +11,7 @@ import plotly.graph_objects as go
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.genome import Layout
-from fin_designer.optimize.figures import first_clear, fitted_range
+from fin_designer.optimize.figures import first_clear, fitted_range, label_side
 from fin_designer.simulate.evaluate import metric_label, shown
 from fin_designer.stiffness import gene_axes
 
@@ -172,15 +172,13 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
     xr, yr = fitted_range(x_all), fitted_range(y_all)
     if named and xr is not None and yr is not None:
         texts, points, prefer = [], [], []
-        better = (1 if xo.sense == "max" else -1, 1 if yo.sense == "max" else -1)
         for name, i in named.items():
             d = distance.get(name, 0.0)
             # a distance that rounds to 0.0 % is not said: the fin is on the front as drawn
             texts.append(f"<b>{name}</b>" + ("" if (i < n and not d) or f"{d:.1%}" == "0.0%"
                                              else f" ({d:.1%} from the front)"))
             points.append((x_all[i], y_all[i]))
-            # on the front the better-better side holds no front design; off it, the worse-worse side
-            prefer.append(better if i < n and not d else (-better[0], -better[1]))
+            prefer.append(label_side(xo, yo, i < n and not d))
         named_rows = list(named.values())
         markers = np.column_stack([np.r_[x, x_all[named_rows]], np.r_[y, y_all[named_rows]]])
         radius = np.r_[np.full(len(x), 4.0), np.full(len(named_rows), 7.0)]
