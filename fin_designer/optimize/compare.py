@@ -98,32 +98,19 @@ def _compare(first, second, min_speed_m_s: float) -> dict:
 def comparison_figure(studies, summaries, path: Path) -> Path:
     """Both read studies' fronts (speed against efficiency) on one pair of axes, PNG; ``summaries``
     are their :func:`summarise` numbers (for the legend)."""
-    import io
+    from fin_designer.optimize.figures import _axes, _figure, _save  # the study figures' set-up and writer
+    from fin_designer.ownership import COMPARE_FIGURE
 
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.ownership import COMPARE_FIGURE, figure_metadata
-
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    plt, fig, (ax,) = _figure(figsize=(6.0, 4.2))
     for k, (s, num) in enumerate(zip(studies, summaries)):
         order = np.argsort(s.front["speed_m_s"])
         ax.plot(s.front["speed_m_s"][order] * 100, s.front["efficiency"][order] * 100, "o-", ms=2.5, lw=0.8,
                 color=f"C{k}", label=f"{num['stiffness']} ({Path(s.study_dir).name}): {num['n_front']} designs, "
                                      f"HV {num['hypervolume_m_s'] * 1e3:.3f} mm/s")
-    ax.set_xlabel("speed (cm/s)")
-    ax.set_ylabel("efficiency (%)")
-    ax.grid(alpha=0.3)
+    _axes(ax, "speed (cm/s)", "efficiency (%)")
     ax.legend(loc="best", fontsize=8)
     ax.set_title("Combined fronts: uniform and graded cores")
-    buf = io.BytesIO()
-    fig.tight_layout()
-    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(COMPARE_FIGURE))
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return _save(plt, fig, path, COMPARE_FIGURE)
 
 
 def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S,

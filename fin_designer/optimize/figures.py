@@ -17,22 +17,24 @@ from fin_designer.fileio import atomic_write_bytes
 from fin_designer.stiffness import GradedCores
 
 
-def _figure(ncols: int = 1):
+def _figure(ncols: int = 1, figsize=None):
+    """(pyplot, a new Agg figure, its row of ``ncols`` axes), 5 x 4 in per axes unless ``figsize``."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, ncols, figsize=(5.0 * ncols, 4.0), squeeze=False)
+    fig, axes = plt.subplots(1, ncols, figsize=figsize or (5.0 * ncols, 4.0), squeeze=False)
     return plt, fig, axes[0]
 
 
-def _save(plt, fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.tight_layout()
+def _save(plt, fig, path: Path, kind=None) -> Path:
+    """Write ``fig`` as PNG atomically, tagged as a figure of ``kind`` (default a study's), and close it."""
     from fin_designer.ownership import STUDY_FIGURE, figure_metadata
 
-    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(STUDY_FIGURE))
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(kind or STUDY_FIGURE))
     plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())
 
