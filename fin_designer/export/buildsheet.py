@@ -185,21 +185,20 @@ def _(lay: dict, asked: dict | None) -> tuple[str, str | None]:
 @singledispatch
 def _layup_rows(lay: dict, prn: dict) -> list[str]:
     """The layup section of the sheet: one laminate (a stepped core registers its own)."""
-    out = []
-    out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
-            _row("quantity", "value"), _row("---", "---:"),
-            _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
-            _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
-                                     f"({lay['relative_error'] * 100:+.2f} %)"),
-            _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
-                                                          f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
-            *_skin_rows(lay, prn['skin_material']),
-            _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
-            _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
-                 else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
-            _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
-            "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
-            _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
+    out = ["", "## Composite layup (bottom to top: skin / core / skin)", "",
+           _row("quantity", "value"), _row("---", "---:"),
+           _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
+           _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
+                                    f"({lay['relative_error'] * 100:+.2f} %)"),
+           _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
+                                                         f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
+           *_skin_rows(lay, prn['skin_material']),
+           _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
+           _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
+                else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
+           _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
+           "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
+           _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
     for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
         out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
     return out
