@@ -75,12 +75,6 @@ def _finish(fig, title: str, lines: int = 1, **layout):
     return fig
 
 
-def _objective_layout(fig, title: str, **layout):
-    return _finish(fig, title, **PLAIN, height=430, xaxis_title=metric_label("speed_m_s"),
-                   yaxis_title=metric_label("efficiency"), hovermode="closest", legend=dict(orientation="h", y=-0.2),
-                   **layout)
-
-
 #: The plot area Fig. 7's labels are placed for, px: its height, and the narrowest and widest
 #: widths the page gives it (the chart is responsive); a label has to be clear at both widths.
 FRONT_PLOT_PX = {"height": 400, "widths": (420, 1000)}
@@ -198,14 +192,13 @@ def fig_front(front: dict, named: dict[str, int], limit_W: float | None, min_spe
             cut_note = f"; named fins only at >= {cut:g} {xo.unit}" + (
                 " (the whole front)" if cut < xr[0] else " (above the whole front)")
     limit = f", power limit {shown('power_W', limit_W):.3g} mW" if limit_W else ""
-    _objective_layout(fig, f"Fig. 7: combined Pareto front ({len(x)} designs{limit})<br>"
-                           f"<sup>click a point for its card; diamonds: named fins from near the front{cut_note}</sup>")
-    fig.update_layout(xaxis_title=xo.label, yaxis_title=yo.label)
-    if xr is not None and yr is not None:
-        fig.update_layout(xaxis=dict(range=xr), yaxis=dict(range=yr))
-    fig.update_layout(height=640, margin=dict(l=60, r=60, t=100, b=50))
-    clear_of_toolbar(fig, lines=2)
-    return fig
+    xaxis, yaxis = dict(title=dict(text=xo.label)), dict(title=dict(text=yo.label))
+    if xr is not None and yr is not None:  # the axes fit the data
+        xaxis["range"], yaxis["range"] = xr, yr
+    return _finish(fig, f"Fig. 7: combined Pareto front ({len(x)} designs{limit})<br><sup>click a point for its "
+                        f"card; diamonds: named fins from near the front{cut_note}</sup>", lines=2,
+                   template=TEMPLATE, margin=dict(l=60, r=60, t=100, b=50), height=640, hovermode="closest",
+                   legend=dict(orientation="h", y=-0.2), xaxis=xaxis, yaxis=yaxis)
 
 
 def _cloud_and_front(front: dict, cloud, key: str, cloud_name: str, hover: str):
@@ -239,8 +232,10 @@ def fig_feasible(front: dict, cloud):
         f"feasible designs ({len(cloud.columns['speed_m_s']):,} of {cloud.n_total:,})" if cloud.sampled
         else f"feasible designs ({cloud.n_total:,})")
     fig = _cloud_and_front(front, cloud, "efficiency", label, "efficiency %{y:.2f} %")
-    return _objective_layout(fig, "Fig. 8: all feasible designs" if cloud is not None
-                             else "Fig. 8: the front only (no study.sqlite: every feasible design needs the store)")
+    return _finish(fig, "Fig. 8: all feasible designs" if cloud is not None
+                   else "Fig. 8: the front only (no study.sqlite: every feasible design needs the store)", **PLAIN,
+                   height=430, xaxis_title=metric_label("speed_m_s"), yaxis_title=metric_label("efficiency"),
+                   hovermode="closest", legend=dict(orientation="h", y=-0.2))
 
 
 def fig9_length(front: dict):
