@@ -203,11 +203,10 @@ def chart(fig, div_id: str, first: bool) -> str:
                        config={"displaylogo": False, "responsive": True})
 
 
-def table(headers, rows, numeric=()) -> str:
+def table(headers, rows) -> str:
+    """An HTML table of text cells (escaped) under a row of ``headers``."""
     head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(f"<td class='num'>{html.escape(str(c))}</td>" if j in numeric
-                                    else f"<td>{html.escape(str(c))}</td>" for j, c in enumerate(r)) + "</tr>"
-                   for r in rows)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
