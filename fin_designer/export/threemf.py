@@ -45,22 +45,13 @@ _SLICER_CONFIG_REL = "http://schemas.slic3r.org/3mf/2017/06/model-config"  # rel
 
 def _structs(make, attr: str, rows: np.ndarray) -> list:
     """One lib3mf struct per row of ``rows``, its 3-array ``attr`` set from the row (a Position's
-    Coordinates from a vertex, a Triangle's Indices from a face)."""
+    Coordinates from a vertex, a Triangle's Indices from a face, a TriangleProperties' PropertyIDs
+    from a triangle's material at its three corners)."""
     out = []
     for row in rows.tolist():
         s = make()
         getattr(s, attr)[:] = row
         out.append(s)
-    return out
-
-
-def _properties(resource_id: int, pindex: list[int]) -> list:
-    out = []
-    for p in pindex:
-        t = lib3mf.TriangleProperties()
-        t.ResourceID = resource_id
-        t.PropertyIDs[0] = t.PropertyIDs[1] = t.PropertyIDs[2] = p
-        out.append(t)
     return out
 
 
@@ -133,7 +124,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
                      _structs(lib3mf.Triangle, "Indices", np.concatenate(faces)))
     rid = group.GetUniqueResourceID()
     mesh.SetObjectLevelProperty(rid, pindex[solid.bodies[0].material])
-    mesh.SetAllTriangleProperties(_properties(rid, props))
+    mesh.SetAllTriangleProperties(_structs(lambda: lib3mf.TriangleProperties(ResourceID=rid), "PropertyIDs",
+                                           np.repeat(np.array(props, np.int64)[:, None], 3, axis=1)))
     model.AddBuildItem(mesh, wrapper.GetIdentityTransform())
     meta = model.GetMetaDataGroup()
     for key, value in metadata.items():
