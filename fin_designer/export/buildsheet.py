@@ -2,17 +2,92 @@
 
 The JSON is the record (SI keys with the unit in every name, plus mm/GPa/g copies where a person
 reads them); the Markdown renders the same dictionary for the print-room. Both are written from
-one dictionary so they cannot disagree.
+one dictionary (:func:`build_sheet`) so they cannot disagree.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
+import importlib.metadata
 import json
+import platform
 from functools import singledispatch
 from pathlib import Path
 
+from fin_designer import __version__, paths
 from fin_designer.fileio import atomic_write_text
+from fin_designer.geometry.bodies import MM_PER_M
 from fin_designer.geometry.composite import GradedLayup, layup_kind
+
+SHEET_SCHEMA = "fin-designer/build-sheet@1"
+
+
+def version_of(dist: str, missing: str = "unknown") -> str:
+    """The installed version of distribution ``dist`` (``missing`` when it is not installed)."""
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return missing
+
+
+def software_versions(step: bool) -> dict[str, str]:
+    names = ["numpy", "manifold3d", "lib3mf", "pillow"] + (["cadquery"] if step else [])
+    return {"fin-designer": __version__, "python": platform.python_version(), **{n: version_of(n) for n in names}}
+
+
+def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: dict, step: bool) -> dict:
+    """The build-sheet dictionary (JSON-able) of ``plan`` (an :class:`~fin_designer.export.ExportPlan`);
+    ``files``: name -> sha256. Paths are project-relative or bare file names."""
+    solution, outline, solid, materials, roles, printer = (plan.solution, plan.outline, plan.solid, plan.materials,
+                                                           plan.roles, plan.printer)
+    d = solution.design
+    volumes, masses = plan.volumes_mm3, plan.mass_kg
+    mount = outline.mount
+    return {
+        "schema": SHEET_SCHEMA,
+        "name": solution.name,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        "solution_source": paths.portable_name(solution_source) if Path(solution_source).is_absolute()
+        else solution_source,
+        "robot": plan.robot.name,
+        "genes": {"si": d.as_dict(), "display": d.display(), "not_given": list(plan.not_given)},
+        "predicted": plan.predicted,
+        "robustness": dict(getattr(solution, "robustness", {}) or {}),
+        "layup": plan.layup.as_dict(),
+        "geometry": {
+            "length_mm": round(outline.planform.length_m * MM_PER_M, 9),
+            "height_mm": round(outline.planform.height_m * MM_PER_M, 9),
+            "corner_radius_mm": outline.planform.corner_radius_m * MM_PER_M,
+            **({} if outline.planform.segment_heights_m is None else  # a planform's, root to tip
+               {"segment_heights_mm": [h * MM_PER_M for h in outline.planform.segment_heights_m]}),
+            "hydrodynamic_area_mm2": outline.planform.ideal_area_m2() * MM_PER_M**2,
+            "fin_root_x_mm": outline.fin_root_x_m * MM_PER_M,
+            "mount": None if mount is None else {
+                "profile": paths.portable_name(mount.source) if mount.source else "", "tab_length_mm": mount.tab_length_m * MM_PER_M,
+                "tab_width_mm": mount.tab_width_m * MM_PER_M, "hole_count": mount.hole_count,
+                "hole_diameter_mm": mount.hole_diameter_m * MM_PER_M, "hole_pitch_mm": mount.hole_pitch_m * MM_PER_M,
+                "description": (f"{mount.tab_length_m * MM_PER_M:.1f} x {mount.tab_width_m * MM_PER_M:.1f} mm "
+                                f"{roles['core']} tab, full thickness, {mount.hole_count} x "
+                                f"{mount.hole_diameter_m * MM_PER_M:.2f} mm holes at "
+                                f"{mount.hole_pitch_m * MM_PER_M:.1f} mm pitch, before the fin root")},
+            "bounds_mm": solid.bounds_mm().tolist(),
+            "bodies": [{"name": b.name, "material": b.material, "volume_mm3": b.volume_mm3} for b in solid.bodies],
+        },
+        "materials": {m: {"role": materials[m].role, "trade_name": materials[m].trade_name,
+                          "volume_mm3": volumes[m], "density_kg_m3": materials[m].density_kg_m3,
+                          "display_color": materials[m].display_color, "mass_g": masses[m] * 1e3} for m in volumes},
+        "printer": {"name": printer.name, "description": printer.description, "mode": printer.print_mode,
+                    "layer_pitch_m": printer.layer_pitch_m, "tray_size_m": list(printer.tray_size_m),
+                    "min_feature_m": printer.min_feature_m, "min_skin_layers": printer.min_skin_layers,
+                    "dimension_step_m": printer.dimension_step_m,
+                    "skin_material": roles["skin"], "core_material": roles["core"]},
+        "calibration": plan.calibration_info,
+        "files": files,
+        "validation": checks,
+        "warnings": list(plan.layup.warnings),
+        "software": software_versions(step),
+    }
+
 
 def write_json(path: str | Path, sheet: dict) -> Path:
     return atomic_write_text(path, json.dumps(sheet, indent=2, sort_keys=False, allow_nan=False) + "\n")
@@ -60,11 +135,14 @@ def to_markdown(sheet: dict) -> str:
             return (f"{p['speed_m_s'] * 100:.3f} cm/s", _fmt(p.get("efficiency"), ".3f"),
                     f"{_fmt(p.get('power_W') and p['power_W'] * 1e3, '.3f')} mW")
 
-        out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
-                _row(f"printed ({_printed_text.dispatch(kind)(lay)})", *cells(pred))]
         asked = pred.get("as_designed")
-        if asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W"):
-            out.append(_row(f"as designed ({_designed_text.dispatch(kind)(asked)}; not printable)", *cells(asked)))
+        if not (asked and asked.get("speed_m_s") is not None and pred.get("power_W") and asked.get("power_W")):
+            asked = None  # no design as asked to set beside the printed part
+        printed, designed = _part_texts.dispatch(kind)(lay, asked)
+        out += [_row("part", "speed", "efficiency", "power"), _row("---", "---:", "---:", "---:"),
+                _row(f"printed ({printed})", *cells(pred))]
+        if asked:
+            out.append(_row(f"as designed ({designed}; not printable)", *cells(asked)))
             out += ["", f"The printed part swims {(pred['speed_m_s'] / asked['speed_m_s'] - 1) * 100:+.1f} % in speed "
                         f"and draws {(pred['power_W'] / asked['power_W'] - 1) * 100:+.1f} % power against the "
                         "design as asked."]
@@ -91,45 +169,36 @@ def to_markdown(sheet: dict) -> str:
 
 # What the sheet says about each laminate kind (composite.LAYUP_KINDS), registered by kind.
 @singledispatch
-def _printed_text(lay: dict) -> str:
-    return f"E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core"
+def _part_texts(lay: dict, asked: dict | None) -> tuple[str, str | None]:
+    """The printed part, and the design as asked (the prediction's ``as_designed``) beside it."""
+    return (f"E {lay['modulus_achieved_Pa'] / 1e9:.4f} GPa, {lay['core_layers']}-layer core",
+            None if not asked else f"E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping {asked['damping_ratio']:.4g}")
 
 
-@_printed_text.register(GradedLayup)
-def _(lay: dict) -> str:
-    return f"graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers"
-
-
-@singledispatch
-def _designed_text(asked: dict) -> str:
-    """The design as asked (the prediction's ``as_designed``) beside the printed part."""
-    return f"E {asked['modulus_Pa'] / 1e9:.4f} GPa, damping {asked['damping_ratio']:.4g}"
-
-
-@_designed_text.register(GradedLayup)
-def _(asked: dict) -> str:
-    return (f"graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
+@_part_texts.register(GradedLayup)
+def _(lay: dict, asked: dict | None) -> tuple[str, str | None]:
+    return (f"graded: cores {'/'.join(str(n) for n in lay['segment_core_layers'])} layers",
+            None if not asked else f"graded E {'/'.join(f'{e / 1e9:.4g}' for e in asked['segment_moduli_Pa'])} GPa, "
             f"damping {'/'.join(f'{z:.4g}' for z in asked['segment_damping_ratios'])}")
 
 
 @singledispatch
 def _layup_rows(lay: dict, prn: dict) -> list[str]:
     """The layup section of the sheet: one laminate (a stepped core registers its own)."""
-    out = []
-    out += ["", "## Composite layup (bottom to top: skin / core / skin)", "",
-            _row("quantity", "value"), _row("---", "---:"),
-            _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
-            _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
-                                     f"({lay['relative_error'] * 100:+.2f} %)"),
-            _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
-                                                          f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
-            *_skin_rows(lay, prn['skin_material']),
-            _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
-            _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
-                 else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
-            _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
-            "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
-            _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
+    out = ["", "## Composite layup (bottom to top: skin / core / skin)", "",
+           _row("quantity", "value"), _row("---", "---:"),
+           _row("target modulus", f"{lay['modulus_target_Pa'] / 1e9:.4f} GPa"),
+           _row("achieved modulus", f"{lay['modulus_achieved_Pa'] / 1e9:.4f} GPa "
+                                    f"({lay['relative_error'] * 100:+.2f} %)"),
+           _row(f"core ({prn['core_material']}) t_inner", f"{lay['t_inner_m'] * 1e3:.3f} mm = {lay['core_layers']} "
+                                                         f"layers of {lay['layer_pitch_m'] * 1e6:.3g} um"),
+           *_skin_rows(lay, prn['skin_material']),
+           _row("total thickness", f"{lay['total_thickness_m'] * 1e3:.3f} mm = {lay['total_layers']} layers"),
+           _row("damping ratio of the print", "not calibrated" if lay.get("damping_ratio") is None
+                else f"{lay['damping_ratio']:.4f} ({lay['damping_source']})"),
+           _row("segments N x length l", f"{lay['n_segments']} x {lay['segment_length_m'] * 1e3:.2f} mm"),
+           "", "Joint stiffness K_s = E d h^3 / (12 l) (paper Eq. 6), N mm/rad:", "",
+           _row("segment", "K_s at target E", "K_s at achieved E"), _row("---:", "---:", "---:")]
     for i, (kt, ka) in enumerate(zip(lay["stiffness_target_N_m_rad"], lay["stiffness_achieved_N_m_rad"]), 1):
         out.append(_row(i, f"{kt * 1e3:.4f}", f"{ka * 1e3:.4f}"))
     return out

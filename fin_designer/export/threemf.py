@@ -21,6 +21,7 @@ trimesh and cadquery 3MF exports are not used: their files fail lib3mf strict mo
 from __future__ import annotations
 
 import contextlib
+import json
 import locale
 import re
 import xml.etree.ElementTree as ET
@@ -42,31 +43,15 @@ SLICER_CONFIG_PATH = "/Metadata/Slic3r_PE_model.config"
 _SLICER_CONFIG_REL = "http://schemas.slic3r.org/3mf/2017/06/model-config"  # relationship type, informational
 
 
-def _rgb(hex_rgb: str) -> lib3mf.Color:
-    h = hex_rgb.lstrip("#")
-    c = lib3mf.Color()
-    c.Red, c.Green, c.Blue, c.Alpha = int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16), 255
-    return c
-
-
 def _structs(make, attr: str, rows: np.ndarray) -> list:
     """One lib3mf struct per row of ``rows``, its 3-array ``attr`` set from the row (a Position's
-    Coordinates from a vertex, a Triangle's Indices from a face)."""
+    Coordinates from a vertex, a Triangle's Indices from a face, a TriangleProperties' PropertyIDs
+    from a triangle's material at its three corners)."""
     out = []
     for row in rows.tolist():
         s = make()
         getattr(s, attr)[:] = row
         out.append(s)
-    return out
-
-
-def _properties(resource_id: int, pindex: list[int]) -> list:
-    out = []
-    for p in pindex:
-        t = lib3mf.TriangleProperties()
-        t.ResourceID = resource_id
-        t.PropertyIDs[0] = t.PropertyIDs[1] = t.PropertyIDs[2] = p
-        out.append(t)
     return out
 
 
@@ -120,7 +105,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
     model.SetUnit(lib3mf.ModelUnit.MilliMeter)
     group = model.AddBaseMaterialGroup()
     materials = solid.materials()
-    pindex = {m: group.AddMaterial(m, _rgb(colors[m])) for m in materials}
+    pindex = {m: group.AddMaterial(m, wrapper.RGBAToColor(*bytes.fromhex(colors[m].lstrip("#")), 255))
+              for m in materials}
     verts, faces, props, volumes = [], [], [], []
     n_verts = n_tris = 0
     for body in solid.bodies:
@@ -138,7 +124,8 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
                      _structs(lib3mf.Triangle, "Indices", np.concatenate(faces)))
     rid = group.GetUniqueResourceID()
     mesh.SetObjectLevelProperty(rid, pindex[solid.bodies[0].material])
-    mesh.SetAllTriangleProperties(_properties(rid, props))
+    mesh.SetAllTriangleProperties(_structs(lambda: lib3mf.TriangleProperties(ResourceID=rid), "PropertyIDs",
+                                           np.repeat(np.array(props, np.int64)[:, None], 3, axis=1)))
     model.AddBuildItem(mesh, wrapper.GetIdentityTransform())
     meta = model.GetMetaDataGroup()
     for key, value in metadata.items():
@@ -162,9 +149,19 @@ def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: s
     return atomic_write_bytes(path, data)
 
 
-def write_export(path: str | Path, plan, material: None, metadata: dict[str, str]) -> Path:
-    """The export's 3MF of ``plan`` (an ExportPlan) with ``metadata`` (:data:`fin_designer.export.formats.FORMATS`)."""
-    return write_3mf(path, plan.solid, plan.colors, plan.solution.name, metadata)
+def write_export(path: str | Path, plan, material: None = None) -> Path:
+    """The export's 3MF of ``plan`` (an ExportPlan, :data:`fin_designer.export.formats.FORMATS`), its
+    model metadata naming the fin, its layup, printer and calibration."""
+    name, layup, cal = plan.solution.name, plan.layup, plan.calibration_info
+    skin, core = plan.roles["skin"], plan.roles["core"]
+    meta = {"Title": name, "Application": "fin-designer",
+            "Description": f"three-layer caudal fin {name}: {skin} / {core} / {skin} on a {plan.printer.name}",
+            "genes_si": json.dumps(plan.solution.design.as_dict()), "t_inner_mm": f"{layup.t_inner_m * 1e3:.3f}",
+            "core_layers": str(layup.core_layers), "modulus_achieved_GPa": f"{layup.modulus_achieved_Pa / 1e9:.4f}",
+            "printer": plan.printer.name, "calibration": cal["path"], "calibration_sha256": cal["sha256"],
+            "calibration_synthetic": "true" if cal["synthetic"] else "false",
+            **layup.meta_fields()}  # a stepped core's, root first
+    return write_3mf(path, plan.solid, plan.colors, name, meta)
 
 
 @dataclass(frozen=True)

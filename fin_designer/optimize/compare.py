@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import StudyError
-from fin_designer.genome import Layout
+from fin_designer.genome import HEIGHT, MODULUS, Layout
 from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
 from fin_designer.ownership import FIGURE_TAG, STUDY_FIGURE, Kind, tagged
 from fin_designer.simulate.evaluate import shown
@@ -70,8 +70,12 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     fast = speed >= min_speed_m_s
     limit, _ = max_power_W(study, None)
     stiffness = study.guidelines.get("stiffness") or {}
-    kind = strategy_class(Layout.of_names(f))
-    out = {"study": str(study.study_dir), "stiffness": kind.kind,
+    layout = Layout.of_names(f)
+    kind = strategy_class(layout)
+    core = strategy_class(Layout(layout.n_segments) if layout.varies(MODULUS) else Layout())  # the stiffness alone
+    planform = kind.kind if layout.varies(HEIGHT) else "rectangle"
+    out = {"study": str(study.study_dir), "stiffness": core.kind, "planform_kind": planform,
+           "kind": core.kind if planform == "rectangle" else f"{core.kind}, {planform}",
            "description": stiffness.get("description"), "n_front": int(len(speed)),
            "hypervolume_m_s": front_hypervolume(speed, eff),
            "top_speed_m_s": float(np.nanmax(speed)),
@@ -80,7 +84,7 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
            "min_speed_m_s": min_speed_m_s,
            "best_efficiency_above_min_speed": float(np.nanmax(eff[fast])) if fast.any() else None,
            "max_power_W": limit, "generations_done": study.guidelines.get("generations_done")}
-    out.update({k: stiffness.get(k) for k in kind.compared})  # a graded study's gradient
+    out.update({k: stiffness.get(k) for k in {*core.compared, *kind.compared}})  # a gradient, a planform
     return out
 
 
@@ -106,32 +110,18 @@ def _compare(first, second, min_speed_m_s: float) -> dict:
 def comparison_figure(studies, summaries, path: Path) -> Path:
     """Both read studies' fronts (speed against efficiency) on one pair of axes, PNG; ``summaries``
     are their :func:`summarise` numbers (for the legend)."""
-    import io
+    from fin_designer.optimize.figures import _axes, _figure, _save  # the study figures' set-up and writer
 
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.ownership import figure_metadata
-
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    plt, fig, (ax,) = _figure(figsize=(6.0, 4.2))
     for k, (s, num) in enumerate(zip(studies, summaries)):
         order = np.argsort(s.front["speed_m_s"])
         ax.plot(s.front["speed_m_s"][order] * 100, s.front["efficiency"][order] * 100, "o-", ms=2.5, lw=0.8,
-                color=f"C{k}", label=f"{num['stiffness']} ({Path(s.study_dir).name}): {num['n_front']} designs, "
+                color=f"C{k}", label=f"{num['kind']} ({Path(s.study_dir).name}): {num['n_front']} designs, "
                                      f"HV {num['hypervolume_m_s'] * 1e3:.3f} mm/s")
-    ax.set_xlabel("speed (cm/s)")
-    ax.set_ylabel("efficiency (%)")
-    ax.grid(alpha=0.3)
+    _axes(ax, "speed (cm/s)", "efficiency (%)")
     ax.legend(loc="best", fontsize=8)
-    ax.set_title("Combined fronts: uniform and graded cores")
-    buf = io.BytesIO()
-    fig.tight_layout()
-    fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(COMPARE_FIGURE))
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    ax.set_title(f"Combined fronts: {summaries[0]['kind']} and {summaries[1]['kind']}")
+    return _save(plt, fig, path, COMPARE_FIGURE)
 
 
 def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S,
@@ -167,6 +157,7 @@ def comparison_lines(result: dict) -> list[str]:
     a, b = result["studies"]
     rows = [("study", a["study"], b["study"], ""),
             ("stiffness", a["stiffness"], b["stiffness"], ""),
+            ("planform", a["planform_kind"], b["planform_kind"], ""),
             ("front designs", str(a["n_front"]), str(b["n_front"]), ""),
             ("hypervolume mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
              _ratio(result["hypervolume_ratio"])),
@@ -183,6 +174,10 @@ def comparison_lines(result: dict) -> list[str]:
                        f"root, {g['share_uniform'] * 100:.0f} % uniform, {g['share_stiffer_tip'] * 100:.0f} % stiffer at "
                        f"the tip; root {g['root_core_layers']['median']:.0f} layers, tip "
                        f"{g['tip_core_layers']['median']:.0f} (medians)")
+        p = s.get("planform")
+        if p:
+            out.append(f"planform     {s['study']}: {p['share_expanding'] * 100:.0f} % of the front taller at the tip "
+                       f"than at the root; median tip / root height {p['median_tip_to_root_height']:.3f}")
     for note in result["notes"]:
         out.append(f"note: {note}")
     if result.get("figure"):

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import html as _html
-import importlib.metadata
 import json
 import os
 import platform
@@ -29,8 +28,10 @@ import numpy as np
 from fin_designer import __version__, paths
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, DISPLAY_UNITS
 from fin_designer.genome import Layout
-from fin_designer.errors import InputError
-from fin_designer.fileio import atomic_write_text, sha256_file
+from fin_designer.errors import DataFileError, InputError
+from fin_designer.export import export_dir_name, export_files
+from fin_designer.export.buildsheet import version_of
+from fin_designer.fileio import atomic_write_text, read_text, sha256_file
 from fin_designer.report import cards, figures, page
 from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
@@ -38,19 +39,6 @@ from fin_designer.report.paper import comparison_rows
 
 REPORT_HTML = "report.html"
 DEFAULT = object()  # "look for the usual file" (None means "none")
-
-#: Export files linked from a named fin's card: (label, file name pattern with {name}); the STLs
-#: are named after the printer's skin and core materials (export_files).
-EXPORT_FILES = (("3MF", "{name}.3mf"), ("STL {skin}", "{name}-{skin}.stl"), ("STL {core}", "{name}-{core}.stl"),
-                ("STEP", "{name}.step"), ("build sheet", "{name}-build.md"), ("build sheet JSON", "{name}-build.json"),
-                ("preview", "{name}.png"))
-
-
-def export_files(printer) -> tuple[tuple[str, str], ...]:
-    """EXPORT_FILES for ``printer`` (its skin and core materials name the STLs)."""
-    skin, core = printer.skin_material, printer.core_material
-    return tuple((label.format(skin=skin, core=core), pat.replace("{skin}", skin).replace("{core}", core))
-                 for label, pat in EXPORT_FILES)
 
 
 @dataclass(frozen=True)
@@ -69,8 +57,8 @@ class ReportResult:
     screenshot: Path | None = None
 
     def as_dict(self) -> dict:
-        return {"path": str(self.path), "solutions": None if self.solutions is None else str(self.solutions), "n_front": self.n_front, "named": list(self.named),
-                "linked_files_count": dict(self.linked), "feasible_total": self.cloud_total,
+        return {"path": str(self.path), "solutions": None if self.solutions is None else str(self.solutions),
+                "n_front": self.n_front, "named": list(self.named), "linked_files_count": dict(self.linked), "feasible_total": self.cloud_total,
                 "feasible_drawn": self.cloud_drawn, "calibration": None if self.calibration is None
                 else str(self.calibration), "notes": list(self.notes)}
 
@@ -84,46 +72,15 @@ def shown(path) -> str:
         return str(p)
 
 
-def _calibration(arg, study_dir: Path):
-    from fin_designer.calibration import load_calibration
-
-    if arg is None:
-        return None, None
-    if arg is not DEFAULT:
-        path = Path(arg)
-        return load_calibration(path), path
-    for path in (study_dir.parent / "calibration.toml", paths.default_calibration_path()):
-        if path.is_file():
-            return load_calibration(path), path
-    return None, None
-
-
-def _solutions(arg, study_dir: Path):
-    from fin_designer.optimize.solutions import load_solutions
-
-    if arg is None:
-        return None
-    if arg is not DEFAULT:
-        return load_solutions(arg)
-    from fin_designer.optimize.solutions import solutions_of_study
-
-    return solutions_of_study(study_dir, "the report")
-
-
-def _exports_dir(arg, study_dir: Path) -> Path | None:
-    if arg is None:
-        return None
-    if arg is not DEFAULT:
-        return Path(arg)
-    beside = study_dir.parent / "exports"
-    return beside if beside.is_dir() else paths.exports_dir()
+def _given(arg, load, default):
+    """An input of the report: none for ``None``, ``default()`` (the usual file) for
+    :data:`DEFAULT`, else ``load(arg)``."""
+    return None if arg is None else default() if arg is DEFAULT else load(arg)
 
 
 def _robustness_text(solutions, name: str) -> str | None:
     """A named fin's ``[solutions.robustness]`` as one line for its card (None without one)."""
-    if solutions is None:
-        return None
-    r = solutions.get(name).robustness
+    r = None if solutions is None else solutions.get(name).robustness
     if not r:
         return None
     return (f"{r['invalid_fraction']:.0%} of {r['samples']} tolerance samples invalid; speed median "
@@ -177,19 +134,16 @@ def export_command(name: str, solutions_path, exports: Path | None, cal_path, pr
 
 
 def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: Path, command: str,
-                  named, files=None, printer: str = paths.DEFAULT_PRINTER) -> tuple[list, str]:
-    from fin_designer.export import export_dir_name
-
+                  named, printer) -> tuple[list, str]:
+    """The links to fin ``name``'s export files (those ``fin-designer export`` wrote for ``printer``
+    and whose build sheet has these ``genes``), or why there are none."""
     if exports is None:
         return [], "no export directory given"
-    d = exports / export_dir_name(name, printer)
+    d = exports / export_dir_name(name, printer.name)
     if not d.is_dir():
         return [], f"not exported yet: `{command}` writes {named(d)}/"
     sheet = d / f"{name}-build.json"
     try:
-        from fin_designer.errors import DataFileError
-        from fin_designer.fileio import read_text
-
         si = json.loads(read_text(sheet, "build sheet"))["genes"]["si"]
         same = np.allclose([float(si[g]) for g in GENE_NAMES], genes, rtol=1e-9, atol=0.0)
     except (OSError, ValueError, KeyError, TypeError, DataFileError):
@@ -197,8 +151,9 @@ def _export_links(name: str, genes: np.ndarray, exports: Path | None, out_dir: P
     if not same:
         return [], (f"{named(d)}/ holds another design called {name} (its build sheet's genes differ): not linked; "
                     f"re-export with `{command}`")
-    links = [{"label": label, "href": Path(os.path.relpath(d / pat.format(name=name), out_dir)).as_posix()}
-             for label, pat in files if (d / pat.format(name=name)).is_file()]
+    links = [{"label": label, "href": Path(os.path.relpath(d / file, out_dir)).as_posix()}
+             for _, label, file in export_files(name, (printer.skin_material, printer.core_material))
+             if (d / file).is_file()]
     return links, ""
 
 
@@ -206,13 +161,6 @@ def _report_title(study_dir: Path) -> str:
     """The study's name on the page: its folder, or for a pipeline run's ``study/`` the run's folder."""
     d = study_dir.resolve()
     return d.parent.name if d.name == "study" and d.parent.name else d.name
-
-
-def _version(dist: str) -> str:
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
 
 
 def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limit_src, shown,
@@ -255,7 +203,7 @@ def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limi
     else:
         rows.append(("calibration", "none found", ""))
     rows.append(("report software", f"fin-designer {__version__}, python {platform.python_version()}, "
-                 f"numpy {_version('numpy')}, plotly {_version('plotly')}", ""))
+                 f"numpy {version_of('numpy', 'not installed')}, plotly {version_of('plotly', 'not installed')}", ""))
     rows.append(("report written", _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(), ""))
     return rows
 
@@ -279,8 +227,10 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     compare : another study directory: a section draws both fronts and sets their hypervolume,
         top speed and best efficiency at >= 5 cm/s side by side (:mod:`fin_designer.optimize.compare`).
     """
+    from fin_designer.calibration import load_calibration
     from fin_designer.geometry.outline import load_mount
     from fin_designer.materials import load_printer
+    from fin_designer.optimize.solutions import load_solutions, solutions_of_study
     from fin_designer.robot import load_robot
 
     study_dir = Path(study_dir)
@@ -303,12 +253,15 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     if not hasattr(robot, "fin_thickness_m"):
         robot_path = Path(robot) if robot is not None else paths.default_robot_path()
         robot = load_robot(robot_path)
-    cal, cal_path = _calibration(calibration, study_dir)
-    sols = _solutions(solutions, study_dir)
-    exports_dir = _exports_dir(exports, study_dir)
-    mount_profile = None if mount is None else load_mount(None if mount is DEFAULT else mount)
+    usual_cal = (study_dir.parent / "calibration.toml", paths.default_calibration_path())  # a pipeline run's first
+    cal_path = _given(calibration, Path, lambda: next((p for p in usual_cal if p.is_file()), None))
+    cal = None if cal_path is None else load_calibration(cal_path)
+    sols = _given(solutions, load_solutions, lambda: solutions_of_study(study_dir, "the report"))
+    beside = study_dir.parent / "exports"
+    exports_dir = _given(exports, Path, lambda: beside if beside.is_dir() else paths.exports_dir())
+    mount_profile = _given(mount, load_mount, lambda: load_mount(None))
     if printer is DEFAULT:  # the printer the calibration was made on (the export's files are named for it)
-        printer = (getattr(cal, "printer", None) or paths.DEFAULT_PRINTER) if cal is not None else paths.DEFAULT_PRINTER
+        printer = getattr(cal, "printer", None) or paths.DEFAULT_PRINTER
     printer_obj = load_printer(printer) if isinstance(printer, (str, Path)) else printer
     limit, limit_src = max_power_W(study, robot)
 
@@ -337,10 +290,8 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     for name, i in named.items():
         command = export_command(name, None if sols is None else sols.path, exports_dir, cal_path, printer_name, shown)
         links, note = _export_links(name, np.array([cols[g][i] for g in GENE_NAMES]), exports_dir, out_dir,
-                                    command, shown, export_files(printer_obj), printer_name)
+                                    command, shown, printer_obj)
         linked[name] = len(links)
-        from fin_designer.export import export_dir_name
-
         named_rows.append({"name": name, "index": i, "files": links, "export_note": note,
                            "export_dir": "" if exports_dir is None else
                            shown(exports_dir / export_dir_name(name, printer_name)),
