@@ -208,3 +208,31 @@ def test_a_taper_studys_named_fin_exports_from_its_solutions_file_and_its_card_d
         shown = render(study / "report.html")
         assert shown.console == () and 'data-errors="[]"' in shown.dom
         assert "fin planform (skin/core/skin)" in shown.dom  # the card drew the outline, not L x d
+
+
+def test_export_takes_a_planform_from_the_command_line_and_refuses_a_wrong_segment_count(in_tmp_root, run_cli):
+    """`export --segment-height` prints a planform from its genes (e.g. a front.csv row): the sheet
+    carries the heights and predicts the same swim as `simulate --segment-height`; a list for
+    another robot's segment count is one error line and writes nothing."""
+    import json
+
+    from fin_designer.simulate import swim
+
+    heights_cm = "3,3.5,4,4.5,5"
+    genes = ["--length", "15", "--modulus", "0.4", "--amplitude", "0.2", "--frequency", "2", "--damping", "0.1"]
+    code, out, err = run_cli("export", *genes, "--segment-height", heights_cm, "--name", "P1", "--no-step",
+                             "--out", "exp")
+    assert code == 0, err
+    sheet = json.loads((in_tmp_root / "exp" / "P1" / "P1-build.json").read_text())
+    assert sheet["geometry"]["segment_heights_mm"] == pytest.approx([30, 35, 40, 45, 50])
+    lay = sheet["layup"]  # the printed part: its core's achieved modulus and calibrated damping, these heights
+    design = FinDesign(0.2, 2.0, 0.15, 0.03, lay["modulus_achieved_Pa"], lay["damping_ratio"],
+                       per_segment={"height_m": (0.03, 0.035, 0.04, 0.045, 0.05)})
+    assert sheet["predicted"]["speed_m_s"] == pytest.approx(swim(design).speed_m_s, rel=1e-9)
+    code, out, err = run_cli("export", *genes, "--segment-height", "3,4,5", "--name", "P2", "--no-step", "--out", "exp")
+    assert code == 1 and not (in_tmp_root / "exp" / "P2").exists()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "3 segments" in lines[0] and "the robot has 5" in lines[0]
+    code, out, err = run_cli("export", *genes, "--height", "4", "--segment-height", heights_cm, "--name", "P3",
+                             "--no-step", "--out", "exp")
+    assert code == 1 and "disagree" in err and not (in_tmp_root / "exp" / "P3").exists()

@@ -96,6 +96,22 @@ MAX_WORKERS = 4096
 GENE_AT_MOST = {g.split("_")[0]: q.most / UNITS[q.display].to_si for g, q in GENES.items()}
 
 
+def number_list(kind: str, at_most: float):
+    """An argparse ``type`` for comma-separated finite numbers (each as :func:`number` of ``kind``)."""
+    import argparse
+
+    one = number(kind, at_most=at_most)
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = [t.strip() for t in text.split(",")]
+        if not all(parts):
+            raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated numbers, e.g. 0.3,0.25,0.2")
+        return tuple(one(t) for t in parts)
+
+    parse.bounds = one.bounds
+    return parse
+
+
 def count(at_most: int = INT64_MAX):
     """An argparse ``type`` for a positive integer at most ``at_most``."""
     return integer(1, at_most)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from fin_designer import paths
-from fin_designer.cli._common import (GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount, add_solutions,
-                                      gene_value, number, path, print_json)
+from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount,
+                                      add_solutions, gene_value, number, number_list, path, print_json)
 
 NAME = "export"
 ORDER = 60
@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("explicit genes (instead of --solution)")
     add_gene_flags(g, _PART + _MOTION, note=lambda gene: "; optional, default mid-genome" if gene in _MOTION else "",
                    signed=False)
+    g.add_argument("--segment-height", type=number_list("positive", GENE_AT_MOST["height"]), metavar="CM,...",
+                   help="a planform: the height of each segment of the robot, root first, cm (--height may then be "
+                        "left out; if given it must equal the first value)")
     g.add_argument("--name", default="Custom", help="name of the explicit design (default Custom)")
     p.add_argument("--calibration", type=path, metavar="FILE", help="calibration TOML (default calibration/calibration.toml)")
     p.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
@@ -54,6 +57,12 @@ def _explicit(args):
     from fin_designer.errors import InputError
     from fin_designer.optimize.solutions import NamedSolution
 
+    heights = args.segment_height
+    if heights and gene_value(args, "height_m") is None:
+        args.height = heights[0]
+    elif heights and gene_value(args, "height_m") != heights[0]:
+        raise InputError(f"--height {gene_value(args, 'height_m'):g} and --segment-height's first value {heights[0]:g} "
+                         "disagree; segment 1 is --segment-height's first value (leave --height out or make them equal)")
     missing = [GENE_FLAGS[gene][0] for gene in _PART if gene_value(args, gene) is None]
     if missing:
         raise InputError(f"explicit genes need {', '.join(missing)}; or pass --solution NAME / --all")
@@ -62,7 +71,8 @@ def _explicit(args):
     for gene in _PART + _MOTION:
         i, value = gene_index(gene), gene_value(args, gene)
         genes[gene] = 0.5 * (GENE_LOWER[i] + GENE_UPPER[i]) if value is None else DISPLAY_UNITS[gene].si(value)
-    return NamedSolution(args.name, FinDesign(**genes)), not_given
+    per_segment = {"height_m": tuple(DISPLAY_UNITS["height_m"].si(h) for h in heights)} if heights else {}
+    return NamedSolution(args.name, FinDesign(**genes, per_segment=per_segment)), not_given
 
 
 def _check(chosen) -> None:
@@ -91,7 +101,7 @@ def run(args) -> int:
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
     from fin_designer.optimize.solutions import load_solutions
 
-    explicit = any(gene_value(args, gene) is not None for gene in _PART)
+    explicit = any(gene_value(args, gene) is not None for gene in _PART) or args.segment_height is not None
     if explicit and (args.solution or args.all):
         raise InputError("give either --solution/--all or explicit genes (--length/--height/--modulus), not both")
     if not (explicit or args.solution or args.all):

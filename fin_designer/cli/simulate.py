@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot, add_solutions,
-                                      gene_value, number, path, print_json, whole)
+                                      gene_value, number, number_list, path, print_json, whole)
 from fin_designer.errors import InputError
 
 NAME = "simulate"
@@ -40,15 +40,15 @@ def add_arguments(parser):
         "comma-separated. Each list replaces its single-value flag: --modulus / --damping may then be "
         "left out, and if given must equal the list's first value (segment 1). A list given alone leaves "
         "the other quantity uniform (its single-value flag for every segment).")
-    graded.add_argument("--segment-modulus", type=_number_list("positive", GENE_AT_MOST["modulus"]),
+    graded.add_argument("--segment-modulus", type=number_list("positive", GENE_AT_MOST["modulus"]),
                         metavar="GPA,...", help="Young's modulus E_1..E_N of each segment, GPa")
-    graded.add_argument("--segment-damping", type=_number_list("nonnegative", GENE_AT_MOST["damping"]),
+    graded.add_argument("--segment-damping", type=number_list("nonnegative", GENE_AT_MOST["damping"]),
                         metavar="RATIO,...", help="joint damping ratio zeta_1..zeta_N of each segment")
     planform = parser.add_argument_group(
         "a planform (a height changing along the fin, docs/model.md 'Planforms')",
         "One height per segment, root first, comma-separated, like --segment-modulus; --height may then "
         "be left out, and if given must equal the first value. Swims with --reference too.")
-    planform.add_argument("--segment-height", type=_number_list("positive", GENE_AT_MOST["height"]),
+    planform.add_argument("--segment-height", type=number_list("positive", GENE_AT_MOST["height"]),
                           metavar="CM,...", help="height d_1..d_N of each segment, cm")
     named = parser.add_argument_group("or a named solution")
     named.add_argument("--solution", metavar="NAME", help="a design by name (e.g. Fin2) from the solutions file")
@@ -72,22 +72,6 @@ def add_arguments(parser):
                              "10th percentile of speed, efficiency and power (a --designs table: robust_* columns "
                              "for every row)")
     add_json(parser, "print one JSON object (SI units, full parameter set)")
-
-
-def _number_list(kind: str, at_most: float):
-    """An argparse ``type`` for comma-separated finite numbers (each as _common.number(kind))."""
-    import argparse
-
-    one = number(kind, at_most=at_most)
-
-    def parse(text: str) -> tuple[float, ...]:
-        parts = [t.strip() for t in text.split(",")]
-        if not all(parts):
-            raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated numbers, e.g. 0.3,0.25,0.2")
-        return tuple(one(t) for t in parts)
-
-    parse.bounds = one.bounds
-    return parse
 
 
 def _given(args) -> list[str]:

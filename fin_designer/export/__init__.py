@@ -220,8 +220,9 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     solution, not_given = _with_calibrated_damping(solution, cal, printer, not_given)
     predict = predict and not not_given
     try:
+        solution.design.segments(robot.n_segments)  # per-segment genes for another robot's segments: refused
         layup = fin_layup(solution.design, robot, cal, printer, solution.part)
-    except (CalibrationError, GeometryError) as exc:
+    except (CalibrationError, GeometryError, InputError) as exc:
         raise type(exc)(f"{solution.name}: {exc}") from None
     if notes:
         layup = replace(layup, warnings=tuple(notes) + layup.warnings)
