@@ -42,14 +42,14 @@ import numpy as np
 
 from fin_designer import paths
 from fin_designer.design import N_GENES, check_genes, gene_index
-from fin_designer.genome import DAMPING, MODULUS, Layout
+from fin_designer.genome import DAMPING, HEIGHT, MODULUS, Layout
 from fin_designer.errors import InputError
 
 FALLBACK_RELATIVE_SD = 0.01  #: relative sd of a gene with no stated tolerance (issue 18's 1 %)
 DEFAULT_SAMPLES = 100
 DEFAULT_SEED = 18
 MAX_SAMPLES = 100_000
-_A, _F, _L, _D = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "length_m", "height_m"))
+_A, _F, _L = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "length_m"))
 _N_UNIFORM = 5  # amplitude, frequency, length, height, water density
 _N_NORMAL = 3   # modulus, damping, thickness (the fitted coefficients follow)
 
@@ -202,10 +202,13 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
 
     A graded fin's segments (genes (m, 6 + 2 (N - 1))) each get their own core's sd, from one
     common draw: the calibration's error is systematic (one material batch, one curve), so every
-    step of one print errs the same way; the draw layout stays that of a uniform fin."""
+    step of one print errs the same way; a planform's segment heights all move by the one draw of
+    the outline's plane accuracy (its root's as a rectangle's height); the draw layout stays that
+    of a uniform fin."""
     g = check_genes(genes, robot.n_segments)
     layout = Layout.of_row(g.shape[1], robot.n_segments)
     e_cols, z_cols = layout.family_columns(MODULUS), layout.family_columns(DAMPING)
+    d_cols = layout.family_columns(HEIGHT)  # a planform's every segment height, by the one draw of the outline
     E, zeta = g[:, e_cols], g[:, z_cols]  # every stored segment's core (one column for six genes)
     sd_E = tol.modulus_relative_sd(E.reshape(-1)).reshape(E.shape) * E
     sd_z = tol.damping_sd(E.reshape(-1), zeta.reshape(-1)).reshape(zeta.shape)
@@ -219,11 +222,11 @@ def perturbed(genes, robot, tol: Tolerances, draws: Draws):
         out = g.copy()
         out[:, _A] += (u[0] - 0.5) * tol.amplitude_resolution_rad
         out[:, _F] += (u[1] - 0.5) * tol.frequency_resolution_Hz
-        for col, uu in ((_L, u[2]), (_D, u[3])):
+        for cols, uu in (([_L], u[2]), (d_cols, u[3])):
             if tol.plane_accuracy_m is not None:
-                out[:, col] += (2 * uu - 1) * tol.plane_accuracy_m
+                out[:, cols] += (2 * uu - 1) * tol.plane_accuracy_m
             else:  # the normal draw of the uniform's quantile: no extra draw, so the layout stays fixed
-                out[:, col] *= 1 + FALLBACK_RELATIVE_SD * _quantile(uu)
+                out[:, cols] *= 1 + FALLBACK_RELATIVE_SD * _quantile(uu)
         out[:, e_cols] = np.maximum(E + sd_E * z[0], 1e-3 * E)
         out[:, z_cols] = np.maximum(zeta + sd_z * z[1], 0.0)
         lo, hi = tol.water_density_range_kg_m3
