@@ -156,3 +156,25 @@ def test_the_solutions_file_carries_each_fins_robustness_and_the_report_card_sho
     back = load_solutions(path)
     assert back.get("Fin1").robustness == rob.as_toml_dict()
     assert f"{rob.speed_m_s_p10 * 100:.3f} cm/s" in _robustness_text(back, "Fin1")
+
+
+def test_a_planforms_samples_move_every_segment_height_by_the_outlines_one_draw():
+    """A taper's tolerance samples shift all its segment heights by one plane-accuracy draw (one
+    printed outline), and its other genes as a rectangle's with the same draws."""
+    from fin_designer.genome import HEIGHT, Layout
+
+    robot = load_robot()
+    layout = Layout(robot.n_segments, (HEIGHT,))
+    heights = np.array([0.03, 0.035, 0.04, 0.045, 0.05])
+    taper = np.concatenate([SAFE[:3], heights[:1], SAFE[4:], heights[1:]])[None, :]
+    assert taper.shape[1] == layout.width
+    tol = tolerances_for(robot, None, load_calibration())
+    rect = np.concatenate([SAFE[:3], heights[:1], SAFE[4:]])[None, :]
+    cols = layout.family_columns(HEIGHT)
+    moved = 0
+    for (g, _), (r, _) in zip(perturbed(taper, robot, tol, draw(20, 1)), perturbed(rect, robot, tol, draw(20, 1))):
+        shift = g[0, cols] - heights
+        assert np.allclose(shift, shift[0], rtol=0, atol=1e-15) and abs(shift[0]) <= tol.plane_accuracy_m
+        assert np.array_equal(g[0, :6], r[0, :6])  # the root and the other genes: the rectangle's draw
+        moved += abs(shift[0]) > 0
+    assert moved >= 18
