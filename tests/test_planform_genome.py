@@ -177,7 +177,8 @@ def test_taper_study_resumes_exactly_and_front_and_select_read_it(in_tmp_root):
     np.testing.assert_array_equal(columns["height_5_m"], front.columns["height_5_m"])
     summary = compare_and_draw(in_tmp_root / "straight", in_tmp_root / "straight")
     first = summary["studies"][0]
-    assert first["stiffness"] == "taper" and first["planform"]["segments"] == 5
+    assert first["stiffness"] == "graded" and first["planform_kind"] == "taper" and first["planform"]["segments"] == 5
+    assert first["gradient"] is not None  # a graded taper compares its gradient too
     sols, path, _ = select_solutions(in_tmp_root / "straight", count=2, min_speed_m_s=None, robust=False,
                                      record_as=None)
     back = load_solutions(path)

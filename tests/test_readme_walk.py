@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("studies/paper", "studies/graded")
+SHIPPED = ("studies/paper", "studies/graded", "studies/taper")
 
 #: Lines never run by this test: (pattern searched in the command line, why).
 SKIP = (

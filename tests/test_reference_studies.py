@@ -30,7 +30,7 @@ def test_the_shipped_studies_carry_the_reference_marker():
     from fin_designer.ownership import is_reference, reference_study_of
 
     root = Path(__file__).resolve().parents[1]
-    for name in ("paper", "graded"):
+    for name in ("paper", "graded", "taper"):
         assert is_reference(root / "studies" / name)
         assert reference_study_of(root / "studies" / name / "figures" / "fig7_front.png") == \
             root / "studies" / name

@@ -136,3 +136,51 @@ def test_the_docs_quote_the_uniform_graded_comparison_as_compare_gives_it():
             assert q in text, (doc.name, q)
     g = b["gradient"]
     assert g["share_stiffer_root"] == 1.0 and g["root_core_layers"]["median"] == 22
+
+
+TAPER = STUDY.parent / "taper"
+
+
+def test_taper_named_fins_print_with_their_heights_and_reproduce_their_prediction(tmp_path):
+    """studies/taper's named fins: the build sheet prints each segment's height, and the printed
+    part (its core's achieved E and calibrated damping, those heights) swims the prediction."""
+    import json
+
+    from fin_designer.export import export_solution
+    from fin_designer.simulate import swim
+
+    sols = load_solutions(TAPER / "solutions.toml")
+    assert sols.names() == ["Fin1", "Fin2", "Fin3", "Fin4"]
+    robot = load_robot()
+    for s in sols.solutions:
+        heights = s.design.segment_heights_m
+        assert heights and len(heights) == robot.n_segments
+        assert s.design.length_m >= 3 * max(heights) * (1 - 1e-9)  # the slender rule at the tallest segment
+        rep = export_solution(s, tmp_path, step=False)
+        sheet = json.loads((rep.directory / f"{s.name}-build.json").read_text())
+        assert sheet["geometry"]["segment_heights_mm"] == pytest.approx([h * 1e3 for h in heights], abs=0.005)
+        printed = FinDesign.from_dict({**sheet["genes"]["si"]})
+        assert printed.segment_heights_m == pytest.approx(heights, rel=1e-12)
+        _assert_predicted_and_robust(s, swim(printed, robot))
+
+
+def test_the_docs_quote_the_rectangle_taper_comparison_as_compare_and_the_front_give_it():
+    from fin_designer.optimize.compare import compare_and_draw
+
+    got = compare_and_draw(STUDY, TAPER)
+    knee = compare_and_draw(STUDY, TAPER, min_speed_m_s=0.057)
+    a, b = got["studies"]
+    assert (a["planform_kind"], b["planform_kind"]) == ("rectangle", "taper")
+    quoted = [f"{a['hypervolume_m_s'] * 1e3:.4f}", f"{b['hypervolume_m_s'] * 1e3:.4f}",
+              f"{a['top_speed_m_s'] * 100:.3f} cm/s", f"{b['top_speed_m_s'] * 100:.3f} cm/s",
+              f"{a['best_efficiency_above_min_speed'] * 100:.2f} %", f"{b['best_efficiency_above_min_speed'] * 100:.2f} %",
+              f"{got['hypervolume_ratio']:.3f}", f"{got['top_speed_ratio']:.3f}", f"{knee['best_efficiency_ratio']:.3f}",
+              *(f"{s['best_efficiency_above_min_speed'] * 100:.2f} %" for s in knee["studies"])]
+    rows = _front(TAPER)
+    root = np.array([float(r["height_m"]) for r in rows])
+    tip = np.array([float(r["height_5_m"]) for r in rows])
+    shares = [f"{np.mean(np.isclose(root, tip, rtol=1e-6, atol=0)) * 100:.0f} % of the front", f"{np.mean(tip > 1.02 * root) * 100:.0f} % of the front"]
+    for doc in (STUDY.parent.parent / "docs" / "study.md", TAPER / "README.md"):
+        text = " ".join(doc.read_text().split())
+        for q in quoted + shares:
+            assert q in text, (doc.name, q)
