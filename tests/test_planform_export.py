@@ -194,7 +194,7 @@ def test_a_taper_studys_named_fin_exports_from_its_solutions_file_and_its_card_d
     from fin_designer.optimize.select import select_solutions
     from fin_designer.report.browser import find_chromium, render
 
-    study = in_tmp_root / "studies" / "taper"
+    study = in_tmp_root / "studies" / "mytaper"
     run_study(study, generations=2, population=8, replicates=1, seed=7, progress=False, workers=1,
               planform="taper")
     _, sols, _ = select_solutions(study, count=1, min_speed_m_s=None, robust=False, record_as=None)

@@ -156,7 +156,7 @@ def test_a_rectangle_beside_planforms_swims_bitwise_as_alone(in_tmp_root):
 
 def test_a_taper_studys_named_fins_validate_and_fit_end_to_end(run_cli, in_tmp_root):
     """A tiny `optimize --planform taper` study, `select`, synthetic trials of its fins, `validate --fit`."""
-    study = in_tmp_root / "studies" / "taper"
+    study = in_tmp_root / "studies" / "mytaper"
     for argv in (["optimize", "--out", study, "--planform", "taper", "--population", "8", "--generations", "2",
                   "--replicates", "2", "--seed", "3", "--workers", "1"], ["front", study], ["select", study]):
         code, out, err = run_cli(*argv)
