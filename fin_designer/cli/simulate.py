@@ -104,6 +104,7 @@ def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
 def _design(args, n_segments: int):
     """(the design the flags give, the solutions file it was read from or None)."""
     from fin_designer.design import DISPLAY_UNITS, FinDesign
+    from fin_designer.genome import FAMILIES, families_of
 
     if args.solution:
         if _given(args):
@@ -119,11 +120,10 @@ def _design(args, n_segments: int):
                          "--segment-damping may stand for --modulus / --damping), or --solution NAME, "
                          "or --designs IN.csv")
     genes = {gene: DISPLAY_UNITS[gene].si(gene_value(args, gene)) for gene in GENE_FLAGS}
-    graded = ("modulus_Pa", "damping_ratio") if lists.keys() & {"modulus_Pa", "damping_ratio"} else ()
     per_segment = {}
-    for gene in graded + (("height_m",) if "height_m" in lists else ()):
-        values = lists.get(gene, (gene_value(args, gene),) * n_segments)
-        per_segment[gene] = tuple(DISPLAY_UNITS[gene].si(v) for v in values)
+    for f in families_of([f for f in FAMILIES if f.gene in lists]):  # a graded core's list brings its other family
+        values = lists.get(f.gene, (gene_value(args, f.gene),) * n_segments)
+        per_segment[f.gene] = tuple(DISPLAY_UNITS[f.gene].si(v) for v in values)
     return FinDesign(**genes, per_segment=per_segment), None
 
 
