@@ -341,7 +341,7 @@ def test_an_implausible_value_in_any_file_is_one_line(in_tmp_root, run_cli, name
 
 
 # ---------------------------------------------------------------------------------------------
-# Class 4: schema-derived settings checked before a study runs (state.check_storable)
+# Class 4: settings the store would not read are refused before a study runs (the settings are its model)
 
 ZDT = ("--evaluator", "fin_designer.optimize.testproblems:zdt1", "--no-calibration")
 
@@ -363,11 +363,10 @@ def test_max_power_beyond_what_the_store_reads_is_refused_before_any_swim(in_tmp
 
 
 def test_the_library_refuses_settings_the_store_would_not_read_before_creating_anything(in_tmp_root):
-    from fin_designer.errors import StudyError
+    from fin_designer.errors import InputError
     from fin_designer.optimize.runner import run_study
 
-    with pytest.raises(StudyError, match=r"the new study's settings: \[problem\] max_power_W must be at most "
-                                         r"10000.0, got 1e\+308.*nothing was written"):
+    with pytest.raises(InputError, match=r"^\[problem\] max_power_W must be at most 10000.0, got 1e\+308$"):
         run_study(in_tmp_root / "s", population=8, generations=1, replicates=1, seed=1, workers=1,
                   evaluate="fin_designer.optimize.testproblems:zdt1", max_power_W=1e308,
                   modulus_bounds_Pa=(1e8, 3e9), progress=False)

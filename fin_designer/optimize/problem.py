@@ -46,85 +46,86 @@ infeasible designs by constraint violation alone.
 from __future__ import annotations
 
 import functools
+import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import msgspec
 import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
 from fin_designer.checks import largest_height_m
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index
-from fin_designer.errors import InputError
+from fin_designer.errors import require
 from fin_designer.evaluation import Evaluation
 from fin_designer.optimize.objectives import (DEFAULT_OBJECTIVES, OBJECTIVES, Objective, _check_objectives,  # noqa: F401
                                               hypervolume_unit, objectives_of, parse_objectives)
-from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES
-from fin_designer.schema import Section, count, load, quantity
+from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES, check_robust
+from fin_designer.schema import Model, Section, count, load, quantity
 from fin_designer.stiffness import MAX_GRADED_SEGMENTS, ContinuousModulus, stiffness_for
 
 _L, _D, _E, _Z = (gene_index(n) for n in ("length_m", "height_m", "modulus_Pa", "damping_ratio"))
 
 
-@dataclass(frozen=True)
-class ProblemSpec:
-    """Bounds (SI, shape (6,)), power limit (W, ``None`` = no power constraint) and objectives.
+#: A stored core's keys (``settings.problem.cores``: one table per core; older stores: a list).
+CORE_KEYS = ("layers", "modulus_Pa", "damping_ratio")
+#: The ``settings.problem`` keys every store holds; the later ones are written only when set.
+_ALWAYS_STORED = ("lower", "upper", "max_power_W", "objectives", "damping_table", "servo_envelope", "max_speed_change")
+
+
+class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
+    """Bounds (SI, one per gene), power limit (W, ``None`` = no power constraint) and objectives:
+    the runtime model and ``settings.problem`` of a study's meta table at once (:mod:`fin_designer.schema`;
+    keys added since the first stores have defaults, so @2..@6 stores read).
 
     The power limit has no number of its own: it is the robot profile's ``max_power_W``
-    (:meth:`for_robot`, what a study uses) or given explicitly; the bare default is no limit."""
+    (:meth:`for_robot`, what a study uses) or given explicitly; the bare default is no limit.
+    ``cores``: (layers, modulus_Pa, damping_ratio or None) per printable core, thinnest first."""
+
+    __owner__ = "[problem]"
 
     lower: tuple[float, ...] = tuple(GENE_LOWER.tolist())
     upper: tuple[float, ...] = tuple(GENE_UPPER.tolist())
-    max_power_W: float | None = None
+    max_power_W: quantity("W", ge=1e-12, le=1e4) | None = None  # 1 pW: "nothing feasible" in tests
     objectives: tuple[str, ...] = DEFAULT_OBJECTIVES
-    damping_table: tuple[tuple[float, float], ...] | None = None
+    damping_table: tuple[tuple[float, float], ...] | None = None  #: (modulus_Pa, damping_ratio) per core
     servo_envelope: bool = False
-    max_speed_change: float | None = None
-    max_joint_angle_rad: float | None = None
-    robust_samples: int = 0
-    robust_tolerances: dict | None = field(default=None, hash=False)
-    cores: tuple[tuple[int, float, float | None], ...] | None = None
-    graded_segments: int = 0
-    planform_segments: int = 0  #: N >= 2: a tapered planform over N segments (stiffness.TaperedPlanform); 0: rectangle
+    max_speed_change: quantity("", ge=1e-6, le=10.0) | None = None
+    max_joint_angle_rad: quantity("rad", ge=1e-3, lt=math.pi) | None = None
+    robust_samples: count(ge=0, le=MAX_ROBUST_SAMPLES) = 0
+    robust_tolerances: dict[str, Any] | None = None
+    cores: tuple[tuple[count(ge=1, le=10_000), quantity("Pa", ge=1e3, le=1e12),
+                       quantity("", ge=1e-6, le=10.0) | None], ...] | None = None
+    graded_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
+    planform: Literal["rectangle", "taper"] = "rectangle"  #: follows planform_segments (stored for readers)
+    planform_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0  #: N >= 2: a tapered planform; 0: rectangle
 
-    def __post_init__(self):
-        lo, hi = np.asarray(self.lower, float), np.asarray(self.upper, float)
-        if lo.shape != (N_GENES,) or hi.shape != (N_GENES,):
-            raise InputError(f"bounds must have {N_GENES} entries, one per gene {GENE_NAMES}")
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise InputError("a lower bound is not finite or not below its upper bound; fix the bounds")
-        object.__setattr__(self, "lower", tuple(lo.tolist()))
-        object.__setattr__(self, "upper", tuple(hi.tolist()))
-        if self.max_power_W is not None and not (np.isfinite(self.max_power_W) and self.max_power_W > 0):
-            raise InputError(f"max power {self.max_power_W} is not a positive number of watts; give one")
+    def check(self):
+        lo, hi = np.asarray(self.lower), np.asarray(self.upper)
+        require(lo.shape == hi.shape == (N_GENES,), "the bounds", f"{N_GENES} numbers, one per gene {GENE_NAMES}",
+                (len(lo), len(hi)))
+        require(bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)), "each lower bound",
+                "finite and below its upper bound", self.lower, "fix the bounds")
         if self.damping_table is not None:
-            table = np.asarray(self.damping_table, dtype=float)
-            if table.ndim != 2 or table.shape[1] != 2 or len(table) < 1 or not np.all(np.isfinite(table)) \
-                    or np.any(table <= 0) or np.any(np.diff(table[:, 0]) <= 0):
-                raise InputError("damping_table is not (modulus_Pa, damping_ratio) pairs, positive, "
-                                 "in increasing modulus")
-            object.__setattr__(self, "damping_table", tuple(map(tuple, table.tolist())))
+            table = np.asarray(self.damping_table)
+            require(len(table) >= 1 and bool(np.all(np.isfinite(table)) and np.all(table > 0)
+                                             and np.all(np.diff(table[:, 0]) > 0)),
+                    "damping_table", "positive (modulus_Pa, damping_ratio) pairs in increasing modulus", self.damping_table)
         if self.cores is not None:
-            object.__setattr__(self, "cores", _check_cores(self.cores))
+            rows = self.cores
+            require(len(rows) >= 1 and all(a[0] < b[0] and a[1] < b[1] for a, b in zip(rows, rows[1:])), "cores",
+                    "in increasing layers and increasing modulus", rows, "sort and fix them")
+            require(len({z is None for _, _, z in rows}) == 1, "cores", "a damping ratio for every core or for none",
+                    rows)
         stiffness_for(self.cores, self.graded_segments, None, self.planform_segments)  # InputError on a bad combination
-        object.__setattr__(self, "graded_segments", int(self.graded_segments))
-        object.__setattr__(self, "planform_segments", int(self.planform_segments))
-        if self.max_speed_change is not None and not (np.isfinite(self.max_speed_change) and self.max_speed_change > 0):
-            raise InputError(f"max_speed_change {self.max_speed_change} is not a positive fraction; give e.g. 0.05")
-        if self.max_joint_angle_rad is not None and not (np.isfinite(self.max_joint_angle_rad)
-                                                         and 0 < self.max_joint_angle_rad < np.pi):
-            raise InputError(f"the joint-angle margin {self.max_joint_angle_rad} rad is outside (0, pi); give e.g. 1.2")
-        object.__setattr__(self, "objectives", tuple(self.objectives))
+        msgspec.structs.force_setattr(self, "planform", "taper" if self.planform_segments else "rectangle")
         _check_objectives(self.objectives)
         if self.robust_samples:
-            from fin_designer.optimize.robust import check_robust
-
             check_robust(self.robust_samples, self.objectives)
-            if not isinstance(self.robust_tolerances, dict):
-                raise InputError("a robust study needs its tolerances (robust_tolerances)")
-            object.__setattr__(self, "robust_samples", int(self.robust_samples))
+            require(isinstance(self.robust_tolerances, dict), "a robust study", "given its tolerances (robust_tolerances)",
+                    self.robust_tolerances)
 
     @classmethod
     def with_modulus_bounds(cls, modulus_bounds_Pa=None, *, damping_bounds=None, **kw) -> ProblemSpec:
@@ -134,15 +135,13 @@ class ProblemSpec:
         lo, hi = GENE_LOWER.copy(), GENE_UPPER.copy()
         if modulus_bounds_Pa is not None:
             e_lo, e_hi = (float(v) for v in modulus_bounds_Pa)
-            if not 0 < e_lo < e_hi:
-                raise InputError(f"modulus bounds must satisfy 0 < low < high, got ({e_lo}, {e_hi}) Pa")
+            require(0 < e_lo < e_hi, "the modulus bounds", "0 < low < high (Pa)", (e_lo, e_hi))
             lo[_E], hi[_E] = e_lo, e_hi
         if damping_bounds is not None:
             lo[_Z], hi[_Z] = (float(v) for v in damping_bounds)
         cores = kw.get("cores")
-        if cores is not None:
-            cores = _check_cores(cores)
-            lo[_E], hi[_E] = cores[0][1], cores[-1][1]
+        if cores:  # checked by the model below
+            lo[_E], hi[_E] = float(cores[0][1]), float(cores[-1][1])
             if lo[_E] == hi[_E]:  # one core: any width keeps the stored bounds sane
                 lo[_E], hi[_E] = lo[_E] * (1 - 1e-6), hi[_E] * (1 + 1e-6)
         table = kw.get("damping_table")
@@ -153,7 +152,7 @@ class ProblemSpec:
             lo[_Z], hi[_Z] = min(zetas), max(zetas)
             if not lo[_Z] < hi[_Z]:  # one damping for every core: any width keeps pymoo's operators sane
                 lo[_Z], hi[_Z] = lo[_Z] * (1 - 1e-6), hi[_Z] * (1 + 1e-6)
-        return cls(tuple(lo.tolist()), tuple(hi.tolist()), **kw)
+        return cls(lower=tuple(lo.tolist()), upper=tuple(hi.tolist()), **kw)
 
     @classmethod
     def for_robot(cls, robot, modulus_bounds_Pa=None, **kw) -> ProblemSpec:
@@ -192,88 +191,34 @@ class ProblemSpec:
         return self.cores is not None
 
     def as_dict(self) -> dict:
-        return {"lower": list(self.lower), "upper": list(self.upper), "max_power_W": self.max_power_W,
-                "objectives": list(self.objectives),
-                "damping_table": None if self.damping_table is None else [list(r) for r in self.damping_table],
-                "servo_envelope": self.servo_envelope, "max_speed_change": self.max_speed_change,
-                **({"max_joint_angle_rad": self.max_joint_angle_rad} if self.max_joint_angle_rad is not None else {}),
-                **({"robust_samples": self.robust_samples, "robust_tolerances": self.robust_tolerances}
-                   if self.robust_samples else {}),
-                **self.stiffness.settings()}
+        """``settings.problem`` as a store holds it: the keys of the first stores always, each later
+        one only when set, a core as a table of :data:`CORE_KEYS`."""
+        defaults = {f.name: f.default for f in msgspec.structs.fields(self)}
+        out = {k: v for k, v in json.loads(json.dumps(msgspec.to_builtins(self))).items()
+               if k in _ALWAYS_STORED or getattr(self, k) != defaults[k]}
+        if "cores" in out:
+            out["cores"] = [dict(zip(CORE_KEYS, c)) for c in out["cores"]]
+        return out
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "the study settings") -> ProblemSpec:
-        """Inverse of :meth:`as_dict`, read through :class:`ProblemRecord` (keys added after the
-        first studies take their defaults; an unknown key, a wrong type or an implausible number is
-        one :class:`~fin_designer.errors.DataFileError` on ``where``, naming it as ``[problem] key``)."""
-        r = load(where, {"problem": d}, _ProblemInSettings).problem
-        return cls(tuple(r.lower), tuple(r.upper), r.max_power_W, tuple(r.objectives),
-                   None if r.damping_table is None else tuple(map(tuple, r.damping_table)), r.servo_envelope,
-                   r.max_speed_change, r.max_joint_angle_rad, r.robust_samples, r.robust_tolerances,
-                   None if r.cores is None else tuple(_core_row(c) for c in r.cores), r.graded_segments,
-                   r.planform_segments)
-
-
-class StoredCore(Section):
-    """One printable core as a study stores it (``settings.problem.cores``)."""
-
-    layers: count(ge=1, le=10_000)
-    modulus_Pa: quantity("Pa", ge=1e3, le=1e12)
-    damping_ratio: quantity("", ge=1e-6, le=10.0) | None
-
-
-class ProblemRecord(Section, kw_only=True):
-    """``settings.problem`` in a study's meta table (:mod:`fin_designer.schema`): what
-    :meth:`ProblemSpec.as_dict` writes. Keys added since the first stores (servo_envelope ...
-    cores) have defaults, so @2 and @3 stores read; older stores hold a core as a
-    ``[layers, modulus_Pa, damping_ratio]`` list. The finer checks (bounds below their upper
-    bounds, increasing cores, known objectives) stay in :class:`ProblemSpec`, shared with flags."""
-
-    lower: list[float]
-    upper: list[float]
-    max_power_W: quantity("W", ge=1e-12, le=1e4) | None  # 1 pW: "nothing feasible" in tests
-    objectives: list[str]
-    damping_table: list[list[float]] | None = None
-    servo_envelope: bool = False
-    max_speed_change: quantity("", ge=1e-6, le=10.0) | None = None
-    max_joint_angle_rad: quantity("rad", ge=1e-3, lt=math.pi) | None = None
-    robust_samples: count(ge=0, le=MAX_ROBUST_SAMPLES) = 0
-    robust_tolerances: dict[str, Any] | None = None
-    cores: list[StoredCore | list[float | None]] | None = None
-    graded_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
-    planform: Literal["rectangle", "taper"] = "rectangle"
-    planform_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0
+        """Inverse of :meth:`as_dict` (an unknown key, a wrong type or an implausible number is one
+        :class:`~fin_designer.errors.DataFileError` on ``where``, naming it as ``[problem] key``)."""
+        return load(where, {"problem": with_core_rows(d)}, _ProblemInSettings).problem
 
 
 class _ProblemInSettings(Section):
-    problem: ProblemRecord
+    problem: ProblemSpec
 
 
-def _core_row(c) -> tuple:
-    """One stored core, ``{"layers", "modulus_Pa", "damping_ratio"}`` (or a (layers, E, zeta) row)."""
-    if isinstance(c, StoredCore):
-        return c.layers, c.modulus_Pa, c.damping_ratio
-    if len(c) != 3:
-        raise InputError(f"a stored core must be [layers, modulus_Pa, damping_ratio], got {c!r}")
-    return tuple(c)
-
-
-def _check_cores(cores) -> tuple[tuple[int, float, float | None], ...]:
-    """``cores`` as (layers int, modulus_Pa float, damping ratio float or None), checked: at least
-    one, increasing layers and moduli, positive; all zeta given or none."""
-    try:
-        rows = tuple((int(n), float(e), None if z is None else float(z)) for n, e, z in cores)
-    except (TypeError, ValueError):
-        raise InputError("cores are not (layers, modulus_Pa, damping_ratio or None) rows; give one row per core") from None
-    if not rows or any(n < 1 or not (np.isfinite(e) and e > 0) for n, e, _ in rows) \
-            or any(a[0] >= b[0] or a[1] >= b[1] for a, b in zip(rows, rows[1:])):
-        raise InputError("cores are not positive, in increasing layers and increasing modulus; sort and fix them")
-    zetas = [z for _, _, z in rows]
-    if any(z is None for z in zetas) and not all(z is None for z in zetas):
-        raise InputError("cores must give a damping ratio for every core or for none")
-    if any(z is not None and not (np.isfinite(z) and z > 0) for z in zetas):
-        raise InputError("a core's damping ratio is not positive; give a ratio > 0 or none")
-    return rows
+def with_core_rows(problem):
+    """A stored ``settings.problem`` with each core table as its (layers, modulus_Pa, damping_ratio)
+    row (older stores hold the rows themselves); anything else as it is, for the schema to refuse."""
+    cores = problem.get("cores") if isinstance(problem, dict) else None
+    if not isinstance(cores, list):
+        return problem
+    return {**problem, "cores": [[c[k] for k in CORE_KEYS] if isinstance(c, dict) and set(c) == set(CORE_KEYS) else c
+                                 for c in cores]}
 
 
 def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:

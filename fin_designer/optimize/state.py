@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,14 +11,14 @@ import msgspec
 import numpy as np
 
 from fin_designer.design import gene_index
-from fin_designer.errors import DataFileError, InputError, StudyError
+from fin_designer.errors import DataFileError, StudyError
 from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
-from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objectives_of
+from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objectives_of, with_core_rows
 from fin_designer.optimize.store import StudyStore, damaged_advice, db_path, utc_now
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.schema import Section, count, load
+from fin_designer.schema import Model, count, load
 from fin_designer.stiffness import segments_of_kind
 
 
@@ -42,64 +41,49 @@ def check_scale(population=None, generations=None, replicates=None) -> None:
                          f"{MAX_DESIGNS_PER_GENERATION:,}; give a smaller --population or --replicates")
 
 
-@dataclass(frozen=True)
-class StudySettings:
-    """Everything that determines a study's results (not where it runs)."""
+class StudySettings(Model, frozen=True, kw_only=False):
+    """Everything that determines a study's results (not where it runs): the runtime model and
+    ``settings`` in a study's meta table at once (:mod:`fin_designer.schema`); its ranges are the
+    ones a study may be started with. A library caller's 8.0 or numpy integer is the whole number it is."""
 
-    population: int
-    generations: int
-    replicates: int
-    seed: int
-    evaluator: str
-    problem: ProblemSpec
-
-    def __post_init__(self):
-        for name, low in (("population", 2), ("generations", 0), ("replicates", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < low:
-                raise StudyError(f"{name} {value!r} is not a whole number >= {low}; give one")
-            object.__setattr__(self, name, int(value))
-        check_scale(self.population, self.generations, self.replicates)
-        if not 0 <= int(self.seed) < 2**63:
-            raise StudyError(f"seed {self.seed} is outside [0, 2^63); give a smaller whole number")
-        object.__setattr__(self, "seed", int(self.seed))
-
-    def as_dict(self) -> dict:
-        return {"population": self.population, "generations": self.generations, "replicates": self.replicates,
-                "seed": self.seed, "evaluator": self.evaluator, "problem": self.problem.as_dict()}
-
-    @classmethod
-    def from_dict(cls, d: dict, where: str = "the study settings") -> StudySettings:
-        """Inverse of :meth:`as_dict`, read through :class:`SettingsRecord`: an unknown key, a wrong
-        type or a number outside its range is one :class:`~fin_designer.errors.DataFileError` on
-        ``where`` (:func:`read_settings` turns it into the store's one-line damage report)."""
-        r = load(where, d, SettingsRecord)
-        spec = ProblemSpec.from_dict(msgspec.to_builtins(r.problem), where)
-        return cls(r.population, r.generations, r.replicates, r.seed, r.evaluator, spec)
-
-
-class SettingsRecord(Section, kw_only=True):
-    """``settings`` in a study's meta table (:mod:`fin_designer.schema`): what
-    :meth:`StudySettings.as_dict` writes; its ranges are the ones a study may be started with."""
+    __owner__ = "study"
+    __error__ = StudyError
 
     population: count(ge=2, le=MAX_SCALE["population"], example=200)
     generations: count(ge=0, le=MAX_SCALE["generations"], example=500)
     replicates: count(ge=1, le=MAX_SCALE["replicates"], example=20)
     seed: count(ge=0, le=2**63 - 1)
-    evaluator: str
-    problem: dict[str, Any]  # checked by ProblemRecord (ProblemSpec.from_dict)
+    evaluator: str  #: ``module:function`` path
+    problem: ProblemSpec
+
+    def __post_init__(self):
+        for name in ("population", "generations", "replicates", "seed"):
+            value = getattr(self, name)
+            if isinstance(value, float) and value.is_integer():
+                msgspec.structs.force_setattr(self, name, int(value))
+        super().__post_init__()
+
+    def check(self):
+        check_scale(self.population, self.generations, self.replicates)
+
+    def as_dict(self) -> dict:
+        return {**{k: getattr(self, k) for k in self.__struct_fields__}, "problem": self.problem.as_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "the study settings") -> StudySettings:
+        """Inverse of :meth:`as_dict`: an unknown key, a wrong type or a number outside its range is
+        one :class:`~fin_designer.errors.DataFileError` on ``where`` (:func:`read_settings` turns it
+        into the store's one-line damage report)."""
+        return load(where, {**d, "problem": with_core_rows(d.get("problem"))} if isinstance(d, dict) else d, cls)
 
 
 def read_settings(store: StudyStore, study_dir) -> StudySettings:
     """A store's study settings; damaged or foreign ones are one :class:`StudyError` naming the
     file, what is wrong, and how to recover (never "resume", which is what failed)."""
-    where = f"{store.path}: the study settings"
     try:  # StudyStore.meta has refused a store without its settings
-        return StudySettings.from_dict(store.meta()["settings"], where=where)
+        return StudySettings.from_dict(store.meta()["settings"], where=f"{store.path}: the study settings")
     except DataFileError as exc:  # the schema layer's line names the file and the key already
         raise StudyError(f"{exc}; {damaged_advice(study_dir)}") from None
-    except (InputError, StudyError) as exc:  # ProblemSpec's and StudySettings' finer checks
-        raise StudyError(f"{where}: {exc}; {damaged_advice(study_dir)}") from None
 
 
 @dataclass(frozen=True)
@@ -146,21 +130,7 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
     settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
                              seed, req.evaluator or DEFAULT_EVALUATOR, spec)
-    check_storable(settings)
     return settings
-
-
-def check_storable(settings: StudySettings) -> None:
-    """Read ``settings`` back the way every later command will (:meth:`StudySettings.from_dict`,
-    through :class:`SettingsRecord`) before the first swim: a setting the store would not read
-    back (``--max-power 1e308``) is refused now, in one line, instead of after the whole study,
-    when the store would read as damaged."""
-    try:
-        StudySettings.from_dict(json.loads(json.dumps(settings.as_dict())), where="the new study's settings")
-    except DataFileError as exc:
-        raise StudyError(f"{exc}; give a value in that range (nothing was written)") from None
-    except (InputError, StudyError) as exc:
-        raise StudyError(f"the new study's settings: {exc}; nothing was written") from None
 
 
 def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dict):
@@ -247,8 +217,7 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
     if req.objectives is not None and tuple(req.objectives) != p.objectives:
         differs("objectives", p.objectives, tuple(req.objectives))
     if req.generations is not None:
-        return StudySettings(stored.population, req.generations, stored.replicates, stored.seed,
-                             stored.evaluator, p)
+        return msgspec.structs.replace(stored, generations=req.generations)
     return stored
 
 
