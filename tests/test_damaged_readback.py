@@ -142,7 +142,7 @@ SETTINGS_DAMAGE = {  # what is changed -> what the one line must say (the schema
     "implausible scale": (lambda d: d.update(population=1099511627776), "population must be at most 100000"),
     "text for a core": (lambda d: d["problem"].update(cores=["16"]), "[problem.cores #1]"),
     "missing key": (lambda d: d.pop("seed"), "missing seed"),
-    "short core row": (lambda d: d["problem"].update(cores=[[16, 3e8]]), "a stored core must be [layers, modulus_Pa"),
+    "short core row": (lambda d: d["problem"].update(cores=[[16, 3e8]]), "[problem.cores #1] must be a list of 3 numbers"),
 }
 
 

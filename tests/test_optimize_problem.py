@@ -168,7 +168,7 @@ def test_limiting_threads_never_touches_numba_env_once_numba_is_loaded(monkeypat
 
 
 def test_stored_problem_reads_both_core_layouts_through_the_schema_and_refuses_unknown_keys():
-    """settings.problem as a store holds it (ProblemRecord): cores as {"layers", "modulus_Pa",
+    """settings.problem as a store holds it (ProblemSpec is its model): cores as {"layers", "modulus_Pa",
     "damping_ratio"} tables, or as [layers, E, zeta] lists in older stores; a misspelt key is refused."""
     from fin_designer.errors import DataFileError
 
