@@ -147,9 +147,9 @@ def _meta(tp) -> msgspec.Meta | None:
 
 
 def _plain(value):
-    """A numpy scalar as the Python number it holds (anything else is refused)."""
-    if hasattr(value, "item") and getattr(value, "shape", None) == ():
-        return value.item()
+    """A numpy scalar or array as the Python numbers it holds (anything else is refused)."""
+    if hasattr(value, "tolist") and hasattr(value, "shape"):
+        return value.tolist()
     raise TypeError(f"{type(value).__name__} is not a value of a file")
 
 

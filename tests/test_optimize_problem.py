@@ -182,3 +182,22 @@ def test_stored_problem_reads_both_core_layouts_through_the_schema_and_refuses_u
     assert ProblemSpec.from_dict(old) == ProblemSpec()  # a store from before servo_envelope and the rest
     with pytest.raises(DataFileError, match=r"unknown key damping_tabel in \[problem\]; did you mean 'damping_table'"):
         ProblemSpec.from_dict({**d, "damping_tabel": None})
+
+
+def test_a_library_callers_numbers_are_taken_as_before_and_a_fraction_is_one_line():
+    """The settings are the store's models, yet a library caller's 8.0, numpy integers and arrays
+    are the numbers they hold, as when the settings were dataclasses; the stored form is the same."""
+    from fin_designer.optimize.state import StudySettings
+
+    table = np.array([(1e8, 0.03), (2e8, 0.031)])
+    spec = ProblemSpec(lower=GENE_LOWER, upper=GENE_UPPER, damping_table=table, max_power_W=np.float64(2e-3))
+    assert spec == ProblemSpec(damping_table=((1e8, 0.03), (2e8, 0.031)), max_power_W=2e-3)
+    s = StudySettings(8.0, np.int64(2), np.int32(2), 3.0, "fin_designer.simulate:swim_batch", spec)
+    assert [type(v) for v in (s.population, s.generations, s.replicates, s.seed)] == [int] * 4
+    assert StudySettings.from_dict(s.as_dict()) == s
+    cores = ProblemSpec.with_modulus_bounds(cores=[(10.0, 3e8, 0.1), (np.int64(12), 5e8, 0.12)]).cores
+    assert cores == ((10, 3e8, 0.1), (12, 5e8, 0.12)) and all(type(n) is int for n, _, _ in cores)
+    with pytest.raises(StudyError, match=r"^study population must be a whole number >= 2 \(e.g. 200\), got 8.5$"):
+        StudySettings(8.5, 2, 2, 3, "fin_designer.simulate:swim_batch", spec)
+    with pytest.raises(InputError, match=r"^cores must be in increasing layers and increasing modulus, got .*; sort"):
+        ProblemSpec.with_modulus_bounds(cores=[(12, 5e8, 0.12), (10, 3e8, 0.1)])

@@ -102,7 +102,19 @@ class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
     planform: Literal["rectangle", "taper"] = "rectangle"  #: follows planform_segments (stored for readers)
     planform_segments: count(ge=0, le=MAX_GRADED_SEGMENTS) = 0  #: N >= 2: a tapered planform; 0: rectangle
 
+    def __post_init__(self):
+        msgspec.structs.force_setattr(self, "robust_samples", integral(self.robust_samples))
+        if isinstance(self.cores, (tuple, list)):  # a library caller's 10.0 layers
+            msgspec.structs.force_setattr(self, "cores", tuple((integral(c[0]), *c[1:]) if isinstance(c, (tuple, list))
+                                                               and c else c for c in self.cores))
+        super().__post_init__()
+
     def check(self):
+        if self.cores is not None:
+            rows = self.cores
+            require(len(rows) >= 1 and all(a[0] < b[0] and a[1] < b[1] for a, b in zip(rows, rows[1:])), "cores",
+                    "in increasing layers and increasing modulus", rows, "sort and fix them")
+            require(len({z is None for _, _, z in rows}) == 1, "cores", "all with a damping ratio or all without", rows)
         lo, hi = np.asarray(self.lower), np.asarray(self.upper)
         require(lo.shape == hi.shape == (N_GENES,), "the bounds", f"{N_GENES} numbers, one per gene {GENE_NAMES}",
                 (len(lo), len(hi)))
@@ -113,12 +125,6 @@ class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
             require(len(table) >= 1 and bool(np.all(np.isfinite(table)) and np.all(table > 0)
                                              and np.all(np.diff(table[:, 0]) > 0)),
                     "damping_table", "positive (modulus_Pa, damping_ratio) pairs in increasing modulus", self.damping_table)
-        if self.cores is not None:
-            rows = self.cores
-            require(len(rows) >= 1 and all(a[0] < b[0] and a[1] < b[1] for a, b in zip(rows, rows[1:])), "cores",
-                    "in increasing layers and increasing modulus", rows, "sort and fix them")
-            require(len({z is None for _, _, z in rows}) == 1, "cores", "a damping ratio for every core or for none",
-                    rows)
         stiffness_for(self.cores, self.graded_segments, None, self.planform_segments)  # InputError on a bad combination
         msgspec.structs.force_setattr(self, "planform", "taper" if self.planform_segments else "rectangle")
         _check_objectives(self.objectives)
@@ -205,6 +211,11 @@ class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
         """Inverse of :meth:`as_dict` (an unknown key, a wrong type or an implausible number is one
         :class:`~fin_designer.errors.DataFileError` on ``where``, naming it as ``[problem] key``)."""
         return load(where, {"problem": with_core_rows(d)}, _ProblemInSettings).problem
+
+
+def integral(value):
+    """A library caller's 8.0 as the whole number it is; anything else as it is, for the schema to judge."""
+    return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
 class _ProblemInSettings(Section):

@@ -15,7 +15,7 @@ from fin_designer.errors import DataFileError, StudyError
 from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
-from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objectives_of, with_core_rows
+from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, integral, objectives_of, with_core_rows
 from fin_designer.optimize.store import StudyStore, damaged_advice, db_path, utc_now
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.schema import Model, count, load
@@ -58,9 +58,7 @@ class StudySettings(Model, frozen=True, kw_only=False):
 
     def __post_init__(self):
         for name in ("population", "generations", "replicates", "seed"):
-            value = getattr(self, name)
-            if isinstance(value, float) and value.is_integer():
-                msgspec.structs.force_setattr(self, name, int(value))
+            msgspec.structs.force_setattr(self, name, integral(getattr(self, name)))
         super().__post_init__()
 
     def check(self):
