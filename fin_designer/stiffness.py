@@ -55,10 +55,6 @@ class ContinuousModulus:
     def mode(self) -> str:
         return "continuous E (Table I, the paper's setting; no calibration)"
 
-    def settings(self) -> dict:
-        """This strategy's keys in a study's stored ``settings.problem``."""
-        return {}
-
     def front_summary(self, columns: dict, genes) -> dict:
         """guidelines.json's ``stiffness`` section for a front's columns and genes."""
         return {"mode": "continuous_modulus", "description": self.mode}
@@ -122,9 +118,6 @@ class PrintableCores(ContinuousModulus):
         lay = [c[0] for c in self.cores]
         return (f"printable cores ({len(lay)} cores of {lay[0]}-{lay[-1]} layers, E "
                 f"{self.cores[0][1] / 1e9:.4g}-{self.cores[-1][1] / 1e9:.4g} GPa)")
-
-    def settings(self):
-        return {"cores": [{"layers": n, "modulus_Pa": e, "damping_ratio": z} for n, e, z in self.cores]}
 
     @property
     def csv_layer_columns(self):
@@ -196,9 +189,6 @@ class GradedCores(PrintableCores):
     @property
     def mode(self) -> str:
         return f"graded ({self.n_segments} segments, root core and root-to-tip step), " + super().mode
-
-    def settings(self):
-        return {**super().settings(), "graded_segments": self.n_segments}
 
     def front_summary(self, columns, genes):
         """Adds how the front grades its cores: root and tip layer counts, the share of fins
@@ -317,9 +307,6 @@ class TaperedPlanform:
     @property
     def mode(self) -> str:
         return f"{self.inner.mode}; tapered planform ({self.n_segments} segments, root and tip heights)"
-
-    def settings(self):
-        return {**self.inner.settings(), "planform": "taper", "planform_segments": self.n_segments}
 
     def _split(self, genes):
         return self.layout.split(np.atleast_2d(np.asarray(genes, float)), HEIGHT)
