@@ -30,19 +30,16 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import FinDesignerError, StudyError, Terminated
-from fin_designer.evaluation import Evaluation, evaluator_path
+from fin_designer.evaluation import Evaluation
 from fin_designer.genome import DISPLAY_UNITS, GENE_NAMES, gene_index
 from fin_designer.optimize import pymoo_adapter
 from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
-from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_constraints,
                                            objectives_of)
 from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
                                          rebuild_population, replicate_stats, set_results)
-from fin_designer.robot import RobotProfile
 from fin_designer.simulate.evaluate import shown
-from fin_designer.stiffness import KINDS, PLANFORMS
 
 DEFAULTS = PAPER_SCALE  # the paper's scale (fin_designer.optimize.scale)
 
@@ -128,41 +125,13 @@ def generation_rng(seed: int, replicate: int, generation: int) -> np.random.Gene
     return np.random.default_rng([seed, replicate, generation])
 
 
-def run_study(out_dir, *, population: int | None = None, generations: int | None = None,
-              replicates: int | None = None, seed: int | None = None, workers: int | None = None,
-              scheduler=None, resume: bool = False, robot: RobotProfile | None = None,
-              max_power_W: float | None = None, power_constraint: bool = True,
-              modulus_bounds_Pa: tuple[float, float] | None = None, damping_table=None, cores=None,
-              damping_bounds: tuple[float, float] | None = None, max_speed_change: float | None = None,
-              joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD, robust_samples: int = 0,
-              robust_tolerances=None, stiffness: str | None = None, planform: str | None = None, evaluate=None,
-              objectives: tuple[str, ...] | None = None, progress: bool | None = True,
-              batches_per_worker: int = 4, force: bool = False, fresh: bool = False) -> StudyInfo:
+def run_study(out_dir, *, workers: int | None = None, scheduler=None, resume: bool = False,
+              progress: bool | None = True, batches_per_worker: int = 4, force: bool = False, fresh: bool = False,
+              **settings) -> StudyInfo:
     """Run (or with ``resume=True`` continue) the study stored in ``out_dir``.
 
-    Settings left ``None`` take the stored value on resume, else the defaults (the paper's scale
-    :data:`PAPER_SCALE`, a fresh random seed that is recorded, the shipped robot, its
-    ``max_power_W``, Table I bounds, ``fin_designer.simulate:swim_batch``, objectives
-    :data:`~fin_designer.optimize.problem.DEFAULT_OBJECTIVES`, speed and efficiency). On resume,
-    ``generations`` may grow; any other differing setting is an error.
-    ``cores``: (layers, modulus_Pa, damping_ratio or None) of every printable core
-    (:func:`fin_designer.optimize.damping.study_cores`): the stiffness variable is then the core
-    (:mod:`fin_designer.stiffness`); without it E is continuous.
-    ``damping_table`` (studies before the printable cores): (modulus_Pa, damping_ratio) of every printable core (a damping calibration):
-    each design's damping then follows from its modulus (:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`);
-    ``damping_bounds``: the damping gene's range when it is searched. ``max_speed_change``: the
-    settled-swim constraint's limit on |window speed change| (``None``: not constrained).
-    ``joint_margin_rad``: the margin from the fold cliff, the largest joint angle a design may reach
-    (default :data:`~fin_designer.optimize.margin.DEFAULT_JOINT_MARGIN_RAD`; ``None``: none); it applies
-    to a new study, a resumed one keeps what it was made with.
-    ``robust_samples`` K > 0: optimise robust statistics over K samples of ``robust_tolerances`` (a
-    :class:`fin_designer.robustness.Tolerances`, default those of the robot, its printer and no
-    calibration) (:mod:`fin_designer.optimize.robust`); a new study only.
-    ``stiffness``: ``"uniform"`` (the paper's one core, the default of a new study) or ``"graded"``
-    (root and tip cores, one core per segment between them; needs ``cores``); ``None`` keeps a
-    resumed study's.
-    ``planform``: ``"rectangle"`` (the default of a new study) or ``"taper"`` (a root and a tip height,
-    :class:`fin_designer.stiffness.TaperedPlanform`, with any stiffness); ``None`` keeps a resumed study's.
+    ``settings``: the study's, as keywords (population, generations, ..., planform: the fields of
+    :class:`~fin_designer.optimize.state.StudyRequest`, which says what each means and defaults to).
     ``workers``/``scheduler`` choose where batches run and never change the results.
     ``progress``: ``True`` shows a bar on a terminal, ``None``/``False`` never.
     ``force``: write into a shipped reference study (``studies/paper``, ``studies/graded``; refused
@@ -171,14 +140,7 @@ def run_study(out_dir, *, population: int | None = None, generations: int | None
     study's lock is held, so a study another process is running is refused before anything is
     removed.
     """
-    requested = StudyRequest(
-        population=population, generations=generations, replicates=replicates, seed=seed,
-        evaluator=None if evaluate is None else evaluator_path(evaluate), robot=robot, max_power_W=max_power_W,
-        power_constraint=power_constraint, modulus_bounds_Pa=modulus_bounds_Pa, objectives=objectives,
-        damping_table=damping_table, cores=None if cores is None else tuple(map(tuple, cores)),
-        damping_bounds=damping_bounds, max_speed_change=max_speed_change, max_joint_angle_rad=joint_margin_rad,
-        robust_samples=robust_samples, robust_tolerances=_tolerances(robust_samples, robust_tolerances, robot),
-        stiffness=_stiffness(stiffness), planform=_planform(planform))
+    requested = StudyRequest(**settings)
     from fin_designer.optimize.store import LOCK_NAME, StudyLock, db_path, remove_study_files
 
     from fin_designer.optimize.executors import check_scheduler_address
@@ -255,19 +217,6 @@ def _nothing_to_resume(out_dir: Path, requested: StudyRequest) -> str:
     return (f"--resume: {out_dir} holds no study to continue (no study.sqlite; a study stopped "
             f"before its first generation was stored keeps nothing); start it without --resume: "
             f"`fin-designer optimize --out {out_dir} {' '.join(flags)}`{note}")
-
-
-def _tolerances(samples, tolerances, robot) -> dict | None:
-    """The tolerances a new robust study records (plain numbers), or ``None`` for a nominal study."""
-    if not samples:
-        return None
-    from fin_designer.robustness import Tolerances, tolerances_for
-
-    if tolerances is None:
-        from fin_designer.robot import load_robot
-
-        tolerances = tolerances_for(robot if robot is not None else load_robot())
-    return tolerances.as_dict() if isinstance(tolerances, Tolerances) else dict(tolerances)
 
 
 def _nothing_committed(store) -> bool:
@@ -439,18 +388,6 @@ def _algorithms(settings: StudySettings, store, start: int) -> list:
             pymoo_adapter.restore(alg, rebuild_population(stored), start)
         algs.append(alg)
     return algs
-
-
-def _planform(planform):
-    if planform not in (None, *PLANFORMS):
-        raise StudyError(f"unknown planform {planform!r}; use {' or '.join(map(repr, PLANFORMS))}")
-    return planform
-
-
-def _stiffness(stiffness):
-    if stiffness not in (None, *KINDS):
-        raise StudyError(f"unknown stiffness {stiffness!r}; use {' or '.join(map(repr, KINDS))}")
-    return stiffness
 
 
 def _no_direct_evaluation(genes):

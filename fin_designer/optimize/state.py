@@ -12,14 +12,16 @@ import numpy as np
 
 from fin_designer.design import gene_index
 from fin_designer.errors import DataFileError, StudyError
-from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
+from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, evaluator_path, resolve
+from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
 from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, integral, objectives_of, with_core_rows
 from fin_designer.optimize.store import StudyStore, damaged_advice, db_path, utc_now
 from fin_designer.robot import RobotProfile, load_robot
+from fin_designer.robustness import Tolerances, tolerances_for
 from fin_designer.schema import Model, count, load
-from fin_designer.stiffness import segments_of_kind
+from fin_designer.stiffness import KINDS, PLANFORMS, segments_of_kind
 
 
 #: Upper bounds of the settings that set a study's cost (the paper: 200 x 500 x 20). Above them a
@@ -86,15 +88,39 @@ def read_settings(store: StudyStore, study_dir) -> StudySettings:
 
 @dataclass(frozen=True)
 class StudyRequest:
-    """What a run asks of its study (:func:`fin_designer.optimize.runner.run_study`'s settings):
-    ``None`` takes the stored value on resume, else the default; a resume refuses any that
-    differs from the stored study (:func:`_check_resume`)."""
+    """What a run asks of its study, declared once: :func:`fin_designer.optimize.runner.run_study`
+    takes these as keywords.
+
+    Settings left ``None`` take the stored value on resume, else the defaults (the paper's scale
+    :data:`~fin_designer.optimize.scale.PAPER_SCALE`, a fresh random seed that is recorded, the
+    shipped robot, its ``max_power_W``, Table I bounds, ``fin_designer.simulate:swim_batch``,
+    objectives :data:`~fin_designer.optimize.problem.DEFAULT_OBJECTIVES`, speed and efficiency).
+    On resume, ``generations`` may grow; any other differing setting is an error (:func:`_check_resume`).
+    ``evaluate``: an evaluator or its ``module:function`` path (held as the path).
+    ``cores``: (layers, modulus_Pa, damping_ratio or None) of every printable core
+    (:func:`fin_designer.optimize.damping.study_cores`): the stiffness variable is then the core
+    (:mod:`fin_designer.stiffness`); without it E is continuous.
+    ``damping_table`` (studies before the printable cores): (modulus_Pa, damping_ratio) of every printable core (a damping calibration):
+    each design's damping then follows from its modulus (:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`);
+    ``damping_bounds``: the damping gene's range when it is searched. ``max_speed_change``: the
+    settled-swim constraint's limit on |window speed change| (``None``: not constrained).
+    ``joint_margin_rad``: the margin from the fold cliff, the largest joint angle a design may reach
+    (default :data:`~fin_designer.optimize.margin.DEFAULT_JOINT_MARGIN_RAD`; ``None``: none); it applies
+    to a new study, a resumed one keeps what it was made with.
+    ``robust_samples`` K > 0: optimise robust statistics over K samples of ``robust_tolerances`` (a
+    :class:`fin_designer.robustness.Tolerances`, default those of the robot, its printer and no
+    calibration; held as plain numbers) (:mod:`fin_designer.optimize.robust`); a new study only.
+    ``stiffness``: ``"uniform"`` (the paper's one core, the default of a new study) or ``"graded"``
+    (root and tip cores, one core per segment between them; needs ``cores``); ``None`` keeps a
+    resumed study's.
+    ``planform``: ``"rectangle"`` (the default of a new study) or ``"taper"`` (a root and a tip height,
+    :class:`fin_designer.stiffness.TaperedPlanform`, with any stiffness); ``None`` keeps a resumed study's."""
 
     population: int | None = None
     generations: int | None = None
     replicates: int | None = None
     seed: int | None = None
-    evaluator: str | None = None  #: ``module:function`` path
+    evaluate: Any = None
     robot: RobotProfile | None = None
     max_power_W: float | None = None
     power_constraint: bool = True
@@ -104,11 +130,25 @@ class StudyRequest:
     cores: tuple | None = None
     damping_bounds: tuple[float, float] | None = None
     max_speed_change: float | None = None
-    max_joint_angle_rad: float | None = None
+    joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD
     robust_samples: int = 0
-    robust_tolerances: dict | None = None
+    robust_tolerances: Any = None
     stiffness: str | None = None  #: a :data:`fin_designer.stiffness.KINDS` kind
     planform: str | None = None  #: a :data:`fin_designer.stiffness.PLANFORMS` kind
+
+    def __post_init__(self):
+        if self.evaluate is not None:
+            object.__setattr__(self, "evaluate", evaluator_path(self.evaluate))
+        if self.cores is not None:
+            object.__setattr__(self, "cores", tuple(map(tuple, self.cores)))
+        tolerances = self.robust_tolerances
+        if self.robust_samples and tolerances is None:
+            tolerances = tolerances_for(self.robot if self.robot is not None else load_robot())
+        object.__setattr__(self, "robust_tolerances", None if not self.robust_samples else
+                           tolerances.as_dict() if isinstance(tolerances, Tolerances) else dict(tolerances))
+        for name, kinds in (("stiffness", KINDS), ("planform", PLANFORMS)):
+            if getattr(self, name) not in (None, *kinds):
+                raise StudyError(f"unknown {name} {getattr(self, name)!r}; use {' or '.join(map(repr, kinds))}")
 
 
 def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> StudySettings:
@@ -119,7 +159,7 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
                                  objectives=req.objectives or DEFAULT_OBJECTIVES,
                                  damping_table=req.damping_table, damping_bounds=req.damping_bounds,
                                  max_speed_change=req.max_speed_change, cores=req.cores,
-                                 max_joint_angle_rad=req.max_joint_angle_rad,
+                                 max_joint_angle_rad=req.joint_margin_rad,
                                  robust_samples=req.robust_samples or 0,
                                  robust_tolerances=req.robust_tolerances,
                                  graded_segments=segments_of_kind(req.stiffness, robot.n_segments),
@@ -127,7 +167,7 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
     seed = req.seed if req.seed is not None else int(np.random.SeedSequence().entropy % 2**32)
     settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
-                             seed, req.evaluator or DEFAULT_EVALUATOR, spec)
+                             seed, req.evaluate or DEFAULT_EVALUATOR, spec)
     return settings
 
 
@@ -177,9 +217,10 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
                          "or start a new study with another --out")
 
-    for name in ("population", "replicates", "seed", "evaluator"):
-        if getattr(req, name) is not None and getattr(req, name) != getattr(stored, name):
-            differs(name, getattr(stored, name), getattr(req, name))
+    for name, asked in (("population", req.population), ("replicates", req.replicates), ("seed", req.seed),
+                        ("evaluator", req.evaluate)):
+        if asked is not None and asked != getattr(stored, name):
+            differs(name, getattr(stored, name), asked)
     if req.generations is not None and req.generations < stored.generations:
         differs("generations", stored.generations, f"{req.generations} (a study can only be extended)")
     # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes;
