@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,15 +11,17 @@ import msgspec
 import numpy as np
 
 from fin_designer.design import gene_index
-from fin_designer.errors import DataFileError, InputError, StudyError
-from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, resolve
+from fin_designer.errors import DataFileError, StudyError
+from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, evaluator_path, resolve
+from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
-from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, objectives_of
+from fin_designer.optimize.problem import DEFAULT_OBJECTIVES, ProblemSpec, integral, objectives_of, with_core_rows
 from fin_designer.optimize.store import StudyStore, damaged_advice, db_path, utc_now
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.schema import Section, count, load
-from fin_designer.stiffness import segments_of_kind
+from fin_designer.robustness import Tolerances, tolerances_for
+from fin_designer.schema import Model, count, load
+from fin_designer.stiffness import KINDS, PLANFORMS, segments_of_kind
 
 
 #: Upper bounds of the settings that set a study's cost (the paper: 200 x 500 x 20). Above them a
@@ -42,77 +43,84 @@ def check_scale(population=None, generations=None, replicates=None) -> None:
                          f"{MAX_DESIGNS_PER_GENERATION:,}; give a smaller --population or --replicates")
 
 
-@dataclass(frozen=True)
-class StudySettings:
-    """Everything that determines a study's results (not where it runs)."""
+class StudySettings(Model, frozen=True, kw_only=False):
+    """Everything that determines a study's results (not where it runs): the runtime model and
+    ``settings`` in a study's meta table at once (:mod:`fin_designer.schema`); its ranges are the
+    ones a study may be started with. A library caller's 8.0 or numpy integer is the whole number it is."""
 
-    population: int
-    generations: int
-    replicates: int
-    seed: int
-    evaluator: str
-    problem: ProblemSpec
-
-    def __post_init__(self):
-        for name, low in (("population", 2), ("generations", 0), ("replicates", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < low:
-                raise StudyError(f"{name} {value!r} is not a whole number >= {low}; give one")
-            object.__setattr__(self, name, int(value))
-        check_scale(self.population, self.generations, self.replicates)
-        if not 0 <= int(self.seed) < 2**63:
-            raise StudyError(f"seed {self.seed} is outside [0, 2^63); give a smaller whole number")
-        object.__setattr__(self, "seed", int(self.seed))
-
-    def as_dict(self) -> dict:
-        return {"population": self.population, "generations": self.generations, "replicates": self.replicates,
-                "seed": self.seed, "evaluator": self.evaluator, "problem": self.problem.as_dict()}
-
-    @classmethod
-    def from_dict(cls, d: dict, where: str = "the study settings") -> StudySettings:
-        """Inverse of :meth:`as_dict`, read through :class:`SettingsRecord`: an unknown key, a wrong
-        type or a number outside its range is one :class:`~fin_designer.errors.DataFileError` on
-        ``where`` (:func:`read_settings` turns it into the store's one-line damage report)."""
-        r = load(where, d, SettingsRecord)
-        spec = ProblemSpec.from_dict(msgspec.to_builtins(r.problem), where)
-        return cls(r.population, r.generations, r.replicates, r.seed, r.evaluator, spec)
-
-
-class SettingsRecord(Section, kw_only=True):
-    """``settings`` in a study's meta table (:mod:`fin_designer.schema`): what
-    :meth:`StudySettings.as_dict` writes; its ranges are the ones a study may be started with."""
+    __owner__ = "study"
+    __error__ = StudyError
 
     population: count(ge=2, le=MAX_SCALE["population"], example=200)
     generations: count(ge=0, le=MAX_SCALE["generations"], example=500)
     replicates: count(ge=1, le=MAX_SCALE["replicates"], example=20)
     seed: count(ge=0, le=2**63 - 1)
-    evaluator: str
-    problem: dict[str, Any]  # checked by ProblemRecord (ProblemSpec.from_dict)
+    evaluator: str  #: ``module:function`` path
+    problem: ProblemSpec
+
+    def __post_init__(self):
+        for name in ("population", "generations", "replicates", "seed"):
+            msgspec.structs.force_setattr(self, name, integral(getattr(self, name)))
+        super().__post_init__()
+
+    def check(self):
+        check_scale(self.population, self.generations, self.replicates)
+
+    def as_dict(self) -> dict:
+        return {**{k: getattr(self, k) for k in self.__struct_fields__}, "problem": self.problem.as_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "the study settings") -> StudySettings:
+        """Inverse of :meth:`as_dict`: an unknown key, a wrong type or a number outside its range is
+        one :class:`~fin_designer.errors.DataFileError` on ``where`` (:func:`read_settings` turns it
+        into the store's one-line damage report)."""
+        return load(where, {**d, "problem": with_core_rows(d.get("problem"))} if isinstance(d, dict) else d, cls)
 
 
 def read_settings(store: StudyStore, study_dir) -> StudySettings:
     """A store's study settings; damaged or foreign ones are one :class:`StudyError` naming the
     file, what is wrong, and how to recover (never "resume", which is what failed)."""
-    where = f"{store.path}: the study settings"
     try:  # StudyStore.meta has refused a store without its settings
-        return StudySettings.from_dict(store.meta()["settings"], where=where)
+        return StudySettings.from_dict(store.meta()["settings"], where=f"{store.path}: the study settings")
     except DataFileError as exc:  # the schema layer's line names the file and the key already
         raise StudyError(f"{exc}; {damaged_advice(study_dir)}") from None
-    except (InputError, StudyError) as exc:  # ProblemSpec's and StudySettings' finer checks
-        raise StudyError(f"{where}: {exc}; {damaged_advice(study_dir)}") from None
 
 
 @dataclass(frozen=True)
 class StudyRequest:
-    """What a run asks of its study (:func:`fin_designer.optimize.runner.run_study`'s settings):
-    ``None`` takes the stored value on resume, else the default; a resume refuses any that
-    differs from the stored study (:func:`_check_resume`)."""
+    """What a run asks of its study, declared once: :func:`fin_designer.optimize.runner.run_study`
+    takes these as keywords.
+
+    Settings left ``None`` take the stored value on resume, else the defaults (the paper's scale
+    :data:`~fin_designer.optimize.scale.PAPER_SCALE`, a fresh random seed that is recorded, the
+    shipped robot, its ``max_power_W``, Table I bounds, ``fin_designer.simulate:swim_batch``,
+    objectives :data:`~fin_designer.optimize.problem.DEFAULT_OBJECTIVES`, speed and efficiency).
+    On resume, ``generations`` may grow; any other differing setting is an error (:func:`_check_resume`).
+    ``evaluate``: an evaluator or its ``module:function`` path (held as the path).
+    ``cores``: (layers, modulus_Pa, damping_ratio or None) of every printable core
+    (:func:`fin_designer.optimize.damping.study_cores`): the stiffness variable is then the core
+    (:mod:`fin_designer.stiffness`); without it E is continuous.
+    ``damping_table`` (studies before the printable cores): (modulus_Pa, damping_ratio) of every printable core (a damping calibration):
+    each design's damping then follows from its modulus (:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`);
+    ``damping_bounds``: the damping gene's range when it is searched. ``max_speed_change``: the
+    settled-swim constraint's limit on |window speed change| (``None``: not constrained).
+    ``joint_margin_rad``: the margin from the fold cliff, the largest joint angle a design may reach
+    (default :data:`~fin_designer.optimize.margin.DEFAULT_JOINT_MARGIN_RAD`; ``None``: none); it applies
+    to a new study, a resumed one keeps what it was made with.
+    ``robust_samples`` K > 0: optimise robust statistics over K samples of ``robust_tolerances`` (a
+    :class:`fin_designer.robustness.Tolerances`, default those of the robot, its printer and no
+    calibration; held as plain numbers) (:mod:`fin_designer.optimize.robust`); a new study only.
+    ``stiffness``: ``"uniform"`` (the paper's one core, the default of a new study) or ``"graded"``
+    (root and tip cores, one core per segment between them; needs ``cores``); ``None`` keeps a
+    resumed study's.
+    ``planform``: ``"rectangle"`` (the default of a new study) or ``"taper"`` (a root and a tip height,
+    :class:`fin_designer.stiffness.TaperedPlanform`, with any stiffness); ``None`` keeps a resumed study's."""
 
     population: int | None = None
     generations: int | None = None
     replicates: int | None = None
     seed: int | None = None
-    evaluator: str | None = None  #: ``module:function`` path
+    evaluate: Any = None
     robot: RobotProfile | None = None
     max_power_W: float | None = None
     power_constraint: bool = True
@@ -122,11 +130,25 @@ class StudyRequest:
     cores: tuple | None = None
     damping_bounds: tuple[float, float] | None = None
     max_speed_change: float | None = None
-    max_joint_angle_rad: float | None = None
+    joint_margin_rad: float | None = DEFAULT_JOINT_MARGIN_RAD
     robust_samples: int = 0
-    robust_tolerances: dict | None = None
+    robust_tolerances: Any = None
     stiffness: str | None = None  #: a :data:`fin_designer.stiffness.KINDS` kind
     planform: str | None = None  #: a :data:`fin_designer.stiffness.PLANFORMS` kind
+
+    def __post_init__(self):
+        if self.evaluate is not None:
+            object.__setattr__(self, "evaluate", evaluator_path(self.evaluate))
+        if self.cores is not None:
+            object.__setattr__(self, "cores", tuple(map(tuple, self.cores)))
+        tolerances = self.robust_tolerances
+        if self.robust_samples and tolerances is None:
+            tolerances = tolerances_for(self.robot if self.robot is not None else load_robot())
+        object.__setattr__(self, "robust_tolerances", None if not self.robust_samples else
+                           tolerances.as_dict() if isinstance(tolerances, Tolerances) else dict(tolerances))
+        for name, kinds in (("stiffness", KINDS), ("planform", PLANFORMS)):
+            if getattr(self, name) not in (None, *kinds):
+                raise StudyError(f"unknown {name} {getattr(self, name)!r}; use {' or '.join(map(repr, kinds))}")
 
 
 def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> StudySettings:
@@ -137,7 +159,7 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
                                  objectives=req.objectives or DEFAULT_OBJECTIVES,
                                  damping_table=req.damping_table, damping_bounds=req.damping_bounds,
                                  max_speed_change=req.max_speed_change, cores=req.cores,
-                                 max_joint_angle_rad=req.max_joint_angle_rad,
+                                 max_joint_angle_rad=req.joint_margin_rad,
                                  robust_samples=req.robust_samples or 0,
                                  robust_tolerances=req.robust_tolerances,
                                  graded_segments=segments_of_kind(req.stiffness, robot.n_segments),
@@ -145,22 +167,8 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
     seed = req.seed if req.seed is not None else int(np.random.SeedSequence().entropy % 2**32)
     settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")),
-                             seed, req.evaluator or DEFAULT_EVALUATOR, spec)
-    check_storable(settings)
+                             seed, req.evaluate or DEFAULT_EVALUATOR, spec)
     return settings
-
-
-def check_storable(settings: StudySettings) -> None:
-    """Read ``settings`` back the way every later command will (:meth:`StudySettings.from_dict`,
-    through :class:`SettingsRecord`) before the first swim: a setting the store would not read
-    back (``--max-power 1e308``) is refused now, in one line, instead of after the whole study,
-    when the store would read as damaged."""
-    try:
-        StudySettings.from_dict(json.loads(json.dumps(settings.as_dict())), where="the new study's settings")
-    except DataFileError as exc:
-        raise StudyError(f"{exc}; give a value in that range (nothing was written)") from None
-    except (InputError, StudyError) as exc:
-        raise StudyError(f"the new study's settings: {exc}; nothing was written") from None
 
 
 def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dict):
@@ -209,9 +217,10 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
                          "or start a new study with another --out")
 
-    for name in ("population", "replicates", "seed", "evaluator"):
-        if getattr(req, name) is not None and getattr(req, name) != getattr(stored, name):
-            differs(name, getattr(stored, name), getattr(req, name))
+    for name, asked in (("population", req.population), ("replicates", req.replicates), ("seed", req.seed),
+                        ("evaluator", req.evaluate)):
+        if asked is not None and asked != getattr(stored, name):
+            differs(name, getattr(stored, name), asked)
     if req.generations is not None and req.generations < stored.generations:
         differs("generations", stored.generations, f"{req.generations} (a study can only be extended)")
     # Compared as profiles, so a study stored before a profile gained keys (with their defaults) resumes;
@@ -247,8 +256,7 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
     if req.objectives is not None and tuple(req.objectives) != p.objectives:
         differs("objectives", p.objectives, tuple(req.objectives))
     if req.generations is not None:
-        return StudySettings(stored.population, req.generations, stored.replicates, stored.seed,
-                             stored.evaluator, p)
+        return msgspec.structs.replace(stored, generations=req.generations)
     return stored
 
 
