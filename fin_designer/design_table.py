@@ -41,7 +41,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.errors import DataFileError, ExportError, InputError
 from fin_designer.fileio import atomic_write_text, read_text
 from fin_designer.genome import N_GENES, Layout
-from fin_designer.ownership import SIMULATED_TABLE, Outputs
+from fin_designer.ownership import Kind, Outputs, csv_header
 from fin_designer.progress import progress
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.robustness import KEYS, robustness_batch
@@ -52,6 +52,8 @@ from fin_designer.simulate.settings import SwimSettings
 #: The metrics (``SCALARS``: every window metric, then valid and violation) and what the table derives.
 RESULT_COLUMNS: tuple[str, ...] = (*SCALARS, "failure", "feasible", "power_fraction_of_limit")
 _DERIVED = ("failure", "feasible", "power_fraction_of_limit")
+#: The output kind of the table (fin_designer/ownership.py): recognised by its header.
+SIMULATED_TABLE = Kind("simulated-table", "a table of simulated designs", csv_header(required=("valid", *_DERIVED)))
 #: With ``--robustness N``: the tolerance statistics of each design (fin_designer.robustness.KEYS, SI)
 ROBUST_COLUMNS: tuple[str, ...] = tuple(f"robust_{k}" for k in KEYS)
 _FAILURES = {0: "", 1: "joint folded", 2: "state non-finite", 3: "power balance outside the model"}

@@ -15,6 +15,9 @@ Every writing command goes through one :class:`Outputs` before it writes anythin
   shipped ``studies/paper`` and ``studies/graded``) is refused unless ``--force`` asks for it: the
   shipped results are reference data, and a user's own study goes elsewhere (``studies/mine``).
 
+Each :class:`Kind` is one line beside its file's writer and reader (``optimize.solutions.SOLUTIONS``,
+``optimize.store.STUDY``, ...); this module holds only the rule and the recognisers kinds are built from.
+
 A refusal is one line naming the path and the way out: another ``--out`` (or the flag that named
 the path), or ``--force`` where a user may really mean to replace a file fin-designer did not write.
 All checks run before the first byte is written, so a refused command changes nothing.
@@ -62,10 +65,6 @@ def _read(path, limit: int | None = None) -> bytes | None:
         return None
 
 
-def _head(path: Path, n: int = _HEAD_BYTES) -> bytes:
-    return _read(path, n) or b""
-
-
 def _parsed(path, parse=json.loads):
     """``parse`` (:func:`json.loads`, :func:`tomllib.loads`) of the UTF-8 text of an existing
     output, or ``None`` when it cannot be read or parsed."""
@@ -81,9 +80,9 @@ def _schema(data) -> str:
     return schema if isinstance(schema, str) else ""
 
 
-def toml_schema(prefix: str) -> Callable[[Path], bool]:
-    """Recognise a TOML file whose top-level ``schema`` starts with ``prefix``."""
-    return lambda path: _schema(_parsed(path, tomllib.loads)).startswith(prefix)
+def schema_key(prefix: str, parse=tomllib.loads) -> Callable[[Path], bool]:
+    """Recognise a TOML file (``parse=json.loads``: a JSON file) whose top-level ``schema`` starts with ``prefix``."""
+    return lambda path: _schema(_parsed(path, parse)).startswith(prefix)
 
 
 def tagged(tag: str, whole: bool = False) -> Callable[[Path], bool]:
@@ -93,7 +92,7 @@ def tagged(tag: str, whole: bool = False) -> Callable[[Path], bool]:
 
     def recognise(path: Path) -> bool:
         if not whole:
-            return raw in _head(Path(path))
+            return raw in (_read(path, _HEAD_BYTES) or b"")
         try:
             small = Path(path).stat().st_size <= 64 << 20
         except OSError:
@@ -108,7 +107,7 @@ def csv_header(required: Iterable[str], first: Iterable[str] = ()) -> Callable[[
     required, first = tuple(required), tuple(first)
 
     def recognise(path: Path) -> bool:
-        line = _head(Path(path)).decode("utf-8", "replace").lstrip("\ufeff").split("\n", 1)[0]
+        line = (_read(path, _HEAD_BYTES) or b"").decode("utf-8", "replace").lstrip("\ufeff").split("\n", 1)[0]
         names = [c.strip() for c in line.rstrip("\r").split(",")]
         return tuple(names[:len(first)]) == first and set(required) <= set(names)
 
@@ -124,7 +123,7 @@ def _read_sqlite(path: Path, sql: str):
     """All rows of ``sql`` on the SQLite file ``path`` opened read-only, or None when ``path`` is
     not a readable SQLite database."""
     path = Path(path)
-    if not _head(path, 16).startswith(b"SQLite format 3\x00"):
+    if not (_read(path, 16) or b"").startswith(b"SQLite format 3\x00"):
         return None
     try:
         with contextlib.closing(sqlite3.connect(f"file:{path.resolve()}?mode=ro", uri=True)) as conn:
@@ -330,25 +329,6 @@ def figure_kind(name: str, what: str) -> Kind:
     return Kind(name, what, tagged(f"{FIGURE_TAG}: {name}", whole=True))
 
 
-# The kinds of the outputs of modules above this one; each writer names its own. A new output kind
-# is one line here, or beside its file format's reader and writer (calibration.model.CALIBRATION,
-# calibration.plot.CALIBRATION_FIGURE, robot.FITTED_ROBOT, optimize.compare.COMPARE_FIGURE).
-SOLUTIONS = Kind("solutions", "a solutions file", toml_schema("fin-designer/solutions@"))
-FRONT_CSV = Kind("front-csv", "a front.csv", csv_header(required=("speed_m_s",), first=("id", "replicate", "generation")))
-GUIDELINES = Kind("guidelines", "a guidelines.json", json_keys("n_front"))
-SIMULATED_TABLE = Kind("simulated-table", "a table of simulated designs",
-                       csv_header(required=("valid", "failure", "feasible", "power_fraction_of_limit")))
-REPORT = Kind("report", "a design report", tagged("<title>fin-designer report: "))
-PIPELINE_SUMMARY = Kind("pipeline-summary", "a pipeline summary.json", json_keys("run_dir", "study_dir", "fins"))
-STUDY = Kind("study", "a study store", study_store)
-SWIM_PLOT = figure_kind("swim-plot", "a swim plot")
-VALIDATION_PLOT = figure_kind("validation-plot", "a validation plot")
-TRIALS_PLAN = Kind("trials-plan", "a trials plan written by `plan`", tagged("# fin-designer plan:"))
-STUDY_FIGURE = figure_kind("study-figure", "a study figure")
-SCREENSHOT = figure_kind("report-screenshot", "a report screenshot")
-EXPORT = Kind("export", "an export directory")
-
-
 def tag_png(data: bytes, kind: Kind) -> bytes:
     """``data`` (a PNG another program drew, e.g. Chromium's screenshot) with the figure tag of
     ``kind`` as a tEXt chunk after IHDR, so it is recognised as fin-designer's own."""
@@ -359,9 +339,3 @@ def tag_png(data: bytes, kind: Kind) -> bytes:
     chunk = struct.pack(">I", len(body)) + b"tEXt" + body + struct.pack(">I", zlib.crc32(b"tEXt" + body))
     return data[:end_ihdr] + chunk + data[end_ihdr:]
 
-
-def legacy_export(name: str) -> Callable[[Path], bool]:
-    """An export directory written before the marker: it holds ``NAME-build.json`` with the
-    build-sheet schema."""
-    return lambda directory: _schema(_parsed(Path(directory) / f"{name}-build.json")).startswith(
-        "fin-designer/build-sheet@")

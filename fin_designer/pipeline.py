@@ -31,9 +31,8 @@ from pathlib import Path
 from fin_designer import paths
 from fin_designer.errors import ExportError, StudyError
 from fin_designer.fileio import atomic_write_text, transaction
-from fin_designer.ownership import (EXPORT, FRONT_CSV, GUIDELINES, PIPELINE_SUMMARY, REPORT, SOLUTIONS, STUDY,
-                                    STUDY_FIGURE, Outputs, legacy_export)
-from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S
+from fin_designer.ownership import Kind, Outputs, check_name_length, json_keys
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, SOLUTIONS
 from fin_designer.stiffness import KINDS, PLANFORMS
 
 #: The built-in defaults of `fin-designer pipeline`: a study of 160,800 swims that finishes in
@@ -49,6 +48,8 @@ QUICK = {"population": 200, "generations": 200, "replicates": 4}
 #: read of a finished one), select (Fin1..FinN with their robustness check), front (front.csv,
 #: guidelines.json, Figs. 7-10), export (the print files) and report (report.html).
 STAGES = ("calibrate", "study", "select", "front", "export", "report")
+#: The output kind of ``summary.json`` (fin_designer/ownership.py): recognised by its keys.
+PIPELINE_SUMMARY = Kind("pipeline-summary", "a pipeline summary.json", json_keys("run_dir", "study_dir", "fins"))
 
 
 def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "uniform", paper: bool = False,
@@ -211,11 +212,11 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     """
     from fin_designer.calibration import calibrate_file
     from fin_designer.materials import load_printer
-    from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
+    from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE
+    from fin_designer.optimize.front import FRONT_KIND, GUIDELINES_KIND
     from fin_designer.optimize.executors import check_scheduler_address
     from fin_designer.optimize.state import check_scale
-    from fin_designer.ownership import check_name_length
-    from fin_designer.optimize.store import db_path
+    from fin_designer.optimize.store import STUDY, db_path
     from fin_designer.robot import load_robot
 
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(printer, stiffness, planform=planform)
@@ -248,14 +249,14 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     if fresh and study_dir.is_dir() and not STUDY.recognise(db_path(study_dir)):
         raise StudyError(f"{study_dir} holds no fin-designer study; --fresh removes only a study, so nothing "
                          "was removed: choose another --out")
-    for path, kind in ((study_dir / "solutions.toml", SOLUTIONS), (study_dir / "front.csv", FRONT_CSV),
-                       (study_dir / "guidelines.json", GUIDELINES), (run_dir / "report.html", REPORT),
-                       (run_dir / "summary.json", PIPELINE_SUMMARY),
-                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in FIGURE_FILES.values()),
-                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in GRADED_FIGURE.values())):
-        outputs.file(path, kind, "--out")
-    from fin_designer.export import export_dir_name
+    from fin_designer.export import EXPORT, export_dir_name, legacy_export
+    from fin_designer.report import REPORT
 
+    for path, kind in ((study_dir / "solutions.toml", SOLUTIONS), (study_dir / "front.csv", FRONT_KIND),
+                       (study_dir / "guidelines.json", GUIDELINES_KIND), (run_dir / "report.html", REPORT),
+                       (run_dir / "summary.json", PIPELINE_SUMMARY),
+                       *((run_dir / "figures" / f, STUDY_FIGURE) for f in (*FIGURE_FILES.values(), *GRADED_FIGURE.values()))):
+        outputs.file(path, kind, "--out")
     for k in range(1, count + 1):
         outputs.directory(run_dir / "exports" / export_dir_name(f"Fin{k}", printer), EXPORT, "--out",
                           legacy=legacy_export(f"Fin{k}"))

@@ -18,7 +18,7 @@ from fin_designer import paths
 from fin_designer.errors import DataFileError, FinDesignerError, InputError
 from fin_designer.fileio import read_toml
 from fin_designer.genome import MAX_SEGMENTS
-from fin_designer.ownership import Kind, toml_schema
+from fin_designer.ownership import Kind, schema_key
 from fin_designer.schema import (Model, at, count, extras, file_keys, flag, from_nested, load, nested_format, quantity,
                                  spelt_as_in_file, to_nested)
 
@@ -204,7 +204,7 @@ def load_robot(path: str | Path | None = None) -> RobotProfile:
 
 def _fitted(path: Path) -> bool:
     """A robot profile written by ``validate --fit`` (its ``[provenance] fitted_by``)."""
-    if not toml_schema("fin-designer/robot@")(path):
+    if not schema_key("fin-designer/robot@")(path):
         return False
     try:
         prov = read_toml(path, "robot profile").get("provenance")

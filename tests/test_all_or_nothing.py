@@ -122,7 +122,8 @@ def test_a_killed_swap_is_finished_by_the_next_run_without_losing_data(in_tmp_ro
     import os
 
     from fin_designer.fileio import atomic_write_text, remove_stale_temporaries
-    from fin_designer.ownership import FRONT_CSV, Outputs
+    from fin_designer.optimize.front import FRONT_KIND
+    from fin_designer.ownership import Outputs
 
     assert run_cli(*EXPORT)[0] == 0
     ex, dead = in_tmp_root / "ex", _dead_pid()
@@ -160,7 +161,7 @@ def test_a_killed_swap_is_finished_by_the_next_run_without_losing_data(in_tmp_ro
     f.unlink()
     (in_tmp_root / f".front.csv.old-{dead}").write_text("the user's table\n")
     with pytest.raises(Exception, match="exists and is not a front.csv written by fin-designer"):
-        Outputs().file(f, FRONT_CSV)
+        Outputs().file(f, FRONT_KIND)
     assert f.read_text() == "the user's table\n" and not (in_tmp_root / f".front.csv.old-{dead}").exists()
 
     # a running process's backup is its own, mid-swap: kept

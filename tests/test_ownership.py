@@ -245,7 +245,8 @@ def test_every_writing_command_is_in_the_table_and_has_force():
 def test_an_input_under_another_name_is_refused(tmp_path):
     """The same file by inode (a hard link) or through a symlink is the input, under any name."""
     from fin_designer.errors import ExportError
-    from fin_designer.ownership import SOLUTIONS, Outputs
+    from fin_designer.optimize.solutions import SOLUTIONS
+    from fin_designer.ownership import Outputs
 
     src = tmp_path / "solutions.toml"
     src.write_bytes(b'schema = "fin-designer/solutions@1"\n')

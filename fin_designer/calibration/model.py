@@ -48,12 +48,12 @@ from fin_designer.calibration.prediction_error import PredictionError
 from fin_designer.errors import CalibrationError, DataFileError, NotFoundError, OutOfRangeError, require, warn_stale
 from fin_designer.fileio import read_toml, sha256_file, write_toml
 from fin_designer.materials import load_printer
-from fin_designer.ownership import Kind, toml_schema
+from fin_designer.ownership import Kind, schema_key
 from fin_designer.schema import Model, Section, count, load, quantity
 
 SCHEMA = "fin-designer/calibration@1"
 #: The output kind of a calibration file (:mod:`fin_designer.ownership`): its schema key.
-CALIBRATION = Kind("calibration", "a calibration file", toml_schema("fin-designer/calibration@"))
+CALIBRATION = Kind("calibration", "a calibration file", schema_key("fin-designer/calibration@"))
 _SLACK = 1e-9  # relative float slack on range checks, so values read back from files stay inside
 _LAYER_TOL = 1e-6  # a thickness within this fraction of a layer of a whole layer count is that count
 

@@ -36,6 +36,7 @@ from fin_designer.geometry import (
     validate_solid,
 )
 from fin_designer.geometry.composite import Layup, fin_layup
+from fin_designer.ownership import Kind, Outputs, marked_files, schema_key
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.optimize.solutions import NamedSolution
 
@@ -267,6 +268,15 @@ def export_files(name: str, materials) -> list[tuple[str, str, str]]:
             ("png", "preview", f"{name}.png")]
 
 
+#: The output kind of an export directory (fin_designer/ownership.py): its marker.
+EXPORT = Kind("export", "an export directory")
+
+
+def legacy_export(name: str):
+    """Recognises an export directory made before the marker: it holds ``NAME-build.json`` of the build-sheet schema."""
+    return lambda directory: schema_key("fin-designer/build-sheet@", json.loads)(Path(directory) / f"{name}-build.json")
+
+
 def _old_sheet(final: Path, name: str) -> dict:
     """The build sheet of the export already in ``final`` (``{}`` when none is readable)."""
     try:
@@ -287,8 +297,6 @@ def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> 
     """A re-export without STEP: the STEP fin-designer wrote into ``final`` earlier, copied into
     ``tmp`` when it still describes this part (every per-material STL byte-identical to the one its
     build sheet recorded), and the line that says what happened to it (``None``: there was none)."""
-    from fin_designer.ownership import marked_files
-
     old_step = final / f"{name}.step"
     if not old_step.is_file() or f"{name}.step" not in (marked_files(final) or set()):
         return None, None
@@ -351,7 +359,6 @@ def export_solutions(solutions, out_dir=None, *, calibration=None, robot=None, m
     (the solutions file); the calibration, robot and mount given as paths are added.
     """
     out_dir = Path(out_dir) if out_dir is not None else paths.exports_dir()
-    from fin_designer.ownership import EXPORT, Outputs, legacy_export
 
     solutions = list(solutions)
     seen: dict[str, str] = {}

@@ -3,7 +3,7 @@
 Each format is one module with a writer and an independent re-reader that checks the file against
 the :class:`~fin_designer.export.ExportPlan` it was written from; :data:`FORMATS` names each one,
 its file and its writer. :func:`fin_designer.export.export_solutions` writes every entry, in this
-order, into the export directory, whose marker (``ownership.EXPORT``) owns the files. Adding a
+order, into the export directory, whose marker (:data:`fin_designer.export.EXPORT`) owns the files. Adding a
 format is its module and one entry here.
 """
 

@@ -24,8 +24,8 @@ import numpy as np
 
 from fin_designer.errors import StudyError
 from fin_designer.genome import HEIGHT, MODULUS, Layout
-from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE
-from fin_designer.ownership import FIGURE_TAG, STUDY_FIGURE, Kind, tagged
+from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE
+from fin_designer.ownership import FIGURE_TAG, Kind, Outputs, tagged
 from fin_designer.simulate.evaluate import shown
 from fin_designer.stiffness import strategy_class
 
@@ -134,7 +134,6 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
 
     if figure is not None:
         from fin_designer.optimize.store import study_inputs
-        from fin_designer.ownership import Outputs
 
         figure = Path(figure)
         if figure.suffix.lower() != ".png":

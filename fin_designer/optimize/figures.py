@@ -14,7 +14,11 @@ import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, N_GENES
 from fin_designer.fileio import atomic_write_bytes
+from fin_designer.ownership import figure_kind, figure_metadata
 from fin_designer.stiffness import GradedCores
+
+#: The output kind of Figs. 7-10 (fin_designer/ownership.py): recognised by its tag.
+STUDY_FIGURE = figure_kind("study-figure", "a study figure")
 
 
 def _figure(ncols: int = 1, figsize=None):
@@ -30,8 +34,6 @@ def _figure(ncols: int = 1, figsize=None):
 
 def _save(plt, fig, path: Path, kind=None) -> Path:
     """Write ``fig`` as PNG atomically, tagged as a figure of ``kind`` (default a study's), and close it."""
-    from fin_designer.ownership import STUDY_FIGURE, figure_metadata
-
     buf = io.BytesIO()
     fig.tight_layout()
     fig.savefig(buf, format="png", dpi=150, metadata=figure_metadata(kind or STUDY_FIGURE))

@@ -22,10 +22,14 @@ from fin_designer.evaluation import FIELDS
 from fin_designer.optimize.problem import objectives_of
 from fin_designer.optimize.state import StudySettings, read_settings
 from fin_designer.optimize.store import StudyStore
+from fin_designer.ownership import Kind, Outputs, csv_header, json_keys
 from fin_designer.simulate.evaluate import METRIC_DISPLAY
 
 FRONT_CSV = "front.csv"
 GUIDELINES_JSON = "guidelines.json"
+#: The output kinds of the two (fin_designer/ownership.py): front.csv by its header, guidelines.json by its keys.
+FRONT_KIND = Kind("front-csv", "a front.csv", csv_header(required=("speed_m_s",), first=("id", "replicate", "generation")))
+GUIDELINES_KIND = Kind("guidelines", "a guidelines.json", json_keys("n_front"))
 NEAR_LIMIT = 0.95  # a design "sits at the power limit" above this fraction of MAX_POWER
 
 
@@ -220,18 +224,16 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
 
     from fin_designer.fileio import atomic_write_bytes
     from fin_designer.optimize.store import study_inputs
-    from fin_designer.ownership import FRONT_CSV as FRONT_KIND
-    from fin_designer.ownership import GUIDELINES, STUDY_FIGURE, Outputs
 
     front = combined_front(study_dir)
     stats = guidelines(front)
     outputs = Outputs(study_inputs(front.study_dir), force)
     staged = {"front_csv": (outputs.file(front.study_dir / FRONT_CSV, FRONT_KIND, "STUDY"),
                             front_csv_text(front).encode("utf-8")),
-              "guidelines_json": (outputs.file(front.study_dir / GUIDELINES_JSON, GUIDELINES, "STUDY"),
+              "guidelines_json": (outputs.file(front.study_dir / GUIDELINES_JSON, GUIDELINES_KIND, "STUDY"),
                                   (json.dumps(stats, indent=2, allow_nan=False) + "\n").encode("utf-8"))}
     if figures_dir is not None:
-        from fin_designer.optimize.figures import figure_files, write_figures
+        from fin_designer.optimize.figures import STUDY_FIGURE, figure_files, write_figures
 
         figures_dir = Path(figures_dir)
         for p in (figures_dir, *figures_dir.parents):

@@ -45,7 +45,7 @@ from fin_designer.optimize.front import combined_front
 from fin_designer.optimize.store import study_inputs
 from fin_designer.stiffness import nearest
 from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution, Part,
-                                    SolutionSet, record_latest, save_solutions)
+                                    SOLUTIONS, SolutionSet, record_latest, save_solutions)
 
 #: The metrics (simulate.evaluate.METRIC_NAMES) a named fin carries as its prediction.
 PREDICTED = ("speed_m_s", "efficiency", "power_W", "effective_power_W", "froude_efficiency", "fin_power_W",
@@ -190,7 +190,7 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         raise InputError(f"separation must be a fraction in [0, 2), got {separation}")
     if not 0 <= tolerance < 1:
         raise InputError(f"tolerance must be a fraction in [0, 1), got {tolerance}")
-    from fin_designer.ownership import SOLUTIONS, Outputs
+    from fin_designer.ownership import Outputs
 
     target = Path(out) if out is not None else Path(study_dir) / "solutions.toml"
     Outputs(study_inputs(study_dir), force).file(target, SOLUTIONS)

@@ -48,10 +48,12 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import atomic_write_text, file_kind, io_error, read_text, read_toml, write_toml
 from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
-from fin_designer.ownership import check_name_length
+from fin_designer.ownership import Kind, check_name_length, schema_key
 from fin_designer.schema import Section, count, load, quantity
 
 SCHEMA = "fin-designer/solutions@1"
+#: The output kind of a solutions file (fin_designer/ownership.py): its schema key.
+SOLUTIONS = Kind("solutions", "a solutions file", schema_key("fin-designer/solutions@"))
 
 
 #: The least speed of a named fin by default, m/s, shared by ``select`` and ``pipeline``: below

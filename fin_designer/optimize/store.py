@@ -72,7 +72,7 @@ from fin_designer.errors import FinDesignerError, StudyError
 from fin_designer.evaluation import FIELDS, Evaluation
 from fin_designer.fileio import disk_full, file_kind, io_error
 from fin_designer.genome import FAMILIES, GENE_NAMES, Layout
-from fin_designer.ownership import is_reference
+from fin_designer.ownership import Kind, is_reference, study_store
 from fin_designer.quantities import METRICS
 from fin_designer.stiffness import GRADED_STUDY_SCHEMA as GRADED_SCHEMA
 from fin_designer.stiffness import STUDY_SCHEMA as SCHEMA  # @4: core_layers; @3: one column per objective
@@ -84,6 +84,8 @@ DB_NAME = "study.sqlite"
 LOCK_NAME = "study.lock"
 #: The database and SQLite's side files beside it.
 DB_FILES = (DB_NAME, DB_NAME + "-wal", DB_NAME + "-shm", DB_NAME + "-journal")
+#: The output kind of the store (fin_designer/ownership.py): its ``meta`` table names a study schema.
+STUDY = Kind("study", "a study store", study_store)
 # g_margin (the fold-cliff margin) and g_robust (optimize --robust) were appended later: a file made
 # before them lacks the columns, and its studies have neither constraint (inserts keep the file's columns).
 CONSTRAINT_COLUMNS = ("g_geometry", "g_power", "g_validity", "g_servo", "g_settled", "g_margin", "g_robust")

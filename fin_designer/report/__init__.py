@@ -32,12 +32,16 @@ from fin_designer.errors import DataFileError, InputError
 from fin_designer.export import export_dir_name, export_files
 from fin_designer.export.buildsheet import version_of
 from fin_designer.fileio import atomic_write_text, read_text, sha256_file
+from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.report import cards, figures, page
+from fin_designer.report.browser import SCREENSHOT
 from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
 from fin_designer.report.paper import comparison_rows
 
 REPORT_HTML = "report.html"
+#: The output kind of a report (fin_designer/ownership.py): the title :func:`build_report` gives it.
+REPORT = Kind("report", "a design report", tagged("<title>fin-designer report: "))
 DEFAULT = object()  # "look for the usual file" (None means "none")
 
 
@@ -238,7 +242,6 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     if out.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"--out {out} must end in .html; the report is one HTML file")
     from fin_designer.optimize.store import study_inputs
-    from fin_designer.ownership import REPORT, SCREENSHOT, Outputs
 
     given = [p for p in (calibration, solutions, robot, mount) if isinstance(p, (str, os.PathLike))]
     outputs = Outputs((*study_inputs(study_dir), study_dir / "front.csv", study_dir / "guidelines.json",

@@ -17,10 +17,13 @@ from pathlib import Path
 
 from fin_designer.errors import FinDesignerError, NotFoundError
 from fin_designer.fileio import atomic_write_bytes
+from fin_designer.ownership import figure_kind, tag_png
 
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 WINDOW = (1500, 2000)
 _CONSOLE = re.compile(r":CONSOLE[^\]]*\]\s*(.*)")
+#: The output kind of a screenshot (fin_designer/ownership.py): the tag :func:`screenshot` adds.
+SCREENSHOT = figure_kind("report-screenshot", "a report screenshot")
 
 
 class BrowserError(FinDesignerError, RuntimeError):
@@ -79,8 +82,6 @@ def render(page: Path, timeout_s: float = 180.0, fragment: str = "") -> Rendered
 def screenshot(page: Path, png: Path, timeout_s: float = 180.0) -> Path:
     """Save a PNG of the top :data:`WINDOW` pixels of ``page``, tagged as fin-designer's own (so a
     rerun recognises it) and written atomically."""
-    from fin_designer.ownership import SCREENSHOT, tag_png
-
     with tempfile.TemporaryDirectory(prefix="fin-designer-screenshot-") as tmp:
         shot = Path(tmp) / "page.png"
         proc = _run(page, [f"--screenshot={shot}"], timeout_s)

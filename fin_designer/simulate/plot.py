@@ -8,13 +8,15 @@ import numpy as np
 
 from fin_designer.errors import ExportError, InputError
 from fin_designer.fileio import atomic_write_bytes
+from fin_designer.ownership import Outputs, figure_kind, figure_metadata
 from fin_designer.simulate.result import SwimResult
+
+#: The output kind of a swim plot (fin_designer/ownership.py): recognised by its tag.
+SWIM_PLOT = figure_kind("swim-plot", "a swim plot")
 
 
 def check_plot(path: str | Path, *, inputs=(), force: bool = False) -> Path:
     """Refuse a plot path that is not a .png, is an input, or holds a file fin-designer did not write."""
-    from fin_designer.ownership import SWIM_PLOT, Outputs
-
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise InputError(f"plot file {path} must end in .png")
@@ -37,8 +39,6 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
     fig = draw_swim(result)
     buf = io.BytesIO()
     try:
-        from fin_designer.ownership import SWIM_PLOT, figure_metadata
-
         fig.savefig(buf, format="png", dpi=110, metadata=figure_metadata(SWIM_PLOT))
     finally:
         plt.close(fig)

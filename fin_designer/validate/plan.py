@@ -31,7 +31,7 @@ from fin_designer.fileio import atomic_write_text
 from fin_designer.optimize.printed import printed_design
 from fin_designer.optimize.solutions import NamedSolution, Part, load_solutions
 from fin_designer.optimize.study_files import read_front_csv
-from fin_designer.ownership import TRIALS_PLAN, Outputs
+from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.profile_keys import parse_names
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.validate.compare import Record, settings_for
@@ -45,6 +45,8 @@ MIN_REPEATS = 2   # trials a new condition enters the plan with (--fit needs eac
 MIN_REDUCTION = 0.10  # a coefficient whose sd the plan reduces by less than this is called not pinned
 CRITERIA = ("d-optimal", "speed-variance")
 MAX_CANDIDATES = 24
+#: The output kind of a plan (fin_designer/ownership.py): the ``# fin-designer plan:`` line :func:`plan_csv` writes.
+TRIALS_PLAN = Kind("trials-plan", "a trials plan written by `plan`", tagged("# fin-designer plan:"))
 _A, _F = gene_index("amplitude_rad"), gene_index("frequency_Hz")
 
 

@@ -6,7 +6,11 @@ import io
 
 import numpy as np
 
+from fin_designer.ownership import figure_kind, figure_metadata
 from fin_designer.validate.compare import Comparison
+
+#: The output kind of the plot (fin_designer/ownership.py): recognised by its tag.
+VALIDATION_PLOT = figure_kind("validation-plot", "a validation plot")
 
 
 def plot_bytes(base: Comparison, fitted: Comparison | None = None) -> bytes:
@@ -45,8 +49,6 @@ def plot_bytes(base: Comparison, fitted: Comparison | None = None) -> bytes:
     ax.legend(fontsize="small", loc="upper left")
     buf = io.BytesIO()
     try:
-        from fin_designer.ownership import VALIDATION_PLOT, figure_metadata
-
         fig.savefig(buf, format="png", dpi=110, metadata=figure_metadata(VALIDATION_PLOT))
     finally:
         plt.close(fig)

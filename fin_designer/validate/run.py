@@ -54,8 +54,9 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
     if out is not None and not str(out).lower().endswith(".toml"):
         raise InputError(f"--out {out}: the fitted profile is TOML; name it *.toml")
     base_path = Path(robot) if isinstance(robot, (str, Path)) else None
-    from fin_designer.ownership import VALIDATION_PLOT, Outputs
+    from fin_designer.ownership import Outputs
     from fin_designer.robot import FITTED_ROBOT
+    from fin_designer.validate.plot import VALIDATION_PLOT
 
     outputs = Outputs((trials_path, solutions, base_path or paths.default_robot_path()), force)
     if out is not None:
