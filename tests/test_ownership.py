@@ -256,3 +256,22 @@ def test_an_input_under_another_name_is_refused(tmp_path):
         with pytest.raises(ExportError, match=rf"{alias} is an input of this command \(as .*solutions\.toml\)"):
             Outputs([src]).file(tmp_path / alias, SOLUTIONS)
     assert Outputs([src]).file(tmp_path / "other.toml", SOLUTIONS) == tmp_path / "other.toml"
+
+
+def test_every_kind_has_a_name_of_its_own():
+    """Each kind is declared beside its writer, so no list holds them all: a marker or figure tag
+    names its kind, and two kinds of one name would each take the other's files for their own."""
+    import importlib
+    import pkgutil
+
+    import fin_designer
+    from fin_designer.ownership import Kind
+
+    kinds = {}
+    for mod in pkgutil.walk_packages(fin_designer.__path__, "fin_designer."):
+        if mod.name != "fin_designer.__main__":
+            for attr, value in vars(importlib.import_module(mod.name)).items():
+                if isinstance(value, Kind):
+                    kinds.setdefault(value.name, set()).add(id(value))
+    assert {"solutions", "front-csv", "study", "export", "report", "study-figure", "calibration"} <= kinds.keys()
+    assert [name for name, ids in kinds.items() if len(ids) > 1] == []
