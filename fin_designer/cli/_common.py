@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
+from fin_designer.ownership import NAME_MAX_BYTES
 from fin_designer.quantities import GENES, UNITS
 
-#: PATH_MAX and NAME_MAX of Linux (the tightest of the systems fin-designer runs on), in bytes
+#: PATH_MAX of Linux (the tightest of the systems fin-designer runs on), in bytes (NAME_MAX: ownership's)
 PATH_MAX_BYTES = 4095
-NAME_MAX_BYTES = 255
 
 
 def _fmt(value: float) -> str:
