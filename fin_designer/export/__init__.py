@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer import paths
-from fin_designer.errors import CalibrationError, ExportError, GeometryError, InputError
+from fin_designer.errors import CalibrationError, DataFileError, ExportError, GeometryError, InputError
 from fin_designer.export import buildsheet, preview
 from fin_designer.export.formats import FORMATS
-from fin_designer.fileio import atomic_directory, sha256_file, transaction
+from fin_designer.fileio import atomic_directory, read_text, sha256_file, transaction
 from fin_designer.genome import DAMPING, MODULUS
 from fin_designer.geometry import (
     MountProfile,
@@ -268,10 +268,11 @@ def export_files(name: str, materials) -> list[tuple[str, str, str]]:
 
 
 def _old_sheet(final: Path, name: str) -> dict:
-    """The build sheet of the export already in ``final`` (``{}`` when none is readable)."""
+    """The build sheet of the export already in ``final`` (``{}`` when none is readable; read as
+    :func:`fin_designer.ownership.legacy_export` reads it, so a FIFO or device is never opened for reading)."""
     try:
-        data = json.loads((final / f"{name}-build.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_text(final / f"{name}-build.json", "build sheet"))
+    except (DataFileError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
 
