@@ -3,7 +3,9 @@
 The optimiser never leaves the genome box (Table I, the modulus narrowed to the printable range)
 and never keeps a design that breaks the slender-fin rule L >= 3 d (paper Eq. 3) or the power
 limit. Designs typed by hand or read from a table can; these functions say so, one line a
-problem, so ``simulate`` can warn and ``export`` can refuse.
+problem, so ``simulate`` can warn and ``export`` can refuse. Each reads rows of the genome
+``layout`` its caller knows (default: the six genes); a row of another width is refused, never
+guessed (a planform's row can be as wide as a graded fin's).
 """
 
 from __future__ import annotations
@@ -19,16 +21,11 @@ _L, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("modulus_Pa")
 SLENDER_RTOL = 1e-12
 
 
-def _layout(g: np.ndarray, layout: Layout | None) -> Layout:
-    """The layout of genes row(s) ``g``: ``layout``, or the one their width names (six genes, graded)."""
-    return Layout.of_width(g.shape[-1]) if layout is None else layout
-
-
-def largest_height_m(genes, layout: Layout | None = None) -> np.ndarray:
+def largest_height_m(genes, layout: Layout = Layout()) -> np.ndarray:
     """(n,) the largest segment height of each row (the height gene on a rectangle): L >= 3 x it
     keeps the elongated-body assumption at every station of a planform (docs/study.md)."""
     g = np.atleast_2d(np.asarray(genes, dtype=float))
-    return _layout(g, layout).segment_values(g, HEIGHT).max(axis=1)
+    return layout.segment_values(g, HEIGHT).max(axis=1)
 
 
 def _shown(name: str, value: float) -> str:
@@ -36,19 +33,18 @@ def _shown(name: str, value: float) -> str:
     return f"{u.show(value):.4g} {u.unit}" if u.unit else f"{u.show(value):.4g}"
 
 
-def genome_problems(genes, layout: Layout | None = None) -> list[str]:
+def genome_problems(genes, layout: Layout = Layout()) -> list[str]:
     """One line per gene outside the genome box of Table I (display units); a graded row's
     segments 2..N are held to the modulus and damping bounds too (columns modulus_i_GPa,
     damping_ratio_i)."""
-    g = np.asarray(genes, dtype=float).reshape(-1)
-    layout = _layout(g, layout)
+    g = layout.check(np.asarray(genes, dtype=float).reshape(-1))[0]
     return [f"{layout.display_name(name)} = {_shown(base, v)} lies outside the genome {_shown(base, lo)} to "
             f"{_shown(base, hi)} (Table I); the model was not checked there"
             for name, v, lo, hi in zip(layout.names, g, *layout.bounds())
             if not lo <= v <= hi and (base := layout.base_of(name))]
 
 
-def slender_problem(genes, layout: Layout | None = None) -> str | None:
+def slender_problem(genes, layout: Layout = Layout()) -> str | None:
     """The line for a fin shorter than three times its (largest) height (paper Eq. 3), else ``None``."""
     g = np.asarray(genes, dtype=float).reshape(-1)
     d = largest_height_m(g, layout)[0]
@@ -59,11 +55,11 @@ def slender_problem(genes, layout: Layout | None = None) -> str | None:
 
 
 def printable_problem(genes, printable_range_Pa, source: str = "the calibration",
-                      layout: Layout | None = None) -> str | None:
+                      layout: Layout = Layout()) -> str | None:
     """The line for a modulus outside the printable range (Pa), else ``None`` (a graded row: the
     first segment whose modulus is outside, named E_i)."""
     g = np.asarray(genes, dtype=float).reshape(-1)
-    moduli = _layout(g, layout).segment_values(g, MODULUS)[0]  # the stored segments' moduli
+    moduli = layout.segment_values(g, MODULUS)[0]  # the stored segments' moduli
     lo, hi = printable_range_Pa
     for i, e in enumerate(moduli.tolist(), start=1):
         if lo <= e <= hi:
@@ -75,7 +71,7 @@ def printable_problem(genes, printable_range_Pa, source: str = "the calibration"
 
 
 def design_problems(genes, printable_range_Pa=None, source: str = "the calibration",
-                    layout: Layout | None = None) -> list[str]:
+                    layout: Layout = Layout()) -> list[str]:
     """Every problem of one design: genome box, slenderness, printability (when a range is given)."""
     out = genome_problems(genes, layout)
     for p in (slender_problem(genes, layout),
@@ -86,7 +82,7 @@ def design_problems(genes, printable_range_Pa=None, source: str = "the calibrati
 
 
 def table_problems(genes, printable_range_Pa=None, source: str = "the calibration",
-                   layout: Layout | None = None) -> list[str]:
+                   layout: Layout = Layout()) -> list[str]:
     """One line per kind of problem among a table's designs (rows of genome ``layout``;
     :func:`design_problems`), naming the first few rows (1-based)."""
     kinds = {"genes outside the genome (Table I)": lambda g: genome_problems(g, layout),
@@ -105,7 +101,7 @@ def table_problems(genes, printable_range_Pa=None, source: str = "the calibratio
 
 
 def feasible(genes: np.ndarray, valid: np.ndarray, power_W: np.ndarray, max_power_W: float | None,
-             layout: Layout | None = None) -> np.ndarray:
+             layout: Layout = Layout()) -> np.ndarray:
     """The optimiser's feasibility for many designs: valid, L >= 3 d (the largest d) and power <= the limit."""
     genes = np.atleast_2d(np.asarray(genes, dtype=float))
     ok = np.asarray(valid, dtype=bool) & (genes[:, _L] >= 3 * largest_height_m(genes, layout) * (1 - SLENDER_RTOL))
@@ -116,7 +112,7 @@ def feasible(genes: np.ndarray, valid: np.ndarray, power_W: np.ndarray, max_powe
 
 
 def infeasibility(genes, valid: bool, power_W: float, max_power_W: float | None, failure: str = "",
-                  layout: Layout | None = None) -> list[str]:
+                  layout: Layout = Layout()) -> list[str]:
     """Why one design fails :func:`feasible`, one short line per failed constraint, with by how much
     (display units); empty when it is feasible."""
     g = np.asarray(genes, dtype=float).reshape(-1)

@@ -156,11 +156,10 @@ class FinDesign:
         return dict(self.per_segment).get(HEIGHT.gene)
 
     @classmethod
-    def from_genes(cls, genes, layout: Layout | None = None) -> FinDesign:
-        """Build a design from one row of SI genes of ``layout`` (default: six genes, or a graded
-        row of ``6 + 2 (N - 1)``, told apart by width)."""
-        genes = np.asarray(genes, dtype=float).reshape(-1)
-        layout = Layout.of_width(genes.size) if layout is None else layout
+    def from_genes(cls, genes, layout: Layout = Layout()) -> FinDesign:
+        """Build a design from one row of SI genes of ``layout`` (default: the six genes; a row of
+        another width is refused, never guessed: a planform's and a graded fin's can be as wide)."""
+        genes = layout.check(np.asarray(genes, dtype=float).reshape(-1))[0]
         return cls(*genes[:N_GENES].tolist(), per_segment={f.gene: tuple(layout.segment_values(genes, f)[0].tolist())
                                                            for f in layout.families if layout.varies(f)})
 

@@ -264,15 +264,6 @@ class Layout:
         return out
 
     @classmethod
-    def of_width(cls, width: int, families: tuple[SegmentFamily, ...] = CORE_FAMILIES) -> Layout:
-        """The layout whose rows have ``width`` columns (InputError when none has)."""
-        extra = int(width) - N_GENES
-        if extra < 0 or extra % len(families):
-            raise InputError(f"a genome has {N_GENES} genes {GENE_NAMES} (or 6 + 2 (N - 1) for a graded fin "
-                             f"of N segments), got {width} values")
-        return cls(extra // len(families) + 1, families)
-
-    @classmethod
     def on(cls, n_segments: int) -> list[Layout]:
         """Every layout of rows on a fin of ``n_segments`` (each combination of the family groups;
         the six genes first): their widths differ, so a row's width on a known fin names its layout."""

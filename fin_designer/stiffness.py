@@ -85,8 +85,7 @@ class ContinuousModulus:
         """(n, len(:attr:`layer_columns`)) core layers of stored genes (NaN without cores)."""
         return np.full((len(genes), len(self.layout.layer_columns)), np.nan)
 
-    @classmethod
-    def part_axes(cls, genes) -> np.ndarray:
+    def part_axes(self, genes) -> np.ndarray:
         """(n, k) columns beyond the six genes that tell two parts apart (a graded fin's tip E)."""
         return np.zeros((len(np.asarray(genes)), 0))
 
@@ -94,13 +93,8 @@ class ContinuousModulus:
         """The ``[solutions.part]`` keys of one stored genes row beyond ``core_layers``."""
         return {}
 
-    @classmethod
-    def gene_axes(cls, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-        """Fig. 10's axes: (n, k) values, their lower and upper bounds and labels (the six genes
-        and :meth:`part_axes`)."""
-        genes = np.asarray(genes, float)
-        return (np.column_stack([genes[:, :N_GENES], cls.part_axes(genes)]),
-                np.array(lower, float), np.array(upper, float), list(GENE_LABELS))
+    def gene_axes(self, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        return gene_axes(self.layout, genes, lower, upper)
 
 
 class PrintableCores(ContinuousModulus):
@@ -254,7 +248,7 @@ class GradedCores(PrintableCores):
 
     def to_variables(self, genes):
         X = super().to_variables(genes)
-        tip = self.nearest_core(self.tip_modulus(genes))
+        tip = self.nearest_core(self.part_axes(genes)[:, 0])
         return np.column_stack([X, tip - X[:, _E]])
 
     def repair(self, X):
@@ -262,24 +256,11 @@ class GradedCores(PrintableCores):
         X[:, N_GENES] = self.core_step(X[:, _E].astype(int), X[:, N_GENES])
         return X
 
-    @staticmethod
-    def tip_modulus(genes) -> np.ndarray:
-        genes = np.asarray(genes, float)
-        return Layout.of_width(genes.shape[-1]).segment_values(genes, MODULUS)[:, -1]
-
-    @classmethod
-    def part_axes(cls, genes):
-        return cls.tip_modulus(genes)[:, None]
+    def part_axes(self, genes):
+        return self.layout.segment_values(genes, MODULUS)[:, -1:]  # the tip's E
 
     def part_cores(self, row):
         return {"segment_core_layers": [int(v) for v in self.layers(np.atleast_2d(row))[0]]}
-
-    @classmethod
-    def gene_axes(cls, genes, lower, upper):
-        """The root's E in the modulus axis, the tip's beside it."""
-        values, lo, hi, labels = super().gene_axes(genes, lower, upper)
-        labels[_E] = "E root (GPa)"
-        return values, np.append(lo, lo[_E]), np.append(hi, hi[_E]), labels + ["E tip (GPa)"]
 
 
 class _KindOf:
@@ -375,14 +356,17 @@ class TaperedPlanform:
 
 
 def gene_axes(layout: Layout, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-    """Fig. 10's axes of genes rows of ``layout``: its stiffness strategy's (:meth:`ContinuousModulus.gene_axes`),
-    and a planform's tip height after them (the height axis then the root's)."""
-    if not layout.varies(HEIGHT):
-        return strategy_class(layout).gene_axes(genes, lower, upper)
-    rows, d = layout.split(genes, HEIGHT)
-    values, lo, hi, labels = gene_axes(layout.without(HEIGHT), rows, lower, upper)
-    labels[_D] = "d root (cm)"
-    return np.column_stack([values, d[:, -1]]), np.append(lo, lo[_D]), np.append(hi, hi[_D]), labels + ["d tip (cm)"]
+    """Fig. 10's axes of genes rows of ``layout``: (n, k) values, their lower and upper bounds (of the
+    six genes) and labels: the six genes, then a graded core's tip E and a planform's tip height
+    (the modulus and height axes then the root's)."""
+    genes = np.asarray(genes, float)
+    values, lo, hi, labels = [genes[:, :N_GENES]], list(lower), list(upper), list(GENE_LABELS)
+    for family, j, root, tip in ((MODULUS, _E, "E root (GPa)", "E tip (GPa)"), (HEIGHT, _D, "d root (cm)", "d tip (cm)")):
+        if layout.varies(family):
+            values.append(layout.segment_values(genes, family)[:, -1:])
+            lo, hi, labels[j] = lo + [lower[j]], hi + [upper[j]], root
+            labels.append(tip)
+    return np.column_stack(values), np.array(lo, float), np.array(hi, float), labels
 
 
 def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None,

@@ -59,7 +59,7 @@ def test_each_segment_takes_the_core_on_the_line_from_root_to_tip():
         for n, e, z in zip(row_layers, row_E, row_Z):
             assert (e, z) == by_layers[n]  # exactly the core's calibrated E and zeta
     # root = tip is the uniform fin: every segment equal, segment 1 in the classic columns
-    uniform = FinDesign.from_genes(genes[2])
+    uniform = FinDesign.from_genes(genes[2], Layout(N))
     assert uniform.segment_moduli_Pa == (uniform.modulus_Pa,) * N
     np.testing.assert_array_equal(s.stiffness.to_variables(genes), CoreRounding()._do(FinProblem(s, None), X))  # exact inverse
 

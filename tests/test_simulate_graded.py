@@ -98,7 +98,7 @@ def test_uniform_designs_as_graded_rows_swim_bitwise_the_same():
 
 def test_uniform_design_as_graded_fin_gives_the_same_series():
     d6 = FinDesign.from_genes(UNIFORM[0])
-    dg = FinDesign.from_genes(as_graded(UNIFORM[0])[0])
+    dg = FinDesign.from_genes(as_graded(UNIFORM[0])[0], Layout(N))
     assert dg.graded and not d6.graded
     a, b = swim(d6, ROBOT, series=True), swim(dg, ROBOT, series=True)
     for name in ("t_s", "x_m", "y_m", "psi_rad", "q_rad", "power_W", "thrust_N", "shaft_power_W"):
@@ -117,7 +117,7 @@ def test_graded_fin_swims_differently_from_its_root_segment():
 def test_batch_and_single_swim_agree_on_graded_fins():
     batch = swim_batch(np.array([STIFF_ROOT, SOFT_ROOT]), ROBOT)
     for i, row in enumerate((STIFF_ROOT, SOFT_ROOT)):
-        one = swim(FinDesign.from_genes(row), ROBOT)
+        one = swim(FinDesign.from_genes(row, Layout(N)), ROBOT)
         assert one.speed_m_s == batch.speed_m_s[i] and one.power_W == batch.power_W[i]
 
 
@@ -129,7 +129,7 @@ def test_graded_fast_path_matches_reference(row):
     """Tolerances of tests/test_simulate_reference.py::test_fast_path_matches_reference."""
     from test_simulate_reference import assert_fast_matches_reference
 
-    assert_fast_matches_reference(FinDesign.from_genes(row), ROBOT)
+    assert_fast_matches_reference(FinDesign.from_genes(row, Layout(N)), ROBOT)
 
 
 # ------------------------------------------------------------------ closed form
@@ -202,7 +202,7 @@ def test_swim_batch_refuses_a_width_that_is_not_the_robots():
 
 
 def test_swim_refuses_a_graded_fin_with_another_number_of_segments():
-    three = FinDesign.from_genes(graded(UNIFORM[0], [1e9, 0.5e9, 0.2e9], [0.1, 0.1, 0.1]))
+    three = FinDesign.from_genes(graded(UNIFORM[0], [1e9, 0.5e9, 0.2e9], [0.1, 0.1, 0.1]), Layout(3))
     with pytest.raises(InputError, match="3 segments; the robot has 5"):
         swim(three, ROBOT)
 
@@ -228,7 +228,7 @@ def test_cli_graded_flags_swim_the_graded_fin_and_json_carries_its_genes(run_cli
                              "--segment-damping", _csv(ZETA), *QUICK, "--json")
     assert code == 0, err
     d = json.loads(out)
-    assert d["design"] == pytest.approx(FinDesign.from_genes(GRADED_SI).as_dict())
+    assert d["design"] == pytest.approx(FinDesign.from_genes(GRADED_SI, Layout(N)).as_dict())
     assert "modulus_5_Pa" in d["design"] and "damping_ratio_5" in d["design"]
     want = swim_batch(np.array([GRADED_SI]), ROBOT, QUICK_SETTINGS)
     assert d["speed_m_s"] == want.speed_m_s[0]

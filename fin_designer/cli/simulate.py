@@ -223,7 +223,7 @@ def _printable():
     return None if cal is None else (cal.printable_range_Pa, str(paths.default_calibration_path()))
 
 
-def _warn(genes, layout=None, table: bool = False) -> None:
+def _warn(genes, layout, table: bool = False) -> None:
     """Warn (stderr) about designs outside the genome, not slender or not printable: every problem of
     one design, or of a table one line per kind of problem, naming the first few designs."""
     from fin_designer.checks import design_problems, table_problems

@@ -17,18 +17,17 @@ from fin_designer.genome import DAMPING, MODULUS, Layout
 from fin_designer.stiffness import nearest
 
 
-def printed_genes(genes: np.ndarray, calibration, printer=None, layout=None) -> tuple[np.ndarray, np.ndarray]:
-    """(the printed parts' genes, their (root) core layer counts (n,)) for design ``genes`` (n, 6),
+def printed_genes(genes: np.ndarray, calibration, printer=None,
+                  layout: Layout = Layout()) -> tuple[np.ndarray, np.ndarray]:
+    """(the printed parts' genes, their (root) core layer counts (n,)) for design ``genes`` (n, ``layout.width``),
     SI: E the nearest allowed core's calibrated modulus, zeta that core's calibrated damping (the
-    design's own without ring-down data). Graded rows (n, 6 + 2 (N - 1)) have every segment
-    snapped so: each step of the core is one allowed core."""
-    genes = np.array(genes, dtype=float, copy=True)
-    genes = genes.reshape(-1, genes.shape[-1] if genes.ndim > 1 else genes.size)
+    design's own without ring-down data). Rows of a graded ``layout`` have every segment snapped
+    so: each step of the core is one allowed core."""
+    genes = layout.check(genes).copy()
     cores = calibration.allowed_cores(printer)
     E = np.array([c.modulus_achieved_Pa for c in cores])
     Z = (np.array([float(calibration.damping_ratio_at(c.t_inner_m)) for c in cores])
          if getattr(calibration, "has_damping", False) else None)
-    layout = Layout.of_width(genes.shape[1]) if layout is None else layout  # each segment's modulus and damping columns, root first
     pairs = zip(layout.family_columns(MODULUS), layout.family_columns(DAMPING))
     root = None
     for e_col, z_col in pairs:
@@ -40,9 +39,10 @@ def printed_genes(genes: np.ndarray, calibration, printer=None, layout=None) -> 
     return genes, np.array([c.layers for c in cores])[root]
 
 
-def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None, layout=None):
+def predict_printed(genes: np.ndarray, robot, calibration, printer=None, evaluator: str | None = None,
+                    layout: Layout = Layout()):
     """(printed genes, core layers, :class:`~fin_designer.evaluation.Evaluation` of the
-    printed parts) for design ``genes`` (n, 6); each distinct printed part is simulated once."""
+    printed parts) for design ``genes`` (n, ``layout.width``); each distinct printed part is simulated once."""
     from fin_designer.evaluation import DEFAULT_EVALUATOR, evaluate_batch
 
     printed, layers = printed_genes(genes, calibration, printer, layout)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fin_designer.evaluation import DEFAULT_EVALUATOR
+from fin_designer.genome import Layout
 from fin_designer.optimize.damping import default_or_given_calibration
 from fin_designer.robustness import DEFAULT_SAMPLES, DEFAULT_SEED, Robustness, RobustRule, robustness_batch
 
@@ -58,7 +59,8 @@ class RobustCheck:
         if why is not None:
             from fin_designer.design import FinDesign
 
-            self.skipped.append({"design": FinDesign.from_genes(self.genes[i]).as_dict(),
+            layout = Layout.of_row(self.genes.shape[1], self.robot.n_segments)
+            self.skipped.append({"design": FinDesign.from_genes(self.genes[i], layout).as_dict(),
                                  "speed_m_s": float(self.nominal_speed_m_s[i]), "reason": why,
                                  "robustness": rob.as_dict()})
         return why is None
