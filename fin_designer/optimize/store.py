@@ -604,6 +604,8 @@ class StudyStore:
         problem = self.meta()["settings"]["problem"]
         n_obj = len(problem["objectives"])
         g_cols = [f"g_{c}" for c in ProblemSpec.from_dict(problem).constraint_names]
+        if lost := [c for c in g_cols if c not in self.table_columns()]:  # a store made before them names neither
+            raise self._damaged(f"its settings name constraint column(s) {', '.join(lost)}, which its individuals table lacks")
         genes = self.layout().names
         a = self._read(["id", *genes, *objective_columns(n_obj), *g_cols, *FIELDS, "rank", "crowding"],
                        "FROM population p JOIN individuals i ON i.id = p.individual_id WHERE p.replicate = ? "
