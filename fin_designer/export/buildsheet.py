@@ -35,6 +35,19 @@ def software_versions(step: bool) -> dict[str, str]:
     return {"fin-designer": __version__, "python": platform.python_version(), **{n: version_of(n) for n in names}}
 
 
+def mount_dict(mount, core_material: str) -> dict | None:
+    """The mount tab (a :class:`~fin_designer.geometry.MountProfile`, or None) as the build sheet
+    and the report card describe it, mm: its profile file, tab, holes and a line of text."""
+    if mount is None:
+        return None
+    length, width, hole, pitch = (v * MM_PER_M for v in (mount.tab_length_m, mount.tab_width_m,
+                                                          mount.hole_diameter_m, mount.hole_pitch_m))
+    return {"profile": paths.portable_name(mount.source) if mount.source else "", "tab_length_mm": length,
+            "tab_width_mm": width, "hole_count": mount.hole_count, "hole_diameter_mm": hole, "hole_pitch_mm": pitch,
+            "description": f"{length:.1f} x {width:.1f} mm {core_material} tab, full thickness, {mount.hole_count} x "
+                           f"{hole:.2f} mm holes at {pitch:.1f} mm pitch, before the fin root"}
+
+
 def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: dict, step: bool) -> dict:
     """The build-sheet dictionary (JSON-able) of ``plan`` (an :class:`~fin_designer.export.ExportPlan`);
     ``files``: name -> sha256. Paths are project-relative or bare file names."""
@@ -42,7 +55,6 @@ def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: di
                                                            plan.roles, plan.printer)
     d = solution.design
     volumes, masses = plan.volumes_mm3, plan.mass_kg
-    mount = outline.mount
     return {
         "schema": SHEET_SCHEMA,
         "name": solution.name,
@@ -62,14 +74,7 @@ def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: di
                {"segment_heights_mm": [h * MM_PER_M for h in outline.planform.segment_heights_m]}),
             "hydrodynamic_area_mm2": outline.planform.ideal_area_m2() * MM_PER_M**2,
             "fin_root_x_mm": outline.fin_root_x_m * MM_PER_M,
-            "mount": None if mount is None else {
-                "profile": paths.portable_name(mount.source) if mount.source else "", "tab_length_mm": mount.tab_length_m * MM_PER_M,
-                "tab_width_mm": mount.tab_width_m * MM_PER_M, "hole_count": mount.hole_count,
-                "hole_diameter_mm": mount.hole_diameter_m * MM_PER_M, "hole_pitch_mm": mount.hole_pitch_m * MM_PER_M,
-                "description": (f"{mount.tab_length_m * MM_PER_M:.1f} x {mount.tab_width_m * MM_PER_M:.1f} mm "
-                                f"{roles['core']} tab, full thickness, {mount.hole_count} x "
-                                f"{mount.hole_diameter_m * MM_PER_M:.2f} mm holes at "
-                                f"{mount.hole_pitch_m * MM_PER_M:.1f} mm pitch, before the fin root")},
+            "mount": mount_dict(outline.mount, roles["core"]),
             "bounds_mm": solid.bounds_mm().tolist(),
             "bodies": [{"name": b.name, "material": b.material, "volume_mm3": b.volume_mm3} for b in solid.bodies],
         },

@@ -301,7 +301,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
                         and np.all(np.isfinite(study.front["id"])) else None,
                         "raw": {c: cards.finite_or_none(cols[c]) for c in study.front_names},
                         "display": display, "card": card, "check_messages": list(messages), "check_idx": check_idx},
-            "named": named_rows, "mount": cards.mount_dict(mount_profile), "limit_mW": None if limit is None
+            "named": named_rows, "mount": cards.mount_dict(mount_profile, printer_obj.core_material), "limit_mW": None if limit is None
             else limit * 1e3, "layer_pitch_mm": None if cal is None else cal.layer_pitch_m * 1e3,
             "skin_material": printer_obj.skin_material, "core_material": printer_obj.core_material}
 

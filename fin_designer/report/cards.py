@@ -9,13 +9,12 @@ Lengths are returned in mm, moduli in GPa: these dictionaries are a file format 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from fin_designer import paths
 from fin_designer.design import FinDesign
 from fin_designer.errors import FinDesignerError
+from fin_designer.export import buildsheet
 from fin_designer.genome import Layout
 from fin_designer.geometry.composite import fin_layup
 from fin_designer.geometry.outline import Planform, layout
@@ -31,15 +30,13 @@ def _design(genes: dict[str, float]) -> FinDesign | None:
         return None
 
 
-def mount_dict(mount) -> dict | None:
-    """The tab and its holes, mm, relative to the tab's free end (x) and its bottom edge (y)."""
+def mount_dict(mount, core_material: str) -> dict | None:
+    """The build sheet's mount tab (:func:`fin_designer.export.buildsheet.mount_dict`) and, for the
+    card's drawing, its holes' x from the tab's free end (mm)."""
     if mount is None:
         return None
-    centres = mount.hole_centres_m(0.0, mount.tab_width_m / 2)
-    return {"name": mount.name, "tab_length_mm": mount.tab_length_m * MM, "tab_width_mm": mount.tab_width_m * MM,
-            "hole_diameter_mm": mount.hole_diameter_m * MM, "hole_x_mm": (centres[:, 0] * MM).tolist(),
-            "source": paths.portable_name(mount.source) if mount.source and Path(mount.source).is_absolute()
-            else mount.source}  # no local absolute path on the page
+    return {**buildsheet.mount_dict(mount, core_material),
+            "hole_x_mm": (mount.hole_centres_m(0.0, mount.tab_width_m / 2)[:, 0] * MM).tolist()}
 
 
 def card_columns(genes: dict[str, np.ndarray], robot, calibration, printer, mount) -> dict[str, list]:
