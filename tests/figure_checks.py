@@ -6,6 +6,7 @@ fails when labels collide or a legend covers a marker, whatever the data.
 
 from __future__ import annotations
 
+from functools import partial
 from itertools import combinations
 from pathlib import Path
 from types import SimpleNamespace
@@ -85,7 +86,7 @@ def shipped_front(name: str):
     from fin_designer import paths
     from fin_designer.design import GENE_LOWER, GENE_UPPER
     from fin_designer.genome import Layout
-    from fin_designer.stiffness import strategy_class
+    from fin_designer.stiffness import gene_axes
     from fin_designer.optimize.problem import objectives_of
     from fin_designer.optimize.study_files import read_front_csv
     from fin_designer.optimize.solutions import load_solutions
@@ -94,9 +95,9 @@ def shipped_front(name: str):
     cols, _ = read_front_csv(study / "front.csv")
     layout = Layout.of_names(cols)
     gene_names = layout.names
-    # the figures ask the study's stiffness strategy for their axes (a class: its axes need no cores)
+    # the figures ask the study's stiffness strategy for their axes (its layout's: they need no cores)
     problem = SimpleNamespace(lower=tuple(GENE_LOWER), upper=tuple(GENE_UPPER),
-                              stiffness=strategy_class(layout))
+                              stiffness=SimpleNamespace(layout=layout, gene_axes=partial(gene_axes, layout)))
     front = _ShippedFront(columns=cols, objectives=objectives_of(("speed", "efficiency")),
                             settings=SimpleNamespace(problem=problem),
                             genes=np.column_stack([cols[g] for g in gene_names]), feasible_all=cols)
