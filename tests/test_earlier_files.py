@@ -4,37 +4,15 @@ one whose settings name a constraint column it lacks (one line, no pymoo traceba
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import re
-import signal
 import sqlite3
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_hostile_classes import GRADED, _one_line_error
-
-
-class Blocked(BaseException):
-    """Not an OSError (a TimeoutError is one, and `except OSError` would swallow it)."""
-
-
-@contextlib.contextmanager
-def _deadline(seconds: int):
-    def ring(signum, frame):
-        raise Blocked(f"still running after {seconds} s: the command blocked")
-
-    old = signal.signal(signal.SIGALRM, ring)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-EXPORT = ("export", "--length", "10", "--height", "3", "--modulus", "0.8", "--no-step", "--out", "ex")
+from test_hostile_classes import EXPORT, GRADED, _deadline, _one_line_error
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX special files")

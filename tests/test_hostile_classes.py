@@ -19,11 +19,16 @@ EXPORT = ("export", "--length", "10", "--height", "3", "--modulus", "0.8", "--no
 STUDY = ("--population", "8", "--generations", "1", "--replicates", "1", "--workers", "1")
 
 
+class Blocked(BaseException):
+    """A command still running at its deadline. Not an OSError (a TimeoutError is one), so no
+    `except OSError` in the code under test can swallow it and pass after the hang."""
+
+
 @contextlib.contextmanager
 def _deadline(seconds: int):
     """Fail instead of hanging: a read that blocks (a FIFO opened for reading) raises here."""
     def ring(signum, frame):
-        raise TimeoutError(f"still running after {seconds} s: the command blocked")
+        raise Blocked(f"still running after {seconds} s: the command blocked")
 
     old = signal.signal(signal.SIGALRM, ring)
     signal.alarm(seconds)
