@@ -165,9 +165,10 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
                                  graded_segments=segments_of_kind(req.stiffness, robot.n_segments),
                                  planform_segments=segments_of_kind(req.planform, robot.n_segments))
     seed = req.seed if req.seed is not None else int(np.random.SeedSequence().entropy % 2**32)
-    settings = StudySettings(*(getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
-                                                                                        "replicates")),
-                             seed, req.evaluate or DEFAULT_EVALUATOR, spec)
+    scale = [getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
+                                                                                        "replicates")]
+    check_scale(*scale)  # worded with the flag to change, before the schema's range check
+    settings = StudySettings(*scale, seed, req.evaluate or DEFAULT_EVALUATOR, spec)
     return settings
 
 
