@@ -4,6 +4,7 @@ checked against an independent sweep of front.csv."""
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -81,3 +82,22 @@ def test_report_has_the_comparison_section(two_studies, run_cli, tmp_path):
     assert "E tip (GPa)" in html and "E root (GPa)" in html  # Fig. 10 of a graded front
     v, e = front_columns(gra)
     assert f"{sweep_hypervolume(v, e) * 1e3:.4f}" in html
+
+
+def test_a_planform_comparison_names_the_planform_in_compare_and_the_report(run_cli, tmp_path):
+    """The shipped rectangle and taper studies: `compare` says stiffness and planform apart (a taper
+    study once read as stiffness 'taper'), and `report --compare` labels and summarises the planform."""
+    from pathlib import Path
+
+    studies = Path(__file__).resolve().parents[1] / "studies"
+    code, out, err = run_cli("compare", studies / "paper", studies / "taper", "--json")
+    assert code == 0, err
+    a, b = json.loads(out)["studies"]
+    assert (a["stiffness"], a["planform_kind"], b["stiffness"], b["planform_kind"]) == \
+        ("uniform", "rectangle", "uniform", "taper")
+    assert 0 < b["planform"]["share_expanding"] < 1
+    out_html = tmp_path / "r.html"
+    code, out, err = run_cli("report", studies / "taper", "--out", out_html, "--compare", studies / "paper")
+    assert code == 0, err
+    html = out_html.read_text()
+    assert "uniform, taper (" in html and "planform of the uniform, taper front" in html

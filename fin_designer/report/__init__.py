@@ -391,8 +391,8 @@ def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
 
     other = read_study(other_dir)
     a, b = summarise(study), summarise(other)
-    label_a = f"{a['stiffness']} ({shown(study.study_dir)})"
-    label_b = f"{b['stiffness']} ({shown(other.study_dir)})"
+    label_a = f"{a['kind']} ({shown(study.study_dir)})"
+    label_b = f"{b['kind']} ({shown(other.study_dir)})"
     figs["fig-compare"] = figures.fig_compare((study.front, other.front), (label_a, label_b))
 
     def pct(v):
@@ -410,8 +410,12 @@ def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
             rows.append((f"gradient of the {s_['stiffness']} front",
                          f"{g['share_stiffer_root'] * 100:.0f} % stiffer root, {g['share_uniform'] * 100:.0f} % "
                          f"uniform, {g['share_stiffer_tip'] * 100:.0f} % stiffer tip", ""))
+        p = s_.get("planform")
+        if p:
+            rows.append((f"planform of the {s_['kind']} front", f"{p['share_expanding'] * 100:.0f} % taller at the tip, "
+                         f"median tip / root height {p['median_tip_to_root_height']:.3f}", ""))
     notes["compare"] = ("<p class='note'>Both fronts from their front.csv; the numbers are those of "
-                        "<code>fin-designer compare</code> (docs/study.md \"Does grading pay?\").</p>")
+                        "<code>fin-designer compare</code> (docs/study.md \"Does grading pay?\", \"Does a planform pay?\").</p>")
     return page.table(("quantity", label_a, label_b), rows)
 
 
