@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from fin_designer.errors import InputError
 from fin_designer.ownership import NAME_MAX_BYTES
 from fin_designer.quantities import GENES, UNITS
 
@@ -339,6 +340,24 @@ def add_gene_flags(group, genes=tuple(GENE_FLAGS), note=lambda gene: "", signed:
 def gene_value(args, gene: str):
     """The value given to ``gene``'s flag (:data:`GENE_FLAGS`, display unit), or None."""
     return getattr(args, GENE_FLAGS[gene][0][2:])
+
+
+def segment_values(args, dest: str, gene: str, n_segments: int | None = None):
+    """The values of per-segment flag ``dest`` (e.g. ``segment_height``, display units) or None,
+    checked: ``n_segments`` of them when given, the first agreeing with ``gene``'s single flag,
+    which is filled from the list when it was left out."""
+    values, flag, single = getattr(args, dest, None), "--" + dest.replace("_", "-"), GENE_FLAGS[gene][0]
+    if values is None:
+        return None
+    if n_segments is not None and len(values) != n_segments:
+        raise InputError(f"{flag} has {len(values)} values; the robot has {n_segments} segments "
+                         "(one value per segment, root first)")
+    if gene_value(args, gene) is None:
+        setattr(args, single[2:], values[0])
+    elif gene_value(args, gene) != values[0]:
+        raise InputError(f"{single} {gene_value(args, gene):g} and {flag}'s first value {values[0]:g} "
+                         f"disagree; segment 1 is {flag}'s first value (leave {single} out or make them equal)")
+    return values
 
 
 def again_lines(solutions, first: str, export: str = "") -> list[str]:

@@ -6,7 +6,8 @@ import argparse
 
 from fin_designer import paths
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount,
-                                      add_solutions, gene_value, number, number_list, path, print_json)
+                                      add_solutions, gene_value, number, number_list, path, print_json,
+                                      segment_values)
 
 NAME = "export"
 ORDER = 60
@@ -57,12 +58,7 @@ def _explicit(args):
     from fin_designer.errors import InputError
     from fin_designer.optimize.solutions import NamedSolution
 
-    heights = args.segment_height
-    if heights and gene_value(args, "height_m") is None:
-        args.height = heights[0]
-    elif heights and gene_value(args, "height_m") != heights[0]:
-        raise InputError(f"--height {gene_value(args, 'height_m'):g} and --segment-height's first value {heights[0]:g} "
-                         "disagree; segment 1 is --segment-height's first value (leave --height out or make them equal)")
+    heights = segment_values(args, "segment_height", "height_m")  # its count: the export's robot checks it
     missing = [GENE_FLAGS[gene][0] for gene in _PART if gene_value(args, gene) is None]
     if missing:
         raise InputError(f"explicit genes need {', '.join(missing)}; or pass --solution NAME / --all")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot, add_solutions,
-                                      gene_value, number, number_list, path, print_json, whole)
+                                      gene_value, number, number_list, path, print_json, segment_values, whole)
 from fin_designer.errors import InputError
 
 NAME = "simulate"
@@ -81,24 +81,9 @@ def _given(args) -> list[str]:
 
 
 def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
-    """The per-segment flags given, checked: N values each, the first agreeing with its single flag;
-    fills the single flag from the list when it was left out. Keys: the genes (display units)."""
-    out = {}
-    for dest, gene in _SEGMENT_FLAGS:
-        values, flag, single_flag = getattr(args, dest), _flag(dest), GENE_FLAGS[gene][0]
-        if values is None:
-            continue
-        if len(values) != n_segments:
-            raise InputError(f"{flag} has {len(values)} values; the robot has {n_segments} segments "
-                             "(one value per segment, root first)")
-        if gene_value(args, gene) is None:
-            setattr(args, single_flag[2:], values[0])
-        elif gene_value(args, gene) != values[0]:
-            raise InputError(f"{single_flag} {gene_value(args, gene):g} and {flag}'s first value {values[0]:g} "
-                             f"disagree; segment 1 is {flag}'s first value (leave {single_flag} out or make "
-                             "them equal)")
-        out[gene] = values
-    return out
+    """The per-segment flags given, checked (:func:`~fin_designer.cli._common.segment_values`).
+    Keys: the genes (display units)."""
+    return {gene: v for dest, gene in _SEGMENT_FLAGS if (v := segment_values(args, dest, gene, n_segments)) is not None}
 
 
 def _design(args, n_segments: int):
