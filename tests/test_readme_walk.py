@@ -154,7 +154,7 @@ def test_every_readme_line_in_order_leaves_the_shipped_studies_byte_identical(tm
     root = tmp_path / "clone"
     root.mkdir()
     _copy_repository(root)
-    shipped = {d: _tree(ROOT / d) for d in SHIPPED}
+    shipped = {d: _tree(root / d) for d in SHIPPED}  # as git has them (a local study.sqlite is not copied)
     active = (root / "calibration" / "calibration.toml").read_bytes()
     env = {k: v for k, v in os.environ.items() if k != "FIN_DESIGNER_LATEST_SOLUTIONS"}
     env.update(FIN_DESIGNER_ROOT=str(root), MPLBACKEND="Agg",
