@@ -5,7 +5,7 @@ For every core the calibration allows, compares the two ways a stepped core can 
 laminate: centred (equal skins, an odd core's extra layer at the bottom, as the uniform fin) and
 one-sided (the bottom skin at the printer's minimum everywhere, the core's bottom face flat). For
 each it prints the skins, the modulus correction against the symmetric law the calibration is
-fitted with (:func:`fin_designer.calibration.laminate.asymmetry_correction`) and the free curl a
+fitted with (``laminate.asymmetry_correction``, scripts/laminate.py) and the free curl a
 stated skin/core shrinkage mismatch gives, with the rise over one segment of the fin.
 
     .venv/bin/python scripts/graded_steps.py
@@ -17,9 +17,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fin_designer.calibration import laminate, load_calibration
+from fin_designer.calibration import load_calibration
 from fin_designer.errors import FinDesignerError
 from fin_designer.materials import load_printer
+
+import laminate  # scripts/, beside this script
 
 
 def main(argv=None) -> int:

@@ -15,9 +15,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fin_designer.calibration import laminate, load_calibration
+from fin_designer.calibration import load_calibration
 from fin_designer.errors import FinDesignerError
 from fin_designer.materials import load_printer
+
+import laminate  # scripts/, beside this script
 
 
 def _gaps(cores) -> tuple[float, float, float]:

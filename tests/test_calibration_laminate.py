@@ -1,4 +1,5 @@
-"""The asymmetric three-layer laminate (odd cores): closed forms against integration through the thickness."""
+"""The asymmetric three-layer laminate (odd cores; scripts/laminate.py, the research module behind the
+odd-core decision): closed forms against integration through the thickness."""
 
 import math
 
@@ -6,9 +7,11 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from fin_designer.calibration import laminate
 from fin_designer.calibration.beam import three_layer_modulus_Pa
 from fin_designer.errors import CalibrationError
+from tests.conftest import load_script
+
+laminate = load_script("scripts/laminate.py")
 
 PITCH = 30e-6
 E_S, E_C = 1.42e6, 2.35e9  # about the shipped calibration's fit

@@ -12,12 +12,12 @@ Public API::
     cal.has_damping -> bool               # a ring-down damping curve is included
     cal.damping_ratio_at(t_inner_m)       # zeta over the tested cores; OutOfRangeError outside
 
-Modules: beam (Eq. 7, three-layer law), laminate (odd cores: skins a layer apart), curves (the
-E(t_inner) and zeta(t_inner) curve kinds, their fit and the model choice), model (Calibration,
-its damping part and its file), loadcell (load-cell CSV reader, ramp fits, specimen means),
-ringdown (ring-down CSV reader, damped-oscillation fit, dynamic modulus, specimen means),
-prediction_error (a printed part's spread about the prediction), plot (Fig. 6 and the damping
-panel), run (calibrate_file: the whole command), synthetic (the shipped example data).
+Modules: beam (Eq. 7, three-layer law), curves (the E(t_inner) and zeta(t_inner) curve kinds,
+their fit and the model choice), model (Calibration, its damping part and its file), loadcell
+(load-cell CSV reader, ramp fits, specimen means), ringdown (ring-down CSV reader,
+damped-oscillation fit, dynamic modulus, specimen means), prediction_error (a printed part's
+spread about the prediction), plot (Fig. 6 and the damping panel), run (calibrate_file: the
+whole command), synthetic (the shipped example data).
 """
 
 from fin_designer.calibration.model import (
