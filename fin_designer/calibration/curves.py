@@ -129,11 +129,9 @@ def checked_params(kind: str, keys: dict, params, what: str) -> dict:
     return out
 
 
-def build_curve(kind: str, params: dict, total_thickness_m: float):
-    """The curve object of ``kind`` from ``params``; :class:`CalibrationError` on bad parameters."""
-    if kind not in KINDS:
-        raise CalibrationError(f"unknown calibration model {kind!r}; use one of {', '.join(KINDS)}")
-    values = checked_params(kind, PARAM_KEYS, params, "calibration")
+def build_curve(kind: str, values: dict, total_thickness_m: float):
+    """The curve object of a kind of :data:`KINDS` from its parameters (:func:`checked_params`, or a
+    fit's); :class:`CalibrationError` when they do not make an increasing curve."""
     if kind == "monotone":
         t, E = np.asarray(values["t_inner_m"]), np.asarray(values["modulus_Pa"])
         if t.shape != E.shape or t.size < 2 or np.any(np.diff(t) <= 0) or np.any(np.diff(E) <= 0):
@@ -168,12 +166,8 @@ def damping_ratio(kind: str, params: dict, total_thickness_m: float, t_inner_m):
     t = np.asarray(t_inner_m, float)
     if kind == "strain-energy":
         w = core_energy_fraction(t, total_thickness_m, params["E_skin_Pa"], params["E_core_Pa"])
-        z = params["zeta_skin"] * (1.0 - w) + params["zeta_core"] * w
-    elif kind == "linear":
-        z = params["intercept"] + params["slope_per_m"] * t
-    else:
-        raise CalibrationError(f"unknown damping model {kind!r}; use one of {', '.join(DAMPING_KINDS)}")
-    return _out(z)
+        return _out(params["zeta_skin"] * (1.0 - w) + params["zeta_core"] * w)
+    return _out(params["intercept"] + params["slope_per_m"] * t)  # "linear"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -291,10 +285,8 @@ class Curves:
                               "fit_quality": quality}
 
     def choose(self, fits: dict[str, CurveFit], requested: str) -> tuple[str, str]:
-        """The kind to use and why; ``requested`` is a kind or "auto"."""
+        """The kind to use and why; ``requested`` is "auto" or one of :attr:`KINDS` (its caller checked)."""
         if requested != "auto":
-            if requested not in fits:
-                raise CalibrationError(f"unknown {self.OPTION} {requested!r}; use auto or one of {', '.join(self.KINDS)}")
             if fits[requested].error:
                 raise CalibrationError(f"{self.OPTION} {requested} cannot be fitted: {fits[requested].error}")
             return requested, f"requested with {self.OPTION} {requested}"
@@ -355,13 +347,11 @@ class ModulusCurves(Curves):
         if kind == "linear":
             slope, intercept = np.polyfit(t, E, 1)
             return {"intercept_Pa": float(intercept), "slope_Pa_per_m": float(slope)}
-        if kind == "monotone":
-            kt, kE = _isotonic(t, E, np.array([s.replicates for s in specimens], float))
-            if kt.size < 2:
-                raise CalibrationError("monotone fit collapses to one level (modulus does not rise with t_inner); "
-                                       "check the specimen data")
-            return {"t_inner_m": kt.tolist(), "modulus_Pa": kE.tolist()}
-        raise CalibrationError(f"unknown model {kind!r}; use one of {', '.join(KINDS)} or auto")
+        kt, kE = _isotonic(t, E, np.array([s.replicates for s in specimens], float))  # "monotone"
+        if kt.size < 2:
+            raise CalibrationError("monotone fit collapses to one level (modulus does not rise with t_inner); "
+                                   "check the specimen data")
+        return {"t_inner_m": kt.tolist(), "modulus_Pa": kE.tolist()}
 
     def predict(self, kind, params, t_inner_m):
         return np.asarray(build_curve(kind, params, self.total_thickness_m).modulus(t_inner_m), float)
@@ -419,10 +409,8 @@ class DampingCurves(Curves):
             w = core_energy_fraction(t, self.total_thickness_m, E_s, E_c)
             sol = lsq_linear(np.column_stack([1.0 - w, w]), z, bounds=(0.0, 1.0))
             return {"zeta_skin": float(sol.x[0]), "zeta_core": float(sol.x[1]), "E_skin_Pa": E_s, "E_core_Pa": E_c}
-        if kind == "linear":
-            slope, intercept = np.polyfit(t, z, 1)
-            return {"intercept": float(intercept), "slope_per_m": float(slope)}
-        raise CalibrationError(f"unknown damping model {kind!r}; use one of {', '.join(DAMPING_KINDS)} or auto")
+        slope, intercept = np.polyfit(t, z, 1)  # "linear"
+        return {"intercept": float(intercept), "slope_per_m": float(slope)}
 
     def predict(self, kind, params, t_inner_m):
         return np.asarray(damping_ratio(kind, params, self.total_thickness_m, t_inner_m))

@@ -401,15 +401,6 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         nearest whole count; `fin-designer calibrate` already rounds it so."""
         return max(round(self.total_thickness_m / self.layer_pitch_m), 1)
 
-    def odd_cores_allowed(self, printer=None) -> bool:
-        """Whether ``printer`` prints odd cores (skins one layer apart): its ``odd_cores`` setting.
-
-        ``printer`` as in :meth:`min_skin_m`; a bare number of layers means no (the symmetric rule)."""
-        printer = self._printer(printer)
-        if isinstance(printer, (bool, int)):
-            return False
-        return bool(getattr(printer, "odd_cores", False))
-
     def allowed_cores(self, printer=None, *, odd_cores: bool | None = None) -> list[CoreChoice]:
         """Every core the printer may print, thinnest first.
 
@@ -420,7 +411,8 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         that the symmetric calibration predicts such a core's modulus to a few parts in 1e5.
         ``printer``: a :class:`~fin_designer.materials.Printer`, a whole number of minimum skin
         layers, or ``None`` for the calibration's own printer (``materials/<printer>.toml``).
-        ``odd_cores``: ``None`` follows the printer (:meth:`odd_cores_allowed`). Each CoreChoice
+        ``odd_cores``: ``None`` follows the printer's ``odd_cores`` (no for a bare number of
+        layers: the symmetric rule). Each CoreChoice
         has target = achieved modulus, error 0. Raises :class:`CalibrationError` when no core is
         allowed.
         """
@@ -428,7 +420,7 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         printer = self._printer(printer)  # the printer file read once for both settings
         min_skin = self.min_skin_m(printer)
         if odd_cores is None:
-            odd_cores = self.odd_cores_allowed(printer)
+            odd_cores = not isinstance(printer, int) and printer.odd_cores  # min_skin_m refused a bool
         lo, hi = self.layer_range
         out = []
         for n in range(lo, hi + 1):

@@ -17,7 +17,7 @@ from fin_designer.ownership import figure_kind, figure_metadata
 FORMATS = (".png", ".pdf", ".svg")
 #: The output kind of the figure (:mod:`fin_designer.ownership`): recognised by its tag.
 CALIBRATION_FIGURE = figure_kind("calibration-fig6", "a calibration figure")
-_STYLE = {"three-layer": "-", "linear": "--", "monotone": ":"}
+_STYLE = {"linear": "--", "monotone": ":"}  # the physical laws (three-layer, strain-energy) solid
 
 
 def render_fig6(cal, candidates: dict, suffix: str, damping_candidates: dict | None = None) -> bytes:
@@ -52,7 +52,7 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
     curves = {kind: (np.asarray(build_curve(kind, fit.params, cal.total_thickness_m).modulus(grid)) / 1e9,
                      f" (RMSE {fit.quality['rmse_Pa'] / 1e6:.2f} MPa)") for kind, fit in candidates.items() if not fit.error}
     _panel(fig.add_subplot(1, 2 if two else 1, 1), cal.specimens, ("E_Pa", "E_std_Pa", 1e9), "specimen mean +- std",
-           None, grid, curves, cal.kind, _STYLE, core, "effective modulus E [GPa]",
+           None, grid, curves, cal.kind, core, "effective modulus E [GPa]",
            f"Printer calibration, {cal.printer or 'printer not recorded'} "
            f"({cal.total_thickness_m * 1e3:.3g} mm {skin}/{core}/{skin} fin)")
     if two:
@@ -63,16 +63,13 @@ def draw_fig6(cal, candidates: dict, damping_candidates: dict | None = None):
                          "" if fit is None else f" (RMSE {fit.quality['rmse']:.1e})")
                   for kind, fit in fits.items() if fit is None or not fit.error}
         _panel(fig.add_subplot(1, 2, 2), d.specimens, ("zeta", "zeta_std", 1.0), "specimen mean +- std (least squares)",
-               ("zeta_logdec", "log decrement (cross-check)"), grid, curves, d.kind, _DAMPING_STYLE, core,
+               ("zeta_logdec", "log decrement (cross-check)"), grid, curves, d.kind, core,
                "damping ratio zeta (ring-down, in air)", "Structural damping of the printed fin")
         fig.tight_layout()
     return fig
 
 
-_DAMPING_STYLE = {"strain-energy": "-", "linear": "--"}
-
-
-def _panel(ax, specimens, value, mean_label, extra, grid, curves, chosen, styles, core, ylabel, title) -> None:
+def _panel(ax, specimens, value, mean_label, extra, grid, curves, chosen, core, ylabel, title) -> None:
     """One panel: the specimens' means (``value``: attribute, its sd's attribute, divisor to the axis unit) with error
     bars, optionally a second estimate per specimen (``extra``: attribute, label), and each
     candidate curve (kind -> (values on ``grid``, label suffix)), the ``chosen`` one bold."""
@@ -84,7 +81,7 @@ def _panel(ax, specimens, value, mean_label, extra, grid, curves, chosen, styles
     if extra is not None:
         ax.plot(t, np.array([getattr(s, extra[0]) for s in specimens]), "x", color="0.45", label=extra[1])
     for kind, (values, suffix) in curves.items():
-        ax.plot(grid * 1e3, values, styles.get(kind, "-"), lw=2.0 if kind == chosen else 1.0,
+        ax.plot(grid * 1e3, values, _STYLE.get(kind, "-"), lw=2.0 if kind == chosen else 1.0,
                 label=f"{kind}{suffix}" + (" [chosen]" if kind == chosen else ""))
     ax.set_xlabel(f"inner ({core}) layer thickness t_inner [mm]")
     ax.set_ylabel(ylabel)

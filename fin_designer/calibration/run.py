@@ -78,17 +78,16 @@ class CalibrationResult:
     warnings: tuple[str, ...]
     written: Path | None
     plot_written: Path | None
-    damping: DampingResult | None = None
-    ringdown_path: Path | None = None
-    printer: object = None  # the Printer the calibration was made for (its minimum skin)
-    unchanged: bool = False  # the calibration file already held this calibration and was kept
-    fin_thickness_m: float | None = None  # the robot's fin thickness the laminate is printed for
-    measured_thickness_m: float | None = None  # the specimens' mean measured thickness
+    damping: DampingResult | None
+    ringdown_path: Path | None
+    printer: object  # the Printer the calibration was made for (its minimum skin)
+    unchanged: bool  # the calibration file already held this calibration and was kept
+    fin_thickness_m: float  # the robot's fin thickness the laminate is printed for
+    measured_thickness_m: float  # the specimens' mean measured thickness
 
     def laminate(self) -> dict:
         """The laminate the printer builds for the robot's fin, and how far it is from it (SI)."""
-        cal = self.calibration
-        h = self.fin_thickness_m if self.fin_thickness_m is not None else cal.total_thickness_m
+        cal, h = self.calibration, self.fin_thickness_m
         return {"layers": cal.total_layers(), "layer_pitch_m": cal.layer_pitch_m,
                 "thickness_m": cal.total_thickness_m, "fin_thickness_m": h,
                 "difference_m": cal.total_thickness_m - h, "relative_difference": cal.total_thickness_m / h - 1,
@@ -102,8 +101,7 @@ class CalibrationResult:
                 f"{lam['thickness_m'] * 1e3:.3f} mm, the robot's {lam['fin_thickness_m'] * 1e3:.3f} mm fin in whole "
                 f"layers" + ("" if same else f" ({lam['difference_m'] * 1e3:+.3f} mm, {lam['relative_difference']:+.1%}; "
                                               f"K_s {lam['stiffness_change']:+.1%})")
-                + ("" if lam["specimens_measured_thickness_m"] is None else
-                   f"; specimens measured {lam['specimens_measured_thickness_m'] * 1e3:.3f} mm"))
+                + f"; specimens measured {lam['specimens_measured_thickness_m'] * 1e3:.3f} mm")
 
     def as_json(self) -> dict:
         """The --json output, SI (key names carry the units)."""
@@ -172,10 +170,10 @@ def _check_moduli(path, reps, fits) -> None:
                                 "units of the load and displacement columns", row=rep.rows[0])
 
 
-def _warnings(fits, specimens, total, robot=None) -> list[str]:
+def _warnings(fits, specimens, total, robot) -> list[str]:
     out = []
     h = np.array([s.thickness_m for s in specimens])
-    if robot is not None and abs(h.mean() - robot.fin_thickness_m) > 0.5 * THICKNESS_TOLERANCE * robot.fin_thickness_m:
+    if abs(h.mean() - robot.fin_thickness_m) > 0.5 * THICKNESS_TOLERANCE * robot.fin_thickness_m:
         out.append(f"specimens average {h.mean() * 1e3:.3f} mm thick, {abs(h.mean() / robot.fin_thickness_m - 1):.1%} "
                    f"off the robot's {robot.fin_thickness_m * 1e3:.3f} mm fin; check the thickness column")
     for f in fits:
