@@ -1,37 +1,31 @@
-"""The curves a calibration fits over the core thickness t_inner, and how they are fitted.
+"""The curves a calibration fits over the core thickness t_inner, and how they are fitted
+(docs/calibration.md, "The curve E(t_inner)" and "The damping curve zeta(t_inner)").
 
-Two families of curve kinds, fitted alike to the specimens' means (:class:`Curves`):
+The effective modulus E(t_inner) (:class:`ModulusCurves`): each kind is a small frozen class
+built from a calibration file's ``params``, with ``modulus(t_inner_m) -> E_Pa`` and its exact
+inverse ``thickness(E_Pa) -> t_inner_m`` on floats or arrays (SI), both increasing over the
+calibrated range (:func:`build_curve` checks the parameters).
 
-The effective modulus E(t_inner) (:class:`ModulusCurves`). Each kind is a small frozen class
-built from the ``params`` table of a calibration file, with ``modulus(t_inner_m) -> E_Pa`` and
-its exact inverse ``thickness(E_Pa) -> t_inner_m`` on floats or arrays (SI). Both increase
-strictly over the calibrated range; :func:`build_curve` checks that.
-
-- "three-layer": E = E_s + (E_c - E_s)(t_i/t)^3 (docs/fabrication.md), params E_skin_Pa, E_core_Pa;
-  t is the calibration's total thickness. Fitted as E_j ~ E_s (1 - x_j^3) + E_c x_j^3,
-  x_j = t_inner_j / t_j, linear in (E_s, E_c): non-negative least squares on *relative*
-  residuals (each row divided by E_j), because the means span ~2 decades and unweighted
-  residuals would ignore the soft end.
-- "linear": E = E_0 + s t_i (the paper's straight line, Fig. 6), params intercept_Pa,
-  slope_Pa_per_m; ordinary least squares.
-- "monotone": shape-preserving cubic (PCHIP, Fritsch-Carlson) through knots (t_inner_m,
-  modulus_Pa), strictly increasing; inverse by bracketed root finding (brentq). Fitted by
-  isotonic regression (pool-adjacent-violators, weighted by replicates) of the means, tied
-  blocks merged into one knot each.
+- "three-layer": E = E_s + (E_c - E_s)(t_i/t)^3 (docs/fabrication.md), params E_skin_Pa,
+  E_core_Pa, t the calibration's total thickness; non-negative least squares in (E_s, E_c) on
+  *relative* residuals, because the means span ~2 decades and absolute ones would ignore the soft end.
+- "linear": E = E_0 + s t_i (the paper's Fig. 6), params intercept_Pa, slope_Pa_per_m; least squares.
+- "monotone": PCHIP (Fritsch-Carlson) through strictly increasing knots (t_inner_m, modulus_Pa),
+  the isotonic regression of the means (pool-adjacent-violators, weighted by replicates, tied
+  blocks one knot each); inverse by bracketed root finding (brentq).
 
 The damping ratio zeta(t_inner) (:class:`DampingCurves`, :func:`damping_ratio`):
 
-- "strain-energy": each layer dissipates in proportion to the bending strain energy it stores,
-  zeta = (zeta_s E_s I_s + zeta_c E_c I_c) / (E_s I_s + E_c I_c), I_c ~ t_i^3, I_s ~ t^3 - t_i^3,
-  with E_s, E_c the static three-layer fit of the same calibration (so the weights are the
-  printer's, not the data sheet's); linear in (zeta_s, zeta_c), solved by bounded least squares
-  (0 <= zeta <= 1). params zeta_skin, zeta_core, E_skin_Pa, E_core_Pa.
-- "linear": zeta = zeta_0 + s t_inner, ordinary least squares. params intercept, slope_per_m.
+- "strain-energy": zeta = (zeta_s E_s I_s + zeta_c E_c I_c) / (E_s I_s + E_c I_c), I_c ~ t_i^3,
+  I_s ~ t^3 - t_i^3, with E_s, E_c the static three-layer fit of the same calibration (the
+  printer's weights, not a data sheet's); bounded least squares in (zeta_s, zeta_c), 0 <= zeta <= 1.
+  params zeta_skin, zeta_core, E_skin_Pa, E_core_Pa.
+- "linear": zeta = zeta_0 + s t_inner, least squares; params intercept, slope_per_m.
 
-Every candidate kind is fitted and measured (:meth:`Curves.fit`): RMSE, its largest residual
-and its held-out error over interior specimens (an interpolating kind has zero in-sample
-residual, so only held-out error is a fair comparison); "auto" keeps the family's physical law
-unless a rival predicts held-out specimens clearly better (:meth:`Curves.choose`).
+:meth:`Curves.fit` measures every kind: RMSE, largest residual and held-out error over interior
+specimens (an interpolating kind has zero in-sample residual, so only held-out error compares
+fairly); "auto" keeps the family's physical law unless a rival predicts held-out specimens
+clearly better (:meth:`Curves.choose`).
 """
 
 from __future__ import annotations
@@ -198,7 +192,9 @@ class CurveFit:
 class Curves:
     """A family of curve kinds y(t_inner) fitted to per-specimen means: what the modulus and the
     damping curve share. A subclass names its kinds, its physical law and how it words things,
-    and gives :meth:`fit_params`, :meth:`predict` and :meth:`grid_error`."""
+    and gives ``fit_params(kind, specimens) -> params`` (:class:`CalibrationError` if impossible),
+    ``predict(kind, params, t_inner_m) -> array`` and ``grid_error(kind, values, t) -> str``, why
+    the fitted curve's ``values`` over the tested cores cannot be a calibration ("" if they can)."""
 
     KINDS: tuple[str, ...]
     LAW: str  # the physical kind auto keeps
@@ -216,17 +212,6 @@ class Curves:
 
     def __init__(self, total_thickness_m: float):
         self.total_thickness_m = total_thickness_m
-
-    def fit_params(self, kind: str, specimens) -> dict:
-        """Parameters of ``kind`` fitted to the specimen means; :class:`CalibrationError` if impossible."""
-        raise NotImplementedError
-
-    def predict(self, kind: str, params: dict, t_inner_m) -> np.ndarray:
-        raise NotImplementedError
-
-    def grid_error(self, kind: str, values: np.ndarray, t: np.ndarray) -> str:
-        """Why the fitted curve's ``values`` over the tested cores cannot be a calibration ("" if they can)."""
-        raise NotImplementedError
 
     def _arrays(self, specimens):
         return np.array([s.t_inner_m for s in specimens]), np.array([getattr(s, self.VALUE) for s in specimens])

@@ -6,11 +6,9 @@ skipped. Columns (any order, unit in every numeric name)::
 
     specimen, t_inner_mm, replicate, length_mm, width_mm, thickness_mm, displacement_mm, load_N
 
-Units: lengths may be given in m, cm, mm, um or in (``length_in``), loads in N, mN, kN or lbf;
-they are converted to SI. A unit outside that list, or a column with no unit, is refused with the
-expected unit. Columns whose names start with ``note`` or ``comment`` are ignored; any other
-unknown column is refused, suggesting the closest expected name. Row numbers in messages are file
-lines as an editor shows them (1-based).
+Lengths in m, cm, mm, um or in, loads in N, mN, kN or lbf, converted to SI; another unit, no unit
+or an unknown column is refused with the expected name (``note*``/``comment*`` columns are
+ignored). Row numbers in messages are file lines as an editor shows them (1-based).
 
 Checks: numbers finite; length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per
 specimen; one length/width/thickness per replicate; load and displacement strictly increasing

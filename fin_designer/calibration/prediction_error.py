@@ -1,17 +1,10 @@
 """How far a printed fin's modulus and damping may lie from what the calibration predicts.
 
-The calibration predicts E(t_inner) and zeta(t_inner) from specimens. A new print at a core
-differs from that prediction by two things the calibration itself measured:
-
-* the curve's own error at a core it was not fitted to: the leave-one-out error of the chosen
-  curve (``[fit] loo_relative_rmse`` for E, relative; ``[damping.fit] loo_rmse`` for zeta,
-  absolute), the same at every core;
-* the print-to-print and test-to-test scatter at that core: the spread of the specimen's
-  replicates (``E_std_Pa / E_Pa`` of each load-cell specimen, ``zeta_std`` of each ring-down
-  specimen).
-
-They are independent, so the standard deviation of a new print about the prediction is their
-root sum of squares, at each specimen's core::
+A new print at a core differs from the calibration's prediction by two independent things the
+calibration measured (docs/calibration.md, "Prediction error"): the chosen curve's error at a
+core it was not fitted to (its leave-one-out error: ``[fit] loo_relative_rmse`` for E, relative;
+``[damping.fit] loo_rmse`` for zeta, absolute) and the specimen's replicate scatter there
+(``E_std_Pa / E_Pa``, ``zeta_std``). Their root sum of squares, at each specimen's core::
 
     sd_E / E (t_j) = sqrt(loo_relative_rmse^2 + (E_std_j / E_j)^2)
     sd_zeta  (t_j) = sqrt(loo_rmse^2 + zeta_std_j^2)

@@ -6,25 +6,19 @@ lines are skipped. Columns (any order, unit in every numeric name)::
 
     specimen, t_inner_mm, replicate, length_mm, width_mm, thickness_mm, t_s, tip_displacement_mm
 
-The specimen's free length, width and measured thickness are given on every row (as in the
-load-cell CSV) and must not change within a record (one ``replicate`` of one ``specimen``): a
-logger stamps them on each line, and a record is self-contained. Lengths may be m, cm, mm, um or
-in, time s, ms or us; other units, or no unit, are refused with the expected name. Unknown columns
-are refused with the closest expected name; ``note*``/``comment*`` columns are ignored.
+The specimen's free length, width and measured thickness are on every row and equal within a
+record (one ``replicate`` of one ``specimen``), as in the load-cell CSV, whose unit and column
+rules hold (time in s, ms or us).
 
-Per record (:func:`fit_record`), after discarding the first cycle (the release transient, which
-carries higher modes) and stopping where the decay envelope reaches 3 x the noise::
+Per record (:func:`fit_record`, whose docstring gives the steps; docs/calibration.md, "Fitting
+one record", the choices)::
 
     x(t) = exp(-a (t - t0)) (C cos(w_d (t - t0)) + S sin(w_d (t - t0))) + x0
     a = zeta w_n,  w_d = w_n sqrt(1 - zeta^2)   =>  w_n = sqrt(a^2 + w_d^2), zeta = a / w_n
 
-by nonlinear least squares (scipy.optimize.least_squares, trust-region reflective, a, w_d > 0,
-analytic Jacobian, then Gauss-Newton steps to the minimum itself so the answer is the same to
-round-off on every machine: :func:`_polish`),
-started from the zero-crossing period (w_d) and the logarithmic decrement (zeta); the
-log-decrement zeta (delta = ln(x_k / x_k+1) per cycle, zeta = delta / sqrt(4 pi^2 + delta^2)) is
-reported beside it as a cross-check. The undamped natural frequency gives a dynamic modulus by the
-Euler-Bernoulli first cantilever mode (:func:`dynamic_modulus_Pa`). Per specimen
+by nonlinear least squares (analytic Jacobian, then :func:`_polish`), with the log-decrement
+zeta, delta / sqrt(4 pi^2 + delta^2), reported beside it as a cross-check. The natural frequency
+gives a dynamic modulus (first cantilever mode, :func:`dynamic_modulus_Pa`). Per specimen
 (:func:`summarize`): mean and sample std of the records' damping ratios and frequencies, the
 dynamic modulus beside the static Eq. 7 one.
 """
@@ -320,19 +314,19 @@ def fit_record(rec: Record) -> RecordFit:
         p, r = _lsq(tau_all[sel], x[sel], a, wd)
         a, wd, C, S, x0 = p
         X = math.hypot(C, S)
-    tau, xs = tau_all[sel], x[sel]
+    xs, rms = x[sel], float(np.sqrt(np.mean(r**2)))
     ss_res = float(np.sum(r**2))
     ss_tot = float(np.sum((xs - xs.mean()) ** 2))
     wn = math.hypot(a, wd)
     half = np.pi / wd
     # peaks near the noise read high (biased): only those well above it
-    zeta_ld = _logdec_zeta(t[sel], xs - x0, half, floor=LOGDEC_NOISE_FACTOR * float(np.sqrt(np.mean(r**2))))
+    zeta_ld = _logdec_zeta(t[sel], xs - x0, half, floor=LOGDEC_NOISE_FACTOR * rms)
     return RecordFit(specimen=rec.specimen, replicate=rec.replicate, first_row=rec.rows[0], zeta=float(a / wn),
                      damped_frequency_Hz=float(wd / (2 * np.pi)), natural_frequency_Hz=float(wn / (2 * np.pi)),
                      zeta_logdec=zeta_ld, r2=1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0,
-                     rms_residual_m=float(np.sqrt(np.mean(r**2))), amplitude_m=float(X), offset_m=float(x0),
+                     rms_residual_m=rms, amplitude_m=float(X), offset_m=float(x0),
                      window_s=(float(start), float(end)), cycles=float((end - start) * wd / (2 * np.pi)),
-                     n_samples=int(tau.size))
+                     n_samples=int(xs.size))
 
 
 def dynamic_modulus_Pa(natural_frequency_Hz, length_m, thickness_m, density_kg_m3):

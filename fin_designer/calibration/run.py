@@ -3,23 +3,12 @@
 Everything that can fail (reading, fitting, plotting to memory) happens before anything is
 written, and files are written atomically, so bad input never leaves a half-written output.
 
-The specimens are the robot's laminate: their mean measured thickness may differ from the
-robot profile's ``fin.thickness_m`` by at most :data:`THICKNESS_TOLERANCE` (calipers read a
-little off the printed thickness), else the calibration is refused; the laminate the calibration
-describes is then the fin's as the printer builds it, its thickness in whole layers
-(:func:`printed_laminate_m`), since geometry and export
-can only use a calibration made at the fin's thickness. A thickness column in the wrong unit or
-of the wrong specimens (2.4 mm for a 1.2 mm fin) is caught here rather than at export.
-
-Reproducible output: the file records the date it was made, but when the calibration file
-already holds this calibration, it is kept as it is (:func:`_kept_unchanged`), so rerunning
-calibrate on unchanged inputs leaves the file, its hash and the build sheets that cite it
-byte-identical. "Holds this calibration" is judged by value, not by bytes: a fit's last digits
-differ from one machine's BLAS and libm to another's (rmse_Pa 13404659.691118902 against
-...965), so every float agrees within :data:`fin_designer.fileio.VALUE_RTOL` (1e-9 relative;
-round-off-sized values within the absolute floor of their unit) and every string, integer and
-flag exactly (the source's sha256, the model, the allowed core layers), and the file is
-the one fin-designer writes for its own values (schema, header and layout: not edited by hand).
+The specimens must be the robot's laminate (:func:`_check_thickness`: geometry and export can
+only use a calibration made at the fin's thickness, so a thickness column in the wrong unit is
+caught here, not at export), which the calibration describes as the printer builds it, in whole
+layers (:func:`printed_laminate_m`). A file that already holds this calibration is kept byte for
+byte (:func:`_kept_unchanged`), so rerunning on unchanged inputs changes no hash. Both are
+decisions of docs/calibration.md ("The curve E(t_inner)", "Same inputs, same file").
 """
 
 from __future__ import annotations
@@ -54,7 +43,7 @@ from fin_designer.calibration.prediction_error import prediction_error_of
 from fin_designer.csvunits import synthetic_mark
 from fin_designer.errors import CalibrationError, DataFileError, FinDesignerError, InputError, require
 from fin_designer.fileio import atomic_write_bytes, first_difference, read_text, read_toml, sha256_file, toml_text
-from fin_designer.materials import load_material, load_printer
+from fin_designer.materials import load_printer, load_printer_materials
 from fin_designer.ownership import Outputs
 from fin_designer.robot import load_robot
 
@@ -315,10 +304,7 @@ def fit_damping_file(path, *, static_specimens, modulus_params: dict | None, tot
 
     if model != "auto" and model not in DAMPING_KINDS:
         raise CalibrationError(f"unknown --damping-model {model!r}; use auto or one of {', '.join(DAMPING_KINDS)}")
-    mats = {m.role: m for m in (load_material(n) for n in printer.materials)}
-    if set(mats) != {"core", "skin"}:
-        raise CalibrationError(f"printer {printer.name!r} must list one core and one skin material to give the laminate "
-                               f"density; fix its materials list")
+    mats = load_printer_materials(printer)  # the core and skin densities give the laminate's
     records = ringdown.read_ringdown(path)
     fits, densities = [], {}
     for rec in records:
@@ -423,10 +409,10 @@ def _keep_active(target: Path, data: dict, cal: Calibration) -> None:
 
 
 def _kept_unchanged(target: Path, old: dict, cal: Calibration, printer) -> bool:
-    """True when ``target`` (holding ``old``) already holds ``cal`` (see the module docstring): a
-    calibration file fin-designer wrote (its text is what it writes for the values it holds, date
-    included) whose every value but ``created`` agrees with ``cal``'s by
-    :func:`fin_designer.fileio.first_difference`."""
+    """True when ``target`` (holding ``old``) already holds ``cal``: a calibration file fin-designer
+    wrote (its text is what it writes for the values it holds, date included) whose every value but
+    ``created`` agrees with ``cal``'s by :func:`fin_designer.fileio.first_difference` (by value, not
+    bytes: a fit's last digits differ from one machine's BLAS and libm to another's)."""
     try:
         if old.get("schema") != SCHEMA or not isinstance(old.get("created"), str):
             return False
