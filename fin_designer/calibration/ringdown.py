@@ -195,16 +195,10 @@ def _jacobian(p, tau):
     return np.column_stack([-tau * e * osc, tau * e * (S * c - C * s), e * c, e * s, np.ones_like(tau)])
 
 
-def _linear_amplitudes(a, wd, tau, x):
-    """Best C, S, x0 for fixed a, w_d (linear least squares): the start of the nonlinear fit."""
-    e = np.exp(-a * tau)
-    A = np.column_stack([e * np.cos(wd * tau), e * np.sin(wd * tau), np.ones_like(tau)])
-    coef, *_ = np.linalg.lstsq(A, x, rcond=None)
-    return coef
-
-
 def _lsq(tau, x, a0, wd0):
-    C, S, x0 = _linear_amplitudes(a0, wd0, tau, x)
+    e = np.exp(-a0 * tau)  # the start: the best C, S, x0 for a0, wd0 (linear least squares)
+    A = np.column_stack([e * np.cos(wd0 * tau), e * np.sin(wd0 * tau), np.ones_like(tau)])
+    (C, S, x0), *_ = np.linalg.lstsq(A, x, rcond=None)
     scale = max(float(np.max(np.abs(x - np.median(x)))), 1e-12)
     p0 = np.array([a0, wd0, C / scale, S / scale, x0 / scale])
     res = least_squares(lambda p: _model(p, tau) - x / scale, p0, jac=lambda p: _jacobian(p, tau),

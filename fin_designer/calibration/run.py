@@ -99,9 +99,8 @@ class CalibrationResult:
         model = {"kind": cal.kind, "total_thickness_m": cal.total_thickness_m,
                  **{k: chosen.quality[k] for k in ("rmse_Pa", "relative_rmse", "loo_relative_rmse")},
                  "params": dict(cal.params), "reason": self.reason}
-        if cal.kind == "three-layer":
-            model["E_skin_Pa"] = cal.params["E_skin_Pa"]
-            model["E_core_Pa"] = cal.params["E_core_Pa"]
+        if cal.kind == "three-layer":  # E_skin_Pa, E_core_Pa beside the params too
+            model |= cal.params
         return {
             "specimens": [{"specimen": s.specimen, "t_inner_mm": s.t_inner_m * 1e3, "E_Pa": s.E_Pa,
                            "E_std_Pa": s.E_std_Pa, "replicates": s.replicates, "r2_min": s.r2_min}
@@ -203,9 +202,8 @@ def calibrate_file(path: str | Path, *, model: str = "auto", pitch_m: float | No
     out : calibration file; default :func:`fin_designer.paths.default_calibration_path`.
     plot : Fig. 6 image (.png, .pdf, .svg), drawn before anything is written.
     today : ISO date to record (default: today; an existing file equal but for its date is kept).
-    ringdown : ring-down CSV for the damping curve; "auto" (default) uses the shipped
-        ``data/ringdown.csv`` only when ``path`` is the shipped ``data/loadcell.csv`` (they are one
-        synthetic example), ``None`` fits no damping. damping_model : "auto" or a damping kind.
+    ringdown : ring-down CSV for the damping curve; "auto" (default): the shipped example's partner
+        (:func:`example_ringdown`), ``None`` fits no damping. damping_model : "auto" or a damping kind.
     robot : the RobotProfile whose fin the specimens must match (default: the shipped profile).
     force : replace an ``out``/``plot`` file fin-designer did not write (never an input;
         :mod:`fin_designer.ownership`).
@@ -351,9 +349,8 @@ def example_ringdown(loadcell_path):
     """The ring-down CSV paired with a load-cell CSV when none is named: the shipped example's partner.
 
     Only the shipped ``data/loadcell.csv`` (same file, by resolved path) is paired, with the shipped
-    ``data/ringdown.csv``: both are one synthetic experiment. A user's own load-cell data is never
-    paired with the example ring-down (that would mix measured stiffness with made-up damping).
-    Returns a Path or None.
+    ``data/ringdown.csv`` (one synthetic experiment); a user's own is never paired with made-up
+    damping (docs/calibration.md, "Which ring-down file is used"). Returns a Path or None.
     """
     data = paths.project_root() / "data"
     shipped, partner = data / "loadcell.csv", data / "ringdown.csv"
