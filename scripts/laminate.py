@@ -1,5 +1,9 @@
 """Bending of a three-layer laminate whose two skins may differ in thickness (odd cores).
 
+The research module behind the odd-core decision (docs/fabrication.md, "Odd cores"), imported
+by scripts/odd_cores.py and scripts/graded_steps.py beside it and tested by
+tests/test_calibration_laminate.py; the package itself prints odd cores with the symmetric law.
+
 Pure functions on SI floats (per unit width; lengths in m, moduli in Pa). The section, bottom
 to top, is a skin of thickness ``a``, a core of thickness ``c`` and a skin of thickness ``b``,
 total ``h = a + c + b``; both skins have modulus E_s, the core E_c, perfectly bonded (plane
