@@ -38,14 +38,13 @@ import numpy as np
 from fin_designer.calibration.beam import three_layer_modulus_Pa, three_layer_thickness_m
 from fin_designer.errors import CalibrationError, require
 
-KINDS = ("three-layer", "linear", "monotone")
-
-#: The keys each kind needs in ``params`` (SI, unit in the name).
+#: The modulus curve kinds and the keys each needs in ``params`` (SI, unit in the name).
 PARAM_KEYS: dict[str, tuple[str, ...]] = {
     "three-layer": ("E_skin_Pa", "E_core_Pa"),
     "linear": ("intercept_Pa", "slope_Pa_per_m"),
     "monotone": ("t_inner_m", "modulus_Pa"),
 }
+KINDS = tuple(PARAM_KEYS)
 
 
 def _out(value):
@@ -144,9 +143,9 @@ def build_curve(kind: str, values: dict, total_thickness_m: float):
     return LinearCurve(values["intercept_Pa"], values["slope_Pa_per_m"])
 
 
-DAMPING_KINDS = ("strain-energy", "linear")
 DAMPING_PARAM_KEYS = {"strain-energy": ("zeta_skin", "zeta_core", "E_skin_Pa", "E_core_Pa"),
                       "linear": ("intercept", "slope_per_m")}
+DAMPING_KINDS = tuple(DAMPING_PARAM_KEYS)
 
 
 def core_energy_fraction(t_inner_m, total_thickness_m, E_skin_Pa, E_core_Pa):

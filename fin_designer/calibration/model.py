@@ -253,7 +253,7 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
 
     kind : "three-layer" | "linear" | "monotone" (see :mod:`fin_designer.calibration.curves`).
     params : the kind's parameters (:data:`~fin_designer.calibration.curves.PARAM_KEYS`), SI.
-    total_thickness_m : fin thickness t of the specimens (1.2e-3).
+    total_thickness_m : the laminate t the curve is for: the robot's fin in whole layers (1.2e-3).
     layer_pitch_m : printer layer pitch t_inner is snapped to (30e-6, Digital Material mode).
     t_inner_min_m, t_inner_max_m : calibrated core range; nothing outside it is printable.
     source : the load-cell CSV the calibration was fitted from (:attr:`source_path`, :attr:`source_sha256`).

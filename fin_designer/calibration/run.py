@@ -174,7 +174,7 @@ def _warnings(fits, specimens, total, robot) -> list[str]:
         if f.n_points < 3:
             out.append(f"{where}: only {f.n_points} points; R^2 means nothing, record about 5")
     for s in specimens:
-        cv = s.E_std_Pa / s.E_Pa if s.E_Pa > 0 else math.inf
+        cv = s.E_std_Pa / s.E_Pa  # E_Pa >= 1 kPa: _check_moduli
         if cv > CV_LIMIT:
             out.append(f"specimen {s.specimen!r}: replicates disagree (E coefficient of variation {cv:.0%} > "
                        f"{CV_LIMIT:.0%}); re-test it or check its clamp; fitted anyway")
