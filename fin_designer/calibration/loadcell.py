@@ -10,9 +10,9 @@ Lengths in m, cm, mm, um or in, loads in N, mN, kN or lbf, converted to SI; anot
 or an unknown column is refused with the expected name (``note*``/``comment*`` columns are
 ignored). Row numbers in messages are file lines as an editor shows them (1-based).
 
-Checks: numbers finite; length, width, thickness > 0; 0 <= t_inner <= thickness; one t_inner per
-specimen; one length/width/thickness per replicate; load and displacement strictly increasing
-within a replicate (a loading ramp); >= 2 points per replicate.
+Checks (:func:`read_groups`, shared with the ring-down CSV): numbers finite, the coupon's size
+and core as measured; load and displacement strictly increasing within a replicate (a loading
+ramp); >= 2 points per replicate.
 
 Per replicate (:func:`fit_replicate`): P = k w + c by least squares (the intercept c absorbs
 preload and zero offset), R^2, E = L^3 k / (3 I) (paper Eq. 7). Per specimen

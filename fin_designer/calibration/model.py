@@ -9,18 +9,10 @@ the printer's ``odd_cores``, one layer apart);
 reports the modulus actually achieved (printed flat, t_inner is quantized to the layer pitch:
 dE/E ~ 3 dt/t_inner).
 
-File (``calibration/calibration.toml``, written by ``fin-designer calibrate``), SI, unit in every
-key; see docs/calibration.md::
-
-    schema = "fin-designer/calibration@1"
-    kind = "three-layer"             # or "linear", "monotone"
-    total_thickness_m = 0.0012
-    layer_pitch_m = 3e-05
-    t_inner_min_m = 0.0003 ; t_inner_max_m = 0.00105
-    [params]  E_skin_Pa = ..., E_core_Pa = ...
-    [source]  path = "data/loadcell.csv", sha256 = "..."
-    [fit] ...  and  [[specimens]] ...
-    [damping] ...  (optional: zeta(t_inner) from ring-down tests; :class:`DampingCalibration`)
+The file (``calibration/calibration.toml``, written by ``fin-designer calibrate``; SI, unit in
+every key) is a :class:`CalibrationFile`: the fields of :class:`Calibration` in their order, with
+an optional ``[damping]`` (:class:`DampingCalibration`) and ``[prediction_error]``; every key is
+described in docs/calibration.md, "Output file".
 """
 
 from __future__ import annotations
@@ -412,9 +404,8 @@ class Calibration(Model, FittedFrom, dict=True, kw_only=True):
         ``printer``: a :class:`~fin_designer.materials.Printer`, a whole number of minimum skin
         layers, or ``None`` for the calibration's own printer (``materials/<printer>.toml``).
         ``odd_cores``: ``None`` follows the printer's ``odd_cores`` (no for a bare number of
-        layers: the symmetric rule). Each CoreChoice
-        has target = achieved modulus, error 0. Raises :class:`CalibrationError` when no core is
-        allowed.
+        layers: the symmetric rule). Each CoreChoice has target = achieved modulus, error 0.
+        Raises :class:`CalibrationError` when no core is allowed.
         """
         total = self.total_layers()
         printer = self._printer(printer)  # the printer file read once for both settings

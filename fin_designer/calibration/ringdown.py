@@ -61,10 +61,6 @@ class Record(Coupon):
     rows: tuple[int, ...]
     path: str = ""
 
-    @property
-    def where(self) -> str:
-        return f"{self.path}, row {self.rows[0]}: record {self.replicate!r} of specimen {self.specimen!r}"
-
 
 def read_ringdown(path: str | Path) -> tuple[Record, ...]:
     """Read and validate a ring-down CSV; records in order of first appearance.
@@ -259,7 +255,7 @@ def fit_record(rec: Record) -> RecordFit:
     is repeated on it until the cut settles.
     """
     t, x = rec.t_s, rec.x_m
-    where = rec.where
+    where = f"{rec.path}, row {rec.rows[0]}: record {rec.replicate!r} of specimen {rec.specimen!r}"
     if float(np.ptp(x)) == 0.0:
         raise CalibrationError(f"{where}: the tip displacement is constant (flat record); check the sensor and "
                                f"that the specimen was released")
