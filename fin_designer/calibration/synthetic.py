@@ -128,7 +128,7 @@ def strain_energy_zeta(t_core_m, total_thickness_m, E_skin_Pa, E_core_Pa, zeta_s
 
 def generate_ringdown(spec: RingdownSpec = RingdownSpec()) -> tuple[str, list[dict]]:
     """CSV text (with a SYNTHETIC header) and the truth per record (SI dicts)."""
-    from fin_designer.calibration.ringdown import CANONICAL, laminate_density_kg_m3, natural_frequency_Hz
+    from fin_designer.calibration.ringdown import BETA1_L, CANONICAL, laminate_density_kg_m3, natural_frequency_Hz
 
     st = spec.static
     rng = np.random.default_rng(spec.seed)
@@ -149,7 +149,7 @@ def generate_ringdown(spec: RingdownSpec = RingdownSpec()) -> tuple[str, list[di
     truth = []
     n = int(round(spec.duration_s * spec.sample_Hz))
     t = np.arange(n) / spec.sample_Hz
-    ratio2 = (4.694091132974175 / 1.8751040687119611) ** 2  # second/first cantilever mode frequency
+    ratio2 = (4.694091132974175 / BETA1_L) ** 2  # second/first cantilever mode frequency (beta_2 L / beta_1 L)^2
     for j, t_inner in enumerate(st.t_inner_m):
         name = f"S{j + 1}"
         t_core = max(t_inner - 2 * st.interface_m, 0.0)
