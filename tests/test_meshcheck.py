@@ -47,7 +47,7 @@ def test_stl_round_trip_against_trimesh(tmp_path):
     theirs = trimesh.load(path)  # an independent reader of our writer
     assert theirs.is_watertight and theirs.volume == pytest.approx(24.0, rel=1e-6)
     ours = read_stl(path)
-    assert ours.shells == 1 and ours.volume_mm3 == pytest.approx(24.0, rel=1e-6)
+    assert ours.shells == 1 and ours.volume == pytest.approx(24.0, rel=1e-6)
     path.write_bytes(path.read_bytes()[:-10])
     with pytest.raises(GeometryError, match="do not hold the 12 triangles"):
         read_stl(path)

@@ -172,7 +172,7 @@ def to_markdown(sheet: dict) -> str:
     return "\n".join(out)
 
 
-# What the sheet says about each laminate kind (composite.LAYUP_KINDS), registered by kind.
+# What the sheet says about each laminate kind, registered by kind.
 @singledispatch
 def _part_texts(lay: dict, asked: dict | None) -> tuple[str, str | None]:
     """The printed part, and the design as asked (the prediction's ``as_designed``) beside it."""

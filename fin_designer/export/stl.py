@@ -13,7 +13,6 @@ library is imported for it, and the re-read measures the file's own triangles
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import numpy as np
 from fin_designer.errors import GeometryError
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.geometry.bodies import FinSolid
-from fin_designer.geometry.meshcheck import mesh_facts
+from fin_designer.geometry.meshcheck import MeshFacts, mesh_facts
 
 _RECORD = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
@@ -52,18 +51,9 @@ def write_export(path: str | Path, plan, material: str) -> Path:
     return write_stl(path, plan.solid, material)
 
 
-@dataclass(frozen=True)
-class STLCheck:
-    """What re-reading an STL found (mm, mm^3); :func:`read_stl` refuses an open mesh."""
-
-    bounds_mm: list[list[float]]
-    volume_mm3: float
-    shells: int
-
-
-def read_stl(path: str | Path) -> STLCheck:
-    """Re-read a binary STL (welding its per-triangle vertices) and measure it; GeometryError if
-    the file is truncated or the mesh is open or inconsistently wound."""
+def read_stl(path: str | Path) -> MeshFacts:
+    """Re-read a binary STL (welding its per-triangle vertices) and measure it (mm, mm^3);
+    GeometryError if the file is truncated or the mesh is open or inconsistently wound."""
     data = Path(path).read_bytes()
     if len(data) < 84:
         raise GeometryError(f"{path} is too short for a binary STL")
@@ -74,7 +64,7 @@ def read_stl(path: str | Path) -> STLCheck:
     facts = mesh_facts(tri.reshape(-1, 3), np.arange(3 * count).reshape(-1, 3))
     if not facts.closed:
         raise GeometryError(f"{path} re-read as an open or inconsistently wound mesh")
-    return STLCheck(bounds_mm=facts.bounds, volume_mm3=facts.volume, shells=facts.shells)
+    return facts
 
 
 def check_export(path: Path, plan, material: str) -> dict:
@@ -83,7 +73,7 @@ def check_export(path: Path, plan, material: str) -> dict:
     want_vol = plan.solid.volume_by_material_mm3()[material]
     boxes = np.array([b.solid.bounding_box() for b in plan.solid.by_material(material)])
     want = [boxes[:, :3].min(axis=0).tolist(), boxes[:, 3:].max(axis=0).tolist()]
-    if not np.allclose(check.bounds_mm, want, atol=1e-4) or abs(check.volume_mm3 - want_vol) > 1e-5 * want_vol:
-        raise GeometryError(f"{path}: re-read bounds {check.bounds_mm} / volume {check.volume_mm3:.4f} mm^3 do not "
+    if not np.allclose(check.bounds, want, atol=1e-4) or abs(check.volume - want_vol) > 1e-5 * want_vol:
+        raise GeometryError(f"{path}: re-read bounds {check.bounds} / volume {check.volume:.4f} mm^3 do not "
                             f"match {want} / {want_vol:.4f} mm^3")
-    return {"bounds_mm": check.bounds_mm, "volume_mm3": check.volume_mm3, "shells": check.shells}
+    return {"bounds_mm": check.bounds, "volume_mm3": check.volume, "shells": check.shells}

@@ -35,6 +35,7 @@ import numpy as np
 from fin_designer.errors import ExportError, GeometryError
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.geometry.bodies import FinSolid
+from fin_designer.geometry.meshcheck import signed_volume
 
 NAMESPACE = "https://github.com/fin-designer/fin-designer/3mf/2024"
 _TITLE_KEYS = ("Title", "Designer", "Description", "Application")  # 3MF core's well-known names
@@ -55,28 +56,18 @@ def _structs(make, attr: str, rows: np.ndarray) -> list:
     return out
 
 
-@dataclass(frozen=True)
-class VolumeRange:
-    """One body of the fin inside the single mesh object: triangles first..last (inclusive)."""
-
-    name: str
-    material: str
-    first_triangle: int
-    last_triangle: int
-    extruder: int
-
-
-def slicer_config_xml(object_id: int, name: str, volumes: list[VolumeRange]) -> bytes:
-    """``Metadata/Slic3r_PE_model.config``: the object's name and each volume's triangle range,
-    name (``<body> (<material>)``) and extruder (1-based, one per material)."""
+def slicer_config_xml(object_id: int, name: str, volumes: list[tuple[str, str, int, int, int]]) -> bytes:
+    """``Metadata/Slic3r_PE_model.config``: the object's name and each volume (body, material,
+    first and last triangle (inclusive), extruder): its triangle range, name (``<body>
+    (<material>)``) and extruder (1-based, one per material)."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<config>",
              f' <object id="{object_id}" instances_count="1">',
              f'  <metadata type="object" key="name" value={quoteattr(name)}/>']
-    for v in volumes:
-        lines += [f'  <volume firstid="{v.first_triangle}" lastid="{v.last_triangle}">',
-                  f'   <metadata type="volume" key="name" value={quoteattr(f"{v.name} ({v.material})")}/>',
+    for body, material, first, last, extruder in volumes:
+        lines += [f'  <volume firstid="{first}" lastid="{last}">',
+                  f'   <metadata type="volume" key="name" value={quoteattr(f"{body} ({material})")}/>',
                   '   <metadata type="volume" key="volume_type" value="ModelPart"/>',
-                  f'   <metadata type="volume" key="extruder" value="{v.extruder}"/>',
+                  f'   <metadata type="volume" key="extruder" value="{extruder}"/>',
                   "  </volume>"]
     lines += [" </object>", "</config>", ""]
     return "\n".join(lines).encode("utf-8")
@@ -94,12 +85,7 @@ def _locale_kept():
         locale.setlocale(locale.LC_ALL, saved)
 
 
-def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: dict[str, str]) -> bytes:
-    """The 3MF package as bytes.
-
-    colors : material name -> "#RRGGBB"; metadata : key -> text (well-known 3MF names such as
-    Title go unqualified, everything else under :data:`NAMESPACE`).
-    """
+def _model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: dict[str, str]) -> bytes:
     wrapper = lib3mf.get_wrapper()
     model = wrapper.CreateModel()
     model.SetUnit(lib3mf.ModelUnit.MilliMeter)
@@ -114,8 +100,7 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
         verts.append(v)
         faces.append(f + n_verts)
         props += [pindex[body.material]] * len(f)
-        volumes.append(VolumeRange(body.name, body.material, n_tris, n_tris + len(f) - 1,
-                                   materials.index(body.material) + 1))
+        volumes.append((body.name, body.material, n_tris, n_tris + len(f) - 1, materials.index(body.material) + 1))
         n_verts += len(v)
         n_tris += len(f)
     mesh = model.AddMeshObject()
@@ -141,9 +126,13 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
 
 def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: str,
               metadata: dict[str, str]) -> Path:
-    """Write the fin's 3MF atomically; returns the path."""
+    """Write the fin's 3MF atomically; returns the path.
+
+    colors : material name -> "#RRGGBB"; metadata : key -> text (well-known 3MF names such as
+    Title go unqualified, everything else under :data:`NAMESPACE`).
+    """
     try:
-        data = model_bytes(solid, colors, name, metadata)
+        data = _model_bytes(solid, colors, name, metadata)
     except lib3mf.ELib3MFException as exc:
         raise ExportError(f"lib3mf could not write the 3MF for {name}: {exc}") from None
     return atomic_write_bytes(path, data)
@@ -181,11 +170,6 @@ class ThreeMFCheck:
     components: int
     build_items: int
     metadata: dict[str, str]
-
-
-def _signed_volume_mm3(verts: np.ndarray, tris: np.ndarray) -> float:
-    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 _VOLUME_NAME = re.compile(r"^(?P<body>.+) \((?P<material>.+)\)$")
@@ -243,7 +227,7 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
         tri_props = mesh.GetAllTriangleProperties()
         tri_material = [names_by_id.get((p.ResourceID, p.PropertyIDs[0])) for p in tri_props]
         objects[mesh.GetName()] = {"material": names_by_id.get((res_id, prop_id)) if has else None,
-                                   "triangles": len(tris), "volume_mm3": _signed_volume_mm3(verts, tris)}
+                                   "triangles": len(tris), "volume_mm3": signed_volume(verts, tris)}
         for label, first, last, extruder in config:
             if not 0 <= first <= last < len(tris):
                 raise GeometryError(f"{path}: volume {label!r} has triangles {first}-{last} outside 0-{len(tris) - 1}")
@@ -254,7 +238,7 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
             part = tris[first:last + 1]
             z = verts[np.unique(part), 2]
             volumes[match["body"]] = {"material": match["material"], "triangles": len(part), "extruder": extruder,
-                                      "volume_mm3": _signed_volume_mm3(verts, part),
+                                      "volume_mm3": signed_volume(verts, part),
                                       "z_mm": [float(z.min()), float(z.max())]}
     meta = model.GetMetaDataGroup()
     metadata = {md.GetName(): md.GetValue() for md in map(meta.GetMetaData, range(meta.GetMetaDataCount()))}

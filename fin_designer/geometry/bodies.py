@@ -81,18 +81,11 @@ class FinSolid:
 
     def materials(self) -> list[str]:
         """Material names in first-use order (the skin's first)."""
-        seen: list[str] = []
-        for b in self.bodies:
-            if b.material not in seen:
-                seen.append(b.material)
-        return seen
+        return list(dict.fromkeys(b.material for b in self.bodies))
 
     def material_of(self, role: str) -> str:
         """The name of the material playing ``role`` ("skin" or "core")."""
-        for b in self.bodies:
-            if b.role == role:
-                return b.material
-        raise KeyError(role)
+        return next(b.material for b in self.bodies if b.role == role)
 
     def by_material(self, material: str) -> list[Body]:
         return [b for b in self.bodies if b.material == material]
@@ -215,9 +208,6 @@ def build_solid(outline: FinOutline, layup: Layup, materials: dict[str, str]) ->
     materials : role -> material name, ``{"skin": ..., "core": ...}`` (the printer profile's
         ``skin_material`` and ``core_material``).
     """
-    missing = [r for r in ("skin", "core") if not materials.get(r)]
-    if missing:
-        raise GeometryError(f"no {' or '.join(missing)} material given; the printer profile names both")
     z = [to_mm(v) for v in layup.z_levels_m()]
     bodies = _layer_bodies(layup, outline, materials)
     if outline.mount is not None:

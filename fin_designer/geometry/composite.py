@@ -57,8 +57,8 @@ class Layup:
         printed one when h is whole layers: 1.2 mm = 40 x 30 um; 1.2 mm on 27 um layers prints 44
         layers = 1.188 mm).
     skin_m : thickness of the thinner skin, m ((total_thickness_m - t_inner_m) / 2 when equal).
-    skin_bottom_m, skin_top_m : the bottom (tray-side) and top skins, m; 0.0 (the default)
-        means ``skin_m`` (a symmetric layup). They differ by one layer for an odd core.
+    skin_bottom_m, skin_top_m : the bottom (tray-side) and top skins, m; they differ by one layer
+        for an odd core.
     segment_length_m, n_segments : l = L / N and N.
     stiffness_target_N_m_rad / stiffness_achieved_N_m_rad : K_s per segment, shape (N,) as tuples
         (target: target E at the design thickness; achieved: achieved E at the printed thickness).
@@ -88,12 +88,6 @@ class Layup:
     skin_top_m: float = 0.0
 
     def __post_init__(self):
-        for name in ("skin_bottom_m", "skin_top_m"):
-            if not getattr(self, name):
-                object.__setattr__(self, name, self.skin_m)
-        if abs(min(self.skin_bottom_m, self.skin_top_m) - self.skin_m) > LAYER_TOL * self.layer_pitch_m:
-            raise GeometryError(f"layup skin_m {self.skin_m * 1e3:.4f} mm is not the thinner of its skins "
-                                f"({self.skin_bottom_m * 1e3:.4f}, {self.skin_top_m * 1e3:.4f} mm)")
         if not 0 < self.t_inner_m < self.total_thickness_m:
             raise GeometryError(
                 f"core thickness {self.t_inner_m * 1e3:.3f} mm must lie strictly inside the "
@@ -128,21 +122,6 @@ class Layup:
     def segment_layups(self) -> tuple[Layup, ...]:
         """The laminate of each of the N segments, root first (N times this one for a uniform fin)."""
         return (self,) * self.n_segments
-
-    @staticmethod
-    def prints(design: FinDesign) -> bool:
-        """True when this laminate kind is the one ``design`` prints as (one core: every design)."""
-        return True
-
-    @staticmethod
-    def describes(record: dict) -> bool:
-        """True when :meth:`as_dict` of this kind may have written ``record`` (a build sheet's layup)."""
-        return True
-
-    @classmethod
-    def from_calibration(cls, design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
-        """This kind's laminate of ``design`` (:func:`layup_from_calibration`; ``part`` unused)."""
-        return layup_from_calibration(design, robot, calibration, printer)
 
     def meta_fields(self) -> dict[str, str]:
         """What the 3MF's metadata adds for this laminate beyond segment 1's (a stepped core's)."""
@@ -344,21 +323,6 @@ class GradedLayup(Layup):
     def segment_layups(self) -> tuple[Layup, ...]:
         return self.steps
 
-    @staticmethod
-    def prints(design):
-        """A design whose modulus varies along the fin."""
-        return design.layout.varies(MODULUS)
-
-    @staticmethod
-    def describes(record):
-        return bool(record.get("graded"))
-
-    @classmethod
-    def from_calibration(cls, design, robot, calibration, printer=None, part=None):
-        """:func:`graded_layup_from_calibration`, honouring ``part.segment_core_layers``."""
-        return graded_layup_from_calibration(design, robot, calibration, printer,
-                                             None if part is None else part.segment_core_layers)
-
     @property
     def segment_core_layers(self) -> tuple[int, ...]:
         """Each segment's core in whole print layers, root first."""
@@ -496,17 +460,16 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                           "warnings": tuple(warnings)}, steps=tuple(steps))
 
 
-#: The laminate kinds, the most specific first: a design prints as the first whose ``prints`` takes it.
-LAYUP_KINDS: tuple[type[Layup], ...] = (GradedLayup, Layup)
-
-
 def layup_kind(record: dict) -> type[Layup]:
     """The laminate kind whose :meth:`Layup.as_dict` wrote ``record`` (a build sheet's ``layup``)."""
-    return next(k for k in LAYUP_KINDS if k.describes(record))
+    return GradedLayup if record.get("graded") else Layup
 
 
 def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
-    """The layup of any fin: that of the first of :data:`LAYUP_KINDS` that prints it (``part``: the
-    named fin's :class:`~fin_designer.optimize.solutions.Part`, whose cores it honours, or None)."""
-    kind = next(k for k in LAYUP_KINDS if k.prints(design))
-    return kind.from_calibration(design, robot, calibration, printer, part)
+    """The layup of any fin: a :class:`GradedLayup` when its modulus varies along the fin, honouring
+    ``part`` (the named fin's :class:`~fin_designer.optimize.solutions.Part`, or None), else a
+    :class:`Layup`."""
+    if not design.layout.varies(MODULUS):
+        return layup_from_calibration(design, robot, calibration, printer)
+    return graded_layup_from_calibration(design, robot, calibration, printer,
+                                         None if part is None else part.segment_core_layers)

@@ -62,10 +62,14 @@ def _shells(faces: np.ndarray, n_vertices: int) -> int:
     return len(np.unique(label[np.unique(faces)]))
 
 
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """The divergence theorem's volume of a closed mesh (positive for outward normals)."""
+    a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
 def mesh_facts(vertices: np.ndarray, faces: np.ndarray) -> MeshFacts:
     """Weld, then measure (see the module docstring)."""
     v, f = weld(vertices, faces)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
-    return MeshFacts(closed=_closed(f), volume=volume, shells=_shells(f, len(v)),
+    return MeshFacts(closed=_closed(f), volume=signed_volume(v, f), shells=_shells(f, len(v)),
                      bounds=[v.min(axis=0).tolist(), v.max(axis=0).tolist()], triangles=len(f))

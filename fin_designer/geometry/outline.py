@@ -33,12 +33,6 @@ from fin_designer.schema import Model, count, from_nested, load, nested_format, 
 MOUNT_SCHEMA = "fin-designer/mount@1"
 
 
-def regular_polygon(centre_m, radius_m: float, n_sides: int) -> np.ndarray:
-    """Vertices (n, 2) of a regular n-gon inscribed in a circle, counter-clockwise."""
-    a = 2.0 * math.pi * np.arange(n_sides) / n_sides
-    return np.column_stack([centre_m[0] + radius_m * np.cos(a), centre_m[1] + radius_m * np.sin(a)])
-
-
 def polygon_area(poly) -> float:
     """Signed shoelace area of a closed polygon (n, 2); positive when counter-clockwise."""
     p = np.asarray(poly, dtype=float)
@@ -212,13 +206,9 @@ MountFile = nested_format(MountProfile, "MountFile", [("schema", str), ("name", 
                                                       ("description", str, "")])
 
 
-def default_mount_path() -> Path:
-    return paths.profiles_dir() / "mount-servo-horn.toml"
-
-
 def load_mount(path: str | Path | None = None) -> MountProfile:
     """Read a mount profile; ``None`` reads ``profiles/mount-servo-horn.toml``."""
-    path = Path(path) if path is not None else default_mount_path()
+    path = Path(path) if path is not None else paths.profiles_dir() / "mount-servo-horn.toml"
     data = read_toml(path, "mount profile")
     if data.get("schema") != MOUNT_SCHEMA:
         raise DataFileError(path, f"schema is {data.get('schema')!r}, not {MOUNT_SCHEMA!r}; "
@@ -259,6 +249,8 @@ def layout(planform: Planform, mount: MountProfile | None) -> FinOutline:
     y_tab = max(0.0, (d - w) / 2)
     x_fin = mount.tab_length_m
     tab = np.array([[0.0, y_tab], [x_fin, y_tab], [x_fin, y_tab + w], [0.0, y_tab + w]])
-    holes = tuple(regular_polygon(c, mount.hole_diameter_m / 2, mount.hole_sides)[::-1]
-                  for c in mount.hole_centres_m(0.0, y_tab + w / 2))
+    a = 2.0 * math.pi * np.arange(mount.hole_sides) / mount.hole_sides  # each hole a regular polygon, CW
+    holes = tuple(np.column_stack([cx + mount.hole_diameter_m / 2 * np.cos(a),
+                                   cy + mount.hole_diameter_m / 2 * np.sin(a)])[::-1]
+                  for cx, cy in mount.hole_centres_m(0.0, y_tab + w / 2))
     return FinOutline(planform, planform.polygon_m(x_fin, y_fin), mount, tab, holes)
