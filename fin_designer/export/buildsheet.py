@@ -108,7 +108,7 @@ def _fmt(value, spec: str) -> str:
 
 def _skin_rows(lay: dict, material: str) -> list[str]:
     """One row for equal skins; a bottom and a top row when they differ (an odd core)."""
-    bottom, top = lay.get("skin_bottom_m", lay["skin_m"]), lay.get("skin_top_m", lay["skin_m"])
+    bottom, top = lay["skin_bottom_m"], lay["skin_top_m"]
     pitch = lay["layer_pitch_m"]
     if abs(bottom - top) <= 1e-6 * pitch:
         return [_row(f"each skin ({material})", f"{lay['skin_m'] * 1e3:.3f} mm = {lay['skin_layers']:.1f} layers")]

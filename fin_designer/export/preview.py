@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.fileio import atomic_write_bytes
-from fin_designer.geometry.bodies import MM_PER_M, FinSolid
+from fin_designer.geometry.bodies import MM_PER_M, FinSolid, segment_edges_mm, to_mm
 from fin_designer.geometry.composite import GradedLayup, Layup
 
 WIDTH, HEIGHT, MARGIN = 1200, 760, 50
@@ -107,8 +107,6 @@ def _stepped_section(layup: GradedLayup, draw, solid: FinSolid, colors: dict[str
                      x_mm, names, z_ratio: float) -> str:
     """A graded fin's thickness profile: each segment's skin / core / skin between its joints, with
     a tick under every joint."""
-    from fin_designer.geometry.bodies import segment_edges_mm, to_mm
-
     edges = segment_edges_mm(solid.outline, layup.n_segments)
     for step, lo, hi in zip(layup.segment_layups(), edges[:-1], edges[1:]):
         z = [to_mm(v) for v in step.z_levels_m()]

@@ -30,7 +30,7 @@ import numpy as np
 
 from fin_designer.errors import GeometryError
 from fin_designer.geometry.composite import GradedLayup, Layup
-from fin_designer.geometry.outline import FinOutline
+from fin_designer.geometry.outline import FinOutline, polygon_area
 
 MM_PER_M = 1000.0
 MM_DECIMALS = 9
@@ -163,8 +163,6 @@ def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     corner_start_mm = to_mm(outline.fin_root_x_m + pl.length_m - pl.corner_radius_m)
     if x_hi_mm <= corner_start_mm or pl.corner_radius_m == 0:
         return (x_hi_mm - x_lo_mm) * pl.height_m * MM_PER_M
-    from fin_designer.geometry.outline import polygon_area
-
     return polygon_area(clip_band(outline.fin_polygon_m * MM_PER_M, x_lo_mm, x_hi_mm))
 
 

@@ -12,7 +12,7 @@ import math
 
 import cadquery as cq
 
-from fin_designer.geometry.bodies import LAYER_ROLES, MM_PER_M, TAB_ROLE, to_mm
+from fin_designer.geometry.bodies import LAYER_ROLES, MM_PER_M, TAB_ROLE, band_area_mm2, segment_edges_mm, to_mm
 from fin_designer.geometry.composite import GradedLayup, Layup
 from fin_designer.geometry.outline import FinOutline
 
@@ -44,8 +44,6 @@ def _slab(outline: FinOutline, z_lo_mm: float, z_hi_mm: float) -> cq.Shape:
 def _stepped(outline: FinOutline, layup: Layup, k: int) -> cq.Shape:
     """Layer ``k`` (0 bottom skin, 1 core, 2 top skin) of a graded fin: each segment's band of the
     outline slab between that segment's heights, fused at the joints."""
-    from fin_designer.geometry.bodies import segment_edges_mm
-
     steps = layup.segment_layups()
     edges = segment_edges_mm(outline, len(steps))
     y0 = to_mm(float(outline.fin_polygon_m[:, 1].min()))
@@ -72,8 +70,7 @@ def _tab(outline: FinOutline, z_hi_mm: float) -> cq.Shape:
 
 
 def _color(hex_rgb: str) -> cq.Color:
-    h = hex_rgb.lstrip("#")
-    return cq.Color(int(h[0:2], 16) / 255, int(h[2:4], 16) / 255, int(h[4:6], 16) / 255)
+    return cq.Color(*(c / 255 for c in bytes.fromhex(hex_rgb.lstrip("#"))))
 
 
 def build_assembly(outline: FinOutline, layup: Layup, materials: dict[str, str], colors: dict[str, str],
@@ -122,8 +119,6 @@ def _layer_volumes_mm3(layup: Layup, outline: FinOutline) -> list[float]:
 
 @_layer_volumes_mm3.register
 def _(layup: GradedLayup, outline: FinOutline) -> list[float]:
-    from fin_designer.geometry.bodies import segment_edges_mm
-
     steps = layup.segment_layups()
     edges = segment_edges_mm(outline, len(steps))
     out = [0.0] * len(LAYER_ROLES)
@@ -149,8 +144,6 @@ def smooth_band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) ->
     the integral over the band of r - sqrt(r^2 - (x - x_c)^2) for x > x_c."""
     pl = outline.planform
     if pl.segment_heights_m is not None:
-        from fin_designer.geometry.bodies import band_area_mm2
-
         return band_area_mm2(outline, x_lo_mm, x_hi_mm)
     d, r = pl.height_m * MM_PER_M, pl.corner_radius_m * MM_PER_M
     area = d * (x_hi_mm - x_lo_mm)

@@ -150,14 +150,9 @@ class Layup:
         return []
 
     def as_dict(self) -> dict:
-        out = asdict(self)
-        out["stiffness_target_N_m_rad"] = list(self.stiffness_target_N_m_rad)
-        out["stiffness_achieved_N_m_rad"] = list(self.stiffness_achieved_N_m_rad)
-        out["warnings"] = list(self.warnings)
-        out["skin_layers"] = self.skin_layers
-        out["skin_bottom_layers"] = self.skin_bottom_layers
-        out["skin_top_layers"] = self.skin_top_layers
-        return out
+        lists = ("stiffness_target_N_m_rad", "stiffness_achieved_N_m_rad", "warnings")
+        return {**asdict(self), **{k: list(getattr(self, k)) for k in lists},
+                **{k: getattr(self, k) for k in ("skin_layers", "skin_bottom_layers", "skin_top_layers")}}
 
 
 def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core_layers: int,
