@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.fileio import atomic_write_bytes
-from fin_designer.geometry.bodies import MM_PER_M, FinSolid, segment_edges_mm, to_mm
+from fin_designer.geometry.bodies import MM_PER_M, FinSolid, segment_slabs_mm
 from fin_designer.geometry.composite import GradedLayup, Layup
 
 WIDTH, HEIGHT, MARGIN = 1200, 760, 50
@@ -107,12 +107,11 @@ def _stepped_section(layup: GradedLayup, draw, solid: FinSolid, colors: dict[str
                      x_mm, names, z_ratio: float) -> str:
     """A graded fin's thickness profile: each segment's skin / core / skin between its joints, with
     a tick under every joint."""
-    edges = segment_edges_mm(solid.outline, layup.n_segments)
-    for step, lo, hi in zip(layup.segment_layups(), edges[:-1], edges[1:]):
-        z = [to_mm(v) for v in step.z_levels_m()]
+    slabs = segment_slabs_mm(solid.outline, layup)
+    for lo, hi, z in slabs:
         for k, material in enumerate(layers):
             draw.rectangle([sec_px(lo, z[k + 1]), sec_px(hi, z[k])], fill=colors[material], outline=EDGE)
-    for x in edges[1:-1]:  # a tick under every joint
+    for _, x, _ in slabs[:-1]:  # a tick under every joint
         px, py = sec_px(x, 0.0)
         draw.line([(px, py), (px, py + 10)], fill=TEXT, width=2)
     return (f"side section, x to scale, z x{z_ratio:.0f}: {names[1]} core of "

@@ -152,6 +152,14 @@ def segment_edges_mm(outline: FinOutline, n_segments: int) -> tuple[float, ...]:
     return tuple(to_mm(x0 + i * length / n_segments) for i in range(n_segments + 1))
 
 
+def segment_slabs_mm(outline: FinOutline, layup: Layup) -> list[tuple[float, float, list[float]]]:
+    """(x_lo, x_hi, the four interface heights) of every segment, root first, mm: between the
+    joints of :func:`segment_edges_mm`, at the heights of its own laminate (a graded fin's step)."""
+    steps = layup.segment_layups()
+    edges = segment_edges_mm(outline, len(steps))
+    return [(lo, hi, [to_mm(v) for v in step.z_levels_m()]) for step, lo, hi in zip(steps, edges[:-1], edges[1:])]
+
+
 def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     """Area of the printed outline between two x, mm^2: d (x_hi - x_lo) where the band lies before
     the rounded trailing-edge corners (closed form; a planform's, :meth:`Planform.band_area_m2`), else the shoelace area of the band of the SI
@@ -180,16 +188,13 @@ def _layer_bodies(layup: Layup, outline: FinOutline, materials: dict[str, str]) 
 
 @_layer_bodies.register
 def _stepped_bodies(layup: GradedLayup, outline: FinOutline, materials: dict[str, str]) -> list[Body]:
-    steps = layup.segment_layups()
-    edges = segment_edges_mm(outline, len(steps))
     fin_mm = to_mm(outline.fin_polygon_m)
-    bands = [clip_band(fin_mm, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
-    areas = [band_area_mm2(outline, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
+    bands = [(clip_band(fin_mm, lo, hi), band_area_mm2(outline, lo, hi), z)
+             for lo, hi, z in segment_slabs_mm(outline, layup)]
     bodies = []
     for k, (name, role) in enumerate(LAYER_ROLES):
         slabs, expected = [], 0.0
-        for band, area, step in zip(bands, areas, steps):
-            z = [to_mm(v) for v in step.z_levels_m()]
+        for band, area, z in bands:
             slabs.append(_slab([band], z[k], z[k + 1]))
             expected += float(area) * (z[k + 1] - z[k])
         solid = m3.Manifold.batch_boolean(slabs, m3.OpType.Add)

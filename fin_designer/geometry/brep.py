@@ -12,7 +12,7 @@ import math
 
 import cadquery as cq
 
-from fin_designer.geometry.bodies import LAYER_ROLES, MM_PER_M, TAB_ROLE, band_area_mm2, segment_edges_mm, to_mm
+from fin_designer.geometry.bodies import LAYER_ROLES, MM_PER_M, TAB_ROLE, band_area_mm2, segment_slabs_mm, to_mm
 from fin_designer.geometry.composite import GradedLayup, Layup
 from fin_designer.geometry.outline import FinOutline
 
@@ -44,13 +44,10 @@ def _slab(outline: FinOutline, z_lo_mm: float, z_hi_mm: float) -> cq.Shape:
 def _stepped(outline: FinOutline, layup: Layup, k: int) -> cq.Shape:
     """Layer ``k`` (0 bottom skin, 1 core, 2 top skin) of a graded fin: each segment's band of the
     outline slab between that segment's heights, fused at the joints."""
-    steps = layup.segment_layups()
-    edges = segment_edges_mm(outline, len(steps))
     y0 = to_mm(float(outline.fin_polygon_m[:, 1].min()))
     d = to_mm(outline.planform.height_m)
     solid = None
-    for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
-        z = [to_mm(v) for v in step.z_levels_m()]
+    for lo, hi, z in segment_slabs_mm(outline, layup):
         box = cq.Solid.makeBox(hi - lo, d + 2.0, z[k + 1] - z[k] + 2.0, cq.Vector(lo, y0 - 1.0, z[k] - 1.0))
         piece = _slab(outline, z[k], z[k + 1]).intersect(box)
         solid = piece if solid is None else solid.fuse(piece).clean()
@@ -119,11 +116,8 @@ def _layer_volumes_mm3(layup: Layup, outline: FinOutline) -> list[float]:
 
 @_layer_volumes_mm3.register
 def _(layup: GradedLayup, outline: FinOutline) -> list[float]:
-    steps = layup.segment_layups()
-    edges = segment_edges_mm(outline, len(steps))
     out = [0.0] * len(LAYER_ROLES)
-    for step, lo, hi in zip(steps, edges[:-1], edges[1:]):
-        zs = [to_mm(v) for v in step.z_levels_m()]
+    for lo, hi, zs in segment_slabs_mm(outline, layup):
         area = smooth_band_area_mm2(outline, lo, hi)
         for k in range(len(LAYER_ROLES)):
             out[k] += area * (zs[k + 1] - zs[k])

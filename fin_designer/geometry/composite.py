@@ -433,12 +433,11 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                 for i, s in enumerate(steps)]
     k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, spans, h, design.length_m, n)[i])
                   for i, s in enumerate(steps)]
-    warnings, seen, damped = list(contradictions), set(), []
+    warnings, damped = list(contradictions), []
     for i, s in enumerate(steps, 1):
         for w in s.warnings:
-            if w.startswith("the robot's") or w.startswith("the calibration"):  # whole-fin notes, said once
-                if w not in seen:
-                    seen.add(w)
+            if w.startswith(("the robot's", "the calibration")):  # whole-fin notes, said once
+                if w not in warnings:
                     warnings.append(w)
             elif w.startswith("the design assumes damping ratio"):
                 damped.append(i)
