@@ -1,19 +1,12 @@
 """3MF writer and strict re-reader, with lib3mf (the 3MF Consortium's library).
 
-Layout: the fin is ONE mesh object holding its bodies (skin_bottom, core, skin_top, mount_tab)
-as consecutive blocks of triangles, each body its own closed shell, every triangle carrying its
-body's material as a triangle property into one ``basematerials`` group (3MF core spec: per-
-triangle pid/p1; the object-level pid/pindex is the skin's); one build item; unit millimetre;
-model metadata under a fin-designer namespace. Beside the model, ``Metadata/Slic3r_PE_model.config``
-(the metadata file PrusaSlicer, and the slicers forked from it, read) lists each body as a
-volume: its triangle range, its name with its material, and an extruder number per material.
-
-Why one mesh object: PrusaSlicer's 3MF loader (src/libslic3r/Format/3mf.cpp) turns every mesh
-object into a separate object, and a components object only into several objects, each of which
-it then drops onto the bed, so the laminate came apart and lost its materials. It keeps one
-object with several volumes only when the volumes are triangle ranges of one mesh object listed
-in that config file, which is how PrusaSlicer writes its own 3MF. A reader that ignores the
-config file still gets the whole fin, at its true heights, with its materials per triangle.
+Layout (docs/export.md "The 3MF that slicers keep whole"): ONE mesh object holding the bodies
+(skin_bottom, core, skin_top, mount_tab) as consecutive closed shells of triangles, each triangle
+carrying its body's material into one ``basematerials`` group; one build item; unit millimetre;
+model metadata under a fin-designer namespace; and ``Metadata/Slic3r_PE_model.config`` listing
+each body as a volume (triangle range, ``<body> (<material>)``, extruder), the only layout that
+PrusaSlicer and its forks load as one object with its materials. A reader that ignores the
+config file still gets the whole fin at its true heights with a material on every triangle.
 
 trimesh and cadquery 3MF exports are not used: their files fail lib3mf strict mode.
 """

@@ -1,23 +1,18 @@
 """The fin's solid bodies (manifold3d), built from ONE outline so layer interfaces coincide.
 
 Every layer is the same :class:`~fin_designer.geometry.outline.FinOutline` fin polygon extruded
-between two of the layup's interface heights (0, skin, skin + core, total). The extrusion is done
-at unit height and its two vertex planes are then *set* to the interface heights, so the top face
-of one layer and the bottom face of the next have bit-identical coordinates: no sliver gaps, no
-overlaps. The optional mount tab is the full-thickness tab polygon minus its bolt holes.
+at unit height, its two vertex planes then *set* to two of the layup's interface heights, so
+neighbouring layers share bit-identical coordinates (docs/export.md "Geometry"); the optional
+mount tab is the full-thickness tab polygon minus its bolt holes. A graded fin's bodies are
+stepped: the outline is cut into N bands at the segment joints (:func:`clip_band` computes each
+cut from the original edge, so the bands at a joint share their vertices), each band extruded
+between its own segment's heights, each layer body the union of its N slabs
+(docs/fabrication.md "Graded fins").
 
-Solids are in millimetres, the unit of every print format; the conversion from the SI outline
-happens here, once, and every coordinate is rounded to :data:`MM_DECIMALS` decimals of a
-millimetre (1 pm) so float noise from the SI conversion (0.13 m -> 129.99999999999997 mm) never
-reaches a file. Materials come from the printer by role (``{"skin": name, "core": name}``):
-nothing here names a material.
-
-A graded fin (:class:`~fin_designer.geometry.composite.GradedLayup`) has stepped bodies: the
-outline is cut into N bands at the segment joints x = root + i L / N (:func:`clip_band`, which
-computes each cut point from the original outline edge, so the two bands either side of a joint
-share bit-identical vertices), each band is extruded between its own segment's interface
-heights, and each layer body is the union of its N slabs. The three stepped bodies tile the
-plate: at every x their z ranges are 0..s_b, s_b..s_b + t, s_b + t..h of that segment.
+Solids are in millimetres, the unit of every print format, converted here once and rounded to
+:data:`MM_DECIMALS` decimals of a millimetre (1 pm) so float noise from the SI conversion
+(0.13 m -> 129.99999999999997 mm) never reaches a file. Materials come from the printer by role
+(``{"skin": name, "core": name}``): nothing here names a material.
 """
 
 from __future__ import annotations
