@@ -64,7 +64,7 @@ def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: di
         "robot": plan.robot.name,
         "genes": {"si": d.as_dict(), "display": d.display(), "not_given": list(plan.not_given)},
         "predicted": plan.predicted,
-        "robustness": dict(getattr(solution, "robustness", {}) or {}),
+        "robustness": dict(solution.robustness),
         "layup": plan.layup.as_dict(),
         "geometry": {
             "length_mm": round(outline.planform.length_m * MM_PER_M, 9),

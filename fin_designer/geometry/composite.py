@@ -210,8 +210,7 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
                         f"it prints as {total_layers} layers = {h_m * 1e3:.3f} mm "
                         f"({(h_m - design_h_m) * 1e3:+.3f} mm, {h_m / design_h_m - 1:+.1%} from the robot's fin; "
                         f"{(h_m / design_h_m) ** 3 - 1:+.1%} in K_s, included in the achieved K_s)")
-    symmetric = skin_bottom_layers is None
-    skins = ("each skin",) if symmetric else ("the bottom skin", "the top skin")
+    skins = ("each skin",) if skin_bottom_layers is None else ("the bottom skin", "the top skin")
     for label, thick_m in zip(skins, (skin_bottom_m, skin_top_m)):
         skin_layers = thick_m / layer_pitch_m
         if abs(skin_layers - round(skin_layers)) > LAYER_TOL:
