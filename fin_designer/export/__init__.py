@@ -233,9 +233,7 @@ def prepare(solution: NamedSolution, *, calibration=None, robot=None, mount=DEFA
     if not (length > 0 and height > 0):
         raise InputError(f"{solution.name}: the fin {d.length_m * 1e3:.4g} x {d.height_m * 1e3:.4g} mm rounds to "
                          f"nothing on the printer's {step * 1e3:.3g} mm grid; give a larger fin")
-    heights = d.segment_heights_m
-    planform = (Planform(length, height, radius) if heights is None else
-                Planform.of_heights(length, [_on_grid(v, step) for v in heights], radius))
+    planform = Planform.of_heights(length, [_on_grid(v, step) for v in d.segment_heights_m or (d.height_m,)], radius)
     if mount is not None and not isinstance(mount, MountProfile):
         mount = load_mount(None if mount == DEFAULT_MOUNT else mount)
     outline = layout(planform, mount)
@@ -304,7 +302,7 @@ def _earlier_step(final: Path, tmp: Path, name: str, files: dict[str, Path]) -> 
     recorded = _old_sheet(final, name).get("files")
     stls = [p for k, p in files.items() if k.startswith("stl:")]
     same = isinstance(recorded, dict) and bool(stls) and all(recorded.get(p.name) == sha256_file(p) for p in stls) \
-        and isinstance(recorded.get(old_step.name), str) and recorded.get(old_step.name) == sha256_file(old_step)
+        and recorded.get(old_step.name) == sha256_file(old_step)
     if same:
         shutil.copy2(old_step, tmp / old_step.name)
         return tmp / old_step.name, f"kept the earlier {old_step.name}: the part is unchanged (its STL files are " \
