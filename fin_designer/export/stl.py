@@ -71,8 +71,7 @@ def check_export(path: Path, plan, material: str) -> dict:
     """Re-read one material's STL and match its bounds and volume to that material's bodies."""
     check = read_stl(path)
     want_vol = plan.solid.volume_by_material_mm3()[material]
-    boxes = np.array([b.solid.bounding_box() for b in plan.solid.by_material(material)])
-    want = [boxes[:, :3].min(axis=0).tolist(), boxes[:, 3:].max(axis=0).tolist()]
+    want = plan.solid.bounds_mm(material).tolist()
     if not np.allclose(check.bounds, want, atol=1e-4) or abs(check.volume - want_vol) > 1e-5 * want_vol:
         raise GeometryError(f"{path}: re-read bounds {check.bounds} / volume {check.volume:.4f} mm^3 do not "
                             f"match {want} / {want_vol:.4f} mm^3")

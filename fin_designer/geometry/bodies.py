@@ -92,9 +92,9 @@ class FinSolid:
     def volume_by_material_mm3(self) -> dict[str, float]:
         return {m: sum(b.volume_mm3 for b in self.by_material(m)) for m in self.materials()}
 
-    def bounds_mm(self) -> np.ndarray:
-        """[[xmin, ymin, zmin], [xmax, ymax, zmax]] over all bodies, mm."""
-        boxes = np.array([b.solid.bounding_box() for b in self.bodies])
+    def bounds_mm(self, material: str | None = None) -> np.ndarray:
+        """[[xmin, ymin, zmin], [xmax, ymax, zmax]] over all bodies (or those of ``material``), mm."""
+        boxes = np.array([b.solid.bounding_box() for b in self.bodies if material in (None, b.material)])
         return np.array([boxes[:, :3].min(axis=0), boxes[:, 3:].max(axis=0)])
 
 
