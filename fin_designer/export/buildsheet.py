@@ -64,7 +64,7 @@ def build_sheet(plan, *, solution_source: str, files: dict[str, str], checks: di
         "robot": plan.robot.name,
         "genes": {"si": d.as_dict(), "display": d.display(), "not_given": list(plan.not_given)},
         "predicted": plan.predicted,
-        "robustness": dict(getattr(solution, "robustness", {}) or {}),
+        "robustness": dict(solution.robustness),
         "layup": plan.layup.as_dict(),
         "geometry": {
             "length_mm": round(outline.planform.length_m * MM_PER_M, 9),
@@ -108,7 +108,7 @@ def _fmt(value, spec: str) -> str:
 
 def _skin_rows(lay: dict, material: str) -> list[str]:
     """One row for equal skins; a bottom and a top row when they differ (an odd core)."""
-    bottom, top = lay.get("skin_bottom_m", lay["skin_m"]), lay.get("skin_top_m", lay["skin_m"])
+    bottom, top = lay["skin_bottom_m"], lay["skin_top_m"]
     pitch = lay["layer_pitch_m"]
     if abs(bottom - top) <= 1e-6 * pitch:
         return [_row(f"each skin ({material})", f"{lay['skin_m'] * 1e3:.3f} mm = {lay['skin_layers']:.1f} layers")]
@@ -172,7 +172,7 @@ def to_markdown(sheet: dict) -> str:
     return "\n".join(out)
 
 
-# What the sheet says about each laminate kind (composite.LAYUP_KINDS), registered by kind.
+# What the sheet says about each laminate kind, registered by kind.
 @singledispatch
 def _part_texts(lay: dict, asked: dict | None) -> tuple[str, str | None]:
     """The printed part, and the design as asked (the prediction's ``as_designed``) beside it."""

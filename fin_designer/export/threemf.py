@@ -1,19 +1,12 @@
 """3MF writer and strict re-reader, with lib3mf (the 3MF Consortium's library).
 
-Layout: the fin is ONE mesh object holding its bodies (skin_bottom, core, skin_top, mount_tab)
-as consecutive blocks of triangles, each body its own closed shell, every triangle carrying its
-body's material as a triangle property into one ``basematerials`` group (3MF core spec: per-
-triangle pid/p1; the object-level pid/pindex is the skin's); one build item; unit millimetre;
-model metadata under a fin-designer namespace. Beside the model, ``Metadata/Slic3r_PE_model.config``
-(the metadata file PrusaSlicer, and the slicers forked from it, read) lists each body as a
-volume: its triangle range, its name with its material, and an extruder number per material.
-
-Why one mesh object: PrusaSlicer's 3MF loader (src/libslic3r/Format/3mf.cpp) turns every mesh
-object into a separate object, and a components object only into several objects, each of which
-it then drops onto the bed, so the laminate came apart and lost its materials. It keeps one
-object with several volumes only when the volumes are triangle ranges of one mesh object listed
-in that config file, which is how PrusaSlicer writes its own 3MF. A reader that ignores the
-config file still gets the whole fin, at its true heights, with its materials per triangle.
+Layout (docs/export.md "The 3MF that slicers keep whole"): ONE mesh object holding the bodies
+(skin_bottom, core, skin_top, mount_tab) as consecutive closed shells of triangles, each triangle
+carrying its body's material into one ``basematerials`` group; one build item; unit millimetre;
+model metadata under a fin-designer namespace; and ``Metadata/Slic3r_PE_model.config`` listing
+each body as a volume (triangle range, ``<body> (<material>)``, extruder), the only layout that
+PrusaSlicer and its forks load as one object with its materials. A reader that ignores the
+config file still gets the whole fin at its true heights with a material on every triangle.
 
 trimesh and cadquery 3MF exports are not used: their files fail lib3mf strict mode.
 """
@@ -35,6 +28,7 @@ import numpy as np
 from fin_designer.errors import ExportError, GeometryError
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.geometry.bodies import FinSolid
+from fin_designer.geometry.meshcheck import signed_volume
 
 NAMESPACE = "https://github.com/fin-designer/fin-designer/3mf/2024"
 _TITLE_KEYS = ("Title", "Designer", "Description", "Application")  # 3MF core's well-known names
@@ -55,28 +49,18 @@ def _structs(make, attr: str, rows: np.ndarray) -> list:
     return out
 
 
-@dataclass(frozen=True)
-class VolumeRange:
-    """One body of the fin inside the single mesh object: triangles first..last (inclusive)."""
-
-    name: str
-    material: str
-    first_triangle: int
-    last_triangle: int
-    extruder: int
-
-
-def slicer_config_xml(object_id: int, name: str, volumes: list[VolumeRange]) -> bytes:
-    """``Metadata/Slic3r_PE_model.config``: the object's name and each volume's triangle range,
-    name (``<body> (<material>)``) and extruder (1-based, one per material)."""
+def slicer_config_xml(object_id: int, name: str, volumes: list[tuple[str, str, int, int, int]]) -> bytes:
+    """``Metadata/Slic3r_PE_model.config``: the object's name and each volume (body, material,
+    first and last triangle (inclusive), extruder): its triangle range, name (``<body>
+    (<material>)``) and extruder (1-based, one per material)."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<config>",
              f' <object id="{object_id}" instances_count="1">',
              f'  <metadata type="object" key="name" value={quoteattr(name)}/>']
-    for v in volumes:
-        lines += [f'  <volume firstid="{v.first_triangle}" lastid="{v.last_triangle}">',
-                  f'   <metadata type="volume" key="name" value={quoteattr(f"{v.name} ({v.material})")}/>',
+    for body, material, first, last, extruder in volumes:
+        lines += [f'  <volume firstid="{first}" lastid="{last}">',
+                  f'   <metadata type="volume" key="name" value={quoteattr(f"{body} ({material})")}/>',
                   '   <metadata type="volume" key="volume_type" value="ModelPart"/>',
-                  f'   <metadata type="volume" key="extruder" value="{v.extruder}"/>',
+                  f'   <metadata type="volume" key="extruder" value="{extruder}"/>',
                   "  </volume>"]
     lines += [" </object>", "</config>", ""]
     return "\n".join(lines).encode("utf-8")
@@ -94,12 +78,7 @@ def _locale_kept():
         locale.setlocale(locale.LC_ALL, saved)
 
 
-def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: dict[str, str]) -> bytes:
-    """The 3MF package as bytes.
-
-    colors : material name -> "#RRGGBB"; metadata : key -> text (well-known 3MF names such as
-    Title go unqualified, everything else under :data:`NAMESPACE`).
-    """
+def _model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: dict[str, str]) -> bytes:
     wrapper = lib3mf.get_wrapper()
     model = wrapper.CreateModel()
     model.SetUnit(lib3mf.ModelUnit.MilliMeter)
@@ -114,8 +93,7 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
         verts.append(v)
         faces.append(f + n_verts)
         props += [pindex[body.material]] * len(f)
-        volumes.append(VolumeRange(body.name, body.material, n_tris, n_tris + len(f) - 1,
-                                   materials.index(body.material) + 1))
+        volumes.append((body.name, body.material, n_tris, n_tris + len(f) - 1, materials.index(body.material) + 1))
         n_verts += len(v)
         n_tris += len(f)
     mesh = model.AddMeshObject()
@@ -141,9 +119,13 @@ def model_bytes(solid: FinSolid, colors: dict[str, str], name: str, metadata: di
 
 def write_3mf(path: str | Path, solid: FinSolid, colors: dict[str, str], name: str,
               metadata: dict[str, str]) -> Path:
-    """Write the fin's 3MF atomically; returns the path."""
+    """Write the fin's 3MF atomically; returns the path.
+
+    colors : material name -> "#RRGGBB"; metadata : key -> text (well-known 3MF names such as
+    Title go unqualified, everything else under :data:`NAMESPACE`).
+    """
     try:
-        data = model_bytes(solid, colors, name, metadata)
+        data = _model_bytes(solid, colors, name, metadata)
     except lib3mf.ELib3MFException as exc:
         raise ExportError(f"lib3mf could not write the 3MF for {name}: {exc}") from None
     return atomic_write_bytes(path, data)
@@ -181,11 +163,6 @@ class ThreeMFCheck:
     components: int
     build_items: int
     metadata: dict[str, str]
-
-
-def _signed_volume_mm3(verts: np.ndarray, tris: np.ndarray) -> float:
-    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 _VOLUME_NAME = re.compile(r"^(?P<body>.+) \((?P<material>.+)\)$")
@@ -243,7 +220,7 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
         tri_props = mesh.GetAllTriangleProperties()
         tri_material = [names_by_id.get((p.ResourceID, p.PropertyIDs[0])) for p in tri_props]
         objects[mesh.GetName()] = {"material": names_by_id.get((res_id, prop_id)) if has else None,
-                                   "triangles": len(tris), "volume_mm3": _signed_volume_mm3(verts, tris)}
+                                   "triangles": len(tris), "volume_mm3": signed_volume(verts, tris)}
         for label, first, last, extruder in config:
             if not 0 <= first <= last < len(tris):
                 raise GeometryError(f"{path}: volume {label!r} has triangles {first}-{last} outside 0-{len(tris) - 1}")
@@ -254,7 +231,7 @@ def read_3mf_strict(path: str | Path) -> ThreeMFCheck:
             part = tris[first:last + 1]
             z = verts[np.unique(part), 2]
             volumes[match["body"]] = {"material": match["material"], "triangles": len(part), "extruder": extruder,
-                                      "volume_mm3": _signed_volume_mm3(verts, part),
+                                      "volume_mm3": signed_volume(verts, part),
                                       "z_mm": [float(z.min()), float(z.max())]}
     meta = model.GetMetaDataGroup()
     metadata = {md.GetName(): md.GetValue() for md in map(meta.GetMetaData, range(meta.GetMetaDataCount()))}

@@ -1,23 +1,18 @@
 """The fin's solid bodies (manifold3d), built from ONE outline so layer interfaces coincide.
 
 Every layer is the same :class:`~fin_designer.geometry.outline.FinOutline` fin polygon extruded
-between two of the layup's interface heights (0, skin, skin + core, total). The extrusion is done
-at unit height and its two vertex planes are then *set* to the interface heights, so the top face
-of one layer and the bottom face of the next have bit-identical coordinates: no sliver gaps, no
-overlaps. The optional mount tab is the full-thickness tab polygon minus its bolt holes.
+at unit height, its two vertex planes then *set* to two of the layup's interface heights, so
+neighbouring layers share bit-identical coordinates (docs/export.md "Geometry"); the optional
+mount tab is the full-thickness tab polygon minus its bolt holes. A graded fin's bodies are
+stepped: the outline is cut into N bands at the segment joints (:func:`clip_band` computes each
+cut from the original edge, so the bands at a joint share their vertices), each band extruded
+between its own segment's heights, each layer body the union of its N slabs
+(docs/fabrication.md "Graded fins").
 
-Solids are in millimetres, the unit of every print format; the conversion from the SI outline
-happens here, once, and every coordinate is rounded to :data:`MM_DECIMALS` decimals of a
-millimetre (1 pm) so float noise from the SI conversion (0.13 m -> 129.99999999999997 mm) never
-reaches a file. Materials come from the printer by role (``{"skin": name, "core": name}``):
-nothing here names a material.
-
-A graded fin (:class:`~fin_designer.geometry.composite.GradedLayup`) has stepped bodies: the
-outline is cut into N bands at the segment joints x = root + i L / N (:func:`clip_band`, which
-computes each cut point from the original outline edge, so the two bands either side of a joint
-share bit-identical vertices), each band is extruded between its own segment's interface
-heights, and each layer body is the union of its N slabs. The three stepped bodies tile the
-plate: at every x their z ranges are 0..s_b, s_b..s_b + t, s_b + t..h of that segment.
+Solids are in millimetres, the unit of every print format, converted here once and rounded to
+:data:`MM_DECIMALS` decimals of a millimetre (1 pm) so float noise from the SI conversion
+(0.13 m -> 129.99999999999997 mm) never reaches a file. Materials come from the printer by role
+(``{"skin": name, "core": name}``): nothing here names a material.
 """
 
 from __future__ import annotations
@@ -30,7 +25,7 @@ import numpy as np
 
 from fin_designer.errors import GeometryError
 from fin_designer.geometry.composite import GradedLayup, Layup
-from fin_designer.geometry.outline import FinOutline
+from fin_designer.geometry.outline import FinOutline, polygon_area
 
 MM_PER_M = 1000.0
 MM_DECIMALS = 9
@@ -81,18 +76,11 @@ class FinSolid:
 
     def materials(self) -> list[str]:
         """Material names in first-use order (the skin's first)."""
-        seen: list[str] = []
-        for b in self.bodies:
-            if b.material not in seen:
-                seen.append(b.material)
-        return seen
+        return list(dict.fromkeys(b.material for b in self.bodies))
 
     def material_of(self, role: str) -> str:
         """The name of the material playing ``role`` ("skin" or "core")."""
-        for b in self.bodies:
-            if b.role == role:
-                return b.material
-        raise KeyError(role)
+        return next(b.material for b in self.bodies if b.role == role)
 
     def by_material(self, material: str) -> list[Body]:
         return [b for b in self.bodies if b.material == material]
@@ -104,9 +92,9 @@ class FinSolid:
     def volume_by_material_mm3(self) -> dict[str, float]:
         return {m: sum(b.volume_mm3 for b in self.by_material(m)) for m in self.materials()}
 
-    def bounds_mm(self) -> np.ndarray:
-        """[[xmin, ymin, zmin], [xmax, ymax, zmax]] over all bodies, mm."""
-        boxes = np.array([b.solid.bounding_box() for b in self.bodies])
+    def bounds_mm(self, material: str | None = None) -> np.ndarray:
+        """[[xmin, ymin, zmin], [xmax, ymax, zmax]] over all bodies (or those of ``material``), mm."""
+        boxes = np.array([b.solid.bounding_box() for b in self.bodies if material in (None, b.material)])
         return np.array([boxes[:, :3].min(axis=0), boxes[:, 3:].max(axis=0)])
 
 
@@ -159,6 +147,14 @@ def segment_edges_mm(outline: FinOutline, n_segments: int) -> tuple[float, ...]:
     return tuple(to_mm(x0 + i * length / n_segments) for i in range(n_segments + 1))
 
 
+def segment_slabs_mm(outline: FinOutline, layup: Layup) -> list[tuple[float, float, list[float]]]:
+    """(x_lo, x_hi, the four interface heights) of every segment, root first, mm: between the
+    joints of :func:`segment_edges_mm`, at the heights of its own laminate (a graded fin's step)."""
+    steps = layup.segment_layups()
+    edges = segment_edges_mm(outline, len(steps))
+    return [(lo, hi, [to_mm(v) for v in step.z_levels_m()]) for step, lo, hi in zip(steps, edges[:-1], edges[1:])]
+
+
 def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     """Area of the printed outline between two x, mm^2: d (x_hi - x_lo) where the band lies before
     the rounded trailing-edge corners (closed form; a planform's, :meth:`Planform.band_area_m2`), else the shoelace area of the band of the SI
@@ -170,8 +166,6 @@ def band_area_mm2(outline: FinOutline, x_lo_mm: float, x_hi_mm: float) -> float:
     corner_start_mm = to_mm(outline.fin_root_x_m + pl.length_m - pl.corner_radius_m)
     if x_hi_mm <= corner_start_mm or pl.corner_radius_m == 0:
         return (x_hi_mm - x_lo_mm) * pl.height_m * MM_PER_M
-    from fin_designer.geometry.outline import polygon_area
-
     return polygon_area(clip_band(outline.fin_polygon_m * MM_PER_M, x_lo_mm, x_hi_mm))
 
 
@@ -189,16 +183,13 @@ def _layer_bodies(layup: Layup, outline: FinOutline, materials: dict[str, str]) 
 
 @_layer_bodies.register
 def _stepped_bodies(layup: GradedLayup, outline: FinOutline, materials: dict[str, str]) -> list[Body]:
-    steps = layup.segment_layups()
-    edges = segment_edges_mm(outline, len(steps))
     fin_mm = to_mm(outline.fin_polygon_m)
-    bands = [clip_band(fin_mm, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
-    areas = [band_area_mm2(outline, lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
+    bands = [(clip_band(fin_mm, lo, hi), band_area_mm2(outline, lo, hi), z)
+             for lo, hi, z in segment_slabs_mm(outline, layup)]
     bodies = []
     for k, (name, role) in enumerate(LAYER_ROLES):
         slabs, expected = [], 0.0
-        for band, area, step in zip(bands, areas, steps):
-            z = [to_mm(v) for v in step.z_levels_m()]
+        for band, area, z in bands:
             slabs.append(_slab([band], z[k], z[k + 1]))
             expected += float(area) * (z[k + 1] - z[k])
         solid = m3.Manifold.batch_boolean(slabs, m3.OpType.Add)
@@ -215,9 +206,6 @@ def build_solid(outline: FinOutline, layup: Layup, materials: dict[str, str]) ->
     materials : role -> material name, ``{"skin": ..., "core": ...}`` (the printer profile's
         ``skin_material`` and ``core_material``).
     """
-    missing = [r for r in ("skin", "core") if not materials.get(r)]
-    if missing:
-        raise GeometryError(f"no {' or '.join(missing)} material given; the printer profile names both")
     z = [to_mm(v) for v in layup.z_levels_m()]
     bodies = _layer_bodies(layup, outline, materials)
     if outline.mount is not None:

@@ -57,8 +57,8 @@ class Layup:
         printed one when h is whole layers: 1.2 mm = 40 x 30 um; 1.2 mm on 27 um layers prints 44
         layers = 1.188 mm).
     skin_m : thickness of the thinner skin, m ((total_thickness_m - t_inner_m) / 2 when equal).
-    skin_bottom_m, skin_top_m : the bottom (tray-side) and top skins, m; 0.0 (the default)
-        means ``skin_m`` (a symmetric layup). They differ by one layer for an odd core.
+    skin_bottom_m, skin_top_m : the bottom (tray-side) and top skins, m; they differ by one layer
+        for an odd core.
     segment_length_m, n_segments : l = L / N and N.
     stiffness_target_N_m_rad / stiffness_achieved_N_m_rad : K_s per segment, shape (N,) as tuples
         (target: target E at the design thickness; achieved: achieved E at the printed thickness).
@@ -88,12 +88,6 @@ class Layup:
     skin_top_m: float = 0.0
 
     def __post_init__(self):
-        for name in ("skin_bottom_m", "skin_top_m"):
-            if not getattr(self, name):
-                object.__setattr__(self, name, self.skin_m)
-        if abs(min(self.skin_bottom_m, self.skin_top_m) - self.skin_m) > LAYER_TOL * self.layer_pitch_m:
-            raise GeometryError(f"layup skin_m {self.skin_m * 1e3:.4f} mm is not the thinner of its skins "
-                                f"({self.skin_bottom_m * 1e3:.4f}, {self.skin_top_m * 1e3:.4f} mm)")
         if not 0 < self.t_inner_m < self.total_thickness_m:
             raise GeometryError(
                 f"core thickness {self.t_inner_m * 1e3:.3f} mm must lie strictly inside the "
@@ -129,21 +123,6 @@ class Layup:
         """The laminate of each of the N segments, root first (N times this one for a uniform fin)."""
         return (self,) * self.n_segments
 
-    @staticmethod
-    def prints(design: FinDesign) -> bool:
-        """True when this laminate kind is the one ``design`` prints as (one core: every design)."""
-        return True
-
-    @staticmethod
-    def describes(record: dict) -> bool:
-        """True when :meth:`as_dict` of this kind may have written ``record`` (a build sheet's layup)."""
-        return True
-
-    @classmethod
-    def from_calibration(cls, design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
-        """This kind's laminate of ``design`` (:func:`layup_from_calibration`; ``part`` unused)."""
-        return layup_from_calibration(design, robot, calibration, printer)
-
     def meta_fields(self) -> dict[str, str]:
         """What the 3MF's metadata adds for this laminate beyond segment 1's (a stepped core's)."""
         return {}
@@ -171,14 +150,9 @@ class Layup:
         return []
 
     def as_dict(self) -> dict:
-        out = asdict(self)
-        out["stiffness_target_N_m_rad"] = list(self.stiffness_target_N_m_rad)
-        out["stiffness_achieved_N_m_rad"] = list(self.stiffness_achieved_N_m_rad)
-        out["warnings"] = list(self.warnings)
-        out["skin_layers"] = self.skin_layers
-        out["skin_bottom_layers"] = self.skin_bottom_layers
-        out["skin_top_layers"] = self.skin_top_layers
-        return out
+        lists = ("stiffness_target_N_m_rad", "stiffness_achieved_N_m_rad", "warnings")
+        return {**asdict(self), **{k: list(getattr(self, k)) for k in lists},
+                **{k: getattr(self, k) for k in ("skin_layers", "skin_bottom_layers", "skin_top_layers")}}
 
 
 def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core_layers: int,
@@ -236,8 +210,7 @@ def make_layup(design: FinDesign, robot: RobotProfile, *, t_inner_m: float, core
                         f"it prints as {total_layers} layers = {h_m * 1e3:.3f} mm "
                         f"({(h_m - design_h_m) * 1e3:+.3f} mm, {h_m / design_h_m - 1:+.1%} from the robot's fin; "
                         f"{(h_m / design_h_m) ** 3 - 1:+.1%} in K_s, included in the achieved K_s)")
-    symmetric = skin_bottom_layers is None
-    skins = ("each skin",) if symmetric else ("the bottom skin", "the top skin")
+    skins = ("each skin",) if skin_bottom_layers is None else ("the bottom skin", "the top skin")
     for label, thick_m in zip(skins, (skin_bottom_m, skin_top_m)):
         skin_layers = thick_m / layer_pitch_m
         if abs(skin_layers - round(skin_layers)) > LAYER_TOL:
@@ -343,21 +316,6 @@ class GradedLayup(Layup):
 
     def segment_layups(self) -> tuple[Layup, ...]:
         return self.steps
-
-    @staticmethod
-    def prints(design):
-        """A design whose modulus varies along the fin."""
-        return design.layout.varies(MODULUS)
-
-    @staticmethod
-    def describes(record):
-        return bool(record.get("graded"))
-
-    @classmethod
-    def from_calibration(cls, design, robot, calibration, printer=None, part=None):
-        """:func:`graded_layup_from_calibration`, honouring ``part.segment_core_layers``."""
-        return graded_layup_from_calibration(design, robot, calibration, printer,
-                                             None if part is None else part.segment_core_layers)
 
     @property
     def segment_core_layers(self) -> tuple[int, ...]:
@@ -474,12 +432,11 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                 for i, s in enumerate(steps)]
     k_achieved = [float(segment_stiffness(s.modulus_achieved_Pa, spans, h, design.length_m, n)[i])
                   for i, s in enumerate(steps)]
-    warnings, seen, damped = list(contradictions), set(), []
+    warnings, damped = list(contradictions), []
     for i, s in enumerate(steps, 1):
         for w in s.warnings:
-            if w.startswith("the robot's") or w.startswith("the calibration"):  # whole-fin notes, said once
-                if w not in seen:
-                    seen.add(w)
+            if w.startswith(("the robot's", "the calibration")):  # whole-fin notes, said once
+                if w not in warnings:
                     warnings.append(w)
             elif w.startswith("the design assumes damping ratio"):
                 damped.append(i)
@@ -496,17 +453,16 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                           "warnings": tuple(warnings)}, steps=tuple(steps))
 
 
-#: The laminate kinds, the most specific first: a design prints as the first whose ``prints`` takes it.
-LAYUP_KINDS: tuple[type[Layup], ...] = (GradedLayup, Layup)
-
-
 def layup_kind(record: dict) -> type[Layup]:
     """The laminate kind whose :meth:`Layup.as_dict` wrote ``record`` (a build sheet's ``layup``)."""
-    return next(k for k in LAYUP_KINDS if k.describes(record))
+    return GradedLayup if record.get("graded") else Layup
 
 
 def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
-    """The layup of any fin: that of the first of :data:`LAYUP_KINDS` that prints it (``part``: the
-    named fin's :class:`~fin_designer.optimize.solutions.Part`, whose cores it honours, or None)."""
-    kind = next(k for k in LAYUP_KINDS if k.prints(design))
-    return kind.from_calibration(design, robot, calibration, printer, part)
+    """The layup of any fin: a :class:`GradedLayup` when its modulus varies along the fin, honouring
+    ``part`` (the named fin's :class:`~fin_designer.optimize.solutions.Part`, or None), else a
+    :class:`Layup`."""
+    if not design.layout.varies(MODULUS):
+        return layup_from_calibration(design, robot, calibration, printer)
+    return graded_layup_from_calibration(design, robot, calibration, printer,
+                                         None if part is None else part.segment_core_layers)
