@@ -21,14 +21,10 @@ window's peak |tau| and |dtheta0/dt|. The metrics follow from those alone:
 The tensor form lets d_hat, known only at the end, be applied after the integration; the trace
 of the same tensor is int F_T . V_C dt.
 
-Why total power is the servo's shaft power [choice, docs/model.md section 3]: the fin's signed
-rate of working credits the actuator with the power the water hands back each beat (a large
-fin's added-mass power flows out and back and costs nothing net), which made "bigger is better"
-the optimum. A hobby servo pays for positive shaft work and dissipates negative work. Over a
-window, the mean signed shaft power is the wake power plus what the hull's drag and the joint
-dampers dissipate plus the change of stored energy (dynamics.stored_energy); the fin's rate of
-working and the wake power stay as reported figures. With P_abs alone in the denominator an
-"efficiency" is T U / E = eta / (1 - eta), unbounded above.
+Total power is the servo's shaft power [choice]: the fin's signed rate of working credits the
+servo with the power the water hands back each beat, which made "bigger is better" the optimum;
+docs/model.md section 3 gives the reasons and the energy balance (dynamics.stored_energy). With
+P_abs alone in the denominator an "efficiency" is T U / E = eta / (1 - eta), unbounded above.
 """
 
 from __future__ import annotations
@@ -47,34 +43,19 @@ STATUS_POWER = 3  # set by metrics(), never by an integrator
  RAW_TAU_PEAK, RAW_OM_PEAK, RAW_XM, RAW_YM, RAW_TMID) = range(25)
 N_RAW = 25
 
-METRIC_NAMES: tuple[str, ...] = (
-    "speed_m_s",
-    "efficiency",
-    "power_W",
-    "effective_power_W",
-    "froude_efficiency",
-    "fin_power_W",
-    "wake_power_W",
-    "shaft_power_positive_W",
-    "shaft_power_signed_W",
-    "peak_torque_N_m",
-    "peak_shaft_speed_rad_s",
-    "window_speed_change",
-    "cost_of_transport",
-    "thrust_N",
-    "heading_drift_rad",
-    "max_joint_angle_rad",
-)
+#: Window quantities reported beside METRIC_NAMES but not stored with a study (the store's
+#: columns follow METRIC_NAMES): the direction of the window's mean path and its turn.
+PATH_NAMES = ("path_direction_rad", "path_turn_rad")
+#: The metrics :func:`metrics` computes and a study stores, in fin_designer.quantities.METRICS's
+#: order (the one place they are written): all but the servo envelope (the robot's) and the path.
+METRIC_NAMES: tuple[str, ...] = tuple(n for n in METRICS if n not in ("servo_envelope_use", *PATH_NAMES))
+
 #: Standard acceleration of gravity, m/s^2 (3rd CGPM, 1901; exact by definition).
 STANDARD_GRAVITY_M_S2 = 9.80665
 
 #: How each metric is shown to people: name -> (display name, factor from SI, display unit; "" =
 #: dimensionless): a view of fin_designer.quantities.METRICS, the one place it is written.
 METRIC_DISPLAY: dict[str, tuple[str, float, str]] = {q.name: (q.shown, q.factor, q.unit) for q in METRICS.values()}
-
-#: Window quantities reported beside METRIC_NAMES but not stored with a study (the store's
-#: columns follow METRIC_NAMES): the direction of the window's mean path and its turn.
-PATH_NAMES = ("path_direction_rad", "path_turn_rad")
 
 
 def _wrapped(angle):
@@ -198,11 +179,9 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
         first_dir = np.arctan2(raw[:, RAW_YM] - raw[:, RAW_Y0], raw[:, RAW_XM] - raw[:, RAW_X0])
         second_dir = np.arctan2(raw[:, RAW_Y1] - raw[:, RAW_YM], raw[:, RAW_X1] - raw[:, RAW_XM])
         out["path_turn_rad"] = np.where(moving, _wrapped(second_dir - first_dir), np.nan)
-    for name in PATH_NAMES:
-        out[name] = np.where(valid, out[name], np.nan)
     out["unmasked_efficiency"] = efficiency
     out["unmasked_power_W"] = power
-    for name in METRIC_NAMES:
+    for name in (*METRIC_NAMES, *PATH_NAMES):
         if name not in _UNMASKED:
             out[name] = np.where(valid, out[name], np.nan)
     left = np.clip((duration_s - raw[:, RAW_T_END]) / duration_s, 0.0, 1.0)

@@ -9,13 +9,9 @@ import numpy as np
 
 from fin_designer.errors import InputError, positive, require
 
-# Settings vector layout read by the numba kernels.
-S_DURATION = 0
-S_WINDOW = 1
-S_SPP = 2
-S_MAX_STEP = 3
-S_FOLD = 4
-N_SETTINGS = 5
+# Settings vector layout read by the numba kernels: these fields, in this order (:meth:`SwimSettings.vector`).
+_VECTOR = ("duration_s", "window_s", "steps_per_period", "max_step_s", "fold_limit_rad")
+(S_DURATION, S_WINDOW, S_SPP, S_MAX_STEP, S_FOLD) = range(len(_VECTOR))
 
 #: Longest swim a run may ask for, s: 60 paper swims. A longer one ties the process up in one
 #: uninterruptible kernel call (Ctrl-C waits for it) for no physical gain, the robot being at
@@ -69,13 +65,7 @@ class SwimSettings:
 
     def vector(self) -> np.ndarray:
         """The fields the fast kernel needs, as a float vector (layout S_*)."""
-        out = np.empty(N_SETTINGS)
-        out[S_DURATION] = self.duration_s
-        out[S_WINDOW] = self.window_s
-        out[S_SPP] = self.steps_per_period
-        out[S_MAX_STEP] = self.max_step_s
-        out[S_FOLD] = self.fold_limit_rad
-        return out
+        return np.array([getattr(self, f) for f in _VECTOR], dtype=np.float64)
 
     def as_dict(self) -> dict:
         return asdict(self)
