@@ -149,24 +149,11 @@ class _BatchResult:
     def __len__(self) -> int:
         return int(self.speed_m_s.shape[0])
 
-    def row(self, i: int) -> dict:
-        """The scalars of design i as plain Python values."""
-        return {f.name: getattr(self, f.name)[i].item() for f in fields(self)}
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-# The scalar fields in declaration order: SCALARS with servo_envelope_use beside the cost of
-# transport (the order they were written out in, which as_dict and row keep).
-_I = METRIC_NAMES.index("cost_of_transport") + 1
-_FIELD_ORDER = (*METRIC_NAMES[:_I], "servo_envelope_use", *METRIC_NAMES[_I:], *PATH_NAMES, "valid", "violation")
-
 
 def _declare(name: str, methods: type, scalar, extra: list) -> type:
     """The frozen dataclass ``name``: a ``scalar`` field per name of :data:`SCALARS` (``valid`` a
     bool), then ``extra`` (make_dataclass specs), with the methods and docstring of ``methods``."""
-    specs = [(f, bool if f == "valid" and scalar is float else scalar) for f in _FIELD_ORDER] + extra
+    specs = [(f, bool if f == "valid" and scalar is float else scalar) for f in SCALARS] + extra
     cls = make_dataclass(name, specs, bases=(methods,), frozen=True, namespace={"__module__": __name__})
     cls.__doc__ = methods.__doc__
     return cls
