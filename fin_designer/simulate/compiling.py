@@ -1,17 +1,16 @@
 """Say so on stderr when numba compiles the simulator, instead of a silent pause.
 
 The simulator has two compiled kernels, and a command compiles only the one it reaches: the
-batch kernel (``swim_batch``, and ``swim`` without a time series: every study, select, export,
-validate and the plain ``simulate``) and the scalar kernel (``swim(..., series=True)``:
-``simulate --plot`` and the synthetic-trial scripts). A fresh install (or an edit of the kernels)
-compiles a kernel once, which costs the CPU seconds in :data:`ESTIMATE_S` (measured with an empty
-cache, README "Compile time"); afterwards numba's cache (``fin_designer/simulate/__pycache__/*.nb*``)
-loads it in about a second. A command that reaches both kernels compiles them together first
-(:func:`fin_designer.simulate.warm`), under one announcement. The kernels run inside :func:`announced`: if numba compiles anything
-meanwhile (a cache miss, seen through numba's ``numba:compile`` event), one line names the kernel
-and the expected time, once per kernel and process, and a second line says how long it took, on
-an interactive stderr (a terminal) only: a log, a pipe or a test's captured output gets no extra
-lines.
+batch kernel (``swim_batch``, and ``swim`` without a time series) and the scalar kernel
+(``swim(..., series=True)``: ``simulate --plot`` and the synthetic-trial scripts). A fresh
+install (or an edit of the kernels) compiles a kernel once, in about the CPU seconds of
+:data:`ESTIMATE_S` (README "Compile time" has the measurements); numba's cache
+(``fin_designer/simulate/__pycache__/*.nb*``) then loads it in about a second. Inside
+:func:`announced`, if numba compiles anything (a cache miss, seen through its ``numba:compile``
+event), one line names the kernel and the expected time, once per kernel and process, and a
+second says how long it took; on an interactive stderr (a terminal) only, so a log, a pipe or a
+test's captured output gets no extra lines. A command that reaches both kernels compiles them
+together first (:func:`fin_designer.simulate.warm`), under one announcement.
 """
 
 from __future__ import annotations
@@ -36,20 +35,20 @@ def message(*kernels: str) -> str:
 
 
 class _Announcer(event.Listener):
+    """Says :func:`message` at the first compilation it hears of, and notes when that was."""
+
     def __init__(self, kernels: tuple[str, ...]):
         self.kernels = kernels
-        self.depth = 0
         self.started = None
 
     def on_start(self, ev):
-        if self.depth == 0 and self.started is None:
+        if self.started is None:
             _said.update(self.kernels)
             self.started = time.perf_counter()
             print(message(*self.kernels), file=sys.stderr, flush=True)
-        self.depth += 1
 
     def on_end(self, ev):
-        self.depth -= 1
+        pass
 
 
 def _interactive() -> bool:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fin_designer.errors import ExportError, InputError
+from fin_designer.errors import InputError
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.ownership import Outputs, figure_kind, figure_metadata
 from fin_designer.simulate.result import SwimResult
@@ -29,8 +29,6 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
     ``result`` must carry a series (``swim(..., series=True)``). Axes in cm, deg, mW, s.
     ``inputs``/``force``: see :class:`fin_designer.ownership.Outputs` (:func:`check_plot` checks first).
     """
-    if result.series is None:
-        raise InputError("this swim has no time series; run swim(..., series=True) before plotting")
     path = check_plot(path, inputs=inputs, force=force)
     import io
 
@@ -42,12 +40,7 @@ def plot_swim(result: SwimResult, path: str | Path, *, inputs=(), force: bool = 
         fig.savefig(buf, format="png", dpi=110, metadata=figure_metadata(SWIM_PLOT))
     finally:
         plt.close(fig)
-    try:
-        return atomic_write_bytes(path, buf.getvalue())
-    except ExportError:
-        raise
-    except OSError as exc:
-        raise ExportError(f"cannot write plot {path}: {exc.strerror}; choose a writable location") from None
+    return atomic_write_bytes(path, buf.getvalue())  # an OSError arrives as one ExportError line
 
 
 def draw_swim(result: SwimResult):
