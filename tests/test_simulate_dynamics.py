@@ -31,6 +31,13 @@ def _assemble(t, y, p, n_seg=N, wake=False):
     return M, G, AF, F0, aP, p0, wq
 
 
+def _kinetic_energy(t, y, p, n_seg=N):
+    """1/2 z^T M z + 1/2 sum K_i q_i^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
+    y = np.asarray(y, float)
+    M, z, q = _assemble(t, y, p, n_seg)[0], y[3 + n_seg:], y[3:3 + n_seg]
+    return 0.5 * z @ M @ z + 0.5 * float(np.sum(p[dy.I_KJ:dy.I_KJ + n_seg] * q**2))
+
+
 angles = st.floats(-1.5, 1.5)
 speeds = st.floats(-0.5, 0.5)
 
@@ -106,14 +113,14 @@ def test_energy_is_conserved_without_water_damping_or_servo():
     y0[3:3 + N] = [0.3, -0.2, 0.1, 0.2, -0.1]
     y0[3 + N:6 + N] = [0.01, 0.0, 0.05]
     t, Y = reference.trajectory(genes, rv, y0, 0.1, rtol=1e-9, atol=1e-12, n_out=30)
-    energy = np.array([dy.kinetic_energy(ti, yi, p, N) for ti, yi in zip(t, Y)])
+    energy = np.array([_kinetic_energy(ti, yi, p) for ti, yi in zip(t, Y)])
     kinetic = energy - 0.5 * p[dy.I_K] * (Y[:, 3:3 + N] ** 2).sum(axis=1)
     assert kinetic.max() > 0.3 * energy[0]  # energy really moves between spring and motion
     np.testing.assert_allclose(energy, energy[0], rtol=1e-6)
     # ... and the same system with a damped joint loses energy (the test can tell).
     damped = pa.design_params(genes + [0, 0, 0, 0, 0, 0.05], rv)
     t, Y = reference.trajectory(genes + [0, 0, 0, 0, 0, 0.05], rv, y0, 0.1, rtol=1e-9, atol=1e-12, n_out=5)
-    assert dy.kinetic_energy(t[-1], Y[-1], damped, N) < 0.99 * energy[0]
+    assert _kinetic_energy(t[-1], Y[-1], damped) < 0.99 * energy[0]
 
 
 def test_rigid_fin_converges_to_a_single_rigid_plate():

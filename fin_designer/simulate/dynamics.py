@@ -565,31 +565,6 @@ def dissipation(y, p, n_seg):
 
 
 @njit(cache=True, error_model="numpy")
-def body_world_velocity(y, n_seg):
-    """World velocity (m/s) of the centre of mass C from the body-frame speeds u, v."""
-    s, c = sincos(y[2])
-    u = y[3 + n_seg]
-    vv = y[4 + n_seg]
-    return u * c - vv * s, u * s + vv * c
-
-
-@njit(cache=True, error_model="numpy")
-def kinetic_energy(t, y, p, n_seg):
-    """1/2 z^T M z + 1/2 sum K_i q_i^2 (J): conserved when rho = 0, c = 0, C_M = 0 and A = 0."""
-    nz = 3 + n_seg
-    M, G, AF, F0, aP = outputs_arrays(n_seg)
-    assemble(t, y, p, n_seg, M, G, AF, F0, aP, False, np.zeros(0), workspace(n_seg))
-    z = y[3 + n_seg:]
-    e = 0.0
-    for i in range(nz):
-        for j in range(nz):
-            e += 0.5 * z[i] * M[i, j] * z[j]
-    for k in range(n_seg):
-        e += 0.5 * p[I_KJ + k] * y[3 + k] ** 2
-    return e
-
-
-@njit(cache=True, error_model="numpy")
 def wake_quantities(t, y, p, n_seg, out):
     """Velocity-only form of the fin power and force (used by the fast path's window integrals).
 

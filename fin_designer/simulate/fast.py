@@ -11,20 +11,15 @@ Scheme (Verwer, Spee, Blom & Hundsdorfer 1999, "ROS2"): with gamma = 1 - 1/sqrt(
     (I - gamma dt J) k2 = f(t + dt, y + dt k1) - 2 k1
     y+ = y + dt (3/2 k1 + 1/2 k2)
 
-It is second order for ANY matrix J (a W-method) and L-stable when J is exact (both roots
-gamma = 1 -+ 1/sqrt(2) of gamma^2 - 2 gamma + 1/2 = 0 are; the smaller has the smaller error
-constant: measured 10x smaller speed error at 60 steps per beat), so J only has to hold the
-stiff part: the joint springs and dampers and the kinematic q' = dq. For that J the
-linear system collapses onto the speeds as
+second order for ANY J (a W-method), L-stable for the exact J, so J holds only the stiff part
+(joint springs and dampers, q' = dq) and the linear system collapses onto the speeds as
 
     (M + gamma dt C + gamma^2 dt^2 K) k_z = M r_z - gamma dt K r_q,   k_q = r_q + gamma dt k_z[q]
 
-which is the "M + dt C + dt^2 K" of implicit structural dynamics: stiff short fins (natural
-frequencies ~ 5,000 rad/s) stay stable at steps tied to the beat, dt = 1 / (F steps_per_period).
-Window integrals (power, F_T V_C^T, F_T) use the velocity-only form of
-:func:`dynamics.wake_quantities` on accepted steps: evaluating the power from pointwise
-accelerations would amplify the stiff modes' position error by omega^2 (measured: first-order
-convergence of the power on short stiff fins).
+so stiff short fins stay stable at steps tied to the beat, dt = 1 / (F steps_per_period).
+Window integrals use the velocity-only form of :func:`dynamics.wake_quantities` on accepted
+steps (pointwise accelerations would amplify the stiff modes' position error by omega^2).
+docs/model.md section 4 has the choice of gamma and the measurements.
 """
 
 from __future__ import annotations
@@ -293,9 +288,11 @@ def finish(p, sv, s, y, raw, wq0, n_seg):
         t = sv[st.S_DURATION]
         wq1 = np.empty(dy.N_WQ)
         dy.wake_quantities(t, y, p, n_seg, wq1)
-        vx1, vy1 = dy.body_world_velocity(y, n_seg)
-        accumulate(raw, s, wq0, wq1, vx1, vy1, dy.shaft_torque(y, p, n_seg), dy.servo(t, p)[1], s[S_DTW],
-                   True, True)
+        sp, cp = sincos(y[2])  # V_C in the world frame
+        u = y[3 + n_seg]
+        vv = y[4 + n_seg]
+        accumulate(raw, s, wq0, wq1, u * cp - vv * sp, u * sp + vv * cp, dy.shaft_torque(y, p, n_seg),
+                   dy.servo(t, p)[1], s[S_DTW], True, True)
     raw[ev.RAW_STATUS] = status
     raw[ev.RAW_T_END] = t
     raw[ev.RAW_X1] = y[0]
@@ -314,8 +311,6 @@ def integrate_one(genes, rv, sv, y0, rec, heights=None):
     heights : (N,) a planform's segment heights, m, or None (params.design_params).
     rec : (n_rec, 8 + N) series buffer filled with t, X, Y, psi, P, Fx, Fy, P_shaft, q_1..q_N at every
         step (n_rec = total steps + 1), or shape (0, 8 + N) for no series.
-    The window integrals use the velocity-only form of dynamics.wake_quantities between
-    accepted steps (trapezoid, plus exact differences of E_a and Pi).
     """
     n_seg = int(rv[pa.R_N])
     nz = 3 + n_seg

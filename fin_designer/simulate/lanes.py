@@ -1,28 +1,17 @@
 """The batch kernel: the fast path's ROS2 step for ``simd.W`` designs at once, one per SIMD lane.
 
-This runs :func:`fast.step`, the scalar kernel's step, on :mod:`.simd` vectors: each lane holds
-one design, and every arithmetic operation of the scalar kernel is done, in the same order, on
-all lanes in one vector instruction (the step and the equations are written once and compiled
-per type). No operation is reordered, fused or reassociated, so a lane computes bit for bit what
-the scalar kernel, :func:`fast.integrate_one`, computes for its design (tested design by design
-with ``np.array_equal``), whatever the other lanes hold and wherever the design sits in the batch.
-
-Branches are lane-wise selects: both sides are computed and each lane keeps its own (the
-resistive integrals' split at a sign change of v_perp, the sincos quadrant, the window's
-accumulations, the shaft power's positive part). What cannot be a vector operation is done lane
-by lane with the scalar code: atan2 (libm), sincos beyond |x| = 1e5 (libm), and a design's start
-and end (:func:`fast.begin`, :func:`fast.finish`).
-
-Lanes do not wait for each other: every lane has its own step counter, step sizes and phase
-(before or inside the window), and a lane whose design is done (all steps, folded or
-non-finite) takes the next design of its chunk at once, so lanes stay busy whatever the mix of
-step counts. The batch is cut into chunks (one per worker thread and a few more), each with the
-same mix of beat frequencies, and each chunk runs its designs longest first. None of this
-changes a design's result: a design's arithmetic never reads another lane.
+This runs :func:`fast.step`, the scalar kernel's step, on :mod:`.simd` vectors, every operation
+in the scalar kernel's order, so a lane computes bit for bit what :func:`fast.integrate_one`
+computes for its design (tested with ``np.array_equal``), whatever the other lanes hold.
+Branches are lane-wise selects; what cannot be a vector operation (libm atan2, sincos beyond
+1e5 rad, a design's start and end: :func:`fast.begin`, :func:`fast.finish`) runs lane by lane
+with the scalar code. Lanes do not wait for each other: a lane whose design is done takes the
+next design of its chunk at once; the batch is cut into chunks (one per worker thread) with the
+same mix of beat frequencies, each run longest first. docs/model.md section 4 has the details.
 
 Each design reads its robot from a table (one row per robot, ``robot_index`` per design: the
-tolerance samples of :mod:`fin_designer.robustness`, each with its own water and thickness, swim
-in one batch); one robot is the table of one row, and a design reads the same numbers either way.
+tolerance samples of :mod:`fin_designer.robustness` swim in one batch); one robot is the table
+of one row, and a design reads the same numbers either way.
 """
 
 from __future__ import annotations
@@ -52,13 +41,6 @@ def _start(l, genes, heights, rv, sv, P, D, S, Y, RAW, WQ0):
     Y[:, l] = 0.0
     RAW[:, l] = 0.0
     WQ0[:, l] = 0.0
-
-
-@njit(cache=True, error_model="numpy")
-def _finish(l, genes, heights, rv, sv, S, Y, RAW, WQ0, n_seg, out):
-    """A design's raw row from lane l (:func:`fast.finish` on the lane's copy)."""
-    out[:] = RAW[:, l]
-    fast.finish(pa.design_params(genes, rv, heights), sv, S[:, l].copy(), Y[:, l].copy(), out, WQ0[:, l].copy(), n_seg)
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,8 +88,10 @@ def integrate_chunk(genes, heights, order, rt, ri, sv, out):
                 if v.lane(v.select(done, 1.0, 0.0), l) == 0.0:
                     continue
                 d = design[l]
-                if d >= 0:
-                    _finish(l, genes[d], heights[d], rt[ri[d]], sv, S, Y, RAW, WQ0, n_seg, out[d])
+                if d >= 0:  # its raw row: fast.finish on the lane's copy
+                    out[d] = RAW[:, l]
+                    fast.finish(pa.design_params(genes[d], rt[ri[d]], heights[d]), sv, S[:, l].copy(),
+                                Y[:, l].copy(), out[d], WQ0[:, l].copy(), n_seg)
                     busy -= 1
                     design[l] = -1
                 if nxt < n:
@@ -127,9 +111,7 @@ def integrate_batch(genes, rv, sv, robot_index=None, heights=None):
     to :func:`fast.integrate_one` design by design (and independent of the batch and thread count).
 
     rv : one robot vector (params.robot_vector), or a table of them (n_robots, N_ROBOT), one N;
-    robot_index : (n,) the table row of each design (required with a table of more than one
-    row). One robot is the table of one row: every design reads the same numbers either way,
-    so a design's result does not depend on which robots the other rows of its batch swim on.
+    robot_index : (n,) the table row of each design (required with a table of more than one row).
     heights : (n, N) each design's segment heights, m (a planform; params.design_params), or None."""
     genes = np.ascontiguousarray(genes, dtype=np.float64)
     heights = np.empty((len(genes), 0)) if heights is None else np.ascontiguousarray(heights, dtype=np.float64)
