@@ -49,7 +49,7 @@ def _check_batch_genes(genes, n_segments: int | None = None) -> np.ndarray:
 
 
 def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
-               settings: SwimSettings | None = None) -> BatchResult:
+               settings: SwimSettings | None = None, *, heights_m=None) -> BatchResult:
     """Evaluate many designs with the fast path, in parallel over designs (numba prange).
 
     genes : (n, 6) SI genes in GENE_NAMES order, or graded fins (n, Layout(N).width) with
@@ -60,23 +60,32 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
     robot : one RobotProfile for every row, or a :class:`~fin_designer.robot.RobotRows` (a robot
         per row: tolerance samples, perturbed coefficients). A row's result is bitwise the same
         whether its robot is the batch's only one or one row of a table.
-        Rows of a layout with the planform family (``genome.HEIGHT``) carry their heights
-        (docs/model.md "Planforms").
+        Rows of a layout with the planform family (``genome.HEIGHT``) carry their heights.
+    heights_m : optional (n, N) segment heights, m, of planform fins (docs/model.md "Planforms"),
+        in place of the height gene; None swims the rows' own (the height gene's rectangles).
     """
     from fin_designer.simulate import params
 
     robot = load_robot() if robot is None else robot
     arr = _check_batch_genes(genes, robot.n_segments)
     settings = SwimSettings() if settings is None else settings
-    # a planform's heights (checked with the genes): the kernel's own argument
     arr, heights = Layout.of_row(arr.shape[1], robot.n_segments).split(arr, HEIGHT)
+    if heights is not None:
+        if heights_m is not None:
+            raise InputError("these genes rows carry their heights; drop heights_m")
+        heights_m = heights
+    if heights_m is not None:
+        heights_m = np.ascontiguousarray(heights_m, dtype=np.float64)
+        if heights_m.shape != (len(arr), robot.n_segments) or not np.all(np.isfinite(heights_m) & (heights_m > 0)):
+            raise InputError(f"heights_m is not ({len(arr)}, {robot.n_segments}) finite heights > 0; "
+                             "give one height per segment per design, in m")
     if isinstance(robot, RobotRows):
         if len(robot) != len(arr):
             raise InputError(f"RobotRows has {len(robot)} rows for {len(arr)} designs; give one robot per design")
         table = np.array([params.robot_vector(r) for r in robot.robots]).reshape(-1, params.N_ROBOT)
-        raw = _integrate_batch(arr, table, settings.vector(), robot.index, heights)
+        raw = _integrate_batch(arr, table, settings.vector(), robot.index, heights_m)
     else:
-        raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector(), heights=heights)
+        raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector(), heights=heights_m)
     m = _metrics(raw, robot, settings)
     return BatchResult(**{k: m[k] for k in SCALARS}, failure_code=m["status"], t_end_s=m["t_end_s"])
 
