@@ -99,12 +99,10 @@ def metrics(raw: np.ndarray, window_s: float, duration_s: float, fold_limit_rad:
             regenerative: bool = False, body_mass_kg: float | None = None) -> dict[str, np.ndarray]:
     """Metrics of every row of ``raw`` (shape (n, N_RAW)); returns arrays of shape (n,).
 
-    ``power_W`` is the window mean of the servo's shaft power tau dtheta0/dt: of its positive
-    part by default (a hobby servo pays for positive shaft work and dissipates negative work),
-    signed when ``regenerative`` (the robot profile's ``[servo] regenerative``; per row, like
-    ``body_mass_kg``, an array of shape (n,) for a batch of several robots). ``efficiency`` is
-    effective power / ``power_W``; the Froude efficiency is effective power / ``fin_power_W``.
-    ``cost_of_transport`` needs the robot's ``body_mass_kg`` (NaN without it).
+    ``regenerative`` (the robot profile's ``[servo] regenerative``) picks the accounting of
+    ``power_W`` (the module docstring's formulas); ``cost_of_transport`` needs the robot's
+    ``body_mass_kg`` (NaN without it). Each is one value, or per row an array of shape (n,) for
+    a batch of several robots.
 
     Invalid rows get NaN objectives, ``valid`` False and a graded ``violation`` (0 exactly when
     valid; earlier and worse failures weigh more):
