@@ -87,10 +87,7 @@ def swim_batch(genes, robot: RobotProfile | RobotRows | None = None,
     else:
         raw = _integrate_batch(arr, params.robot_vector(robot), settings.vector(), heights=heights_m)
     m = _metrics(raw, robot, settings)
-    return BatchResult(
-        **{k: m[k] for k in SCALARS},
-        failure_code=m["status"], t_end_s=m["t_end_s"],
-    )
+    return BatchResult(**{k: m[k] for k in SCALARS}, failure_code=m["status"], t_end_s=m["t_end_s"])
 
 
 swim_batch.robot_rows = True  #: takes a RobotRows (fin_designer.evaluation: other evaluators get one robot a call)
@@ -107,7 +104,7 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
     initial_state : optional state vector (length :func:`state_size`) to start from instead of
         rest, SI: X, Y (m), psi, q_1..q_N (rad), u, v (m/s), w, dq_1..dq_N (rad/s).
     """
-    from fin_designer.simulate import fast, params, reference
+    from fin_designer.simulate import compiling, fast, params, reference
 
     if not isinstance(design, FinDesign):
         raise InputError(f"swim() needs a FinDesign, got {type(design).__name__}; use FinDesign.from_genes")
@@ -136,8 +133,6 @@ def swim(design: FinDesign, robot: RobotProfile | None = None, settings: SwimSet
         sv = settings.vector()
         n_rec = fast.n_steps(design.frequency_Hz, sv) + 1 if series else 0
         rec = np.zeros((n_rec, fast.N_REC_FIXED + n_seg))
-        from fin_designer.simulate import compiling
-
         with compiling.announced("scalar"):
             # heights left out for a rectangle: the specialisation simulate.warm compiles
             raw = fast.integrate_one(genes, rv, sv, y0, rec, *(() if heights is None else (heights[0],)))
