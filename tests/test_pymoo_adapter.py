@@ -80,11 +80,11 @@ def test_restore_continues_as_the_uninterrupted_algorithm():
         alg.tell(infills=off)
 
     a = make_algorithm(12)
-    pymoo_adapter.setup(a, problem, 9)
+    a.setup(problem, seed=9)
     for gen in (0, 1):
         step(a, gen)
     b = make_algorithm(12)
-    pymoo_adapter.setup(b, problem, 9)
+    b.setup(problem, seed=9)
     survivors = pymoo_adapter.new_population(a.pop.get("X"))
     evaluate(survivors)
     for ind, old in zip(survivors, a.pop):

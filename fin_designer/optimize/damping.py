@@ -4,9 +4,10 @@ A printed fin's damping is a property of its material and layup, like its modulu
 with a damping calibration does not search it. :func:`damping_table` lists, for every core
 layer count the printer may make (whole-layer skins of at least the printer's minimum, inside the
 calibrated range), the modulus that core achieves and the damping ratio the ring-down
-calibration measured for it; :func:`fin_designer.optimize.problem.derive_damping` gives each
+calibration measured for it; :meth:`fin_designer.stiffness.ContinuousModulus.to_genes` gives each
 design the damping of the core its modulus snaps to. Without a damping calibration the damping
-ratio stays a gene, bounded by the sourced range of :func:`uncalibrated_damping_bounds`.
+ratio stays a gene, bounded by the sourced range of
+:func:`fin_designer.materials.uncalibrated_damping_range`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fin_designer import paths
+from fin_designer.materials import uncalibrated_damping_range
 
 
 def damping_table(calibration, printer=None) -> tuple[tuple[float, float], ...] | None:
@@ -21,17 +23,8 @@ def damping_table(calibration, printer=None) -> tuple[tuple[float, float], ...] 
     or None when ``calibration`` has no damping part."""
     if not getattr(calibration, "has_damping", False):
         return None
-    cores = _allowed_cores(calibration, printer)
-    rows = sorted({(float(calibration.modulus_at(t)), float(calibration.damping_ratio_at(t))) for t in cores})
-    return tuple(rows)
-
-
-def _allowed_cores(calibration, printer) -> list[float]:
-    """Core thicknesses (m) the printer may make within the calibration."""
-    if hasattr(calibration, "allowed_cores"):
-        return [c.t_inner_m for c in calibration.allowed_cores(printer)]
-    lo, hi = calibration.layer_range
-    return [n * calibration.layer_pitch_m for n in range(lo, hi + 1)]
+    cores = [c.t_inner_m for c in calibration.allowed_cores(printer)]
+    return tuple(sorted({(float(calibration.modulus_at(t)), float(calibration.damping_ratio_at(t))) for t in cores}))
 
 
 def default_or_given_calibration(path=None):
@@ -51,15 +44,6 @@ def calibrated_damping_table(path=None, printer=None):
     None when that default is absent)."""
     cal = default_or_given_calibration(path)
     return None if cal is None else damping_table(cal, printer)
-
-
-def uncalibrated_damping_bounds() -> tuple[float, float] | None:
-    """The damping gene's sourced range for this composite when no damping calibration exists
-    (from the material files), or None when the material files state none."""
-    from fin_designer import materials
-
-    fn = getattr(materials, "uncalibrated_damping_range", None)
-    return None if fn is None else tuple(float(v) for v in fn())
 
 
 def study_cores(calibration, printer=None) -> tuple[tuple[int, float, float | None], ...]:
@@ -96,12 +80,8 @@ def study_stiffness(calibration=None, printer=None) -> dict:
     if calibration is None:
         return study_damping(None)
     cores = study_cores(calibration, printer)
-    out = {"cores": cores}
-    if cores[0][2] is None:
-        bounds = uncalibrated_damping_bounds()
-        if bounds is not None:
-            out["damping_bounds"] = bounds
-    return out
+    bounds = {} if cores[0][2] is not None else {"damping_bounds": uncalibrated_damping_range()}
+    return {"cores": cores, **bounds}
 
 
 def study_calibration(path=None, *, resuming: bool = False, robot=None, robust_samples: int = 0) -> dict:
@@ -142,9 +122,6 @@ def study_calibration(path=None, *, resuming: bool = False, robot=None, robust_s
 
 def study_damping(calibration=None, printer=None) -> dict:
     """``run_study`` keywords for the damping: the calibration's per-core table when it has a
-    damping part, else the sourced range of the damping gene (or nothing: Table I's)."""
+    damping part, else the sourced range of the damping gene."""
     table = None if calibration is None else damping_table(calibration, printer)
-    if table is not None:
-        return {"damping_table": table}
-    bounds = uncalibrated_damping_bounds()
-    return {} if bounds is None else {"damping_bounds": bounds}
+    return {"damping_table": table} if table is not None else {"damping_bounds": uncalibrated_damping_range()}

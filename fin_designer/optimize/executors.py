@@ -4,6 +4,7 @@ All three map :func:`fin_designer.evaluation.evaluate_batch` over a list of gene
 (with one robot, or a :class:`~fin_designer.robot.RobotRows` cut to each batch's rows) and return
 the results in order, so a study's numbers do not depend on what executed it (the
 evaluator is deterministic per design and batches are re-assembled in submission order).
+``slots()`` is how many batches run at once (the runner splits each generation into 4 per slot).
 
 No worker outlives its study: :meth:`PoolExecutor.abort` terminates the workers at once (the
 runner calls it on an error, Ctrl-C or SIGTERM instead of waiting for their batches), and each
@@ -37,6 +38,9 @@ class SerialExecutor:
 
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         return [evaluate_batch(path, r, b) for r, b in zip(batch_robots(robot, batches), batches)]
+
+    def slots(self) -> int:
+        return 1
 
     def close(self) -> None:
         pass
@@ -77,6 +81,9 @@ class PoolExecutor:
         self.description = f"process pool ({workers} workers)"
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_die_with_parent, initargs=(os.getpid(),))
+
+    def slots(self) -> int:
+        return self.workers
 
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         futures = []
@@ -144,10 +151,8 @@ class DaskExecutor:
     """Batches as tasks on a Dask distributed scheduler (``tcp://host:port``) or a given Client."""
 
     def __init__(self, scheduler=None, client=None):
-        try:
-            from distributed import Client
-        except ImportError:  # pragma: no cover - dask is a dependency
-            raise StudyError("Dask distributed is not installed; pip install 'dask[distributed]'") from None
+        from distributed import Client
+
         _quiet_dask()
         self._own = client is None
         if client is None:
@@ -157,7 +162,11 @@ class DaskExecutor:
                 raise StudyError(f"cannot reach the Dask scheduler at {scheduler} ({exc}); start it with "
                                  "`dask scheduler` or check the address") from None
         self.client = client
-        self.description = f"dask ({client.scheduler.address})"
+        self.address = str(client.scheduler.address)
+        self.description = f"dask ({self.address})"
+
+    def slots(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
 
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         try:
@@ -210,13 +219,6 @@ class DaskExecutor:
         err = ClusterLost(f"the Dask cluster at {self.address} was lost ({why})")
         err.detail = None if exc is None else repr(exc)
         return err
-
-    @property
-    def address(self) -> str:
-        try:
-            return str(self.client.scheduler.address)
-        except Exception:  # pragma: no cover - a client without a scheduler object
-            return "the scheduler"
 
     def close(self) -> None:
         if self._own:

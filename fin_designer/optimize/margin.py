@@ -22,14 +22,4 @@ A study made before the margin has none (its stored problem says so) and resumes
 
 from __future__ import annotations
 
-import numpy as np
-
 DEFAULT_JOINT_MARGIN_RAD = 0.45
-NAME = "margin"
-
-
-def margin_column(max_joint_angle_rad: np.ndarray, limit_rad: float) -> np.ndarray:
-    """The constraint column g = q_max / limit - 1 (<= 0 meets it); an unknown angle (an evaluator that
-    reports none, or an invalid design, which the validity constraint already refuses) counts as met."""
-    g = np.asarray(max_joint_angle_rad, dtype=float) / limit_rad - 1.0
-    return np.where(np.isfinite(g), g, 0.0)

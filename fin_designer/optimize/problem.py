@@ -1,46 +1,21 @@
-"""The design problem of docs/study.md ("The problem") as one vectorised pymoo ``Problem``.
+"""The design problem of docs/study.md ("The problem", which states it in full) as one vectorised pymoo ``Problem``.
 
-Variables: the six SI genes (:data:`fin_designer.design.GENE_NAMES`), box-bounded by Table I
-with the modulus range replaced by the printable range of the active calibration when given.
-Objectives: any two or more of the registered :data:`OBJECTIVES` (default ``speed`` and
-``efficiency``, paper Eq. 5; ``cost_of_transport``, minimised, is the alternative to efficiency;
-the fitting script of MAX_POWER uses ``power``). pymoo minimises, so a maximised objective is
-stored negated: ``F = sign * value``.
-Constraints, g <= 0, each made dimensionless because pymoo's constraint violation is their sum:
+Variables: the SI genes (:data:`fin_designer.design.GENE_NAMES`), box-bounded by Table I; how the
+stiffness is searched (a continuous modulus, a printable core's index rounded by
+:class:`CoreRounding`, graded cores) is the study's strategy (:mod:`fin_designer.stiffness`,
+:attr:`ProblemSpec.stiffness`), which maps pymoo's variables to the evaluated and stored genes and
+back exactly (so a resume rebuilds pymoo's population from the stored genes).
+Objectives: two or more of :data:`OBJECTIVES`; pymoo minimises, so ``F = sign * value``.
+Constraints, g <= 0, each dimensionless because pymoo's constraint violation is their sum
+(:attr:`ProblemSpec.constraint_names`, in this order): geometry (paper Eq. 3) ``3 d / L - 1``;
+power (Eq. 4) ``P / MAX_POWER - 1`` (none without a limit); validity, the simulator's graded
+violation; servo ``envelope use - 1``; settled ``|window speed change| / limit - 1``; margin
+``largest joint angle / limit - 1`` (:mod:`fin_designer.optimize.margin`); robust, the invalid
+fraction of the tolerance samples (filled in by :mod:`fin_designer.optimize.robust`).
 
-* geometry (paper Eq. 3): 3 d - L <= 0, written ``3 d / L - 1``;
-* power (paper Eq. 4): P - MAX_POWER <= 0, written ``P / MAX_POWER - 1`` (dropped when no limit);
-* validity [choice, docs/study.md "The problem"]: the simulator's graded violation, 0 iff valid;
-* servo (only when the robot's ``[servo] envelope_constraint`` is true): the torque-speed
-  envelope use minus 1;
-* settled (only with ``max_speed_change``): |window speed change| / limit - 1, so a design whose
-  speed still changes between the window's halves cannot reach the front.
-* margin (only with ``max_joint_angle_rad``; a new study's default): largest joint angle / limit - 1,
-  the margin from the fold cliff (:mod:`fin_designer.optimize.margin`).
-* robust (only with ``robust_samples`` K > 0, ``optimize --robust K``): the fraction of the design's K
-  tolerance samples that is invalid; the objectives are then robust statistics
-  (:mod:`fin_designer.optimize.robust`, which fills this column in).
-
-Stiffness (docs/study.md "Printable cores", "Graded fins"): how E is searched is the study's
-strategy (:mod:`fin_designer.stiffness`, built from ``cores`` and ``graded_segments`` by
-:attr:`ProblemSpec.stiffness`): a continuous modulus, a printable core (its index, rounded by
-:class:`CoreRounding`), or graded cores (a root core and a root-to-tip step). The strategy maps
-pymoo's variables to the SI genes that are evaluated and stored (its `stiffness.to_genes`) and
-back (`stiffness.to_variables`, exact, so a resume rebuilds pymoo's population from the
-stored genes). A graded study needs printable cores: its steps are cores the printer makes.
-
-Damping (studies before the printable cores): with a damping calibration the damping ratio is not searched. ``damping_table`` lists,
-for every core the printer may make, its achieved modulus and its measured damping ratio; each
-design's damping is that of the core its modulus snaps to (the nearest achieved modulus, the
-rule of the export), written into the damping column before evaluation
-(:meth:`fin_designer.stiffness.ContinuousModulus.to_genes`).
-The search space is then the other five genes.
-
-Invalid designs have NaN objectives; NaN would poison non-dominated sorting and crowding, so
-their objectives are replaced by fixed per-design values worse than any working fin (each
-objective's ``fallback``: no speed, no efficiency, 1 W, cost of transport 10): fixed rather than "worst in the batch" so the result of a design never
-depends on which other designs share its batch. They are infeasible anyway, and pymoo ranks
-infeasible designs by constraint violation alone.
+Invalid designs have NaN objectives, which would poison non-dominated sorting and crowding, so
+they get each objective's fixed ``fallback`` (worse than any working fin): fixed rather than
+"worst in the batch" so the result of a design never depends on which designs share its batch.
 """
 
 from __future__ import annotations
@@ -58,11 +33,11 @@ from pymoo.core.repair import Repair
 
 from fin_designer.checks import largest_height_m
 from fin_designer.design import GENE_LOWER, GENE_NAMES, GENE_UPPER, N_GENES, gene_index
-from fin_designer.errors import require
+from fin_designer.errors import InputError, require
 from fin_designer.evaluation import Evaluation
 from fin_designer.optimize.objectives import (DEFAULT_OBJECTIVES, OBJECTIVES, Objective, _check_objectives,  # noqa: F401
                                               hypervolume_unit, objectives_of, parse_objectives)
-from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES, check_robust
+from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES, STATISTICS
 from fin_designer.schema import Model, Section, count, load, quantity
 from fin_designer.stiffness import MAX_GRADED_SEGMENTS, ContinuousModulus, stiffness_for
 
@@ -129,7 +104,9 @@ class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
         msgspec.structs.force_setattr(self, "planform", "taper" if self.planform_segments else "rectangle")
         _check_objectives(self.objectives)
         if self.robust_samples:
-            check_robust(self.robust_samples, self.objectives)
+            if set(self.objectives) - set(STATISTICS):
+                raise InputError(f"--robust optimises {', '.join(f'{k} as its {v}' for k, v in STATISTICS.items())}; "
+                                 f"use --objectives speed,efficiency with it")
             require(isinstance(self.robust_tolerances, dict), "a robust study", "given its tolerances (robust_tolerances)",
                     self.robust_tolerances)
 
@@ -170,16 +147,10 @@ class ProblemSpec(Model, frozen=True, kw_only=True, dict=True):
 
     @property
     def constraint_names(self) -> tuple[str, ...]:
-        names = ["geometry"] + (["power"] if self.max_power_W is not None else []) + ["validity"]
-        if self.servo_envelope:
-            names.append("servo")
-        if self.max_speed_change is not None:
-            names.append("settled")
-        if self.max_joint_angle_rad is not None:
-            names.append("margin")
-        if self.robust_samples:
-            names.append("robust")
-        return tuple(names)
+        used = {"geometry": True, "power": self.max_power_W is not None, "validity": True,
+                "servo": self.servo_envelope, "settled": self.max_speed_change is not None,
+                "margin": self.max_joint_angle_rad is not None, "robust": bool(self.robust_samples)}
+        return tuple(name for name, on in used.items() if on)
 
     @property
     def damping_derived(self) -> bool:
@@ -243,26 +214,20 @@ def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluat
     F = np.empty((len(ev), len(objectives)))
     for j, o in enumerate(objectives):
         F[:, j] = np.where(ok, o.sign * getattr(ev, o.field), o.sign * o.fallback)
-    columns = [3.0 * largest_height_m(genes, spec.stiffness.layout) / genes[:, _L] - 1.0]
-    if spec.max_power_W is not None:
-        ratio = ev.power_W / spec.max_power_W - 1.0
-        # Unknown power: leave it to the validity constraint rather than invent a number.
-        columns.append(np.where(np.isfinite(ratio), ratio, 0.0))
-    # An evaluator that reports a design as valid but gives no number still made it unusable.
-    columns.append(np.where(finite, ev.violation, np.maximum(ev.violation, 1.0)))
-    if spec.servo_envelope:
-        use = ev.servo_envelope_use - 1.0
-        columns.append(np.where(np.isfinite(use), use, 0.0))
-    if spec.max_speed_change is not None:
-        change = np.abs(ev.window_speed_change) / spec.max_speed_change - 1.0
-        columns.append(np.where(np.isfinite(change), change, 0.0))
-    if spec.max_joint_angle_rad is not None:
-        from fin_designer.optimize.margin import margin_column
-
-        columns.append(margin_column(ev.max_joint_angle_rad, spec.max_joint_angle_rad))
-    if spec.robust_samples:
-        columns.append(np.zeros(len(ev)))  # the invalid fraction of the samples: optimize.robust.apply_robust
-    return F, np.column_stack(columns)
+    # An unknown power, envelope use, speed change or joint angle counts as met: the validity
+    # constraint refuses such a design rather than an invented number.
+    known = lambda g: np.where(np.isfinite(g), g, 0.0)  # noqa: E731
+    columns = {
+        "geometry": lambda: 3.0 * largest_height_m(genes, spec.stiffness.layout) / genes[:, _L] - 1.0,
+        "power": lambda: known(ev.power_W / spec.max_power_W - 1.0),
+        # An evaluator that reports a design as valid but gives no number still made it unusable.
+        "validity": lambda: np.where(finite, ev.violation, np.maximum(ev.violation, 1.0)),
+        "servo": lambda: known(ev.servo_envelope_use - 1.0),
+        "settled": lambda: known(np.abs(ev.window_speed_change) / spec.max_speed_change - 1.0),
+        "margin": lambda: known(np.asarray(ev.max_joint_angle_rad, dtype=float) / spec.max_joint_angle_rad - 1.0),
+        "robust": lambda: np.zeros(len(ev)),  # the invalid fraction of the samples: optimize.robust.apply_robust
+    }
+    return F, np.column_stack([columns[name]() for name in spec.constraint_names])
 
 
 class CoreRounding(Repair):

@@ -27,6 +27,7 @@ import re
 import time
 
 import numpy as np
+import pymoo
 
 from fin_designer.errors import StudyError
 
@@ -49,13 +50,7 @@ def check_pymoo_version(version: str) -> tuple[int, int, int]:
     return parsed
 
 
-def _installed_version() -> str:
-    import pymoo
-
-    return getattr(pymoo, "__version__", "unknown")
-
-
-PYMOO_VERSION = check_pymoo_version(_installed_version())
+PYMOO_VERSION = check_pymoo_version(getattr(pymoo, "__version__", "unknown"))
 
 
 def make_nsga2(**kwargs):
@@ -66,11 +61,6 @@ def make_nsga2(**kwargs):
     alg = NSGA2(termination=NoTermination(), output=None, **kwargs)
     alg.termination = NoTermination()  # NSGA2.__init__ replaced it with its default convergence test
     return alg
-
-
-def setup(alg, problem, seed: int) -> None:
-    """Attach ``problem`` to a fresh algorithm (pymoo's public ``setup``)."""
-    alg.setup(problem, seed=seed)
 
 
 def set_generation_rng(alg, rng: np.random.Generator) -> None:
@@ -94,7 +84,7 @@ def set_evaluated(pop, F: np.ndarray, G: np.ndarray) -> None:
 
 
 def restore(alg, pop, last_generation: int) -> None:
-    """Continue ``alg`` (after :func:`setup`) from the survivors ``pop`` of ``last_generation``."""
+    """Continue ``alg`` (after pymoo's public ``alg.setup``) from the survivors ``pop`` of ``last_generation``."""
     alg.pop = pop
     alg.is_initialized = True
     alg.n_iter = last_generation + 2

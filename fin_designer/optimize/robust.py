@@ -30,20 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from fin_designer.errors import InputError
 from fin_designer.optimize.objectives import objectives_of
 
 ROBUST_STREAM = 18  #: the extra seed word of the robust samples (distinct from the optimiser's draws)
 STATISTICS = {"speed": "10th percentile speed", "efficiency": "mean efficiency"}
 MAX_ROBUST_SAMPLES = 1000
-
-
-def check_robust(samples, objectives) -> None:
-    if isinstance(samples, bool) or int(samples) != samples or not 0 <= samples <= MAX_ROBUST_SAMPLES:
-        raise InputError(f"--robust takes a whole number of tolerance samples 0-{MAX_ROBUST_SAMPLES}, got {samples!r}")
-    if samples and set(objectives) - set(STATISTICS):
-        raise InputError(f"--robust optimises {', '.join(f'{k} as its {v}' for k, v in STATISTICS.items())}; "
-                         f"use --objectives speed,efficiency with it")
 
 
 def robust_columns(settings, robot, genes_by_replicate, generation: int, run_batches):

@@ -19,6 +19,7 @@ removed again rather than left empty; an evaluator that raises is reported in on
 
 from __future__ import annotations
 
+import contextlib
 import math
 import signal
 import sys
@@ -30,15 +31,18 @@ from pathlib import Path
 import numpy as np
 
 from fin_designer.errors import FinDesignerError, StudyError, Terminated
-from fin_designer.evaluation import Evaluation
+from fin_designer.evaluation import DEFAULT_EVALUATOR, Evaluation
 from fin_designer.genome import DISPLAY_UNITS, GENE_NAMES, gene_index
 from fin_designer.optimize import pymoo_adapter
-from fin_designer.optimize.executors import ClusterLost, make_executor, split_batches
+from fin_designer.optimize.executors import (ClusterLost, SerialExecutor, check_scheduler_address, make_executor,
+                                             split_batches)
+from fin_designer.optimize.problem import FinProblem, hypervolume_unit, objectives_and_constraints, objectives_of
 from fin_designer.optimize.scale import PAPER_SCALE
-from fin_designer.optimize.problem import (hypervolume_unit, objectives_and_constraints,
-                                           objectives_of)
 from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
-                                         rebuild_population, replicate_stats, set_results)
+                                         rebuild_population, set_results)
+from fin_designer.optimize.store import LOCK_NAME, StudyLock, db_path, remove_study_files
+from fin_designer.ownership import check_name_length, check_not_reference, foreign_sqlite, study_store
+from fin_designer.paths import env_seconds
 from fin_designer.simulate.evaluate import shown
 
 DEFAULTS = PAPER_SCALE  # the paper's scale (fin_designer.optimize.scale)
@@ -69,13 +73,9 @@ class StudyInfo:
         """The summary as `optimize --json` prints it (SI, the unit in every key): the settings'
         genome bounds by gene name, the damping table as {modulus_Pa: [...], damping_ratio: [...]}."""
         s = self.settings
-        problem = dict(s.as_dict().get("problem") or {})
-        for side in ("lower", "upper"):
-            values = problem.get(side)
-            if isinstance(values, list) and len(values) == len(GENE_NAMES):
-                problem[side] = dict(zip(GENE_NAMES, values))
-        table = problem.get("damping_table")
-        if isinstance(table, list) and table and all(isinstance(r, (list, tuple)) and len(r) == 2 for r in table):
+        problem = s.problem.as_dict()
+        problem |= {side: dict(zip(GENE_NAMES, problem[side])) for side in ("lower", "upper")}
+        if table := problem["damping_table"]:
             problem["damping_table"] = {"modulus_Pa": [r[0] for r in table], "damping_ratio": [r[1] for r in table]}
         best = self.best or {}
         return {"study_dir": self.study_dir, "settings": {**s.as_dict(), "problem": problem},
@@ -141,15 +141,8 @@ def run_study(out_dir, *, workers: int | None = None, scheduler=None, resume: bo
     removed.
     """
     requested = StudyRequest(**settings)
-    from fin_designer.optimize.store import LOCK_NAME, StudyLock, db_path, remove_study_files
-
-    from fin_designer.optimize.executors import check_scheduler_address
-    from fin_designer.ownership import check_name_length, check_not_reference, foreign_sqlite, study_store
-
     if isinstance(scheduler, str):
         check_scheduler_address(scheduler)  # before anything is written
-    from fin_designer.paths import env_seconds
-
     for name, default in (("FIN_DESIGNER_PROGRESS_S", 5.0), ("FIN_DESIGNER_DASK_NO_WORKERS_S", 60.0)):
         env_seconds(name, default)  # read mid-run: a bad value is refused now, before anything is written
     out_dir = check_name_length(Path(out_dir), "--out")
@@ -191,8 +184,6 @@ def run_study(out_dir, *, workers: int | None = None, scheduler=None, resume: bo
                 store.close()
     finally:
         lock.release()
-        import contextlib
-
         if not db_path(out_dir).exists():
             with contextlib.suppress(OSError):
                 lock.path.unlink()
@@ -205,13 +196,11 @@ def run_study(out_dir, *, workers: int | None = None, scheduler=None, resume: bo
 def _nothing_to_resume(out_dir: Path, requested: StudyRequest) -> str:
     """--resume with no stored study: never start one silently (at the paper's scale, when the
     scale flags were left out); name the command that starts it, with the scale it would have."""
-    flags = []
-    for name in ("population", "generations", "replicates"):
-        value = getattr(requested, name) if getattr(requested, name) is not None else DEFAULTS[name]
-        flags.append(f"--{name} {value}")
+    scale = {name: getattr(requested, name) for name in ("population", "generations", "replicates")}
+    flags = [f"--{name} {DEFAULTS[name] if value is None else value}" for name, value in scale.items()]
     if requested.seed is not None:
         flags.append(f"--seed {requested.seed}")
-    left = [n for n in ("population", "generations", "replicates") if getattr(requested, n) is None]
+    left = [name for name, value in scale.items() if value is None]
     note = (f" ({', '.join(left)} as the defaults, the paper's scale; give smaller ones for a quick study)"
             if left else "")
     return (f"--resume: {out_dir} holds no study to continue (no study.sqlite; a study stopped "
@@ -226,25 +215,23 @@ def _nothing_committed(store) -> bool:
         return False
 
 
-class _sigterm_stops:
+@contextlib.contextmanager
+def _sigterm_stops():
     """While active (main thread only), SIGTERM raises :class:`Terminated`, so the study stops like
     on Ctrl-C: the workers are terminated and every committed generation is kept."""
 
-    def __enter__(self):
-        self._old = None
-        if threading.current_thread() is threading.main_thread():
-            def stop(signum, frame):
-                raise Terminated("stopped by SIGTERM; committed generations are kept, continue with --resume")
+    def stop(signum, frame):
+        raise Terminated("stopped by SIGTERM; committed generations are kept, continue with --resume")
 
-            try:
-                self._old = signal.signal(signal.SIGTERM, stop)
-            except (ValueError, OSError):  # pragma: no cover - not the main interpreter
-                self._old = None
-        return self
-
-    def __exit__(self, *exc):
-        if self._old is not None:
-            signal.signal(signal.SIGTERM, self._old)
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        with contextlib.suppress(ValueError, OSError):  # pragma: no cover - not the main interpreter
+            old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
 
 
 def _run(store, settings, robot, start, workers, scheduler, progress, batches_per_worker) -> StudyInfo:
@@ -253,15 +240,13 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
     failed = True
     try:
         executor = make_executor(workers, scheduler)
-        n_batches = max(1, getattr(executor, "workers", None) or _dask_slots(executor)) * batches_per_worker
-        if isinstance(executor.description, str) and executor.description == "serial":
-            n_batches = 1
+        n_workers = executor.slots()
+        n_batches = 1 if isinstance(executor, SerialExecutor) else n_workers * batches_per_worker
         algs = _algorithms(settings, store, start)
-        n_workers = 1 if n_batches == 1 else max(1, getattr(executor, "workers", None) or _dask_slots(executor))
         if progress is True and study_swims(settings, start):  # nothing left to run: nothing to announce
             print(announcement(settings, start, n_workers, store.path.parent), file=sys.stderr, flush=True)
         bar = _bar(settings, start, progress)
-        log = _log(settings, progress)
+        log = _log(progress)
         gen = start
         try:
             for gen in range(start + 1, settings.generations + 1):
@@ -273,8 +258,11 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
                 store.commit_generation(gen, records)
                 if progress is True and gen == start + 2 and gen < settings.generations:
                     # the second generation of this run: the first timed without the start-up
-                    (bar.write if not bar.disable else _eprint)(
-                        measured_estimate(settings, gen, time.perf_counter() - t_gen))
+                    estimate = measured_estimate(settings, gen, time.perf_counter() - t_gen)
+                    if bar.disable:
+                        print(estimate, file=sys.stderr, flush=True)
+                    else:
+                        bar.write(estimate)
                 for rec, alg in zip(records, algs):
                     _remember_ids(alg, rec)
                 bar.update(settings.replicates)
@@ -302,14 +290,10 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
 SWIMS_PER_S_PER_WORKER = 1300.0
 
 
-def _eprint(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 def study_swims(settings: StudySettings, start: int) -> int:
     """Swims still to run: every generation after ``start`` (-1: none stored, so the initial
     population too), ``population`` designs per replicate, each K + 1 times in a robust study."""
-    per_design = 1 + int(getattr(settings.problem, "robust_samples", 0) or 0)
+    per_design = 1 + settings.problem.robust_samples
     return settings.population * settings.replicates * max(0, settings.generations - start) * per_design
 
 
@@ -322,21 +306,15 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def _swims_model(settings: StudySettings) -> bool:
-    from fin_designer.evaluation import DEFAULT_EVALUATOR
-
-    return settings.evaluator == DEFAULT_EVALUATOR
-
-
 def announcement(settings: StudySettings, start: int, n_workers: int, study_dir) -> str:
     """The line a study prints when it starts: its scale, its swims and a time estimate from
     :data:`SWIMS_PER_S_PER_WORKER` (none for an evaluator other than the swimming model)."""
     swims = study_swims(settings, start)
     scale = f"population {settings.population} x {settings.generations} generations x {settings.replicates} replicates"
-    K = int(getattr(settings.problem, "robust_samples", 0) or 0)
+    K = settings.problem.robust_samples
     what = "swims" + (f" ({K + 1} per design)" if K else "")
     head = f"optimize: {study_dir}: {scale}" + (f", continuing after generation {start}" if start >= 0 else "")
-    if not _swims_model(settings):
+    if settings.evaluator != DEFAULT_EVALUATOR:
         return f"{head}: {swims:,} evaluations by {settings.evaluator}"
     rate = SWIMS_PER_S_PER_WORKER * n_workers
     return (f"{head}: {swims:,} {what} on {n_workers} worker(s), about {_duration(swims / rate)} at "
@@ -345,11 +323,10 @@ def announcement(settings: StudySettings, start: int, n_workers: int, study_dir)
 
 def measured_estimate(settings: StudySettings, gen: int, seconds: float) -> str:
     """The estimate from generation ``gen``'s own time (``seconds``)."""
-    per_design = 1 + int(getattr(settings.problem, "robust_samples", 0) or 0)
-    swims_gen = settings.population * settings.replicates * per_design
+    swims_gen = settings.population * settings.replicates * (1 + settings.problem.robust_samples)
     rate = swims_gen / max(seconds, 1e-9)
     left = study_swims(settings, gen) / rate
-    unit = "swims/s" if _swims_model(settings) else "evaluations/s"
+    unit = "swims/s" if settings.evaluator == DEFAULT_EVALUATOR else "evaluations/s"
     return f"optimize: generation {gen} ran at {rate:,.0f} {unit}: about {_duration(left)} left"
 
 
@@ -368,30 +345,20 @@ def _lost_cluster(exc: ClusterLost, store, settings: StudySettings, done: int) -
     return err
 
 
-def _dask_slots(executor) -> int:
-    client = getattr(executor, "client", None)
-    return sum(client.nthreads().values()) if client is not None else 1
-
-
 def _algorithms(settings: StudySettings, store, start: int) -> list:
     from fin_designer.optimize.operators import make_algorithm
-    from fin_designer.optimize.problem import FinProblem
 
-    problem = FinProblem(settings.problem, _no_direct_evaluation)
+    problem = FinProblem(settings.problem, None)  # never evaluates: _advance evaluates the offspring itself
     algs = []
     for r in range(settings.replicates):
         alg = make_algorithm(settings.population)
-        pymoo_adapter.setup(alg, problem, settings.seed)
+        alg.setup(problem, seed=settings.seed)
         if start >= 0:
             stored = store.population(r)
             stored["X"] = settings.problem.stiffness.to_variables(stored["X"])  # stored genes -> pymoo's variables
             pymoo_adapter.restore(alg, rebuild_population(stored), start)
         algs.append(alg)
     return algs
-
-
-def _no_direct_evaluation(genes):
-    raise StudyError("internal: the study runner evaluates offspring itself")
 
 
 def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches: int) -> list[dict]:
@@ -404,8 +371,12 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
         offspring.append(off)
     # pymoo's variables -> the SI genes that are evaluated and stored (the core's E and zeta)
     genes = settings.problem.stiffness.to_genes(np.concatenate([off.get("X") for off in offspring]).astype(float))
+
+    def run_batches(g, rob):
+        return Evaluation.concat(executor.map(settings.evaluator, rob, split_batches(g, n_batches)))
+
     try:
-        ev = Evaluation.concat(executor.map(settings.evaluator, robot, split_batches(genes, n_batches)))
+        ev = run_batches(genes, robot)
     except FinDesignerError:
         raise
     except Exception as exc:
@@ -414,9 +385,6 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
     F, G = objectives_and_constraints(settings.problem, genes, ev)
     if settings.problem.robust_samples:
         from fin_designer.optimize.robust import apply_robust, robust_columns
-
-        def run_batches(g, rob):
-            return Evaluation.concat(executor.map(settings.evaluator, rob, split_batches(g, n_batches)))
 
         parts = np.split(genes, np.cumsum([len(off) for off in offspring])[:-1])
         stats = robust_columns(settings, robot, parts, gen, run_batches)
@@ -436,11 +404,10 @@ def _advance(settings: StudySettings, robot, algs, gen: int, executor, n_batches
 def _record(settings: StudySettings, r: int, off, pop, genes) -> dict:
     cv = off.get("CV")[:, 0]
     return {"replicate": r, "genes": genes, "layers": settings.problem.stiffness.layers(genes),
-            "evaluation": evaluation_of(off),
-            "F": off.get("F"), "G": off.get("G"),
-        "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,
-        "pop_ids": [int(i) for i in pop.get("db_id")], "rank": list(pop.get("rank")),
-        "crowding": list(pop.get("crowding")), "stats": replicate_stats(settings.problem, pop)}
+            "evaluation": evaluation_of(off), "F": off.get("F"), "G": off.get("G"),
+            "g_names": settings.problem.constraint_names, "cv": cv, "feasible": cv <= 0,
+            "pop_ids": [int(i) for i in pop.get("db_id")], "rank": list(pop.get("rank")),
+            "crowding": list(pop.get("crowding")), "stats": combined_stats(settings.problem, [pop])}
 
 
 def _remember_ids(alg, rec: dict) -> None:
@@ -461,7 +428,7 @@ def _bar(settings: StudySettings, start: int, progress):
     return bar
 
 
-def _log(settings: StudySettings, progress):
+def _log(progress):
     """Plain progress lines when there is no terminal for a bar (CI, nohup, a log file)."""
     from fin_designer.progress import PeriodicLines
 
@@ -491,7 +458,7 @@ def _info(store, settings: StudySettings, start: int, executor: str, elapsed: fl
     pops = [rebuild_population(store.population(r)) for r in range(settings.replicates)]
     s = combined_stats(settings.problem, pops)
     n_eval = store.conn.execute("SELECT COUNT(*) FROM individuals").fetchone()[0]
-    per_rep = [replicate_stats(settings.problem, p) for p in pops]
+    per_rep = [combined_stats(settings.problem, [p]) for p in pops]
     return StudyInfo(store.path.parent, settings, store.last_generation(), start, int(n_eval),
                      s["best_speed_m_s"], s["best_efficiency"], s["hypervolume"], executor, elapsed, per_rep,
                      s["best"])

@@ -152,9 +152,7 @@ class StudyRequest:
 
 
 def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> StudySettings:
-    limit = None
-    if req.power_constraint:
-        limit = req.max_power_W if req.max_power_W is not None else robot.max_power_W
+    limit = (req.max_power_W if req.max_power_W is not None else robot.max_power_W) if req.power_constraint else None
     spec = ProblemSpec.for_robot(robot, req.modulus_bounds_Pa, max_power_W=limit,
                                  objectives=req.objectives or DEFAULT_OBJECTIVES,
                                  damping_table=req.damping_table, damping_bounds=req.damping_bounds,
@@ -168,8 +166,7 @@ def _new_settings(req: StudyRequest, defaults: dict, robot: RobotProfile) -> Stu
     scale = [getattr(req, k) if getattr(req, k) is not None else defaults[k] for k in ("population", "generations",
                                                                                         "replicates")]
     check_scale(*scale)  # worded with the flag to change, before the schema's range check
-    settings = StudySettings(*scale, seed, req.evaluate or DEFAULT_EVALUATOR, spec)
-    return settings
+    return StudySettings(*scale, seed, req.evaluate or DEFAULT_EVALUATOR, spec)
 
 
 def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dict):
@@ -289,14 +286,8 @@ def hypervolume(spec: ProblemSpec, F: np.ndarray) -> float:
     product of the objectives' (:func:`fin_designer.optimize.problem.hypervolume_unit`; for
     speed x efficiency and speed x cost of transport: m/s)."""
     ref = np.array([o.sign * o.fallback for o in objectives_of(spec.objectives)])
-    F = np.asarray(F, dtype=float)
-    F = F[np.all(F < ref, axis=1)] if len(F) else F
+    F = F[np.all(F < ref, axis=1)]
     return hypervolume_indicator(F, ref) if len(F) else 0.0
-
-
-def replicate_stats(spec: ProblemSpec, pop) -> dict:
-    """Best feasible speed (m/s), efficiency, each objective and the hypervolume of one population."""
-    return combined_stats(spec, [pop])
 
 
 def combined_stats(spec: ProblemSpec, pops) -> dict:

@@ -2,42 +2,14 @@
 
 One file ``study.sqlite`` per study directory (stdlib ``sqlite3``, WAL journal). One transaction
 is committed per generation (all replicates advance in lockstep), so a killed run loses at most
-the generation in flight. The schemas (:data:`READABLE_SCHEMAS`: each is read and continued, what a
-file lacks derived on read; @1, before the servo shaft power, is refused):
-
-* ``@6``: a planform study (``settings.problem.planform_segments`` N >= 2): the heights
-  ``height_2_m`` .. ``height_N_m`` after the genes (after a graded core's columns, when it has them);
-* ``@5``: a graded study (``settings.problem.graded_segments`` N >= 2): the genes of
-  :attr:`fin_designer.genome.Layout.extra_names` after the six, ``core_layers_2`` ..
-  ``core_layers_N`` after ``core_layers`` (segment 1's);
-* ``@4``: a uniform study, as still written;
-* ``@3``: no ``core_layers`` column: read and continued as the continuous-E study it was;
-* ``@2``: three objective columns f1..f3 and no cost of transport: derived from power, speed and
-  the stored robot's body mass.
-
-A study's schema, its columns and its settings must agree (:meth:`StudyStore._check_layout`). Tables:
-
-* ``meta(key, value)``: JSON values: ``schema``, ``settings`` (population, generations,
-  replicates, seed, evaluator path, problem bounds/limit/objectives), ``robot``, ``operators``
-  (NSGA-II's operator settings, :func:`fin_designer.optimize.operators.operator_settings`),
-  ``versions``, ``created_utc``.
-* ``individuals``: one row per evaluated design: ``id``, ``replicate``, ``generation`` (0 = the
-  random initial population), the six SI genes, the evaluator's fields
-  (:data:`fin_designer.evaluation.FIELDS`: ``speed_m_s``, ``efficiency``, ``power_W``,
-  ``violation``, ``effective_power_W``, ``froude_efficiency``, ``fin_power_W``,
-  ``cost_of_transport``, ...), pymoo's ``f1`` .. ``fN`` (one per study objective, in the order of
-  ``settings.problem.objectives``, minimised: ``sign * value`` of
-  :data:`fin_designer.optimize.problem.OBJECTIVES`), ``g_geometry``, ``g_power``, ``g_validity``,
-  ``g_servo``, ``g_settled``, ``g_margin``, ``g_robust`` (g <= 0), ``cv`` and ``feasible``. NULL = NaN (invalid design).
-* ``population(replicate, slot, individual_id, rank, crowding)``: each replicate's survivors after
-  its last committed generation, in pymoo's order, with NSGA-II's survival attributes: the whole
-  algorithm state besides the random generator, which is re-derived per (seed, replicate,
-  generation) and so needs no storing. Crowding may be +inf; rank/crowding NULL for infeasible
-  survivors (pymoo leaves them unset).
-* ``generations(replicate, generation, n_evaluated, n_feasible, best_speed_m_s, best_efficiency,
-  hypervolume, finished_utc)``: progress and convergence history.
-
-SQLite REAL is IEEE binary64, so genes and objectives round-trip bit for bit.
+the generation in flight. The tables (``meta``, ``individuals``, ``population``, ``generations``)
+and the schemas @2..@6 this version reads and continues (:data:`READABLE_SCHEMAS`; what a file
+lacks derived on read; @1, before the servo shaft power, refused) are described in docs/study.md
+"Store schema". A study's schema, its columns and its settings must agree
+(:meth:`StudyStore._check_layout`). The ``population`` table with each survivor's rank and
+crowding is the whole algorithm state besides the random generator, which is re-derived per
+(seed, replicate, generation) and so needs no storing. SQLite REAL is IEEE binary64, so genes and
+objectives round-trip bit for bit; NULL = NaN.
 
 Failures: every :class:`sqlite3.Error` (disk full, read-only, locked, damaged) becomes one
 :class:`~fin_designer.errors.StudyError` naming the file and the fix. A resume first runs
