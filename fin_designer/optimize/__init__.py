@@ -13,14 +13,13 @@ from __future__ import annotations
 __all__ = ["run_study", "combined_front", "write_front_outputs", "select_solutions"]
 
 
+#: The submodule of each entry point, imported on first use.
+_MODULE = {"run_study": "runner", "combined_front": "front", "write_front_outputs": "front", "select_solutions": "select"}
+
+
 def __getattr__(name):
-    if name == "run_study":
-        from fin_designer.optimize.runner import run_study
-        return run_study
-    if name in ("combined_front", "write_front_outputs"):
-        from fin_designer.optimize import front
-        return getattr(front, name)
-    if name == "select_solutions":
-        from fin_designer.optimize.select import select_solutions
-        return select_solutions
-    raise AttributeError(name)
+    if name not in _MODULE:
+        raise AttributeError(name)
+    import importlib
+
+    return getattr(importlib.import_module(f"fin_designer.optimize.{_MODULE[name]}"), name)

@@ -1,29 +1,16 @@
 """``optimize --robust K``: each design evaluated at K tolerance samples, robust statistics optimised.
 
-With ``ProblemSpec.robust_samples = K`` every offspring is swum at its nominal genes (as in any
-study: the stored evaluation, what front, select and the figures show) and at K samples of the
-tolerances (:mod:`fin_designer.robustness`), recorded with the study (``robust_tolerances``), so
-a resumed study samples exactly the same tolerances whatever the files say by then. The
-optimised statistics replace the objectives:
+docs/study.md "Robust studies" states the method. Every offspring is swum at its nominal genes
+(the stored evaluation) and at K samples of the tolerances recorded with the study
+(``robust_tolerances``, so a resume samples exactly the same); the optimiser sees the
+:data:`STATISTICS` of the samples instead of speed and efficiency (an invalid sample swims at
+speed 0 and efficiency 0) and a constraint ``robust`` = the fraction of invalid samples.
 
-=============== ===============================================================================
-objective       robust statistic (an invalid sample swims at speed 0 and efficiency 0)
-=============== ===============================================================================
-speed           the 10th percentile speed over the K samples
-efficiency      the mean efficiency over the K samples
-=============== ===============================================================================
-
-and a constraint ``robust`` = the fraction of invalid samples (0 iff every sample is valid:
-g <= 0) joins the nominal constraints. Other objectives are refused: the statistics are stated
-for speed and efficiency.
-
-Common random numbers: the K samples' standard draws come from
+Common random numbers: the samples' standard draws come from
 ``default_rng([seed, replicate, generation, ROBUST_STREAM])``, so every design of one replicate's
 generation is judged at the same samples (differences between designs are not sampling noise), a
 resumed study draws exactly what the uninterrupted one drew, and no draw of the optimiser's own
-generator is consumed. Sample k of a replicate's generation shares one robot (its water density,
-fin thickness), so a generation costs R x K extra calls of the evaluator, each with the
-replicate's offspring: K x the swims of a nominal study, plus the nominal swim.
+generator is consumed.
 """
 
 from __future__ import annotations

@@ -6,10 +6,9 @@ committed to the store in one transaction. Generation 0 is the random initial po
 generations 1..G are the evolved ones, so a study evaluates about population * (G + 1) designs
 per replicate.
 
-Exact resume: all randomness comes from a generator derived afresh from (seed, replicate,
-generation) (``numpy.random.default_rng([seed, replicate, generation])``), and the only other
-algorithm state, the survivors with their rank and crowding, is rebuilt bit for bit from the
-store. A resumed study therefore continues exactly as the uninterrupted one would have.
+Exact resume (docs/study.md "Resume guarantee"): all randomness comes from
+:func:`generation_rng`, and the survivors with their rank and crowding are rebuilt bit for bit
+from the store.
 
 Always finishing: one process at a time writes a study (:class:`~fin_designer.optimize.store.StudyLock`);
 SIGTERM is turned into an orderly stop (the generation in flight is dropped, the workers are

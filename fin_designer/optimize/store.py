@@ -84,15 +84,17 @@ def _problem(meta: dict) -> dict:
     return (meta.get("settings") or {}).get("problem") or {}
 
 
-def _n_objectives(meta: dict) -> int:
-    """How many objectives a study's settings name (the default's count when they name none)."""
+def _columns(meta: dict) -> tuple[str, ...]:
+    """:func:`individual_columns` of the study ``meta`` describes (the default objectives' count
+    when its settings name none)."""
     from fin_designer.optimize.problem import DEFAULT_OBJECTIVES
 
-    return len(_problem(meta).get("objectives") or DEFAULT_OBJECTIVES)
+    problem = _problem(meta)
+    return individual_columns(len(problem.get("objectives") or DEFAULT_OBJECTIVES), stored_layout(problem))
 
 
-def _ddl(n_objectives: int, layout: Layout) -> str:
-    real = individual_columns(n_objectives, layout)[2:-1]  # the REAL columns: not replicate, generation, feasible
+def _ddl(columns: tuple[str, ...]) -> str:
+    real = columns[2:-1]  # the REAL columns: not replicate, generation, feasible
     return f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS individuals (
@@ -333,9 +335,6 @@ class StudyStore:
             self._table_columns = tuple(r[1] for r in self.conn.execute("PRAGMA table_info(individuals)"))
         return self._table_columns
 
-    def n_objectives(self) -> int:
-        return _n_objectives(self.meta())
-
     def layout(self) -> Layout:
         """The genome layout of this study's rows (the graded ones' genes included), read from its
         stored settings."""
@@ -352,13 +351,13 @@ class StudyStore:
         except OSError as exc:
             raise io_error(path.parent, exc, "create the study directory", StudyError) from None
         try:
-            layout = stored_layout(_problem(meta))
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(_n_objectives(meta), layout))
+                store.conn.executescript(_ddl(_columns(meta)))
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
                                        [(k, json.dumps(v)) for k, v in
-                                        {"schema": strategy_class(layout).schema, **meta}.items()])
+                                        {"schema": strategy_class(stored_layout(_problem(meta))).schema,
+                                         **meta}.items()])
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
@@ -547,7 +546,7 @@ class StudyStore:
         generations row. Fills ``record["new_ids"]``.
         """
         now = utc_now()
-        names = individual_columns(self.n_objectives(), self.layout())
+        names = _columns(self.meta())
         have = set(self.table_columns())
         keep = [j for j, n in enumerate(names) if n in have]  # a @2 file: no cost_of_transport column
         sql = (f"INSERT INTO individuals ({', '.join(names[j] for j in keep)}) "
@@ -598,7 +597,7 @@ class StudyStore:
     def individuals(self, where: str = "", params: tuple = ()) -> dict[str, np.ndarray]:
         """Columns of the individuals table (float arrays; ``id``, ``replicate``, ``generation``,
         ``feasible`` as int), optionally filtered by an SQL ``where`` clause."""
-        names = ("id", *individual_columns(self.n_objectives(), self.layout()))
+        names = ("id", *_columns(self.meta()))
         a = self._read(names, f"FROM individuals {where} ORDER BY id", params, "the stored designs hold")
         out = self._derive_missing({n: a[:, j] for j, n in enumerate(names)})
         for n in ("id", "replicate", "generation", "feasible"):
