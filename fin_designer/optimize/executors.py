@@ -107,19 +107,15 @@ class PoolExecutor:
         """Stop now: terminate every worker (their batches are lost; nothing stored is)."""
         procs = list(getattr(self._pool, "_processes", {}).values())
         for proc in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
                 proc.terminate()
-            except (OSError, ValueError, AttributeError):
-                pass
         self._pool.shutdown(wait=False, cancel_futures=True)
         deadline = time.monotonic() + 3.0
         for proc in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
                 proc.join(max(0.0, deadline - time.monotonic()))
                 if proc.is_alive():
                     proc.kill()
-            except (OSError, ValueError, AttributeError, AssertionError):
-                pass
 
 
 class ClusterLost(StudyError):
@@ -148,14 +144,16 @@ def _quiet_dask() -> None:
 
 
 class DaskExecutor:
-    """Batches as tasks on a Dask distributed scheduler (``tcp://host:port``) or a given Client."""
+    """Batches as tasks on a Dask distributed scheduler: its checked address (``tcp://host:port``,
+    :func:`check_scheduler_address`; the client is closed with the executor) or a given Client."""
 
-    def __init__(self, scheduler=None, client=None):
+    def __init__(self, scheduler):
         from distributed import Client
 
         _quiet_dask()
-        self._own = client is None
-        if client is None:
+        self._own = isinstance(scheduler, str)
+        client = scheduler
+        if self._own:
             try:
                 client = Client(scheduler, timeout=10)
             except (OSError, TimeoutError) as exc:
@@ -277,12 +275,10 @@ def check_scheduler_address(address: str) -> str:
 
 
 def make_executor(workers: int | None = None, scheduler=None):
-    """Dask when ``scheduler`` (address or Client) is given; else a pool of ``workers`` processes
-    (default: the CPU count); ``workers=1`` evaluates in-process."""
+    """Dask when ``scheduler`` (a checked address or a Client) is given; else a pool of ``workers``
+    processes (default: the CPU count); ``workers=1`` evaluates in-process."""
     if scheduler is not None:
-        if isinstance(scheduler, str):
-            return DaskExecutor(scheduler=check_scheduler_address(scheduler))
-        return DaskExecutor(client=scheduler)
+        return DaskExecutor(scheduler)
     if workers is None:
         workers = os.cpu_count() or 1
     if workers < 1:

@@ -31,10 +31,6 @@ class Objective:
     fallback: float
     si_unit: str  # of ``field``: "" when dimensionless
 
-    def __post_init__(self):
-        if self.sense not in ("max", "min") or self.field not in METRIC_DISPLAY:
-            raise ValueError(f"objective {self.name}: give sense max or min and a metric as its field")
-
     @property
     def sign(self) -> float:
         """Factor applied so pymoo minimises: -1 for a maximised objective, +1 for a minimised one."""
@@ -58,9 +54,7 @@ class Objective:
         return metric_label(self.field)
 
 
-
-#: The registered objectives, the one table every stage reads (problem, store, front, select,
-#: figures, report). Fallbacks: no speed, no efficiency, 1 W, a cost of transport of 10 (ten times
+#: Fallbacks: no speed, no efficiency, 1 W, a cost of transport of 10 (ten times
 #: the weight lifted at the swimming speed; slower, costlier fins do not count in the hypervolume).
 OBJECTIVES: dict[str, Objective] = {o.name: o for o in (
     Objective("speed", "speed_m_s", "max", 0.0, "m/s"),

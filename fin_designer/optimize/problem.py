@@ -41,7 +41,7 @@ from fin_designer.optimize.robust import MAX_ROBUST_SAMPLES, STATISTICS
 from fin_designer.schema import Model, Section, count, load, quantity
 from fin_designer.stiffness import MAX_GRADED_SEGMENTS, ContinuousModulus, stiffness_for
 
-_L, _D, _E, _Z = (gene_index(n) for n in ("length_m", "height_m", "modulus_Pa", "damping_ratio"))
+_L, _E, _Z = (gene_index(n) for n in ("length_m", "modulus_Pa", "damping_ratio"))
 
 
 #: A stored core's keys (``settings.problem.cores``: one table per core; older stores: a list).
@@ -206,14 +206,11 @@ def with_core_rows(problem):
 def objectives_and_constraints(spec: ProblemSpec, genes: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
     """pymoo's ``F`` (n, n_obj) and ``G`` (n, n_constr) for evaluated designs; see the module doc."""
     genes = np.asarray(genes, dtype=float)
-    finite = np.ones(len(ev), dtype=bool)
     objectives = objectives_of(spec.objectives)
-    for o in objectives:
-        finite &= np.isfinite(getattr(ev, o.field))
+    values = [getattr(ev, o.field) for o in objectives]
+    finite = np.logical_and.reduce([np.isfinite(v) for v in values])
     ok = finite & (ev.violation <= 0)
-    F = np.empty((len(ev), len(objectives)))
-    for j, o in enumerate(objectives):
-        F[:, j] = np.where(ok, o.sign * getattr(ev, o.field), o.sign * o.fallback)
+    F = np.column_stack([np.where(ok, o.sign * v, o.sign * o.fallback) for o, v in zip(objectives, values)])
     # An unknown power, envelope use, speed change or joint angle counts as met: the validity
     # constraint refuses such a design rather than an invented number.
     known = lambda g: np.where(np.isfinite(g), g, 0.0)  # noqa: E731

@@ -24,7 +24,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,8 +33,8 @@ from fin_designer.errors import FinDesignerError, StudyError, Terminated
 from fin_designer.evaluation import DEFAULT_EVALUATOR, Evaluation
 from fin_designer.genome import DISPLAY_UNITS, GENE_NAMES, gene_index
 from fin_designer.optimize import pymoo_adapter
-from fin_designer.optimize.executors import (ClusterLost, SerialExecutor, check_scheduler_address, make_executor,
-                                             split_batches)
+from fin_designer.optimize.executors import (NO_WORKERS_S, ClusterLost, SerialExecutor, check_scheduler_address,
+                                             make_executor, split_batches)
 from fin_designer.optimize.problem import FinProblem, hypervolume_unit, objectives_and_constraints, objectives_of
 from fin_designer.optimize.scale import PAPER_SCALE
 from fin_designer.optimize.state import (StudyRequest, StudySettings, combined_stats, evaluation_of, open_or_create,
@@ -61,8 +61,7 @@ class StudyInfo:
     hypervolume: float
     executor: str
     elapsed_s: float
-    per_replicate: list[dict] = field(default_factory=list)
-    best: dict = field(default_factory=dict)  #: objective field -> best feasible value (SI), None if none
+    best: dict  #: objective field -> best feasible value (SI), None if none
 
     @property
     def complete(self) -> bool:
@@ -76,12 +75,11 @@ class StudyInfo:
         problem |= {side: dict(zip(GENE_NAMES, problem[side])) for side in ("lower", "upper")}
         if table := problem["damping_table"]:
             problem["damping_table"] = {"modulus_Pa": [r[0] for r in table], "damping_ratio": [r[1] for r in table]}
-        best = self.best or {}
         return {"study_dir": self.study_dir, "settings": {**s.as_dict(), "problem": problem},
                 "generations_done": self.generations_done,
                 "resumed_from": self.resumed_from, "complete": self.complete, "n_evaluated": self.n_evaluated,
                 "best_speed_m_s": self.best_speed_m_s, "best_efficiency": self.best_efficiency,
-                "best": {o.field: best.get(o.field) for o in objectives_of(s.problem.objectives)},
+                "best": self.best,
                 "hypervolume": self.hypervolume, "hypervolume_unit": hypervolume_unit(s.problem.objectives),
                 "executor": self.executor, "elapsed_s": self.elapsed_s,
                 "stiffness_mode": "printable_cores" if s.problem.printable else "continuous_modulus",
@@ -89,7 +87,7 @@ class StudyInfo:
 
     def summary_lines(self) -> list[str]:
         """The summary as `optimize` prints it (display units), ending with the next command."""
-        s, best = self.settings, self.best or {}
+        s, best = self.settings, self.best
         objectives = objectives_of(s.problem.objectives)
         E, E_i, Z = DISPLAY_UNITS["modulus_Pa"], gene_index("modulus_Pa"), gene_index("damping_ratio")
         lo, hi = s.problem.lower[E_i], s.problem.upper[E_i]
@@ -141,8 +139,8 @@ def run_study(out_dir, *, workers: int | None = None, scheduler=None, resume: bo
     """
     requested = StudyRequest(**settings)
     if isinstance(scheduler, str):
-        check_scheduler_address(scheduler)  # before anything is written
-    for name, default in (("FIN_DESIGNER_PROGRESS_S", 5.0), ("FIN_DESIGNER_DASK_NO_WORKERS_S", 60.0)):
+        scheduler = check_scheduler_address(scheduler)  # before anything is written
+    for name, default in (("FIN_DESIGNER_PROGRESS_S", 5.0), ("FIN_DESIGNER_DASK_NO_WORKERS_S", NO_WORKERS_S)):
         env_seconds(name, default)  # read mid-run: a bad value is refused now, before anything is written
     out_dir = check_name_length(Path(out_dir), "--out")
     check_not_reference(out_dir, force, "--out")
@@ -235,18 +233,20 @@ def _sigterm_stops():
 
 def _run(store, settings, robot, start, workers, scheduler, progress, batches_per_worker) -> StudyInfo:
     t0 = time.perf_counter()
-    executor = None
-    failed = True
+    executor = make_executor(workers, scheduler)
     try:
-        executor = make_executor(workers, scheduler)
         n_workers = executor.slots()
         n_batches = 1 if isinstance(executor, SerialExecutor) else n_workers * batches_per_worker
         algs = _algorithms(settings, store, start)
         if progress is True and study_swims(settings, start):  # nothing left to run: nothing to announce
             print(announcement(settings, start, n_workers, store.path.parent), file=sys.stderr, flush=True)
-        bar = _bar(settings, start, progress)
-        log = _log(progress)
-        gen = start
+        from fin_designer.progress import PeriodicLines, progress as make_bar
+
+        bar = make_bar(total=settings.replicates * (settings.generations + 1), desc="optimize",
+                       enabled=None if progress is True else False, unit="rep-gen")
+        bar.update(settings.replicates * (start + 1))
+        # plain progress lines when there is no terminal for a bar (CI, nohup, a log file)
+        log = PeriodicLines() if progress is True and not sys.stderr.isatty() else None
         try:
             for gen in range(start + 1, settings.generations + 1):
                 t_gen = time.perf_counter()
@@ -262,8 +262,10 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
                         print(estimate, file=sys.stderr, flush=True)
                     else:
                         bar.write(estimate)
-                for rec, alg in zip(records, algs):
-                    _remember_ids(alg, rec)
+                for rec, alg in zip(records, algs):  # freshly stored survivors get their database ids
+                    for ind in alg.pop:
+                        if (i := ind.get("db_id")) < 0:
+                            ind.set("db_id", rec["new_ids"][-1 - i])
                 bar.update(settings.replicates)
                 if not bar.disable or log is not None:
                     text = _postfix(settings, algs, gen)
@@ -273,14 +275,11 @@ def _run(store, settings, robot, start, workers, scheduler, progress, batches_pe
         finally:
             bar.close()
         info = _info(store, settings, start, executor.description, time.perf_counter() - t0)
-        failed = False
-        return info
-    finally:
-        if executor is not None:
-            if failed:
-                executor.abort()
-            else:
-                executor.close()
+    except BaseException:  # an error, Ctrl-C or SIGTERM: the workers are terminated, not waited for
+        executor.abort()
+        raise
+    executor.close()
+    return info
 
 
 #: Swims per second of one worker process, for the estimate a study announces when it starts:
@@ -298,8 +297,7 @@ def study_swims(settings: StudySettings, start: int) -> int:
 
 def _duration(seconds: float) -> str:
     if seconds < 90:
-        seconds = max(seconds, 1.0)
-        return f"{seconds:.0f} s"
+        return f"{max(seconds, 1.0):.0f} s"
     if seconds < 90 * 60:
         return f"{seconds / 60:.0f} min"
     return f"{seconds / 3600:.1f} h"
@@ -409,33 +407,6 @@ def _record(settings: StudySettings, r: int, off, pop, genes) -> dict:
             "crowding": list(pop.get("crowding")), "stats": combined_stats(settings.problem, [pop])}
 
 
-def _remember_ids(alg, rec: dict) -> None:
-    """Give freshly stored survivors their database ids (so later generations can refer to them)."""
-    for ind in alg.pop:
-        i = ind.get("db_id")
-        if i < 0:
-            ind.set("db_id", rec["new_ids"][-1 - i])
-
-
-def _bar(settings: StudySettings, start: int, progress):
-    from fin_designer.progress import progress as make_bar
-
-    enabled = None if progress is True else False
-    total = settings.replicates * (settings.generations + 1)
-    bar = make_bar(total=total, desc="optimize", enabled=enabled, unit="rep-gen")
-    bar.update(settings.replicates * (start + 1))
-    return bar
-
-
-def _log(progress):
-    """Plain progress lines when there is no terminal for a bar (CI, nohup, a log file)."""
-    from fin_designer.progress import PeriodicLines
-
-    if progress is not True or sys.stderr.isatty():
-        return None
-    return PeriodicLines()
-
-
 def _postfix(settings: StudySettings, algs, gen: int) -> str:
     """Generation, the best feasible value of each objective in display units and the
     hypervolume with its SI unit ('-' while none is feasible), e.g. ``gen 3/10 best speed 3.10
@@ -457,7 +428,5 @@ def _info(store, settings: StudySettings, start: int, executor: str, elapsed: fl
     pops = [rebuild_population(store.population(r)) for r in range(settings.replicates)]
     s = combined_stats(settings.problem, pops)
     n_eval = store.conn.execute("SELECT COUNT(*) FROM individuals").fetchone()[0]
-    per_rep = [combined_stats(settings.problem, [p]) for p in pops]
     return StudyInfo(store.path.parent, settings, store.last_generation(), start, int(n_eval),
-                     s["best_speed_m_s"], s["best_efficiency"], s["hypervolume"], executor, elapsed, per_rep,
-                     s["best"])
+                     s["best_speed_m_s"], s["best_efficiency"], s["hypervolume"], executor, elapsed, s["best"])

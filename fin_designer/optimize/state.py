@@ -245,8 +245,7 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
             e = ProblemSpec.with_modulus_bounds(**{key: getattr(req, key)})
             if not _same_table(getattr(e, key), getattr(p, key)):
                 differs(name, other if getattr(p, key) else none, new)
-    planform = "taper" if p.planform_segments else "rectangle"
-    for name, old, new in (("stiffness", p.stiffness.kind, req.stiffness), ("planform", planform, req.planform)):
+    for name, old, new in (("stiffness", p.stiffness.kind, req.stiffness), ("planform", p.planform, req.planform)):
         if new is not None and new != old:
             differs(name, old, new)
     if req.robust_samples and req.robust_samples != p.robust_samples:
