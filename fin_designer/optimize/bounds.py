@@ -8,6 +8,9 @@ thickest calibrated core."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from fin_designer import paths
 from fin_designer.design import GENE_LOWER, GENE_UPPER, gene_index
 from fin_designer.errors import CalibrationError
 
@@ -40,7 +43,10 @@ def calibrated_modulus_bounds(path=None, printer=None) -> tuple[float, float] | 
     :func:`calibration_modulus_bounds`); ``None`` when no path is given and the default calibration
     (``calibration/calibration.toml``) or the calibration stage is absent. An explicitly given
     path that cannot be read raises the calibration's own one-line error."""
-    from fin_designer.optimize.damping import default_or_given_calibration
+    if path is None:
+        path = paths.default_calibration_path()
+        if not Path(path).is_file():
+            return None
+    from fin_designer.calibration import load_calibration
 
-    cal = default_or_given_calibration(path)
-    return None if cal is None else calibration_modulus_bounds(cal, printer)
+    return calibration_modulus_bounds(load_calibration(path), printer)
