@@ -66,13 +66,13 @@ def main(argv=None) -> int:
         args.population, args.generations, args.replicates = 30, 15, 1
     from fin_designer.errors import FinDesignerError
     from fin_designer.optimize.bounds import calibrated_modulus_bounds
-    from fin_designer.optimize.damping import calibrated_damping_table
+    from fin_designer.optimize.damping import damping_table, default_or_given_calibration
     from fin_designer.robot import load_robot
 
     try:
         robot = load_robot()
         bounds = calibrated_modulus_bounds()
-        table = calibrated_damping_table()
+        table = damping_table(default_or_given_calibration())
     except FinDesignerError as exc:
         print(f"sensitivity: error: {exc}", file=sys.stderr)
         return 1

@@ -20,7 +20,7 @@ from fin_designer.materials import uncalibrated_damping_range
 
 def damping_table(calibration, printer=None) -> tuple[tuple[float, float], ...] | None:
     """((achieved modulus Pa, damping ratio), ...) in increasing modulus for every allowed core,
-    or None when ``calibration`` has no damping part."""
+    or None when ``calibration`` has no damping part (or is None)."""
     if not getattr(calibration, "has_damping", False):
         return None
     cores = [c.t_inner_m for c in calibration.allowed_cores(printer)]
@@ -37,13 +37,6 @@ def default_or_given_calibration(path=None):
         if not Path(path).is_file():
             return None
     return load_calibration(path)
-
-
-def calibrated_damping_table(path=None, printer=None):
-    """:func:`damping_table` of the calibration at ``path`` (default ``calibration/calibration.toml``;
-    None when that default is absent)."""
-    cal = default_or_given_calibration(path)
-    return None if cal is None else damping_table(cal, printer)
 
 
 def study_cores(calibration, printer=None) -> tuple[tuple[int, float, float | None], ...]:

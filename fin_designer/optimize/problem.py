@@ -235,8 +235,7 @@ class CoreRounding(Repair):
     printable cores evolve as before."""
 
     def _do(self, problem, X, **kwargs):
-        spec = getattr(problem, "spec", None)
-        return X if spec is None else spec.stiffness.repair(X)
+        return problem.spec.stiffness.repair(X)
 
 
 class FinProblem(Problem):

@@ -13,6 +13,7 @@ import numpy as np
 from fin_designer.design import gene_index
 from fin_designer.errors import DataFileError, StudyError
 from fin_designer.evaluation import DEFAULT_EVALUATOR, FIELDS, Evaluation, evaluator_path, resolve
+from fin_designer.fileio import first_difference
 from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
 from fin_designer.optimize.operators import operator_settings
 from fin_designer.optimize.pymoo_adapter import hypervolume_indicator, new_population, set_evaluated
@@ -199,17 +200,6 @@ def open_or_create(out_dir: Path, req: StudyRequest, resume: bool, defaults: dic
     return store, settings, robot, -1
 
 
-def _same_table(a, b) -> bool:
-    """The calibration's cores or damping table as a study stored them and as this machine computes
-    them from the same calibration file: layer counts exactly, E and zeta within
-    :data:`fin_designer.fileio.VALUE_RTOL` (another machine's libm computes E = E_s + (E_c - E_s) x^3
-    an ulp apart). The study resumes with its stored table, so its results stay bit for bit."""
-    from fin_designer.fileio import first_difference
-
-    rows = lambda t: None if t is None else [list(r) for r in t]  # noqa: E731
-    return first_difference(rows(a), rows(b)) is None
-
-
 def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: StudyRequest) -> StudySettings:
     def differs(name, old, new):
         raise StudyError(f"{out_dir} was created with {name} = {old}, not {new}; drop the flag to resume it, "
@@ -237,13 +227,17 @@ def _check_resume(out_dir, stored: StudySettings, stored_robot: dict, req: Study
         i = gene_index("modulus_Pa")
         if (e.lower[i], e.upper[i]) != (p.lower[i], p.upper[i]):
             differs("modulus bounds", f"{p.lower[i]:.4g}-{p.upper[i]:.4g} Pa", f"{e.lower[i]:.4g}-{e.upper[i]:.4g} Pa")
+    # The calibration's cores or damping table as stored and as this machine derives them from the same
+    # file: layer counts exactly, E and zeta within fileio.VALUE_RTOL (another machine's libm computes
+    # E = E_s + (E_c - E_s) x^3 an ulp apart); the study resumes with its stored table, bit for bit.
+    rows = lambda t: None if t is None else [list(r) for r in t]  # noqa: E731
     for key, name, other, none, new in (("damping_table", "damping calibration", "another", "none (damping searched)",
                                          "this one"),
                                         ("cores", "printable cores", "another calibration's", "none (continuous E)",
                                          "this calibration's")):
         if getattr(req, key) is not None:  # the table this machine derives from the calibration, as stored
             e = ProblemSpec.with_modulus_bounds(**{key: getattr(req, key)})
-            if not _same_table(getattr(e, key), getattr(p, key)):
+            if first_difference(rows(getattr(e, key)), rows(getattr(p, key))) is not None:
                 differs(name, other if getattr(p, key) else none, new)
     for name, old, new in (("stiffness", p.stiffness.kind, req.stiffness), ("planform", p.planform, req.planform)):
         if new is not None and new != old:
