@@ -194,7 +194,7 @@ class DaskExecutor:
                 wait(futures, timeout=1.0)
                 return self.client.gather(futures)
             except Exception as exc:
-                if not _is_timeout(exc):
+                if not (isinstance(exc, TimeoutError) or type(exc).__name__ == "TimeoutError"):
                     if self.client.status != "running" or _is_lost(exc):
                         raise self._lost(exc) from None
                     raise
@@ -225,10 +225,6 @@ class DaskExecutor:
 
     def abort(self) -> None:
         self.close()
-
-
-def _is_timeout(exc: BaseException) -> bool:
-    return isinstance(exc, TimeoutError) or type(exc).__name__ == "TimeoutError"
 
 
 def _is_lost(exc: BaseException) -> bool:

@@ -3,14 +3,10 @@
 SBX crossover, probability 0.9, distribution index eta = 10; polynomial mutation with eta = 10
 applied to every offspring (prob = 1.0) and to each variable with probability 0.33 (plain
 ``PM(prob=...)`` mutates only ~1/n_var of the variables: far less than the paper). Duplicate
-elimination keeps the population from collapsing onto copies.
-
-The printable core (a whole number: which of the calibration's allowed cores) is searched by the
-same operators on its index and rounded by a repair (:class:`~fin_designer.optimize.problem.CoreRounding`),
-the approach pymoo documents for integer variables. Why not an integer-only crossover: SBX and PM on
-the index keep the paper's operators for every variable, their distribution index already gives
-small steps (a neighbouring core) more often than large ones, and the rounding is a no-op on
-studies without cores, which therefore evolve exactly as before.
+elimination keeps the population from collapsing onto copies. A printable core's index is searched
+by the same operators and rounded by a repair (:class:`~fin_designer.optimize.problem.CoreRounding`),
+pymoo's documented way for integer variables (why, in docs/study.md "The problem"); the rounding
+is a no-op on studies without cores, which therefore evolve exactly as before.
 """
 
 from __future__ import annotations
