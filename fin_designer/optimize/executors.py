@@ -4,6 +4,7 @@ All three map :func:`fin_designer.evaluation.evaluate_batch` over a list of gene
 (with one robot, or a :class:`~fin_designer.robot.RobotRows` cut to each batch's rows) and return
 the results in order, so a study's numbers do not depend on what executed it (the
 evaluator is deterministic per design and batches are re-assembled in submission order).
+``slots()`` is how many batches run at once (the runner splits each generation into 4 per slot).
 
 No worker outlives its study: :meth:`PoolExecutor.abort` terminates the workers at once (the
 runner calls it on an error, Ctrl-C or SIGTERM instead of waiting for their batches), and each
@@ -37,6 +38,9 @@ class SerialExecutor:
 
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         return [evaluate_batch(path, r, b) for r, b in zip(batch_robots(robot, batches), batches)]
+
+    def slots(self) -> int:
+        return 1
 
     def close(self) -> None:
         pass
@@ -78,6 +82,9 @@ class PoolExecutor:
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_die_with_parent, initargs=(os.getpid(),))
 
+    def slots(self) -> int:
+        return self.workers
+
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         futures = []
         try:
@@ -100,19 +107,15 @@ class PoolExecutor:
         """Stop now: terminate every worker (their batches are lost; nothing stored is)."""
         procs = list(getattr(self._pool, "_processes", {}).values())
         for proc in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
                 proc.terminate()
-            except (OSError, ValueError, AttributeError):
-                pass
         self._pool.shutdown(wait=False, cancel_futures=True)
         deadline = time.monotonic() + 3.0
         for proc in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
                 proc.join(max(0.0, deadline - time.monotonic()))
                 if proc.is_alive():
                     proc.kill()
-            except (OSError, ValueError, AttributeError, AssertionError):
-                pass
 
 
 class ClusterLost(StudyError):
@@ -141,23 +144,27 @@ def _quiet_dask() -> None:
 
 
 class DaskExecutor:
-    """Batches as tasks on a Dask distributed scheduler (``tcp://host:port``) or a given Client."""
+    """Batches as tasks on a Dask distributed scheduler: its checked address (``tcp://host:port``,
+    :func:`check_scheduler_address`; the client is closed with the executor) or a given Client."""
 
-    def __init__(self, scheduler=None, client=None):
-        try:
-            from distributed import Client
-        except ImportError:  # pragma: no cover - dask is a dependency
-            raise StudyError("Dask distributed is not installed; pip install 'dask[distributed]'") from None
+    def __init__(self, scheduler):
+        from distributed import Client
+
         _quiet_dask()
-        self._own = client is None
-        if client is None:
+        self._own = isinstance(scheduler, str)
+        client = scheduler
+        if self._own:
             try:
                 client = Client(scheduler, timeout=10)
             except (OSError, TimeoutError) as exc:
                 raise StudyError(f"cannot reach the Dask scheduler at {scheduler} ({exc}); start it with "
                                  "`dask scheduler` or check the address") from None
         self.client = client
-        self.description = f"dask ({client.scheduler.address})"
+        self.address = str(client.scheduler.address)
+        self.description = f"dask ({self.address})"
+
+    def slots(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
 
     def map(self, path: str, robot: RobotProfile | RobotRows, batches: list[np.ndarray]) -> list[Evaluation]:
         try:
@@ -187,7 +194,7 @@ class DaskExecutor:
                 wait(futures, timeout=1.0)
                 return self.client.gather(futures)
             except Exception as exc:
-                if not _is_timeout(exc):
+                if not (isinstance(exc, TimeoutError) or type(exc).__name__ == "TimeoutError"):
                     if self.client.status != "running" or _is_lost(exc):
                         raise self._lost(exc) from None
                     raise
@@ -211,13 +218,6 @@ class DaskExecutor:
         err.detail = None if exc is None else repr(exc)
         return err
 
-    @property
-    def address(self) -> str:
-        try:
-            return str(self.client.scheduler.address)
-        except Exception:  # pragma: no cover - a client without a scheduler object
-            return "the scheduler"
-
     def close(self) -> None:
         if self._own:
             with contextlib.suppress(Exception):
@@ -225,10 +225,6 @@ class DaskExecutor:
 
     def abort(self) -> None:
         self.close()
-
-
-def _is_timeout(exc: BaseException) -> bool:
-    return isinstance(exc, TimeoutError) or type(exc).__name__ == "TimeoutError"
 
 
 def _is_lost(exc: BaseException) -> bool:
@@ -275,12 +271,10 @@ def check_scheduler_address(address: str) -> str:
 
 
 def make_executor(workers: int | None = None, scheduler=None):
-    """Dask when ``scheduler`` (address or Client) is given; else a pool of ``workers`` processes
-    (default: the CPU count); ``workers=1`` evaluates in-process."""
+    """Dask when ``scheduler`` (a checked address or a Client) is given; else a pool of ``workers``
+    processes (default: the CPU count); ``workers=1`` evaluates in-process."""
     if scheduler is not None:
-        if isinstance(scheduler, str):
-            return DaskExecutor(scheduler=check_scheduler_address(scheduler))
-        return DaskExecutor(client=scheduler)
+        return DaskExecutor(scheduler)
     if workers is None:
         workers = os.cpu_count() or 1
     if workers < 1:

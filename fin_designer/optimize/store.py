@@ -2,42 +2,14 @@
 
 One file ``study.sqlite`` per study directory (stdlib ``sqlite3``, WAL journal). One transaction
 is committed per generation (all replicates advance in lockstep), so a killed run loses at most
-the generation in flight. The schemas (:data:`READABLE_SCHEMAS`: each is read and continued, what a
-file lacks derived on read; @1, before the servo shaft power, is refused):
-
-* ``@6``: a planform study (``settings.problem.planform_segments`` N >= 2): the heights
-  ``height_2_m`` .. ``height_N_m`` after the genes (after a graded core's columns, when it has them);
-* ``@5``: a graded study (``settings.problem.graded_segments`` N >= 2): the genes of
-  :attr:`fin_designer.genome.Layout.extra_names` after the six, ``core_layers_2`` ..
-  ``core_layers_N`` after ``core_layers`` (segment 1's);
-* ``@4``: a uniform study, as still written;
-* ``@3``: no ``core_layers`` column: read and continued as the continuous-E study it was;
-* ``@2``: three objective columns f1..f3 and no cost of transport: derived from power, speed and
-  the stored robot's body mass.
-
-A study's schema, its columns and its settings must agree (:meth:`StudyStore._check_layout`). Tables:
-
-* ``meta(key, value)``: JSON values: ``schema``, ``settings`` (population, generations,
-  replicates, seed, evaluator path, problem bounds/limit/objectives), ``robot``, ``operators``
-  (NSGA-II's operator settings, :func:`fin_designer.optimize.operators.operator_settings`),
-  ``versions``, ``created_utc``.
-* ``individuals``: one row per evaluated design: ``id``, ``replicate``, ``generation`` (0 = the
-  random initial population), the six SI genes, the evaluator's fields
-  (:data:`fin_designer.evaluation.FIELDS`: ``speed_m_s``, ``efficiency``, ``power_W``,
-  ``violation``, ``effective_power_W``, ``froude_efficiency``, ``fin_power_W``,
-  ``cost_of_transport``, ...), pymoo's ``f1`` .. ``fN`` (one per study objective, in the order of
-  ``settings.problem.objectives``, minimised: ``sign * value`` of
-  :data:`fin_designer.optimize.problem.OBJECTIVES`), ``g_geometry``, ``g_power``, ``g_validity``,
-  ``g_servo``, ``g_settled``, ``g_margin``, ``g_robust`` (g <= 0), ``cv`` and ``feasible``. NULL = NaN (invalid design).
-* ``population(replicate, slot, individual_id, rank, crowding)``: each replicate's survivors after
-  its last committed generation, in pymoo's order, with NSGA-II's survival attributes: the whole
-  algorithm state besides the random generator, which is re-derived per (seed, replicate,
-  generation) and so needs no storing. Crowding may be +inf; rank/crowding NULL for infeasible
-  survivors (pymoo leaves them unset).
-* ``generations(replicate, generation, n_evaluated, n_feasible, best_speed_m_s, best_efficiency,
-  hypervolume, finished_utc)``: progress and convergence history.
-
-SQLite REAL is IEEE binary64, so genes and objectives round-trip bit for bit.
+the generation in flight. The tables (``meta``, ``individuals``, ``population``, ``generations``)
+and the schemas @2..@6 this version reads and continues (:data:`READABLE_SCHEMAS`; what a file
+lacks derived on read; @1, before the servo shaft power, refused) are described in docs/study.md
+"Store schema". A study's schema, its columns and its settings must agree
+(:meth:`StudyStore._check_layout`). The ``population`` table with each survivor's rank and
+crowding is the whole algorithm state besides the random generator, which is re-derived per
+(seed, replicate, generation) and so needs no storing. SQLite REAL is IEEE binary64, so genes and
+objectives round-trip bit for bit; NULL = NaN.
 
 Failures: every :class:`sqlite3.Error` (disk full, read-only, locked, damaged) becomes one
 :class:`~fin_designer.errors.StudyError` naming the file and the fix. A resume first runs
@@ -112,15 +84,17 @@ def _problem(meta: dict) -> dict:
     return (meta.get("settings") or {}).get("problem") or {}
 
 
-def _n_objectives(meta: dict) -> int:
-    """How many objectives a study's settings name (the default's count when they name none)."""
+def _columns(meta: dict) -> tuple[str, ...]:
+    """:func:`individual_columns` of the study ``meta`` describes (the default objectives' count
+    when its settings name none)."""
     from fin_designer.optimize.problem import DEFAULT_OBJECTIVES
 
-    return len(_problem(meta).get("objectives") or DEFAULT_OBJECTIVES)
+    problem = _problem(meta)
+    return individual_columns(len(problem.get("objectives") or DEFAULT_OBJECTIVES), stored_layout(problem))
 
 
-def _ddl(n_objectives: int, layout: Layout) -> str:
-    real = individual_columns(n_objectives, layout)[2:-1]  # the REAL columns: not replicate, generation, feasible
+def _ddl(columns: tuple[str, ...]) -> str:
+    real = columns[2:-1]  # the REAL columns: not replicate, generation, feasible
     return f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS individuals (
@@ -361,9 +335,6 @@ class StudyStore:
             self._table_columns = tuple(r[1] for r in self.conn.execute("PRAGMA table_info(individuals)"))
         return self._table_columns
 
-    def n_objectives(self) -> int:
-        return _n_objectives(self.meta())
-
     def layout(self) -> Layout:
         """The genome layout of this study's rows (the graded ones' genes included), read from its
         stored settings."""
@@ -380,13 +351,13 @@ class StudyStore:
         except OSError as exc:
             raise io_error(path.parent, exc, "create the study directory", StudyError) from None
         try:
-            layout = stored_layout(_problem(meta))
             store = cls(path, cls._connect(path))
             with store.conn:
-                store.conn.executescript(_ddl(_n_objectives(meta), layout))
+                store.conn.executescript(_ddl(_columns(meta)))
                 store.conn.executemany("INSERT INTO meta (key, value) VALUES (?, ?)",
                                        [(k, json.dumps(v)) for k, v in
-                                        {"schema": strategy_class(layout).schema, **meta}.items()])
+                                        {"schema": strategy_class(stored_layout(_problem(meta))).schema,
+                                         **meta}.items()])
         except sqlite3.Error as exc:
             err = sqlite_error(path, exc)
             remove_study_files(study_dir)  # nothing was stored: leave no empty study behind
@@ -575,7 +546,7 @@ class StudyStore:
         generations row. Fills ``record["new_ids"]``.
         """
         now = utc_now()
-        names = individual_columns(self.n_objectives(), self.layout())
+        names = _columns(self.meta())
         have = set(self.table_columns())
         keep = [j for j, n in enumerate(names) if n in have]  # a @2 file: no cost_of_transport column
         sql = (f"INSERT INTO individuals ({', '.join(names[j] for j in keep)}) "
@@ -626,7 +597,7 @@ class StudyStore:
     def individuals(self, where: str = "", params: tuple = ()) -> dict[str, np.ndarray]:
         """Columns of the individuals table (float arrays; ``id``, ``replicate``, ``generation``,
         ``feasible`` as int), optionally filtered by an SQL ``where`` clause."""
-        names = ("id", *individual_columns(self.n_objectives(), self.layout()))
+        names = ("id", *_columns(self.meta()))
         a = self._read(names, f"FROM individuals {where} ORDER BY id", params, "the stored designs hold")
         out = self._derive_missing({n: a[:, j] for j, n in enumerate(names)})
         for n in ("id", "replicate", "generation", "feasible"):
