@@ -1,34 +1,22 @@
 """Reader for tank-trial files (strict; every failure is one line naming the row and column).
 
-Two layouts, told apart by their columns (any order, the unit in every numeric name; lines
-starting with ``#`` are comments, blank lines are skipped, ``note*``/``comment*`` columns are kept
-out of the way)::
+Two layouts, told apart by their columns (the file format in full, its units and comments:
+docs/validation.md, "The trials file")::
 
     speeds:  fin, trial, speed_cm_s [, power_W]            one row per trial
     tracks:  fin, trial, t_s, x_mm, y_mm [, power_W]       one row per video frame
 
-Units: speeds in m_s, cm_s, mm_s; positions in m, cm, mm; times in s or ms; powers in W or mW.
-x and y must share one unit, and a quantity may appear in one column only (mixed units are
-refused). A ``fin`` is a name in the solutions file, unless the file also gives its genes in the
-columns of ``fin-designer simulate --designs`` (amplitude_rad, frequency_Hz, length_cm,
-height_cm, modulus_GPa, damping_ratio), the same part on every row of that fin.
-
-Trials at other gaits: a printed fin swum at another amplitude or frequency is a trial of that
-fin's part at that gait. Give ``amplitude_rad`` and ``frequency_Hz`` beside ``fin`` (the part is
-the named solution's printed part) or all six genes (the part in the file). Each (fin, gait) is a
-trial condition of its own: a fin's trials at its design gait keep its name, others are named
-:func:`gait_name` (``Fin1@0.3rad/1.5Hz``); Table II and ``--fit`` take one row per condition.
+A ``fin`` is a name in the solutions file, unless the file also gives its six genes in the columns
+of ``fin-designer simulate --designs``. A fin swum at another gait (``amplitude_rad`` and
+``frequency_Hz`` beside ``fin``, or all six genes) is a trial condition of its own: a fin's trials
+at its design gait keep its name, others are named :func:`gait_name` (``Fin1@0.3rad/1.5Hz``);
+Table II and ``--fit`` take one row per condition.
 
 Tracks are reduced to a speed with the model's window (docs/model.md): the net displacement of
 the tracked point between ``duration - window`` and ``duration`` seconds after the fin started
-beating from rest (``t_s = 0``), over ``window`` (paper: the final 5 s of a 10 s swim). Positions
-at the window's ends are interpolated linearly; frame times may be irregular and frames may be
-missing (empty x and y cells, or rows left out) as long as no gap exceeds :data:`MAX_GAP_S`. A
-track that does not cover the window is refused. A power column in a tracks file holds samples,
-averaged over the window (trapezoid rule).
-
-A comment line containing the word SYNTHETIC marks the whole file as synthetic; every report
-of it says so.
+beating from rest (``t_s = 0``), over ``window``. Positions at the window's ends are interpolated
+linearly; frames may be irregular or missing as long as no gap exceeds :data:`MAX_GAP_S`. A power
+column in a tracks file holds samples, averaged over the window (trapezoid rule).
 """
 
 from __future__ import annotations
@@ -168,17 +156,6 @@ def _kind(path, columns: dict, names: list[str], row: int) -> str:
     raise DataFileError(path, f"missing column 'speed_cm_s'{hint}", row=row)
 
 
-def _rows(path, text: str):
-    """(header row number, header names, [(row number, cells)]); every row's field count is checked
-    before the header's names."""
-    header_row, names, lines = data_lines(
-        path, text, f"no header and no data; the first non-comment line is the header, {SPEEDS_HEADER} or {TRACKS_HEADER}")
-    body = [(row, split_row(path, line, row, len(names))) for row, line in lines]
-    if not body:
-        raise DataFileError(path, "header but no data rows; add one row per trial (speeds) or per frame (tracks)")
-    return header_row, names, body
-
-
 def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, window_s: float = 5.0) -> Trials:
     """Read and validate a trials file (speeds or tracks) into per-fin speeds, SI.
 
@@ -189,7 +166,11 @@ def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, w
     path = Path(path)
     text = read_text(path, "trials file", "UTF-8 CSV")
     synthetic = any(line.lstrip().startswith("#") and "SYNTHETIC" in line for line in text.splitlines())
-    header_row, names, body = _rows(path, text)
+    header_row, names, lines = data_lines(
+        path, text, f"no header and no data; the first non-comment line is the header, {SPEEDS_HEADER} or {TRACKS_HEADER}")
+    body = [(row, split_row(path, line, row, len(names))) for row, line in lines]  # field counts before the names
+    if not body:
+        raise DataFileError(path, "header but no data rows; add one row per trial (speeds) or per frame (tracks)")
     columns = _parse_header(path, names, header_row)
     kind = _kind(path, columns, names, header_row)
     genes_given = [q for q in GENE_QUANTITIES if q in columns]
@@ -198,8 +179,7 @@ def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, w
         raise DataFileError(path, f"missing gene column(s) {', '.join(missing)}; give all six genes, only the gait "
                                   f"(amplitude_rad, frequency_Hz: the named fin's part at that gait) or none "
                                   f"(then the fin names are looked up in the solutions file)", row=header_row)
-    allowed = {"speeds": {"fin", "trial", "speed", "power", *GENE_QUANTITIES},
-               "tracks": {"fin", "trial", "t", "x", "y", "power", *GENE_QUANTITIES}}[kind]
+    allowed = {*LABELS, "power", *GENE_QUANTITIES, *(("speed",) if kind == "speeds" else ("t", "x", "y"))}
     for key, c in columns.items():
         if key not in allowed:
             raise DataFileError(path, f"column '{c.name}' does not belong in a {kind} file; "
@@ -225,10 +205,9 @@ def read_trials(path: str | Path, solutions=None, *, duration_s: float = 10.0, w
                                 row=row)
         records.append(rec)
     designs, solutions = _designs(path, records, columns, solutions, genes_given)
-    if kind == "speeds":
-        fins = _speeds(path, records, designs, columns)
-    else:
-        fins = _tracks(path, records, designs, duration_s, window_s, columns["t"].name)
+    if kind == "tracks":
+        records = _tracks(path, records, duration_s, window_s, columns["t"].name)
+    fins = _speeds(path, records, designs, columns)
     return Trials(path=path, kind=kind, fins=fins, synthetic=synthetic, sha256=sha256_file(path),
                   window_s=window_s, duration_s=duration_s, solutions=solutions)
 
@@ -332,6 +311,7 @@ def _designs(path, records, columns, solutions, genes_given) -> tuple[dict[str, 
 
 
 def _speeds(path, records, designs, columns) -> tuple[FinTrials, ...]:
+    """The trial conditions' trials: one record per trial (a speeds file's rows, or :func:`_tracks`')."""
     groups: dict[str, dict] = {}
     for rec in records:
         g = groups.setdefault(rec["cond"], {"trials": [], "v": [], "p": [], "rows": [], "fin": rec["fin"]})
@@ -393,7 +373,9 @@ def window_mean(t_s, values, duration_s: float, window_s: float) -> float:
     return float(np.sum(0.5 * (vv[1:] + vv[:-1]) * np.diff(tt)) / window_s)
 
 
-def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tuple[FinTrials, ...]:
+def _tracks(path, records, duration_s, window_s, t_column: str) -> list[dict]:
+    """One record per track (fin and trial) of a tracks file's frames: the speed over the window and
+    the window's mean power (None when no frame of it has a power)."""
     tracks: dict[tuple[str, str], list[dict]] = {}
     for rec in records:
         track = tracks.setdefault((rec["cond"], rec["trial"]), [])
@@ -402,7 +384,7 @@ def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tupl
                                       f"trial {rec['trial']!r} is at {track[-1]['t']:g} s on row {track[-1]['row']}); "
                                       f"list each track's frames in time order", row=rec["row"], column=t_column)
         track.append(rec)
-    groups: dict[str, dict] = {}
+    out = []
     for (fin, trial), track in tracks.items():
         t = np.array([r["t"] for r in track])
         nan = math.nan
@@ -412,13 +394,10 @@ def _tracks(path, records, designs, duration_s, window_s, t_column: str) -> tupl
         if problem:
             raise DataFileError(path, f"track of fin {fin!r} trial {trial!r} (rows {track[0]['row']}-"
                                       f"{track[-1]['row']}) {problem}", row=track[0]["row"])
-        g = groups.setdefault(fin, {"trials": [], "v": [], "p": [], "rows": [], "fin": track[0]["fin"]})
-        g["trials"].append(trial)
-        g["v"].append(speed)
-        g["rows"].append(track[0]["row"])
+        power = None
         if any(r.get("power") is not None for r in track):
             p = window_mean(t, [nan if r.get("power") is None else r["power"] for r in track], duration_s, window_s)
-            if math.isfinite(p):
-                g["p"].append(p)
-    return tuple(FinTrials(name, designs[name], tuple(g["trials"]), np.array(g["v"]), np.array(g["p"]),
-                           tuple(g["rows"]), g["fin"]) for name, g in groups.items())
+            power = p if math.isfinite(p) else None
+        out.append({"cond": fin, "fin": track[0]["fin"], "trial": trial, "speed": speed, "power": power,
+                    "row": track[0]["row"]})
+    return out
