@@ -60,20 +60,9 @@ class _Parser(argparse.ArgumentParser):
         raise ArgumentError(message, self)
 
 
-def _options(parser: argparse.ArgumentParser) -> list[str]:
-    return [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
-
-
-def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
-    for a in parser._actions:
-        if isinstance(a, argparse._SubParsersAction):
-            return dict(a.choices)
-    return {}
-
-
 def _one_line(exc: ArgumentError, parser: argparse.ArgumentParser, argv: list[str]) -> str:
     """The argument error as one line: what is wrong, a suggestion when one is close, where help is."""
-    commands = _subparsers(parser)
+    commands = next((dict(a.choices) for a in parser._actions if isinstance(a, argparse._SubParsersAction)), {})
     target = exc.parser
     command = next((a for a in argv if a in commands), None)
     if target is parser and command is not None:
@@ -82,13 +71,13 @@ def _one_line(exc: ArgumentError, parser: argparse.ArgumentParser, argv: list[st
     hints = []
     bad = re.findall(r"(?<![\w-])(--?[A-Za-z][\w-]*)", message.split(":", 1)[1]) if message.startswith(
         "unrecognized arguments") else []
+    options = {o[2:]: o for a in target._actions for o in a.option_strings if o.startswith("--")}
     for word in bad:
-        options = {o[2:]: o for o in _options(target)}
         stem = word.split("=")[0].lstrip("-")
         close = difflib.get_close_matches(stem, list(options), n=1, cutoff=0.6)
         longer = sorted(o for o in options if o.startswith(stem) and o != stem)  # an abbreviation
         if close and longer and not close[0].startswith(stem):
-            close = [o for o in difflib.get_close_matches(stem, longer, n=1, cutoff=0.0)]  # the flag it abbreviates
+            close = difflib.get_close_matches(stem, longer, n=1, cutoff=0.0)  # the flag it abbreviates
         if close:
             hints.append(f"did you mean {options[close[0]]}?"
                          + (" (flags are never abbreviated)" if close[0].startswith(stem) else ""))

@@ -99,8 +99,6 @@ GENE_AT_MOST = {g.split("_")[0]: q.most / UNITS[q.display].to_si for g, q in GEN
 
 def number_list(kind: str, at_most: float):
     """An argparse ``type`` for comma-separated finite numbers (each as :func:`number` of ``kind``)."""
-    import argparse
-
     one = number(kind, at_most=at_most)
 
     def parse(text: str) -> tuple[float, ...]:
@@ -152,7 +150,6 @@ path.bounds = None
 def scheduler(text: str) -> str:
     """An argparse ``type`` for ``--scheduler``: an address this tool can connect to
     (:func:`fin_designer.optimize.executors.check_scheduler_address`: tcp://HOST:PORT)."""
-    from fin_designer.errors import InputError
     from fin_designer.optimize.executors import check_scheduler_address
 
     try:

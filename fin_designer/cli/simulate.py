@@ -28,10 +28,6 @@ DESCRIPTION = (
 _SEGMENT_FLAGS = (("segment_modulus", "modulus_Pa"), ("segment_damping", "damping_ratio"), ("segment_height", "height_m"))
 
 
-def _flag(dest: str) -> str:
-    return "--" + dest.replace("_", "-")
-
-
 def add_arguments(parser):
     add_gene_flags(parser.add_argument_group("one design by its genes"))
     graded = parser.add_argument_group(
@@ -76,14 +72,8 @@ def add_arguments(parser):
 
 def _given(args) -> list[str]:
     """The gene and per-segment flags given."""
-    flags = [flag for flag, *_ in GENE_FLAGS.values()] + [_flag(dest) for dest, _ in _SEGMENT_FLAGS]
+    flags = [flag for flag, *_ in GENE_FLAGS.values()] + ["--" + dest.replace("_", "-") for dest, _ in _SEGMENT_FLAGS]
     return [f for f in flags if getattr(args, f[2:].replace("-", "_")) is not None]
-
-
-def _segment_lists(args, n_segments: int) -> dict[str, tuple[float, ...]]:
-    """The per-segment flags given, checked (:func:`~fin_designer.cli._common.segment_values`).
-    Keys: the genes (display units)."""
-    return {gene: v for dest, gene in _SEGMENT_FLAGS if (v := segment_values(args, dest, gene, n_segments)) is not None}
 
 
 def _design(args, n_segments: int):
@@ -98,7 +88,8 @@ def _design(args, n_segments: int):
 
         sols = load_solutions(args.solutions)
         return sols.get(args.solution).design, sols
-    lists = _segment_lists(args, n_segments)
+    # the per-segment flags given, checked, by gene (display units)
+    lists = {gene: v for dest, gene in _SEGMENT_FLAGS if (v := segment_values(args, dest, gene, n_segments)) is not None}
     missing = [flag for gene, (flag, *_) in GENE_FLAGS.items() if gene_value(args, gene) is None]
     if missing:
         raise InputError(f"missing {', '.join(missing)}; give all six genes (--segment-modulus / "

@@ -7,21 +7,13 @@ Residuals, one per fin and measured quantity, in units of the measurement's stan
 
 s_i is the fin's trial-to-trial standard deviation, or the pooled one of all fins when the fin has
 one trial (or identical trials). Coefficients are fitted as theta = ln(c / c_start) within a factor
-:data:`BOUND_FACTOR` either way (positive, and scaled alike), with
-:func:`scipy.optimize.least_squares` (trust region reflective). The simulator is
-:func:`fin_designer.simulate.swim_batch`; its Jacobian is taken by forward differences during the
-search and by central differences at the solution.
-
-Uncertainty: cov(theta) = (J^T J)^-1 s2, s2 = max(1, chi2 / dof) when dof > 0 (a fit worse than
-the trial scatter widens the errors; it never narrows them), else 1; standard errors of c by the
-delta method, se(c) = c se(theta). Refused, with the reason: more coefficients than distinct
-fins; a coefficient that is not identifiable from these trials (its finite-difference step changes
-which fins the model calls valid, a fold cliff the penalty residual would turn into a huge false
-slope, or changes nothing), at the start or at the solution, so no standard error is printed for it; a column-scaled Jacobian with condition number above
-:data:`MAX_CONDITION` (two coefficients act on the trials almost alike).
-
-Leave-one-fin-out: every fin is predicted by a fit to the others, so the error shows whether the
-fitted profile predicts a fin it has not seen.
+:data:`BOUND_FACTOR` either way, with :func:`scipy.optimize.least_squares` (trust region
+reflective) over :func:`fin_designer.simulate.swim_batch`; the Jacobian by forward differences
+during the search and by central differences at the solution. cov(theta) = (J^T J)^-1 s2,
+s2 = max(1, chi2 / dof) when dof > 0, else 1 (a fit worse than the trial scatter widens the
+errors, never narrows them); se(c) = c se(theta) (delta method). The refusals (a coefficient not
+identifiable from these trials, a near-singular Jacobian, ...) and leave-one-fin-out:
+docs/validation.md, "Fitting the robot".
 """
 
 from __future__ import annotations
@@ -116,7 +108,7 @@ class _Problem:
     """Residuals and Jacobian of a fit to a subset of the fins (indices ``idx``)."""
 
     def __init__(self, trials: Trials, robot: RobotProfile, fields: list[str], idx: list[int]):
-        self.robot, self.fields, self.idx = robot, fields, idx
+        self.robot, self.fields = robot, fields
         self.settings = settings_for(trials)
         self.genes = trials.genes(robot.n_segments)[idx]
         fins = [trials.fins[i] for i in idx]
@@ -257,18 +249,16 @@ class Sensitivities:
     servo_envelope_use: np.ndarray  # (n,) at the point (> 1: beyond the servo's torque-speed envelope)
 
 
-def sensitivities(genes, robot: RobotProfile, fields, settings=None, theta=None,
-                  central: bool = True) -> Sensitivities:
-    """The slopes ``--fit`` uses (step :data:`STEP` in theta, central differences as at the solution),
-    for any genes rows: one :func:`swim_batch` call for the point and every step (a robot per row
-    block, :class:`fin_designer.robot.RobotRows`). ``theta`` defaults to 0 (the profile's
-    own values)."""
+def sensitivities(genes, robot: RobotProfile, fields, settings=None, central: bool = True) -> Sensitivities:
+    """The slopes ``--fit`` uses at the profile's own values (theta = 0; step :data:`STEP`, central
+    differences as at the solution), for any genes rows: one :func:`swim_batch` call for the point
+    and every step (a robot per row block, :class:`fin_designer.robot.RobotRows`)."""
     from fin_designer.simulate import SwimSettings
 
     settings = SwimSettings() if settings is None else settings
     genes = np.asarray(genes, dtype=float)
     start = np.array([getattr(robot, f) for f in fields], dtype=float)
-    theta = np.zeros(len(fields)) if theta is None else np.asarray(theta, dtype=float)
+    theta = np.zeros(len(fields))
     n = len(genes)
     points = [theta] + [pt for pts in _step_points(theta, central) for pt in pts]
     # every step's robot is a row block of one batch (RobotRows): one swim_batch call in all,
@@ -336,10 +326,9 @@ def fit_profile(trials: Trials, robot: RobotProfile, coefficients: list[tuple[st
         if not getattr(robot, field) > 0:
             raise FitError(f"{name} is 0 in the starting profile; the fit scales it, so give it a positive "
                            f"starting value in the --robot file")
-    idx = list(range(n_fins))
-    prob = _Problem(trials, robot, fields, idx)
+    prob = _Problem(trials, robot, fields, list(range(n_fins)))
     v0, _ = prob.simulate(np.zeros(len(names)))
-    bad = [trials.fins[i].name for i in idx if not math.isfinite(v0[i])]
+    bad = [fin.name for fin, v in zip(trials.fins, v0) if not math.isfinite(v)]
     if bad:
         raise FitError(f"the model calls {', '.join(bad)} invalid on the starting profile; remove it from the "
                        f"trials or start from another --robot")

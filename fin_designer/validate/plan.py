@@ -503,11 +503,10 @@ def _partner(corr, j, names) -> str:
 
 
 def _export_command(fin: str, design: FinDesign) -> str:
-    """`fin-designer export` of a fin given by its six genes (the export flags, in display units)."""
-    flags = {"amplitude_rad": "amplitude", "frequency_Hz": "frequency", "length_m": "length", "height_m": "height",
-             "modulus_Pa": "modulus", "damping_ratio": "damping"}
+    """`fin-designer export` of a fin given by its six genes (the export flags, each the gene's first
+    word, in display units)."""
     return f"fin-designer export --name {fin} " + " ".join(
-        f"--{flags[g]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES)
+        f"--{g.split('_')[0]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES)
 
 
 def plan_csv(plan: Plan, measured=None, comments=()) -> str:

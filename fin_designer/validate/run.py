@@ -53,12 +53,12 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
         raise InputError(f"--plot {plot}: the plot file must end in .png")
     if out is not None and not str(out).lower().endswith(".toml"):
         raise InputError(f"--out {out}: the fitted profile is TOML; name it *.toml")
-    base_path = Path(robot) if isinstance(robot, (str, Path)) else None
+    base_path = Path(robot) if isinstance(robot, (str, Path)) else paths.default_robot_path()
     from fin_designer.ownership import Outputs
     from fin_designer.robot import FITTED_ROBOT
-    from fin_designer.validate.plot import VALIDATION_PLOT
+    from fin_designer.validate.plot import VALIDATION_PLOT, plot_bytes
 
-    outputs = Outputs((trials_path, solutions, base_path or paths.default_robot_path()), force)
+    outputs = Outputs((trials_path, solutions, base_path), force)
     if out is not None:
         outputs.file(out, FITTED_ROBOT)
     if plot is not None:
@@ -72,19 +72,12 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
     trials = read_trials(trials_path, sols)
     coefs = parse_names(profile, fit) if fit is not None else None
     base = compare(trials, profile)
-    result, fitted = None, None
-    if coefs is not None:
-        result = fit_profile(trials, profile, coefs)
-        fitted = compare(trials, result.robot)
-    plot_bytes = None
-    if plot is not None:
-        from fin_designer.validate.plot import plot_bytes as _plot
-
-        plot_bytes = _plot(base, fitted)
-    text = fitted_profile_text(result, trials, base_path or paths.default_robot_path(), command,
-                               Path(out).resolve().parent) if out is not None else None
+    result = fit_profile(trials, profile, coefs) if coefs is not None else None
+    fitted = compare(trials, result.robot) if result is not None else None
+    png = plot_bytes(base, fitted) if plot is not None else None
+    text = fitted_profile_text(result, trials, base_path, command, Path(out).resolve().parent) if out is not None else None
     written_profile = None if text is None else atomic_write_text(out, text)  # an OSError is one ExportError
-    written_plot = None if plot_bytes is None else atomic_write_bytes(plot, plot_bytes)
+    written_plot = None if png is None else atomic_write_bytes(plot, png)
     return Validation(trials, base, result, fitted, written_profile, written_plot)
 
 

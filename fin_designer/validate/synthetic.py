@@ -16,6 +16,7 @@ import msgspec
 import numpy as np
 
 from fin_designer.design import stack_genes
+from fin_designer.optimize.printed import printed_design
 from fin_designer.robot import RobotProfile
 from fin_designer.simulate import SwimSettings, swim_batch
 from fin_designer.profile_keys import field_of
@@ -41,8 +42,6 @@ def true_robot(base: RobotProfile, spec: SyntheticSpec) -> RobotProfile:
 def generate(solutions, base: RobotProfile, spec: SyntheticSpec = SyntheticSpec()) -> str:
     """The trials CSV text (speeds layout, cm/s and W) for every named solution."""
     robot = true_robot(base, spec)
-    from fin_designer.optimize.printed import printed_design
-
     genes = stack_genes([printed_design(s) for s in solutions.solutions])  # the printed fins swim
     batch = swim_batch(genes, robot, SwimSettings())
     rng = np.random.default_rng(spec.seed)
@@ -97,8 +96,6 @@ def generate_tracks(solutions, base: RobotProfile, spec: SyntheticSpec = Synthet
     settings = SwimSettings(duration_s=track.end_s, window_s=track.end_s - 5.0)
     n = int(track.end_s * track.fps) + 1
     for sol in solutions.solutions:
-        from fin_designer.optimize.printed import printed_design
-
         s = swim(printed_design(sol), robot, settings, series=True).series
         for trial in range(1, spec.trials + 1):
             f = np.exp(rng.normal(0.0, spec.speed_sd))
