@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from fin_designer import paths
-from fin_designer.cli._common import add_force, number, path, print_json, table
+from fin_designer.cli._common import add_json, number, path, print_json, table
 
 NAME = "calibrate"
 ORDER = 60
@@ -43,8 +43,7 @@ def add_arguments(parser):
     parser.add_argument("--damping-model", choices=("auto", "strain-energy", "linear"), default="auto",
                         help="curve of damping ratio vs t_inner; auto keeps the strain-energy law unless the straight "
                              "line predicts held-out specimens clearly better (default: auto)")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON in SI units (Pa, m) instead of a table")
-    add_force(parser)
+    add_json(parser, "print the result as JSON in SI units (Pa, m) instead of a table")
 
 
 def run(args) -> int:

@@ -8,6 +8,7 @@ from fin_designer import paths
 from fin_designer.cli._common import (GENE_AT_MOST, GENE_FLAGS, add_gene_flags, add_json, add_robot_and_mount,
                                       add_solutions, gene_value, number, number_list, path, print_json,
                                       segment_values)
+from fin_designer.errors import InputError
 
 NAME = "export"
 ORDER = 60
@@ -55,7 +56,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _explicit(args):
     """A NamedSolution from the gene flags, plus the motion genes not given (box midpoints)."""
     from fin_designer.design import DISPLAY_UNITS, GENE_LOWER, GENE_UPPER, FinDesign, gene_index
-    from fin_designer.errors import InputError
     from fin_designer.optimize.solutions import NamedSolution
 
     heights = segment_values(args, "segment_height", "height_m")  # its count: the export's robot checks it
@@ -77,7 +77,6 @@ def _check(chosen) -> None:
     import sys
 
     from fin_designer.checks import genome_problems, slender_problem
-    from fin_designer.errors import InputError
     from fin_designer.export import name_problem
 
     for sol in chosen:
@@ -93,7 +92,6 @@ def _check(chosen) -> None:
 
 
 def run(args) -> int:
-    from fin_designer.errors import InputError
     from fin_designer.export import DEFAULT_MOUNT, export_solutions
     from fin_designer.optimize.solutions import load_solutions
 

@@ -42,10 +42,7 @@ def plot_bytes(base: Comparison, fitted: Comparison | None = None) -> bytes:
     ax.plot([0, top], [0, top], "k--", lw=0.8, label="y = x")
     ax.set(xlim=(0, top), ylim=(0, top), aspect="equal", xlabel="simulated speed (cm/s)",
            ylabel="measured speed (cm/s), mean +- sd of trials")
-    title = "tank trials vs model"
-    if base.trials.synthetic:
-        title = "SYNTHETIC " + title
-    ax.set_title(title)
+    ax.set_title(("SYNTHETIC " if base.trials.synthetic else "") + "tank trials vs model")
     ax.legend(fontsize="small", loc="upper left")
     buf = io.BytesIO()
     try:

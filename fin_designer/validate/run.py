@@ -92,12 +92,10 @@ def _portable_command(command: str, out_dir: Path) -> str:
     return " ".join(shlex.quote(paths.relative_name(w, out_dir) if Path(w).is_absolute() else w) for w in words)
 
 
-def fitted_profile_text(fit: FitResult, trials: Trials, base_path: Path, command: str = "",
-                        out_dir: Path | None = None) -> str:
+def fitted_profile_text(fit: FitResult, trials: Trials, base_path: Path, command: str, out_dir: Path) -> str:
     """The fitted robot profile TOML: the schema of profiles/robot-14cm.toml plus [provenance].
     Files are named relative to the project root when inside it, else to ``out_dir`` (the
-    profile's folder; default the current directory): no local absolute path."""
-    out_dir = Path(out_dir) if out_dir is not None else Path.cwd()
+    profile's folder): no local absolute path."""
     trials_name = paths.relative_name(trials.path, out_dir)
     base_name = paths.relative_name(base_path, out_dir)
     command = _portable_command(command, out_dir) if command else command

@@ -63,14 +63,13 @@ TRACKS_HEADER = "fin,trial,t_s,x_mm,y_mm[,power_W]"
 @dataclass(frozen=True, eq=False)
 class FinTrials:
     """The trials of one fin, SI. ``speeds_m_s`` and ``trials`` per trial; ``power_W`` holds the
-    trials that measured a power (may be empty); ``rows`` are the file lines of its trials."""
+    trials that measured a power (may be empty)."""
 
     name: str
     design: FinDesign
     trials: tuple[str, ...]
     speeds_m_s: np.ndarray
     power_W: np.ndarray
-    rows: tuple[int, ...]
     fin: str = ""  #: the printed fin's name (``name`` is the trial condition's: the fin at a gait)
 
     @property
@@ -325,8 +324,8 @@ def _speeds(path, records, designs, columns) -> tuple[FinTrials, ...]:
         if rec.get("power") is not None:
             g["p"].append(rec["power"])
         g["rows"].append(rec["row"])
-    return tuple(FinTrials(name, designs[name], tuple(g["trials"]), np.array(g["v"]), np.array(g["p"]),
-                           tuple(g["rows"]), g["fin"]) for name, g in groups.items())
+    return tuple(FinTrials(name, designs[name], tuple(g["trials"]), np.array(g["v"]), np.array(g["p"]), g["fin"])
+                 for name, g in groups.items())
 
 
 def window_speed(t_s, x_m, y_m, duration_s: float, window_s: float):
