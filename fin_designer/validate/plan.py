@@ -294,7 +294,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if trials is not None:
         tr = read_trials(trials, sols)
         for f in tr.fins:
-            fin = f.fin or f.name
+            fin = f.fin
             parts.setdefault(fin, (f.design, False))
             numbers = [int(t) for t in f.trials if str(t).isdigit()]
             swum.append(Condition(fin, f.design, False, False, list(parts).index(fin), f.n, int(f.power_W.size),

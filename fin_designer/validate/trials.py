@@ -70,7 +70,7 @@ class FinTrials:
     trials: tuple[str, ...]
     speeds_m_s: np.ndarray
     power_W: np.ndarray
-    fin: str = ""  #: the printed fin's name (``name`` is the trial condition's: the fin at a gait)
+    fin: str  #: the printed fin's name (``name`` is the trial condition's: the fin at a gait)
 
     @property
     def n(self) -> int:
@@ -109,7 +109,7 @@ class Trials:
         for f in self.fins:
             lay = f.design.layout
             if lay.n_segments not in (1, n_segments):
-                raise InputError(f"fin {f.fin or f.name!r} has per-segment {', '.join(x.gene for x in lay.families)} "
+                raise InputError(f"fin {f.fin!r} has per-segment {', '.join(x.gene for x in lay.families)} "
                                  f"for {lay.n_segments} segments; the robot has {n_segments} (compare it on a robot "
                                  f"with [fin] segments = {lay.n_segments})")
         return stack_genes([f.design for f in self.fins])
