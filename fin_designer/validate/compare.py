@@ -10,7 +10,7 @@ does (same order, and Spearman's rank correlation).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -19,15 +19,8 @@ from fin_designer.simulate import SwimSettings, swim_batch
 from fin_designer.validate.trials import Trials
 
 
-class Record:
-    """A result row whose JSON form is its fields (SI), for ``--json``."""
-
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
-
-
 @dataclass(frozen=True)
-class FinComparison(Record):
+class FinComparison:
     """One row of Table II, SI. ``simulated_*`` are NaN when the model calls the design invalid;
     ``measured_power_W`` is NaN when no trial measured a power."""
 
@@ -63,7 +56,7 @@ class Comparison:
         return {
             "synthetic": self.trials.synthetic, "trials_file": str(self.trials.path),
             "trials_sha256": self.trials.sha256, "trials_kind": self.trials.kind, "robot": self.robot.as_dict(),
-            "fins": [r.as_dict() for r in self.rows],
+            "fins": [asdict(r) for r in self.rows],
             "summary": {"mae_m_s": self.mae_m_s, "bias_m_s": self.bias_m_s, "relative_mae": self.relative_mae,
                         "spearman": self.spearman, "rank_agrees": self.rank_agrees,
                         "measured_order": list(self.measured_order),

@@ -19,7 +19,7 @@ docs/validation.md, "Fitting the robot".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import msgspec
 import numpy as np
@@ -27,7 +27,7 @@ import numpy as np
 from fin_designer.errors import InputError
 from fin_designer.robot import RobotProfile, RobotRows
 from fin_designer.simulate import swim_batch
-from fin_designer.validate.compare import Record, settings_for
+from fin_designer.validate.compare import settings_for
 from fin_designer.validate.trials import Trials
 
 BOUND_FACTOR = 1e3
@@ -41,7 +41,7 @@ class FitError(InputError):
 
 
 @dataclass(frozen=True)
-class Coefficient(Record):
+class Coefficient:
     name: str        # table.key in the profile file
     field: str       # RobotProfile field
     start: float
@@ -51,7 +51,7 @@ class Coefficient(Record):
 
 
 @dataclass(frozen=True)
-class LeaveOneOut(Record):
+class LeaveOneOut:
     name: str
     predicted_m_s: float
     measured_m_s: float
@@ -80,12 +80,12 @@ class FitResult:
 
     def as_dict(self) -> dict:
         return {
-            "coefficients": [c.as_dict() for c in self.coefficients],
+            "coefficients": [asdict(c) for c in self.coefficients],
             "correlation": self.correlation.tolist(), "chi2": self.chi2, "dof": self.dof, "scale": self.scale,
             "fins": list(self.fins), "speed_residuals_m_s": self.speed_residuals_m_s.tolist(),
             "power_residuals_W": self.power_residuals_W.tolist(), "used_power": self.used_power,
             "pooled_sd": self.pooled_sd, "condition": self.condition,
-            "leave_one_out": [r.as_dict() for r in self.lofo], "leave_one_out_rms_m_s": self.lofo_rms_m_s,
+            "leave_one_out": [asdict(r) for r in self.lofo], "leave_one_out_rms_m_s": self.lofo_rms_m_s,
             "n_swims": self.n_swims, "message": self.message,
         }
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +34,7 @@ from fin_designer.optimize.study_files import read_front_csv
 from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.profile_keys import parse_names
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.validate.compare import Record, settings_for
+from fin_designer.validate.compare import settings_for
 from fin_designer.validate.fit import sensitivities
 from fin_designer.validate.trials import read_trials
 
@@ -73,7 +73,7 @@ class Condition:
 
 
 @dataclass(frozen=True)
-class PlannedTrial(Record):
+class PlannedTrial:
     fin: str
     trial: int
     amplitude_rad: float
@@ -84,7 +84,7 @@ class PlannedTrial(Record):
 
 
 @dataclass(frozen=True)
-class CoefficientPlan(Record):
+class CoefficientPlan:
     name: str
     value: float
     se_today: float          # today's sd (the [fit] covariance or --trials; else the default prior, see ``today``)
@@ -138,8 +138,8 @@ class Plan:
             "ship_sd_relative": {k: {"speed_sd_relative_today": v[0], "speed_sd_relative_after": v[1],
                                      "efficiency_sd_relative_today": v[2], "efficiency_sd_relative_after": v[3]}
                                  for k, v in self.ship_rel_sd.items()},
-            "coefficients": {c.name: c.as_dict() for c in self.coefficients},
-            "trials": [t.as_dict() for t in self.trials], "columns": self.columns,
+            "coefficients": {c.name: asdict(c) for c in self.coefficients},
+            "trials": [asdict(t) for t in self.trials], "columns": self.columns,
             "written": self.written, "notes": self.notes,
         }
 
