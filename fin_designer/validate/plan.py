@@ -36,7 +36,7 @@ from fin_designer.profile_keys import parse_names
 from fin_designer.robot import RobotProfile, load_robot
 from fin_designer.validate.compare import settings_for
 from fin_designer.validate.fit import sensitivities
-from fin_designer.validate.trials import read_trials
+from fin_designer.validate.trials import read_trials, same_gait
 
 SPEED_SD = 0.03   # relative sd of one trial's speed (tank trials of small robotic fish repeat to a few %)
 POWER_SD = 0.05   # relative sd of one trial's mean power
@@ -327,7 +327,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     for k, (name, (d, new)) in enumerate(parts.items()):
         seen = []
         for a, f in [(d.amplitude_rad, d.frequency_Hz), *grid]:
-            if not any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
+            if not any(same_gait((a, f), s) for s in seen):
                 conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, not seen, k))
                 seen.append((a, f))
     for m in swum:

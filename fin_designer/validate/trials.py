@@ -227,8 +227,9 @@ def gait_name(fin: str, amplitude_rad: float, frequency_Hz: float) -> str:
     return f"{fin}@{amplitude_rad:.4g}rad/{frequency_Hz:.4g}Hz"
 
 
-def _same(a: float, b: float) -> bool:
-    return math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0)
+def same_gait(gait, other) -> bool:
+    """Two (amplitude_rad, frequency_Hz) gaits are one gait: equal to 1e-9 (a file's cells are read to 15 digits)."""
+    return all(math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0) for a, b in zip(gait, other))
 
 
 def _conditions(records, designs: dict[str, FinDesign], given: dict[str, FinDesign] | None) -> dict[str, FinDesign]:
@@ -242,13 +243,13 @@ def _conditions(records, designs: dict[str, FinDesign], given: dict[str, FinDesi
         g = (d.amplitude_rad, d.frequency_Hz) if d is not None else (rec["amplitude"], rec["frequency"])
         rec["_gait"] = g
         seen = gaits.setdefault(rec["fin"], [])
-        if not any(_same(g[0], a) and _same(g[1], f) for a, f in seen):
+        if not any(same_gait(g, s) for s in seen):
             seen.append(g)
     out: dict[str, FinDesign] = {}
     for rec in records:
         fin, (a, f) = rec["fin"], rec["_gait"]
         own = given[fin] if given is not None else None
-        at_own = own is not None and _same(own.amplitude_rad, a) and _same(own.frequency_Hz, f)
+        at_own = own is not None and same_gait((own.amplitude_rad, own.frequency_Hz), (a, f))
         cond = fin if at_own or len(gaits[fin]) == 1 else gait_name(fin, a, f)
         rec["cond"] = cond
         if cond not in out:
