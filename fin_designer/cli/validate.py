@@ -52,8 +52,7 @@ def run(args) -> int:
         print(f"SYNTHETIC trials: {tr.path} is marked SYNTHETIC (not measurements)\n")
     print(f"Table II: {tr.path} ({tr.kind}, {len(tr.fins)} fins) against the model on {res.base.robot.name} "
           f"(speed over the last {tr.window_s:g} s of {tr.duration_s:g} s from rest)")
-    print(_table(res.base))
-    print(_summary(res.base))
+    print(_table_ii(res.base))
     if res.fit is not None:
         print()
         print(_fit(res))
@@ -63,7 +62,8 @@ def run(args) -> int:
     return 0
 
 
-def _table(comp) -> str:
+def _table_ii(comp) -> str:
+    """Table II of a comparison, then its summary (:func:`_summary`)."""
     power = any(r.n_power for r in comp.rows)
     rows = [{"fin": r.name, "sim": _shown(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
              "sd": _shown(r.measured_sd_m_s), "n": r.n_trials, "diff": _shown(r.difference_m_s),
@@ -74,7 +74,7 @@ def _table(comp) -> str:
             ("ratio", "sim/meas", ".2f")]
     if power:
         cols += [("psim", "sim_power_mW", ".3f"), ("pmeas", "meas_power_mW", ".3f")]
-    return table(rows, cols)
+    return table(rows, cols) + "\n" + _summary(comp)
 
 
 def _shown(v, factor: float = 100.0):
@@ -125,8 +125,7 @@ def _fit(res) -> str:
     if f.pooled_sd:
         out.append("some fins have one trial: their standard error uses the pooled trial scatter")
     out.append(f"\non the fitted profile {f.robot.name}:")
-    out.append(_table(res.fitted))
-    out.append(_summary(res.fitted))
+    out.append(_table_ii(res.fitted))
     out.append("\nleave-one-fin-out (each fin predicted by a fit to the others):")
     cols = [("fin", "fin", "s"), ("pred", "predicted_cm_s", ".2f"), ("meas", "measured_cm_s", ".2f"),
             ("err", "error_cm_s", "+.2f")]
