@@ -197,19 +197,16 @@ def _scaled(value, factor):
     return value * factor
 
 
-def si_key(key: str, value):
-    """(key, value) in SI: a display-unit suffix (SI_SUFFIXES) on a key holding numbers is
-    replaced and the numbers scaled; other keys are kept."""
-    for suffix, si, factor in SI_SUFFIXES:
-        if key.endswith(suffix) and len(key) > len(suffix) and _numeric(value):
-            return key[: -len(suffix)] + si, _scaled(value, factor)
-    return key, value
-
-
 def _si_dict(items) -> dict:
+    """``items`` as a dict in SI: a display-unit suffix (SI_SUFFIXES) on a key holding numbers is
+    replaced and the numbers scaled; other keys are kept."""
     out = {}
     for k, v in items:
-        key, value = si_key(k, v)
+        key, value = k, v
+        for suffix, si, factor in SI_SUFFIXES:
+            if k.endswith(suffix) and len(k) > len(suffix) and _numeric(v):
+                key, value = k[: -len(suffix)] + si, _scaled(v, factor)
+                break
         if key in out:
             raise ValueError(f"--json: {k!r} and another key both become {key!r} in SI")
         out[key] = value
@@ -218,7 +215,7 @@ def _si_dict(items) -> dict:
 
 def print_json(data: Any) -> None:
     """Print one JSON object on stdout (NaN/inf are written as null, so the output is strict JSON),
-    in SI with the unit in every key (:func:`si_key`)."""
+    in SI with the unit in every key (:func:`_si_dict`)."""
 
     def clean(o):
         if isinstance(o, float) and not math.isfinite(o):

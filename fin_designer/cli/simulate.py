@@ -187,23 +187,18 @@ def _run_table(args, robot, settings) -> int:
     return 0
 
 
-def _printable():
-    """(printable range Pa, its file) of the default calibration, or ``None`` without one."""
+def _warn(genes, layout, table: bool = False) -> None:
+    """Warn (stderr) about designs outside the genome, not slender or not printable (by the default
+    calibration, when there is one): every problem of one design, or of a table one line per kind of
+    problem, naming the first few designs."""
     from fin_designer import paths
+    from fin_designer.checks import design_problems, table_problems
     from fin_designer.optimize.damping import default_or_given_calibration
 
     try:
         cal = default_or_given_calibration()
     except Exception:  # a broken calibration is calibrate's and export's business, not simulate's
-        return None
-    return None if cal is None else (cal.printable_range_Pa, str(paths.default_calibration_path()))
-
-
-def _warn(genes, layout, table: bool = False) -> None:
-    """Warn (stderr) about designs outside the genome, not slender or not printable: every problem of
-    one design, or of a table one line per kind of problem, naming the first few designs."""
-    from fin_designer.checks import design_problems, table_problems
-
-    printable = _printable() or (None,)
+        cal = None
+    printable = (None,) if cal is None else (cal.printable_range_Pa, str(paths.default_calibration_path()))
     for line in table_problems(genes, *printable, layout=layout) if table else design_problems(genes, *printable, layout=layout):
         print(f"fin-designer: warning: {line}", file=sys.stderr)
