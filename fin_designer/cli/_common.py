@@ -255,8 +255,8 @@ def add_json(p: argparse.ArgumentParser, text: str) -> None:
     add_force(p)
 
 
-def add_robot(p) -> None:
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+def add_robot(p, what: str = "robot profile TOML") -> None:
+    p.add_argument("--robot", type=path, metavar="FILE", help=f"{what} (default profiles/robot-14cm.toml)")
 
 
 def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
@@ -275,10 +275,10 @@ def add_calibration(p, text: str, no_text: str) -> None:
     cal.add_argument("--no-calibration", dest="calibration", action="store_const", const=False, help=no_text)
 
 
-def add_solutions(p) -> None:
-    """``--solutions FILE``: where ``--solution NAME`` is looked up (solutions.resolve_solutions)."""
+def add_solutions(p, what: str = "solutions file") -> None:
+    """``--solutions FILE`` (``what`` its help): where fin names are looked up (solutions.resolve_solutions)."""
     p.add_argument("--solutions", type=path, metavar="FILE",
-                   help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
+                   help=f"{what} (default: the one `select` or `pipeline` wrote last in this project, "
                         "else studies/paper/solutions.toml; the first line of output names it)")
 
 

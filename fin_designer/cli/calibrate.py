@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from fin_designer import paths
-from fin_designer.cli._common import add_json, number, path, print_json, table
+from fin_designer.cli._common import add_json, add_robot, number, path, print_json, table
 
 NAME = "calibrate"
 ORDER = 60
@@ -29,8 +29,7 @@ def add_arguments(parser):
                         help="layer pitch to snap t_inner to, um (default: the printer's Digital Material pitch, 30 um)")
     parser.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
                         help="printer file materials/NAME.toml (default: %(default)s)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile whose fin thickness the specimens must match "
-                        "(default profiles/robot-14cm.toml)")
+    add_robot(parser, "robot profile whose fin thickness the specimens must match")
     parser.add_argument("--out", type=path, metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")
     parser.add_argument("--plot", type=path, metavar="FILE", help="also draw Fig. 6 (specimen moduli, fitted curves; with ring-down data a second "
                              "panel of the damping ratio) to FILE (.png/.pdf/.svg)")

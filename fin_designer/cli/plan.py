@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from fin_designer.cli._common import invoked_command, add_force, count, number, path, print_json, table, whole
+from fin_designer.cli._common import add_force, add_robot, count, invoked_command, number, path, print_json, table, whole
 
 NAME = "plan"
 ORDER = 76
@@ -24,8 +24,7 @@ def add_arguments(parser):
     parser.add_argument("--fit", metavar="NAME[,NAME...]", required=True,
                         help="robot-profile coefficients to pin, as `validate --fit` names them, e.g. "
                              "body.drag_coefficient,fin.crossflow_drag_coefficient")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML; its [fit] covariance is today's "
-                        "knowledge (default profiles/robot-14cm.toml)")
+    add_robot(parser, "robot profile TOML; its [fit] covariance is today's knowledge")
     parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file of the fins already printed")
     parser.add_argument("--trials", type=path, metavar="FILE", help="trials file of the fins already swum (its measured trials "
                         "count as information in hand)")

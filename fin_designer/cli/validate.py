@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from fin_designer.cli._common import invoked_command, add_force, path, print_json, table
+from fin_designer.cli._common import add_force, add_robot, add_solutions, invoked_command, path, print_json, table
 
 NAME = "validate"
 ORDER = 75
@@ -22,12 +22,9 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("trials", type=path, metavar="TRIALS.csv", help="tank trials: speeds or video tracks (units in the "
                         "column names: speed_cm_s, t_s, x_mm, y_mm, power_W)")
-    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file the fin names are looked up in, "
-                        "each fin its printed part (a graded fin's cores, a planform's heights) (default: the one `select` "
-                        "or `pipeline` wrote last in this project, else studies/paper/solutions.toml; the first line of "
-                        "output names it)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML to compare with and start a fit from "
-                        "(default profiles/robot-14cm.toml)")
+    add_solutions(parser, "solutions file the fin names are looked up in, each fin its printed part (a graded "
+                  "fin's cores, a planform's heights)")
+    add_robot(parser, "robot profile TOML to compare with and start a fit from")
     parser.add_argument("--fit", metavar="NAME[,NAME...]", help="robot-profile coefficients to fit, by their "
                         "file names, e.g. body.drag_coefficient,fin.crossflow_drag_coefficient")
     parser.add_argument("--out", type=path, metavar="FILE.toml", help="write the fitted robot profile (needs --fit)")
