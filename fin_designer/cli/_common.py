@@ -99,8 +99,6 @@ GENE_AT_MOST = {g.split("_")[0]: q.most / UNITS[q.display].to_si for g, q in GEN
 
 def number_list(kind: str, at_most: float):
     """An argparse ``type`` for comma-separated finite numbers (each as :func:`number` of ``kind``)."""
-    import argparse
-
     one = number(kind, at_most=at_most)
 
     def parse(text: str) -> tuple[float, ...]:
@@ -152,7 +150,6 @@ path.bounds = None
 def scheduler(text: str) -> str:
     """An argparse ``type`` for ``--scheduler``: an address this tool can connect to
     (:func:`fin_designer.optimize.executors.check_scheduler_address`: tcp://HOST:PORT)."""
-    from fin_designer.errors import InputError
     from fin_designer.optimize.executors import check_scheduler_address
 
     try:
@@ -200,19 +197,16 @@ def _scaled(value, factor):
     return value * factor
 
 
-def si_key(key: str, value):
-    """(key, value) in SI: a display-unit suffix (SI_SUFFIXES) on a key holding numbers is
-    replaced and the numbers scaled; other keys are kept."""
-    for suffix, si, factor in SI_SUFFIXES:
-        if key.endswith(suffix) and len(key) > len(suffix) and _numeric(value):
-            return key[: -len(suffix)] + si, _scaled(value, factor)
-    return key, value
-
-
 def _si_dict(items) -> dict:
+    """``items`` as a dict in SI: a display-unit suffix (SI_SUFFIXES) on a key holding numbers is
+    replaced and the numbers scaled; other keys are kept."""
     out = {}
     for k, v in items:
-        key, value = si_key(k, v)
+        key, value = k, v
+        for suffix, si, factor in SI_SUFFIXES:
+            if k.endswith(suffix) and len(k) > len(suffix) and _numeric(v):
+                key, value = k[: -len(suffix)] + si, _scaled(v, factor)
+                break
         if key in out:
             raise ValueError(f"--json: {k!r} and another key both become {key!r} in SI")
         out[key] = value
@@ -221,7 +215,7 @@ def _si_dict(items) -> dict:
 
 def print_json(data: Any) -> None:
     """Print one JSON object on stdout (NaN/inf are written as null, so the output is strict JSON),
-    in SI with the unit in every key (:func:`si_key`)."""
+    in SI with the unit in every key (:func:`_si_dict`)."""
 
     def clean(o):
         if isinstance(o, float) and not math.isfinite(o):
@@ -261,8 +255,8 @@ def add_json(p: argparse.ArgumentParser, text: str) -> None:
     add_force(p)
 
 
-def add_robot(p) -> None:
-    p.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML (default profiles/robot-14cm.toml)")
+def add_robot(p, what: str = "robot profile TOML") -> None:
+    p.add_argument("--robot", type=path, metavar="FILE", help=f"{what} (default profiles/robot-14cm.toml)")
 
 
 def add_robot_and_mount(p: argparse.ArgumentParser, no_mount_help: str) -> None:
@@ -281,10 +275,10 @@ def add_calibration(p, text: str, no_text: str) -> None:
     cal.add_argument("--no-calibration", dest="calibration", action="store_const", const=False, help=no_text)
 
 
-def add_solutions(p) -> None:
-    """``--solutions FILE``: where ``--solution NAME`` is looked up (solutions.resolve_solutions)."""
+def add_solutions(p, what: str = "solutions file") -> None:
+    """``--solutions FILE`` (``what`` its help): where fin names are looked up (solutions.resolve_solutions)."""
     p.add_argument("--solutions", type=path, metavar="FILE",
-                   help="solutions file (default: the one `select` or `pipeline` wrote last in this project, "
+                   help=f"{what} (default: the one `select` or `pipeline` wrote last in this project, "
                         "else studies/paper/solutions.toml; the first line of output names it)")
 
 

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from fin_designer import paths
-from fin_designer.cli._common import add_force, number, path, print_json, table
+from fin_designer.cli._common import add_json, add_robot, number, path, print_json, table
 
 NAME = "calibrate"
 ORDER = 60
@@ -29,8 +29,7 @@ def add_arguments(parser):
                         help="layer pitch to snap t_inner to, um (default: the printer's Digital Material pitch, 30 um)")
     parser.add_argument("--printer", type=path, default=paths.DEFAULT_PRINTER, metavar="NAME",
                         help="printer file materials/NAME.toml (default: %(default)s)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile whose fin thickness the specimens must match "
-                        "(default profiles/robot-14cm.toml)")
+    add_robot(parser, "robot profile whose fin thickness the specimens must match")
     parser.add_argument("--out", type=path, metavar="PATH", help="calibration file to write (default: calibration/calibration.toml)")
     parser.add_argument("--plot", type=path, metavar="FILE", help="also draw Fig. 6 (specimen moduli, fitted curves; with ring-down data a second "
                              "panel of the damping ratio) to FILE (.png/.pdf/.svg)")
@@ -43,8 +42,7 @@ def add_arguments(parser):
     parser.add_argument("--damping-model", choices=("auto", "strain-energy", "linear"), default="auto",
                         help="curve of damping ratio vs t_inner; auto keeps the strain-energy law unless the straight "
                              "line predicts held-out specimens clearly better (default: auto)")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON in SI units (Pa, m) instead of a table")
-    add_force(parser)
+    add_json(parser, "print the result as JSON in SI units (Pa, m) instead of a table")
 
 
 def run(args) -> int:

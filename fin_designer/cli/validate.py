@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from fin_designer.cli._common import invoked_command, add_force, path, print_json, table
+from fin_designer.cli._common import add_force, add_robot, add_solutions, invoked_command, path, print_json, table
 
 NAME = "validate"
 ORDER = 75
@@ -22,12 +22,9 @@ DESCRIPTION = (
 def add_arguments(parser):
     parser.add_argument("trials", type=path, metavar="TRIALS.csv", help="tank trials: speeds or video tracks (units in the "
                         "column names: speed_cm_s, t_s, x_mm, y_mm, power_W)")
-    parser.add_argument("--solutions", type=path, metavar="FILE", help="solutions file the fin names are looked up in, "
-                        "each fin its printed part (a graded fin's cores, a planform's heights) (default: the one `select` "
-                        "or `pipeline` wrote last in this project, else studies/paper/solutions.toml; the first line of "
-                        "output names it)")
-    parser.add_argument("--robot", type=path, metavar="FILE", help="robot profile TOML to compare with and start a fit from "
-                        "(default profiles/robot-14cm.toml)")
+    add_solutions(parser, "solutions file the fin names are looked up in, each fin its printed part (a graded "
+                  "fin's cores, a planform's heights)")
+    add_robot(parser, "robot profile TOML to compare with and start a fit from")
     parser.add_argument("--fit", metavar="NAME[,NAME...]", help="robot-profile coefficients to fit, by their "
                         "file names, e.g. body.drag_coefficient,fin.crossflow_drag_coefficient")
     parser.add_argument("--out", type=path, metavar="FILE.toml", help="write the fitted robot profile (needs --fit)")
@@ -52,8 +49,7 @@ def run(args) -> int:
         print(f"SYNTHETIC trials: {tr.path} is marked SYNTHETIC (not measurements)\n")
     print(f"Table II: {tr.path} ({tr.kind}, {len(tr.fins)} fins) against the model on {res.base.robot.name} "
           f"(speed over the last {tr.window_s:g} s of {tr.duration_s:g} s from rest)")
-    print(_table(res.base))
-    print(_summary(res.base))
+    print(_table_ii(res.base))
     if res.fit is not None:
         print()
         print(_fit(res))
@@ -63,7 +59,8 @@ def run(args) -> int:
     return 0
 
 
-def _table(comp) -> str:
+def _table_ii(comp) -> str:
+    """Table II of a comparison, then its summary (:func:`_summary`)."""
     power = any(r.n_power for r in comp.rows)
     rows = [{"fin": r.name, "sim": _shown(r.simulated_m_s), "meas": r.measured_mean_m_s * 100,
              "sd": _shown(r.measured_sd_m_s), "n": r.n_trials, "diff": _shown(r.difference_m_s),
@@ -74,7 +71,7 @@ def _table(comp) -> str:
             ("ratio", "sim/meas", ".2f")]
     if power:
         cols += [("psim", "sim_power_mW", ".3f"), ("pmeas", "meas_power_mW", ".3f")]
-    return table(rows, cols)
+    return table(rows, cols) + "\n" + _summary(comp)
 
 
 def _shown(v, factor: float = 100.0):
@@ -125,8 +122,7 @@ def _fit(res) -> str:
     if f.pooled_sd:
         out.append("some fins have one trial: their standard error uses the pooled trial scatter")
     out.append(f"\non the fitted profile {f.robot.name}:")
-    out.append(_table(res.fitted))
-    out.append(_summary(res.fitted))
+    out.append(_table_ii(res.fitted))
     out.append("\nleave-one-fin-out (each fin predicted by a fit to the others):")
     cols = [("fin", "fin", "s"), ("pred", "predicted_cm_s", ".2f"), ("meas", "measured_cm_s", ".2f"),
             ("err", "error_cm_s", "+.2f")]

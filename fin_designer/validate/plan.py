@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,9 +34,9 @@ from fin_designer.optimize.study_files import read_front_csv
 from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.profile_keys import parse_names
 from fin_designer.robot import RobotProfile, load_robot
-from fin_designer.validate.compare import Record, settings_for
+from fin_designer.validate.compare import settings_for
 from fin_designer.validate.fit import sensitivities
-from fin_designer.validate.trials import read_trials
+from fin_designer.validate.trials import read_trials, same_gait
 
 SPEED_SD = 0.03   # relative sd of one trial's speed (tank trials of small robotic fish repeat to a few %)
 POWER_SD = 0.05   # relative sd of one trial's mean power
@@ -73,7 +73,7 @@ class Condition:
 
 
 @dataclass(frozen=True)
-class PlannedTrial(Record):
+class PlannedTrial:
     fin: str
     trial: int
     amplitude_rad: float
@@ -84,7 +84,7 @@ class PlannedTrial(Record):
 
 
 @dataclass(frozen=True)
-class CoefficientPlan(Record):
+class CoefficientPlan:
     name: str
     value: float
     se_today: float          # today's sd (the [fit] covariance or --trials; else the default prior, see ``today``)
@@ -138,8 +138,8 @@ class Plan:
             "ship_sd_relative": {k: {"speed_sd_relative_today": v[0], "speed_sd_relative_after": v[1],
                                      "efficiency_sd_relative_today": v[2], "efficiency_sd_relative_after": v[3]}
                                  for k, v in self.ship_rel_sd.items()},
-            "coefficients": {c.name: c.as_dict() for c in self.coefficients},
-            "trials": [t.as_dict() for t in self.trials], "columns": self.columns,
+            "coefficients": {c.name: asdict(c) for c in self.coefficients},
+            "trials": [asdict(t) for t in self.trials], "columns": self.columns,
             "written": self.written, "notes": self.notes,
         }
 
@@ -294,7 +294,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     if trials is not None:
         tr = read_trials(trials, sols)
         for f in tr.fins:
-            fin = f.fin or f.name
+            fin = f.fin
             parts.setdefault(fin, (f.design, False))
             numbers = [int(t) for t in f.trials if str(t).isdigit()]
             swum.append(Condition(fin, f.design, False, False, list(parts).index(fin), f.n, int(f.power_W.size),
@@ -327,7 +327,7 @@ def plan_trials(*, fit: str, robot=None, solutions=None, trials=None, candidates
     for k, (name, (d, new)) in enumerate(parts.items()):
         seen = []
         for a, f in [(d.amplitude_rad, d.frequency_Hz), *grid]:
-            if not any(math.isclose(a, a2, rel_tol=1e-9) and math.isclose(f, f2, rel_tol=1e-9) for a2, f2 in seen):
+            if not any(same_gait((a, f), s) for s in seen):
                 conds.append(Condition(name, replace(d, amplitude_rad=a, frequency_Hz=f), new, not seen, k))
                 seen.append((a, f))
     for m in swum:
@@ -503,11 +503,10 @@ def _partner(corr, j, names) -> str:
 
 
 def _export_command(fin: str, design: FinDesign) -> str:
-    """`fin-designer export` of a fin given by its six genes (the export flags, in display units)."""
-    flags = {"amplitude_rad": "amplitude", "frequency_Hz": "frequency", "length_m": "length", "height_m": "height",
-             "modulus_Pa": "modulus", "damping_ratio": "damping"}
+    """`fin-designer export` of a fin given by its six genes (the export flags, each the gene's first
+    word, in display units)."""
     return f"fin-designer export --name {fin} " + " ".join(
-        f"--{flags[g]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES)
+        f"--{g.split('_')[0]} {DISPLAY_UNITS[g].show(getattr(design, g)):.6g}" for g in GENE_NAMES)
 
 
 def plan_csv(plan: Plan, measured=None, comments=()) -> str:

@@ -53,12 +53,12 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
         raise InputError(f"--plot {plot}: the plot file must end in .png")
     if out is not None and not str(out).lower().endswith(".toml"):
         raise InputError(f"--out {out}: the fitted profile is TOML; name it *.toml")
-    base_path = Path(robot) if isinstance(robot, (str, Path)) else None
+    base_path = Path(robot) if isinstance(robot, (str, Path)) else paths.default_robot_path()
     from fin_designer.ownership import Outputs
     from fin_designer.robot import FITTED_ROBOT
-    from fin_designer.validate.plot import VALIDATION_PLOT
+    from fin_designer.validate.plot import VALIDATION_PLOT, plot_bytes
 
-    outputs = Outputs((trials_path, solutions, base_path or paths.default_robot_path()), force)
+    outputs = Outputs((trials_path, solutions, base_path), force)
     if out is not None:
         outputs.file(out, FITTED_ROBOT)
     if plot is not None:
@@ -72,19 +72,12 @@ def validate_file(trials_path, *, solutions=None, robot=None, fit: str | None = 
     trials = read_trials(trials_path, sols)
     coefs = parse_names(profile, fit) if fit is not None else None
     base = compare(trials, profile)
-    result, fitted = None, None
-    if coefs is not None:
-        result = fit_profile(trials, profile, coefs)
-        fitted = compare(trials, result.robot)
-    plot_bytes = None
-    if plot is not None:
-        from fin_designer.validate.plot import plot_bytes as _plot
-
-        plot_bytes = _plot(base, fitted)
-    text = fitted_profile_text(result, trials, base_path or paths.default_robot_path(), command,
-                               Path(out).resolve().parent) if out is not None else None
+    result = fit_profile(trials, profile, coefs) if coefs is not None else None
+    fitted = compare(trials, result.robot) if result is not None else None
+    png = plot_bytes(base, fitted) if plot is not None else None
+    text = fitted_profile_text(result, trials, base_path, command, Path(out).resolve().parent) if out is not None else None
     written_profile = None if text is None else atomic_write_text(out, text)  # an OSError is one ExportError
-    written_plot = None if plot_bytes is None else atomic_write_bytes(plot, plot_bytes)
+    written_plot = None if png is None else atomic_write_bytes(plot, png)
     return Validation(trials, base, result, fitted, written_profile, written_plot)
 
 
@@ -99,12 +92,10 @@ def _portable_command(command: str, out_dir: Path) -> str:
     return " ".join(shlex.quote(paths.relative_name(w, out_dir) if Path(w).is_absolute() else w) for w in words)
 
 
-def fitted_profile_text(fit: FitResult, trials: Trials, base_path: Path, command: str = "",
-                        out_dir: Path | None = None) -> str:
+def fitted_profile_text(fit: FitResult, trials: Trials, base_path: Path, command: str, out_dir: Path) -> str:
     """The fitted robot profile TOML: the schema of profiles/robot-14cm.toml plus [provenance].
     Files are named relative to the project root when inside it, else to ``out_dir`` (the
-    profile's folder; default the current directory): no local absolute path."""
-    out_dir = Path(out_dir) if out_dir is not None else Path.cwd()
+    profile's folder): no local absolute path."""
     trials_name = paths.relative_name(trials.path, out_dir)
     base_name = paths.relative_name(base_path, out_dir)
     command = _portable_command(command, out_dir) if command else command
