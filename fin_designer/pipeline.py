@@ -41,8 +41,6 @@ from fin_designer.stiffness import KINDS, PLANFORMS
 #: fin_designer.optimize.scale.PAPER_SCALE.
 QUICK = {"population": 200, "generations": 200, "replicates": 4}
 
-#: Named fins come from the front at or above this speed (m/s), like the shipped study's.
-
 #: The stages timed in ``stage_times_s`` (wall seconds), in order: calibrate (the load-cell fit and
 #: Fig. 6, with the fit that checks it before anything is written), study (run or resume, or the
 #: read of a finished one), select (Fin1..FinN with their robustness check), front (front.csv,
@@ -58,13 +56,8 @@ def default_run_dir(printer: str = paths.DEFAULT_PRINTER, stiffness: str = "unif
     one of its own for every other printer, stiffness or the paper's scale (``runs/pipeline-j750``,
     ``runs/pipeline-graded``, ``runs/pipeline-paper``, ``runs/pipeline-j750-graded`` ...), so a
     run for another printer never meets a study made with another calibration's printable cores."""
-    parts = ["pipeline"]
-    if printer != paths.DEFAULT_PRINTER:
-        parts.append(str(printer))
-    if stiffness != "uniform":
-        parts.append(str(stiffness))
-    if planform != "rectangle":
-        parts.append(str(planform))
+    parts = ["pipeline", *(str(v) for v, default in ((printer, paths.DEFAULT_PRINTER), (stiffness, "uniform"),
+                                                     (planform, "rectangle")) if v != default)]
     if paper:
         parts.append("paper")
     return paths.project_root() / "runs" / "-".join(parts)
@@ -179,6 +172,7 @@ def _stored_span(study_dir: Path) -> dict:
     return {"created_utc": created, "finished_utc": finished, "wall_time_s": span}
 
 
+@transaction()
 def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, generations: int | None = None,
                  replicates: int | None = None, seed: int = 1, workers: int | None = None, scheduler=None,
                  robot=None, count: int = 4, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S, step: bool = True,
@@ -206,17 +200,25 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         docs/study.md "Planforms"), with either stiffness.
 
     All or nothing: the printer, the robot, the load-cell fit and every output path are checked
-    before anything is written; the outputs are then written in one
-    :func:`fin_designer.fileio.transaction`, so a stage that fails puts every earlier output of
+    before anything is written; the whole run is one :func:`fin_designer.fileio.transaction`
+    (the decorator), so a stage that fails puts every earlier output of
     this run back as it was. The study itself is kept (it is resumable by design).
     """
     from fin_designer.calibration import calibrate_file
+    from fin_designer.calibration.model import CALIBRATION
+    from fin_designer.calibration.plot import CALIBRATION_FIGURE
+    from fin_designer.export import EXPORT, export_dir_name, export_solutions, legacy_export
     from fin_designer.materials import load_printer
-    from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE
-    from fin_designer.optimize.front import FRONT_KIND, GUIDELINES_KIND
+    from fin_designer.optimize.damping import study_stiffness
     from fin_designer.optimize.executors import check_scheduler_address
+    from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE
+    from fin_designer.optimize.front import FRONT_KIND, GUIDELINES_KIND, guidelines_si, write_front_outputs
+    from fin_designer.optimize.runner import run_study
+    from fin_designer.optimize.select import select_solutions
+    from fin_designer.optimize.solutions import check_latest_record
     from fin_designer.optimize.state import check_scale
     from fin_designer.optimize.store import STUDY, db_path
+    from fin_designer.report import REPORT, build_report
     from fin_designer.robot import load_robot
 
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(printer, stiffness, planform=planform)
@@ -235,12 +237,7 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     started = time.perf_counter()
     cal = calibrate_file(loadcell, out=cal_path, plot=None, printer=printer, write=False)
     check_s = time.perf_counter() - started
-    from fin_designer.optimize.solutions import check_latest_record
-
     check_latest_record()  # written last, after the study: checked before anything
-    from fin_designer.calibration.model import CALIBRATION
-    from fin_designer.calibration.plot import CALIBRATION_FIGURE
-
     outputs = Outputs((loadcell, cal.ringdown_path), force)
     outputs.file(cal_path, CALIBRATION)
     outputs.file(fig6, CALIBRATION_FIGURE, "--out")
@@ -249,9 +246,6 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
     if fresh and study_dir.is_dir() and not STUDY.recognise(db_path(study_dir)):
         raise StudyError(f"{study_dir} holds no fin-designer study; --fresh removes only a study, so nothing "
                          "was removed: choose another --out")
-    from fin_designer.export import EXPORT, export_dir_name, legacy_export
-    from fin_designer.report import REPORT
-
     for path, kind in ((study_dir / "solutions.toml", SOLUTIONS), (study_dir / "front.csv", FRONT_KIND),
                        (study_dir / "guidelines.json", GUIDELINES_KIND), (run_dir / "report.html", REPORT),
                        (run_dir / "summary.json", PIPELINE_SUMMARY),
@@ -264,22 +258,6 @@ def run_pipeline(out_dir=None, *, loadcell=None, population: int | None = None, 
         raise StudyError(f"unknown stiffness {stiffness!r}; use {' or '.join(map(repr, KINDS))}")
     if planform not in PLANFORMS:
         raise StudyError(f"unknown planform {planform!r}; use {' or '.join(map(repr, PLANFORMS))}")
-    with transaction():
-        return _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step,
-                    fresh, population, generations, replicates, seed, workers, scheduler, progress, force, stiffness,
-                    check_s, planform)
-
-
-def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, min_speed_m_s, step, fresh,
-         population, generations, replicates, seed, workers, scheduler, progress, force,
-         stiffness="uniform", check_s: float = 0.0, planform: str = "rectangle") -> PipelineReport:
-    from fin_designer.calibration import calibrate_file
-    from fin_designer.export import export_solutions
-    from fin_designer.optimize.damping import study_stiffness
-    from fin_designer.optimize.front import guidelines_si, write_front_outputs
-    from fin_designer.optimize.runner import run_study
-    from fin_designer.optimize.select import select_solutions
-    from fin_designer.report import build_report
 
     times: dict[str, float] = {}
     clock = [time.perf_counter()]
@@ -292,11 +270,10 @@ def _run(run_dir, study_dir, cal_path, fig6, loadcell, printer, robot, count, mi
     cal = calibrate_file(loadcell, out=cal_path, plot=fig6, printer=printer, force=force)
     warnings = list(cal.warnings)
     lap("calibrate")
-    times["calibrate"] += check_s
+    times["calibrate"] += check_s  # the fit that checked the load-cell file before the output checks
 
-    scale = {k: v for k, v in (("population", population), ("generations", generations),
-                               ("replicates", replicates)) if v is not None}
-    scale = {**QUICK, **scale}
+    scale = {**QUICK, **{k: v for k, v in (("population", population), ("generations", generations),
+                                           ("replicates", replicates)) if v is not None}}
     resume = not fresh and (study_dir / "study.sqlite").exists()
     try:  # --fresh removes the store only once run_study holds the study's lock
         info = run_study(study_dir, **scale, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
