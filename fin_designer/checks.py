@@ -73,12 +73,8 @@ def printable_problem(genes, printable_range_Pa, source: str = "the calibration"
 def design_problems(genes, printable_range_Pa=None, source: str = "the calibration",
                     layout: Layout = Layout()) -> list[str]:
     """Every problem of one design: genome box, slenderness, printability (when a range is given)."""
-    out = genome_problems(genes, layout)
-    for p in (slender_problem(genes, layout),
-              None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source, layout)):
-        if p:
-            out.append(p)
-    return out
+    printable = None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source, layout)
+    return genome_problems(genes, layout) + [p for p in (slender_problem(genes, layout), printable) if p]
 
 
 def table_problems(genes, printable_range_Pa=None, source: str = "the calibration",

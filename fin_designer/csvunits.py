@@ -4,20 +4,10 @@ Each of those formats is a CSV whose numeric columns carry their unit in the nam
 (``length_mm``, ``t_s``, ``speed_cm_s``); ``#`` lines are comments and blank lines are skipped;
 ``note*``/``comment*`` columns are ignored; row numbers in messages are file lines as an editor
 shows them (1-based). What they share lives here, parameterised by each format's table of
-quantities; every format-specific check (dimensions, ramps, kinds of trials file) stays in its
-reader:
-
-- :func:`data_lines`: the non-comment lines with their file line numbers, the header split
-  (another separator than the comma is refused by :func:`check_form`);
-- :func:`synthetic_mark`: whether the comment lines above the header mark the file SYNTHETIC
-  (however the file begins: a BOM, blank lines);
-- :func:`split_row`: one data line split, its field count checked against the header;
-- :func:`parse_header`: column names -> (quantity, column index, factor to SI), with the closest
-  expected name for an unknown column, the unit check, the repeat check and required columns;
-- :func:`label` and :func:`to_si`: one cell as a label or as a number in SI.
-
-A format's quantity table maps a quantity to ``(unit table, canonical column name)``; a unit
-table maps a unit as written in the column name to its factor to SI.
+quantities (docs/architecture.md, "One reader for unit-named CSV files"); every format-specific
+check (dimensions, ramps, kinds of trials file) stays in its reader. A format's quantity table
+maps a quantity to ``(unit table, canonical column name)``; a unit table maps a unit as written in
+the column name to its factor to SI.
 """
 
 from __future__ import annotations

@@ -91,23 +91,17 @@ class _EvaluationMethods:
         return Evaluation(**{f: np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS})
 
 
-#: Per-design results of one batch: a frozen dataclass with one float array of shape (n,) per
-#: name of :data:`FIELDS`, in that order (the one declaration of its fields); NaN = unknown.
 Evaluation = make_dataclass("Evaluation", [(f, np.ndarray) for f in FIELDS], bases=(_EvaluationMethods,),
                             frozen=True, namespace={"__module__": __name__})
-Evaluation.__doc__ = "Per-design results of one batch: each field (FIELDS) a float array of shape (n,); NaN = unknown."
+Evaluation.__doc__ = ("Per-design results of one batch: a frozen dataclass, one float array of shape (n,) per name of "
+                      "FIELDS, in that order (the one declaration of its fields); NaN = unknown.")
 
 
 def to_evaluation(result, n: int) -> Evaluation:
     """Check an evaluator's result (object or mapping) and copy it into an :class:`Evaluation`."""
-    def get(name):
-        if isinstance(result, dict):
-            return result.get(name)
-        return getattr(result, name, None)
-
     values = {}
     for name in FIELDS:
-        raw = get(name)
+        raw = _returned(result, name)
         if raw is None:
             if name in REQUIRED_FIELDS:
                 raise StudyError(f"the evaluator returned no {name!r}; it must return {', '.join(REQUIRED_FIELDS)}")
@@ -166,7 +160,7 @@ def evaluate_with(fn: Callable, robot: RobotProfile | RobotRows | None, genes: n
             return Evaluation(**out)
     result = fn(genes, robot)
     ev = to_evaluation(result, len(genes))
-    if not _returned(result, "cost_of_transport"):
+    if _returned(result, "cost_of_transport") is None:
         # An evaluator that knows speed and power but not the robot's mass: derive it here.
         from fin_designer.simulate.evaluate import cost_of_transport
 
@@ -190,5 +184,6 @@ def batch_robots(robot: RobotProfile | RobotRows | None, batches: list[np.ndarra
     return out
 
 
-def _returned(result, name: str) -> bool:
-    return (result.get(name) if isinstance(result, dict) else getattr(result, name, None)) is not None
+def _returned(result, name: str):
+    """Field ``name`` of an evaluator's result (an object or a mapping), ``None`` when it has none."""
+    return result.get(name) if isinstance(result, dict) else getattr(result, name, None)

@@ -1,15 +1,12 @@
-"""Atomic file writes, reading, and the one place I/O failures become clear errors.
+"""Atomic file writes, reading, and the one place I/O failures become clear errors
+(docs/robustness.md, "Writing" and "Stale temporaries").
 
 A failed or interrupted command must never leave a half-written file: everything is written to a
-temporary sibling first and moved into place with :func:`os.replace`, which is atomic on POSIX
-within one filesystem. Temporaries are named ``.NAME.PID.XXXX.tmp`` after the process that made
-them; one left behind by a killed process (``kill -9`` gives no chance to clean up) is removed by
-the next write to the same place, once its process is gone.
-
-Every :class:`OSError` met while writing a file goes through :func:`io_error`, and every failure
-to read an input (an :class:`OSError`, a FIFO or device, text that is not UTF-8) through
-:func:`read_bytes` and :func:`read_text`: each names the file and the fix in one line (disk full,
-read-only, permission, a directory where a file should be, a name too long).
+temporary sibling ``.NAME.PID.XXXX.tmp`` first and moved into place with :func:`os.replace`,
+atomic on POSIX within one filesystem; one left behind by a killed process is removed by the next
+write to the same place. Every :class:`OSError` of a write goes through :func:`io_error`, every
+failure to read an input through :func:`read_bytes` and :func:`read_text`: one line naming the
+file and the fix.
 """
 
 from __future__ import annotations

@@ -1,26 +1,14 @@
 """Which outputs a command may replace: only what fin-designer wrote itself, never its inputs.
 
-Every writing command goes through one :class:`Outputs` before it writes anything:
-
-* ``outputs.file(path, KIND)``: ``path`` may be written when it does not exist, when it already
-  holds a file of that kind written by fin-designer (``KIND.recognise``: its schema key, header or
-  figure tag), or when it is byte-identical to what will be written. Anything else is refused.
-* ``outputs.directory(path, KIND)``: ``path`` may be (re)built when it does not exist, is empty,
-  or carries the marker file :data:`MARKER` naming that kind (a directory fin-designer made).
-  :func:`fin_designer.fileio.mark` writes the marker into a directory the tool builds, with the
-  files it wrote; a rebuild keeps every other file (a user's notes inside an export directory survive a re-export).
-* an output that is one of the command's inputs (the same file, by inode) is refused, ``--force``
-  or not; so is a directory to be replaced that holds an input.
-* an output inside a *reference study* (a directory whose marker says ``reference = true``: the
-  shipped ``studies/paper`` and ``studies/graded``) is refused unless ``--force`` asks for it: the
-  shipped results are reference data, and a user's own study goes elsewhere (``studies/mine``).
-
-Each :class:`Kind` is one line beside its file's writer and reader (``optimize.solutions.SOLUTIONS``,
-``optimize.store.STUDY``, ...); this module holds only the rule and the recognisers kinds are built from.
-
-A refusal is one line naming the path and the way out: another ``--out`` (or the flag that named
-the path), or ``--force`` where a user may really mean to replace a file fin-designer did not write.
-All checks run before the first byte is written, so a refused command changes nothing.
+Every writing command checks all its outputs with one :class:`Outputs` before it writes anything
+(the rule in full: docs/robustness.md, "Ownership of outputs"): a file may be replaced when it is
+of the :class:`Kind` fin-designer writes there (``Kind.recognise``: its schema key, header or
+figure tag) or byte-identical to what will be written; a directory when it is empty or carries
+the marker :data:`MARKER` naming that kind (:func:`fin_designer.fileio.mark`; a rebuild keeps
+every other file); never an input, and nothing inside a reference study (a marker with
+``reference = true``) unless ``--force``. Each :class:`Kind` is one line beside its file's writer
+and reader; this module holds only the rule and the recognisers kinds are built from. A refusal is
+one line naming the path and the way out (another ``--out``, or ``--force``).
 """
 
 from __future__ import annotations

@@ -13,9 +13,6 @@ repository's shipped calibration, solutions or exports::
         report.html             the design report (last stage; `fin-designer report`)
         summary.json
 
-Each stage's wall time is in the summary and in ``summary.json`` (``stage_times_s``, seconds:
-:data:`STAGES`, each a positive number, and their ``total``), so a slow run says where its time went.
-
 The calibration comes first so its printable modulus range bounds the study's E gene
 (docs/study.md, "The problem"). A rerun continues a finished or interrupted study (same settings) instead
 of starting over; ``fresh=True`` starts over.
@@ -41,7 +38,8 @@ from fin_designer.stiffness import KINDS, PLANFORMS
 #: fin_designer.optimize.scale.PAPER_SCALE.
 QUICK = {"population": 200, "generations": 200, "replicates": 4}
 
-#: The stages timed in ``stage_times_s`` (wall seconds), in order: calibrate (the load-cell fit and
+#: The stages timed in the summary and ``summary.json``'s ``stage_times_s`` (wall seconds, and their
+#: ``total``: a slow run says where its time went), in order: calibrate (the load-cell fit and
 #: Fig. 6, with the fit that checks it before anything is written), study (run or resume, or the
 #: read of a finished one), select (Fin1..FinN with their robustness check), front (front.csv,
 #: guidelines.json, Figs. 7-10), export (the print files) and report (report.html).

@@ -1,36 +1,23 @@
 """Robustness of a design: does its predicted performance survive the tolerances of the real part?
 
 A printed, driven fin differs from its genes. Each tolerance is data in the file that owns it
-(docs/robustness.md, "Tolerances"):
-
-===================  ==========================================  ============================
-what varies          tolerance (how it is sampled)               from
-===================  ==========================================  ============================
-amplitude A          +- resolution / 2, uniform                  robot ``[servo] amplitude_resolution_rad``
-frequency F          +- resolution / 2, uniform                  robot ``[servo] frequency_resolution_Hz``
-length L, height d   +- accuracy, uniform, each independently    printer ``plane_accuracy_m``
-fin thickness h      normal, sd = layer accuracy * sqrt(layers)  printer ``layer_accuracy_m``
-modulus E            normal, sd = E * sd_E/E at the core         calibration ``[prediction_error]``
-damping zeta         normal, sd = sd_zeta at the core            calibration ``[prediction_error]``
-water density        uniform over the range                      robot ``[water] density_min/max_kg_m3``
-fitted coefficients  multivariate normal, the fit's covariance   robot ``[fit]`` (``validate --fit --out``)
-===================  ==========================================  ============================
-
-Where no tolerance is given (no calibration, a printer file without accuracies) the gene gets a
+(the table of what varies, how it is sampled and from which key: docs/robustness.md,
+"Tolerances"): the servo's resolutions and the water's density range (robot profile), the plane
+and layer accuracy (printer), the prediction error of E and zeta (calibration) and the fitted
+coefficients' covariance (a fitted robot's ``[fit]``). Where no tolerance is given the gene gets a
 normal relative sd of :data:`FALLBACK_RELATIVE_SD` (1 %), and :attr:`Tolerances.sources` says so.
 
 Samples are deterministic: :func:`draw` takes ``n`` and a seed and returns the same standard
 draws whatever designs they are applied to, so a design's robustness never depends on which
 other designs are evaluated with it (and two designs are compared at common random numbers).
-Sample k of a batch shares one robot (its water and thickness), so a batch of m designs at n
-samples is one call of :func:`fin_designer.simulate.swim_batch` with n x m rows on a table of n
-robots (:class:`fin_designer.robot.RobotRows`): every row's result is bitwise what a call per
-sample gives.
+Sample k of a batch shares one robot, so m designs at n samples are one call of
+:func:`fin_designer.simulate.swim_batch` with n x m rows on a table of n robots
+(:class:`fin_designer.robot.RobotRows`), bitwise what a call per sample gives.
 
-Statistics (:class:`Robustness`): the fraction of samples the model calls invalid (a joint
-folds, the state blows up), the fraction of valid samples over the robot's power limit, and
-the median and 10th percentile of speed, efficiency and power. An invalid sample does not swim:
-it counts as speed 0 and efficiency 0 in their percentiles, and is left out of the power's.
+Statistics (:class:`Robustness`): the fraction of samples the model calls invalid, the fraction
+of valid samples over the robot's power limit, and the median and 10th percentile of speed,
+efficiency and power. An invalid sample does not swim: it counts as speed 0 and efficiency 0 in
+their percentiles, and is left out of the power's.
 """
 
 from __future__ import annotations
@@ -108,13 +95,10 @@ class Tolerances:
 
     def as_dict(self) -> dict:
         """Plain numbers and lists (JSON), so a study can record the tolerances it optimised under."""
-        return {"amplitude_resolution_rad": self.amplitude_resolution_rad,
-                "frequency_resolution_Hz": self.frequency_resolution_Hz, "plane_accuracy_m": self.plane_accuracy_m,
-                "thickness_sd_m": self.thickness_sd_m,
-                "water_density_range_kg_m3": list(self.water_density_range_kg_m3),
-                "modulus_sd_table": [list(r) for r in self.modulus_sd_table],
-                "damping_sd_table": [list(r) for r in self.damping_sd_table],
-                "fit_fields": list(self.fit_fields), "fit_covariance": [list(r) for r in self.fit_covariance]}
+        def lists(v):
+            return [lists(x) for x in v] if isinstance(v, tuple) else v
+
+        return {k: lists(getattr(self, k)) for k in self.__dataclass_fields__ if k != "sources"}
 
     @classmethod
     def from_dict(cls, d: dict) -> Tolerances:
@@ -325,14 +309,8 @@ def sample_batch(genes, robot=None, *, tolerances: Tolerances | None = None, dra
     n, m = len(per_sample), len(per_sample[0][0])
     stacked = np.concatenate([g for g, _ in per_sample])  # row k m + j: design j at sample k
     rows = RobotRows.stacked([r for _, r in per_sample], m)
-    if evaluate is None:
-        b = swim_batch(stacked, rows, settings)
-        got = {k: getattr(b, k) for k in keys}
-    else:
-        ev = evaluate_with(evaluate, rows, stacked)
-        got = {"speed_m_s": ev.speed_m_s, "efficiency": ev.efficiency, "power_W": ev.power_W,
-               "valid": ev.valid, "max_joint_angle_rad": ev.max_joint_angle_rad}
-    return SampleResults(**{k: np.asarray(got[k]).reshape(n, m) for k in keys})
+    got = swim_batch(stacked, rows, settings) if evaluate is None else evaluate_with(evaluate, rows, stacked)
+    return SampleResults(**{k: np.asarray(getattr(got, k)).reshape(n, m) for k in keys})
 
 
 def robustness_batch(genes, robot=None, *, samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,

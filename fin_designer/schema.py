@@ -1,24 +1,16 @@
-"""One schema layer for the files fin-designer reads, on msgspec.
+"""One schema layer for the files fin-designer reads, on msgspec (docs/robustness.md, "The schema layer").
 
-A file format is a tree of :class:`Section` structs: every key is declared with its type, its
-unit and its plausible range (:func:`quantity`, :func:`count`), unknown keys and sections are
-refused (``forbid_unknown_fields``), and types are strict (no ``true`` for a float, no ``"0.2"``
-for a number, no string for a table; an integer beyond 64 bits is refused by
-:func:`fin_designer.fileio.read_toml` first). :func:`load` converts a parsed file and turns
-msgspec's first error into one :class:`~fin_designer.errors.DataFileError` that names the key as
-the file spells it (``[body] mass_kg``), what it should be (type, unit, range), what it is, and,
-for an unknown key or section, the closest declared one.
+A file format is a tree of :class:`Section` structs: every key declared with its type, unit and
+plausible range (:func:`quantity`, :func:`count`), unknown keys refused, types strict.
+:func:`load` converts a parsed file and turns msgspec's first error into one
+:class:`~fin_designer.errors.DataFileError` naming the key as the file spells it (``[body]
+mass_kg``), what it should be, what it is and, for an unknown key, the closest declared one.
 
 A file that is a model of its own (the robot, the mount, a printer, a material) has one struct,
 a :class:`Model`: the runtime object and the file format at once, checked the same way when
-built in code. A flat model of a nested file (``[body] mass_kg`` is ``RobotProfile.body_mass_kg``)
-declares each field's ``file="table.key"``; :func:`nested_format` builds the file's tables from
-those declarations, :func:`from_nested` and :func:`to_nested` convert.
-
-Why msgspec rather than pydantic v2: it reports the first error only, which is exactly the one
-line the CLI prints; its structs are frozen like the rest of the code; its constraints
-(``Meta(ge=..., le=..., extra={"unit": ...})``) declare the range and unit beside the type; and it
-is one small compiled package without further dependencies. A new key is one line in its section.
+built in code. A flat model of a nested file declares each field's ``file="table.key"``;
+:func:`nested_format` builds the file's tables from those declarations, :func:`from_nested` and
+:func:`to_nested` convert.
 """
 
 from __future__ import annotations

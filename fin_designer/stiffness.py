@@ -360,14 +360,16 @@ def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None,
                   planform_segments: int = 0) -> ContinuousModulus | TaperedPlanform:
     """The strategy a study's settings describe (``cores`` checked rows or ``None``;
     ``graded_segments`` N >= 2 for a graded study, 0 otherwise; ``planform_segments`` N >= 2 for
-    a tapered planform, composed with the stiffness strategy, 0 for the rectangle)."""
+    a tapered planform, composed with the stiffness strategy, 0 for the rectangle). Both counts come
+    from :class:`~fin_designer.optimize.problem.ProblemSpec`, whose schema holds them to whole
+    numbers 0-:data:`MAX_GRADED_SEGMENTS`; what it cannot say (a fin of one segment, two
+    different counts) is refused here."""
     if planform_segments:
-        if graded_segments and graded_segments != planform_segments or not 2 <= planform_segments <= MAX_GRADED_SEGMENTS:
+        if graded_segments and graded_segments != planform_segments or planform_segments == 1:
             raise InputError(f"planform_segments must be 2-{MAX_GRADED_SEGMENTS} and equal graded_segments, got "
                              f"{planform_segments!r}")
         return TaperedPlanform(stiffness_for(cores, graded_segments, damping_table), planform_segments)
-    if isinstance(graded_segments, bool) or not isinstance(graded_segments, (int, np.integer)) \
-            or graded_segments < 0 or graded_segments == 1 or graded_segments > MAX_GRADED_SEGMENTS:
+    if graded_segments == 1:
         raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, "
                          f"got {graded_segments!r}")
     if graded_segments and cores is None:
@@ -385,10 +387,9 @@ def strategy_class(layout: Layout) -> type[ContinuousModulus] | type[TaperedPlan
 
 
 def stored_layout(problem: dict) -> Layout:
-    """The genome layout of a study's stored ``settings.problem`` (what :meth:`GradedCores.settings`
-    and :meth:`TaperedPlanform.settings` wrote; a uniform rectangle's, or settings that name no
-    valid segments, the six genes): the store
-    reads its gene and core-layer columns from it."""
+    """The genome layout of a study's stored ``settings.problem`` (a uniform rectangle's, or
+    settings that name no valid segments, the six genes): the store reads its gene and core-layer
+    columns from it."""
     def segments(key):
         n = problem.get(key, 0)
         return n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 0
