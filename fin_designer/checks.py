@@ -15,7 +15,7 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.genome import HEIGHT, MODULUS, Layout
 
-_L, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("modulus_Pa")
+_L = GENE_NAMES.index("length_m")
 #: L >= 3 d is tested with this relative slack, so the genome's own corner (15 cm x 5 cm, where
 #: 3 * 0.05 is 0.15000000000000002 in binary) counts as slender.
 SLENDER_RTOL = 1e-12

@@ -18,7 +18,7 @@ import numpy as np
 
 from fin_designer.errors import InputError
 from fin_designer.genome import (DAMPING, DISPLAY_UNITS, FAMILIES, GENE_LABELS, GENE_LOWER,  # noqa: F401
-                                 GENE_NAMES, GENE_UPPER, HEIGHT, MODULUS, N_GENES, GeneUnit, Layout,
+                                 GENE_NAMES, GENE_UPPER, HEIGHT, MODULUS, N_GENES, Layout,
                                  families_of, gene_index)
 
 
@@ -99,15 +99,10 @@ class FinDesign:
             raise InputError(f"segment 1's {', '.join(f.gene for f in families)} must equal the base gene(s)")
         object.__setattr__(self, "per_segment", tuple((f.gene, values[f]) for f in families))
 
-    @property
-    def segment_moduli_Pa(self) -> tuple[float, ...] | None:
-        """Each segment's modulus, root first (None for a uniform fin)."""
-        return dict(self.per_segment).get(MODULUS.gene)
-
-    @property
-    def segment_damping_ratios(self) -> tuple[float, ...] | None:
-        """Each segment's damping ratio, root first (None for a uniform fin)."""
-        return dict(self.per_segment).get(DAMPING.gene)
+    #: Each segment's modulus, damping ratio (None for a uniform fin) and height (None for a
+    #: rectangle), root first.
+    segment_moduli_Pa, segment_damping_ratios, segment_heights_m = (
+        property(lambda self, gene=f.gene: dict(self.per_segment).get(gene)) for f in (MODULUS, DAMPING, HEIGHT))
 
     @property
     def layout(self) -> Layout:
@@ -149,11 +144,6 @@ class FinDesign:
             cols = self.layout.family_columns(f)
             genes[cols] = np.asarray(v, float)[:len(cols)]
         return FinDesign.from_genes(genes, self.layout)
-
-    @property
-    def segment_heights_m(self) -> tuple[float, ...] | None:
-        """Each segment's height, root first (None for a rectangle)."""
-        return dict(self.per_segment).get(HEIGHT.gene)
 
     @classmethod
     def from_genes(cls, genes, layout: Layout = Layout()) -> FinDesign:

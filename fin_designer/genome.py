@@ -51,10 +51,9 @@ def gene_index(name: str) -> int:
         raise InputError(f"unknown gene {name!r}; genes are {', '.join(GENE_NAMES)}") from None
 
 
-#: How a gene is shown to people (column, factor, unit, symbol): a quantity of the one table.
-GeneUnit = Quantity
-#: How each gene is shown to people: fin_designer.quantities.GENES, in GENE_NAMES order.
-DISPLAY_UNITS: dict[str, GeneUnit] = {g: GENES[g] for g in GENE_NAMES}
+#: How each gene is shown to people (column, factor, unit, symbol): fin_designer.quantities.GENES,
+#: in GENE_NAMES order.
+DISPLAY_UNITS: dict[str, Quantity] = {g: GENES[g] for g in GENE_NAMES}
 GENE_LABELS: tuple[str, ...] = tuple(DISPLAY_UNITS[g].label for g in GENE_NAMES)
 
 
@@ -193,17 +192,14 @@ class Layout:
         return self.pack(rows[:, :N_GENES], {f: narrow.segment_values(rows, f, self.n_segments)
                                              for f in self.families})
 
-    def without(self, family: SegmentFamily) -> Layout:
-        """This layout without ``family``'s columns (the six genes when no family is left)."""
-        rest = tuple(f for f in self.families if f != family)
-        return Layout(self.n_segments, rest) if rest and self.n_segments > 1 else Layout()
-
     def split(self, genes, family: SegmentFamily) -> tuple[np.ndarray, np.ndarray | None]:
-        """Rows of :meth:`without` ``family`` and its (n, N) values (None when it does not vary)."""
+        """Rows of this layout without ``family``'s columns (the six genes when no family is left)
+        and its (n, N) values (None when it does not vary)."""
         arr = self.check(genes)
         if not self.varies(family):
             return arr, None
-        rest = self.without(family)
+        others = tuple(f for f in self.families if f != family)
+        rest = Layout(self.n_segments, others) if others else Layout()
         return rest.pack(arr[:, :N_GENES], {f: self.segment_values(arr, f) for f in rest.families}), \
             self.segment_values(arr, family)
 

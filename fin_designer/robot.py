@@ -19,7 +19,7 @@ from fin_designer.errors import DataFileError, FinDesignerError, InputError
 from fin_designer.fileio import read_toml
 from fin_designer.genome import MAX_SEGMENTS
 from fin_designer.ownership import Kind, schema_key
-from fin_designer.schema import (Model, at, count, extras, file_keys, flag, from_nested, load, nested_format, quantity,
+from fin_designer.schema import (Model, at, count, extras, file_keys, from_nested, load, nested_format, quantity,
                                  spelt_as_in_file, to_nested)
 
 
@@ -53,10 +53,10 @@ class RobotProfile(Model, frozen=True, kw_only=True):
     virtual_mass_coefficient: quantity("", ge=0.0, le=100.0, file="fin.virtual_mass_coefficient", kernel=15) = 1.0
     crossflow_drag_coefficient: quantity("", ge=0.0, le=100.0, file="fin.crossflow_drag_coefficient", kernel=11) = 0.3
     max_power_W: quantity("W", ge=1e-12, le=1e4, file="limits.max_power_W") = 2.66e-3  # fitted, see the profile
-    servo_regenerative: flag(file="servo.regenerative") = False
+    servo_regenerative: at(bool, file="servo.regenerative") = False
     servo_stall_torque_N_m: quantity("N m", ge=1e-4, le=1000.0, file="servo.stall_torque_N_m") = 0.35
     servo_no_load_speed_rad_s: quantity("rad/s", ge=1e-2, le=1e4, file="servo.no_load_speed_rad_s") = 6.2
-    servo_envelope_constraint: flag(file="servo.envelope_constraint") = False
+    servo_envelope_constraint: at(bool, file="servo.envelope_constraint") = False
     # tolerances (fin_designer/robustness.py): tank water 30 deg C .. fresh water at 4 deg C, its densest
     water_density_min_kg_m3: quantity("kg/m^3", ge=0.0, le=2000.0, file="water.density_min_kg_m3",
                                       optional=True) = 995.65

@@ -254,13 +254,6 @@ class Robustness:
         """As :meth:`as_dict` without NaN (TOML has it, but readers of the solutions file need not)."""
         return {k: v for k, v in self.as_dict().items() if not (isinstance(v, float) and math.isnan(v))}
 
-    @classmethod
-    def from_dict(cls, d: dict) -> Robustness:
-        missing = [k for k in KEYS[:4] if k not in d]
-        if missing:
-            raise InputError(f"robustness table lacks {', '.join(missing)}")
-        return cls(**{k: (int(d[k]) if k in ("samples", "seed") else float(d.get(k, math.nan))) for k in KEYS})
-
 
 @dataclass(frozen=True)
 class SampleResults:

@@ -40,7 +40,7 @@ def quantity(unit: str, *, ge: float | None = None, gt: float | None = None, le:
     (``ge=`` a positive number, never ``gt=0``: a density of 1e-300 is not a density). Declaring
     a key any other way fails at import, so no key can be added without its range. ``where``:
     what else the key's model reads from its declaration (e.g. ``file="body.mass_kg"``, where a
-    flat runtime field sits in its nested file; see :func:`flag`)."""
+    flat runtime field sits in its nested file; see :func:`at`)."""
     if le is None and lt is None:
         raise ValueError(f"quantity in {unit!r}: declare its plausible ceiling (le= or lt=)")
     if gt is not None:
@@ -59,11 +59,6 @@ def count(*, ge: int = 0, le: int, example: int | None = None, **where) -> Any:
 def at(tp, **where) -> Any:
     """A key of type ``tp`` with ``where`` in its declaration (as for :func:`quantity`)."""
     return Annotated[tp, msgspec.Meta(extra=where or None)]
-
-
-def flag(**where) -> Any:
-    """A true/false key (``where`` as for :func:`quantity`)."""
-    return at(bool, **where)
 
 
 def extras(model) -> dict[str, dict]:

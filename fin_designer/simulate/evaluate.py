@@ -96,7 +96,7 @@ def shown(name: str, si_value):
 
 def metric_si(name: str, display_value):
     """A display value back in SI, one correctly rounded operation by an exact integer (as
-    ``design.GeneUnit.si``): metric_si("power_W", 2.66) is the float nearest 2.66e-3."""
+    ``quantities.Quantity.si``): metric_si("power_W", 2.66) is the float nearest 2.66e-3."""
     factor = METRIC_DISPLAY[name][1]
     return display_value / factor if factor >= 1 else display_value * round(1.0 / factor)
 
