@@ -253,17 +253,6 @@ class GradedCores(PrintableCores):
         return {"segment_core_layers": [int(v) for v in self.layers(np.atleast_2d(row))[0]]}
 
 
-class _KindOf:
-    """A planform's ``kind``: its stiffness strategy's on an instance (what a resume compares with
-    ``--stiffness``), ``taper`` on the class (what ``compare`` names a study by, from its layout)."""
-
-    def __init__(self, cls_kind: str):
-        self.cls_kind = cls_kind
-
-    def __get__(self, obj, owner=None):
-        return self.cls_kind if obj is None else obj.inner.kind
-
-
 class TaperedPlanform:
     """A planform axis composed with any stiffness strategy ``inner`` (docs/study.md "Planforms"):
     the height gene is the root segment's height and one more pymoo variable, after the inner
@@ -274,7 +263,6 @@ class TaperedPlanform:
     without the heights."""
 
     schema, compared = PLANFORM_STUDY_SCHEMA, ("planform",)  # compared: what `compare` reads of a study's guidelines
-    kind = _KindOf("taper")
 
     def __init__(self, inner: ContinuousModulus, n_segments: int):
         self.inner, self.n_segments = inner, int(n_segments)
@@ -282,7 +270,7 @@ class TaperedPlanform:
         self.layout = Layout(self.n_segments, (*core, HEIGHT))
         self.n_var = inner.n_var + 1
 
-    def __getattr__(self, name):  # kind, figures, compared, csv_layer_columns, cores ...: the inner strategy's
+    def __getattr__(self, name):  # kind (what a resume compares with --stiffness), figures, cores ...: the inner's
         return getattr(self.__dict__["inner"], name) if "inner" in self.__dict__ else super().__getattribute__(name)
 
     @property

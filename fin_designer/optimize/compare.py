@@ -73,7 +73,7 @@ def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     layout = Layout.of_names(f)
     kind = strategy_class(layout)
     core = strategy_class(Layout(layout.n_segments) if layout.varies(MODULUS) else Layout())  # the stiffness alone
-    planform = kind.kind if layout.varies(HEIGHT) else "rectangle"
+    planform = "taper" if layout.varies(HEIGHT) else "rectangle"
     out = {"study": str(study.study_dir), "stiffness": core.kind, "planform_kind": planform,
            "kind": core.kind if planform == "rectangle" else f"{core.kind}, {planform}",
            "description": stiffness.get("description"), "n_front": int(len(speed)),
