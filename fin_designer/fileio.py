@@ -182,15 +182,10 @@ def _pid_alive(pid: int) -> bool:
 
 def recover_set_aside(final: Path, old: Path) -> None:
     """Finish the swap of a process killed between setting ``final`` aside as ``old``
-    (``.NAME.old-PID``) and committing, never losing data:
-
-    - ``final`` absent: the new content never landed (a directory was moved aside, or a rollback
-      was cut short): ``old`` is the only copy, and is put back as ``final``;
-    - ``final`` present: the new content landed (or, for a file, ``old`` is a second link to the
-      very same file): ``old`` is superseded and removed, after the files of the user's in an old
-      directory (not listed in its fin-designer marker) are moved into the new one, as a commit
-      does. When one cannot be moved, ``old`` is kept.
-    """
+    (``.NAME.old-PID``) and committing, never losing data (the two cases: docs/robustness.md,
+    "Stale temporaries"): ``final`` absent, ``old`` is the only copy and is put back; ``final``
+    present, ``old`` is removed after a user's files in an old directory are moved into the new
+    one (kept when one cannot be moved)."""
     if not os.path.lexists(final):
         os.replace(old, final)
         return
