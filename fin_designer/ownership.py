@@ -234,18 +234,15 @@ class Outputs:
         self.inputs = [Path(p) for p in inputs if p is not None]
         self.force = force
 
-    def _input_clash(self, path: Path, flag: str) -> None:
+    def _prepare(self, path, flag: str) -> Path:
+        """The checks every output gets first: its name fits, it is no input and in no reference
+        study; a killed run's swap of it is finished."""
+        path = check_name_length(path, flag)
         for src in self.inputs:
             if _same_file(src, path):
                 alias = "" if str(src) == str(path) else f" (as {src})"
                 raise ExportError(f"{path} is an input of this command{alias}; writing there would replace it: "
                                   f"choose another {flag}")
-
-    def _prepare(self, path, flag: str) -> Path:
-        """The checks every output gets first: its name fits, it is no input and in no reference
-        study; a killed run's swap of it is finished."""
-        path = check_name_length(path, flag)
-        self._input_clash(path, flag)
         check_not_reference(path, self.force, flag)
         remove_stale_temporaries(path)
         return path

@@ -114,11 +114,9 @@ def tolerances_for(robot, printer=None, calibration=None) -> Tolerances:
     if not isinstance(printer, Printer):
         printer = load_printer(printer or (calibration.printer if calibration is not None and calibration.printer
                                            else paths.DEFAULT_PRINTER))
-    sources = {
-        "amplitude": f"robot {robot.name} [servo] amplitude_resolution_rad",
-        "frequency": f"robot {robot.name} [servo] frequency_resolution_Hz",
-        "water density": f"robot {robot.name} [water] density_min/max_kg_m3",
-    }
+    sources = {what: f"robot {robot.name} {key}" for what, key in (
+        ("amplitude", "[servo] amplitude_resolution_rad"), ("frequency", "[servo] frequency_resolution_Hz"),
+        ("water density", "[water] density_min/max_kg_m3"))}
     plane = printer.plane_accuracy_m
     sources["length, height"] = (f"printer {printer.name} plane_accuracy_m" if plane is not None
                                  else f"none given (printer {printer.name}): 1 % sd")

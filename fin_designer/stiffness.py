@@ -89,9 +89,6 @@ class ContinuousModulus:
         """The ``[solutions.part]`` keys of one stored genes row beyond ``core_layers``."""
         return {}
 
-    def gene_axes(self, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-        return gene_axes(self.layout, genes, lower, upper)
-
 
 class PrintableCores(ContinuousModulus):
     """The stiffness variable is a printable core: ``cores`` lists (layers, achieved modulus Pa,
@@ -325,9 +322,6 @@ class TaperedPlanform:
 
     def part_cores(self, row):
         return self.inner.part_cores(self._split(row)[0][0])
-
-    def gene_axes(self, genes, lower, upper):
-        return gene_axes(self.layout, genes, lower, upper)
 
 
 def gene_axes(layout: Layout, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:

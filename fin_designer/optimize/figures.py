@@ -15,7 +15,7 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, N_GENES
 from fin_designer.fileio import atomic_write_bytes
 from fin_designer.ownership import figure_kind, figure_metadata
-from fin_designer.stiffness import GradedCores
+from fin_designer.stiffness import GradedCores, gene_axes
 
 #: The output kind of Figs. 7-10 (fin_designer/ownership.py): recognised by its tag.
 STUDY_FIGURE = figure_kind("study-figure", "a study figure")
@@ -217,7 +217,7 @@ def fig10_parallel(front, path: Path) -> Path:
     coloured by the study's first objective."""
     plt, fig, (ax,) = _figure()
     p = front.settings.problem
-    genes, lo, hi, labels = p.stiffness.gene_axes(front.genes, p.lower, p.upper)
+    genes, lo, hi, labels = gene_axes(p.stiffness.layout, front.genes, p.lower, p.upper)
     u = (genes - lo) / (hi - lo)
     first, speed, span, shade, cmap = _shade(front, plt)
     x = np.arange(u.shape[1])
