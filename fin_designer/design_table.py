@@ -1,19 +1,12 @@
 """Design tables (CSV) in and out of the simulator: ``fin-designer simulate --designs IN --out OUT``.
 
-Input columns (one design a row, extra columns are carried through unchanged): the genes in user
-units (``FinDesign.display()``'s names)::
-
-    amplitude_rad, frequency_Hz, length_cm, height_cm, modulus_GPa, damping_ratio
-
-or in SI as a study's ``front.csv`` names them (``length_m, height_m, modulus_Pa``: a table that
-names every SI gene column is read in SI, so a front simulates as it is). A graded fin (docs/model.md
-"Graded fins") adds segments 2..N of the robot's N (``modulus_2_GPa .. modulus_N_GPa,
-damping_ratio_2 .. damping_ratio_N``; SI ``modulus_2_Pa``), a planform fin its heights
-(``height_2_cm .. height_N_cm``; SI ``height_2_m``); the six columns hold segment 1's, the root's.
-Which columns a table must name is the genome layout's one check
-(:meth:`fin_designer.genome.Layout.of_names`): each family's segments 2..N, all of them. A row
-whose per-segment cells are all empty is a fin whose segments share the six genes; a row with
-some empty is refused.
+Input columns (README.md, "Graded fins"; extra columns are carried through unchanged): the six
+genes in user units (``FinDesign.display()``'s names: ``length_cm``, ``modulus_GPa`` ..), or in SI
+as a study's ``front.csv`` names them (a table naming every SI gene column is read in SI), and for
+a graded or planform fin each family's segments 2..N (``modulus_2_GPa``, ``height_2_cm`` ..; the six
+hold segment 1's), all of them: the genome layout's one check
+(:meth:`fin_designer.genome.Layout.of_names`). A row whose per-segment cells are all empty is a fin
+whose segments share the six genes; a row with some empty is refused.
 
 The output repeats every input column and adds the results in SI (:data:`RESULT_COLUMNS`);
 objectives of invalid designs are written as ``nan`` and ``failure`` names the reason.
