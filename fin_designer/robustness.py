@@ -22,6 +22,7 @@ their percentiles, and is left out of the power's.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -39,10 +40,6 @@ MAX_SAMPLES = 100_000
 _A, _F, _L = (gene_index(n) for n in ("amplitude_rad", "frequency_Hz", "length_m"))
 _N_UNIFORM = 5  # amplitude, frequency, length, height, water density
 _N_NORMAL = 3   # modulus, damping, thickness (the fitted coefficients follow)
-
-#: keys of the ``[solutions.robustness]`` table, in order (SI; see :class:`Robustness`)
-KEYS = ("samples", "seed", "invalid_fraction", "over_power_fraction", "speed_m_s_median", "speed_m_s_p10",
-        "efficiency_median", "efficiency_p10", "power_W_median", "power_W_p10")
 
 
 @dataclass(frozen=True)
@@ -246,11 +243,15 @@ class Robustness:
     power_W_p10: float
 
     def as_dict(self) -> dict:
-        return {k: getattr(self, k) for k in KEYS}
+        return dataclasses.asdict(self)
 
     def as_toml_dict(self) -> dict:
         """As :meth:`as_dict` without NaN (TOML has it, but readers of the solutions file need not)."""
         return {k: v for k, v in self.as_dict().items() if not (isinstance(v, float) and math.isnan(v))}
+
+
+#: keys of the ``[solutions.robustness]`` table, in order (SI; see :class:`Robustness`)
+KEYS = tuple(Robustness.__dataclass_fields__)
 
 
 @dataclass(frozen=True)
@@ -295,7 +296,7 @@ def sample_batch(genes, robot=None, *, tolerances: Tolerances | None = None, dra
     robot = load_robot() if robot is None else robot
     tol = tolerances if tolerances is not None else tolerances_for(robot, printer, calibration)
     draws = draws if draws is not None else draw(samples, seed, len(tol.fit_fields))
-    keys = ("speed_m_s", "efficiency", "power_W", "valid", "max_joint_angle_rad")
+    keys = SampleResults.__dataclass_fields__
     per_sample = list(perturbed(genes, robot, tol, draws))
     n, m = len(per_sample), len(per_sample[0][0])
     stacked = np.concatenate([g for g, _ in per_sample])  # row k m + j: design j at sample k
