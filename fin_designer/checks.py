@@ -15,7 +15,7 @@ import numpy as np
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES
 from fin_designer.genome import HEIGHT, MODULUS, Layout
 
-_L, _E = GENE_NAMES.index("length_m"), GENE_NAMES.index("modulus_Pa")
+_L = GENE_NAMES.index("length_m")
 #: L >= 3 d is tested with this relative slack, so the genome's own corner (15 cm x 5 cm, where
 #: 3 * 0.05 is 0.15000000000000002 in binary) counts as slender.
 SLENDER_RTOL = 1e-12
@@ -73,12 +73,8 @@ def printable_problem(genes, printable_range_Pa, source: str = "the calibration"
 def design_problems(genes, printable_range_Pa=None, source: str = "the calibration",
                     layout: Layout = Layout()) -> list[str]:
     """Every problem of one design: genome box, slenderness, printability (when a range is given)."""
-    out = genome_problems(genes, layout)
-    for p in (slender_problem(genes, layout),
-              None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source, layout)):
-        if p:
-            out.append(p)
-    return out
+    printable = None if printable_range_Pa is None else printable_problem(genes, printable_range_Pa, source, layout)
+    return genome_problems(genes, layout) + [p for p in (slender_problem(genes, layout), printable) if p]
 
 
 def table_problems(genes, printable_range_Pa=None, source: str = "the calibration",

@@ -89,9 +89,6 @@ class ContinuousModulus:
         """The ``[solutions.part]`` keys of one stored genes row beyond ``core_layers``."""
         return {}
 
-    def gene_axes(self, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-        return gene_axes(self.layout, genes, lower, upper)
-
 
 class PrintableCores(ContinuousModulus):
     """The stiffness variable is a printable core: ``cores`` lists (layers, achieved modulus Pa,
@@ -253,17 +250,6 @@ class GradedCores(PrintableCores):
         return {"segment_core_layers": [int(v) for v in self.layers(np.atleast_2d(row))[0]]}
 
 
-class _KindOf:
-    """A planform's ``kind``: its stiffness strategy's on an instance (what a resume compares with
-    ``--stiffness``), ``taper`` on the class (what ``compare`` names a study by, from its layout)."""
-
-    def __init__(self, cls_kind: str):
-        self.cls_kind = cls_kind
-
-    def __get__(self, obj, owner=None):
-        return self.cls_kind if obj is None else obj.inner.kind
-
-
 class TaperedPlanform:
     """A planform axis composed with any stiffness strategy ``inner`` (docs/study.md "Planforms"):
     the height gene is the root segment's height and one more pymoo variable, after the inner
@@ -274,7 +260,6 @@ class TaperedPlanform:
     without the heights."""
 
     schema, compared = PLANFORM_STUDY_SCHEMA, ("planform",)  # compared: what `compare` reads of a study's guidelines
-    kind = _KindOf("taper")
 
     def __init__(self, inner: ContinuousModulus, n_segments: int):
         self.inner, self.n_segments = inner, int(n_segments)
@@ -282,7 +267,7 @@ class TaperedPlanform:
         self.layout = Layout(self.n_segments, (*core, HEIGHT))
         self.n_var = inner.n_var + 1
 
-    def __getattr__(self, name):  # kind, figures, compared, csv_layer_columns, cores ...: the inner strategy's
+    def __getattr__(self, name):  # kind (what a resume compares with --stiffness), figures, cores ...: the inner's
         return getattr(self.__dict__["inner"], name) if "inner" in self.__dict__ else super().__getattribute__(name)
 
     @property
@@ -338,9 +323,6 @@ class TaperedPlanform:
     def part_cores(self, row):
         return self.inner.part_cores(self._split(row)[0][0])
 
-    def gene_axes(self, genes, lower, upper):
-        return gene_axes(self.layout, genes, lower, upper)
-
 
 def gene_axes(layout: Layout, genes, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Fig. 10's axes of genes rows of ``layout``: (n, k) values, their lower and upper bounds (of the
@@ -360,14 +342,16 @@ def stiffness_for(cores=None, graded_segments: int = 0, damping_table=None,
                   planform_segments: int = 0) -> ContinuousModulus | TaperedPlanform:
     """The strategy a study's settings describe (``cores`` checked rows or ``None``;
     ``graded_segments`` N >= 2 for a graded study, 0 otherwise; ``planform_segments`` N >= 2 for
-    a tapered planform, composed with the stiffness strategy, 0 for the rectangle)."""
+    a tapered planform, composed with the stiffness strategy, 0 for the rectangle). Both counts come
+    from :class:`~fin_designer.optimize.problem.ProblemSpec`, whose schema holds them to whole
+    numbers 0-:data:`MAX_GRADED_SEGMENTS`; what it cannot say (a fin of one segment, two
+    different counts) is refused here."""
     if planform_segments:
-        if graded_segments and graded_segments != planform_segments or not 2 <= planform_segments <= MAX_GRADED_SEGMENTS:
+        if graded_segments and graded_segments != planform_segments or planform_segments == 1:
             raise InputError(f"planform_segments must be 2-{MAX_GRADED_SEGMENTS} and equal graded_segments, got "
                              f"{planform_segments!r}")
         return TaperedPlanform(stiffness_for(cores, graded_segments, damping_table), planform_segments)
-    if isinstance(graded_segments, bool) or not isinstance(graded_segments, (int, np.integer)) \
-            or graded_segments < 0 or graded_segments == 1 or graded_segments > MAX_GRADED_SEGMENTS:
+    if graded_segments == 1:
         raise InputError(f"graded_segments must be 0 (uniform) or 2-{MAX_GRADED_SEGMENTS} segments, "
                          f"got {graded_segments!r}")
     if graded_segments and cores is None:
@@ -385,10 +369,9 @@ def strategy_class(layout: Layout) -> type[ContinuousModulus] | type[TaperedPlan
 
 
 def stored_layout(problem: dict) -> Layout:
-    """The genome layout of a study's stored ``settings.problem`` (what :meth:`GradedCores.settings`
-    and :meth:`TaperedPlanform.settings` wrote; a uniform rectangle's, or settings that name no
-    valid segments, the six genes): the store
-    reads its gene and core-layer columns from it."""
+    """The genome layout of a study's stored ``settings.problem`` (a uniform rectangle's, or
+    settings that name no valid segments, the six genes): the store reads its gene and core-layer
+    columns from it."""
     def segments(key):
         n = problem.get(key, 0)
         return n if isinstance(n, int) and not isinstance(n, bool) and n >= 2 else 0
