@@ -83,7 +83,7 @@ def test_select_skips_a_design_on_the_fold_cliff_and_takes_the_next():
                         nominal_speed_m_s=np.asarray(nominal.speed_m_s))
     parts = np.array([CLIFF[2:5], SAFE[2:5]])
     objectives = np.column_stack([nominal.speed_m_s, nominal.efficiency])
-    picked = choose_distinct(parts, objectives, np.zeros(2), 2, 0.10, accept=check.accept)
+    picked = choose_distinct(parts, objectives, np.zeros(2), 2, 0.10, first_accepted=check.first)
     assert picked == [1]
     (skipped,) = check.skipped
     assert "tolerance samples invalid" in skipped["reason"] and skipped["robustness"]["invalid_fraction"] > 0

@@ -47,6 +47,7 @@ class Front:
     generations_done: int
     columns: dict[str, np.ndarray]
     feasible_all: dict[str, np.ndarray]
+    robot_dict: dict | None  #: the study's stored robot profile (its meta table's ``robot``)
 
     def __len__(self) -> int:
         return len(self.columns["id"])
@@ -60,6 +61,13 @@ class Front:
     def genes(self) -> np.ndarray:
         """(n, 6) genes, or (n, 6 + 2 (N - 1)) for a graded study."""
         return np.column_stack([self.columns[g] for g in self.gene_names])
+
+    @property
+    def robot(self):
+        """The study's robot (:class:`fin_designer.robot.RobotProfile`), as the study swam it."""
+        from fin_designer.robot import RobotProfile
+
+        return RobotProfile(**self.robot_dict)
 
     @property
     def complete(self) -> bool:
@@ -94,6 +102,7 @@ def combined_front(study_dir) -> Front:
                              f"{study_dir} --resume`")
         final_ids = store.final_population_ids()
         feas = store.individuals("WHERE feasible = 1")
+        robot = store.meta().get("robot")
     finally:
         store.close()
     in_final = np.isin(feas["id"], final_ids)
@@ -102,7 +111,7 @@ def combined_front(study_dir) -> Front:
     F = np.column_stack([final[f"f{j + 1}"] for j in range(n_obj)]) if len(final["id"]) else np.zeros((0, n_obj))
     idx = non_dominated(F)
     idx = idx[np.argsort(F[idx, 0], kind="stable")]  # pymoo's F: the best of the first objective first
-    return Front(study_dir, settings, done, {k: v[idx] for k, v in final.items()}, feas)
+    return Front(study_dir, settings, done, {k: v[idx] for k, v in final.items()}, feas, robot)
 
 
 def guidelines(front: Front) -> dict:
@@ -188,10 +197,8 @@ def guidelines_si(front: Front) -> dict:
         u, shown = DISPLAY_UNITS[gene], stats[DISPLAY_UNITS[gene].column]
         out[gene] = {k: (v if k == "median_position_in_bounds" else u.si(v)) for k, v in shown.items()}
     if "power" in stats:
-        p = dict(stats["power"])
-        p["max_power_W"] = front.settings.problem.max_power_W
-        del p["max_power_mW"]
-        out["power"] = {"max_power_W": p.pop("max_power_W"), **p}
+        out["power"] = {"max_power_W": front.settings.problem.max_power_W,
+                        **{k: v for k, v in stats["power"].items() if k != "max_power_mW"}}
     return out
 
 

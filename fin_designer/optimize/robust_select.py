@@ -1,25 +1,14 @@
 """``select``'s robustness check: name only fins whose prediction survives their tolerances.
 
 :class:`RobustCheck` evaluates a candidate's :class:`~fin_designer.robustness.Robustness` when
-``select`` is about to name it (lazily: a study's front has hundreds of designs, the named fins
-are a handful) and applies the :class:`~fin_designer.robustness.RobustRule`: a candidate that
-fails is skipped, with its numbers, and the next candidate is taken. :meth:`RobustCheck.first`
-walks the candidates of one pick in order and swims them in batches (1, 2, 4, then
-:data:`MAX_BATCH` candidates, every sample of each in one ``swim_batch`` call), so a pick whose
-first candidate passes costs one candidate, and one that skips many pays the call overhead
-rarely. A candidate swum ahead of the walk is kept for a later pick and is not reported as
-skipped unless the walk reaches it: the named fins, their robustness and the skipped list are
-exactly those of checking one candidate at a time (a candidate's samples do not depend on which
-others are swum with it). The robot is the study's
-stored profile; the tolerances are those of that robot, the calibration's printer and the
-calibration (:func:`fin_designer.robustness.tolerances_for`).
-
-Default rule (:data:`DEFAULT_RULE`): no invalid tolerance sample, and a 10th percentile speed
-within 10 % of the nominal prediction. Why 10 % and not 5 %: the calibration's own prediction
-error of E (2-7 % sd, ``[prediction_error]`` of the shipped calibration) moves the speed of a
-fin far from any cliff by 5-8 % at its 10th percentile (the shipped Fin2 and Fin4: 7.8 % and
-8.1 %), so a 5 % rule would reject fins for the calibration's uncertainty rather than for a
-cliff; a fin on the fold cliff has a 10th percentile speed of 0 (it folds), far outside either.
+``select`` is about to name it (lazily: the named fins are a handful of a front's hundreds) and
+applies the :class:`~fin_designer.robustness.RobustRule`; a candidate that fails is skipped, with
+its numbers, and the next one taken. :meth:`RobustCheck.first` swims a pick's candidates in
+doubling batches up to :data:`MAX_BATCH` with the same result as one at a time. The robot is the
+study's stored profile; the tolerances are those of that robot, the calibration's printer and
+the calibration (:func:`fin_designer.robustness.tolerances_for`). The default rule
+(:data:`DEFAULT_RULE`: no invalid sample, a 10th percentile speed within 10 % of the
+prediction), the batches and why 10 % and not 5 %: docs/robustness.md.
 """
 
 from __future__ import annotations
@@ -110,14 +99,7 @@ def robust_check(robust, front, genes, nominal_speed_m_s) -> RobustCheck | None:
         return None
     check = RobustCheck() if robust is True else robust
     if check.robot is None:
-        from fin_designer.optimize.store import StudyStore
-        from fin_designer.robot import RobotProfile
-
-        store = StudyStore.open(front.study_dir)
-        try:
-            check.robot = RobotProfile(**store.meta()["robot"])
-        finally:
-            store.close()
+        check.robot = front.robot
     if check.evaluate is None and front.settings.evaluator != DEFAULT_EVALUATOR:
         return None  # tolerances are of a printed, swum fin: a study of another model (a test problem) has none
     if isinstance(check.calibration, str):

@@ -1,35 +1,13 @@
 """Name Fin1..FinN: designs that differ as printed parts, on or near the combined front.
 
-A lab prints the named fins to test the model across designs, so four copies of one part driven
-at four amplitudes test nothing. Fins are chosen so that any two differ as parts by at least the
-separation in length, height or modulus (part distance: the largest of |dL|/L, |dd|/d, |dE|/E,
-each relative to the pair's mean; a graded fin's E is its root's, and its tip's E counts too), the modulus taken as printed: the achieved modulus of the core
-it snaps to, when the study knows the printable cores (:func:`printed_modulus`), so two designs on
-one core are one part. Candidates are the combined front's designs at or above the
-minimum speed and, when the front itself holds fewer distinct parts (it often converges on one
-morphology), every feasible design of the study within ``tolerance`` of the front. A design's
-distance from the front is its relative shortfall in the study's objectives (the registered
-:data:`~fin_designer.optimize.problem.OBJECTIVES`, each in its own direction: less speed, more
-cost of transport) from the nearest front design: max over objectives of the shortfall relative
-to the front design's value, minimised over the front designs (0 on the front; 0.03: within 3 %
-of some front design in every objective).
-
-Predictions are of the printed part. In a printable-cores study every design is a printed part
-(its modulus and damping are its core's calibrated values), so the stored evaluation is the
-prediction. For a continuous-E study, with a calibration (given, or the default
-``calibration/calibration.toml``), every candidate's printed part (:mod:`fin_designer.optimize.printed`:
-the nearest allowed core, its calibrated E and damping) is simulated; the fin is named with the
-printed genes and their prediction, a candidate whose printed part is infeasible (folds, or needs
-more than the power limit) is dropped, and the design's own modulus and damping stay in the
-file's ``[solutions.part]``. Distinct fins stay distinct as printed: besides the part distance,
-two fins whose printed parts swim within ``perf_separation`` (2 %) of each other in every
-objective count as one.
-
-Choice: Fin1 is the front design best in the study's first objective (the fastest, by default);
-each next fin is the candidate, separated from every fin chosen so far, farthest in normalised
-objective space from them (ties: nearer the front), so the set spreads along the front. Fins
-are then numbered best first in the first objective. When fewer distinct
-parts exist than were asked for, the ones found are named and the shortfall is reported.
+The rule, and why, is docs/study.md "Selecting Fin1..FinN": candidates are the front at or above
+the minimum speed, then the study's feasible designs within ``tolerance`` of it
+(:func:`front_distance`); any two fins are ``separation`` apart as parts (:func:`part_distance`,
+the modulus as printed: :func:`printed_modulus`) and ``perf_separation`` apart in every objective
+as printed; Fin1 is the best front design in the first objective, each next fin the candidate
+farthest in normalised objective space from those chosen (:func:`choose_distinct`). Predictions
+are of the printed part: a printable-cores study's stored evaluation, else each candidate's
+printed part simulated (:mod:`fin_designer.optimize.printed`) when a calibration is known.
 """
 
 from __future__ import annotations
@@ -102,19 +80,17 @@ def performance_distance(objectives: np.ndarray, row: np.ndarray) -> np.ndarray:
 
 
 def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndarray, count: int,
-                    separation: float, perf_separation: float = 0.0, usable=None, accept=None,
+                    separation: float, perf_separation: float = 0.0, usable=None,
                     first_accepted=None) -> list[int]:
     """Indices of up to ``count`` candidates (see the module doc), the first the first usable row.
 
     ``usable`` (bool (n,)): rows that may be named at all (e.g. whose printed part is feasible).
-    ``accept(i) -> bool`` (optional, e.g. the robustness rule): a candidate it refuses is skipped
-    and the next one in the same order is taken (the first pick: the next row).
-    ``first_accepted(candidates) -> i | None`` (optional, in place of ``accept``): the first of a
-    pick's candidates, in order, that is accepted (``RobustCheck.first``, which checks them in
-    batches); the same choice as asking ``accept`` one candidate at a time."""
+    ``first_accepted(candidates) -> i | None`` (optional, e.g. the robustness rule,
+    ``RobustCheck.first``): the first of a pick's candidates, in order, that may be named; the
+    ones before it are skipped from now on. Default: every candidate may be."""
     if first_accepted is None:
         def first_accepted(candidates):
-            return next((i for i in candidates if accept is None or accept(i)), None)
+            return candidates[0] if candidates else None
     span = np.ptp(objectives, axis=0)
     scaled = (objectives - objectives.min(axis=0)) / np.where(span > 0, span, 1.0)
     refused = np.zeros(len(parts), bool) if usable is None else ~np.asarray(usable, bool)
@@ -271,11 +247,10 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
                          + (f"; {skipped} candidate(s) failed the robustness rule" if skipped else "")
                          + "; lower --separation, raise --tolerance"
                          + (" or --robust-speed-drop" if skipped else "") + ", or run a larger study")
-    out = target
     # relative to the project root (inside it) or to the solutions file: no local absolute path
-    source = paths.relative_name(front.study_dir, out.parent)
-    result = SolutionSet(tuple(sols), source, out)
-    save_solutions(out, result, source=source, header=(
+    source = paths.relative_name(front.study_dir, target.parent)
+    result = SolutionSet(tuple(sols), source, target)
+    save_solutions(target, result, source=source, header=(
         f"fin-designer named solutions (SI units), picked by `fin-designer select` from {source}:\n"
         f"distinct printed parts (length, height or modulus at least {separation:.0%} apart) on the combined "
         f"front or within {tolerance:.0%} of it"
@@ -284,8 +259,8 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
           f"predicted: {printed['note']}; predicted.front_distance: 0 on the front."
         + (f"\n{check.header()}" if check is not None else "")))
     if record_as:
-        record_latest(out, record_as)
-    return result, out, report
+        record_latest(target, record_as)
+    return result, target, report
 
 
 def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
@@ -311,15 +286,8 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
                                         "core is not known)"}
     from fin_designer.optimize.printed import predict_printed
     from fin_designer.optimize.problem import objectives_and_constraints
-    from fin_designer.optimize.store import StudyStore
-    from fin_designer.robot import RobotProfile
 
-    store = StudyStore.open(front.study_dir)
-    try:
-        robot = RobotProfile(**store.meta()["robot"])
-    finally:
-        store.close()
-    pg, layers, ev = predict_printed(genes, robot, cal, evaluator=front.settings.evaluator,
+    pg, layers, ev = predict_printed(genes, front.robot, cal, evaluator=front.settings.evaluator,
                                      layout=front.settings.problem.stiffness.layout)
     _, G = objectives_and_constraints(spec, pg, ev)
     values = dict(ev.as_dict())
