@@ -36,7 +36,8 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fin_designer.report import DEFAULT, build_report, shown
+    from fin_designer.paths import shown
+    from fin_designer.report import DEFAULT, build_report
 
     calibration = DEFAULT if args.calibration is None else (args.calibration or None)
     mount = None if args.no_mount else (args.mount or DEFAULT)

@@ -162,8 +162,8 @@ def comparison_lines(result: dict) -> list[str]:
              _ratio(result["hypervolume_ratio"])),
             ("top speed cm/s", f"{a['top_speed_m_s'] * 100:.3f}", f"{b['top_speed_m_s'] * 100:.3f}",
              _ratio(result["top_speed_ratio"])),
-            (f"best eff. >= {shown('speed_m_s', a['min_speed_m_s']):g} cm/s", _pct(a["best_efficiency_above_min_speed"]),
-             _pct(b["best_efficiency_above_min_speed"]), _ratio(result["best_efficiency_ratio"]))]
+            (f"best eff. >= {shown('speed_m_s', a['min_speed_m_s']):g} cm/s", pct(a["best_efficiency_above_min_speed"]),
+             pct(b["best_efficiency_above_min_speed"]), _ratio(result["best_efficiency_ratio"]))]
     for label, x, y, r in rows:
         out.append(f"{label:<24} {x:<28} {y:<28} {r}")
     for s in (a, b):
@@ -188,5 +188,6 @@ def _ratio(r) -> str:
     return "" if r is None else f"x{r:.3f}"
 
 
-def _pct(v) -> str:
+def pct(v) -> str:
+    """An efficiency as the comparison shows it (``compare`` and the report's section)."""
     return "-" if v is None else f"{v * 100:.2f} %"

@@ -86,14 +86,6 @@ def fitted_range(values, margin: float = 0.05) -> list[float] | None:
     return [lo - pad, hi + pad]
 
 
-def fit_limits(ax, x, y, margin: float = 0.05) -> None:
-    """Axis limits that hold every (x, y) with ``margin`` of the span (or of the value) either side."""
-    for values, setter in ((x, ax.set_xlim), (y, ax.set_ylim)):
-        r = fitted_range(values, margin)
-        if r is not None:
-            setter(*r)
-
-
 def place_labels(fig, ax, anchors, texts, avoid, prefer, avoid_radius_px, fontsize: float = 8):
     """Annotate each ``anchors[i]`` (data x, y) with ``texts[i]``, at the first of eight positions
     around it (nearest the direction ``prefer[i]`` first, then farther out) whose box lies inside
@@ -142,7 +134,10 @@ def draw_fig7(front, solutions=None, min_speed_m_s: float | None = None):
             continue
         fins.append((sol.name, v * xo.scale, e * yo.scale, float(sol.predicted.get("front_distance", 0.0) or 0.0)))
         ax.plot(v * xo.scale, e * yo.scale, marker="*", ms=12, color=f"C{(k + 1) % 10}", ls="none", mec="k", mew=0.5)
-    fit_limits(ax, np.concatenate([fx, [f[1] for f in fins]]), np.concatenate([fy, [f[2] for f in fins]]))
+    for values, setter in (([fx, [f[1] for f in fins]], ax.set_xlim), ([fy, [f[2] for f in fins]], ax.set_ylim)):
+        r = fitted_range(np.concatenate(values))  # the axes hold the front and the named fins
+        if r is not None:
+            setter(*r)
     if min_speed_m_s and xo.field == "speed_m_s":
         cut = min_speed_m_s * xo.scale
         lo, hi = ax.get_xlim()
@@ -253,7 +248,7 @@ def fig_gradient(front, path: Path) -> Path:
     left.set_xticks(seg)
     _axes(left, "segment (1 = root)", "core layers")
     sc = right.scatter(layers[:, 0], layers[:, -1], c=v, cmap=cmap, s=12)
-    lim = [min(layers.min(), layers.min()) - 1, layers.max() + 1] if len(layers) else [0, 1]
+    lim = [layers.min() - 1, layers.max() + 1] if len(layers) else [0, 1]
     right.plot(lim, lim, color="0.5", ls="--", lw=0.8, label="uniform")
     _axes(right, "root core layers", "tip core layers")
     right.legend(loc="best", fontsize=8)

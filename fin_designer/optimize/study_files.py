@@ -238,9 +238,14 @@ def _n(unit: str):
     return quantity(unit, ge=-1e15, le=1e15)
 
 
-class _Span(Section):
-    min: _n("")
-    max: _n("")
+def _numbers(name: str, keys: str, unit: str = ""):
+    """A table of guidelines.json: one number per key of ``keys`` (space-separated), in ``unit``."""
+    return msgspec.defstruct(name, [(k, _n(unit)) for k in keys.split()], bases=(Section,))
+
+
+_Span = _numbers("_Span", "min max")
+_Ratio = _numbers("_Ratio", "mean median min max")
+_Stats = _numbers("_Stats", "min q1 median q3 max")
 
 
 class _ObjectiveSpan(Section):
@@ -250,26 +255,11 @@ class _ObjectiveSpan(Section):
     max: _n("display unit of the label")
 
 
-class _Ratio(Section):
-    mean: _n("")
-    median: _n("")
-    min: _n("")
-    max: _n("")
-
-
 def _spread(unit: str):
     """A gene's spread over the front, in its display unit (``DISPLAY_UNITS``)."""
     return msgspec.defstruct(f"Spread_{unit or 'ratio'}", [
         *[(k, _n(unit)) for k in ("min", "q1", "median", "q3", "max", "bound_low", "bound_high")],
         ("median_position_in_bounds", _n(""))], bases=(Section,))
-
-
-class _Stats(Section):
-    min: _n("")
-    q1: _n("")
-    median: _n("")
-    q3: _n("")
-    max: _n("")
 
 
 class _Gradient(Section):

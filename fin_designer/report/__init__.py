@@ -67,15 +67,6 @@ class ReportResult:
                 else str(self.calibration), "notes": list(self.notes)}
 
 
-def shown(path) -> str:
-    """A path as people should read it on the page: relative to the current directory when inside it."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return str(p)
-
-
 def _given(arg, load, default):
     """An input of the report: none for ``None``, ``default()`` (the usual file) for
     :data:`DEFAULT`, else ``load(arg)``."""
@@ -387,16 +378,13 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
 
 def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
     """The comparison section's table; adds its chart to ``figs`` and its note to ``notes``."""
-    from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, summarise
+    from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, pct, summarise
 
     other = read_study(other_dir)
     a, b = summarise(study), summarise(other)
     label_a = f"{a['kind']} ({shown(study.study_dir)})"
     label_b = f"{b['kind']} ({shown(other.study_dir)})"
     figs["fig-compare"] = figures.fig_compare((study.front, other.front), (label_a, label_b))
-
-    def pct(v):
-        return "-" if v is None else f"{v * 100:.2f} %"
 
     rows = [("front designs", a["n_front"], b["n_front"]),
             ("hypervolume (speed x efficiency), mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}",

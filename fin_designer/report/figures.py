@@ -57,21 +57,17 @@ TOOLBAR_PX = 34
 TITLE_LINE_PX = 24
 
 
-def clear_of_toolbar(fig, lines: int = 1) -> None:
-    """Put the title (of ``lines`` lines) at the left, below the band the toolbar takes at the top
-    of the chart, and the plot area below the title, so the toolbar never covers the title."""
+def _finish(fig, title: str, lines: int = 1, **layout):
+    """Set the chart's ``title`` (of ``lines`` lines) and ``layout``; the title at the left, below
+    the band the toolbar takes at the top of the chart, and the plot area below the title, so the
+    toolbar never covers the title."""
+    fig.update_layout(title=title, **layout)
     top = TOOLBAR_PX + lines * TITLE_LINE_PX + 10
     margin = fig.layout.margin.to_plotly_json() if fig.layout.margin else {}
     fig.update_layout(title=dict(x=0.0, xref="container", xanchor="left", y=1.0, yref="container", yanchor="top",
                                  pad=dict(t=TOOLBAR_PX, l=12)),
                       margin={**margin, "t": max(int(margin.get("t") or 0), top)},
                       modebar=dict(orientation="h"))
-
-
-def _finish(fig, title: str, lines: int = 1, **layout):
-    """Set the chart's ``title`` (of ``lines`` lines) and ``layout``, the title clear of the toolbar."""
-    fig.update_layout(title=title, **layout)
-    clear_of_toolbar(fig, lines)
     return fig
 
 
