@@ -51,6 +51,22 @@ def graded_variants(genes6: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray]:
     return spec.stiffness.to_genes(X), P.astype(int)
 
 
+def spread_indices(points: np.ndarray, count: int) -> np.ndarray:
+    """Indices of ``count`` distinct rows of an ordered polyline ``points`` (n, 2), evenly spaced
+    in arc length after scaling each column to [0, 1]."""
+    span = np.ptp(points, axis=0)
+    scaled = (points - points.min(axis=0)) / np.where(span > 0, span, 1.0)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(scaled, axis=0), axis=1))])
+    targets = np.linspace(0.0, s[-1], count) if count > 1 else np.array([s[-1] / 2])
+    chosen: list[int] = []
+    for t in targets:
+        for i in np.argsort(np.abs(s - t), kind="stable"):
+            if i not in chosen:
+                chosen.append(int(i))
+                break
+    return np.array(sorted(chosen))
+
+
 def main(argv=None) -> int:
     args = _parse(argv)
     from fin_designer.calibration import load_calibration
@@ -59,7 +75,6 @@ def main(argv=None) -> int:
     from fin_designer.evaluation import to_evaluation
     from fin_designer.optimize.margin import DEFAULT_JOINT_MARGIN_RAD
     from fin_designer.optimize.problem import ProblemSpec, objectives_and_constraints
-    from fin_designer.optimize.select import spread_indices
     from fin_designer.optimize.study_files import read_study
     from fin_designer.robot import load_robot
     from fin_designer.simulate import swim_batch

@@ -121,22 +121,6 @@ def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndar
     return chosen
 
 
-def spread_indices(points: np.ndarray, count: int) -> np.ndarray:
-    """Indices of ``count`` distinct rows of an ordered polyline ``points`` (n, 2), evenly spaced
-    in arc length after scaling each column to [0, 1]."""
-    span = np.ptp(points, axis=0)
-    scaled = (points - points.min(axis=0)) / np.where(span > 0, span, 1.0)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(scaled, axis=0), axis=1))])
-    targets = np.linspace(0.0, s[-1], count) if count > 1 else np.array([s[-1] / 2])
-    chosen: list[int] = []
-    for t in targets:
-        for i in np.argsort(np.abs(s - t), kind="stable"):
-            if i not in chosen:
-                chosen.append(int(i))
-                break
-    return np.array(sorted(chosen))
-
-
 def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S,
                      separation: float = DEFAULT_SEPARATION, tolerance: float = DEFAULT_TOLERANCE,
                      calibration=None, perf_separation: float = DEFAULT_PERF_SEPARATION,

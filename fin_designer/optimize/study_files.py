@@ -115,17 +115,13 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
-    fields: list[tuple] = []
-    for name in ("id", "replicate", "generation"):
-        fields.append((name, list[whole[name]], None))
+    fields = [(name, list[whole[name]], None) for name in ("id", "replicate", "generation")]
     fields += [(name, list[_gene_type(layout.base_of(name))]) for name in layout.names]
     layers = layout.layer_columns[1:] if printable else ()  # core_layers_2 .. of a graded printable study
     fields += [(name, list[whole["core_layers"]]) for name in layers]
     # core_layers is required when the per-segment layers are (segments 2..N are written together)
     fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
-    for name in FIELDS:
-        fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
-                      else (name, list[_result_type(name)]))
+    fields += [(name, list[_result_type(name)], *(() if name in REQUIRED else (None,))) for name in FIELDS]
     fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
     return msgspec.defstruct(f"FrontCsv{layout.width}x{layout.n_segments}{'p' if printable else ''}", fields,
                              bases=(Section,))
@@ -166,9 +162,8 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     unknown = [h for h in header if h not in declared and h not in notes]
     close = {h: difflib.get_close_matches(h, declared, n=1, cutoff=0.6) for h in unknown}
     missing = [c for c in REQUIRED if c not in header]
-    for h in sorted(unknown, key=lambda h: not close[h]) if unknown else ():  # a misspelling first, then absence
-        if not close[h] and missing:
-            break
+    h = min(unknown, key=lambda h: not close[h], default=None)  # a misspelling first, then absence
+    if h is not None and (close[h] or not missing):
         hint = f"did you mean '{close[h][0]}'?" if close[h] else "a front.csv holds only the columns `fin-designer front` writes"
         raise DataFileError(path, f"unknown column '{h}'; {hint} (prefix a column of your own with note_ to keep "
                                   f"it; otherwise {fix})", column=h)
