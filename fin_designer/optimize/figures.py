@@ -262,8 +262,8 @@ def fig_gradient(front, path: Path) -> Path:
 FIGURE_FILES = {"fig7": "fig7_front.png", "fig8": "fig8_all_feasible.png", "fig9": "fig9_length.png",
                 "fig10": "fig10_parallel.png"}
 GRADED_FIGURE = GradedCores.figures
-#: The function that draws each figure a strategy adds (its ``figures``' names).
-STRATEGY_FIGURES = {"gradient": fig_gradient}
+#: The function that draws each figure but Fig. 7 (which marks the named fins), a strategy's own too.
+DRAW = {"fig8": fig8_all_feasible, "fig9": fig9_length, "fig10": fig10_parallel, "gradient": fig_gradient}
 
 
 def figure_files(front) -> dict[str, str]:
@@ -276,9 +276,5 @@ def write_figures(front, figures_dir: Path, solutions=None, min_speed_m_s: float
     when given), and a graded study's cores (:func:`fig_gradient`); returns {name: path}."""
     figures_dir = Path(figures_dir)
     f = {k: figures_dir / v for k, v in figure_files(front).items()}
-    out = {"fig7": fig7_front(front, f["fig7"], solutions, min_speed_m_s),
-           "fig8": fig8_all_feasible(front, f["fig8"]),
-           "fig9": fig9_length(front, f["fig9"]),
-           "fig10": fig10_parallel(front, f["fig10"])}
-    out.update({name: STRATEGY_FIGURES[name](front, f[name]) for name in front.settings.problem.stiffness.figures})
-    return out
+    out = {"fig7": fig7_front(front, f.pop("fig7"), solutions, min_speed_m_s)}
+    return {**out, **{name: DRAW[name](front, path) for name, path in f.items()}}

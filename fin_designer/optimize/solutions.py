@@ -234,7 +234,11 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     seen = set()
     for i, row in enumerate(parsed.solutions, 1):
         try:
-            design = _design_of(row)
+            # the six genes and, for a graded or planform fin, each family's segments 2..N, all of them
+            # or none (Layout.of_names, one line naming the rest)
+            values = {k: v for k in (*GENE_NAMES, *_SEGMENT_KEYS) if (v := getattr(row, k)) is not None}
+            Layout.of_names(values, "give every segment's value of the fin's per-segment genes, or none of them")
+            design = FinDesign.from_dict(values)
             part = Part() if row.part is None else row.part
             _check_part(design, part)
             rob = {k: (int(v) if k in ("samples", "seed") else float(v)) for k, v in row.robustness.items()}
@@ -248,14 +252,6 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     result = SolutionSet(tuple(out), str(data.get("source", "")), path, why)
     check_against_study(result)
     return result
-
-
-def _design_of(row) -> FinDesign:
-    """A ``[[solutions]]`` entry's design: the six genes and, for a graded or planform fin, each
-    family's segments 2..N, all of them or none (:meth:`Layout.of_names`, one line naming the rest)."""
-    values = {k: v for k in (*GENE_NAMES, *_SEGMENT_KEYS) if (v := getattr(row, k)) is not None}
-    Layout.of_names(values, "give every segment's value of the fin's per-segment genes, or none of them")
-    return FinDesign.from_dict(values)
 
 
 def _check_part(design: FinDesign, part: Part) -> None:

@@ -362,6 +362,6 @@ def max_power_W(study: StudyFiles, robot) -> tuple[float | None, str]:
     p = study.guidelines.get("power", {})
     if "max_power_mW" in p:
         return float(p["max_power_mW"]) * 1e-3, "guidelines.json"
-    if robot is not None and getattr(robot, "max_power_W", None):
+    if robot is not None and robot.max_power_W:
         return float(robot.max_power_W), f"robot profile {robot.name}"
     return None, "none"

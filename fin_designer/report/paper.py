@@ -15,13 +15,13 @@ SOURCE = "Clark, Wang, Tan & McKinley, IEEE ICES 2014, section IV"
 PAPER_SPEED_CM_S = (4.8, 5.8)
 
 
-def _rng(g: dict, key: str, fmt: str, scale: float = 1.0) -> str:
+def _rng(g: dict, key: str, fmt: str, unit: str = "") -> str:
+    """A guideline's range (and median) in its display ``unit``; '-' when the study has none."""
     v = g.get(key)
     if not v or "min" not in v:
         return "-"
-    lo, hi = v["min"] * scale, v["max"] * scale
-    med = f", median {v['median'] * scale:{fmt}}" if "median" in v else ""
-    return f"{lo:{fmt}}-{hi:{fmt}}{med}"
+    med = f", median {v['median']:{fmt}}" if "median" in v else ""
+    return f"{v['min']:{fmt}}-{v['max']:{fmt}}{med}{unit}"
 
 
 def comparison_rows(guidelines: dict, front: dict) -> list[tuple[str, str, str]]:
@@ -41,12 +41,12 @@ def comparison_rows(guidelines: dict, front: dict) -> list[tuple[str, str, str]]
         ("speed range of the front", "4.8-5.8 cm/s", f"{speed.min():.2f}-{speed.max():.2f} cm/s"),
         ("efficiency range of the front", "35-42 %", f"{np.nanmin(eff):.1f}-{np.nanmax(eff):.1f} %"),
         (f"efficiency at >= {PAPER_SPEED_CM_S[0]} cm/s", "35-42 %", window),
-        ("fin length L", "6-12 cm", _rng(g, "length_cm", ".2f") + (" cm" if "length_cm" in g else "")),
+        ("fin length L", "6-12 cm", _rng(g, "length_cm", ".2f", " cm")),
         ("length / height", "near 3:1",
          f"mean {ratio['mean']:.2f}, median {ratio['median']:.2f}" if ratio else "-"),
-        ("stiffness E", "flexible fins", _rng(g, "modulus_GPa", ".3f") + (" GPa" if "modulus_GPa" in g else "")),
-        ("amplitude A", "high", _rng(g, "amplitude_rad", ".3f") + (" rad" if "amplitude_rad" in g else "")),
-        ("frequency F", "low", _rng(g, "frequency_Hz", ".3f") + (" Hz" if "frequency_Hz" in g else "")),
+        ("stiffness E", "flexible fins", _rng(g, "modulus_GPa", ".3f", " GPa")),
+        ("amplitude A", "high", _rng(g, "amplitude_rad", ".3f", " rad")),
+        ("frequency F", "low", _rng(g, "frequency_Hz", ".3f", " Hz")),
         ("damping", "(a coefficient, no range given)", _rng(g, "damping_ratio", ".4f")),
         ("power", "designs at the limit",
          f"median {power['fraction_of_limit_median']:.3f} of {power['max_power_mW']:.3g} mW; "
