@@ -179,8 +179,7 @@ def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limi
             rows.append(("study robot", json.dumps(meta["robot"], sort_keys=True)[:400], STORE))
     else:
         g = study.guidelines
-        reps = np.unique(study.front["replicate"][np.isfinite(study.front["replicate"])]) \
-            if "replicate" in study.front else []
+        reps = np.unique(study.front["replicate"]) if "replicate" in study.front else []  # whole numbers, never empty
         rows.append(("study settings", "population, seed and operators are recorded only in study.sqlite, "
                      "which is not in this directory", "-"))
         if "generations_done" in g:
@@ -279,7 +278,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     def shown(p) -> str:  # how the page names a file: never a local absolute path
         return paths.relative_name(p, out_dir)
 
-    printer_name = getattr(printer_obj, "name", str(printer))
+    printer_name = printer_obj.name
     named_rows, linked = [], {}
     for name, i in named.items():
         command = export_command(name, None if sols is None else sols.path, exports_dir, cal_path, printer_name, shown)
@@ -291,8 +290,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
                            shown(exports_dir / export_dir_name(name, printer_name)),
                            "robustness": _robustness_text(sols, name)})
     data = {"designs": {"n": n_front, "columns": list(study.front_names),
-                        "ids": [int(v) for v in study.front["id"]] if "id" in study.front
-                        and np.all(np.isfinite(study.front["id"])) else None,
+                        "ids": [int(v) for v in study.front["id"]] if "id" in study.front else None,
                         "raw": {c: cards.finite_or_none(cols[c]) for c in study.front_names},
                         "display": display, "card": card, "check_messages": list(messages), "check_idx": check_idx},
             "named": named_rows, "mount": cards.mount_dict(mount_profile, printer_obj.core_material), "limit_mW": None if limit is None
