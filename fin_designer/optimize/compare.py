@@ -24,7 +24,9 @@ import numpy as np
 
 from fin_designer.errors import StudyError
 from fin_designer.genome import HEIGHT, MODULUS, Layout
-from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE
+from fin_designer.optimize.figures import FIGURE_FILES, GRADED_FIGURE, STUDY_FIGURE, _axes, _figure, _save
+from fin_designer.optimize.store import study_inputs
+from fin_designer.optimize.study_files import max_power_W, read_study
 from fin_designer.ownership import FIGURE_TAG, Kind, Outputs, tagged
 from fin_designer.simulate.evaluate import shown
 from fin_designer.stiffness import strategy_class
@@ -55,8 +57,6 @@ def front_hypervolume(speed_m_s, efficiency) -> float:
 
 def summarise(study, min_speed_m_s: float = DEFAULT_COMPARE_SPEED_M_S) -> dict:
     """The comparison numbers of one study (a :class:`fin_designer.optimize.study_files.StudyFiles`), SI."""
-    from fin_designer.optimize.study_files import max_power_W
-
     f = study.front
     objectives = (study.guidelines.get("objectives") or {})
     if objectives and not {"speed", "efficiency"} <= set(objectives):
@@ -110,8 +110,6 @@ def _compare(first, second, min_speed_m_s: float) -> dict:
 def comparison_figure(studies, summaries, path: Path) -> Path:
     """Both read studies' fronts (speed against efficiency) on one pair of axes, PNG; ``summaries``
     are their :func:`summarise` numbers (for the legend)."""
-    from fin_designer.optimize.figures import _axes, _figure, _save  # the study figures' set-up and writer
-
     plt, fig, (ax,) = _figure(figsize=(6.0, 4.2))
     for k, (s, num) in enumerate(zip(studies, summaries)):
         order = np.argsort(s.front["speed_m_s"])
@@ -130,11 +128,7 @@ def compare_and_draw(first, second, figure=None, min_speed_m_s: float = DEFAULT_
     (:func:`_compare`); with ``figure`` (a .png path) :func:`comparison_figure`
     written there (a file fin-designer wrote, or ``force``; never a study's own files). Each
     study is read once."""
-    from fin_designer.optimize.study_files import read_study
-
     if figure is not None:
-        from fin_designer.optimize.store import study_inputs
-
         figure = Path(figure)
         if figure.suffix.lower() != ".png":
             raise StudyError(f"--figure {figure} must end in .png")

@@ -11,18 +11,23 @@ from __future__ import annotations
 import csv
 import io
 import json
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, gene_index
-from fin_designer.errors import StudyError
+from fin_designer.errors import ExportError, StudyError
 from fin_designer.evaluation import FIELDS
+from fin_designer.fileio import atomic_write_bytes
+from fin_designer.optimize.figures import STUDY_FIGURE, figure_files, write_figures
 from fin_designer.optimize.problem import objectives_of
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
 from fin_designer.optimize.state import StudySettings, read_settings
-from fin_designer.optimize.store import StudyStore
+from fin_designer.optimize.store import StudyStore, study_inputs
 from fin_designer.ownership import Kind, Outputs, csv_header, json_keys
+from fin_designer.robot import RobotProfile
 from fin_designer.simulate.evaluate import METRIC_DISPLAY
 
 FRONT_CSV = "front.csv"
@@ -65,8 +70,6 @@ class Front:
     @property
     def robot(self):
         """The study's robot (:class:`fin_designer.robot.RobotProfile`), as the study swam it."""
-        from fin_designer.robot import RobotProfile
-
         return RobotProfile(**self.robot_dict)
 
     @property
@@ -227,11 +230,6 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
     All or nothing: every output is checked (:class:`fin_designer.ownership.Outputs`; ``force``
     replaces files fin-designer did not write) and every figure drawn, in a temporary directory,
     before the first file is written; then each file is moved into place atomically."""
-    import tempfile
-
-    from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.optimize.store import study_inputs
-
     front = combined_front(study_dir)
     stats = guidelines(front)
     outputs = Outputs(study_inputs(front.study_dir), force)
@@ -240,19 +238,13 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
               "guidelines_json": (outputs.file(front.study_dir / GUIDELINES_JSON, GUIDELINES_KIND, "STUDY"),
                                   (json.dumps(stats, indent=2, allow_nan=False) + "\n").encode("utf-8"))}
     if figures_dir is not None:
-        from fin_designer.optimize.figures import STUDY_FIGURE, figure_files, write_figures
-
         figures_dir = Path(figures_dir)
         for p in (figures_dir, *figures_dir.parents):
             if p.exists() and not p.is_dir():
-                from fin_designer.errors import ExportError
-
                 raise ExportError(f"--figures {figures_dir}: {p} is a file, not a directory; choose another --figures")
         for name in figure_files(front).values():
             outputs.file(figures_dir / name, STUDY_FIGURE, "--figures")
         if solutions is None and (front.study_dir / "solutions.toml").is_file():
-            from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
-
             solutions = solutions_of_study(front.study_dir, "Figs. 7-10")
             min_speed_m_s = DEFAULT_MIN_SPEED_M_S if min_speed_m_s is None else min_speed_m_s
         with tempfile.TemporaryDirectory(prefix="fin-designer-figures-") as tmp:

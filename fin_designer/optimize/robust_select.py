@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fin_designer.design import FinDesign
 from fin_designer.evaluation import DEFAULT_EVALUATOR
 from fin_designer.genome import Layout
 from fin_designer.optimize.damping import default_or_given_calibration
@@ -46,8 +47,6 @@ class RobustCheck:
         rob = self._robustness(i)
         why = self.rule.failure(rob, float(self.nominal_speed_m_s[i]))
         if why is not None:
-            from fin_designer.design import FinDesign
-
             layout = Layout.of_row(self.genes.shape[1], self.robot.n_segments)
             self.skipped.append({"design": FinDesign.from_genes(self.genes[i], layout).as_dict(),
                                  "speed_m_s": float(self.nominal_speed_m_s[i]), "reason": why,

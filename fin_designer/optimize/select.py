@@ -19,11 +19,16 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import InputError, StudyError
+from fin_designer.optimize.damping import default_or_given_calibration
 from fin_designer.optimize.front import combined_front
+from fin_designer.optimize.printed import predict_printed
+from fin_designer.optimize.problem import objectives_and_constraints
+from fin_designer.optimize.robust_select import robust_check
 from fin_designer.optimize.store import study_inputs
-from fin_designer.stiffness import nearest
 from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution, Part,
-                                    SOLUTIONS, SolutionSet, record_latest, save_solutions)
+                                    SOLUTIONS, SolutionSet, check_latest_record, record_latest, save_solutions)
+from fin_designer.ownership import Outputs
+from fin_designer.stiffness import nearest
 
 #: The metrics (simulate.evaluate.METRIC_NAMES) a named fin carries as its prediction.
 PREDICTED = ("speed_m_s", "efficiency", "power_W", "effective_power_W", "froude_efficiency", "fin_power_W",
@@ -150,13 +155,9 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         raise InputError(f"separation must be a fraction in [0, 2), got {separation}")
     if not 0 <= tolerance < 1:
         raise InputError(f"tolerance must be a fraction in [0, 1), got {tolerance}")
-    from fin_designer.ownership import Outputs
-
     target = Path(out) if out is not None else Path(study_dir) / "solutions.toml"
     Outputs(study_inputs(study_dir), force).file(target, SOLUTIONS)
     if record_as:  # the record is written last: a bad record path is refused before anything is written
-        from fin_designer.optimize.solutions import check_latest_record
-
         check_latest_record()
     front = combined_front(study_dir)
     c, every = front.columns, front.feasible_all
@@ -193,8 +194,6 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     pred = printed["values"]
     objective_values = np.column_stack([pred[f] for f in fields])
     usable = printed["usable"] & np.all(np.isfinite(objective_values), axis=1)
-    from fin_designer.optimize.robust_select import robust_check
-
     check = robust_check(robust, front, pg, pred["speed_m_s"])  # the printed parts' tolerances
     picked = choose_distinct(parts, np.nan_to_num(objective_values), cand_dist, count, separation,
                              perf_separation, usable, first_accepted=check.first if check is not None else None)
@@ -256,8 +255,6 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
     if spec.printable:
         return {"genes": genes, "layers": spec.stiffness.layers(genes)[:, 0], "values": cand, "usable": np.ones(n, bool),
                 "mode": "study", "note": "the printed parts, as the printable-cores study evaluated them"}
-    from fin_designer.optimize.damping import default_or_given_calibration
-
     if calibration is False:
         cal = None
     elif hasattr(calibration, "allowed_cores"):
@@ -268,9 +265,6 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
         return {"genes": genes, "layers": np.full(n, np.nan), "values": cand, "usable": np.ones(n, bool),
                 "mode": "none", "note": "the designs as the study evaluated them (no calibration: the printed "
                                         "core is not known)"}
-    from fin_designer.optimize.printed import predict_printed
-    from fin_designer.optimize.problem import objectives_and_constraints
-
     pg, layers, ev = predict_printed(genes, front.robot, cal, evaluator=front.settings.evaluator,
                                      layout=front.settings.problem.stiffness.layout)
     _, G = objectives_and_constraints(spec, pg, ev)

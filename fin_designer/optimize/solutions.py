@@ -48,6 +48,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import atomic_write_text, file_kind, io_error, read_text, read_toml, write_toml
 from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
+from fin_designer.optimize.store import StudyStore, db_path
 from fin_designer.ownership import Kind, check_name_length, schema_key
 from fin_designer.schema import Section, count, load, quantity
 
@@ -274,8 +275,6 @@ def _check_part(design: FinDesign, part: Part) -> None:
 def study_of(solutions: SolutionSet) -> Path | None:
     """The study directory a solutions file's ``source`` names, when it holds a study store: relative
     to the project root (as select writes a study inside it), else to the solutions file's directory."""
-    from fin_designer.optimize.store import db_path
-
     for study in _sources(solutions):
         try:
             if db_path(study).is_file():
@@ -337,8 +336,6 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
     not a refusal: the fin's genes are in the file and still mean what they say, but the study was
     re-run or the file edited. A study without a store (the shipped one, or moved) is not checked.
     Returns the names of the fins not found."""
-    from fin_designer.optimize.store import StudyStore, db_path
-
     study = study_of(solutions)
     if study is None:
         return []

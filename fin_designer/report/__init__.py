@@ -32,10 +32,15 @@ from fin_designer.errors import DataFileError, InputError
 from fin_designer.export import export_dir_name, export_files
 from fin_designer.export.buildsheet import version_of
 from fin_designer.fileio import atomic_write_text, read_text, sha256_file
+from fin_designer.geometry.outline import load_mount
+from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, pct, summarise
+from fin_designer.optimize.solutions import load_solutions, solutions_of_study
+from fin_designer.optimize.store import study_inputs
 from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.report import cards, figures, page
-from fin_designer.report.browser import SCREENSHOT
+from fin_designer.report.browser import SCREENSHOT, screenshot as take_screenshot
 from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
+from fin_designer.robot import load_robot
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
 from fin_designer.report.paper import comparison_rows
 
@@ -222,17 +227,12 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
         top speed and best efficiency at >= 5 cm/s side by side (:mod:`fin_designer.optimize.compare`).
     """
     from fin_designer.calibration import load_calibration
-    from fin_designer.geometry.outline import load_mount
     from fin_designer.materials import load_printer
-    from fin_designer.optimize.solutions import load_solutions, solutions_of_study
-    from fin_designer.robot import load_robot
 
     study_dir = Path(study_dir)
     out = Path(out) if out is not None else study_dir / REPORT_HTML
     if out.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"--out {out} must end in .html; the report is one HTML file")
-    from fin_designer.optimize.store import study_inputs
-
     given = [p for p in (calibration, solutions, robot, mount) if isinstance(p, (str, os.PathLike))]
     outputs = Outputs((*study_inputs(study_dir), study_dir / "front.csv", study_dir / "guidelines.json",
                        study_dir / "solutions.toml", *given), force)
@@ -366,9 +366,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     atomic_write_text(out, html)
     shot = None
     if screenshot is not None:
-        from fin_designer.report.browser import screenshot as take
-
-        shot = take(out, screenshot)
+        shot = take_screenshot(out, screenshot)
     return ReportResult(out, n_front, tuple(named), linked, None if study.cloud is None else study.cloud.n_total,
                         None if study.cloud is None else len(study.cloud.columns["speed_m_s"]), cal_path,
                         tuple(notes), None if sols is None else sols.path, shot)
@@ -376,8 +374,6 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
 
 def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
     """The comparison section's table; adds its chart to ``figs`` and its note to ``notes``."""
-    from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, pct, summarise
-
     other = read_study(other_dir)
     a, b = summarise(study), summarise(other)
     label_a = f"{a['kind']} ({shown(study.study_dir)})"
