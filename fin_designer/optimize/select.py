@@ -50,7 +50,7 @@ def printed_modulus(modulus_Pa: np.ndarray, spec) -> np.ndarray:
     (its damping calibration table lists them), else the design modulus itself. Two designs whose
     moduli snap to one core are one printed part."""
     E = np.asarray(modulus_Pa, dtype=float)
-    table = getattr(spec, "damping_table", None)
+    table = spec.damping_table
     if not table:
         return E.copy()
     cores = np.array([row[0] for row in table])

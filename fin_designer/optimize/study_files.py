@@ -291,6 +291,7 @@ class _Power(Section):
     max_power_mW: quantity("mW", ge=1e-9, le=1e7)
     fraction_of_limit_median: _n("")
     fraction_of_limit_min: _n("")
+    share_above_near_limit: _n("") = msgspec.field(name=f"share_above_{NEAR_LIMIT:g}_of_limit")
 
 
 #: guidelines.json as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.guidelines`):
@@ -301,9 +302,7 @@ GuidelinesFile = msgspec.defstruct("GuidelinesFile", [
     ("speed_cm_s", _Span | None, None), ("efficiency", _Span | None, None), ("length_to_height", _Ratio | None, None),
     *[(DISPLAY_UNITS[g].column, _spread(DISPLAY_UNITS[g].unit) | None, None) for g in GENE_NAMES],
     ("stiffness", _Stiffness | None, None),
-    ("power", msgspec.defstruct("PowerShares", [("share_above_near_limit", _n(""),
-                                                 msgspec.field(name=f"share_above_{NEAR_LIMIT:g}_of_limit"))],
-                                bases=(_Power,)) | None, None)], bases=(Section,), kw_only=True)
+    ("power", _Power | None, None)], bases=(Section,), kw_only=True)
 
 
 def _read_store(path: Path) -> tuple[dict, Cloud]:

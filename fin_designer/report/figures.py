@@ -18,7 +18,6 @@ from fin_designer.stiffness import gene_axes
 TEMPLATE = "plotly_white"
 #: The layout most charts share: the white template and the margins around the plot.
 PLAIN = dict(template=TEMPLATE, margin=dict(l=60, r=20, t=50, b=50))
-_DISPLAY = tuple(DISPLAY_UNITS[g].factor for g in GENE_NAMES)
 _E = DISPLAY_UNITS["modulus_Pa"]
 FRONT_COLOR = "#d62728"
 CLOUD_COLOR = "rgba(120,120,120,0.35)"
@@ -34,7 +33,7 @@ def hover_data(front: dict, limit_W: float | None) -> np.ndarray:
     """customdata rows for the front: index, six genes in display units, power mW, fraction, eff %,
     speed cm/s."""
     n = len(front["speed_m_s"])
-    genes = [front[g] * s for g, s in zip(GENE_NAMES, _DISPLAY)]
+    genes = [front[g] * DISPLAY_UNITS[g].factor for g in GENE_NAMES]
     frac = front["power_W"] / limit_W if limit_W else np.full(n, np.nan)
     return np.column_stack([np.arange(n), *genes, shown("power_W", front["power_W"]), frac,
                             shown("efficiency", front["efficiency"]), shown("speed_m_s", front["speed_m_s"])])
