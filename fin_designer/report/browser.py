@@ -43,11 +43,7 @@ def find_chromium() -> str | None:
     env = os.environ.get("FIN_DESIGNER_CHROMIUM")
     if env:
         return env if shutil.which(env) else None
-    for name in CANDIDATES:
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
+    return next((path for path in map(shutil.which, CANDIDATES) if path), None)
 
 
 def _run(page: Path, extra: list[str], timeout_s: float, fragment: str = "") -> subprocess.CompletedProcess:
