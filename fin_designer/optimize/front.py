@@ -11,18 +11,23 @@ from __future__ import annotations
 import csv
 import io
 import json
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, gene_index
-from fin_designer.errors import StudyError
+from fin_designer.errors import ExportError, StudyError
 from fin_designer.evaluation import FIELDS
+from fin_designer.fileio import atomic_write_bytes
+from fin_designer.optimize.figures import STUDY_FIGURE, figure_files, write_figures
 from fin_designer.optimize.problem import objectives_of
+from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
 from fin_designer.optimize.state import StudySettings, read_settings
-from fin_designer.optimize.store import StudyStore
+from fin_designer.optimize.store import StudyStore, study_inputs
 from fin_designer.ownership import Kind, Outputs, csv_header, json_keys
+from fin_designer.robot import RobotProfile
 from fin_designer.simulate.evaluate import METRIC_DISPLAY
 
 FRONT_CSV = "front.csv"
@@ -47,6 +52,7 @@ class Front:
     generations_done: int
     columns: dict[str, np.ndarray]
     feasible_all: dict[str, np.ndarray]
+    robot_dict: dict | None  #: the study's stored robot profile (its meta table's ``robot``)
 
     def __len__(self) -> int:
         return len(self.columns["id"])
@@ -60,6 +66,11 @@ class Front:
     def genes(self) -> np.ndarray:
         """(n, 6) genes, or (n, 6 + 2 (N - 1)) for a graded study."""
         return np.column_stack([self.columns[g] for g in self.gene_names])
+
+    @property
+    def robot(self):
+        """The study's robot (:class:`fin_designer.robot.RobotProfile`), as the study swam it."""
+        return RobotProfile(**self.robot_dict)
 
     @property
     def complete(self) -> bool:
@@ -94,6 +105,7 @@ def combined_front(study_dir) -> Front:
                              f"{study_dir} --resume`")
         final_ids = store.final_population_ids()
         feas = store.individuals("WHERE feasible = 1")
+        robot = store.meta().get("robot")
     finally:
         store.close()
     in_final = np.isin(feas["id"], final_ids)
@@ -102,7 +114,7 @@ def combined_front(study_dir) -> Front:
     F = np.column_stack([final[f"f{j + 1}"] for j in range(n_obj)]) if len(final["id"]) else np.zeros((0, n_obj))
     idx = non_dominated(F)
     idx = idx[np.argsort(F[idx, 0], kind="stable")]  # pymoo's F: the best of the first objective first
-    return Front(study_dir, settings, done, {k: v[idx] for k, v in final.items()}, feas)
+    return Front(study_dir, settings, done, {k: v[idx] for k, v in final.items()}, feas, robot)
 
 
 def guidelines(front: Front) -> dict:
@@ -188,10 +200,8 @@ def guidelines_si(front: Front) -> dict:
         u, shown = DISPLAY_UNITS[gene], stats[DISPLAY_UNITS[gene].column]
         out[gene] = {k: (v if k == "median_position_in_bounds" else u.si(v)) for k, v in shown.items()}
     if "power" in stats:
-        p = dict(stats["power"])
-        p["max_power_W"] = front.settings.problem.max_power_W
-        del p["max_power_mW"]
-        out["power"] = {"max_power_W": p.pop("max_power_W"), **p}
+        out["power"] = {"max_power_W": front.settings.problem.max_power_W,
+                        **{k: v for k, v in stats["power"].items() if k != "max_power_mW"}}
     return out
 
 
@@ -220,11 +230,6 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
     All or nothing: every output is checked (:class:`fin_designer.ownership.Outputs`; ``force``
     replaces files fin-designer did not write) and every figure drawn, in a temporary directory,
     before the first file is written; then each file is moved into place atomically."""
-    import tempfile
-
-    from fin_designer.fileio import atomic_write_bytes
-    from fin_designer.optimize.store import study_inputs
-
     front = combined_front(study_dir)
     stats = guidelines(front)
     outputs = Outputs(study_inputs(front.study_dir), force)
@@ -233,19 +238,13 @@ def write_front_outputs(study_dir, figures_dir=None, solutions=None,
               "guidelines_json": (outputs.file(front.study_dir / GUIDELINES_JSON, GUIDELINES_KIND, "STUDY"),
                                   (json.dumps(stats, indent=2, allow_nan=False) + "\n").encode("utf-8"))}
     if figures_dir is not None:
-        from fin_designer.optimize.figures import STUDY_FIGURE, figure_files, write_figures
-
         figures_dir = Path(figures_dir)
         for p in (figures_dir, *figures_dir.parents):
             if p.exists() and not p.is_dir():
-                from fin_designer.errors import ExportError
-
                 raise ExportError(f"--figures {figures_dir}: {p} is a file, not a directory; choose another --figures")
         for name in figure_files(front).values():
             outputs.file(figures_dir / name, STUDY_FIGURE, "--figures")
         if solutions is None and (front.study_dir / "solutions.toml").is_file():
-            from fin_designer.optimize.solutions import DEFAULT_MIN_SPEED_M_S, solutions_of_study
-
             solutions = solutions_of_study(front.study_dir, "Figs. 7-10")
             min_speed_m_s = DEFAULT_MIN_SPEED_M_S if min_speed_m_s is None else min_speed_m_s
         with tempfile.TemporaryDirectory(prefix="fin-designer-figures-") as tmp:

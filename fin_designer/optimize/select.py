@@ -1,35 +1,13 @@
 """Name Fin1..FinN: designs that differ as printed parts, on or near the combined front.
 
-A lab prints the named fins to test the model across designs, so four copies of one part driven
-at four amplitudes test nothing. Fins are chosen so that any two differ as parts by at least the
-separation in length, height or modulus (part distance: the largest of |dL|/L, |dd|/d, |dE|/E,
-each relative to the pair's mean; a graded fin's E is its root's, and its tip's E counts too), the modulus taken as printed: the achieved modulus of the core
-it snaps to, when the study knows the printable cores (:func:`printed_modulus`), so two designs on
-one core are one part. Candidates are the combined front's designs at or above the
-minimum speed and, when the front itself holds fewer distinct parts (it often converges on one
-morphology), every feasible design of the study within ``tolerance`` of the front. A design's
-distance from the front is its relative shortfall in the study's objectives (the registered
-:data:`~fin_designer.optimize.problem.OBJECTIVES`, each in its own direction: less speed, more
-cost of transport) from the nearest front design: max over objectives of the shortfall relative
-to the front design's value, minimised over the front designs (0 on the front; 0.03: within 3 %
-of some front design in every objective).
-
-Predictions are of the printed part. In a printable-cores study every design is a printed part
-(its modulus and damping are its core's calibrated values), so the stored evaluation is the
-prediction. For a continuous-E study, with a calibration (given, or the default
-``calibration/calibration.toml``), every candidate's printed part (:mod:`fin_designer.optimize.printed`:
-the nearest allowed core, its calibrated E and damping) is simulated; the fin is named with the
-printed genes and their prediction, a candidate whose printed part is infeasible (folds, or needs
-more than the power limit) is dropped, and the design's own modulus and damping stay in the
-file's ``[solutions.part]``. Distinct fins stay distinct as printed: besides the part distance,
-two fins whose printed parts swim within ``perf_separation`` (2 %) of each other in every
-objective count as one.
-
-Choice: Fin1 is the front design best in the study's first objective (the fastest, by default);
-each next fin is the candidate, separated from every fin chosen so far, farthest in normalised
-objective space from them (ties: nearer the front), so the set spreads along the front. Fins
-are then numbered best first in the first objective. When fewer distinct
-parts exist than were asked for, the ones found are named and the shortfall is reported.
+The rule, and why, is docs/study.md "Selecting Fin1..FinN": candidates are the front at or above
+the minimum speed, then the study's feasible designs within ``tolerance`` of it
+(:func:`front_distance`); any two fins are ``separation`` apart as parts (:func:`part_distance`,
+the modulus as printed: :func:`printed_modulus`) and ``perf_separation`` apart in every objective
+as printed; Fin1 is the best front design in the first objective, each next fin the candidate
+farthest in normalised objective space from those chosen (:func:`choose_distinct`). Predictions
+are of the printed part: a printable-cores study's stored evaluation, else each candidate's
+printed part simulated (:mod:`fin_designer.optimize.printed`) when a calibration is known.
 """
 
 from __future__ import annotations
@@ -41,11 +19,16 @@ import numpy as np
 from fin_designer import paths
 from fin_designer.design import GENE_NAMES, FinDesign
 from fin_designer.errors import InputError, StudyError
+from fin_designer.optimize.damping import default_or_given_calibration
 from fin_designer.optimize.front import combined_front
+from fin_designer.optimize.printed import predict_printed
+from fin_designer.optimize.problem import objectives_and_constraints
+from fin_designer.optimize.robust_select import robust_check
 from fin_designer.optimize.store import study_inputs
-from fin_designer.stiffness import nearest
 from fin_designer.optimize.solutions import (DEFAULT_MIN_SPEED_M_S, DEFAULT_SEPARATION, DEFAULT_TOLERANCE, NamedSolution, Part,
-                                    SOLUTIONS, SolutionSet, record_latest, save_solutions)
+                                    SOLUTIONS, SolutionSet, check_latest_record, record_latest, save_solutions)
+from fin_designer.ownership import Outputs
+from fin_designer.stiffness import nearest
 
 #: The metrics (simulate.evaluate.METRIC_NAMES) a named fin carries as its prediction.
 PREDICTED = ("speed_m_s", "efficiency", "power_W", "effective_power_W", "froude_efficiency", "fin_power_W",
@@ -67,7 +50,7 @@ def printed_modulus(modulus_Pa: np.ndarray, spec) -> np.ndarray:
     (its damping calibration table lists them), else the design modulus itself. Two designs whose
     moduli snap to one core are one printed part."""
     E = np.asarray(modulus_Pa, dtype=float)
-    table = getattr(spec, "damping_table", None)
+    table = spec.damping_table
     if not table:
         return E.copy()
     cores = np.array([row[0] for row in table])
@@ -102,19 +85,17 @@ def performance_distance(objectives: np.ndarray, row: np.ndarray) -> np.ndarray:
 
 
 def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndarray, count: int,
-                    separation: float, perf_separation: float = 0.0, usable=None, accept=None,
+                    separation: float, perf_separation: float = 0.0, usable=None,
                     first_accepted=None) -> list[int]:
     """Indices of up to ``count`` candidates (see the module doc), the first the first usable row.
 
     ``usable`` (bool (n,)): rows that may be named at all (e.g. whose printed part is feasible).
-    ``accept(i) -> bool`` (optional, e.g. the robustness rule): a candidate it refuses is skipped
-    and the next one in the same order is taken (the first pick: the next row).
-    ``first_accepted(candidates) -> i | None`` (optional, in place of ``accept``): the first of a
-    pick's candidates, in order, that is accepted (``RobustCheck.first``, which checks them in
-    batches); the same choice as asking ``accept`` one candidate at a time."""
+    ``first_accepted(candidates) -> i | None`` (optional, e.g. the robustness rule,
+    ``RobustCheck.first``): the first of a pick's candidates, in order, that may be named; the
+    ones before it are skipped from now on. Default: every candidate may be."""
     if first_accepted is None:
         def first_accepted(candidates):
-            return next((i for i in candidates if accept is None or accept(i)), None)
+            return candidates[0] if candidates else None
     span = np.ptp(objectives, axis=0)
     scaled = (objectives - objectives.min(axis=0)) / np.where(span > 0, span, 1.0)
     refused = np.zeros(len(parts), bool) if usable is None else ~np.asarray(usable, bool)
@@ -143,22 +124,6 @@ def choose_distinct(parts: np.ndarray, objectives: np.ndarray, distance: np.ndar
             break
         chosen.append(pick)
     return chosen
-
-
-def spread_indices(points: np.ndarray, count: int) -> np.ndarray:
-    """Indices of ``count`` distinct rows of an ordered polyline ``points`` (n, 2), evenly spaced
-    in arc length after scaling each column to [0, 1]."""
-    span = np.ptp(points, axis=0)
-    scaled = (points - points.min(axis=0)) / np.where(span > 0, span, 1.0)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(scaled, axis=0), axis=1))])
-    targets = np.linspace(0.0, s[-1], count) if count > 1 else np.array([s[-1] / 2])
-    chosen: list[int] = []
-    for t in targets:
-        for i in np.argsort(np.abs(s - t), kind="stable"):
-            if i not in chosen:
-                chosen.append(int(i))
-                break
-    return np.array(sorted(chosen))
 
 
 def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float | None = DEFAULT_MIN_SPEED_M_S,
@@ -190,13 +155,9 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
         raise InputError(f"separation must be a fraction in [0, 2), got {separation}")
     if not 0 <= tolerance < 1:
         raise InputError(f"tolerance must be a fraction in [0, 1), got {tolerance}")
-    from fin_designer.ownership import Outputs
-
     target = Path(out) if out is not None else Path(study_dir) / "solutions.toml"
     Outputs(study_inputs(study_dir), force).file(target, SOLUTIONS)
     if record_as:  # the record is written last: a bad record path is refused before anything is written
-        from fin_designer.optimize.solutions import check_latest_record
-
         check_latest_record()
     front = combined_front(study_dir)
     c, every = front.columns, front.feasible_all
@@ -233,8 +194,6 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
     pred = printed["values"]
     objective_values = np.column_stack([pred[f] for f in fields])
     usable = printed["usable"] & np.all(np.isfinite(objective_values), axis=1)
-    from fin_designer.optimize.robust_select import robust_check
-
     check = robust_check(robust, front, pg, pred["speed_m_s"])  # the printed parts' tolerances
     picked = choose_distinct(parts, np.nan_to_num(objective_values), cand_dist, count, separation,
                              perf_separation, usable, first_accepted=check.first if check is not None else None)
@@ -271,11 +230,10 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
                          + (f"; {skipped} candidate(s) failed the robustness rule" if skipped else "")
                          + "; lower --separation, raise --tolerance"
                          + (" or --robust-speed-drop" if skipped else "") + ", or run a larger study")
-    out = target
     # relative to the project root (inside it) or to the solutions file: no local absolute path
-    source = paths.relative_name(front.study_dir, out.parent)
-    result = SolutionSet(tuple(sols), source, out)
-    save_solutions(out, result, source=source, header=(
+    source = paths.relative_name(front.study_dir, target.parent)
+    result = SolutionSet(tuple(sols), source, target)
+    save_solutions(target, result, source=source, header=(
         f"fin-designer named solutions (SI units), picked by `fin-designer select` from {source}:\n"
         f"distinct printed parts (length, height or modulus at least {separation:.0%} apart) on the combined "
         f"front or within {tolerance:.0%} of it"
@@ -284,8 +242,8 @@ def select_solutions(study_dir, count: int = 4, out=None, min_speed_m_s: float |
           f"predicted: {printed['note']}; predicted.front_distance: 0 on the front."
         + (f"\n{check.header()}" if check is not None else "")))
     if record_as:
-        record_latest(out, record_as)
-    return result, out, report
+        record_latest(target, record_as)
+    return result, target, report
 
 
 def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
@@ -297,8 +255,6 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
     if spec.printable:
         return {"genes": genes, "layers": spec.stiffness.layers(genes)[:, 0], "values": cand, "usable": np.ones(n, bool),
                 "mode": "study", "note": "the printed parts, as the printable-cores study evaluated them"}
-    from fin_designer.optimize.damping import default_or_given_calibration
-
     if calibration is False:
         cal = None
     elif hasattr(calibration, "allowed_cores"):
@@ -309,17 +265,7 @@ def _printed(front, genes: np.ndarray, cand: dict, calibration) -> dict:
         return {"genes": genes, "layers": np.full(n, np.nan), "values": cand, "usable": np.ones(n, bool),
                 "mode": "none", "note": "the designs as the study evaluated them (no calibration: the printed "
                                         "core is not known)"}
-    from fin_designer.optimize.printed import predict_printed
-    from fin_designer.optimize.problem import objectives_and_constraints
-    from fin_designer.optimize.store import StudyStore
-    from fin_designer.robot import RobotProfile
-
-    store = StudyStore.open(front.study_dir)
-    try:
-        robot = RobotProfile(**store.meta()["robot"])
-    finally:
-        store.close()
-    pg, layers, ev = predict_printed(genes, robot, cal, evaluator=front.settings.evaluator,
+    pg, layers, ev = predict_printed(genes, front.robot, cal, evaluator=front.settings.evaluator,
                                      layout=front.settings.problem.stiffness.layout)
     _, G = objectives_and_constraints(spec, pg, ev)
     values = dict(ev.as_dict())

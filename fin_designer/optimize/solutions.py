@@ -48,6 +48,7 @@ from fin_designer.design import DISPLAY_UNITS, GENE_NAMES, GENE_UPPER, FinDesign
 from fin_designer.errors import DataFileError, FinDesignerError, InputError, NotFoundError, StudyError, warn_stale
 from fin_designer.fileio import atomic_write_text, file_kind, io_error, read_text, read_toml, write_toml
 from fin_designer.genome import FAMILIES, MAX_SEGMENTS, Layout, gene_index
+from fin_designer.optimize.store import StudyStore, db_path
 from fin_designer.ownership import Kind, check_name_length, schema_key
 from fin_designer.schema import Section, count, load, quantity
 
@@ -234,7 +235,11 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     seen = set()
     for i, row in enumerate(parsed.solutions, 1):
         try:
-            design = _design_of(row)
+            # the six genes and, for a graded or planform fin, each family's segments 2..N, all of them
+            # or none (Layout.of_names, one line naming the rest)
+            values = {k: v for k in (*GENE_NAMES, *_SEGMENT_KEYS) if (v := getattr(row, k)) is not None}
+            Layout.of_names(values, "give every segment's value of the fin's per-segment genes, or none of them")
+            design = FinDesign.from_dict(values)
             part = Part() if row.part is None else row.part
             _check_part(design, part)
             rob = {k: (int(v) if k in ("samples", "seed") else float(v)) for k, v in row.robustness.items()}
@@ -248,14 +253,6 @@ def load_solutions(path: str | Path | None = None) -> SolutionSet:
     result = SolutionSet(tuple(out), str(data.get("source", "")), path, why)
     check_against_study(result)
     return result
-
-
-def _design_of(row) -> FinDesign:
-    """A ``[[solutions]]`` entry's design: the six genes and, for a graded or planform fin, each
-    family's segments 2..N, all of them or none (:meth:`Layout.of_names`, one line naming the rest)."""
-    values = {k: v for k in (*GENE_NAMES, *_SEGMENT_KEYS) if (v := getattr(row, k)) is not None}
-    Layout.of_names(values, "give every segment's value of the fin's per-segment genes, or none of them")
-    return FinDesign.from_dict(values)
 
 
 def _check_part(design: FinDesign, part: Part) -> None:
@@ -278,8 +275,6 @@ def _check_part(design: FinDesign, part: Part) -> None:
 def study_of(solutions: SolutionSet) -> Path | None:
     """The study directory a solutions file's ``source`` names, when it holds a study store: relative
     to the project root (as select writes a study inside it), else to the solutions file's directory."""
-    from fin_designer.optimize.store import db_path
-
     for study in _sources(solutions):
         try:
             if db_path(study).is_file():
@@ -341,8 +336,6 @@ def check_against_study(solutions: SolutionSet) -> list[str]:
     not a refusal: the fin's genes are in the file and still mean what they say, but the study was
     re-run or the file edited. A study without a store (the shipped one, or moved) is not checked.
     Returns the names of the fins not found."""
-    from fin_designer.optimize.store import StudyStore, db_path
-
     study = study_of(solutions)
     if study is None:
         return []

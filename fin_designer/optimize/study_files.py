@@ -115,17 +115,13 @@ def front_model(layout: Layout = Layout(), printable: bool = False):
     printable study), every swim result. Unknown columns are refused (``forbid_unknown_fields``)."""
     whole = {"id": count(ge=0, le=2**63 - 1), "replicate": count(ge=0, le=MAX_SCALE["replicates"]),
              "generation": count(ge=0, le=MAX_SCALE["generations"]), "core_layers": count(ge=1, le=10_000)}
-    fields: list[tuple] = []
-    for name in ("id", "replicate", "generation"):
-        fields.append((name, list[whole[name]], None))
+    fields = [(name, list[whole[name]], None) for name in ("id", "replicate", "generation")]
     fields += [(name, list[_gene_type(layout.base_of(name))]) for name in layout.names]
     layers = layout.layer_columns[1:] if printable else ()  # core_layers_2 .. of a graded printable study
     fields += [(name, list[whole["core_layers"]]) for name in layers]
     # core_layers is required when the per-segment layers are (segments 2..N are written together)
     fields.append(("core_layers", list[whole["core_layers"]], *(() if layers else (None,))))
-    for name in FIELDS:
-        fields.append((name, list[_result_type(name)], None) if name not in REQUIRED
-                      else (name, list[_result_type(name)]))
+    fields += [(name, list[_result_type(name)], *(() if name in REQUIRED else (None,))) for name in FIELDS]
     fields.sort(key=lambda f: len(f) == 3)  # msgspec: required fields first
     return msgspec.defstruct(f"FrontCsv{layout.width}x{layout.n_segments}{'p' if printable else ''}", fields,
                              bases=(Section,))
@@ -166,9 +162,8 @@ def read_front_csv(path: Path) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     unknown = [h for h in header if h not in declared and h not in notes]
     close = {h: difflib.get_close_matches(h, declared, n=1, cutoff=0.6) for h in unknown}
     missing = [c for c in REQUIRED if c not in header]
-    for h in sorted(unknown, key=lambda h: not close[h]) if unknown else ():  # a misspelling first, then absence
-        if not close[h] and missing:
-            break
+    h = min(unknown, key=lambda h: not close[h], default=None)  # a misspelling first, then absence
+    if h is not None and (close[h] or not missing):
         hint = f"did you mean '{close[h][0]}'?" if close[h] else "a front.csv holds only the columns `fin-designer front` writes"
         raise DataFileError(path, f"unknown column '{h}'; {hint} (prefix a column of your own with note_ to keep "
                                   f"it; otherwise {fix})", column=h)
@@ -238,9 +233,14 @@ def _n(unit: str):
     return quantity(unit, ge=-1e15, le=1e15)
 
 
-class _Span(Section):
-    min: _n("")
-    max: _n("")
+def _numbers(name: str, keys: str, unit: str = ""):
+    """A table of guidelines.json: one number per key of ``keys`` (space-separated), in ``unit``."""
+    return msgspec.defstruct(name, [(k, _n(unit)) for k in keys.split()], bases=(Section,))
+
+
+_Span = _numbers("_Span", "min max")
+_Ratio = _numbers("_Ratio", "mean median min max")
+_Stats = _numbers("_Stats", "min q1 median q3 max")
 
 
 class _ObjectiveSpan(Section):
@@ -250,26 +250,11 @@ class _ObjectiveSpan(Section):
     max: _n("display unit of the label")
 
 
-class _Ratio(Section):
-    mean: _n("")
-    median: _n("")
-    min: _n("")
-    max: _n("")
-
-
 def _spread(unit: str):
     """A gene's spread over the front, in its display unit (``DISPLAY_UNITS``)."""
     return msgspec.defstruct(f"Spread_{unit or 'ratio'}", [
         *[(k, _n(unit)) for k in ("min", "q1", "median", "q3", "max", "bound_low", "bound_high")],
         ("median_position_in_bounds", _n(""))], bases=(Section,))
-
-
-class _Stats(Section):
-    min: _n("")
-    q1: _n("")
-    median: _n("")
-    q3: _n("")
-    max: _n("")
 
 
 class _Gradient(Section):
@@ -306,6 +291,7 @@ class _Power(Section):
     max_power_mW: quantity("mW", ge=1e-9, le=1e7)
     fraction_of_limit_median: _n("")
     fraction_of_limit_min: _n("")
+    share_above_near_limit: _n("") = msgspec.field(name=f"share_above_{NEAR_LIMIT:g}_of_limit")
 
 
 #: guidelines.json as ``fin-designer front`` writes it (:func:`fin_designer.optimize.front.guidelines`):
@@ -316,9 +302,7 @@ GuidelinesFile = msgspec.defstruct("GuidelinesFile", [
     ("speed_cm_s", _Span | None, None), ("efficiency", _Span | None, None), ("length_to_height", _Ratio | None, None),
     *[(DISPLAY_UNITS[g].column, _spread(DISPLAY_UNITS[g].unit) | None, None) for g in GENE_NAMES],
     ("stiffness", _Stiffness | None, None),
-    ("power", msgspec.defstruct("PowerShares", [("share_above_near_limit", _n(""),
-                                                 msgspec.field(name=f"share_above_{NEAR_LIMIT:g}_of_limit"))],
-                                bases=(_Power,)) | None, None)], bases=(Section,), kw_only=True)
+    ("power", _Power | None, None)], bases=(Section,), kw_only=True)
 
 
 def _read_store(path: Path) -> tuple[dict, Cloud]:
@@ -377,6 +361,6 @@ def max_power_W(study: StudyFiles, robot) -> tuple[float | None, str]:
     p = study.guidelines.get("power", {})
     if "max_power_mW" in p:
         return float(p["max_power_mW"]) * 1e-3, "guidelines.json"
-    if robot is not None and getattr(robot, "max_power_W", None):
+    if robot is not None and robot.max_power_W:
         return float(robot.max_power_W), f"robot profile {robot.name}"
     return None, "none"

@@ -32,10 +32,15 @@ from fin_designer.errors import DataFileError, InputError
 from fin_designer.export import export_dir_name, export_files
 from fin_designer.export.buildsheet import version_of
 from fin_designer.fileio import atomic_write_text, read_text, sha256_file
+from fin_designer.geometry.outline import load_mount
+from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, pct, summarise
+from fin_designer.optimize.solutions import load_solutions, solutions_of_study
+from fin_designer.optimize.store import study_inputs
 from fin_designer.ownership import Kind, Outputs, tagged
 from fin_designer.report import cards, figures, page
-from fin_designer.report.browser import SCREENSHOT
+from fin_designer.report.browser import SCREENSHOT, screenshot as take_screenshot
 from fin_designer.optimize.study_files import STORE, StudyFiles, max_power_W, read_study
+from fin_designer.robot import load_robot
 from fin_designer.report.paper import SOURCE as PAPER_SOURCE
 from fin_designer.report.paper import comparison_rows
 
@@ -65,15 +70,6 @@ class ReportResult:
                 "n_front": self.n_front, "named": list(self.named), "linked_files_count": dict(self.linked), "feasible_total": self.cloud_total,
                 "feasible_drawn": self.cloud_drawn, "calibration": None if self.calibration is None
                 else str(self.calibration), "notes": list(self.notes)}
-
-
-def shown(path) -> str:
-    """A path as people should read it on the page: relative to the current directory when inside it."""
-    p = Path(path)
-    try:
-        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return str(p)
 
 
 def _given(arg, load, default):
@@ -188,8 +184,7 @@ def _provenance(study: StudyFiles, robot, robot_path, cal, cal_path, limit, limi
             rows.append(("study robot", json.dumps(meta["robot"], sort_keys=True)[:400], STORE))
     else:
         g = study.guidelines
-        reps = np.unique(study.front["replicate"][np.isfinite(study.front["replicate"])]) \
-            if "replicate" in study.front else []
+        reps = np.unique(study.front["replicate"]) if "replicate" in study.front else []  # whole numbers, never empty
         rows.append(("study settings", "population, seed and operators are recorded only in study.sqlite, "
                      "which is not in this directory", "-"))
         if "generations_done" in g:
@@ -232,17 +227,12 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
         top speed and best efficiency at >= 5 cm/s side by side (:mod:`fin_designer.optimize.compare`).
     """
     from fin_designer.calibration import load_calibration
-    from fin_designer.geometry.outline import load_mount
     from fin_designer.materials import load_printer
-    from fin_designer.optimize.solutions import load_solutions, solutions_of_study
-    from fin_designer.robot import load_robot
 
     study_dir = Path(study_dir)
     out = Path(out) if out is not None else study_dir / REPORT_HTML
     if out.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"--out {out} must end in .html; the report is one HTML file")
-    from fin_designer.optimize.store import study_inputs
-
     given = [p for p in (calibration, solutions, robot, mount) if isinstance(p, (str, os.PathLike))]
     outputs = Outputs((*study_inputs(study_dir), study_dir / "front.csv", study_dir / "guidelines.json",
                        study_dir / "solutions.toml", *given), force)
@@ -288,7 +278,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     def shown(p) -> str:  # how the page names a file: never a local absolute path
         return paths.relative_name(p, out_dir)
 
-    printer_name = getattr(printer_obj, "name", str(printer))
+    printer_name = printer_obj.name
     named_rows, linked = [], {}
     for name, i in named.items():
         command = export_command(name, None if sols is None else sols.path, exports_dir, cal_path, printer_name, shown)
@@ -300,8 +290,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
                            shown(exports_dir / export_dir_name(name, printer_name)),
                            "robustness": _robustness_text(sols, name)})
     data = {"designs": {"n": n_front, "columns": list(study.front_names),
-                        "ids": [int(v) for v in study.front["id"]] if "id" in study.front
-                        and np.all(np.isfinite(study.front["id"])) else None,
+                        "ids": [int(v) for v in study.front["id"]] if "id" in study.front else None,
                         "raw": {c: cards.finite_or_none(cols[c]) for c in study.front_names},
                         "display": display, "card": card, "check_messages": list(messages), "check_idx": check_idx},
             "named": named_rows, "mount": cards.mount_dict(mount_profile, printer_obj.core_material), "limit_mW": None if limit is None
@@ -377,9 +366,7 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
     atomic_write_text(out, html)
     shot = None
     if screenshot is not None:
-        from fin_designer.report.browser import screenshot as take
-
-        shot = take(out, screenshot)
+        shot = take_screenshot(out, screenshot)
     return ReportResult(out, n_front, tuple(named), linked, None if study.cloud is None else study.cloud.n_total,
                         None if study.cloud is None else len(study.cloud.columns["speed_m_s"]), cal_path,
                         tuple(notes), None if sols is None else sols.path, shot)
@@ -387,16 +374,11 @@ def build_report(study_dir, out=None, *, calibration=DEFAULT, solutions=DEFAULT,
 
 def _comparison(study, other_dir: Path, figs: dict, notes: dict, shown) -> str:
     """The comparison section's table; adds its chart to ``figs`` and its note to ``notes``."""
-    from fin_designer.optimize.compare import DEFAULT_COMPARE_SPEED_M_S, summarise
-
     other = read_study(other_dir)
     a, b = summarise(study), summarise(other)
     label_a = f"{a['kind']} ({shown(study.study_dir)})"
     label_b = f"{b['kind']} ({shown(other.study_dir)})"
     figs["fig-compare"] = figures.fig_compare((study.front, other.front), (label_a, label_b))
-
-    def pct(v):
-        return "-" if v is None else f"{v * 100:.2f} %"
 
     rows = [("front designs", a["n_front"], b["n_front"]),
             ("hypervolume (speed x efficiency), mm/s", f"{a['hypervolume_m_s'] * 1e3:.4f}",

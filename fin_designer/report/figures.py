@@ -18,7 +18,6 @@ from fin_designer.stiffness import gene_axes
 TEMPLATE = "plotly_white"
 #: The layout most charts share: the white template and the margins around the plot.
 PLAIN = dict(template=TEMPLATE, margin=dict(l=60, r=20, t=50, b=50))
-_DISPLAY = tuple(DISPLAY_UNITS[g].factor for g in GENE_NAMES)
 _E = DISPLAY_UNITS["modulus_Pa"]
 FRONT_COLOR = "#d62728"
 CLOUD_COLOR = "rgba(120,120,120,0.35)"
@@ -34,7 +33,7 @@ def hover_data(front: dict, limit_W: float | None) -> np.ndarray:
     """customdata rows for the front: index, six genes in display units, power mW, fraction, eff %,
     speed cm/s."""
     n = len(front["speed_m_s"])
-    genes = [front[g] * s for g, s in zip(GENE_NAMES, _DISPLAY)]
+    genes = [front[g] * DISPLAY_UNITS[g].factor for g in GENE_NAMES]
     frac = front["power_W"] / limit_W if limit_W else np.full(n, np.nan)
     return np.column_stack([np.arange(n), *genes, shown("power_W", front["power_W"]), frac,
                             shown("efficiency", front["efficiency"]), shown("speed_m_s", front["speed_m_s"])])
@@ -57,21 +56,17 @@ TOOLBAR_PX = 34
 TITLE_LINE_PX = 24
 
 
-def clear_of_toolbar(fig, lines: int = 1) -> None:
-    """Put the title (of ``lines`` lines) at the left, below the band the toolbar takes at the top
-    of the chart, and the plot area below the title, so the toolbar never covers the title."""
+def _finish(fig, title: str, lines: int = 1, **layout):
+    """Set the chart's ``title`` (of ``lines`` lines) and ``layout``; the title at the left, below
+    the band the toolbar takes at the top of the chart, and the plot area below the title, so the
+    toolbar never covers the title."""
+    fig.update_layout(title=title, **layout)
     top = TOOLBAR_PX + lines * TITLE_LINE_PX + 10
     margin = fig.layout.margin.to_plotly_json() if fig.layout.margin else {}
     fig.update_layout(title=dict(x=0.0, xref="container", xanchor="left", y=1.0, yref="container", yanchor="top",
                                  pad=dict(t=TOOLBAR_PX, l=12)),
                       margin={**margin, "t": max(int(margin.get("t") or 0), top)},
                       modebar=dict(orientation="h"))
-
-
-def _finish(fig, title: str, lines: int = 1, **layout):
-    """Set the chart's ``title`` (of ``lines`` lines) and ``layout``, the title clear of the toolbar."""
-    fig.update_layout(title=title, **layout)
-    clear_of_toolbar(fig, lines)
     return fig
 
 
