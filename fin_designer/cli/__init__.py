@@ -60,9 +60,20 @@ class _Parser(argparse.ArgumentParser):
         raise ArgumentError(message, self)
 
 
+def _options(parser: argparse.ArgumentParser) -> list[str]:
+    return [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            return dict(a.choices)
+    return {}
+
+
 def _one_line(exc: ArgumentError, parser: argparse.ArgumentParser, argv: list[str]) -> str:
     """The argument error as one line: what is wrong, a suggestion when one is close, where help is."""
-    commands = next((dict(a.choices) for a in parser._actions if isinstance(a, argparse._SubParsersAction)), {})
+    commands = _subparsers(parser)
     target = exc.parser
     command = next((a for a in argv if a in commands), None)
     if target is parser and command is not None:
@@ -71,7 +82,7 @@ def _one_line(exc: ArgumentError, parser: argparse.ArgumentParser, argv: list[st
     hints = []
     bad = re.findall(r"(?<![\w-])(--?[A-Za-z][\w-]*)", message.split(":", 1)[1]) if message.startswith(
         "unrecognized arguments") else []
-    options = {o[2:]: o for a in target._actions for o in a.option_strings if o.startswith("--")}
+    options = {o[2:]: o for o in _options(target)}
     for word in bad:
         stem = word.split("=")[0].lstrip("-")
         close = difflib.get_close_matches(stem, list(options), n=1, cutoff=0.6)
