@@ -42,7 +42,7 @@ CASES = {
     "export --all (second fin fails)": (("export", "--all", "--solutions", SOLUTIONS, "--no-step", "--out", "ex"), "ex",
                                         ("fin_designer.export", "_write_all", _fail_second)),
     "front --figures (Fig. 10 fails)": (("front", "S", "--figures", "S/figures"), "S",
-                                        ("fin_designer.optimize.figures", "fig10_parallel", lambda _: _fail)),
+                                        ("fin_designer.optimize.figures", "DRAW", lambda draw: {**draw, "fig10": _fail})),
 }
 
 
