@@ -123,6 +123,21 @@ class Layup:
         """The laminate of each of the N segments, root first (N times this one for a uniform fin)."""
         return (self,) * self.n_segments
 
+    @staticmethod
+    def prints(design: FinDesign) -> bool:
+        """True when this laminate kind is the one ``design`` prints as (one core: every design)."""
+        return True
+
+    @staticmethod
+    def describes(record: dict) -> bool:
+        """True when :meth:`as_dict` of this kind may have written ``record`` (a build sheet's layup)."""
+        return True
+
+    @classmethod
+    def from_calibration(cls, design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
+        """This kind's laminate of ``design`` (:func:`layup_from_calibration`; ``part`` unused)."""
+        return layup_from_calibration(design, robot, calibration, printer)
+
     def meta_fields(self) -> dict[str, str]:
         """What the 3MF's metadata adds for this laminate beyond segment 1's (a stepped core's)."""
         return {}
@@ -317,6 +332,21 @@ class GradedLayup(Layup):
     def segment_layups(self) -> tuple[Layup, ...]:
         return self.steps
 
+    @staticmethod
+    def prints(design):
+        """A design whose modulus varies along the fin."""
+        return design.layout.varies(MODULUS)
+
+    @staticmethod
+    def describes(record):
+        return bool(record.get("graded"))
+
+    @classmethod
+    def from_calibration(cls, design, robot, calibration, printer=None, part=None):
+        """:func:`graded_layup_from_calibration`, honouring ``part.segment_core_layers``."""
+        return graded_layup_from_calibration(design, robot, calibration, printer,
+                                             None if part is None else part.segment_core_layers)
+
     @property
     def segment_core_layers(self) -> tuple[int, ...]:
         """Each segment's core in whole print layers, root first."""
@@ -453,16 +483,17 @@ def graded_layup_from_calibration(design: FinDesign, robot: RobotProfile, calibr
                           "warnings": tuple(warnings)}, steps=tuple(steps))
 
 
+#: The laminate kinds, the most specific first: a design prints as the first whose ``prints`` takes it.
+LAYUP_KINDS: tuple[type[Layup], ...] = (GradedLayup, Layup)
+
+
 def layup_kind(record: dict) -> type[Layup]:
     """The laminate kind whose :meth:`Layup.as_dict` wrote ``record`` (a build sheet's ``layup``)."""
-    return GradedLayup if record.get("graded") else Layup
+    return next(k for k in LAYUP_KINDS if k.describes(record))
 
 
 def fin_layup(design: FinDesign, robot: RobotProfile, calibration, printer=None, part=None) -> Layup:
-    """The layup of any fin: a :class:`GradedLayup` when its modulus varies along the fin, honouring
-    ``part`` (the named fin's :class:`~fin_designer.optimize.solutions.Part`, or None), else a
-    :class:`Layup`."""
-    if not design.layout.varies(MODULUS):
-        return layup_from_calibration(design, robot, calibration, printer)
-    return graded_layup_from_calibration(design, robot, calibration, printer,
-                                         None if part is None else part.segment_core_layers)
+    """The layup of any fin: that of the first of :data:`LAYUP_KINDS` that prints it (``part``: the
+    named fin's :class:`~fin_designer.optimize.solutions.Part`, whose cores it honours, or None)."""
+    kind = next(k for k in LAYUP_KINDS if k.prints(design))
+    return kind.from_calibration(design, robot, calibration, printer, part)
