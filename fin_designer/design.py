@@ -99,10 +99,20 @@ class FinDesign:
             raise InputError(f"segment 1's {', '.join(f.gene for f in families)} must equal the base gene(s)")
         object.__setattr__(self, "per_segment", tuple((f.gene, values[f]) for f in families))
 
-    #: Each segment's modulus, damping ratio (None for a uniform fin) and height (None for a
-    #: rectangle), root first.
-    segment_moduli_Pa, segment_damping_ratios, segment_heights_m = (
-        property(lambda self, gene=f.gene: dict(self.per_segment).get(gene)) for f in (MODULUS, DAMPING, HEIGHT))
+    @property
+    def segment_moduli_Pa(self) -> tuple[float, ...] | None:
+        """Each segment's modulus, root first (None for a uniform fin)."""
+        return dict(self.per_segment).get(MODULUS.gene)
+
+    @property
+    def segment_damping_ratios(self) -> tuple[float, ...] | None:
+        """Each segment's damping ratio, root first (None for a uniform fin)."""
+        return dict(self.per_segment).get(DAMPING.gene)
+
+    @property
+    def segment_heights_m(self) -> tuple[float, ...] | None:
+        """Each segment's height, root first (None for a rectangle)."""
+        return dict(self.per_segment).get(HEIGHT.gene)
 
     @property
     def layout(self) -> Layout:
